@@ -1,0 +1,387 @@
+//! Rule presets: every number of the game is a named parameter here (see
+//! `../shared/notes/mission7-rules.md` for where each value comes from).
+
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+use std::fmt;
+use std::str::FromStr;
+
+use crate::ModelError;
+
+/// Which rule set a game follows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PresetName {
+    /// As the paper's own simulation (Sec. III and VII).
+    Paper,
+    /// As the IARC 2017 ground-robot firmware.
+    Iarc,
+}
+
+impl PresetName {
+    pub const ALL: [PresetName; 2] = [PresetName::Paper, PresetName::Iarc];
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PresetName::Paper => "paper",
+            PresetName::Iarc => "iarc",
+        }
+    }
+    pub fn rules(self) -> Rules {
+        match self {
+            PresetName::Paper => Rules::paper(),
+            PresetName::Iarc => Rules::iarc(),
+        }
+    }
+}
+
+impl fmt::Display for PresetName {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for PresetName {
+    type Err = ModelError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "paper" => Ok(PresetName::Paper),
+            "iarc" => Ok(PresetName::Iarc),
+            other => Err(ModelError::UnknownPreset(other.to_string())),
+        }
+    }
+}
+
+/// Direction of a top-touch turn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TopTouchTurn {
+    /// pi/4 to the left or right at random (paper Sec. II).
+    RandomLeftRight,
+    /// Always clockwise (firmware).
+    Clockwise,
+}
+
+/// What a trigger does to a robot that is already turning.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TriggerDuringTurn {
+    /// Push onto the rotation stack (paper eq. 8, Fig. 2).
+    Stack,
+    /// Ignored while turning (firmware bumper).
+    Ignore,
+    /// Cancels the turn in progress and replaces it (firmware top touch).
+    Interrupt,
+}
+
+/// What happens to a ground robot that reaches a non-green edge.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ExitRule {
+    /// It stops there and stays in the arena (paper Sec. VII).
+    StopAtEdge,
+    /// It leaves the arena and is lost (competition rules).
+    RemoveAsLost,
+}
+
+/// The ground robots ("sheep", targets).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GroundRobotRules {
+    pub count: usize,
+    /// Linear speed v0 (paper eq. 7), m/s.
+    pub speed: f64,
+    /// Body radius, m: the head-touch radius is this plus the drone's footprint (eq. 5).
+    pub radius: f64,
+    /// Height of the top plate above ground, m.
+    pub height: f64,
+    /// Radius R2 of the top touch pad, m (eq. 6).
+    pub top_pad_radius: f64,
+    /// Start circle around the arena centre, m.
+    pub start_radius: f64,
+    /// Reversal period Delta of the global timer, s (eq. 1).
+    pub reversal_interval: f64,
+    /// Time a 180 deg reversal takes, s: pi / omega0 (eq. 8).
+    pub reversal_duration: f64,
+    /// Sign of the reversal rotation: +1 counter-clockwise, -1 clockwise.
+    pub reversal_direction: f64,
+    /// Turn of a top touch, rad.
+    pub top_touch_angle: f64,
+    pub top_touch_turn: TopTouchTurn,
+    /// Heading noise: a burst of constant heading rate starts every `noise_interval` s
+    /// (aligned with the global timer) and lasts `noise_duration` s.
+    pub noise_interval: f64,
+    pub noise_duration: f64,
+    /// Each burst turns the heading by a uniform amount in +-this, rad (zero mean, eq. 7's nu).
+    pub noise_max_heading_change: f64,
+    /// Head touch or bumper while turning.
+    pub head_touch_during_turn: TriggerDuringTurn,
+    /// Top touch while turning.
+    pub top_touch_during_turn: TriggerDuringTurn,
+    pub exit_rule: ExitRule,
+    /// Robots bump into each other and into obstacle robots with their front bumper.
+    pub bumper_collisions: bool,
+}
+
+impl GroundRobotRules {
+    /// Angular velocity omega0 of a turn in place, rad/s (eq. 7).
+    pub fn turn_rate(&self) -> f64 {
+        PI / self.reversal_duration
+    }
+    /// Time a top touch adds to t_turn: pi / (4 omega0) for the paper (eq. 8).
+    pub fn top_touch_duration(&self) -> f64 {
+        self.top_touch_angle / self.turn_rate()
+    }
+}
+
+/// The obstacle robots ("wolves").
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ObstacleRules {
+    pub count: usize,
+    /// Radius of the circle they drive around the arena centre, m.
+    pub circle_radius: f64,
+    pub speed: f64,
+    /// +1 counter-clockwise, -1 clockwise.
+    pub direction: f64,
+    pub body_radius: f64,
+    /// Height of the pole the drone must not touch, m.
+    pub pole_height: f64,
+}
+
+/// The aerial robot as the plant models it (setpoint in, state out).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DroneRules {
+    /// Start position (x, y), on the ground, m.
+    pub start: [f64; 2],
+    pub max_horizontal_speed: f64,
+    pub max_vertical_speed: f64,
+    pub max_acceleration: f64,
+    /// First-order velocity response time constant, s.
+    pub velocity_time_constant: f64,
+    /// Position-error to velocity gain of the vehicle's own position loop, 1/s.
+    pub position_gain: f64,
+    /// Horizontal footprint radius (legs / guard), m.
+    pub radius: f64,
+    /// The drone counts as standing on the ground in front of a robot below this altitude, m.
+    pub head_block_max_altitude: f64,
+    /// Contact tolerance when coming down on a robot's top, m.
+    pub top_touch_tolerance: f64,
+    /// Competition ceiling, m.
+    pub max_altitude: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ArenaRules {
+    /// Side of the square arena, m. The green edge (sheepfold) is y = 0 (paper Sec. IV-B).
+    pub size: f64,
+    /// Game length T_total, s.
+    pub duration: f64,
+}
+
+/// A complete rule set.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Rules {
+    pub preset: PresetName,
+    pub arena: ArenaRules,
+    pub robots: GroundRobotRules,
+    pub obstacles: ObstacleRules,
+    pub drone: DroneRules,
+}
+
+impl Rules {
+    /// The paper's simulation (Sec. VII): 2 m start circle, pi/4 top touch to a random side,
+    /// robots stop at the edges, no obstacle robots in the herding simulation.
+    pub fn paper() -> Rules {
+        Rules {
+            preset: PresetName::Paper,
+            arena: ArenaRules { size: 20.0, duration: 600.0 },
+            robots: GroundRobotRules {
+                count: 10,
+                speed: 0.33,
+                radius: 0.17,
+                height: 0.10,
+                top_pad_radius: 0.17,
+                start_radius: 2.0,
+                reversal_interval: 20.0,
+                reversal_duration: 2.456,
+                reversal_direction: 1.0,
+                top_touch_angle: PI / 4.0,
+                top_touch_turn: TopTouchTurn::RandomLeftRight,
+                noise_interval: 2.5,
+                noise_duration: 2.5,
+                noise_max_heading_change: 5.0_f64.to_radians(),
+                head_touch_during_turn: TriggerDuringTurn::Stack,
+                top_touch_during_turn: TriggerDuringTurn::Stack,
+                exit_rule: ExitRule::StopAtEdge,
+                bumper_collisions: false,
+            },
+            obstacles: ObstacleRules {
+                count: 0,
+                circle_radius: 5.0,
+                speed: 0.33,
+                direction: -1.0,
+                body_radius: 0.17,
+                pole_height: 2.0,
+            },
+            drone: DroneRules::default_vehicle(),
+        }
+    }
+
+    /// The ground-robot firmware: 1 m start circle, 45 deg clockwise top touch, noise bursts
+    /// every 5 s, bumper ignored while reversing, robots leaving by a non-green edge are lost,
+    /// 4 obstacle robots on 5 m circles.
+    pub fn iarc() -> Rules {
+        Rules {
+            preset: PresetName::Iarc,
+            arena: ArenaRules { size: 20.0, duration: 600.0 },
+            robots: GroundRobotRules {
+                count: 10,
+                speed: 0.33,
+                radius: 0.17,
+                height: 0.10,
+                top_pad_radius: 0.17,
+                start_radius: 1.0,
+                reversal_interval: 20.0,
+                reversal_duration: 2.456,
+                reversal_direction: -1.0,
+                top_touch_angle: PI / 4.0,
+                top_touch_turn: TopTouchTurn::Clockwise,
+                noise_interval: 5.0,
+                noise_duration: 0.85,
+                noise_max_heading_change: 12.5_f64.to_radians(),
+                head_touch_during_turn: TriggerDuringTurn::Ignore,
+                top_touch_during_turn: TriggerDuringTurn::Interrupt,
+                exit_rule: ExitRule::RemoveAsLost,
+                bumper_collisions: true,
+            },
+            obstacles: ObstacleRules {
+                count: 4,
+                circle_radius: 5.0,
+                speed: 0.33,
+                direction: -1.0,
+                body_radius: 0.17,
+                pole_height: 2.0,
+            },
+            drone: DroneRules::default_vehicle(),
+        }
+    }
+
+    /// Time since the last reversal trigger, in [0, Delta) (the LUT's t axis).
+    pub fn time_in_period(&self, t: f64) -> f64 {
+        t.rem_euclid(self.robots.reversal_interval)
+    }
+
+    /// Distance between drone and robot centres at which a robot's bumper meets the landed
+    /// drone: R1 of eq. 5.
+    pub fn head_touch_radius(&self) -> f64 {
+        self.robots.radius + self.drone.radius
+    }
+
+    /// Checks that the numbers make a playable game.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        let r = &self.robots;
+        let positive = [
+            ("arena.size", self.arena.size),
+            ("arena.duration", self.arena.duration),
+            ("robots.speed", r.speed),
+            ("robots.radius", r.radius),
+            ("robots.reversal_interval", r.reversal_interval),
+            ("robots.reversal_duration", r.reversal_duration),
+            ("robots.noise_interval", r.noise_interval),
+            ("robots.noise_duration", r.noise_duration),
+            ("drone.max_horizontal_speed", self.drone.max_horizontal_speed),
+            ("drone.max_vertical_speed", self.drone.max_vertical_speed),
+            ("drone.max_acceleration", self.drone.max_acceleration),
+            ("drone.velocity_time_constant", self.drone.velocity_time_constant),
+        ];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ModelError::BadParameter { name: name.into(), value: v.to_string(), why: "must be a positive number".into() });
+            }
+        }
+        if r.noise_duration > r.noise_interval {
+            return Err(ModelError::BadParameter {
+                name: "robots.noise_duration".into(),
+                value: r.noise_duration.to_string(),
+                why: "must not exceed robots.noise_interval".into(),
+            });
+        }
+        if r.reversal_duration >= r.reversal_interval {
+            return Err(ModelError::BadParameter {
+                name: "robots.reversal_duration".into(),
+                value: r.reversal_duration.to_string(),
+                why: "must be shorter than robots.reversal_interval".into(),
+            });
+        }
+        if r.count == 0 || r.count > 255 {
+            return Err(ModelError::BadParameter { name: "robots.count".into(), value: r.count.to_string(), why: "must be 1..=255".into() });
+        }
+        Ok(())
+    }
+
+    /// Stable 64-bit fingerprint of the rule set (FNV-1a over its JSON form), recorded in
+    /// LUT files so that a table is never used with rules it was not built for.
+    pub fn fingerprint(&self) -> String {
+        fingerprint_of(self)
+    }
+}
+
+impl DroneRules {
+    fn default_vehicle() -> DroneRules {
+        DroneRules {
+            start: [10.0, 1.0],
+            max_horizontal_speed: 3.0,
+            max_vertical_speed: 1.5,
+            max_acceleration: 4.0,
+            velocity_time_constant: 0.2,
+            position_gain: 1.5,
+            radius: 0.25,
+            head_block_max_altitude: 0.10,
+            top_touch_tolerance: 0.03,
+            max_altitude: 3.0,
+        }
+    }
+}
+
+/// FNV-1a 64 over the JSON serialisation of a value.
+pub fn fingerprint_of<T: Serialize>(value: &T) -> String {
+    let text = serde_json::to_string(value).expect("rule structs always serialise");
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_validate_and_differ() {
+        for p in PresetName::ALL {
+            p.rules().validate().unwrap();
+        }
+        assert_ne!(Rules::paper().fingerprint(), Rules::iarc().fingerprint());
+        assert_eq!(Rules::paper().fingerprint(), Rules::paper().fingerprint());
+    }
+
+    #[test]
+    fn top_touch_takes_a_quarter_of_a_reversal() {
+        let r = Rules::paper().robots;
+        assert!((r.top_touch_duration() - r.reversal_duration / 4.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bad_parameter_is_named() {
+        let mut r = Rules::paper();
+        r.robots.noise_duration = 9.0;
+        let e = r.validate().unwrap_err().to_string();
+        assert!(e.contains("robots.noise_duration"), "{e}");
+    }
+
+    #[test]
+    fn unknown_preset_is_an_error() {
+        assert!("mars".parse::<PresetName>().is_err());
+        assert_eq!("iarc".parse::<PresetName>().unwrap(), PresetName::Iarc);
+    }
+}
