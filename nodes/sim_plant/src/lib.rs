@@ -1,1 +1,10 @@
-//! placeholder
+//! Simulated plant core: the game world stepped at the control rate, with contacts from
+//! geometry, scoring, and the detection sensor model. No DDS, no files, no wall clock.
+
+pub mod drone;
+pub mod sensor;
+pub mod world;
+
+pub use drone::Drone;
+pub use sensor::{Sensor, SensorFrame, SensorParams};
+pub use world::{GameEvent, GameEventKind, Score, World};

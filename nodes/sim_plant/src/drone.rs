@@ -1,0 +1,111 @@
+//! The aerial robot as the plant sees it: a 3-D point vehicle that follows position /
+//! velocity setpoints through its own position loop, with speed and acceleration limits
+//! and a first-order velocity response. "Setpoint in, state out", like an autopilot in
+//! offboard mode, so a rigid-body model or a real flight stack can take its place.
+
+use nalgebra::{Vector2, Vector3};
+
+use game_model::rules::DroneRules;
+use game_model::{DroneState, TrajectorySetpoint};
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Drone {
+    pub pos: Vector3<f64>,
+    pub vel: Vector3<f64>,
+    pub yaw: f64,
+}
+
+impl Drone {
+    pub fn landed_at(xy: Vector2<f64>) -> Drone {
+        Drone { pos: Vector3::new(xy.x, xy.y, 0.0), vel: Vector3::zeros(), yaw: 0.0 }
+    }
+
+    pub fn state(&self, t: f64) -> DroneState {
+        DroneState { t, pos: self.pos, vel: self.vel, yaw: self.yaw }
+    }
+
+    /// Commanded velocity for a setpoint: feed-forward plus the position loop; an axis
+    /// with neither is held still. Non-finite fields count as missing.
+    pub fn commanded_velocity(&self, rules: &DroneRules, sp: &TrajectorySetpoint) -> Vector3<f64> {
+        let mut v = Vector3::zeros();
+        for i in 0..3 {
+            let ff = sp.velocity[i].filter(|x| x.is_finite()).unwrap_or(0.0);
+            let fb = sp.position[i].filter(|x| x.is_finite()).map(|p| rules.position_gain * (p - self.pos[i])).unwrap_or(0.0);
+            v[i] = ff + fb;
+        }
+        let h = Vector2::new(v.x, v.y);
+        let n = h.norm();
+        if n > rules.max_horizontal_speed {
+            let s = rules.max_horizontal_speed / n;
+            v.x *= s;
+            v.y *= s;
+        }
+        v.z = v.z.clamp(-rules.max_vertical_speed, rules.max_vertical_speed);
+        v
+    }
+
+    /// Advances by `dt`. `floor` is the height of what is below the drone (ground, or a
+    /// robot's top plate).
+    pub fn step(&mut self, rules: &DroneRules, sp: &TrajectorySetpoint, dt: f64, floor: f64) {
+        let v_cmd = self.commanded_velocity(rules, sp);
+        let mut a = (v_cmd - self.vel) / rules.velocity_time_constant;
+        let an = a.norm();
+        if an > rules.max_acceleration {
+            a *= rules.max_acceleration / an;
+        }
+        self.vel += a * dt;
+        self.pos += self.vel * dt;
+        if self.pos.z <= floor {
+            self.pos.z = floor;
+            if self.vel.z < 0.0 {
+                self.vel.z = 0.0;
+            }
+            // Standing on the ground: no sliding unless it is taking off.
+            if floor == 0.0 && v_cmd.z <= 0.0 {
+                self.vel.x = 0.0;
+                self.vel.y = 0.0;
+            }
+        }
+        if self.pos.z > rules.max_altitude {
+            self.pos.z = rules.max_altitude;
+            self.vel.z = self.vel.z.min(0.0);
+        }
+        if let Some(yaw) = sp.yaw.filter(|y| y.is_finite()) {
+            let err = game_model::wrap_pi(yaw - self.yaw);
+            self.yaw = game_model::wrap_pi(self.yaw + err * (dt / rules.velocity_time_constant).min(1.0));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use game_model::Rules;
+
+    #[test]
+    fn reaches_a_position_setpoint_within_limits() {
+        let rules = Rules::paper().drone;
+        let mut d = Drone::landed_at(Vector2::new(0.0, 0.0));
+        let sp = TrajectorySetpoint::hold(0.0, Vector3::new(10.0, 0.0, 1.5));
+        let mut vmax: f64 = 0.0;
+        for _ in 0..1000 {
+            d.step(&rules, &sp, 0.02, 0.0);
+            vmax = vmax.max(Vector2::new(d.vel.x, d.vel.y).norm());
+        }
+        assert!((d.pos - Vector3::new(10.0, 0.0, 1.5)).norm() < 0.01, "{:?}", d.pos);
+        assert!(vmax <= rules.max_horizontal_speed + 1e-9);
+    }
+
+    #[test]
+    fn nan_setpoint_fields_are_ignored() {
+        let rules = Rules::paper().drone;
+        let mut d = Drone::landed_at(Vector2::new(1.0, 1.0));
+        let sp = TrajectorySetpoint { t: 0.0, position: [Some(f64::NAN), None, Some(1.0)], velocity: [None, Some(f64::INFINITY), None], yaw: Some(f64::NAN) };
+        for _ in 0..200 {
+            d.step(&rules, &sp, 0.02, 0.0);
+        }
+        assert!(d.pos.iter().all(|x| x.is_finite()));
+        assert!((d.pos.z - 1.0).abs() < 0.05);
+        assert!((d.pos.x - 1.0).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,368 @@
+//! The game world: ground robots, obstacle robots and the drone, stepped together.
+//! Contacts come from geometry only: a top touch when the drone comes down on a robot's
+//! top pad (eq. 6), a head touch when a robot's front meets the drone standing on the
+//! ground (eq. 5); each fires once per entry into its area.
+
+use nalgebra::Vector2;
+use serde::Serialize;
+use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, TAU};
+
+use game_model::interfaces::horizontal;
+use game_model::rng::{stream, Stream};
+use game_model::{wrap_pi, GroundRobot, ObstacleRobot, RobotStatus, Rules, TrajectorySetpoint};
+
+use crate::drone::Drone;
+
+/// Something that happened in the game.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum GameEventKind {
+    TopTouch { robot: usize },
+    HeadTouch { robot: usize },
+    /// A robot's bumper met another robot or an obstacle robot.
+    Bump { robot: usize },
+    Herded { robot: usize },
+    Lost { robot: usize },
+    Stalled { robot: usize },
+    /// The drone touched an obstacle robot's pole.
+    ObstacleCollision { obstacle: usize },
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct GameEvent {
+    pub t: f64,
+    #[serde(flatten)]
+    pub kind: GameEventKind,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct ContactLatch {
+    top: bool,
+    head: bool,
+}
+
+/// The game's score so far.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Score {
+    /// n_sum: robots across the green edge.
+    pub herded: u32,
+    pub lost: u32,
+    pub stalled: u32,
+    /// Drone-obstacle collisions.
+    pub collisions: u32,
+    /// d_sum = sum_i (y_i(0) - y_i(T)), m (paper Sec. VII).
+    pub driven_distance: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct World {
+    pub rules: Rules,
+    pub t: f64,
+    pub robots: Vec<GroundRobot>,
+    pub start_y: Vec<f64>,
+    pub obstacles: Vec<ObstacleRobot>,
+    pub drone: Drone,
+    latches: Vec<ContactLatch>,
+    obstacle_latch: Vec<bool>,
+    collisions: u32,
+    events: Vec<GameEvent>,
+}
+
+impl World {
+    /// The start of a game: robots evenly spaced on the start circle, facing outward;
+    /// obstacle robots on their circle; the drone on the ground at its start point.
+    pub fn new(rules: Rules, seed: u64) -> World {
+        let n = rules.robots.count;
+        let c = Vector2::new(rules.arena.size / 2.0, rules.arena.size / 2.0);
+        let robots = (0..n)
+            .map(|i| {
+                let a = TAU * i as f64 / n as f64;
+                let pos = c + Vector2::new(a.cos(), a.sin()) * rules.robots.start_radius;
+                GroundRobot::natural(i, pos, a, 0.0, &rules.robots, stream(seed, Stream::GroundRobot, i as u64))
+            })
+            .collect();
+        let obstacles = ObstacleRobot::start_all(&rules.obstacles);
+        let drone = Drone::landed_at(Vector2::new(rules.drone.start[0], rules.drone.start[1]));
+        World::from_parts(rules, 0.0, robots, obstacles, drone)
+    }
+
+    /// A world in any state (scenarios for fitting and tests).
+    pub fn from_parts(rules: Rules, t: f64, robots: Vec<GroundRobot>, obstacles: Vec<ObstacleRobot>, drone: Drone) -> World {
+        let start_y = robots.iter().map(|r| r.pos.y).collect();
+        World {
+            latches: vec![ContactLatch::default(); robots.len()],
+            obstacle_latch: vec![false; obstacles.len()],
+            rules,
+            t,
+            robots,
+            start_y,
+            obstacles,
+            drone,
+            collisions: 0,
+            events: Vec::new(),
+        }
+    }
+
+    /// Every event so far.
+    pub fn events(&self) -> &[GameEvent] {
+        &self.events
+    }
+
+    pub fn active_robots(&self) -> usize {
+        self.robots.iter().filter(|r| r.status == RobotStatus::Active).count()
+    }
+
+    pub fn score(&self) -> Score {
+        let mut s = Score { collisions: self.collisions, ..Score::default() };
+        for (r, y0) in self.robots.iter().zip(&self.start_y) {
+            match r.status {
+                RobotStatus::Herded => s.herded += 1,
+                RobotStatus::Lost => s.lost += 1,
+                RobotStatus::Stalled => s.stalled += 1,
+                RobotStatus::Active => {}
+            }
+            s.driven_distance += y0 - r.pos.y;
+        }
+        s
+    }
+
+    /// Whether the game is over: time is up or no robot can move any more.
+    pub fn finished(&self) -> bool {
+        self.t >= self.rules.arena.duration - 1e-9 || self.active_robots() == 0
+    }
+
+    /// Height of what is under the drone: a robot's top plate or the ground.
+    fn floor_under_drone(&self) -> f64 {
+        let p = horizontal(&self.drone.pos);
+        let r = &self.rules.robots;
+        for robot in &self.robots {
+            if robot.status == RobotStatus::Active && (robot.pos - p).norm() < r.radius {
+                return r.height;
+            }
+        }
+        0.0
+    }
+
+    /// Advances the world by `dt` with the drone following `setpoint`. Returns the events
+    /// of this step.
+    pub fn step(&mut self, setpoint: &TrajectorySetpoint, dt: f64) -> &[GameEvent] {
+        let first_event = self.events.len();
+        let (t0, t1) = (self.t, self.t + dt);
+        let floor = self.floor_under_drone();
+        self.drone.step(&self.rules.drone, setpoint, dt, floor);
+
+        self.step_obstacles(dt);
+        for robot in &mut self.robots {
+            robot.advance(&self.rules.robots, t0, t1);
+        }
+        self.t = t1;
+        if self.rules.robots.bumper_collisions {
+            self.bumpers();
+        }
+        self.drone_contacts();
+        self.obstacle_collisions();
+        let size = self.rules.arena.size;
+        for robot in &mut self.robots {
+            if let Some(status) = robot.check_exit(size, self.rules.robots.exit_rule) {
+                let robot_id = robot.id;
+                let kind = match status {
+                    RobotStatus::Herded => GameEventKind::Herded { robot: robot_id },
+                    RobotStatus::Lost => GameEventKind::Lost { robot: robot_id },
+                    _ => GameEventKind::Stalled { robot: robot_id },
+                };
+                self.events.push(GameEvent { t: t1, kind });
+            }
+        }
+        &self.events[first_event..]
+    }
+
+    fn step_obstacles(&mut self, dt: f64) {
+        let (or, ar) = (&self.rules.obstacles, &self.rules.arena);
+        let reach = or.body_radius + self.rules.robots.radius + 0.02;
+        for k in 0..self.obstacles.len() {
+            let o = &self.obstacles[k];
+            let p = o.position(or, ar);
+            let fwd = game_model::obstacle::velocity_at_angle(or, o.angle).normalize();
+            let blocked = self.robots.iter().any(|r| {
+                let rel = r.pos - p;
+                r.status == RobotStatus::Active && rel.norm() < reach && rel.dot(&fwd) > 0.0
+            });
+            let o = &mut self.obstacles[k];
+            o.stopped = blocked;
+            o.advance(or, dt);
+        }
+    }
+
+    /// Front bumpers: a robot that meets another robot or an obstacle robot in its front
+    /// half reverses (firmware `trgtCrash`; ignored while reversing in the iarc rules).
+    fn bumpers(&mut self) {
+        let rr = &self.rules.robots;
+        let (or, ar) = (&self.rules.obstacles, &self.rules.arena);
+        let obstacle_pos: Vec<Vector2<f64>> = self.obstacles.iter().map(|o| o.position(or, ar)).collect();
+        let positions: Vec<(Vector2<f64>, RobotStatus)> = self.robots.iter().map(|r| (r.pos, r.status)).collect();
+        for i in 0..self.robots.len() {
+            let robot = &self.robots[i];
+            if robot.status != RobotStatus::Active || robot.is_turning() {
+                continue;
+            }
+            let (p, fwd) = (robot.pos, robot.direction());
+            let in_front = |q: Vector2<f64>, reach: f64| {
+                let rel = q - p;
+                rel.norm() < reach && rel.dot(&fwd) > 0.0
+            };
+            let hit_robot = positions.iter().enumerate().any(|(j, (q, s))| j != i && *s == RobotStatus::Active && in_front(*q, 2.0 * rr.radius));
+            let hit_obstacle = obstacle_pos.iter().any(|q| in_front(*q, rr.radius + or.body_radius));
+            if (hit_robot || hit_obstacle) && self.robots[i].head_touch(rr) {
+                self.events.push(GameEvent { t: self.t, kind: GameEventKind::Bump { robot: i } });
+            }
+        }
+    }
+
+    fn drone_contacts(&mut self) {
+        let rr = &self.rules.robots;
+        let dr = &self.rules.drone;
+        let head_radius = self.rules.head_touch_radius();
+        let d3 = self.drone.pos;
+        let dp = horizontal(&d3);
+        for i in 0..self.robots.len() {
+            let robot = &self.robots[i];
+            if robot.status != RobotStatus::Active {
+                self.latches[i] = ContactLatch::default();
+                continue;
+            }
+            let rel = dp - robot.pos;
+            let d = rel.norm();
+            // eq. 6: within the top pad, down on the plate.
+            let in_top = d < rr.top_pad_radius && d3.z <= rr.height + dr.top_touch_tolerance;
+            // eq. 5: drone standing on the ground at R1, within pi/4 of the robot's heading.
+            let bearing = wrap_pi(rel.y.atan2(rel.x) - robot.heading());
+            let in_head = !in_top && d3.z <= dr.head_block_max_altitude && d <= head_radius && bearing.abs() < FRAC_PI_4;
+            let latch = self.latches[i];
+            if in_top && !latch.top && self.robots[i].top_touch(rr) {
+                self.events.push(GameEvent { t: self.t, kind: GameEventKind::TopTouch { robot: i } });
+            }
+            if in_head && !latch.head && self.robots[i].head_touch(rr) {
+                self.events.push(GameEvent { t: self.t, kind: GameEventKind::HeadTouch { robot: i } });
+            }
+            // The head area is left only once the robot no longer faces the drone closely.
+            let near_head = d <= head_radius + 0.05 && bearing.abs() < FRAC_PI_2 && d3.z <= dr.head_block_max_altitude + 0.05;
+            self.latches[i] = ContactLatch { top: in_top, head: in_head || (latch.head && near_head) };
+        }
+    }
+
+    fn obstacle_collisions(&mut self) {
+        let (or, ar) = (&self.rules.obstacles, &self.rules.arena);
+        let d3 = self.drone.pos;
+        for k in 0..self.obstacles.len() {
+            let p = self.obstacles[k].position(or, ar);
+            let hit = (horizontal(&d3) - p).norm() < or.body_radius + self.rules.drone.radius && d3.z < or.pole_height;
+            if hit && !self.obstacle_latch[k] {
+                self.collisions += 1;
+                self.events.push(GameEvent { t: self.t, kind: GameEventKind::ObstacleCollision { obstacle: k } });
+            }
+            self.obstacle_latch[k] = hit;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use game_model::PresetName;
+    use nalgebra::Vector3;
+
+    fn hover(t: f64, p: Vector3<f64>) -> TrajectorySetpoint {
+        TrajectorySetpoint::hold(t, p)
+    }
+
+    #[test]
+    fn start_positions() {
+        let w = World::new(Rules::iarc(), 1);
+        for r in &w.robots {
+            let rel = r.pos - Vector2::new(10.0, 10.0);
+            assert!((rel.norm() - 1.0).abs() < 1e-12);
+            assert!((wrap_pi(rel.y.atan2(rel.x) - r.heading())).abs() < 1e-9, "facing outward");
+        }
+        assert_eq!(w.obstacles.len(), 4);
+    }
+
+    fn one_robot_world(preset: PresetName, heading: f64) -> World {
+        one_robot_world_at(preset, heading, Vector2::new(10.0, 10.0))
+    }
+
+    fn one_robot_world_at(preset: PresetName, heading: f64, pos: Vector2<f64>) -> World {
+        let mut rules = preset.rules();
+        rules.robots.noise_max_heading_change = 0.0;
+        rules.obstacles.count = 0;
+        let r = GroundRobot::natural(0, pos, heading, 5.0, &rules.robots, stream(1, Stream::GroundRobot, 0));
+        World::from_parts(rules, 5.0, vec![r], vec![], Drone::landed_at(Vector2::new(2.0, 2.0)))
+    }
+
+    #[test]
+    fn landing_in_front_fires_one_head_touch() {
+        let mut w = one_robot_world(PresetName::Paper, 0.0);
+        // land 1 m ahead of the robot
+        w.drone = Drone::landed_at(Vector2::new(11.0, 10.0));
+        let sp = hover(0.0, Vector3::new(11.0, 10.0, 0.0));
+        let mut heads = 0;
+        for _ in 0..500 {
+            heads += w.step(&sp, 0.02).iter().filter(|e| matches!(e.kind, GameEventKind::HeadTouch { .. })).count();
+        }
+        assert_eq!(heads, 1, "once per entry");
+        assert!(w.robots[0].pos.x < 11.0 - w.rules.head_touch_radius() + 0.02);
+        // it reversed and drives away
+        assert!(w.robots[0].direction().x < -0.99);
+    }
+
+    #[test]
+    fn hovering_in_front_does_not_touch() {
+        let mut w = one_robot_world(PresetName::Paper, 0.0);
+        w.drone.pos = Vector3::new(11.0, 10.0, 1.0);
+        let sp = hover(0.0, Vector3::new(11.0, 10.0, 1.0));
+        for _ in 0..500 {
+            assert!(w.step(&sp, 0.02).iter().all(|e| !matches!(e.kind, GameEventKind::HeadTouch { .. } | GameEventKind::TopTouch { .. })));
+        }
+    }
+
+    #[test]
+    fn coming_down_on_top_fires_one_top_touch_per_entry() {
+        let mut w = one_robot_world(PresetName::Iarc, 0.0);
+        w.drone.pos = Vector3::new(10.0, 10.0, 0.5);
+        let mut tops = 0;
+        for k in 0..150 {
+            let (p, v) = (w.robots[0].pos, w.robots[0].velocity(&w.rules.robots));
+            let z = if k < 100 { 0.0 } else { 1.0 };
+            let sp = TrajectorySetpoint { t: 0.0, position: [Some(p.x), Some(p.y), Some(z)], velocity: [Some(v.x), Some(v.y), None], yaw: None };
+            tops += w.step(&sp, 0.02).iter().filter(|e| matches!(e.kind, GameEventKind::TopTouch { .. })).count();
+        }
+        assert_eq!(tops, 1);
+        assert!(w.drone.pos.z > w.rules.robots.height + 0.1);
+    }
+
+    #[test]
+    fn score_counts_herded_and_driven_distance() {
+        let mut w = one_robot_world_at(PresetName::Paper, -FRAC_PI_2, Vector2::new(10.0, 4.0));
+        let sp = hover(0.0, Vector3::new(2.0, 2.0, 0.0));
+        while !w.finished() {
+            w.step(&sp, 0.02);
+        }
+        let s = w.score();
+        assert_eq!(s.herded, 1);
+        assert!((s.driven_distance - 4.0).abs() < 1e-9);
+        assert!(w.t < 5.0 + 4.0 / 0.33 + 0.1, "ends when no robot can move");
+    }
+
+    #[test]
+    fn drone_hitting_a_pole_counts_once() {
+        let mut rules = Rules::iarc();
+        rules.robots.count = 1;
+        let mut w = World::new(rules, 3);
+        let p = w.obstacles[0].position(&w.rules.obstacles, &w.rules.arena);
+        w.drone.pos = Vector3::new(p.x, p.y, 1.0);
+        let sp = hover(0.0, Vector3::new(p.x, p.y, 1.0));
+        for _ in 0..10 {
+            w.step(&sp, 0.02);
+        }
+        assert_eq!(w.score().collisions, 1);
+    }
+}
