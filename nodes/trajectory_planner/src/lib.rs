@@ -1,1 +1,585 @@
-//! placeholder
+//! Three-phase trajectory planner core (paper Table II, Fig. 4). For a decision "act on
+//! robot i with action j, due at t^k + t_a-hat":
+//!
+//! - **cruise** at cruise altitude towards the target's predicted intercept point, pushed
+//!   clear of obstacle robots, until the horizontal distance to the tracking reference is
+//!   at most rho;
+//! - **track** the reference with a PID loop (feed-forward of the target's motion) at track
+//!   altitude until within eta and, when holding, until the approach must start for the
+//!   action to happen at the due time (eq. 25: the drone waits, never the other way);
+//! - **approach**: down onto the top pad for a top touch, or land at the point the robot
+//!   will reach at the due time for a head block, until within R;
+//! then report the action accomplished (or failed) and climb out.
+//!
+//! Pure: estimate and time in, setpoint and status out.
+
+use nalgebra::Vector2;
+use serde::{Deserialize, Serialize};
+
+use game_model::interfaces::{horizontal, ActionOutcome, ArenaEstimate, Decision, DroneState, FlightPhase, PlannerStatus, TrajectorySetpoint};
+use game_model::{obstacle, Action, GroundRobot, RobotStatus, Rules};
+
+/// PID gains on the horizontal tracking error.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PidGains {
+    pub kp: f64,
+    pub ki: f64,
+    pub kd: f64,
+    /// Bound on the integral term's contribution, m/s.
+    pub integral_limit: f64,
+}
+
+/// Planner parameters (the node's ROS parameters).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PlannerParams {
+    /// Setpoints per second.
+    pub control_rate_hz: f64,
+    pub cruise_altitude: f64,
+    pub track_altitude: f64,
+    pub cruise_speed: f64,
+    /// Cap on the tracking correction on top of the feed-forward, m/s.
+    pub track_speed: f64,
+    /// Braking deceleration assumed when slowing down at the end of cruise, m/s^2.
+    pub cruise_braking: f64,
+    /// Cruise ends within rho of the tracking reference, m (Table II).
+    pub rho: f64,
+    /// Track ends within eta of the reference, m (Table II).
+    pub eta: f64,
+    /// Approach of a top touch counts as accomplished within R of the robot, m (Table II).
+    pub top_contact_radius: f64,
+    /// Below this height above the top plate, descend only when aligned within this, m.
+    pub top_alignment: f64,
+    /// Time from the start of a head-block approach to the robot's arrival, s.
+    pub head_lead: f64,
+    /// Time from the start of a top-touch approach to the touch, s.
+    pub top_lead: f64,
+    pub pid: PidGains,
+    /// Obstacle robots push the drone away within this horizontal distance, m.
+    pub obstacle_influence: f64,
+    pub repulsion_gain: f64,
+    /// An approach is aborted when an obstacle robot comes this close, m.
+    pub obstacle_clearance: f64,
+    /// An approach not accomplished this long after its contact time has failed, s.
+    pub grace: f64,
+    /// Cruise and track may take this long past the due time before the action fails, s.
+    pub max_flight_time: f64,
+    /// Wait so that the action happens at the decided time (closed loop); off when
+    /// measuring the fastest possible delay (delay fit).
+    pub hold: bool,
+}
+
+impl Default for PlannerParams {
+    fn default() -> Self {
+        PlannerParams {
+            control_rate_hz: 50.0,
+            cruise_altitude: 1.6,
+            track_altitude: 1.0,
+            cruise_speed: 3.0,
+            track_speed: 1.5,
+            cruise_braking: 2.0,
+            rho: 1.5,
+            eta: 0.2,
+            top_contact_radius: 0.12,
+            top_alignment: 0.08,
+            head_lead: 2.0,
+            top_lead: 1.2,
+            pid: PidGains { kp: 1.6, ki: 0.3, kd: 0.05, integral_limit: 0.3 },
+            obstacle_influence: 2.0,
+            repulsion_gain: 2.0,
+            obstacle_clearance: 0.9,
+            grace: 3.0,
+            max_flight_time: 30.0,
+            hold: true,
+        }
+    }
+}
+
+impl PlannerParams {
+    pub fn validate(&self) -> Result<(), PlannerError> {
+        let positive = [
+            ("control_rate_hz", self.control_rate_hz),
+            ("cruise_altitude", self.cruise_altitude),
+            ("track_altitude", self.track_altitude),
+            ("cruise_speed", self.cruise_speed),
+            ("track_speed", self.track_speed),
+            ("cruise_braking", self.cruise_braking),
+            ("rho", self.rho),
+            ("eta", self.eta),
+            ("top_contact_radius", self.top_contact_radius),
+            ("head_lead", self.head_lead),
+            ("top_lead", self.top_lead),
+            ("grace", self.grace),
+            ("max_flight_time", self.max_flight_time),
+        ];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(PlannerError::BadParameter { name: name.into(), value: v, why: "must be a positive number" });
+            }
+        }
+        if self.eta >= self.rho {
+            return Err(PlannerError::BadParameter { name: "eta".into(), value: self.eta, why: "must be smaller than rho" });
+        }
+        Ok(())
+    }
+    pub fn dt(&self) -> f64 {
+        1.0 / self.control_rate_hz
+    }
+}
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum PlannerError {
+    #[error("bad planner parameter {name} = {value}: {why}")]
+    BadParameter { name: String, value: f64, why: &'static str },
+    #[error("decision names unknown robot id {0}")]
+    UnknownTarget(u32),
+    #[error("decision has a non-finite {0}")]
+    NonFinite(&'static str),
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+struct Pid {
+    integral: Vector2<f64>,
+    last_error: Option<Vector2<f64>>,
+}
+
+impl Pid {
+    fn update(&mut self, g: &PidGains, e: Vector2<f64>, dt: f64) -> Vector2<f64> {
+        self.integral += e * dt;
+        let i = self.integral * g.ki;
+        let n = i.norm();
+        if n > g.integral_limit && n > 0.0 {
+            self.integral *= g.integral_limit / n;
+        }
+        let d = self.last_error.map(|l| (e - l) / dt).unwrap_or_else(Vector2::zeros);
+        self.last_error = Some(e);
+        e * g.kp + self.integral * g.ki + d * g.kd
+    }
+}
+
+#[derive(Clone, Debug)]
+struct ActiveAction {
+    decision: Decision,
+    target: u32,
+    phase: FlightPhase,
+    phase_started: f64,
+    durations: [f64; 3],
+    pid: Pid,
+    /// Fixed landing point of a head-block approach and the time the robot gets there.
+    landing: Option<(Vector2<f64>, f64)>,
+}
+
+/// The planner.
+pub struct ThreePhasePlanner {
+    rules: Rules,
+    params: PlannerParams,
+    active: Option<ActiveAction>,
+    last: Option<PlannerStatus>,
+}
+
+fn cap(v: Vector2<f64>, max: f64) -> Vector2<f64> {
+    let n = v.norm();
+    if n > max && n > 0.0 {
+        v * (max / n)
+    } else {
+        v
+    }
+}
+
+fn setpoint(t: f64, xy_pos: Option<Vector2<f64>>, xy_vel: Vector2<f64>, z: f64) -> TrajectorySetpoint {
+    TrajectorySetpoint {
+        t,
+        position: [xy_pos.map(|p| p.x), xy_pos.map(|p| p.y), Some(z)],
+        velocity: [Some(xy_vel.x), Some(xy_vel.y), None],
+        yaw: None,
+    }
+}
+
+impl ThreePhasePlanner {
+    pub fn new(rules: Rules, params: PlannerParams) -> ThreePhasePlanner {
+        ThreePhasePlanner { rules, params, active: None, last: None }
+    }
+
+    pub fn params(&self) -> &PlannerParams {
+        &self.params
+    }
+
+    /// Whether no action is in progress (the decider may decide).
+    pub fn is_idle(&self) -> bool {
+        self.active.is_none()
+    }
+
+    /// Takes a new decision. A decision to wait leaves the planner idle. A decision that
+    /// arrives while another is being flown replaces it.
+    pub fn set_decision(&mut self, d: &Decision) -> Result<(), PlannerError> {
+        if !d.t.is_finite() {
+            return Err(PlannerError::NonFinite("decision time"));
+        }
+        if !d.predicted_delay.is_finite() {
+            return Err(PlannerError::NonFinite("predicted delay"));
+        }
+        let Some(target) = d.target else {
+            return Ok(());
+        };
+        if target as usize >= self.rules.robots.count {
+            return Err(PlannerError::UnknownTarget(target));
+        }
+        if d.action == Action::None {
+            return Ok(());
+        }
+        self.active = Some(ActiveAction {
+            decision: *d,
+            target,
+            phase: FlightPhase::Cruise,
+            phase_started: d.t,
+            durations: [0.0; 3],
+            pid: Pid::default(),
+            landing: None,
+        });
+        Ok(())
+    }
+
+    /// The last status reported.
+    pub fn last_status(&self) -> Option<&PlannerStatus> {
+        self.last.as_ref()
+    }
+
+    fn lead(&self, action: Action) -> f64 {
+        match action {
+            Action::Head => self.params.head_lead,
+            _ => self.params.top_lead,
+        }
+    }
+
+    /// The point the drone tracks, for game time `t`: the robot itself for a top touch;
+    /// for a head block, the point in front of the robot where it will meet the landed
+    /// drone (distance R1, eq. 5) at the contact time max(due, t + lead).
+    fn reference(&self, model: &GroundRobot, now: f64, a: &ActiveAction, t: f64) -> (Vector2<f64>, f64) {
+        let rr = &self.rules.robots;
+        let due = if self.params.hold { a.decision.due_time() } else { a.decision.t };
+        let t_ref = match a.decision.action {
+            Action::Head => due.max(t + self.params.head_lead),
+            _ => t,
+        };
+        let mut m = model.clone();
+        if t_ref > now {
+            m.advance(rr, now, t_ref);
+        }
+        let p = match a.decision.action {
+            Action::Head => m.pos + m.direction() * self.rules.head_touch_radius(),
+            _ => m.pos,
+        };
+        (p, t_ref)
+    }
+
+    fn repulsion(&self, arena: &ArenaEstimate, p: Vector2<f64>) -> Vector2<f64> {
+        let mut v = Vector2::zeros();
+        let r = self.params.obstacle_influence;
+        for o in &arena.obstacles {
+            // Look a little ahead: obstacles move.
+            let q = obstacle::predict_position(&self.rules.obstacles, &self.rules.arena, o.pos, 0.5);
+            for c in [o.pos, q] {
+                let rel = p - c;
+                let d = rel.norm().max(1e-3);
+                if d < r {
+                    v += rel / d * (self.params.repulsion_gain * (1.0 / d - 1.0 / r));
+                }
+            }
+        }
+        v
+    }
+
+    fn nearest_obstacle(&self, arena: &ArenaEstimate, p: Vector2<f64>) -> f64 {
+        arena.obstacles.iter().map(|o| (o.pos - p).norm()).fold(f64::INFINITY, f64::min)
+    }
+
+    fn idle_setpoint(&self, now: f64, drone: &DroneState, arena: &ArenaEstimate) -> TrajectorySetpoint {
+        let p = horizontal(&drone.pos);
+        let push = self.repulsion(arena, p);
+        setpoint(now, Some(p), cap(push, self.params.cruise_speed), self.params.cruise_altitude)
+    }
+
+    fn status(&self, now: f64, a: Option<&ActiveAction>, outcome: ActionOutcome) -> PlannerStatus {
+        match a {
+            Some(a) => PlannerStatus {
+                t: now,
+                phase: if outcome == ActionOutcome::InProgress { a.phase } else { FlightPhase::Idle },
+                target: Some(a.target),
+                action: a.decision.action,
+                decision_t: a.decision.t,
+                due_time: a.decision.due_time(),
+                phase_durations: a.durations,
+                outcome,
+            },
+            None => PlannerStatus {
+                t: now,
+                phase: FlightPhase::Idle,
+                target: None,
+                action: Action::None,
+                decision_t: now,
+                due_time: now,
+                phase_durations: [0.0; 3],
+                outcome: ActionOutcome::InProgress,
+            },
+        }
+    }
+
+    /// One control step: the setpoint to send and the status to report.
+    pub fn tick(&mut self, now: f64, drone: &DroneState, arena: &ArenaEstimate) -> (TrajectorySetpoint, PlannerStatus) {
+        let Some(mut a) = self.active.take() else {
+            let s = self.status(now, None, ActionOutcome::InProgress);
+            self.last = Some(s);
+            return (self.idle_setpoint(now, drone, arena), s);
+        };
+        let dt = self.params.dt();
+        let idx = a.phase as usize - 1;
+        a.durations[idx] = now - a.phase_started;
+        let (sp, outcome) = self.fly(now, drone, arena, &mut a, dt);
+        let status = self.status(now, Some(&a), outcome);
+        self.last = Some(status);
+        if outcome == ActionOutcome::InProgress {
+            self.active = Some(a);
+            (sp, status)
+        } else {
+            (self.idle_setpoint(now, drone, arena), status)
+        }
+    }
+
+    fn enter(a: &mut ActiveAction, phase: FlightPhase, now: f64) {
+        a.phase = phase;
+        a.phase_started = now;
+        a.pid = Pid::default();
+    }
+
+    fn fly(&self, now: f64, drone: &DroneState, arena: &ArenaEstimate, a: &mut ActiveAction, dt: f64) -> (TrajectorySetpoint, ActionOutcome) {
+        let pp = &self.params;
+        let rr = &self.rules.robots;
+        let hold_sp = setpoint(now, Some(horizontal(&drone.pos)), Vector2::zeros(), pp.cruise_altitude);
+        let Some(est) = arena.robot(a.target) else {
+            return (hold_sp, ActionOutcome::TargetGone);
+        };
+        if est.status != RobotStatus::Active {
+            return (hold_sp, ActionOutcome::TargetGone);
+        }
+        let due = if pp.hold { a.decision.due_time() } else { a.decision.t };
+        let lead = self.lead(a.decision.action);
+        if a.phase != FlightPhase::Approach && now > due + pp.max_flight_time {
+            return (hold_sp, ActionOutcome::Timeout);
+        }
+        let model = est.to_model(&self.rules, now);
+        let p = horizontal(&drone.pos);
+
+        if a.phase == FlightPhase::Cruise {
+            // Intercept: where the reference will be when the drone gets there.
+            let mut aim = self.reference(&model, now, a, now).0;
+            for _ in 0..3 {
+                let arrival = now + (aim - p).norm() / pp.cruise_speed;
+                aim = self.reference(&model, now, a, arrival).0;
+            }
+            let (r_now, _) = self.reference(&model, now, a, now);
+            if (r_now - p).norm() <= pp.rho {
+                Self::enter(a, FlightPhase::Track, now);
+            } else {
+                let to = aim - p;
+                let dist = to.norm();
+                let speed = pp.cruise_speed.min((2.0 * pp.cruise_braking * dist).sqrt());
+                let v = if dist > 1e-9 { to / dist * speed } else { Vector2::zeros() };
+                let v = cap(v + self.repulsion(arena, p), pp.cruise_speed);
+                return (setpoint(now, None, v, pp.cruise_altitude), ActionOutcome::InProgress);
+            }
+        }
+
+        if a.phase == FlightPhase::Track {
+            let (r_now, _) = self.reference(&model, now, a, now);
+            let (r_next, _) = self.reference(&model, now, a, now + 0.1);
+            let ff = (r_next - r_now) / 0.1;
+            let e = r_now - p;
+            let time_to_go = due - now;
+            if e.norm() <= pp.eta && (!pp.hold || time_to_go <= lead) {
+                Self::enter(a, FlightPhase::Approach, now);
+                if a.decision.action == Action::Head {
+                    let (l, t_contact) = self.reference(&model, now, a, now);
+                    a.landing = Some((l, t_contact));
+                }
+            } else {
+                let v = ff + cap(a.pid.update(&pp.pid, e, dt), pp.track_speed) + self.repulsion(arena, p);
+                return (setpoint(now, None, v, pp.track_altitude), ActionOutcome::InProgress);
+            }
+        }
+
+        // Approach.
+        if self.nearest_obstacle(arena, p) < pp.obstacle_clearance {
+            return (hold_sp, ActionOutcome::ObstacleTooClose);
+        }
+        match a.decision.action {
+            Action::Head => {
+                let (l, t_contact) = a.landing.expect("set when the approach starts");
+                let e = l - p;
+                let v = cap(a.pid.update(&pp.pid, e, dt), pp.track_speed);
+                // Descend once over the landing point.
+                let z = if e.norm() < 0.15 { -0.2 } else { pp.track_altitude.min(drone.pos.z) };
+                let landed = drone.pos.z <= self.rules.drone.head_block_max_altitude * 0.5;
+                let d_robot = (est.pos - p).norm();
+                // The robot's bumper met the drone: the estimator sees it reversing.
+                let arrived = landed && (est.turning || d_robot < self.rules.head_touch_radius() - 0.05);
+                if arrived && now >= t_contact - pp.head_lead {
+                    return (hold_sp, ActionOutcome::Accomplished);
+                }
+                if now > t_contact + pp.grace {
+                    return (hold_sp, ActionOutcome::Timeout);
+                }
+                let sp = if landed { setpoint(now, Some(l), Vector2::zeros(), -0.2) } else { setpoint(now, None, v, z) };
+                (sp, ActionOutcome::InProgress)
+            }
+            _ => {
+                let target = model.pos;
+                let vel = model.velocity(rr);
+                let e = target - p;
+                let aligned = e.norm() <= pp.top_alignment;
+                let on_top = drone.pos.z <= rr.height + 0.5 * self.rules.drone.top_touch_tolerance;
+                if on_top && e.norm() <= pp.top_contact_radius {
+                    return (hold_sp, ActionOutcome::Accomplished);
+                }
+                if now > due.max(a.phase_started + lead) + pp.grace {
+                    return (hold_sp, ActionOutcome::Timeout);
+                }
+                let v = vel + cap(a.pid.update(&pp.pid, e, dt), pp.track_speed);
+                let low = rr.height + 0.3;
+                // Come down on the pad only when above it; otherwise wait just above the robot.
+                let z = if aligned { rr.height - 0.1 } else { low };
+                (setpoint(now, None, v, z), ActionOutcome::InProgress)
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use game_model::rng::{stream, Stream};
+    use game_model::{RobotDetection, Rules};
+    use sim_plant::{Drone, GameEventKind, World};
+
+    /// Flies one action in a world with one robot, with perfect estimates; returns the
+    /// outcome, its time and the true contact events.
+    fn fly(action: Action, heading: f64, drone_xy: Vector2<f64>, hold_delay: Option<f64>) -> (ActionOutcome, f64, Vec<GameEventKind>) {
+        let mut rules = Rules::paper();
+        rules.robots.noise_max_heading_change = 0.0;
+        let t0 = 23.0;
+        let robot = GroundRobot::natural(0, Vector2::new(10.0, 10.0), heading, t0, &rules.robots, stream(1, Stream::GroundRobot, 0));
+        let mut drone = Drone::landed_at(drone_xy);
+        drone.pos.z = 1.6;
+        let mut world = World::from_parts(rules.clone(), t0, vec![robot], vec![], drone);
+        let mut params = PlannerParams::default();
+        params.hold = hold_delay.is_some();
+        let mut planner = ThreePhasePlanner::new(rules.clone(), params.clone());
+        let mut est = arena_like(&rules);
+        planner
+            .set_decision(&Decision { t: t0, target: Some(0), action, predicted_delay: hold_delay.unwrap_or(0.0), expected_reward: 0.0 })
+            .unwrap();
+        let mut events = vec![];
+        loop {
+            let t = world.t;
+            let r = &world.robots[0];
+            let det = RobotDetection { id: 0, t, pos: r.pos, heading: r.heading() };
+            est.on_robot_detection(&det).unwrap();
+            est.turning = r.is_turning();
+            est.on_drone_state(&world.drone.state(t)).unwrap();
+            let arena = est.estimate(t);
+            let (sp, status) = planner.tick(t, &arena.drone, &arena);
+            if std::env::var("TRACE").is_ok() && ((t * 50.0).round() as i64) % 10 == 0 {
+                eprintln!("t {t:.2} phase {:?} drone {:.2?} robot {:.2?} h {:.2} sp {:?}", status.phase, world.drone.pos.as_slice(), r.pos.as_slice(), r.heading(), sp);
+            }
+            if status.outcome != ActionOutcome::InProgress {
+                return (status.outcome, t, events);
+            }
+            assert!(t < t0 + 120.0, "planner did not terminate");
+            events.extend(world.step(&sp, params.dt()).iter().map(|e| e.kind));
+        }
+    }
+
+    fn arena_like(rules: &Rules) -> arena_estimator_like::Est {
+        arena_estimator_like::Est::new(rules.clone())
+    }
+
+    /// A perfect estimator for planner tests (the real one lives in its own crate).
+    mod arena_estimator_like {
+        use super::*;
+        use game_model::interfaces::{ArenaEstimate, RobotEstimate};
+        pub struct Est {
+            rules: Rules,
+            det: Option<RobotDetection>,
+            drone: Option<DroneState>,
+            pub turning: bool,
+        }
+        impl Est {
+            pub fn new(rules: Rules) -> Est {
+                Est { rules, det: None, drone: None, turning: false }
+            }
+            pub fn on_robot_detection(&mut self, d: &RobotDetection) -> Result<(), ()> {
+                self.det = Some(*d);
+                Ok(())
+            }
+            pub fn on_drone_state(&mut self, s: &DroneState) -> Result<(), ()> {
+                self.drone = Some(*s);
+                Ok(())
+            }
+            pub fn estimate(&self, t: f64) -> ArenaEstimate {
+                let d = self.det.unwrap();
+                ArenaEstimate {
+                    t,
+                    robots: vec![RobotEstimate {
+                        id: 0,
+                        pos: d.pos,
+                        heading: d.heading,
+                        turning: self.turning,
+                        turn_remaining: 0.0,
+                        time_in_period: self.rules.time_in_period(t),
+                        status: RobotStatus::Active,
+                        last_seen: t,
+                    }],
+                    obstacles: vec![],
+                    drone: self.drone.unwrap(),
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn top_touch_terminates_with_a_real_top_touch() {
+        for (h, xy) in [(0.0, (2.0, 2.0)), (1.0, (18.0, 5.0)), (4.0, (10.0, 12.0))] {
+            let (outcome, _, events) = fly(Action::Top, h, Vector2::new(xy.0, xy.1), None);
+            assert_eq!(outcome, ActionOutcome::Accomplished);
+            assert!(events.iter().any(|e| matches!(e, GameEventKind::TopTouch { .. })), "{events:?}");
+            assert!(!events.iter().any(|e| matches!(e, GameEventKind::HeadTouch { .. })));
+        }
+    }
+
+    #[test]
+    fn head_block_terminates_with_a_real_head_touch() {
+        for (h, xy) in [(0.0, (2.0, 2.0)), (2.0, (18.0, 5.0)), (4.5, (10.0, 14.0))] {
+            let (outcome, _, events) = fly(Action::Head, h, Vector2::new(xy.0, xy.1), None);
+            assert_eq!(outcome, ActionOutcome::Accomplished);
+            assert!(events.iter().any(|e| matches!(e, GameEventKind::HeadTouch { .. })), "{events:?}");
+        }
+    }
+
+    #[test]
+    fn holding_makes_the_action_happen_at_the_due_time() {
+        let (outcome, t, _) = fly(Action::Top, 0.5, Vector2::new(4.0, 4.0), Some(14.0));
+        assert_eq!(outcome, ActionOutcome::Accomplished);
+        assert!((t - (23.0 + 14.0)).abs() < 1.0, "accomplished at {t}, due at 37");
+        let (outcome, t, _) = fly(Action::Head, 0.5, Vector2::new(4.0, 4.0), Some(14.0));
+        assert_eq!(outcome, ActionOutcome::Accomplished);
+        assert!((t - (23.0 + 14.0)).abs() < 1.0, "accomplished at {t}, due at 37");
+    }
+
+    #[test]
+    fn bad_decisions_are_rejected() {
+        let mut p = ThreePhasePlanner::new(Rules::paper(), PlannerParams::default());
+        let bad = Decision { t: 0.0, target: Some(77), action: Action::Top, predicted_delay: 1.0, expected_reward: 0.0 };
+        assert_eq!(p.set_decision(&bad), Err(PlannerError::UnknownTarget(77)));
+        let nan = Decision { predicted_delay: f64::NAN, target: Some(1), ..bad };
+        assert!(p.set_decision(&nan).is_err());
+        assert!(p.is_idle());
+    }
+}
