@@ -102,10 +102,14 @@ pub struct RobotEstimate {
 impl RobotEstimate {
     /// A noise-free model robot in this state at game time `t`, for prediction.
     pub fn to_model(&self, rules: &Rules, t: f64) -> GroundRobot {
+        self.to_model_with_noise(rules, t, crate::rng::stream(0, crate::rng::Stream::Scenario, 0)).noise_free()
+    }
+
+    /// A model robot in this state at game time `t` whose future heading noise comes from
+    /// `rng` (for Monte-Carlo rollouts).
+    pub fn to_model_with_noise(&self, rules: &Rules, t: f64, rng: crate::rng::SimRng) -> GroundRobot {
         let r = &rules.robots;
-        let mut m = GroundRobot::natural(self.id as usize, self.pos, self.heading, t, r, crate::rng::stream(0, crate::rng::Stream::Scenario, 0));
-        m.noisy = false;
-        m = m.noise_free();
+        let mut m = GroundRobot::natural(self.id as usize, self.pos, self.heading, t, r, rng);
         m.turns = TurnStack::default();
         if self.turn_remaining != 0.0 {
             m.turns.push(self.turn_remaining.abs() / r.turn_rate(), self.turn_remaining.signum());

@@ -1,1 +1,8 @@
-//! placeholder
+//! Decision core of the `lut_decider` node: the Monte-Carlo reward lookup table of paper
+//! Table I / Algorithm 2, the paper's greedy policy over it, and the rollout policy.
+
+pub mod lut;
+pub mod policy;
+
+pub use lut::{Lut, LutAxes, LutError, LutMeta};
+pub use policy::{PaperLutPolicy, Policy, PolicyName, RolloutParams, RolloutPolicy};

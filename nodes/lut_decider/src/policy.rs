@@ -1,0 +1,237 @@
+//! Decision policies: the paper's greedy LUT policy (eqs. 18, 22) and a position-aware
+//! Monte-Carlo rollout policy that goes beyond it.
+
+use nalgebra::Vector2;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::str::FromStr;
+
+use game_model::interfaces::{horizontal, ArenaEstimate, Decision, RobotEstimate};
+use game_model::rng::{stream, Stream};
+use game_model::{obstacle, Action, ActionDelayPredictor, GroundRobot, RobotStatus, Rules};
+
+use crate::lut::Lut;
+
+/// A decision maker: arena estimate in, decision out.
+pub trait Policy: Send {
+    fn name(&self) -> PolicyName;
+    fn decide(&mut self, arena: &ArenaEstimate) -> Decision;
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PolicyName {
+    /// The paper's greedy policy over the LUT.
+    PaperLut,
+    /// Position-aware rollout of the game model, choosing the best gain per second.
+    Rollout,
+}
+
+impl PolicyName {
+    pub const ALL: [PolicyName; 2] = [PolicyName::PaperLut, PolicyName::Rollout];
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PolicyName::PaperLut => "paper-lut",
+            PolicyName::Rollout => "rollout",
+        }
+    }
+}
+
+impl fmt::Display for PolicyName {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for PolicyName {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        PolicyName::ALL.into_iter().find(|p| p.as_str() == s).ok_or_else(|| format!("unknown policy '{s}' (expected 'paper-lut' or 'rollout')"))
+    }
+}
+
+fn candidates(arena: &ArenaEstimate) -> impl Iterator<Item = (&RobotEstimate, f64)> {
+    let drone = horizontal(&arena.drone.pos);
+    arena.robots.iter().filter(|r| r.status == RobotStatus::Active).map(move |r| (r, (r.pos - drone).norm()))
+}
+
+/// The paper's policy: a = argmax_a r-hat(d_{g,i}, theta_i, t, a_{i,j}) over every robot
+/// still in the arena and every operation (eqs. 18, 22). Position-blind by design.
+pub struct PaperLutPolicy {
+    lut: Lut,
+}
+
+impl PaperLutPolicy {
+    pub fn new(lut: Lut) -> PaperLutPolicy {
+        PaperLutPolicy { lut }
+    }
+    pub fn lut(&self) -> &Lut {
+        &self.lut
+    }
+}
+
+impl Policy for PaperLutPolicy {
+    fn name(&self) -> PolicyName {
+        PolicyName::PaperLut
+    }
+
+    fn decide(&mut self, arena: &ArenaEstimate) -> Decision {
+        let mut best = Decision::wait(arena.t);
+        let mut best_value = f64::NEG_INFINITY;
+        for (r, d) in candidates(arena) {
+            for action in Action::ALL {
+                let v = self.lut.value(d, r.heading, r.time_in_period, action);
+                if v > best_value {
+                    best_value = v;
+                    best = Decision {
+                        t: arena.t,
+                        target: (action != Action::None).then_some(r.id),
+                        action,
+                        predicted_delay: self.lut.predictor().predict(d, action),
+                        expected_reward: v,
+                    };
+                }
+            }
+        }
+        if best.target.is_none() {
+            return Decision { expected_reward: best_value.max(0.0), ..Decision::wait(arena.t) };
+        }
+        best
+    }
+}
+
+/// Parameters of the rollout policy.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RolloutParams {
+    /// Monte-Carlo samples per candidate robot.
+    pub samples: usize,
+    /// Length of the averaging window after the action, in reversal periods (eq. 10 uses 2).
+    pub window_periods: f64,
+    /// y charged for a robot that leaves by another edge or stalls there, m.
+    pub exit_penalty_y: f64,
+    /// Fixed cost added to the predicted delay when ranking by gain per second, s.
+    pub overhead_s: f64,
+    /// Gains below this are not worth flying for, m.
+    pub min_gain: f64,
+    /// No action whose contact point is this close to a predicted obstacle robot, m.
+    pub obstacle_margin: f64,
+}
+
+impl Default for RolloutParams {
+    fn default() -> Self {
+        RolloutParams { samples: 16, window_periods: 2.0, exit_penalty_y: 20.0, overhead_s: 1.0, min_gain: 0.05, obstacle_margin: 1.2 }
+    }
+}
+
+/// Our policy. For each robot and operation it rolls the game model forward from the
+/// robot's estimated state, with the arena's edges (the green edge scores and holds the
+/// robot at y = 0, other edges cost `exit_penalty_y`), applies the operation after the
+/// predicted action delay, and measures the mean y over the following window against
+/// doing nothing, with common random numbers. It ranks candidates by that gain per
+/// second of flight and skips contact points that a predicted obstacle robot would be near.
+pub struct RolloutPolicy {
+    rules: Rules,
+    predictor: ActionDelayPredictor,
+    params: RolloutParams,
+    seed: u64,
+    decisions: u64,
+}
+
+impl RolloutPolicy {
+    pub fn new(rules: Rules, predictor: ActionDelayPredictor, params: RolloutParams, seed: u64) -> RolloutPolicy {
+        RolloutPolicy { rules, predictor, params, seed, decisions: 0 }
+    }
+
+    /// Advances `robot` from `t0` to `t1` with the arena edges applied; returns the time
+    /// integral of its effective y (0 once herded, the penalty once lost or stalled).
+    fn advance_with_edges(&self, robot: &mut GroundRobot, t0: f64, t1: f64) -> f64 {
+        let rr = &self.rules.robots;
+        let size = self.rules.arena.size;
+        let mut t = t0;
+        let mut integral = 0.0;
+        while t < t1 {
+            match robot.status {
+                RobotStatus::Active => {}
+                RobotStatus::Herded => return integral,
+                _ => return integral + self.params.exit_penalty_y * (t1 - t),
+            }
+            // No edge can be reached before this.
+            let p = robot.pos;
+            let margin = p.x.min(size - p.x).min(p.y).min(size - p.y);
+            let step = (margin / rr.speed).max(0.25).min(t1 - t);
+            integral += robot.advance(rr, t, t + step).position.y;
+            t += step;
+            robot.check_exit(size, rr.exit_rule);
+        }
+        integral
+    }
+
+    fn obstacle_near(&self, arena: &ArenaEstimate, at: Vector2<f64>, dt: f64) -> bool {
+        arena.obstacles.iter().any(|o| (obstacle::predict_position(&self.rules.obstacles, &self.rules.arena, o.pos, dt) - at).norm() < self.params.obstacle_margin)
+    }
+
+    /// Mean gains in effective y of (head, top) over doing nothing, for one robot.
+    fn gains(&self, arena: &ArenaEstimate, r: &RobotEstimate, d: f64) -> [Option<(f64, f64)>; 2] {
+        let rr = &self.rules.robots;
+        let window = self.params.window_periods * rr.reversal_interval;
+        let t = arena.t;
+        let mut out = [None, None];
+        for (slot, action) in [Action::Head, Action::Top].into_iter().enumerate() {
+            let delay = self.predictor.predict(d, action);
+            let t_a = t + delay;
+            // Where the contact will be (noise-free prediction).
+            let mut m = r.to_model(&self.rules, t);
+            self.advance_with_edges(&mut m, t, t_a);
+            if m.status != RobotStatus::Active {
+                continue;
+            }
+            let contact = if action == Action::Head { m.pos + m.direction() * self.rules.head_touch_radius() } else { m.pos };
+            if self.obstacle_near(arena, contact, delay) {
+                continue;
+            }
+            let mut sum = 0.0;
+            for k in 0..self.params.samples {
+                let rng = stream(self.seed ^ self.decisions.rotate_left(20), Stream::Rollout, (u64::from(r.id) << 16) | k as u64);
+                let mut base = r.to_model_with_noise(&self.rules, t, rng);
+                self.advance_with_edges(&mut base, t, t_a);
+                let mut none = base.clone();
+                let j_none = self.advance_with_edges(&mut none, t_a, t_a + window);
+                let mut acted = base;
+                match action {
+                    Action::Head => acted.head_touch(rr),
+                    _ => acted.top_touch(rr),
+                };
+                let j_act = self.advance_with_edges(&mut acted, t_a, t_a + window);
+                sum += (j_none - j_act) / window;
+            }
+            out[slot] = Some((sum / self.params.samples as f64, delay));
+        }
+        out
+    }
+}
+
+impl Policy for RolloutPolicy {
+    fn name(&self) -> PolicyName {
+        PolicyName::Rollout
+    }
+
+    fn decide(&mut self, arena: &ArenaEstimate) -> Decision {
+        self.decisions += 1;
+        let mut best = Decision::wait(arena.t);
+        let mut best_rate = 0.0;
+        for (r, d) in candidates(arena) {
+            for (action, g) in [Action::Head, Action::Top].into_iter().zip(self.gains(arena, r, d)) {
+                let Some((gain, delay)) = g else { continue };
+                if gain < self.params.min_gain {
+                    continue;
+                }
+                let rate = gain / (delay + self.params.overhead_s);
+                if rate > best_rate {
+                    best_rate = rate;
+                    best = Decision { t: arena.t, target: Some(r.id), action, predicted_delay: delay, expected_reward: gain };
+                }
+            }
+        }
+        best
+    }
+}
