@@ -16,7 +16,10 @@ pub const LUT_FORMAT: &str = "shepherd-lut";
 pub const LUT_VERSION: u32 = 1;
 
 /// The table's axes (Table I): distance 0-20 m in 1 m bins, heading 0-360 deg in 45 deg
-/// bins, time in period 0-Delta in 2 s bins, and the three operations.
+/// bins, time in period 0-Delta in 2 s bins, and the three operations. Heading bins are
+/// centred on the eight compass headings (bin k covers 45k deg +- 22.5 deg), so that
+/// "towards the sheepfold" (270 deg) and "along the edge" (0, 180 deg) are bin centres,
+/// not bin boundaries.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LutAxes {
     pub distance_max: f64,
@@ -49,7 +52,7 @@ impl LutAxes {
     /// State-cell index of a continuous state; distances past the end fall in the last bin.
     pub fn state_index(&self, d: f64, heading: f64, time_in_period: f64) -> usize {
         let di = ((d.max(0.0) / self.d_step()) as usize).min(self.distance_bins - 1);
-        let hi = ((wrap_2pi(heading) / self.h_step()) as usize).min(self.heading_bins - 1);
+        let hi = ((wrap_2pi(heading + self.h_step() / 2.0) / self.h_step()) as usize) % self.heading_bins;
         let ti = ((time_in_period.rem_euclid(self.period) / self.t_step()) as usize).min(self.time_bins - 1);
         (di * self.heading_bins + hi) * self.time_bins + ti
     }
@@ -59,7 +62,7 @@ impl LutAxes {
         let hi = (state / self.time_bins) % self.heading_bins;
         let di = state / (self.time_bins * self.heading_bins);
         let (ds, hs, ts) = (self.d_step(), self.h_step(), self.t_step());
-        [(di as f64 * ds, (di + 1) as f64 * ds), (hi as f64 * hs, (hi + 1) as f64 * hs), (ti as f64 * ts, (ti + 1) as f64 * ts)]
+        [(di as f64 * ds, (di + 1) as f64 * ds), ((hi as f64 - 0.5) * hs, (hi as f64 + 0.5) * hs), (ti as f64 * ts, (ti + 1) as f64 * ts)]
     }
 }
 
@@ -274,7 +277,7 @@ mod tests {
         let rules = Rules::paper();
         let zero = ActionDelayPredictor { cruise_intercept_s: 0.0, cruise_s_per_m: 0.0, track_s: 0.0, approach_head_s: 0.0, approach_top_s: 0.0 };
         let lut = Lut::build(&rules, &zero, 200, 3, &|_| {}).unwrap();
-        let south = 280f64.to_radians();
+        let south = 270f64.to_radians();
         let row: Vec<f64> = (0..10).map(|k| lut.value(0.5, south, 2.0 * k as f64 + 1.0, Action::Head)).collect();
         let best = (0..10).max_by(|&a, &b| row[a].total_cmp(&row[b])).unwrap();
         assert!(best >= 7, "best head-touch time bin {best}: {row:?}");

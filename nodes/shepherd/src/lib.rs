@@ -1,0 +1,10 @@
+//! The `shepherd` command's library: the in-process closed loop, the action-delay fit,
+//! experiment runners and pictures, composed from the node cores.
+
+pub mod cache;
+pub mod closed_loop;
+pub mod delay_fit;
+pub mod experiments;
+pub mod plot;
+
+pub use closed_loop::{run_episode, EpisodeResult, LoopConfig, Trace};
