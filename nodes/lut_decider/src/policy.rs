@@ -115,11 +115,14 @@ pub struct RolloutParams {
     pub min_gain: f64,
     /// No action whose contact point is this close to a predicted obstacle robot, m.
     pub obstacle_margin: f64,
+    /// Worth of heading along the north-south axis, m per unit of |sin theta|: a robot
+    /// on a north-south line can be driven by head touches, one along the edge cannot.
+    pub alignment_weight: f64,
 }
 
 impl Default for RolloutParams {
     fn default() -> Self {
-        RolloutParams { samples: 16, window_periods: 2.0, exit_penalty_y: 20.0, overhead_s: 1.0, min_gain: 0.05, obstacle_margin: 1.2 }
+        RolloutParams { samples: 16, window_periods: 2.0, exit_penalty_y: 20.0, overhead_s: 1.0, min_gain: 0.05, obstacle_margin: 1.2, alignment_weight: 4.0 }
     }
 }
 
@@ -166,6 +169,16 @@ impl RolloutPolicy {
         integral
     }
 
+    /// |sin theta| for a robot still driving; a robot that has left counts as aligned (its
+    /// worth is in its y).
+    fn alignment(&self, robot: &GroundRobot) -> f64 {
+        if robot.status == RobotStatus::Active {
+            robot.direction().y.abs()
+        } else {
+            1.0
+        }
+    }
+
     fn obstacle_near(&self, arena: &ArenaEstimate, at: Vector2<f64>, dt: f64) -> bool {
         arena.obstacles.iter().any(|o| (obstacle::predict_position(&self.rules.obstacles, &self.rules.arena, o.pos, dt) - at).norm() < self.params.obstacle_margin)
     }
@@ -202,7 +215,7 @@ impl RolloutPolicy {
                     _ => acted.top_touch(rr),
                 };
                 let j_act = self.advance_with_edges(&mut acted, t_a, t_a + window);
-                sum += (j_none - j_act) / window;
+                sum += (j_none - j_act) / window + self.params.alignment_weight * (self.alignment(&acted) - self.alignment(&none));
             }
             out[slot] = Some((sum / self.params.samples as f64, delay));
         }

@@ -131,8 +131,9 @@ fn covered(p: &ActionDelayPredictor, s: &[DelaySample]) -> f64 {
 }
 
 /// Fits the predictor: t_cr linear in d by least squares on cruise times, t_tr and t_ap
-/// as the `q` quantiles of track and approach times, then the intercept raised so that
-/// the whole prediction covers a fraction `q` of the fitting flights (eq. 25).
+/// as the medians of track and approach times (Table II: about constant), then the
+/// intercept raised so that the whole prediction covers a fraction `q` of the fitting
+/// flights (eq. 25: the prediction must not be shorter than the real delay).
 pub fn fit(cfg: &LoopConfig, flights: usize, seed: u64, q: f64) -> FitReport {
     let run = |base: u64| -> (Vec<DelaySample>, usize) {
         let all: Vec<Option<DelaySample>> = (0..flights as u64).into_par_iter().map(|i| measure_one(cfg, seed, base + i)).collect();
@@ -147,8 +148,8 @@ pub fn fit(cfg: &LoopConfig, flights: usize, seed: u64, q: f64) -> FitReport {
     let (sxy, sxx) = samples.iter().fold((0.0, 0.0), |(a, b), s| (a + (s.distance - mx) * (s.phases[0] - my), b + (s.distance - mx).powi(2)));
     let slope = if sxx > 0.0 { (sxy / sxx).max(0.0) } else { 0.0 };
     let intercept = (my - slope * mx).max(0.0);
-    let track = quantile(samples.iter().map(|s| s.phases[1]).collect(), q);
-    let ap = |a: Action| quantile(samples.iter().filter(|s| s.action == a).map(|s| s.phases[2]).collect(), q);
+    let track = quantile(samples.iter().map(|s| s.phases[1]).collect(), 0.5);
+    let ap = |a: Action| quantile(samples.iter().filter(|s| s.action == a).map(|s| s.phases[2]).collect(), 0.5);
     let mut p = ActionDelayPredictor { cruise_intercept_s: intercept, cruise_s_per_m: slope, track_s: track, approach_head_s: ap(Action::Head), approach_top_s: ap(Action::Top) };
     let residual = quantile(samples.iter().map(|s| s.delay - p.predict(s.distance, s.action)).collect(), q);
     p.cruise_intercept_s = (p.cruise_intercept_s + residual).max(0.0);

@@ -1,19 +1,376 @@
-fn main() {
-    use shepherd::experiments::*;
-    use shepherd::LoopConfig;
-    let preset: game_model::PresetName = std::env::args().nth(1).unwrap_or("paper".into()).parse().unwrap();
-    let n: u64 = std::env::args().nth(2).unwrap_or("20".into()).parse().unwrap();
-    let mut rules = preset.rules();
-    if let Ok(v) = std::env::var("NOISE") { rules.robots.noise_max_heading_change = v.parse::<f64>().unwrap().to_radians(); }
-    if let Ok(v) = std::env::var("SPEED") { rules.drone.max_horizontal_speed = v.parse().unwrap(); }
-    let mut cfg = LoopConfig::new(rules);
-    if let Ok(v) = std::env::var("SPEED") { cfg.planner.cruise_speed = v.parse().unwrap(); }
-    let (f, rep) = fit_predictor(&cfg, 400, 1);
-    println!("fit {:?} cov {:.3} {:.3} failures {}", f.predictor, rep.coverage_fit, rep.coverage_fresh, rep.failures);
-    let lut = build_lut(&cfg.rules, &f.predictor, 1200, 1, &|_| {}).unwrap();
-    for spec in [PolicySpec::PaperLut(lut), PolicySpec::Rollout { predictor: f.predictor.clone(), params: Default::default() }] {
-        let eps = run_batch(&cfg, &spec, &(1..=n).collect::<Vec<_>>(), &|| {});
-        let s = summarize(&eps);
-        println!("{}: herded {:.2} [{}..{}] d {:.1} lost {:.2} stalled {:.2} coll {} x{:.0}", spec.name(), s.herded_mean, s.herded_min, s.herded_max, s.driven_distance_mean_m, s.lost_mean, s.stalled_mean, s.collisions_total, s.times_real_time);
+//! `shepherd`: headless closed-loop games, LUT build and sweep, action-delay fit.
+
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::json;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use game_model::PresetName;
+use lut_decider::{LutAxes, PolicyName, RolloutParams};
+use shepherd::experiments::{self, PolicySpec, TimedEpisode};
+use shepherd::{plot, LoopConfig};
+
+/// Onboard autonomy for IARC Mission 7's shepherd game: the LUT decision and three-phase
+/// control scheme of Zhu et al. (IEEE TNNLS 2018), simulated headless in one process.
+#[derive(Parser)]
+#[command(name = "shepherd", version, propagate_version = true)]
+struct Cli {
+    /// More log output (-v info, -vv debug).
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    verbose: u8,
+    /// Only errors; no progress bars.
+    #[arg(short, long, global = true)]
+    quiet: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run 600 s games of the full closed loop (plant, sensor, estimator, decider,
+    /// planner) in process, and print each episode's score and a summary.
+    Sim(SimArgs),
+    /// Build the reward lookup table, or sweep its sample count (paper Fig. 7(c)).
+    #[command(subcommand)]
+    Lut(LutCommand),
+    /// Fit the action-delay predictor by flying the planner and drone model.
+    #[command(subcommand)]
+    Delay(DelayCommand),
+}
+
+#[derive(Args, Clone)]
+struct Common {
+    /// Rule preset: `paper` (the paper's simulation) or `iarc` (the ground-robot firmware).
+    #[arg(long, default_value = "paper")]
+    preset: PresetName,
+    /// Action-delay predictor file from `shepherd delay fit`; without it, the predictor is
+    /// fitted once and cached.
+    #[arg(long, value_name = "FILE")]
+    delay: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct SimArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Decision policy: `paper-lut` (the paper's greedy LUT policy) or `rollout` (ours).
+    #[arg(long, default_value = "rollout")]
+    policy: PolicyName,
+    /// Number of episodes; episode k uses seed S + k.
+    #[arg(long, default_value_t = 1)]
+    episodes: u64,
+    /// Seed of the first episode.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Print one JSON object instead of tables.
+    #[arg(long)]
+    json: bool,
+    /// With --json, also report wall-clock timing (which makes the output vary run to run).
+    #[arg(long)]
+    timing: bool,
+    /// Write trajectory pictures (PNG and SVG, like the paper's Fig. 7(a)(b)) to DIR.
+    #[arg(long, value_name = "DIR")]
+    plot: Option<PathBuf>,
+    /// LUT file from `shepherd lut build` (paper-lut); without it, built and cached.
+    #[arg(long, value_name = "FILE")]
+    lut: Option<PathBuf>,
+    /// Samples per LUT cell M when the LUT is built here.
+    #[arg(long, default_value_t = 1200)]
+    samples: usize,
+    /// Seed of the LUT build.
+    #[arg(long, default_value_t = 1)]
+    lut_seed: u64,
+}
+
+#[derive(Subcommand)]
+enum LutCommand {
+    /// Build the LUT (Algorithm 2) and write it to a file.
+    Build {
+        #[command(flatten)]
+        common: Common,
+        /// Samples per cell M (eq. 20).
+        #[arg(long, default_value_t = 1200)]
+        samples: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+    },
+    /// n_sum and d_sum of the paper's LUT policy against M (paper Fig. 7(c)).
+    Sweep {
+        #[command(flatten)]
+        common: Common,
+        #[arg(long, default_value_t = 60)]
+        from: usize,
+        #[arg(long, default_value_t = 1200)]
+        to: usize,
+        #[arg(long, default_value_t = 60)]
+        step: usize,
+        /// Episodes per M (the paper uses 5).
+        #[arg(long, default_value_t = 5)]
+        episodes: u64,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Directory for the table (JSON, CSV) and the picture (PNG, SVG).
+        #[arg(long, value_name = "DIR", default_value = "sweep")]
+        out: PathBuf,
+    },
+}
+
+#[derive(Subcommand)]
+enum DelayCommand {
+    /// Fit t_a(d) = t_cr(d) + t_tr + t_ap (eqs. 24-25) and write its parameters.
+    Fit {
+        #[arg(long, default_value = "paper")]
+        preset: PresetName,
+        /// Flights for the fit, and as many fresh ones to check it.
+        #[arg(long, default_value_t = experiments::DEFAULT_FIT_FLIGHTS)]
+        flights: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+    },
+}
+
+fn progress(quiet: bool, len: u64, what: &str) -> ProgressBar {
+    if quiet {
+        return ProgressBar::hidden();
     }
+    let pb = ProgressBar::new(len);
+    pb.set_style(ProgressStyle::with_template("{msg:>14} [{bar:40}] {pos}/{len} {elapsed_precise} eta {eta}").expect("valid template").progress_chars("=> "));
+    pb.set_message(what.to_string());
+    pb
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let level = if cli.quiet {
+        log::LevelFilter::Error
+    } else {
+        match cli.verbose {
+            0 => log::LevelFilter::Warn,
+            1 => log::LevelFilter::Info,
+            _ => log::LevelFilter::Debug,
+        }
+    };
+    env_logger::Builder::new().filter_level(level).format_timestamp(None).init();
+    if let Err(e) = run(cli) {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    let quiet = cli.quiet;
+    match cli.command {
+        Command::Sim(a) => sim(a, quiet),
+        Command::Lut(LutCommand::Build { common, samples, seed, out }) => lut_build(common, samples, seed, out, quiet),
+        Command::Lut(LutCommand::Sweep { common, from, to, step, episodes, seed, out }) => lut_sweep(common, from, to, step, episodes, seed, out, quiet),
+        Command::Delay(DelayCommand::Fit { preset, flights, seed, out }) => delay_fit(preset, flights, seed, out),
+    }
+}
+
+fn lut_with_progress(cfg: &LoopConfig, predictor: &game_model::ActionDelayPredictor, samples: usize, seed: u64, file: Option<&std::path::Path>, quiet: bool) -> Result<lut_decider::Lut> {
+    let cells = LutAxes::table_i(&cfg.rules).state_cells();
+    let pb = progress(quiet, cells as u64, "LUT cells");
+    let lut = experiments::lut_for(&cfg.rules, predictor, samples, seed, file, &|n| pb.inc(n as u64));
+    pb.finish_and_clear();
+    lut
+}
+
+fn policy_spec(a: &SimArgs, cfg: &LoopConfig, quiet: bool) -> Result<PolicySpec> {
+    let predictor = experiments::predictor_for(cfg, a.common.delay.as_deref())?;
+    Ok(match a.policy {
+        PolicyName::PaperLut => PolicySpec::PaperLut(lut_with_progress(cfg, &predictor, a.samples, a.lut_seed, a.lut.as_deref(), quiet)?),
+        PolicyName::Rollout => PolicySpec::Rollout { predictor, params: RolloutParams::default() },
+    })
+}
+
+fn sim(a: SimArgs, quiet: bool) -> Result<()> {
+    anyhow::ensure!(a.episodes >= 1, "--episodes must be at least 1");
+    anyhow::ensure!(a.samples >= 1, "--samples must be at least 1");
+    let cfg = LoopConfig::new(a.common.preset.rules());
+    let spec = policy_spec(&a, &cfg, quiet || a.json)?;
+    let seeds: Vec<u64> = (0..a.episodes).map(|k| a.seed + k).collect();
+    let pb = progress(quiet || a.json, seeds.len() as u64, "episodes");
+    let start = Instant::now();
+    let eps = experiments::run_batch(&cfg, &spec, &seeds, &|| pb.inc(1));
+    let wall = start.elapsed().as_secs_f64();
+    pb.finish_and_clear();
+    let summary = experiments::summarize(&eps);
+    if let Some(dir) = &a.plot {
+        for &seed in seeds.iter().take(10) {
+            let (_, trace) = experiments::run_traced(&cfg, &spec, seed);
+            let stem = format!("{}-{}-seed{seed}", a.common.preset, spec.name());
+            plot::trajectories(dir, &stem, &trace, cfg.rules.arena.size, &format!("{} rules, {}, seed {seed}", a.common.preset, spec.name()))?;
+        }
+        if !a.json {
+            println!("pictures in {}", dir.display());
+        }
+    }
+    if a.json {
+        let episodes: Vec<_> = eps
+            .iter()
+            .map(|e| {
+                let r = &e.result;
+                json!({
+                    "seed": r.seed,
+                    "herded": r.score.herded,
+                    "driven_distance_m": r.score.driven_distance,
+                    "lost": r.score.lost,
+                    "stalled": r.score.stalled,
+                    "collisions": r.score.collisions,
+                    "decisions": r.decisions,
+                    "head_actions": r.head_actions,
+                    "top_actions": r.top_actions,
+                    "failed_actions": r.failed,
+                    "sim_time_s": r.sim_time,
+                    "final_robots": r.final_robots,
+                })
+            })
+            .collect();
+        let mut out = json!({
+            "preset": a.common.preset,
+            "policy": spec.name(),
+            "episodes": episodes,
+            "summary": {
+                "episodes": summary.episodes,
+                "herded_mean": summary.herded_mean,
+                "herded_min": summary.herded_min,
+                "herded_max": summary.herded_max,
+                "driven_distance_mean_m": summary.driven_distance_mean_m,
+                "lost_mean": summary.lost_mean,
+                "stalled_mean": summary.stalled_mean,
+                "collisions_total": summary.collisions_total,
+            }
+        });
+        if a.timing {
+            out["timing"] = json!({
+                "wall_s": wall,
+                "wall_s_per_episode": summary.wall_s_per_episode,
+                "times_real_time": summary.times_real_time,
+                "threads": rayon::current_num_threads(),
+            });
+        }
+        println!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(());
+    }
+    print_table(&eps);
+    println!(
+        "\n{} rules, policy {}: {} episode(s)\n  herded n_sum  mean {:.2}  min {}  max {}\n  driven d_sum  mean {:.1} m (ideal 100 m)\n  lost {:.2}  stalled {:.2} per episode;  obstacle collisions {}\n  wall {:.2} s on {} threads;  one episode {:.3} s = {:.0}x real time",
+        a.common.preset,
+        spec.name(),
+        summary.episodes,
+        summary.herded_mean,
+        summary.herded_min,
+        summary.herded_max,
+        summary.driven_distance_mean_m,
+        summary.lost_mean,
+        summary.stalled_mean,
+        summary.collisions_total,
+        wall,
+        rayon::current_num_threads(),
+        summary.wall_s_per_episode,
+        summary.times_real_time
+    );
+    Ok(())
+}
+
+fn print_table(eps: &[TimedEpisode]) {
+    println!("{:>6} {:>7} {:>5} {:>8} {:>10} {:>11} {:>6} {:>5} {:>7} {:>8}", "seed", "herded", "lost", "stalled", "d_sum(m)", "collisions", "head", "top", "failed", "wall(s)");
+    for e in eps {
+        let r = &e.result;
+        println!(
+            "{:>6} {:>7} {:>5} {:>8} {:>10.1} {:>11} {:>6} {:>5} {:>7} {:>8.3}",
+            r.seed, r.score.herded, r.score.lost, r.score.stalled, r.score.driven_distance, r.score.collisions, r.head_actions, r.top_actions, r.failed, e.wall_s
+        );
+    }
+}
+
+fn lut_build(common: Common, samples: usize, seed: u64, out: PathBuf, quiet: bool) -> Result<()> {
+    anyhow::ensure!(samples >= 1, "--samples must be at least 1");
+    let cfg = LoopConfig::new(common.preset.rules());
+    let predictor = experiments::predictor_for(&cfg, common.delay.as_deref())?;
+    let cells = LutAxes::table_i(&cfg.rules).state_cells();
+    let pb = progress(quiet, cells as u64, "LUT cells");
+    let start = Instant::now();
+    let lut = experiments::build_lut(&cfg.rules, &predictor, samples, seed, &|n| pb.inc(n as u64))?;
+    let secs = start.elapsed().as_secs_f64();
+    pb.finish_and_clear();
+    lut.save(&out)?;
+    let total = (lut.meta.axes.cells() * samples) as f64;
+    println!(
+        "wrote {} ({} rules, M = {samples}, {} cells): built in {secs:.2} s on {} threads, {:.2} M samples/s",
+        out.display(),
+        common.preset,
+        lut.meta.axes.cells(),
+        rayon::current_num_threads(),
+        total / secs / 1e6
+    );
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn lut_sweep(common: Common, from: usize, to: usize, step: usize, episodes: u64, seed: u64, out: PathBuf, quiet: bool) -> Result<()> {
+    anyhow::ensure!(from >= 1 && step >= 1 && to >= from, "need 1 <= --from <= --to and --step >= 1");
+    anyhow::ensure!(episodes >= 1, "--episodes must be at least 1");
+    let cfg = LoopConfig::new(common.preset.rules());
+    let predictor = experiments::predictor_for(&cfg, common.delay.as_deref())?;
+    let ms: Vec<usize> = (from..=to).step_by(step).collect();
+    let pb = progress(quiet, ms.len() as u64, "M values");
+    let seeds: Vec<u64> = (0..episodes).map(|k| seed + k).collect();
+    let done = AtomicUsize::new(0);
+    let mut rows = Vec::new();
+    for &m in &ms {
+        let lut = experiments::build_lut(&cfg.rules, &predictor, m, 1, &|_| {})?;
+        let eps = experiments::run_batch(&cfg, &PolicySpec::PaperLut(lut), &seeds, &|| {
+            done.fetch_add(1, Ordering::Relaxed);
+        });
+        let s = experiments::summarize(&eps);
+        rows.push(plot::SweepRow { samples: m, herded_mean: s.herded_mean, driven_distance_mean_m: s.driven_distance_mean_m });
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+    let mut csv = String::from("samples_per_cell,herded_mean,driven_distance_mean_m\n");
+    println!("{:>6} {:>8} {:>10}", "M", "n_sum", "d_sum(m)");
+    for r in &rows {
+        println!("{:>6} {:>8.2} {:>10.1}", r.samples, r.herded_mean, r.driven_distance_mean_m);
+        csv.push_str(&format!("{},{},{}\n", r.samples, r.herded_mean, r.driven_distance_mean_m));
+    }
+    let stem = format!("lut-sweep-{}", common.preset);
+    std::fs::write(out.join(format!("{stem}.csv")), csv)?;
+    experiments::write_json(&out.join(format!("{stem}.json")), &rows)?;
+    plot::sweep(&out, &stem, &rows, &format!("paper-lut, {} rules, {episodes} episodes per M", common.preset))?;
+    println!("table and picture in {}", out.display());
+    Ok(())
+}
+
+fn delay_fit(preset: PresetName, flights: usize, seed: u64, out: PathBuf) -> Result<()> {
+    anyhow::ensure!(flights >= 10, "--flights must be at least 10");
+    let cfg = LoopConfig::new(preset.rules());
+    let start = Instant::now();
+    let (file, report) = experiments::fit_predictor(&cfg, flights, seed);
+    let secs = start.elapsed().as_secs_f64();
+    experiments::write_json(&out, &file)?;
+    let p = &file.predictor;
+    println!(
+        "wrote {}: t_a(d) = {:.2} s + {:.3} s/m * d + t_tr {:.2} s + t_ap (head {:.2} s, top {:.2} s)\n  covers {:.1} % of {} fitting flights and {:.1} % of {} fresh flights; {} flights without contact; {secs:.1} s",
+        out.display(),
+        p.cruise_intercept_s,
+        p.cruise_s_per_m,
+        p.track_s,
+        p.approach_head_s,
+        p.approach_top_s,
+        100.0 * report.coverage_fit,
+        report.flights_fit,
+        100.0 * report.coverage_fresh,
+        report.flights_fresh,
+        report.failures
+    );
+    Ok(())
 }

@@ -57,6 +57,10 @@ pub struct PlannerParams {
     /// Obstacle robots push the drone away within this horizontal distance, m.
     pub obstacle_influence: f64,
     pub repulsion_gain: f64,
+    /// Closing on an obstacle robot within this distance, the drone steers around it, m.
+    pub avoidance_lookahead: f64,
+    /// Inside this distance of an obstacle robot the drone only moves away, m.
+    pub safety_radius: f64,
     /// An approach is aborted when an obstacle robot comes this close, m.
     pub obstacle_clearance: f64,
     /// An approach not accomplished this long after its contact time has failed, s.
@@ -86,6 +90,8 @@ impl Default for PlannerParams {
             pid: PidGains { kp: 1.6, ki: 0.3, kd: 0.05, integral_limit: 0.3 },
             obstacle_influence: 2.0,
             repulsion_gain: 2.0,
+            avoidance_lookahead: 2.5,
+            safety_radius: 1.0,
             obstacle_clearance: 0.9,
             grace: 3.0,
             max_flight_time: 30.0,
@@ -109,12 +115,16 @@ impl PlannerParams {
             ("head_lead", self.head_lead),
             ("top_lead", self.top_lead),
             ("grace", self.grace),
+            ("safety_radius", self.safety_radius),
             ("max_flight_time", self.max_flight_time),
         ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
                 return Err(PlannerError::BadParameter { name: name.into(), value: v, why: "must be a positive number" });
             }
+        }
+        if self.avoidance_lookahead <= self.safety_radius {
+            return Err(PlannerError::BadParameter { name: "avoidance_lookahead".into(), value: self.avoidance_lookahead, why: "must exceed safety_radius" });
         }
         if self.eta >= self.rho {
             return Err(PlannerError::BadParameter { name: "eta".into(), value: self.eta, why: "must be smaller than rho" });
@@ -288,14 +298,42 @@ impl ThreePhasePlanner {
         v
     }
 
+    /// The safety layer on every horizontal velocity command: closing on an obstacle robot
+    /// within the look-ahead, turn the closing part of the velocity into a sideways one;
+    /// inside the safety radius, cancel any closing speed and push straight out.
+    fn safe_velocity(&self, arena: &ArenaEstimate, p: Vector2<f64>, v: Vector2<f64>) -> Vector2<f64> {
+        let pp = &self.params;
+        let mut v = v;
+        for o in &arena.obstacles {
+            let rel = p - o.pos;
+            let d = rel.norm().max(1e-6);
+            let n = rel / d;
+            let closing = -(v - o.vel).dot(&n);
+            if d < pp.safety_radius {
+                if closing > 0.0 {
+                    v += n * closing;
+                }
+                v += n * (pp.cruise_speed * (pp.safety_radius - d) / pp.safety_radius + o.vel.norm());
+            } else if d < pp.avoidance_lookahead && closing > 0.0 {
+                let w = ((pp.avoidance_lookahead - d) / (pp.avoidance_lookahead - pp.safety_radius)).clamp(0.0, 1.0);
+                let mut side = Vector2::new(-n.y, n.x);
+                if side.dot(&v) < 0.0 {
+                    side = -side;
+                }
+                v += (n + side) * (closing * w);
+            }
+        }
+        cap(v, pp.cruise_speed)
+    }
+
     fn nearest_obstacle(&self, arena: &ArenaEstimate, p: Vector2<f64>) -> f64 {
         arena.obstacles.iter().map(|o| (o.pos - p).norm()).fold(f64::INFINITY, f64::min)
     }
 
     fn idle_setpoint(&self, now: f64, drone: &DroneState, arena: &ArenaEstimate) -> TrajectorySetpoint {
         let p = horizontal(&drone.pos);
-        let push = self.repulsion(arena, p);
-        setpoint(now, Some(p), cap(push, self.params.cruise_speed), self.params.cruise_altitude)
+        let v = self.safe_velocity(arena, p, self.repulsion(arena, p));
+        setpoint(now, if v.norm() > 0.0 { None } else { Some(p) }, v, self.params.cruise_altitude)
     }
 
     fn status(&self, now: f64, a: Option<&ActiveAction>, outcome: ActionOutcome) -> PlannerStatus {
@@ -383,7 +421,7 @@ impl ThreePhasePlanner {
                 let dist = to.norm();
                 let speed = pp.cruise_speed.min((2.0 * pp.cruise_braking * dist).sqrt());
                 let v = if dist > 1e-9 { to / dist * speed } else { Vector2::zeros() };
-                let v = cap(v + self.repulsion(arena, p), pp.cruise_speed);
+                let v = self.safe_velocity(arena, p, v + self.repulsion(arena, p));
                 return (setpoint(now, None, v, pp.cruise_altitude), ActionOutcome::InProgress);
             }
         }
@@ -402,6 +440,7 @@ impl ThreePhasePlanner {
                 }
             } else {
                 let v = ff + cap(a.pid.update(&pp.pid, e, dt), pp.track_speed) + self.repulsion(arena, p);
+                let v = self.safe_velocity(arena, p, v);
                 return (setpoint(now, None, v, pp.track_altitude), ActionOutcome::InProgress);
             }
         }
