@@ -1,0 +1,88 @@
+//! End-to-end tests of the in-process closed loop (plant, sensor, estimator, decider,
+//! planner), driving the same cores the nodes wrap.
+
+use game_model::PresetName;
+use lut_decider::{IdlePolicy, RolloutParams};
+use shepherd::experiments::{self, PolicySpec};
+use shepherd::{run_episode, LoopConfig};
+
+fn predictor(cfg: &LoopConfig) -> game_model::ActionDelayPredictor {
+    experiments::fit_predictor(cfg, 200, 7).0.predictor
+}
+
+#[test]
+fn same_seed_same_game_bit_for_bit_and_independent_of_threads() {
+    let cfg = LoopConfig::new(PresetName::Iarc.rules());
+    let spec = PolicySpec::Rollout { predictor: predictor(&cfg), params: RolloutParams::default() };
+    let a = experiments::run_batch(&cfg, &spec, &[3, 4], &|| {});
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let b = pool.install(|| experiments::run_batch(&cfg, &spec, &[3, 4], &|| {}));
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(x.result, y.result);
+        let bits = |r: &shepherd::EpisodeResult| r.final_robots.iter().flatten().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&x.result), bits(&y.result));
+    }
+    assert_ne!(a[0].result.final_robots, a[1].result.final_robots, "different seeds, different games");
+}
+
+#[test]
+fn fitted_predictor_covers_fresh_flights() {
+    // eq. 25: the prediction must not be shorter than the real delay, on flights that
+    // were not used for the fit, in at least 95 % of cases.
+    for preset in PresetName::ALL {
+        let cfg = LoopConfig::new(preset.rules());
+        let (_, report) = experiments::fit_predictor(&cfg, 300, 11);
+        assert!(report.flights_fresh >= 240, "{preset}: only {} fresh flights made contact", report.flights_fresh);
+        assert!(report.coverage_fresh >= 0.95, "{preset}: prediction covers only {:.3} of fresh flights", report.coverage_fresh);
+        let p = &report.predictor;
+        assert!(p.cruise_s_per_m > 0.0, "cruise time grows with distance (Table II)");
+        // The slope is about 1 / cruise speed.
+        assert!((p.cruise_s_per_m - 1.0 / cfg.planner.cruise_speed).abs() < 0.15, "{preset}: slope {}", p.cruise_s_per_m);
+    }
+}
+
+#[test]
+fn without_the_drone_the_firmware_game_herds_almost_nothing() {
+    // Reference (mission7-rules.md): with no drone, a firmware-accurate simulator sees
+    // 0.25 robots over the green edge and 0.79 over other edges per 600 s run.
+    let cfg = LoopConfig::new(PresetName::Iarc.rules());
+    let (mut herded, mut lost) = (0.0, 0.0);
+    let n = 40;
+    for seed in 0..n {
+        let r = run_episode(&cfg, seed, &mut IdlePolicy, None);
+        herded += f64::from(r.score.herded);
+        lost += f64::from(r.score.lost);
+        assert_eq!(r.score.collisions, 0);
+    }
+    let (herded, lost) = (herded / n as f64, lost / n as f64);
+    assert!(herded < 1.0, "herded {herded} per run without a drone");
+    assert!(lost < 2.5, "lost {lost} per run without a drone");
+}
+
+#[test]
+fn rollout_beats_the_paper_lut_policy_in_both_presets() {
+    for preset in PresetName::ALL {
+        let cfg = LoopConfig::new(preset.rules());
+        let p = predictor(&cfg);
+        let lut = experiments::build_lut(&cfg.rules, &p, 300, 1, &|_| {}).unwrap();
+        let seeds: Vec<u64> = (1..=8).collect();
+        let paper = experiments::summarize(&experiments::run_batch(&cfg, &PolicySpec::PaperLut(lut), &seeds, &|| {}));
+        let ours = experiments::summarize(&experiments::run_batch(&cfg, &PolicySpec::Rollout { predictor: p, params: RolloutParams::default() }, &seeds, &|| {}));
+        assert!(ours.herded_mean > paper.herded_mean, "{preset}: rollout {} vs paper-lut {}", ours.herded_mean, paper.herded_mean);
+        assert!(ours.driven_distance_mean_m > paper.driven_distance_mean_m, "{preset}");
+        assert_eq!(ours.collisions_total, 0, "{preset}: the drone must not touch obstacle robots");
+    }
+}
+
+#[test]
+fn the_paper_lut_policy_uses_both_operations_and_herds() {
+    let cfg = LoopConfig::new(PresetName::Paper.rules());
+    let lut = experiments::build_lut(&cfg.rules, &predictor(&cfg), 300, 1, &|_| {}).unwrap();
+    let spec = PolicySpec::PaperLut(lut);
+    let (r, trace) = experiments::run_traced(&cfg, &spec, 2);
+    assert!(r.head_actions > 0 && r.top_actions > 0, "{r:?}");
+    assert!(r.score.herded >= 3, "{r:?}");
+    // Holding makes actions happen when the decider said (eq. 25), not earlier.
+    let early = trace.actions.iter().filter(|a| a.end_t < a.decision.due_time() - 1.0).count();
+    assert!(early * 10 <= trace.actions.len(), "{early} of {} actions more than 1 s early", trace.actions.len());
+}

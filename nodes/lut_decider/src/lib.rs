@@ -5,4 +5,4 @@ pub mod lut;
 pub mod policy;
 
 pub use lut::{Lut, LutAxes, LutError, LutMeta};
-pub use policy::{PaperLutPolicy, Policy, PolicyName, RolloutParams, RolloutPolicy};
+pub use policy::{IdlePolicy, PaperLutPolicy, Policy, PolicyName, RolloutParams, RolloutPolicy};

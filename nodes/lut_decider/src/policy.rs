@@ -25,14 +25,17 @@ pub enum PolicyName {
     PaperLut,
     /// Position-aware rollout of the game model, choosing the best gain per second.
     Rollout,
+    /// Never acts: the game without a drone (baseline).
+    Idle,
 }
 
 impl PolicyName {
-    pub const ALL: [PolicyName; 2] = [PolicyName::PaperLut, PolicyName::Rollout];
+    pub const ALL: [PolicyName; 3] = [PolicyName::PaperLut, PolicyName::Rollout, PolicyName::Idle];
     pub fn as_str(self) -> &'static str {
         match self {
             PolicyName::PaperLut => "paper-lut",
             PolicyName::Rollout => "rollout",
+            PolicyName::Idle => "idle",
         }
     }
 }
@@ -46,7 +49,7 @@ impl fmt::Display for PolicyName {
 impl FromStr for PolicyName {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        PolicyName::ALL.into_iter().find(|p| p.as_str() == s).ok_or_else(|| format!("unknown policy '{s}' (expected 'paper-lut' or 'rollout')"))
+        PolicyName::ALL.into_iter().find(|p| p.as_str() == s).ok_or_else(|| format!("unknown policy '{s}' (expected 'paper-lut', 'rollout' or 'idle')"))
     }
 }
 
@@ -100,6 +103,18 @@ impl Policy for PaperLutPolicy {
     }
 }
 
+/// The baseline: the drone never acts.
+pub struct IdlePolicy;
+
+impl Policy for IdlePolicy {
+    fn name(&self) -> PolicyName {
+        PolicyName::Idle
+    }
+    fn decide(&mut self, arena: &ArenaEstimate) -> Decision {
+        Decision::wait(arena.t)
+    }
+}
+
 /// Parameters of the rollout policy.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RolloutParams {
@@ -122,7 +137,7 @@ pub struct RolloutParams {
 
 impl Default for RolloutParams {
     fn default() -> Self {
-        RolloutParams { samples: 16, window_periods: 2.0, exit_penalty_y: 20.0, overhead_s: 1.0, min_gain: 0.05, obstacle_margin: 1.2, alignment_weight: 4.0 }
+        RolloutParams { samples: 16, window_periods: 2.0, exit_penalty_y: 30.0, overhead_s: 1.0, min_gain: 0.05, obstacle_margin: 1.2, alignment_weight: 4.0 }
     }
 }
 
@@ -169,6 +184,15 @@ impl RolloutPolicy {
         integral
     }
 
+    /// The y a robot's final state is worth: 0 once herded, the penalty once lost or stalled.
+    fn final_y(&self, robot: &GroundRobot) -> f64 {
+        match robot.status {
+            RobotStatus::Active => robot.pos.y,
+            RobotStatus::Herded => 0.0,
+            _ => self.params.exit_penalty_y,
+        }
+    }
+
     /// |sin theta| for a robot still driving; a robot that has left counts as aligned (its
     /// worth is in its y).
     fn alignment(&self, robot: &GroundRobot) -> f64 {
@@ -202,20 +226,29 @@ impl RolloutPolicy {
             if self.obstacle_near(arena, contact, delay) {
                 continue;
             }
+            // The score is read at the end of the game: past it, only the final y counts.
+            let end = self.rules.arena.duration;
             let mut sum = 0.0;
             for k in 0..self.params.samples {
                 let rng = stream(self.seed ^ self.decisions.rotate_left(20), Stream::Rollout, (u64::from(r.id) << 16) | k as u64);
                 let mut base = r.to_model_with_noise(&self.rules, t, rng);
                 self.advance_with_edges(&mut base, t, t_a);
                 let mut none = base.clone();
-                let j_none = self.advance_with_edges(&mut none, t_a, t_a + window);
                 let mut acted = base;
                 match action {
                     Action::Head => acted.head_touch(rr),
                     _ => acted.top_touch(rr),
                 };
-                let j_act = self.advance_with_edges(&mut acted, t_a, t_a + window);
-                sum += (j_none - j_act) / window + self.params.alignment_weight * (self.alignment(&acted) - self.alignment(&none));
+                let gain = if t_a + window <= end {
+                    let j_none = self.advance_with_edges(&mut none, t_a, t_a + window);
+                    let j_act = self.advance_with_edges(&mut acted, t_a, t_a + window);
+                    (j_none - j_act) / window + self.params.alignment_weight * (self.alignment(&acted) - self.alignment(&none))
+                } else {
+                    self.advance_with_edges(&mut none, t_a, end);
+                    self.advance_with_edges(&mut acted, t_a, end);
+                    self.final_y(&none) - self.final_y(&acted)
+                };
+                sum += gain;
             }
             out[slot] = Some((sum / self.params.samples as f64, delay));
         }

@@ -6,7 +6,7 @@ use serde::Serialize;
 use std::path::Path;
 
 use game_model::{ActionDelayPredictor, Rules};
-use lut_decider::{Lut, PaperLutPolicy, Policy, PolicyName, RolloutParams, RolloutPolicy};
+use lut_decider::{IdlePolicy, Lut, PaperLutPolicy, Policy, PolicyName, RolloutParams, RolloutPolicy};
 
 use crate::cache;
 use crate::closed_loop::{run_episode, EpisodeResult, LoopConfig, Trace};
@@ -119,6 +119,7 @@ pub fn lut_for(rules: &Rules, predictor: &ActionDelayPredictor, samples: usize, 
 pub enum PolicySpec {
     PaperLut(Lut),
     Rollout { predictor: ActionDelayPredictor, params: RolloutParams },
+    Idle,
 }
 
 impl PolicySpec {
@@ -126,12 +127,14 @@ impl PolicySpec {
         match self {
             PolicySpec::PaperLut(_) => PolicyName::PaperLut,
             PolicySpec::Rollout { .. } => PolicyName::Rollout,
+            PolicySpec::Idle => PolicyName::Idle,
         }
     }
     pub fn instantiate(&self, rules: &Rules, seed: u64) -> Box<dyn Policy> {
         match self {
             PolicySpec::PaperLut(lut) => Box::new(PaperLutPolicy::new(lut.clone())),
             PolicySpec::Rollout { predictor, params } => Box::new(RolloutPolicy::new(rules.clone(), predictor.clone(), params.clone(), seed)),
+            PolicySpec::Idle => Box::new(IdlePolicy),
         }
     }
 }

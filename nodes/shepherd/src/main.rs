@@ -56,7 +56,8 @@ struct Common {
 struct SimArgs {
     #[command(flatten)]
     common: Common,
-    /// Decision policy: `paper-lut` (the paper's greedy LUT policy) or `rollout` (ours).
+    /// Decision policy: `paper-lut` (the paper's greedy LUT policy), `rollout` (ours), or
+    /// `idle` (the drone never acts: a baseline).
     #[arg(long, default_value = "rollout")]
     policy: PolicyName,
     /// Number of episodes; episode k uses seed S + k.
@@ -183,10 +184,14 @@ fn lut_with_progress(cfg: &LoopConfig, predictor: &game_model::ActionDelayPredic
 }
 
 fn policy_spec(a: &SimArgs, cfg: &LoopConfig, quiet: bool) -> Result<PolicySpec> {
+    if a.policy == PolicyName::Idle {
+        return Ok(PolicySpec::Idle);
+    }
     let predictor = experiments::predictor_for(cfg, a.common.delay.as_deref())?;
     Ok(match a.policy {
         PolicyName::PaperLut => PolicySpec::PaperLut(lut_with_progress(cfg, &predictor, a.samples, a.lut_seed, a.lut.as_deref(), quiet)?),
         PolicyName::Rollout => PolicySpec::Rollout { predictor, params: RolloutParams::default() },
+        PolicyName::Idle => PolicySpec::Idle,
     })
 }
 
