@@ -14,7 +14,7 @@ pub mod rules;
 
 pub use delay::ActionDelayPredictor;
 pub use interfaces::*;
-pub use mean_state::{action_reward, periodic_mean_state, PeriodicMeanState};
+pub use mean_state::{action_rewards, apply_action, periodic_mean_state, PeriodicMeanState};
 pub use obstacle::ObstacleRobot;
 pub use robot::{wrap_2pi, wrap_pi, GroundRobot, Integrals, RobotStatus, TurnStack};
 pub use rules::{PresetName, Rules};

@@ -34,33 +34,40 @@ pub fn periodic_mean_state(robot: &GroundRobot, rules: &GroundRobotRules, t: f64
     }
 }
 
-/// Instant reward r^k = -sum_i delta y-bar_i^{k+1} (eqs. 16-17) for applying `action` to
-/// `robot` after an action delay `delay` from the decision at global time `t_k`.
+/// Applies operation `action` to `robot` (eq. 8); returns whether the robot took it.
+pub fn apply_action(robot: &mut GroundRobot, rules: &GroundRobotRules, action: Action) -> bool {
+    match action {
+        Action::None => false,
+        Action::Head => robot.head_touch(rules),
+        Action::Top => robot.top_touch(rules),
+    }
+}
+
+/// Instant rewards r^k = -sum_i delta y-bar_i^{k+1} (eqs. 16-17) of the three operations
+/// (indexed as `Action::index`) applied to `robot` after their action delays `delays`
+/// from the decision at global time `t_k`.
 ///
 /// y-bar^k is the mean over [t_k, t_k + 2T] with no action (eq. 10); y-bar^{k+1} the mean
-/// over [t_k + t_a, t_k + t_a + 2T] with the action applied at t_k + t_a (eq. 12). Both
-/// runs share the robot's noise stream (common random numbers), so the no-action reward
-/// is zero up to the noise of eq. 11. Only the target's term of the sum is non-zero.
-pub fn action_reward(robot: &GroundRobot, rules: &GroundRobotRules, t_k: f64, delay: f64, action: Action) -> f64 {
+/// over [t_k + t_a, t_k + t_a + 2T] with the action applied at t_k + t_a (eq. 12). All runs
+/// share the robot's noise stream (common random numbers), so the no-action reward is zero
+/// up to the noise of eq. 11 and the three operations are compared on the same future.
+/// Only the target's term of the sum is non-zero.
+pub fn action_rewards(robot: &GroundRobot, rules: &GroundRobotRules, t_k: f64, delays: [f64; 3]) -> [f64; 3] {
     let window = 2.0 * rules.reversal_interval;
     let before = {
         let mut a = robot.clone();
         a.advance(rules, t_k, t_k + window).position.y / window
     };
-    let mut b = robot.clone();
-    let t_a = t_k + delay.max(0.0);
-    b.advance(rules, t_k, t_a);
-    match action {
-        Action::None => {}
-        Action::Head => {
-            b.head_touch(rules);
-        }
-        Action::Top => {
-            b.top_touch(rules);
-        }
+    let mut out = [0.0; 3];
+    for action in Action::ALL {
+        let t_a = t_k + delays[action.index()].max(0.0);
+        let mut b = robot.clone();
+        b.advance(rules, t_k, t_a);
+        apply_action(&mut b, rules, action);
+        let after = b.advance(rules, t_a, t_a + window).position.y / window;
+        out[action.index()] = -(after - before);
     }
-    let after = b.advance(rules, t_a, t_a + window).position.y / window;
-    -(after - before)
+    out
 }
 
 #[cfg(test)]
@@ -93,9 +100,8 @@ mod tests {
         let mut rules = Rules::paper().robots;
         rules.noise_max_heading_change = 0.0;
         let r = GroundRobot::natural(0, Vector2::new(10.0, 10.0), PI / 2.0, 25.0, &rules, stream(1, Stream::GroundRobot, 0));
-        let early = action_reward(&r, &rules, 25.0, 1.0, Action::Head);
+        let [none, early, _] = action_rewards(&r, &rules, 25.0, [1.0; 3]);
         assert!(early > 1.0, "{early}");
-        let none = action_reward(&r, &rules, 25.0, 1.0, Action::None);
         assert!(none.abs() < 1e-9);
     }
 }

@@ -229,20 +229,12 @@ impl Rules {
     /// every 5 s, bumper ignored while reversing, robots leaving by a non-green edge are lost,
     /// 4 obstacle robots on 5 m circles.
     pub fn iarc() -> Rules {
+        let paper = Rules::paper();
         Rules {
             preset: PresetName::Iarc,
-            arena: ArenaRules { size: 20.0, duration: 600.0 },
             robots: GroundRobotRules {
-                count: 10,
-                speed: 0.33,
-                radius: 0.17,
-                height: 0.10,
-                top_pad_radius: 0.17,
                 start_radius: 1.0,
-                reversal_interval: 20.0,
-                reversal_duration: 2.456,
                 reversal_direction: -1.0,
-                top_touch_angle: PI / 4.0,
                 top_touch_turn: TopTouchTurn::Clockwise,
                 noise_interval: 5.0,
                 noise_duration: 0.85,
@@ -251,16 +243,10 @@ impl Rules {
                 top_touch_during_turn: TriggerDuringTurn::Interrupt,
                 exit_rule: ExitRule::RemoveAsLost,
                 bumper_collisions: true,
+                ..paper.robots
             },
-            obstacles: ObstacleRules {
-                count: 4,
-                circle_radius: 5.0,
-                speed: 0.33,
-                direction: -1.0,
-                body_radius: 0.17,
-                pole_height: 2.0,
-            },
-            drone: DroneRules::default_vehicle(),
+            obstacles: ObstacleRules { count: 4, ..paper.obstacles },
+            ..paper
         }
     }
 

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 use game_model::rng::{child, stream, Stream};
-use game_model::{wrap_2pi, Action, ActionDelayPredictor, GroundRobot, PresetName, Rules};
+use game_model::{action_rewards, wrap_2pi, Action, ActionDelayPredictor, GroundRobot, PresetName, Rules};
 
 pub const LUT_FORMAT: &str = "shepherd-lut";
 pub const LUT_VERSION: u32 = 1;
@@ -118,7 +118,6 @@ impl Lut {
         let axes = LutAxes::table_i(rules);
         let rr = &rules.robots;
         let period = rr.reversal_interval;
-        let window = 2.0 * period;
         let values: Vec<[f64; 3]> = (0..axes.state_cells())
             .into_par_iter()
             .map(|state| {
@@ -132,26 +131,9 @@ impl Lut {
                     // One period in, so that a robot early in its period is mid-reversal.
                     let t_k = period + tau;
                     let robot = GroundRobot::natural(0, Vector2::zeros(), heading, t_k, rr, child(&mut rng));
-                    let before = {
-                        let mut a = robot.clone();
-                        a.advance(rr, t_k, t_k + window).position.y / window
-                    };
-                    for action in Action::ALL {
-                        let t_a = t_k + predictor.predict(d, action);
-                        let mut b = robot.clone();
-                        b.advance(rr, t_k, t_a);
-                        match action {
-                            Action::None => {}
-                            Action::Head => {
-                                b.head_touch(rr);
-                            }
-                            Action::Top => {
-                                b.top_touch(rr);
-                            }
-                        }
-                        let after = b.advance(rr, t_a, t_a + window).position.y / window;
-                        // eq. 16: r = -(y-bar^{k+1} - y-bar^k)
-                        sums[action.index()] -= after - before;
+                    let delays = Action::ALL.map(|a| predictor.predict(d, a));
+                    for (s, r) in sums.iter_mut().zip(action_rewards(&robot, rr, t_k, delays)) {
+                        *s += r;
                     }
                 }
                 progress(1);
@@ -176,6 +158,20 @@ impl Lut {
     /// r-hat(d, theta, t, a_j) (eq. 20).
     pub fn value(&self, d: f64, heading: f64, time_in_period: f64, action: Action) -> f64 {
         self.values[self.meta.axes.state_index(d, heading, time_in_period) * 3 + action.index()]
+    }
+
+    /// The greedy operation of a state cell (eq. 22 restricted to one target).
+    pub fn best_action(&self, state: usize) -> Action {
+        let v = &self.values[state * 3..state * 3 + 3];
+        let best = (0..3).max_by(|&a, &b| v[a].total_cmp(&v[b])).expect("three actions");
+        Action::from_index(best as u8).expect("index < 3")
+    }
+
+    /// Fraction of state cells whose greedy operation equals `other`'s: the estimate of
+    /// pi_M(s, a*) of eq. 23 when `other` is a table with many more samples.
+    pub fn argmax_agreement(&self, other: &Lut) -> f64 {
+        let n = self.meta.axes.state_cells().min(other.meta.axes.state_cells());
+        (0..n).filter(|&s| self.best_action(s) == other.best_action(s)).count() as f64 / n as f64
     }
 
     pub fn predictor(&self) -> &ActionDelayPredictor {

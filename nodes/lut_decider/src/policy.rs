@@ -8,7 +8,7 @@ use std::str::FromStr;
 
 use game_model::interfaces::{horizontal, ArenaEstimate, Decision, RobotEstimate};
 use game_model::rng::{stream, Stream};
-use game_model::{obstacle, Action, ActionDelayPredictor, GroundRobot, RobotStatus, Rules};
+use game_model::{apply_action, obstacle, Action, ActionDelayPredictor, GroundRobot, RobotStatus, Rules};
 
 use crate::lut::Lut;
 
@@ -235,10 +235,7 @@ impl RolloutPolicy {
                 self.advance_with_edges(&mut base, t, t_a);
                 let mut none = base.clone();
                 let mut acted = base;
-                match action {
-                    Action::Head => acted.head_touch(rr),
-                    _ => acted.top_touch(rr),
-                };
+                apply_action(&mut acted, rr, action);
                 let gain = if t_a + window <= end {
                     let j_none = self.advance_with_edges(&mut none, t_a, t_a + window);
                     let j_act = self.advance_with_edges(&mut acted, t_a, t_a + window);

@@ -5,7 +5,6 @@ use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use game_model::PresetName;
@@ -100,7 +99,8 @@ enum LutCommand {
         #[arg(long, value_name = "FILE")]
         out: PathBuf,
     },
-    /// n_sum and d_sum of the paper's LUT policy against M (paper Fig. 7(c)).
+    /// n_sum and d_sum of the paper's LUT policy against M (paper Fig. 7(c)), and how often
+    /// each table's greedy operation agrees with the largest-M table's (eq. 23).
     Sweep {
         #[command(flatten)]
         common: Common,
@@ -328,24 +328,23 @@ fn lut_sweep(common: Common, from: usize, to: usize, step: usize, episodes: u64,
     let ms: Vec<usize> = (from..=to).step_by(step).collect();
     let pb = progress(quiet, ms.len() as u64, "M values");
     let seeds: Vec<u64> = (0..episodes).map(|k| seed + k).collect();
-    let done = AtomicUsize::new(0);
     let mut rows = Vec::new();
+    let reference = experiments::build_lut(&cfg.rules, &predictor, *ms.last().expect("at least one M"), 1, &|_| {})?;
     for &m in &ms {
         let lut = experiments::build_lut(&cfg.rules, &predictor, m, 1, &|_| {})?;
-        let eps = experiments::run_batch(&cfg, &PolicySpec::PaperLut(lut), &seeds, &|| {
-            done.fetch_add(1, Ordering::Relaxed);
-        });
+        let argmax_agreement = lut.argmax_agreement(&reference);
+        let eps = experiments::run_batch(&cfg, &PolicySpec::PaperLut(lut), &seeds, &|| {});
         let s = experiments::summarize(&eps);
-        rows.push(plot::SweepRow { samples: m, herded_mean: s.herded_mean, driven_distance_mean_m: s.driven_distance_mean_m });
+        rows.push(plot::SweepRow { samples: m, herded_mean: s.herded_mean, driven_distance_mean_m: s.driven_distance_mean_m, argmax_agreement });
         pb.inc(1);
     }
     pb.finish_and_clear();
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-    let mut csv = String::from("samples_per_cell,herded_mean,driven_distance_mean_m\n");
-    println!("{:>6} {:>8} {:>10}", "M", "n_sum", "d_sum(m)");
+    let mut csv = String::from("samples_per_cell,herded_mean,driven_distance_mean_m,argmax_agreement\n");
+    println!("{:>6} {:>8} {:>10} {:>10}", "M", "n_sum", "d_sum(m)", "agreement");
     for r in &rows {
-        println!("{:>6} {:>8.2} {:>10.1}", r.samples, r.herded_mean, r.driven_distance_mean_m);
-        csv.push_str(&format!("{},{},{}\n", r.samples, r.herded_mean, r.driven_distance_mean_m));
+        println!("{:>6} {:>8.2} {:>10.1} {:>10.3}", r.samples, r.herded_mean, r.driven_distance_mean_m, r.argmax_agreement);
+        csv.push_str(&format!("{},{},{},{}\n", r.samples, r.herded_mean, r.driven_distance_mean_m, r.argmax_agreement));
     }
     let stem = format!("lut-sweep-{}", common.preset);
     std::fs::write(out.join(format!("{stem}.csv")), csv)?;

@@ -140,15 +140,18 @@ pub struct SweepRow {
     pub samples: usize,
     pub herded_mean: f64,
     pub driven_distance_mean_m: f64,
+    /// Fraction of state cells whose greedy operation equals the largest-M table's (eq. 23).
+    pub argmax_agreement: f64,
 }
 
 fn draw_sweep<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, rows: &[SweepRow], title: &str, text: bool) -> Result<()> {
     root.fill(&WHITE).map_err(to_err)?;
-    let (top, bottom) = root.split_vertically(root.dim_in_pixel().1 / 2);
+    let areas = root.split_evenly((3, 1));
     let m_max = rows.iter().map(|r| r.samples).max().unwrap_or(1) as f64;
     for (area, label, max, f) in [
-        (&top, "n_sum (robots herded)", 10.0, (|r: &SweepRow| r.herded_mean) as fn(&SweepRow) -> f64),
-        (&bottom, "d_sum (m)", 100.0, |r: &SweepRow| r.driven_distance_mean_m),
+        (&areas[0], "n_sum (robots herded)", 10.0, (|r: &SweepRow| r.herded_mean) as fn(&SweepRow) -> f64),
+        (&areas[1], "d_sum (m)", 100.0, |r: &SweepRow| r.driven_distance_mean_m),
+        (&areas[2], "greedy action agrees with largest M", 1.0, |r: &SweepRow| r.argmax_agreement),
     ] {
         let mut b = ChartBuilder::on(area);
         b.margin(12).x_label_area_size(32).y_label_area_size(44);
@@ -176,8 +179,8 @@ pub fn sweep(dir: &Path, stem: &str, rows: &[SweepRow], title: &str) -> Result<(
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let text = ensure_font();
     let png = dir.join(format!("{stem}.png"));
-    draw_sweep(BitMapBackend::new(&png, (900, 700)).into_drawing_area(), rows, title, text).with_context(|| format!("writing {}", png.display()))?;
+    draw_sweep(BitMapBackend::new(&png, (900, 960)).into_drawing_area(), rows, title, text).with_context(|| format!("writing {}", png.display()))?;
     let svg = dir.join(format!("{stem}.svg"));
-    draw_sweep(SVGBackend::new(&svg, (900, 700)).into_drawing_area(), rows, title, true).with_context(|| format!("writing {}", svg.display()))?;
+    draw_sweep(SVGBackend::new(&svg, (900, 960)).into_drawing_area(), rows, title, true).with_context(|| format!("writing {}", svg.display()))?;
     Ok(())
 }
