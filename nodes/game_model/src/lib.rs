@@ -5,6 +5,7 @@
 //! and the values the cores exchange. Pure: no I/O, no wall clock; randomness is seeded.
 
 pub mod delay;
+pub mod time;
 pub mod interfaces;
 pub mod mean_state;
 pub mod obstacle;

@@ -75,7 +75,6 @@ pub fn run_episode(cfg: &LoopConfig, seed: u64, policy: &mut dyn Policy, mut tra
     let mut estimator = ArenaEstimator::new(rules.clone(), cfg.estimator.clone());
     let mut planner = ThreePhasePlanner::new(rules.clone(), cfg.planner.clone());
     let dt = cfg.planner.dt();
-    let sensor_every = (cfg.planner.control_rate_hz / cfg.sensor.rate_hz).round().max(1.0) as u64;
     let trace_every = (0.5 / dt).round().max(1.0) as u64;
     if let Some(tr) = trace.as_deref_mut() {
         tr.interval = trace_every as f64 * dt;
@@ -97,7 +96,7 @@ pub fn run_episode(cfg: &LoopConfig, seed: u64, policy: &mut dyn Policy, mut tra
     let mut step: u64 = 0;
     while !world.finished() {
         let t = world.t;
-        if step % sensor_every == 0 {
+        if game_model::time::is_sensor_step(step, cfg.planner.control_rate_hz, cfg.sensor.rate_hz) {
             let frame = sensor.observe(&world);
             for d in &frame.robots {
                 // Detections come from the plant, so they are always well-formed here.

@@ -70,14 +70,13 @@ pub fn measure_one(cfg: &LoopConfig, seed: u64, index: u64) -> Option<DelaySampl
     params.hold = false;
     let mut planner = ThreePhasePlanner::new(solo, params.clone());
     let dt = params.dt();
-    let sensor_every = (params.control_rate_hz / cfg.sensor.rate_hz).round().max(1.0) as u64;
     let distance = (drone_xy - robot_pos).norm();
     let mut step = 0u64;
     let mut contact: Option<f64> = None;
     let mut decided = false;
     while world.t < t0 + 90.0 {
         let t = world.t;
-        if step % sensor_every == 0 {
+        if game_model::time::is_sensor_step(step, params.control_rate_hz, cfg.sensor.rate_hz) {
             let frame = sensor.observe(&world);
             for d in &frame.robots {
                 estimator.on_robot_detection(d).ok()?;

@@ -57,7 +57,10 @@ pub struct Score {
 #[derive(Clone, Debug)]
 pub struct World {
     pub rules: Rules,
+    /// Game time, s: always `time::from_nanos(t_ns)`.
     pub t: f64,
+    /// Game time, ns (the plant's clock).
+    pub t_ns: i64,
     pub robots: Vec<GroundRobot>,
     pub start_y: Vec<f64>,
     pub obstacles: Vec<ObstacleRobot>,
@@ -89,11 +92,13 @@ impl World {
     /// A world in any state (scenarios for fitting and tests).
     pub fn from_parts(rules: Rules, t: f64, robots: Vec<GroundRobot>, obstacles: Vec<ObstacleRobot>, drone: Drone) -> World {
         let start_y = robots.iter().map(|r| r.pos.y).collect();
+        let t_ns = game_model::time::to_nanos(t);
         World {
             latches: vec![ContactLatch::default(); robots.len()],
             obstacle_latch: vec![false; obstacles.len()],
             rules,
-            t,
+            t: game_model::time::from_nanos(t_ns),
+            t_ns,
             robots,
             start_y,
             obstacles,
@@ -147,7 +152,10 @@ impl World {
     /// of this step.
     pub fn step(&mut self, setpoint: &TrajectorySetpoint, dt: f64) -> &[GameEvent] {
         let first_event = self.events.len();
-        let (t0, t1) = (self.t, self.t + dt);
+        let t0 = self.t;
+        self.t_ns += game_model::time::to_nanos(dt);
+        let t1 = game_model::time::from_nanos(self.t_ns);
+        let dt = t1 - t0;
         let floor = self.floor_under_drone();
         self.drone.step(&self.rules.drone, setpoint, dt, floor);
 

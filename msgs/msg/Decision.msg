@@ -1,0 +1,12 @@
+# The decider's choice (paper eqs. 18, 22): act on target with action, due at
+# header.stamp + predicted_delay (eq. 25). has_target false means wait.
+uint8 ACTION_NONE=0
+uint8 ACTION_HEAD=1
+uint8 ACTION_TOP=2
+std_msgs/Header header
+bool has_target
+uint8 target
+uint8 action
+float64 predicted_delay
+float64 expected_reward
+string policy

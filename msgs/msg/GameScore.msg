@@ -1,0 +1,8 @@
+# The plant's score of the game so far (paper Sec. VII: n_sum, d_sum).
+std_msgs/Header header
+uint8 herded
+uint8 lost
+uint8 stalled
+uint32 collisions
+float64 driven_distance
+bool finished

@@ -1,0 +1,16 @@
+# The estimator's belief about one ground robot.
+uint8 STATUS_ACTIVE=0
+uint8 STATUS_HERDED=1
+uint8 STATUS_LOST=2
+uint8 STATUS_STALLED=3
+uint8 id
+float64 x
+float64 y
+float64 heading
+# Turning in place, and the signed rotation still to go (rad, counter-clockwise positive).
+bool turning
+float64 turn_remaining
+# Seconds since the last global reversal trigger (the LUT's t axis).
+float64 time_in_period
+uint8 status
+builtin_interfaces/Time last_seen

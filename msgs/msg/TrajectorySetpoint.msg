@@ -1,0 +1,7 @@
+# A vehicle setpoint in the arena frame (ENU), in the spirit of PX4's TrajectorySetpoint:
+# NaN means "not controlled". Position and velocity together mean track the position with
+# the velocity as feed-forward.
+std_msgs/Header header
+float64[3] position
+float64[3] velocity
+float64 yaw
