@@ -1,0 +1,199 @@
+//! `--ros-args` parsing, as rcl does it: `-p name:=value` / `--param`, `--params-file FILE`,
+//! `-r from:=to` / `--remap` (including `__node:=` and `__ns:=`, optionally prefixed with
+//! `node:`), `--log-level LEVEL`; several `--ros-args` blocks, each ended by `--` or the end.
+
+use std::collections::BTreeMap;
+
+use crate::RuntimeError;
+
+/// What the command line said.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RosArgs {
+    /// `-p` assignments in order, values as YAML.
+    pub params: Vec<(String, serde_yaml::Value)>,
+    pub params_files: Vec<String>,
+    /// Remappings that apply to this node: (from, to), with `node:` prefixes resolved.
+    pub remaps: Vec<(String, String)>,
+    pub node_name: Option<String>,
+    pub namespace: Option<String>,
+    pub log_level: Option<String>,
+    /// Arguments outside `--ros-args` blocks (the program's own).
+    pub other: Vec<String>,
+}
+
+fn split_assign(flag: &str, s: &str) -> Result<(String, String), RuntimeError> {
+    match s.split_once(":=") {
+        Some((a, b)) if !a.is_empty() => Ok((a.to_string(), b.to_string())),
+        _ => Err(RuntimeError::Args(format!("{flag} expects NAME:=VALUE, got '{s}'"))),
+    }
+}
+
+impl RosArgs {
+    /// Parses `argv` (without the program name). `default_node` is the node's own name, for
+    /// node-prefixed remaps (`node:from:=to`).
+    pub fn parse<I: IntoIterator<Item = String>>(argv: I, default_node: &str) -> Result<RosArgs, RuntimeError> {
+        let mut out = RosArgs::default();
+        let mut it = argv.into_iter();
+        let mut in_ros = false;
+        let mut remaps = Vec::new();
+        while let Some(a) = it.next() {
+            if a == "--ros-args" {
+                in_ros = true;
+                continue;
+            }
+            if !in_ros {
+                out.other.push(a);
+                continue;
+            }
+            let mut value = |flag: &str| it.next().ok_or_else(|| RuntimeError::Args(format!("{flag} needs a value")));
+            match a.as_str() {
+                "--" => in_ros = false,
+                "-p" | "--param" => {
+                    let (k, v) = split_assign(&a, &value(&a)?)?;
+                    let v: serde_yaml::Value = serde_yaml::from_str(&v).unwrap_or(serde_yaml::Value::String(v));
+                    out.params.push((k, v));
+                }
+                "--params-file" => out.params_files.push(value(&a)?),
+                "-r" | "--remap" => remaps.push(split_assign(&a, &value(&a)?)?),
+                "--log-level" => out.log_level = Some(value(&a)?),
+                "-e" | "--enclave" => {
+                    value(&a)?;
+                }
+                "--disable-rosout-logs" | "--enable-rosout-logs" | "--disable-stdout-logs" | "--enable-stdout-logs" | "--disable-external-lib-logs" => {}
+                other => return Err(RuntimeError::Args(format!("unknown --ros-args option '{other}'"))),
+            }
+        }
+        // First resolve the node name (a later remap wins), then keep what applies to it.
+        for (from, to) in &remaps {
+            let (node, key) = match from.split_once(':') {
+                Some((n, k)) if !k.starts_with('=') => (Some(n), k),
+                _ => (None, from.as_str()),
+            };
+            if node.is_some_and(|n| n != default_node) {
+                continue;
+            }
+            match key {
+                "__node" | "__name" => out.node_name = Some(to.clone()),
+                "__ns" => out.namespace = Some(if to.starts_with('/') { to.clone() } else { format!("/{to}") }),
+                _ => out.remaps.push((key.to_string(), to.clone())),
+            }
+        }
+        Ok(out)
+    }
+
+    /// The topic name after remapping (exact match on the name as written or fully qualified).
+    pub fn remap(&self, name: &str, namespace: &str) -> String {
+        let fq = qualify(name, namespace);
+        for (from, to) in &self.remaps {
+            if *from == name || qualify(from, namespace) == fq {
+                return qualify(to, namespace);
+            }
+        }
+        fq
+    }
+}
+
+/// Fully qualified name: relative names live in the node's namespace.
+pub fn qualify(name: &str, namespace: &str) -> String {
+    if name.starts_with('/') {
+        name.to_string()
+    } else if namespace == "/" || namespace.is_empty() {
+        format!("/{name}")
+    } else {
+        format!("{}/{name}", namespace.trim_end_matches('/'))
+    }
+}
+
+/// Reads a ROS 2 parameter file (`node: ros__parameters: {...}`) and returns the flat
+/// dotted parameters that apply to the node `fq_name` (`/ns/name`): entries under `/**`,
+/// under the node's name, or under its fully qualified name, in file order.
+pub fn params_from_file(path: &str, fq_name: &str) -> Result<Vec<(String, serde_yaml::Value)>, RuntimeError> {
+    let text = std::fs::read_to_string(path).map_err(|e| RuntimeError::ParamsFile { path: path.into(), why: e.to_string() })?;
+    params_from_yaml(&text, fq_name).map_err(|why| RuntimeError::ParamsFile { path: path.into(), why })
+}
+
+pub fn params_from_yaml(text: &str, fq_name: &str) -> Result<Vec<(String, serde_yaml::Value)>, String> {
+    let doc: serde_yaml::Value = serde_yaml::from_str(text).map_err(|e| format!("not YAML: {e}"))?;
+    let map = doc.as_mapping().ok_or("the top level must be a mapping of node names")?;
+    let short = fq_name.rsplit('/').next().unwrap_or(fq_name);
+    let mut out = Vec::new();
+    for (k, v) in map {
+        let key = k.as_str().ok_or("node names must be strings")?;
+        let applies = key == "/**" || key == fq_name || key == short || key == fq_name.trim_start_matches('/') || key == format!("/**/{short}");
+        if !applies {
+            continue;
+        }
+        let params = v.get("ros__parameters").ok_or_else(|| format!("entry '{key}' has no 'ros__parameters'"))?;
+        flatten("", params, &mut out).map_err(|e| format!("under '{key}': {e}"))?;
+    }
+    Ok(out)
+}
+
+fn flatten(prefix: &str, v: &serde_yaml::Value, out: &mut Vec<(String, serde_yaml::Value)>) -> Result<(), String> {
+    match v {
+        serde_yaml::Value::Mapping(m) => {
+            for (k, v) in m {
+                let k = k.as_str().ok_or("parameter names must be strings")?;
+                let name = if prefix.is_empty() { k.to_string() } else { format!("{prefix}.{k}") };
+                flatten(&name, v, out)?;
+            }
+            Ok(())
+        }
+        other => {
+            out.push((prefix.to_string(), other.clone()));
+            Ok(())
+        }
+    }
+}
+
+/// Groups dotted names for display.
+pub fn by_prefix(params: &[(String, serde_yaml::Value)]) -> BTreeMap<String, usize> {
+    let mut m = BTreeMap::new();
+    for (k, _) in params {
+        *m.entry(k.split('.').next().unwrap_or(k).to_string()).or_default() += 1;
+    }
+    m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn argv(s: &str) -> Vec<String> {
+        s.split_whitespace().map(String::from).collect()
+    }
+
+    #[test]
+    fn parses_a_typical_command_line() {
+        let a = RosArgs::parse(argv("--verbose --ros-args -p use_sim_time:=true -p planner.rho:=1.5 -p name:=hello --params-file p.yaml -r __node:=dec2 -r __ns:=team -r /arena/state:=/est/state -r other:__node:=x -- tail"), "lut_decider").unwrap();
+        assert_eq!(a.other, vec!["--verbose", "tail"]);
+        assert_eq!(a.params[0], ("use_sim_time".into(), serde_yaml::Value::Bool(true)));
+        assert_eq!(a.params[1].1.as_f64(), Some(1.5));
+        assert_eq!(a.params[2].1.as_str(), Some("hello"));
+        assert_eq!(a.params_files, vec!["p.yaml"]);
+        assert_eq!(a.node_name.as_deref(), Some("dec2"));
+        assert_eq!(a.namespace.as_deref(), Some("/team"));
+        assert_eq!(a.remap("/arena/state", "/team"), "/est/state");
+        assert_eq!(a.remap("decision", "/team"), "/team/decision");
+    }
+
+    #[test]
+    fn errors_name_the_problem() {
+        let e = RosArgs::parse(argv("--ros-args -p rho"), "n").unwrap_err().to_string();
+        assert!(e.contains("-p expects NAME:=VALUE, got 'rho'"), "{e}");
+        let e = RosArgs::parse(argv("--ros-args --frobnicate"), "n").unwrap_err().to_string();
+        assert!(e.contains("unknown --ros-args option '--frobnicate'"), "{e}");
+        let e = RosArgs::parse(argv("--ros-args -p"), "n").unwrap_err().to_string();
+        assert!(e.contains("-p needs a value"), "{e}");
+    }
+
+    #[test]
+    fn params_file_wildcards_and_nesting() {
+        let y = "/**:\n  ros__parameters:\n    use_sim_time: true\nlut_decider:\n  ros__parameters:\n    policy: rollout\n    rollout:\n      samples: 8\nother:\n  ros__parameters:\n    x: 1\n";
+        let p = params_from_yaml(y, "/lut_decider").unwrap();
+        let names: Vec<&str> = p.iter().map(|(k, _)| k.as_str()).collect();
+        assert_eq!(names, vec!["use_sim_time", "policy", "rollout.samples"]);
+        assert!(params_from_yaml("lut_decider: {}", "/lut_decider").unwrap_err().contains("no 'ros__parameters'"));
+        assert!(params_from_yaml("[1, 2", "/x").unwrap_err().contains("not YAML"));
+    }
+}

@@ -1,0 +1,180 @@
+//! Typed node parameters. Each node declares one parameter struct with `node_parameters!`;
+//! its doc comments are the parameter descriptions, dotted names (`planner.rho`) reach
+//! nested fields, and values from `--params-file` and `-p` land in the struct after a type
+//! check, with errors that name the node, the key and the value.
+
+use serde::{de::DeserializeOwned, Serialize};
+use serde_json::Value;
+
+use crate::args::{params_from_file, RosArgs};
+use crate::RuntimeError;
+
+/// Implemented by `node_parameters!`.
+pub trait NodeParameters: Serialize + DeserializeOwned + Default + Clone + Send + Sync + 'static {
+    /// (top-level name, description) of each parameter.
+    fn descriptions() -> Vec<(&'static str, String)>;
+    /// Checks the values together (ranges, consistency); names the bad parameter.
+    fn validate(&self) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+/// Declares a node's parameter struct with defaults; doc comments become descriptions.
+#[macro_export]
+macro_rules! node_parameters {
+    ($(#[$meta:meta])* pub struct $name:ident { $( $(#[doc = $doc:literal])* pub $field:ident : $ty:ty = $default:expr ),* $(,)? }) => {
+        $(#[$meta])*
+        #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+        pub struct $name { $( $(#[doc = $doc])* pub $field: $ty ),* }
+        impl Default for $name {
+            fn default() -> Self {
+                Self { $( $field: $default ),* }
+            }
+        }
+        impl $name {
+            pub fn descriptions_table() -> Vec<(&'static str, String)> {
+                vec![ $( (stringify!($field), concat!($($doc, "\n"),*).trim().replace('\n', " ")) ),* ]
+            }
+        }
+    };
+}
+
+/// The flat dotted names and values of a parameter struct.
+pub fn flatten<P: Serialize>(p: &P) -> Vec<(String, Value)> {
+    let mut out = Vec::new();
+    fn walk(prefix: &str, v: &Value, out: &mut Vec<(String, Value)>) {
+        match v {
+            Value::Object(m) => {
+                for (k, v) in m {
+                    let name = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                    walk(&name, v, out);
+                }
+            }
+            other => out.push((prefix.to_string(), other.clone())),
+        }
+    }
+    walk("", &serde_json::to_value(p).expect("parameters serialise"), &mut out);
+    out
+}
+
+fn kind(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "null",
+        Value::Bool(_) => "a boolean",
+        Value::Number(n) if n.is_f64() => "a number",
+        Value::Number(_) => "an integer",
+        Value::String(_) => "a string",
+        Value::Array(_) => "a list",
+        Value::Object(_) => "a group",
+    }
+}
+
+/// Sets dotted `name` to `value` in `tree`, checking that the parameter exists and that the
+/// value has its type.
+pub fn set(tree: &mut Value, node: &str, name: &str, value: Value) -> Result<(), RuntimeError> {
+    let mut cur = &mut *tree;
+    for part in name.split('.') {
+        cur = match cur.get_mut(part) {
+            Some(c) => c,
+            None => return Err(RuntimeError::UnknownParameter { node: node.into(), name: name.into() }),
+        };
+    }
+    let bad = |why: String| RuntimeError::BadParameter { node: node.into(), name: name.into(), value: value.to_string(), why };
+    let ok = match (&*cur, &value) {
+        (Value::Object(_), _) => return Err(bad("it is a group of parameters; set its members".into())),
+        (Value::Null, _) => true,
+        (Value::Number(d), Value::Number(v)) => !(d.is_u64() || d.is_i64()) || v.is_u64() || v.is_i64(),
+        (Value::Bool(_), Value::Bool(_)) | (Value::String(_), Value::String(_)) | (Value::Array(_), Value::Array(_)) => true,
+        _ => false,
+    };
+    if !ok {
+        return Err(bad(format!("expected {}, got {}", kind(cur), kind(&value))));
+    }
+    if let Value::Number(v) = &value {
+        if v.as_f64().is_some_and(|f| !f.is_finite()) {
+            return Err(bad("must be finite".into()));
+        }
+    }
+    *cur = value;
+    Ok(())
+}
+
+/// The node's parameters: defaults, then each `--params-file` in order, then each `-p`.
+pub fn resolve<P: NodeParameters>(node: &str, fq_name: &str, args: &RosArgs) -> Result<P, RuntimeError> {
+    let mut tree = serde_json::to_value(P::default()).expect("parameters serialise");
+    let mut entries = Vec::new();
+    for f in &args.params_files {
+        entries.extend(params_from_file(f, fq_name)?);
+    }
+    entries.extend(args.params.iter().cloned());
+    for (name, v) in entries {
+        let v = serde_json::to_value(&v).map_err(|e| RuntimeError::BadParameter { node: node.into(), name: name.clone(), value: format!("{v:?}"), why: e.to_string() })?;
+        set(&mut tree, node, &name, v)?;
+    }
+    let p: P = serde_json::from_value(tree).map_err(|e| RuntimeError::BadParameter { node: node.into(), name: "?".into(), value: "?".into(), why: e.to_string() })?;
+    p.validate().map_err(|why| RuntimeError::Invalid { node: node.into(), why })?;
+    Ok(p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize, Default)]
+    pub struct Inner {
+        pub rho: f64,
+        pub samples: u32,
+    }
+
+    crate::node_parameters! {
+        /// Test node parameters.
+        pub struct TestParams {
+            /// Use /clock.
+            pub use_sim_time: bool = false,
+            /// The policy.
+            pub policy: String = "rollout".into(),
+            /// Planner settings.
+            pub planner: Inner = Inner { rho: 1.5, samples: 16 },
+        }
+    }
+
+    impl NodeParameters for TestParams {
+        fn descriptions() -> Vec<(&'static str, String)> {
+            Self::descriptions_table()
+        }
+        fn validate(&self) -> Result<(), String> {
+            if self.planner.rho <= 0.0 {
+                return Err(format!("planner.rho = {} must be positive", self.planner.rho));
+            }
+            Ok(())
+        }
+    }
+
+    fn args(ps: &[(&str, &str)]) -> RosArgs {
+        RosArgs { params: ps.iter().map(|(k, v)| (k.to_string(), serde_yaml::from_str(v).unwrap())).collect(), ..RosArgs::default() }
+    }
+
+    #[test]
+    fn overrides_land_in_the_struct() {
+        let p: TestParams = resolve("t", "/t", &args(&[("use_sim_time", "true"), ("planner.rho", "2"), ("planner.samples", "8"), ("policy", "paper-lut")])).unwrap();
+        assert!(p.use_sim_time);
+        assert_eq!(p.planner, Inner { rho: 2.0, samples: 8 });
+        assert_eq!(p.policy, "paper-lut");
+        assert_eq!(TestParams::descriptions()[0], ("use_sim_time", "Use /clock.".to_string()));
+        assert!(flatten(&p).iter().any(|(k, _)| k == "planner.samples"));
+    }
+
+    #[test]
+    fn errors_name_key_and_value() {
+        let e = resolve::<TestParams>("t", "/t", &args(&[("planner.rh0", "2")])).unwrap_err().to_string();
+        assert!(e.contains("unknown parameter 'planner.rh0'"), "{e}");
+        let e = resolve::<TestParams>("t", "/t", &args(&[("planner.rho", "fast")])).unwrap_err().to_string();
+        assert!(e.contains("planner.rho") && e.contains("fast") && e.contains("expected a number, got a string"), "{e}");
+        let e = resolve::<TestParams>("t", "/t", &args(&[("planner.samples", "1.5")])).unwrap_err().to_string();
+        assert!(e.contains("expected an integer"), "{e}");
+        let e = resolve::<TestParams>("t", "/t", &args(&[("planner.rho", "-1")])).unwrap_err().to_string();
+        assert!(e.contains("planner.rho = -1 must be positive"), "{e}");
+        let e = resolve::<TestParams>("t", "/t", &args(&[("planner.rho", ".nan")])).unwrap_err().to_string();
+        assert!(e.contains("must be finite") || e.contains("expected"), "{e}");
+    }
+}
