@@ -2,10 +2,16 @@
 //! for what ros2-client leaves to its users).
 
 pub mod args;
+pub mod convert;
 pub mod params;
+pub mod qos;
+pub mod ros;
+pub mod topics;
 
 pub use args::RosArgs;
 pub use params::NodeParameters;
+pub use qos::Qos;
+pub use ros::{Clock, RosNode};
 
 #[derive(Debug, thiserror::Error)]
 pub enum RuntimeError {

@@ -1,0 +1,252 @@
+//! Creating a node the way ROS 2 users expect: domain and discovery range from the
+//! environment, name, namespace, remaps and parameters from `--ros-args`, sim time from
+//! `/clock` (`rosgraph_msgs/msg/Clock`), logs to stderr and `/rosout`, clean shutdown on
+//! SIGINT and SIGTERM.
+
+use std::net::Ipv4Addr;
+use std::sync::atomic::{AtomicBool, AtomicI64, Ordering};
+use std::sync::{Arc, Mutex};
+
+use futures::StreamExt;
+use ros2_client::{Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, Subscription};
+use rustdds::DomainParticipantBuilder;
+
+use shepherd_msgs::RosMessage;
+
+use crate::args::{qualify, RosArgs};
+use crate::params::{resolve, NodeParameters};
+use crate::topics::TopicDef;
+use crate::RuntimeError;
+
+/// `ROS_AUTOMATIC_DISCOVERY_RANGE` (ROS 2 Iron and later).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DiscoveryRange {
+    /// Only peers on this host: loopback only.
+    Localhost,
+    /// The default: every interface.
+    Subnet,
+    /// No discovery of other participants.
+    Off,
+}
+
+impl DiscoveryRange {
+    pub fn from_env() -> Result<DiscoveryRange, RuntimeError> {
+        match std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE") {
+            Err(_) => Ok(DiscoveryRange::Subnet),
+            Ok(v) => match v.trim().to_ascii_uppercase().as_str() {
+                "" | "SUBNET" | "SYSTEM_DEFAULT" => Ok(DiscoveryRange::Subnet),
+                "LOCALHOST" => Ok(DiscoveryRange::Localhost),
+                "OFF" => Ok(DiscoveryRange::Off),
+                _ => Err(RuntimeError::Env { name: "ROS_AUTOMATIC_DISCOVERY_RANGE", value: v, why: "expected LOCALHOST, SUBNET, OFF or SYSTEM_DEFAULT".into() }),
+            },
+        }
+    }
+}
+
+/// `ROS_DOMAIN_ID` (0 when unset), 0..=232 as ROS 2 allows.
+pub fn domain_id_from_env() -> Result<u16, RuntimeError> {
+    match std::env::var("ROS_DOMAIN_ID") {
+        Err(_) => Ok(0),
+        Ok(v) if v.trim().is_empty() => Ok(0),
+        Ok(v) => match v.trim().parse::<u16>() {
+            Ok(d) if d <= 232 => Ok(d),
+            _ => Err(RuntimeError::Env { name: "ROS_DOMAIN_ID", value: v, why: "expected an integer from 0 to 232".into() }),
+        },
+    }
+}
+
+/// A DDS participant configured from the environment.
+pub fn participant() -> Result<rustdds::DomainParticipant, RuntimeError> {
+    let domain = domain_id_from_env()?;
+    let range = DiscoveryRange::from_env()?;
+    let b = DomainParticipantBuilder::new(domain);
+    let b = match range {
+        DiscoveryRange::Subnet => b,
+        // Multicast only on loopback, only loopback addresses advertised, and the same-host
+        // unicast discovery path on.
+        DiscoveryRange::Localhost => b.with_only_networks([Ipv4Addr::LOCALHOST]).same_host_loopback(true),
+        DiscoveryRange::Off => b.with_only_networks([Ipv4Addr::LOCALHOST]).same_host_loopback(false),
+    };
+    b.build().map_err(|e| RuntimeError::Dds(format!("cannot create a participant on domain {domain}: {e:?}")))
+}
+
+/// Where game time comes from.
+#[derive(Clone)]
+pub struct Clock {
+    sim: Option<Arc<AtomicI64>>,
+}
+
+impl Clock {
+    /// Nanoseconds now: sim time from `/clock`, or the system clock.
+    pub fn now_nanos(&self) -> i64 {
+        match &self.sim {
+            Some(t) => t.load(Ordering::Relaxed),
+            None => std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_nanos() as i64).unwrap_or(0),
+        }
+    }
+    pub fn is_sim(&self) -> bool {
+        self.sim.is_some()
+    }
+}
+
+/// A running node with its parameters.
+pub struct RosNode {
+    pub node: Node,
+    pub context: Context,
+    pub name: String,
+    pub namespace: String,
+    pub args: RosArgs,
+    pub clock: Clock,
+    shutdown: Arc<AtomicBool>,
+    shutdown_notify: Arc<tokio::sync::Notify>,
+}
+
+struct NodeLogger {
+    name: String,
+    level: log::LevelFilter,
+    rosout: Mutex<Option<ros2_client::NodeLoggingHandle>>,
+    clock: Mutex<Option<Clock>>,
+}
+
+impl log::Log for NodeLogger {
+    fn enabled(&self, m: &log::Metadata) -> bool {
+        m.level() <= self.level
+    }
+    fn log(&self, r: &log::Record) {
+        if !self.enabled(r.metadata()) {
+            return;
+        }
+        // Only this project's logs and warnings from the DDS stack.
+        let ours = !r.target().starts_with("rustdds") && !r.target().starts_with("ros2_client") && !r.target().starts_with("mio");
+        if !ours && r.level() > log::Level::Warn {
+            return;
+        }
+        let msg = format!("{}", r.args());
+        eprintln!("[{}] [{}]: {}", r.level(), self.name, msg);
+        if !ours {
+            return;
+        }
+        use ros2_client::RosoutRaw;
+        if let (Ok(h), Ok(c)) = (self.rosout.lock(), self.clock.lock()) {
+            if let Some(h) = h.as_ref() {
+                let ns = c.as_ref().map(|c| c.now_nanos()).unwrap_or(0);
+                let level = match r.level() {
+                    log::Level::Error => ros2_client::ros2::LogLevel::Error,
+                    log::Level::Warn => ros2_client::ros2::LogLevel::Warn,
+                    log::Level::Info => ros2_client::ros2::LogLevel::Info,
+                    _ => ros2_client::ros2::LogLevel::Debug,
+                };
+                h.rosout_raw(ros2_client::builtin_interfaces::Time::from_nanos(ns), level, &self.name, &msg, r.file().unwrap_or(""), r.module_path().unwrap_or(""), r.line().unwrap_or(0));
+            }
+        }
+    }
+    fn flush(&self) {}
+}
+
+static LOGGER: std::sync::OnceLock<&'static NodeLogger> = std::sync::OnceLock::new();
+
+fn level_from(s: Option<&str>) -> log::LevelFilter {
+    match s.map(|s| s.to_ascii_lowercase()) {
+        Some(l) if l == "debug" => log::LevelFilter::Debug,
+        Some(l) if l == "warn" => log::LevelFilter::Warn,
+        Some(l) if l == "error" || l == "fatal" => log::LevelFilter::Error,
+        _ => log::LevelFilter::Info,
+    }
+}
+
+impl RosNode {
+    /// Parses the command line, resolves parameters, creates the participant and the node.
+    /// Errors name what was wrong (bad argument, parameter, environment variable).
+    pub fn init<P: NodeParameters>(default_name: &str, use_sim_time: impl Fn(&P) -> bool) -> Result<(RosNode, P), RuntimeError> {
+        let args = RosArgs::parse(std::env::args().skip(1), default_name)?;
+        let name = args.node_name.clone().unwrap_or_else(|| default_name.to_string());
+        let namespace = args.namespace.clone().unwrap_or_else(|| "/".to_string());
+        let fq = qualify(&name, &namespace);
+        let logger: &'static NodeLogger = Box::leak(Box::new(NodeLogger { name: fq.clone(), level: level_from(args.log_level.as_deref()), rosout: Mutex::new(None), clock: Mutex::new(None) }));
+        if LOGGER.set(logger).is_ok() {
+            log::set_logger(logger).ok();
+            log::set_max_level(logger.level);
+        }
+        let params: P = resolve(&name, &fq, &args)?;
+        let context = Context::from_domain_participant(participant()?).map_err(|e| RuntimeError::Dds(format!("{e:?}")))?;
+        let node_name = NodeName::new(&namespace, &name).map_err(|e| RuntimeError::Args(format!("bad node name '{namespace}' / '{name}': {e:?}")))?;
+        let node = context
+            .new_node(node_name, NodeOptions::new().enable_rosout(true).start_parameter_services(false))
+            .map_err(|e| RuntimeError::Dds(format!("cannot create node {fq}: {e:?}")))?;
+        let clock = Clock { sim: use_sim_time(&params).then(|| Arc::new(AtomicI64::new(0))) };
+        if let Ok(mut h) = logger.rosout.lock() {
+            *h = Some(node.logging_handle());
+        }
+        if let Ok(mut c) = logger.clock.lock() {
+            *c = Some(clock.clone());
+        }
+        let shutdown = Arc::new(AtomicBool::new(false));
+        let shutdown_notify = Arc::new(tokio::sync::Notify::new());
+        Ok((RosNode { node, context, name, namespace, args, clock, shutdown, shutdown_notify }, params))
+    }
+
+    pub fn fq_name(&self) -> String {
+        qualify(&self.name, &self.namespace)
+    }
+
+    fn topic<M: RosMessage>(&mut self, def: &TopicDef<M>) -> Result<rustdds::Topic, RuntimeError> {
+        let fq = self.args.remap(def.name, &self.namespace);
+        let name = Name::parse(&fq).map_err(|e| RuntimeError::Args(format!("bad topic name '{fq}': {e:?}")))?;
+        self.node
+            .create_topic(&name, MessageTypeName::new(M::PACKAGE, M::NAME), &def.qos.profile())
+            .map_err(|e| RuntimeError::Dds(format!("cannot create topic {fq}: {e:?}")))
+    }
+
+    pub fn publisher<M: RosMessage>(&mut self, def: &TopicDef<M>) -> Result<Publisher<M>, RuntimeError> {
+        let t = self.topic(def)?;
+        self.node.create_publisher::<M>(&t, None).map_err(|e| RuntimeError::Dds(format!("cannot publish {}: {e:?}", def.name)))
+    }
+
+    pub fn subscription<M: RosMessage + 'static>(&mut self, def: &TopicDef<M>) -> Result<Subscription<M>, RuntimeError> {
+        let t = self.topic(def)?;
+        self.node.create_subscription::<M>(&t, None).map_err(|e| RuntimeError::Dds(format!("cannot subscribe {}: {e:?}", def.name)))
+    }
+
+    /// Follows `/clock` when the node uses sim time. Returns a future to spawn.
+    pub fn clock_task(&mut self) -> Result<Option<impl std::future::Future<Output = ()> + 'static>, RuntimeError> {
+        let Some(t) = self.clock.sim.clone() else {
+            return Ok(None);
+        };
+        let sub = self.subscription(&crate::topics::CLOCK)?;
+        Ok(Some(async move {
+            let mut s = std::pin::pin!(sub.async_stream());
+            while let Some(r) = s.next().await {
+                match r {
+                    Ok((c, _)) => t.store(c.clock.to_nanos(), Ordering::Relaxed),
+                    Err(e) => log::warn!("malformed /clock sample ignored: {e:?}"),
+                }
+            }
+        }))
+    }
+
+    /// Resolves when SIGINT or SIGTERM arrives (or `request_shutdown` is called).
+    pub fn shutdown_signal(&self) -> impl std::future::Future<Output = ()> + 'static {
+        let flag = self.shutdown.clone();
+        let notify = self.shutdown_notify.clone();
+        async move {
+            use tokio::signal::unix::{signal, SignalKind};
+            let mut term = signal(SignalKind::terminate()).expect("SIGTERM handler");
+            let mut int = signal(SignalKind::interrupt()).expect("SIGINT handler");
+            tokio::select! {
+                _ = term.recv() => log::info!("SIGTERM: shutting down"),
+                _ = int.recv() => log::info!("SIGINT: shutting down"),
+                _ = notify.notified() => {}
+            }
+            flag.store(true, Ordering::Relaxed);
+        }
+    }
+
+    pub fn request_shutdown(&self) {
+        self.shutdown.store(true, Ordering::Relaxed);
+        self.shutdown_notify.notify_waiters();
+    }
+
+    pub fn is_shutting_down(&self) -> bool {
+        self.shutdown.load(Ordering::Relaxed)
+    }
+}

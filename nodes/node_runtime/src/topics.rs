@@ -1,0 +1,60 @@
+//! Every topic of the node set, with its type, QoS, publisher and subscribers: the one place
+//! topic names and QoS are defined (the README's topic table is checked against this list).
+
+use std::marker::PhantomData;
+
+use shepherd_msgs::{builtin_interfaces, nav_msgs, rosgraph_msgs, shepherd_msgs as sm, RosMessage};
+
+use crate::qos::Qos;
+
+/// A topic of message type `M`.
+pub struct TopicDef<M> {
+    pub name: &'static str,
+    pub qos: Qos,
+    pub publisher: &'static str,
+    pub subscribers: &'static [&'static str],
+    _m: PhantomData<fn() -> M>,
+}
+
+impl<M: RosMessage> TopicDef<M> {
+    const fn new(name: &'static str, qos: Qos, publisher: &'static str, subscribers: &'static [&'static str]) -> Self {
+        TopicDef { name, qos, publisher, subscribers, _m: PhantomData }
+    }
+    pub fn row(&self) -> TopicRow {
+        TopicRow { name: self.name, type_name: M::type_name(), qos: self.qos.describe(), publisher: self.publisher, subscribers: self.subscribers }
+    }
+}
+
+/// A topic's description, for tables and tools.
+#[derive(Clone, Debug)]
+pub struct TopicRow {
+    pub name: &'static str,
+    pub type_name: String,
+    pub qos: String,
+    pub publisher: &'static str,
+    pub subscribers: &'static [&'static str],
+}
+
+/// Depth of the data topics: lockstep never has more than a few samples in flight, and a
+/// free-running node that falls this far behind should drop the oldest.
+pub const DATA_DEPTH: usize = 100;
+
+pub const CLOCK: TopicDef<rosgraph_msgs::msg::Clock> = TopicDef::new("/clock", Qos::Reliable(10), "sim_plant", &["every node with use_sim_time"]);
+pub const DETECTIONS: TopicDef<sm::msg::Detections> = TopicDef::new("/arena/detections", Qos::Reliable(DATA_DEPTH), "sim_plant", &["arena_estimator"]);
+pub const DRONE_ODOM: TopicDef<nav_msgs::msg::Odometry> = TopicDef::new("/drone/odom", Qos::Reliable(DATA_DEPTH), "sim_plant", &["arena_estimator"]);
+pub const GROUND_TRUTH: TopicDef<sm::msg::ArenaState> = TopicDef::new("/sim/ground_truth", Qos::Reliable(DATA_DEPTH), "sim_plant", &["shepherd launch"]);
+pub const SCORE: TopicDef<sm::msg::GameScore> = TopicDef::new("/sim/score", Qos::Reliable(DATA_DEPTH), "sim_plant", &["shepherd launch"]);
+pub const ARENA_STATE: TopicDef<sm::msg::ArenaState> = TopicDef::new("/arena/state", Qos::Reliable(DATA_DEPTH), "arena_estimator", &["lut_decider", "trajectory_planner"]);
+pub const DECISION: TopicDef<sm::msg::Decision> = TopicDef::new("/decider/decision", Qos::Reliable(DATA_DEPTH), "lut_decider", &["trajectory_planner"]);
+pub const PLANNER_STATUS: TopicDef<sm::msg::PlannerStatus> = TopicDef::new("/planner/status", Qos::Reliable(DATA_DEPTH), "trajectory_planner", &["lut_decider", "arena_estimator"]);
+pub const SETPOINT: TopicDef<sm::msg::TrajectorySetpoint> = TopicDef::new("/planner/setpoint", Qos::Reliable(DATA_DEPTH), "trajectory_planner", &["sim_plant (or a flight-stack bridge)"]);
+
+/// Every topic, in the order of the data flow.
+pub fn all() -> Vec<TopicRow> {
+    vec![CLOCK.row(), DETECTIONS.row(), DRONE_ODOM.row(), GROUND_TRUTH.row(), SCORE.row(), ARENA_STATE.row(), DECISION.row(), PLANNER_STATUS.row(), SETPOINT.row()]
+}
+
+/// Game time of a stamp, s.
+pub fn stamp_seconds(t: &builtin_interfaces::msg::Time) -> f64 {
+    game_model::time::from_nanos(t.to_nanos())
+}
