@@ -2,8 +2,6 @@
 //! `-r from:=to` / `--remap` (including `__node:=` and `__ns:=`, optionally prefixed with
 //! `node:`), `--log-level LEVEL`; several `--ros-args` blocks, each ended by `--` or the end.
 
-use std::collections::BTreeMap;
-
 use crate::RuntimeError;
 
 /// What the command line said.
@@ -104,15 +102,24 @@ pub fn qualify(name: &str, namespace: &str) -> String {
     }
 }
 
+/// One parameter from a file; `wildcard` when it came from a `/**` entry (meant for every
+/// node, so a node skips the names it does not have).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FileParam {
+    pub name: String,
+    pub value: serde_yaml::Value,
+    pub wildcard: bool,
+}
+
 /// Reads a ROS 2 parameter file (`node: ros__parameters: {...}`) and returns the flat
 /// dotted parameters that apply to the node `fq_name` (`/ns/name`): entries under `/**`,
 /// under the node's name, or under its fully qualified name, in file order.
-pub fn params_from_file(path: &str, fq_name: &str) -> Result<Vec<(String, serde_yaml::Value)>, RuntimeError> {
+pub fn params_from_file(path: &str, fq_name: &str) -> Result<Vec<FileParam>, RuntimeError> {
     let text = std::fs::read_to_string(path).map_err(|e| RuntimeError::ParamsFile { path: path.into(), why: e.to_string() })?;
     params_from_yaml(&text, fq_name).map_err(|why| RuntimeError::ParamsFile { path: path.into(), why })
 }
 
-pub fn params_from_yaml(text: &str, fq_name: &str) -> Result<Vec<(String, serde_yaml::Value)>, String> {
+pub fn params_from_yaml(text: &str, fq_name: &str) -> Result<Vec<FileParam>, String> {
     let doc: serde_yaml::Value = serde_yaml::from_str(text).map_err(|e| format!("not YAML: {e}"))?;
     let map = doc.as_mapping().ok_or("the top level must be a mapping of node names")?;
     let short = fq_name.rsplit('/').next().unwrap_or(fq_name);
@@ -124,7 +131,10 @@ pub fn params_from_yaml(text: &str, fq_name: &str) -> Result<Vec<(String, serde_
             continue;
         }
         let params = v.get("ros__parameters").ok_or_else(|| format!("entry '{key}' has no 'ros__parameters'"))?;
-        flatten("", params, &mut out).map_err(|e| format!("under '{key}': {e}"))?;
+        let mut flat = Vec::new();
+        flatten("", params, &mut flat).map_err(|e| format!("under '{key}': {e}"))?;
+        let wildcard = key.starts_with("/**");
+        out.extend(flat.into_iter().map(|(name, value)| FileParam { name, value, wildcard }));
     }
     Ok(out)
 }
@@ -144,15 +154,6 @@ fn flatten(prefix: &str, v: &serde_yaml::Value, out: &mut Vec<(String, serde_yam
             Ok(())
         }
     }
-}
-
-/// Groups dotted names for display.
-pub fn by_prefix(params: &[(String, serde_yaml::Value)]) -> BTreeMap<String, usize> {
-    let mut m = BTreeMap::new();
-    for (k, _) in params {
-        *m.entry(k.split('.').next().unwrap_or(k).to_string()).or_default() += 1;
-    }
-    m
 }
 
 #[cfg(test)]
@@ -191,8 +192,9 @@ mod tests {
     fn params_file_wildcards_and_nesting() {
         let y = "/**:\n  ros__parameters:\n    use_sim_time: true\nlut_decider:\n  ros__parameters:\n    policy: rollout\n    rollout:\n      samples: 8\nother:\n  ros__parameters:\n    x: 1\n";
         let p = params_from_yaml(y, "/lut_decider").unwrap();
-        let names: Vec<&str> = p.iter().map(|(k, _)| k.as_str()).collect();
+        let names: Vec<&str> = p.iter().map(|f| f.name.as_str()).collect();
         assert_eq!(names, vec!["use_sim_time", "policy", "rollout.samples"]);
+        assert!(p[0].wildcard && !p[1].wildcard);
         assert!(params_from_yaml("lut_decider: {}", "/lut_decider").unwrap_err().contains("no 'ros__parameters'"));
         assert!(params_from_yaml("[1, 2", "/x").unwrap_err().contains("not YAML"));
     }

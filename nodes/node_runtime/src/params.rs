@@ -6,7 +6,7 @@
 use serde::{de::DeserializeOwned, Serialize};
 use serde_json::Value;
 
-use crate::args::{params_from_file, RosArgs};
+use crate::args::{params_from_file, FileParam, RosArgs};
 use crate::RuntimeError;
 
 /// Implemented by `node_parameters!`.
@@ -106,10 +106,13 @@ pub fn resolve<P: NodeParameters>(node: &str, fq_name: &str, args: &RosArgs) -> 
     for f in &args.params_files {
         entries.extend(params_from_file(f, fq_name)?);
     }
-    entries.extend(args.params.iter().cloned());
-    for (name, v) in entries {
-        let v = serde_json::to_value(&v).map_err(|e| RuntimeError::BadParameter { node: node.into(), name: name.clone(), value: format!("{v:?}"), why: e.to_string() })?;
-        set(&mut tree, node, &name, v)?;
+    entries.extend(args.params.iter().map(|(name, value)| FileParam { name: name.clone(), value: value.clone(), wildcard: false }));
+    for FileParam { name, value, wildcard } in entries {
+        let v = serde_json::to_value(&value).map_err(|e| RuntimeError::BadParameter { node: node.into(), name: name.clone(), value: format!("{value:?}"), why: e.to_string() })?;
+        match set(&mut tree, node, &name, v) {
+            Err(RuntimeError::UnknownParameter { .. }) if wildcard => log::debug!("{node}: /** parameter '{name}' is not one of this node's; skipped"),
+            r => r?,
+        }
     }
     let p: P = serde_json::from_value(tree).map_err(|e| RuntimeError::BadParameter { node: node.into(), name: "?".into(), value: "?".into(), why: e.to_string() })?;
     p.validate().map_err(|why| RuntimeError::Invalid { node: node.into(), why })?;

@@ -116,9 +116,10 @@ impl log::Log for NodeLogger {
         if !self.enabled(r.metadata()) {
             return;
         }
-        // Only this project's logs and warnings from the DDS stack.
+        // This project's logs, and only errors from the DDS stack (its warnings are chatty:
+        // message sizes, GUIDs not yet matched).
         let ours = !r.target().starts_with("rustdds") && !r.target().starts_with("ros2_client") && !r.target().starts_with("mio");
-        if !ours && r.level() > log::Level::Warn {
+        if !ours && r.level() > log::Level::Error {
             return;
         }
         let msg = format!("{}", r.args());
@@ -145,6 +146,20 @@ impl log::Log for NodeLogger {
 
 static LOGGER: std::sync::OnceLock<&'static NodeLogger> = std::sync::OnceLock::new();
 
+/// Installs the node logger as the `log` backend (once per process), unless the process
+/// has its own (`take_over` false).
+fn install_logger(fq: &str, level: log::LevelFilter, take_over: bool) -> Option<&'static NodeLogger> {
+    if !take_over {
+        return None;
+    }
+    let logger: &'static NodeLogger = Box::leak(Box::new(NodeLogger { name: fq.to_string(), level, rosout: Mutex::new(None), clock: Mutex::new(None) }));
+    if LOGGER.set(logger).is_ok() {
+        log::set_logger(logger).ok();
+        log::set_max_level(level);
+    }
+    LOGGER.get().copied()
+}
+
 fn level_from(s: Option<&str>) -> log::LevelFilter {
     match s.map(|s| s.to_ascii_lowercase()) {
         Some(l) if l == "debug" => log::LevelFilter::Debug,
@@ -162,27 +177,38 @@ impl RosNode {
         let name = args.node_name.clone().unwrap_or_else(|| default_name.to_string());
         let namespace = args.namespace.clone().unwrap_or_else(|| "/".to_string());
         let fq = qualify(&name, &namespace);
-        let logger: &'static NodeLogger = Box::leak(Box::new(NodeLogger { name: fq.clone(), level: level_from(args.log_level.as_deref()), rosout: Mutex::new(None), clock: Mutex::new(None) }));
-        if LOGGER.set(logger).is_ok() {
-            log::set_logger(logger).ok();
-            log::set_max_level(logger.level);
-        }
+        let logger = install_logger(&fq, level_from(args.log_level.as_deref()), true);
         let params: P = resolve(&name, &fq, &args)?;
+        let node = RosNode::create(args, name, namespace, use_sim_time(&params), logger)?;
+        Ok((node, params))
+    }
+
+    /// A node for a tool (no command line of its own, wall-clock time); logs go to the
+    /// tool's own logger.
+    pub fn plain(name: &str) -> Result<RosNode, RuntimeError> {
+        let logger = install_logger(&qualify(name, "/"), log::LevelFilter::Warn, false);
+        RosNode::create(RosArgs::default(), name.to_string(), "/".to_string(), false, logger)
+    }
+
+    fn create(args: RosArgs, name: String, namespace: String, use_sim_time: bool, logger: Option<&'static NodeLogger>) -> Result<RosNode, RuntimeError> {
+        let fq = qualify(&name, &namespace);
         let context = Context::from_domain_participant(participant()?).map_err(|e| RuntimeError::Dds(format!("{e:?}")))?;
         let node_name = NodeName::new(&namespace, &name).map_err(|e| RuntimeError::Args(format!("bad node name '{namespace}' / '{name}': {e:?}")))?;
         let node = context
             .new_node(node_name, NodeOptions::new().enable_rosout(true).start_parameter_services(false))
             .map_err(|e| RuntimeError::Dds(format!("cannot create node {fq}: {e:?}")))?;
-        let clock = Clock { sim: use_sim_time(&params).then(|| Arc::new(AtomicI64::new(0))) };
-        if let Ok(mut h) = logger.rosout.lock() {
-            *h = Some(node.logging_handle());
-        }
-        if let Ok(mut c) = logger.clock.lock() {
-            *c = Some(clock.clone());
+        let clock = Clock { sim: use_sim_time.then(|| Arc::new(AtomicI64::new(0))) };
+        if let Some(logger) = logger {
+            if let Ok(mut h) = logger.rosout.lock() {
+                *h = Some(node.logging_handle());
+            }
+            if let Ok(mut c) = logger.clock.lock() {
+                *c = Some(clock.clone());
+            }
         }
         let shutdown = Arc::new(AtomicBool::new(false));
         let shutdown_notify = Arc::new(tokio::sync::Notify::new());
-        Ok((RosNode { node, context, name, namespace, args, clock, shutdown, shutdown_notify }, params))
+        Ok(RosNode { node, context, name, namespace, args, clock, shutdown, shutdown_notify })
     }
 
     pub fn fq_name(&self) -> String {

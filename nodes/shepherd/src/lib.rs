@@ -5,6 +5,7 @@ pub mod cache;
 pub mod closed_loop;
 pub mod delay_fit;
 pub mod experiments;
+pub mod launch;
 pub mod plot;
 
 pub use closed_loop::{run_episode, EpisodeResult, LoopConfig, Trace};

@@ -38,6 +38,27 @@ enum Command {
     /// Fit the action-delay predictor by flying the planner and drone model.
     #[command(subcommand)]
     Delay(DelayCommand),
+    /// Start the ROS 2 node set of a launch file (each node its own process) and report the
+    /// game's score when it ends.
+    Launch(LaunchArgs),
+}
+
+#[derive(Args)]
+struct LaunchArgs {
+    /// Launch file (ROS 2 YAML launch format), e.g. launch_configs/sim.yaml.
+    file: PathBuf,
+    /// Set a launch argument: NAME:=VALUE (repeatable).
+    #[arg(long = "arg", value_name = "NAME:=VALUE")]
+    args: Vec<String>,
+    /// Print the outcome as one JSON object.
+    #[arg(long)]
+    json: bool,
+    /// Give up after this many seconds of wall time.
+    #[arg(long)]
+    timeout: Option<f64>,
+    /// Forward only warnings and errors from the nodes.
+    #[arg(long)]
+    quiet_nodes: bool,
 }
 
 #[derive(Args, Clone)]
@@ -158,7 +179,8 @@ fn main() {
             _ => log::LevelFilter::Debug,
         }
     };
-    env_logger::Builder::new().filter_level(level).format_timestamp(None).init();
+    // The DDS stack's warnings (distribution names, unmatched GUIDs) are noise for users.
+    env_logger::Builder::new().filter_level(level).filter_module("ros2_client", log::LevelFilter::Error).filter_module("rustdds", log::LevelFilter::Error).format_timestamp(None).init();
     if let Err(e) = run(cli) {
         eprintln!("error: {e:#}");
         std::process::exit(1);
@@ -172,6 +194,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Lut(LutCommand::Build { common, samples, seed, out }) => lut_build(common, samples, seed, out, quiet),
         Command::Lut(LutCommand::Sweep { common, from, to, step, episodes, seed, out }) => lut_sweep(common, from, to, step, episodes, seed, out, quiet),
         Command::Delay(DelayCommand::Fit { preset, flights, seed, out }) => delay_fit(preset, flights, seed, out),
+        Command::Launch(a) => launch(a),
     }
 }
 
@@ -376,5 +399,40 @@ fn delay_fit(preset: PresetName, flights: usize, seed: u64, out: PathBuf) -> Res
         report.flights_fresh,
         report.failures
     );
+    Ok(())
+}
+
+fn launch(a: LaunchArgs) -> Result<()> {
+    let mut overrides = Vec::new();
+    for s in &a.args {
+        let (k, v) = s.split_once(":=").ok_or_else(|| anyhow::anyhow!("--arg expects NAME:=VALUE, got '{s}'"))?;
+        overrides.push((k.to_string(), v.to_string()));
+    }
+    let text = std::fs::read_to_string(&a.file).with_context(|| format!("cannot read launch file {}", a.file.display()))?;
+    let file = shepherd::launch::LaunchFile::parse(&text, &a.file, &overrides)?;
+    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
+    let outcome = rt.block_on(shepherd::launch::run(&file, a.timeout.map(std::time::Duration::from_secs_f64), a.quiet_nodes || a.json))?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&outcome)?);
+    } else {
+        println!(
+            "\ngame {}: herded {}  d_sum {:.1} m  lost {}  stalled {}  collisions {}\n  {:.1} s of game in {:.1} s wall = {:.1}x real time",
+            if outcome.finished { "over" } else { "stopped" },
+            outcome.herded,
+            outcome.driven_distance_m,
+            outcome.lost,
+            outcome.stalled,
+            outcome.collisions,
+            outcome.sim_time_s,
+            outcome.wall_s,
+            outcome.times_real_time
+        );
+    }
+    if !outcome.failed_nodes.is_empty() {
+        anyhow::bail!("node failure: {}", outcome.failed_nodes.join("; "));
+    }
+    if outcome.interrupted {
+        std::process::exit(130);
+    }
     Ok(())
 }

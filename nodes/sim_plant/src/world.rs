@@ -131,6 +131,31 @@ impl World {
         s
     }
 
+    /// The true state of everything, in the estimator's output form (ground truth).
+    pub fn truth(&self) -> game_model::ArenaEstimate {
+        let rr = &self.rules.robots;
+        let (or, ar) = (&self.rules.obstacles, &self.rules.arena);
+        game_model::ArenaEstimate {
+            t: self.t,
+            robots: self
+                .robots
+                .iter()
+                .map(|r| game_model::RobotEstimate {
+                    id: r.id as u32,
+                    pos: r.pos,
+                    heading: r.heading(),
+                    turning: r.is_turning(),
+                    turn_remaining: r.turns.rotations().iter().map(|x| x.remaining * x.direction * rr.turn_rate()).sum(),
+                    time_in_period: self.rules.time_in_period(self.t),
+                    status: r.status,
+                    last_seen: self.t,
+                })
+                .collect(),
+            obstacles: self.obstacles.iter().map(|o| game_model::ObstacleEstimate { id: o.id as u32, pos: o.position(or, ar), vel: o.velocity(or) }).collect(),
+            drone: self.drone.state(self.t),
+        }
+    }
+
     /// Whether the game is over: time is up or no robot can move any more.
     pub fn finished(&self) -> bool {
         self.t >= self.rules.arena.duration - 1e-9 || self.active_robots() == 0

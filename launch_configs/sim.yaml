@@ -1,0 +1,42 @@
+# The full node set on a simulated game: paper preset, lockstep (as fast as it goes).
+#   target/release/shepherd launch launch_configs/sim.yaml [--arg seed:=7] [--arg policy:=paper-lut]
+launch:
+  - arg: {name: preset, default: paper}
+  - arg: {name: seed, default: "1"}
+  - arg: {name: policy, default: rollout}
+  - arg: {name: lockstep, default: "true"}
+  - arg: {name: real_time_factor, default: "1.0"}
+  # Simulations stay on this host.
+  - set_env: {name: ROS_AUTOMATIC_DISCOVERY_RANGE, value: LOCALHOST}
+  - node:
+      exec: arena_estimator
+      name: arena_estimator
+      param:
+        - {from: params/common.yaml}
+        - {name: preset, value: $(var preset)}
+        - {name: lockstep, value: $(var lockstep)}
+  - node:
+      exec: lut_decider
+      name: lut_decider
+      param:
+        - {from: params/common.yaml}
+        - {name: preset, value: $(var preset)}
+        - {name: policy, value: $(var policy)}
+        - {name: seed, value: $(var seed)}
+        - {name: lockstep, value: $(var lockstep)}
+  - node:
+      exec: trajectory_planner
+      name: trajectory_planner
+      param:
+        - {from: params/common.yaml}
+        - {name: preset, value: $(var preset)}
+        - {name: lockstep, value: $(var lockstep)}
+  - node:
+      exec: sim_plant
+      name: sim_plant
+      param:
+        - {from: params/common.yaml}
+        - {name: preset, value: $(var preset)}
+        - {name: seed, value: $(var seed)}
+        - {name: lockstep, value: $(var lockstep)}
+        - {name: real_time_factor, value: $(var real_time_factor)}
