@@ -1,0 +1,36 @@
+//! Running DDS participants hermetically: every command that starts one goes into a fresh
+//! network namespace holding only loopback (multicast on), created here with
+//! `unshare --net --map-root-user`. Nothing can leave the machine, and concurrent tests
+//! cannot meet each other's participants.
+
+use std::process::Command;
+
+/// Shell prologue run inside the new namespace before the command.
+const PROLOGUE: &str = r#"set -e
+ip link set lo up
+ip link set lo multicast on
+ip route add 224.0.0.0/4 dev lo
+# (sysfs still shows the host's interfaces in a new namespace; ask the kernel via ip.)
+[ "$(ip -o link show | wc -l)" = 1 ] || { echo "netns: expected only lo, found: $(ip -o link show)" >&2; exit 97; }
+"#;
+
+/// A command that runs `script` (sh) inside a private loopback-only network namespace.
+/// `extra_setup` runs after the prologue (e.g. adding a dummy interface).
+pub fn isolated(script: &str, extra_setup: &str) -> Command {
+    let mut c = Command::new("unshare");
+    c.args(["--net", "--map-root-user", "--fork", "sh", "-c"]);
+    c.arg(format!("{PROLOGUE}{extra_setup}\n{script}"));
+    c
+}
+
+/// Fails the test with a clear message when namespaces cannot be created here.
+pub fn require_unshare() {
+    let ok = Command::new("unshare").args(["--net", "--map-root-user", "true"]).status().map(|s| s.success()).unwrap_or(false);
+    assert!(ok, "DDS tests need `unshare --net --map-root-user` (util-linux, root or unprivileged user namespaces) to run hermetically; they will not run on the host network");
+}
+
+/// Path of a workspace binary built beside the test binary's target dir.
+pub fn bin(name: &str) -> String {
+    let exe = std::path::PathBuf::from(env!("CARGO_BIN_EXE_shepherd"));
+    exe.parent().unwrap().join(name).display().to_string()
+}
