@@ -6,8 +6,9 @@ launch:
   - arg: {name: policy, default: rollout}
   - arg: {name: lockstep, default: "false"}
   - arg: {name: real_time_factor, default: "1.0"}
-  # Simulations stay on this host.
-  - set_env: {name: ROS_AUTOMATIC_DISCOVERY_RANGE, value: LOCALHOST}
+  # Simulations stay on this host (LOCALHOST, SUBNET or OFF).
+  - arg: {name: discovery_range, default: LOCALHOST}
+  - set_env: {name: ROS_AUTOMATIC_DISCOVERY_RANGE, value: $(var discovery_range)}
   - node:
       exec: arena_estimator
       name: arena_estimator

@@ -75,3 +75,35 @@ fn lockstep_dds_game_equals_in_process_game_iarc_paper_lut() {
     assert_eq!(bits(&launched["final_robots"]), bits(&e["final_robots"]), "final robot states bit for bit");
     std::fs::remove_dir_all(&cache).ok();
 }
+
+/// TX packets on the test's extra interface before and after a launched game.
+fn packets_on_extra_interface(range: &str) -> (u64, u64) {
+    netns::require_unshare();
+    let cache = cache(&format!("range-{range}"));
+    let setup = "ip link add shv0 type veth peer name shv1\n\
+                 sysctl -qw net.ipv6.conf.shv0.disable_ipv6=1 net.ipv6.conf.shv1.disable_ipv6=1 2>/dev/null || true\n\
+                 ip link set shv0 multicast on up\nip link set shv1 multicast on up\n\
+                 ip addr add 192.0.2.1/24 dev shv0\nip addr add 192.0.2.2/24 dev shv1\n\
+                 tx() { ip -s link show shv0 | awk '/TX:/{getline; print $2}'; }";
+    let script = format!(
+        "echo TX_BEFORE $(tx)\n{} launch {} --arg discovery_range:={range} --arg seed:=4 --json --timeout 300 > /dev/null\necho TX_AFTER $(tx)",
+        netns::bin("shepherd"),
+        root().join("launch_configs/sim.yaml").display()
+    );
+    // The namespace check of the prologue runs before the extra interface exists.
+    let out = netns::isolated(&script, setup).env("SHEPHERD_CACHE_DIR", &cache).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(out.status.success(), "{text}\n{}", String::from_utf8_lossy(&out.stderr));
+    let get = |key: &str| text.lines().find_map(|l| l.strip_prefix(key)).and_then(|v| v.trim().parse::<u64>().ok()).unwrap_or_else(|| panic!("no {key} in {text}"));
+    std::fs::remove_dir_all(&cache).ok();
+    (get("TX_BEFORE"), get("TX_AFTER"))
+}
+
+#[test]
+fn localhost_discovery_sends_nothing_on_other_interfaces() {
+    let (before, after) = packets_on_extra_interface("LOCALHOST");
+    assert_eq!(after - before, 0, "LOCALHOST: {} packets went out on a non-loopback interface", after - before);
+    // Control: the default range does use that interface, so the counter can see traffic.
+    let (before, after) = packets_on_extra_interface("SUBNET");
+    assert!(after - before > 0, "SUBNET sent nothing on the extra interface: the check would not see a leak");
+}

@@ -58,3 +58,15 @@ pub fn all() -> Vec<TopicRow> {
 pub fn stamp_seconds(t: &builtin_interfaces::msg::Time) -> f64 {
     game_model::time::from_nanos(t.to_nanos())
 }
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn readme_topic_table_matches_the_code() {
+        let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../README.md")).expect("README.md");
+        for t in super::all() {
+            let row = format!("| `{}` | `{}` | {} | {} | {} |", t.name, t.type_name, t.qos, t.publisher, t.subscribers.join(", "));
+            assert!(readme.contains(&row), "README.md lacks or misstates the row:\n{row}");
+        }
+    }
+}

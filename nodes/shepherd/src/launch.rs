@@ -204,6 +204,8 @@ pub struct LaunchOutcome {
     pub final_robots: Vec<[f64; 4]>,
     /// Nodes that exited on their own or failed to stop, with their exit status.
     pub failed_nodes: Vec<String>,
+    /// Peak resident memory of each node (VmHWM), KiB, read just before stopping it.
+    pub peak_rss_kib: BTreeMap<String, u64>,
     pub interrupted: bool,
 }
 
@@ -293,6 +295,12 @@ pub async fn run(file: &LaunchFile, timeout: Option<Duration>, quiet_nodes: bool
         }
     }
     let wall = start.elapsed().as_secs_f64();
+    let mut peak_rss_kib = BTreeMap::new();
+    for (name, child) in &children {
+        if let Some(kib) = child.id().and_then(peak_rss) {
+            peak_rss_kib.insert(name.clone(), kib);
+        }
+    }
     for (_, child) in &children {
         send_signal(child, libc::SIGINT);
     }
@@ -325,8 +333,15 @@ pub async fn run(file: &LaunchFile, timeout: Option<Duration>, quiet_nodes: bool
         times_real_time: sim_time / wall,
         final_robots,
         failed_nodes: failed,
+        peak_rss_kib,
         interrupted,
     })
+}
+
+/// VmHWM of a process, KiB (Linux).
+fn peak_rss(pid: u32) -> Option<u64> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    status.lines().find_map(|l| l.strip_prefix("VmHWM:")).and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
 }
 
 #[cfg(test)]

@@ -427,6 +427,8 @@ fn launch(a: LaunchArgs) -> Result<()> {
             outcome.wall_s,
             outcome.times_real_time
         );
+        let rss: Vec<String> = outcome.peak_rss_kib.iter().map(|(n, k)| format!("{n} {:.1} MiB", *k as f64 / 1024.0)).collect();
+        println!("  peak RSS: {}", rss.join(", "));
     }
     if !outcome.failed_nodes.is_empty() {
         anyhow::bail!("node failure: {}", outcome.failed_nodes.join("; "));

@@ -78,6 +78,14 @@ fn main() {
         log::info!("{} rules, seed {}, {}", rules.preset, p.seed, if p.lockstep { "lockstep".to_string() } else { format!("free-running at {}x", p.real_time_factor) });
         let mut step: u64 = 0;
         let started = Instant::now();
+        // Wall time each sensor frame went out, to measure detection-to-setpoint latency.
+        let mut frame_sent: StepBuffer<Instant> = StepBuffer::default();
+        let mut latencies_ms: Vec<f64> = Vec::new();
+        let mut note_setpoint = |stamp: i64, frame_sent: &mut StepBuffer<Instant>| {
+            if let Some(sent) = frame_sent.take(stamp) {
+                latencies_ms.push(sent.elapsed().as_secs_f64() * 1e3);
+            }
+        };
         loop {
             // Outputs of step k (the sensor frame is drawn once per sensor step).
             let frame = game_model::time::is_sensor_step(step, p.control_rate_hz, p.sensor.rate_hz).then(|| sensor.observe(&world));
@@ -92,8 +100,16 @@ fn main() {
                 let _ = odom_pub.publish(convert::odometry_msg(&world.drone.state(t)));
             };
             publish(&frame, &world);
+            if frame.is_some() {
+                frame_sent.insert(world.t_ns, Instant::now());
+            }
             if world.finished() {
                 log::info!("game over at t = {:.2} s: {:?}", world.t, world.score());
+                if !latencies_ms.is_empty() {
+                    latencies_ms.sort_by(f64::total_cmp);
+                    let q = |f: f64| latencies_ms[((latencies_ms.len() - 1) as f64 * f).round() as usize];
+                    log::info!("detection-to-setpoint latency over {} frames: p50 {:.2} ms, p99 {:.2} ms, max {:.2} ms", latencies_ms.len(), q(0.5), q(0.99), q(1.0));
+                }
                 // Keep announcing the final score until told to stop.
                 loop {
                     tokio::select! {
@@ -119,7 +135,7 @@ fn main() {
                         _ = &mut shutdown => return Ok(()),
                         m = setpoints.next() => match m {
                             Some(Ok((m, _))) => match convert::setpoint_from(&m) {
-                                Ok(sp) => pending.insert(m.header.stamp.to_nanos(), sp),
+                                Ok(sp) => { note_setpoint(m.header.stamp.to_nanos(), &mut frame_sent); pending.insert(m.header.stamp.to_nanos(), sp) },
                                 Err(e) => bad_input(topics::SETPOINT.name, e),
                             },
                             Some(Err(e)) => bad_input(topics::SETPOINT.name, format!("{e:?}")),
@@ -139,7 +155,7 @@ fn main() {
                         _ = &mut shutdown => return Ok(()),
                         m = setpoints.next() => match m {
                             Some(Ok((m, _))) => match convert::setpoint_from(&m) {
-                                Ok(sp) => last_sp = sp,
+                                Ok(sp) => { note_setpoint(m.header.stamp.to_nanos(), &mut frame_sent); last_sp = sp },
                                 Err(e) => bad_input(topics::SETPOINT.name, e),
                             },
                             Some(Err(e)) => bad_input(topics::SETPOINT.name, format!("{e:?}")),
@@ -151,6 +167,8 @@ fn main() {
             }
             world.step(&last_sp, dt);
             step += 1;
+            // Frames never answered (free-running drops) are not latency samples.
+            frame_sent.drop_through(world.t_ns - 1_000_000_000);
         }
     });
 }
