@@ -1,0 +1,82 @@
+"""Message types built independently of the Rust code: the .msg files are parsed by
+rosbags' parser, and Cyclone DDS (Python) types are generated from those definitions."""
+
+import dataclasses
+import pathlib
+import types as pytypes
+
+import cyclonedds.idl as idl
+import cyclonedds.idl.types as t
+from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+from rosbags.interfaces import Nodetype
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+MSGS = ROOT / "msgs"
+
+
+def msg_files():
+    """(ros type name, path) of every .msg file of the interface package and its upstream layouts."""
+    out = [(f"shepherd_msgs/msg/{p.stem}", p) for p in sorted((MSGS / "msg").glob("*.msg"))]
+    for pkg in sorted((MSGS / "upstream").iterdir()):
+        if pkg.is_dir():
+            out += [(f"{pkg.name}/msg/{p.stem}", p) for p in sorted((pkg / "msg").glob("*.msg"))]
+    return out
+
+
+def typestore():
+    """A rosbags typestore holding exactly our .msg definitions."""
+    store = get_typestore(Stores.EMPTY)
+    defs = {}
+    for name, path in msg_files():
+        defs.update(get_types_from_msg(path.read_text(), name))
+    store.register(defs)
+    return store, defs
+
+
+_BASE = {
+    "bool": bool, "byte": t.uint8, "char": t.uint8, "int8": t.int8, "uint8": t.uint8,
+    "int16": t.int16, "uint16": t.uint16, "int32": t.int32, "uint32": t.uint32,
+    "int64": t.int64, "uint64": t.uint64, "float32": t.float32, "float64": t.float64, "string": str,
+}
+
+
+def dds_name(ros_name):
+    pkg, kind, name = ros_name.split("/")
+    return f"{pkg}::{kind}::dds_::{name}_"
+
+
+class CycloneTypes:
+    """Cyclone DDS IdlStruct classes for every registered ROS type, built from field defs."""
+
+    def __init__(self, defs):
+        self.defs = defs
+        self.classes = {}
+
+    def field_type(self, node):
+        kind, detail = node
+        if kind == Nodetype.BASE:
+            return _BASE[detail[0]]
+        if kind == Nodetype.NAME:
+            return self.get(detail)
+        if kind == Nodetype.ARRAY:
+            inner, n = detail
+            return t.array[self.field_type(inner), n]
+        if kind == Nodetype.SEQUENCE:
+            inner, _bound = detail
+            return t.sequence[self.field_type(inner)]
+        raise ValueError(f"unsupported field {node}")
+
+    def get(self, ros_name):
+        if ros_name in self.classes:
+            return self.classes[ros_name]
+        _consts, fields = self.defs[ros_name]
+        annotations = {name: self.field_type(node) for name, node in fields}
+        cls_name = ros_name.split("/")[-1] + "_"
+
+        def body(ns):
+            ns["__annotations__"] = annotations
+
+        cls = pytypes.new_class(cls_name, (idl.IdlStruct,), {"typename": dds_name(ros_name)}, body)
+        cls = dataclasses.dataclass(cls)
+        self.classes[ros_name] = cls
+        return cls

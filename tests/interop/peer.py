@@ -1,0 +1,224 @@
+"""An independent DDS peer (Eclipse Cyclone DDS, the DDS under rmw_cyclonedds) standing in
+for rclpy tools. Types come from the .msg files through rosbags' parser (msgtypes.py).
+
+  peer.py observe --seconds S --nodes a,b,c   decode the node set's topics, list node names
+  peer.py inject                               drive a free-running arena_estimator
+
+Prints one JSON report; exits 1 if a check failed."""
+
+import argparse
+import json
+import math
+import sys
+import time
+
+from cyclonedds.core import Policy, Qos
+from cyclonedds.domain import DomainParticipant
+from cyclonedds.pub import DataWriter
+from cyclonedds.sub import DataReader
+from cyclonedds.topic import Topic
+from cyclonedds.util import duration
+from rosbags.typesys import get_types_from_msg
+
+import msgtypes
+
+# rmw_dds_common's discovery types (Iron and later: 16-byte Gid), defined here from their
+# upstream .msg layouts, independently of the Rust side.
+RMW_DDS_COMMON = {
+    "rmw_dds_common/msg/Gid": "uint8[16] data\n",
+    "rmw_dds_common/msg/NodeEntitiesInfo": "string<=256 node_namespace\nstring<=256 node_name\nGid[] reader_gid_seq\nGid[] writer_gid_seq\n",
+    "rmw_dds_common/msg/ParticipantEntitiesInfo": "Gid gid\nNodeEntitiesInfo[] node_entities_info_seq\n",
+}
+
+RELIABLE = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(1000), Policy.Durability.Volatile)
+# Keyless topic: every participant's announcement is a sample of the one instance, so keep many.
+LATCHED = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(100), Policy.Durability.TransientLocal)
+
+
+def types():
+    store, defs = msgtypes.typestore()
+    for name, text in RMW_DDS_COMMON.items():
+        defs.update(get_types_from_msg(text, name))
+    return msgtypes.CycloneTypes(defs)
+
+
+def finite(x):
+    return isinstance(x, float) and math.isfinite(x)
+
+
+class Report:
+    def __init__(self):
+        self.errors = []
+        self.data = {}
+
+    def check(self, ok, what):
+        if not ok and len(self.errors) < 50:
+            self.errors.append(what)
+
+    def finish(self):
+        self.data["errors"] = self.errors
+        print(json.dumps(self.data, indent=1, sort_keys=True))
+        sys.exit(1 if self.errors else 0)
+
+
+def check_arena(r, m, last):
+    r.check(m.header.frame_id == "map", f"arena state frame_id {m.header.frame_id!r}")
+    stamp = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+    r.check(stamp >= last, f"arena state stamp went back {last} -> {stamp}")
+    for s in m.robots:
+        r.check(0 <= s.id < 10, f"robot id {s.id}")
+        r.check(all(finite(v) for v in (s.x, s.y, s.heading, s.turn_remaining, s.time_in_period)), f"non-finite robot field {s}")
+        r.check(0.0 <= s.heading < 2 * math.pi + 1e-9, f"heading {s.heading}")
+        r.check(0.0 <= s.time_in_period < 20.0, f"time_in_period {s.time_in_period}")
+        r.check(s.status in (0, 1, 2, 3), f"status {s.status}")
+        r.check(isinstance(s.turning, bool), f"turning {s.turning!r}")
+        r.check(-0.5 <= s.x <= 20.5 and -0.5 <= s.y <= 20.5, f"robot outside arena {s.x}, {s.y}")
+    for o in m.obstacles:
+        r.check(all(finite(v) for v in (o.x, o.y, o.vx, o.vy)), f"non-finite obstacle {o}")
+    r.check(all(finite(v) for v in (m.drone_position.x, m.drone_position.y, m.drone_position.z)), "drone position")
+    return stamp
+
+
+def observe(args):
+    ct = types()
+    dp = DomainParticipant(0)
+    readers = {
+        "arena_state": DataReader(dp, Topic(dp, "rt/arena/state", ct.get("shepherd_msgs/msg/ArenaState")), qos=RELIABLE),
+        "decision": DataReader(dp, Topic(dp, "rt/decider/decision", ct.get("shepherd_msgs/msg/Decision")), qos=RELIABLE),
+        "odom": DataReader(dp, Topic(dp, "rt/drone/odom", ct.get("nav_msgs/msg/Odometry")), qos=RELIABLE),
+        "clock": DataReader(dp, Topic(dp, "rt/clock", ct.get("rosgraph_msgs/msg/Clock")), qos=RELIABLE),
+        "score": DataReader(dp, Topic(dp, "rt/sim/score", ct.get("shepherd_msgs/msg/GameScore")), qos=RELIABLE),
+    }
+    discovery = DataReader(dp, Topic(dp, "ros_discovery_info", ct.get("rmw_dds_common/msg/ParticipantEntitiesInfo")), qos=LATCHED)
+    r = Report()
+    counts = {k: 0 for k in readers}
+    nodes = set()
+    last_arena = last_clock = 0.0
+    max_robots = 0
+    actions = set()
+    finished = False
+    end = time.time() + args.seconds
+    while time.time() < end and not finished:
+        for name, rd in readers.items():
+            for m in rd.take(N=1000):
+                counts[name] += 1
+                if name == "arena_state":
+                    last_arena = check_arena(r, m, last_arena)
+                    max_robots = max(max_robots, len(m.robots))
+                elif name == "decision":
+                    r.check(m.action in (0, 1, 2), f"action {m.action}")
+                    r.check(m.policy in ("rollout", "paper-lut", "idle"), f"policy {m.policy!r}")
+                    r.check(finite(m.predicted_delay) and m.predicted_delay >= 0.0, f"delay {m.predicted_delay}")
+                    if m.has_target:
+                        r.check(0 <= m.target < 10, f"target {m.target}")
+                        actions.add(m.action)
+                elif name == "odom":
+                    r.check(m.header.frame_id == "map" and m.child_frame_id == "base_link", f"odom frames {m.header.frame_id!r} {m.child_frame_id!r}")
+                    q = m.pose.pose.orientation
+                    r.check(abs(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w - 1.0) < 1e-9, "odom quaternion not unit")
+                    r.check(len(m.pose.covariance) == 36 and len(m.twist.covariance) == 36, "covariance length")
+                elif name == "clock":
+                    c = m.clock.sec + m.clock.nanosec * 1e-9
+                    r.check(c >= last_clock, f"clock went back {last_clock} -> {c}")
+                    last_clock = c
+                elif name == "score":
+                    r.check(m.herded + m.lost + m.stalled <= 10, f"score {m}")
+                    finished = finished or m.finished
+        for m in discovery.take(N=100):
+            for n in m.node_entities_info_seq:
+                nodes.add(n.node_namespace.rstrip("/") + "/" + n.node_name)
+        time.sleep(0.02)
+    for k, n in counts.items():
+        r.check(n > 0, f"no {k} sample decoded")
+    r.check(max_robots == 10, f"arena state never listed all 10 robots ({max_robots})")
+    for n in args.nodes.split(","):
+        r.check("/" + n in nodes, f"node /{n} not seen in ros_discovery_info (seen {sorted(nodes)})")
+    r.data.update(counts=counts, nodes=sorted(nodes), last_clock=last_clock, actions=sorted(actions), finished=finished)
+    r.finish()
+
+
+def inject(args):
+    """Publishes detections and odometry to a free-running arena_estimator, good and bad,
+    and checks it keeps estimating from the good ones."""
+    ct = types()
+    Det = ct.get("shepherd_msgs/msg/Detections")
+    RDet = ct.get("shepherd_msgs/msg/RobotDetection")
+    Odom = ct.get("nav_msgs/msg/Odometry")
+    Header = ct.get("std_msgs/msg/Header")
+    Time = ct.get("builtin_interfaces/msg/Time")
+    dp = DomainParticipant(0)
+    det_w = DataWriter(dp, Topic(dp, "rt/arena/detections", Det), qos=RELIABLE)
+    odom_w = DataWriter(dp, Topic(dp, "rt/drone/odom", Odom), qos=RELIABLE)
+    state_r = DataReader(dp, Topic(dp, "rt/arena/state", ct.get("shepherd_msgs/msg/ArenaState")), qos=RELIABLE)
+    # A different layout under the same type name: a malformed sample for the node.
+    import dataclasses
+    import types as pytypes
+    import cyclonedds.idl as idl
+    import cyclonedds.idl.types as t
+
+    def body(ns):
+        ns["__annotations__"] = {"junk": t.uint8}
+
+    Bad = dataclasses.dataclass(pytypes.new_class("Detections_", (idl.IdlStruct,), {"typename": "shepherd_msgs::msg::dds_::Detections_"}, body))
+    dp2 = DomainParticipant(0)
+    bad_w = DataWriter(dp2, Topic(dp2, "rt/arena/detections", Bad), qos=RELIABLE)
+    r = Report()
+    time.sleep(args.settle)
+
+    def stamp(t_s):
+        return Header(stamp=Time(sec=int(t_s), nanosec=int(round((t_s - int(t_s)) * 1e9))), frame_id="map")
+
+    def odom(t_s):
+        o = Odom(header=stamp(t_s), child_frame_id="base_link", pose=ct.get("geometry_msgs/msg/PoseWithCovariance")(
+            pose=ct.get("geometry_msgs/msg/Pose")(position=ct.get("geometry_msgs/msg/Point")(x=1.0, y=2.0, z=1.5), orientation=ct.get("geometry_msgs/msg/Quaternion")(x=0.0, y=0.0, z=0.0, w=1.0)),
+            covariance=[0.0] * 36), twist=ct.get("geometry_msgs/msg/TwistWithCovariance")(
+            twist=ct.get("geometry_msgs/msg/Twist")(linear=ct.get("geometry_msgs/msg/Vector3")(x=0.0, y=0.0, z=0.0), angular=ct.get("geometry_msgs/msg/Vector3")(x=0.0, y=0.0, z=0.0)), covariance=[0.0] * 36))
+        return o
+
+    def latest_robot(t_s, rid, timeout=5.0):
+        end = time.time() + timeout
+        while time.time() < end:
+            for m in state_r.take(N=1000):
+                ts = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+                if abs(ts - t_s) < 1e-6:
+                    for s in m.robots:
+                        if s.id == rid:
+                            return s
+            time.sleep(0.02)
+        return None
+
+    # 1. A good detection: the estimator picks robot 3 up where we put it.
+    det_w.write(Det(header=stamp(1.0), robots=[RDet(id=3, x=5.0, y=5.0, heading=0.0)], obstacles=[]))
+    time.sleep(0.1)
+    odom_w.write(odom(1.0))
+    s = latest_robot(1.0, 3)
+    r.check(s is not None and abs(s.x - 5.0) < 1e-9 and abs(s.y - 5.0) < 1e-9, f"robot 3 after first detection: {s}")
+    # 2. Bad input: an unknown id, NaN fields, a malformed sample.
+    det_w.write(Det(header=stamp(1.5), robots=[RDet(id=42, x=1.0, y=1.0, heading=0.0)], obstacles=[]))
+    det_w.write(Det(header=stamp(1.6), robots=[RDet(id=3, x=float("nan"), y=5.0, heading=0.0)], obstacles=[]))
+    bad_w.write(Bad(junk=7))
+    time.sleep(0.3)
+    # 3. It keeps working: a later good detection moves robot 3's estimate towards it.
+    det_w.write(Det(header=stamp(2.0), robots=[RDet(id=3, x=6.0, y=5.0, heading=0.0)], obstacles=[]))
+    time.sleep(0.1)
+    odom_w.write(odom(2.0))
+    s2 = latest_robot(2.0, 3)
+    r.check(s2 is not None and 5.3 < s2.x < 6.0, f"robot 3 after the bad samples: {s2}")
+    r.data.update(first=None if s is None else [s.x, s.y], after=None if s2 is None else [s2.x, s2.y])
+    r.finish()
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    o = sub.add_parser("observe")
+    o.add_argument("--seconds", type=float, default=60.0)
+    o.add_argument("--nodes", default="sim_plant,arena_estimator,lut_decider,trajectory_planner")
+    i = sub.add_parser("inject")
+    i.add_argument("--settle", type=float, default=2.0)
+    a = ap.parse_args()
+    observe(a) if a.cmd == "observe" else inject(a)
+
+
+if __name__ == "__main__":
+    main()
