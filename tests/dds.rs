@@ -26,6 +26,7 @@ fn bits(v: &serde_json::Value) -> Vec<u64> {
 /// Launches `config` in lockstep and compares it with the in-process game of the same seed.
 fn lockstep_matches_in_process(preset: &str, config: &str, seed: u64, policy: &str) {
     netns::require_unshare();
+    netns::require_nodes();
     let cache = cache(&format!("{preset}-{seed}"));
     let sim = std::process::Command::new(env!("CARGO_BIN_EXE_shepherd"))
         .args(["sim", "--preset", preset, "--policy", policy, "--seed", &seed.to_string(), "--samples", "200", "--json"])
@@ -79,6 +80,7 @@ fn lockstep_dds_game_equals_in_process_game_iarc_paper_lut() {
 /// TX packets on the test's extra interface before and after a launched game.
 fn packets_on_extra_interface(range: &str) -> (u64, u64) {
     netns::require_unshare();
+    netns::require_nodes();
     let cache = cache(&format!("range-{range}"));
     let setup = "ip link add shv0 type veth peer name shv1\n\
                  sysctl -qw net.ipv6.conf.shv0.disable_ipv6=1 net.ipv6.conf.shv1.disable_ipv6=1 2>/dev/null || true\n\
@@ -106,4 +108,80 @@ fn localhost_discovery_sends_nothing_on_other_interfaces() {
     // Control: the default range does use that interface, so the counter can see traffic.
     let (before, after) = packets_on_extra_interface("SUBNET");
     assert!(after - before > 0, "SUBNET sent nothing on the extra interface: the check would not see a leak");
+}
+
+fn peer() -> String {
+    root().join("tests/interop/peer.py").display().to_string()
+}
+
+#[test]
+fn cyclonedds_peer_decodes_every_topic_and_sees_the_four_nodes() {
+    netns::require_unshare();
+    netns::require_nodes();
+    let cache = cache("interop");
+    let script = format!(
+        "{py} {peer} observe --seconds 120 > peer.json & sleep 2\n{shepherd} launch {cfg} --quiet-nodes > launch.txt 2>&1\nwait $!\ncat peer.json",
+        py = netns::python(),
+        peer = peer(),
+        shepherd = netns::bin("shepherd"),
+        cfg = root().join("launch_configs/sim_iarc.yaml").display()
+    );
+    let out = netns::isolated(&script, "").current_dir(&cache).env("SHEPHERD_CACHE_DIR", &cache).output().unwrap();
+    let report = json(&out, "cyclonedds peer");
+    assert_eq!(report["errors"].as_array().unwrap().len(), 0, "{report}");
+    for n in ["/sim_plant", "/arena_estimator", "/lut_decider", "/trajectory_planner"] {
+        assert!(report["nodes"].as_array().unwrap().iter().any(|x| x == n), "{n} not in {}", report["nodes"]);
+    }
+    assert!(report["counts"]["arena_state"].as_u64().unwrap() > 1000);
+    assert_eq!(report["finished"], true);
+    std::fs::remove_dir_all(&cache).ok();
+}
+
+#[test]
+fn estimator_names_bad_input_and_keeps_working() {
+    netns::require_unshare();
+    netns::require_nodes();
+    let dir = cache("inject");
+    let script = format!(
+        "{est} --ros-args -p lockstep:=false 2> est.log &\nsleep 1\n{py} {peer} inject > peer.json; s=$?\nkill -INT $!; wait\ncat peer.json; echo ===; cat est.log; exit $s",
+        est = netns::bin("arena_estimator"),
+        py = netns::python(),
+        peer = peer()
+    );
+    let out = netns::isolated(&script, "").current_dir(&dir).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(out.status.success(), "{text}\n{}", String::from_utf8_lossy(&out.stderr));
+    let (report, log) = text.split_once("===").unwrap();
+    let report: serde_json::Value = serde_json::from_str(report).unwrap();
+    assert_eq!(report["errors"].as_array().unwrap().len(), 0, "{report}");
+    for needle in ["unknown robot id 42", "non-finite detection x", "Failed to deserialize sample bytes"] {
+        assert!(log.contains(needle), "estimator log lacks '{needle}':\n{log}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bad_parameter_files_are_named_and_refused() {
+    netns::require_unshare();
+    netns::require_nodes();
+    let dir = cache("params");
+    let cases = [
+        ("unknown.yaml", "arena_estimator:\n  ros__parameters:\n    estimator:\n      position_gian: 0.5\n", "unknown parameter 'estimator.position_gian'"),
+        ("type.yaml", "arena_estimator:\n  ros__parameters:\n    control_rate_hz: fast\n", "expected a number, got a string"),
+        ("range.yaml", "/**:\n  ros__parameters:\n    estimator:\n      position_gain: 2.0\n", "position_gain"),
+        ("broken.yaml", "arena_estimator: [1, 2\n", "not YAML"),
+    ];
+    for (file, text, needle) in cases {
+        let path = dir.join(file);
+        std::fs::write(&path, text).unwrap();
+        let script = format!("exec {} --ros-args --params-file {}", netns::bin("arena_estimator"), path.display());
+        let out = netns::isolated(&script, "").output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        assert_eq!(out.status.code(), Some(1), "{file}: {err}");
+        assert!(err.contains(needle), "{file}: error does not say '{needle}': {err}");
+        if file != "range.yaml" {
+            assert!(err.contains(file) || err.contains("parameter"), "{file}: error does not name the file or key: {err}");
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
 }

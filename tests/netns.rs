@@ -34,3 +34,21 @@ pub fn bin(name: &str) -> String {
     let exe = std::path::PathBuf::from(env!("CARGO_BIN_EXE_shepherd"));
     exe.parent().unwrap().join(name).display().to_string()
 }
+
+/// The Python with the interop peers (`tests/run.sh` prepares it).
+pub fn python() -> String {
+    if let Ok(p) = std::env::var("SHEPHERD_PYTHON") {
+        return p;
+    }
+    let venv = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../.venv/bin/python");
+    assert!(venv.exists(), "the interop tests need Python with cyclonedds and rosbags: run ./tests/run.sh (it creates .venv) or set SHEPHERD_PYTHON");
+    venv.display().to_string()
+}
+
+/// Fails clearly when the node executables were not built (`cargo test` alone builds only
+/// the binaries of the package under test; `tests/run.sh` builds them all).
+pub fn require_nodes() {
+    for n in ["sim_plant", "arena_estimator", "lut_decider", "trajectory_planner"] {
+        assert!(std::path::Path::new(&bin(n)).exists(), "node executable {} is missing: run ./tests/run.sh or `cargo build --release --workspace` first", bin(n));
+    }
+}
