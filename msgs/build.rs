@@ -243,6 +243,7 @@ fn main() {
         m
     });
     let mut registry = String::new();
+    let mut each = String::new();
     for (pkg, list) in &by_pkg {
         let _ = writeln!(out, "pub mod {pkg} {{\n    pub mod msg {{");
         for d in list {
@@ -278,10 +279,12 @@ fn main() {
                 d.name, pkg, d.name, schema_text
             );
             let _ = writeln!(registry, "    ({:?}, {:?}, <{pkg}::msg::{} as crate::RosMessage>::SCHEMA),", format!("{pkg}/msg/{}", d.name), d.name, d.name);
+            let _ = writeln!(each, "        $m!($crate::{pkg}::msg::{}, {:?});", d.name, format!("{pkg}/msg/{}", d.name));
         }
         let _ = writeln!(out, "    }}\n}}\n");
     }
     let _ = writeln!(out, "/// Every message type: (`pkg/msg/Type`, `Type`, schema text).\npub const ALL_TYPES: &[(&str, &str, &str)] = &[\n{registry}];");
+    let _ = writeln!(out, "/// Invokes `$m!(Type, \"pkg/msg/Type\")` for every message type.\n#[macro_export]\nmacro_rules! for_each_message_type {{\n    ($m:ident) => {{\n{each}    }};\n}}");
     let dest = PathBuf::from(std::env::var("OUT_DIR").unwrap()).join("generated.rs");
     std::fs::write(dest, out).unwrap();
 }

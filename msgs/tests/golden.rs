@@ -1,0 +1,49 @@
+//! Golden vectors: the CDR bytes of the generated Rust types equal what rosbags serializes
+//! from the same .msg definitions (tests/interop/golden.py), for every message type, and
+//! rosbags' bytes decode to the same value.
+
+use byteorder::LittleEndian;
+use shepherd_msgs::{for_each_message_type, RosMessage};
+
+fn python() -> String {
+    std::env::var("SHEPHERD_PYTHON").unwrap_or_else(|_| {
+        let venv = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../.venv/bin/python");
+        assert!(venv.exists(), "the golden-vector test needs Python with rosbags: run ./tests/run.sh (it creates .venv) or set SHEPHERD_PYTHON");
+        venv.display().to_string()
+    })
+}
+
+fn hex(s: &str) -> Vec<u8> {
+    (0..s.len()).step_by(2).map(|i| u8::from_str_radix(&s[i..i + 2], 16).unwrap()).collect()
+}
+
+fn check<T: RosMessage + PartialEq + std::fmt::Debug>(name: &str, golden: &serde_json::Value) {
+    let g = &golden[name];
+    assert!(!g.is_null(), "rosbags made no vector for {name}");
+    let value: T = serde_json::from_value(g["value"].clone()).unwrap_or_else(|e| panic!("{name}: value does not fit the Rust type: {e}"));
+    let want = hex(g["cdr"].as_str().unwrap());
+    assert_eq!(&want[..4], &[0, 1, 0, 0], "{name}: little-endian plain CDR header");
+    let ours = cdr_encoding::to_vec::<T, LittleEndian>(&value).unwrap();
+    assert_eq!(ours, want[4..], "{name}: CDR bytes differ from rosbags'");
+    let (back, used) = cdr_encoding::from_bytes::<T, LittleEndian>(&want[4..]).unwrap();
+    assert_eq!(back, value, "{name}: rosbags' bytes decode to another value");
+    assert_eq!(used, want.len() - 4, "{name}: bytes left over");
+}
+
+#[test]
+fn cdr_bytes_equal_rosbags_for_every_message_type() {
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/interop/golden.py");
+    let out = std::process::Command::new(python()).arg(&script).output().expect("python runs");
+    assert!(out.status.success(), "golden.py failed: {}", String::from_utf8_lossy(&out.stderr));
+    let golden: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let mut n = 0;
+    macro_rules! one {
+        ($t:ty, $name:expr) => {
+            check::<$t>($name, &golden);
+            n += 1;
+        };
+    }
+    for_each_message_type!(one);
+    assert_eq!(n, shepherd_msgs::ALL_TYPES.len());
+    assert_eq!(n, golden.as_object().unwrap().len(), "every .msg file has a vector and a Rust type");
+}
