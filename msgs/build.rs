@@ -38,6 +38,8 @@ struct Constant {
 #[derive(Clone, Debug)]
 struct MsgDef {
     pkg: String,
+    /// "msg", or "srv" for the halves of a service.
+    kind: &'static str,
     name: String,
     text: String,
     fields: Vec<Field>,
@@ -113,7 +115,7 @@ fn parse(pkg: &str, name: &str, text: &str) -> MsgDef {
             fields.push(Field { name: fname, base, arr, default });
         }
     }
-    MsgDef { pkg: pkg.into(), name: name.into(), text: text.to_string(), fields, constants }
+    MsgDef { pkg: pkg.into(), kind: "msg", name: name.into(), text: text.to_string(), fields, constants }
 }
 
 fn rust_base(b: &Base) -> String {
@@ -223,6 +225,25 @@ fn collect(dir: &Path, pkg: &str, defs: &mut BTreeMap<(String, String), MsgDef>)
     }
 }
 
+fn collect_srv(dir: &Path, pkg: &str, defs: &mut BTreeMap<(String, String), MsgDef>) {
+    let Ok(rd) = std::fs::read_dir(dir) else { return };
+    let mut files: Vec<PathBuf> = rd.map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|x| x == "srv")).collect();
+    files.sort();
+    for p in files {
+        println!("cargo:rerun-if-changed={}", p.display());
+        let name = p.file_stem().unwrap().to_str().unwrap().to_string();
+        let text = std::fs::read_to_string(&p).unwrap();
+        let (req, resp) = text.split_once("---").unwrap_or_else(|| panic!("{}: no '---'", p.display()));
+        for (half, body) in [("Request", req), ("Response", resp)] {
+            let n = format!("{name}_{half}");
+            let mut d = parse(pkg, &n, body.trim_start_matches('\n'));
+            d.kind = "srv";
+            // Fields of service halves name message types of the same package.
+            defs.insert((pkg.to_string(), n), d);
+        }
+    }
+}
+
 fn main() {
     let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap());
     let mut defs = BTreeMap::new();
@@ -233,6 +254,7 @@ fn main() {
     for p in pkgs {
         let pkg = p.file_name().unwrap().to_str().unwrap().to_string();
         collect(&p.join("msg"), &pkg, &mut defs);
+        collect_srv(&p.join("srv"), &pkg, &mut defs);
     }
     println!("cargo:rerun-if-changed=msg");
     println!("cargo:rerun-if-changed=upstream");
@@ -245,11 +267,17 @@ fn main() {
     let mut registry = String::new();
     let mut each = String::new();
     for (pkg, list) in &by_pkg {
-        let _ = writeln!(out, "pub mod {pkg} {{\n    pub mod msg {{");
-        for d in list {
+        let _ = writeln!(out, "pub mod {pkg} {{");
+        for kind in ["msg", "srv"] {
+        let in_kind: Vec<&&MsgDef> = list.iter().filter(|d| d.kind == kind).collect();
+        if in_kind.is_empty() {
+            continue;
+        }
+        let _ = writeln!(out, "    #[allow(non_camel_case_types)]\n    pub mod {kind} {{");
+        for d in in_kind {
             let key = (d.pkg.clone(), d.name.clone());
             let schema_text = schema(&defs, &key);
-            let _ = writeln!(out, "        /// `{pkg}/msg/{}`.\n        #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]\n        pub struct {} {{", d.name, d.name);
+            let _ = writeln!(out, "        /// `{pkg}/{kind}/{}`.\n        #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]\n        pub struct {} {{", d.name, d.name);
             for f in &d.fields {
                 if matches!(f.arr, Arr::Fixed(n) if n > 32) {
                     let _ = writeln!(out, "            #[serde(with = \"serde_big_array::BigArray\")]");
@@ -275,13 +303,18 @@ fn main() {
             let _ = writeln!(out, "        impl ros2_client::Message for {} {{}}", d.name);
             let _ = writeln!(
                 out,
-                "        impl crate::RosMessage for {} {{\n            const PACKAGE: &'static str = {:?};\n            const NAME: &'static str = {:?};\n            const SCHEMA: &'static str = {:?};\n        }}",
-                d.name, pkg, d.name, schema_text
+                "        impl crate::RosMessage for {} {{\n            const PACKAGE: &'static str = {:?};\n            const KIND: &'static str = {:?};\n            const NAME: &'static str = {:?};\n            const SCHEMA: &'static str = {:?};\n        }}",
+                d.name, pkg, kind, d.name, schema_text
             );
+            if kind == "srv" {
+                continue;
+            }
             let _ = writeln!(registry, "    ({:?}, {:?}, <{pkg}::msg::{} as crate::RosMessage>::SCHEMA),", format!("{pkg}/msg/{}", d.name), d.name, d.name);
             let _ = writeln!(each, "        $m!($crate::{pkg}::msg::{}, {:?});", d.name, format!("{pkg}/msg/{}", d.name));
         }
-        let _ = writeln!(out, "    }}\n}}\n");
+        let _ = writeln!(out, "    }}");
+        }
+        let _ = writeln!(out, "}}\n");
     }
     let _ = writeln!(out, "/// Every message type: (`pkg/msg/Type`, `Type`, schema text).\npub const ALL_TYPES: &[(&str, &str, &str)] = &[\n{registry}];");
     let _ = writeln!(out, "/// Invokes `$m!(Type, \"pkg/msg/Type\")` for every message type.\n#[macro_export]\nmacro_rules! for_each_message_type {{\n    ($m:ident) => {{\n{each}    }};\n}}");

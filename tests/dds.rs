@@ -185,3 +185,22 @@ fn bad_parameter_files_are_named_and_refused() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn parameters_get_and_set_in_the_rmw_cyclonedds_format() {
+    netns::require_unshare();
+    netns::require_nodes();
+    let dir = cache("params-cyclone");
+    let script = format!(
+        "{est} --ros-args -p lockstep:=false 2> est.log &\nsleep 1\n{py} {peer} params > peer.json; s=$?\nkill -INT $!; wait\ncat peer.json; exit $s",
+        est = netns::bin("arena_estimator"),
+        py = netns::python(),
+        peer = peer()
+    );
+    let out = netns::isolated(&script, "").current_dir(&dir).output().unwrap();
+    let report = json(&out, "cyclonedds parameter client");
+    assert_eq!(report["errors"].as_array().unwrap().len(), 0, "{report}");
+    assert_eq!(report["first"], 0.4);
+    assert_eq!(report["after"], 0.55);
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -9,6 +9,8 @@ include!(concat!(env!("OUT_DIR"), "/generated.rs"));
 pub trait RosMessage: ros2_client::Message {
     /// ROS package, e.g. `std_msgs`.
     const PACKAGE: &'static str;
+    /// `msg`, or `srv` for a service's request and response.
+    const KIND: &'static str;
     /// Type name, e.g. `Header`.
     const NAME: &'static str;
     /// The `.msg` text and that of every dependency, as rosbag2 stores it in MCAP.
@@ -16,11 +18,11 @@ pub trait RosMessage: ros2_client::Message {
 
     /// `pkg/msg/Type`.
     fn type_name() -> String {
-        format!("{}/msg/{}", Self::PACKAGE, Self::NAME)
+        format!("{}/{}/{}", Self::PACKAGE, Self::KIND, Self::NAME)
     }
     /// The DDS type name ROS 2 uses: `pkg::msg::dds_::Type_`.
     fn dds_type_name() -> String {
-        format!("{}::msg::dds_::{}_", Self::PACKAGE, Self::NAME)
+        format!("{}::{}::dds_::{}_", Self::PACKAGE, Self::KIND, Self::NAME)
     }
 }
 

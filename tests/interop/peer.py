@@ -208,6 +208,80 @@ def inject(args):
     r.finish()
 
 
+def params(args):
+    """Gets and sets parameters of a node the way rmw_cyclonedds clients do: the request is
+    prefixed with a (client guid, sequence number) header that the reply echoes."""
+    import dataclasses
+    import types as pytypes
+    import cyclonedds.idl as idl
+    import cyclonedds.idl.types as t
+
+    ct = types()
+    PV = ct.get("rcl_interfaces/msg/ParameterValue")
+    Param = ct.get("rcl_interfaces/msg/Parameter")
+    Result = ct.get("rcl_interfaces/msg/SetParametersResult")
+
+    def struct(name, typename, fields):
+        def body(ns):
+            ns["__annotations__"] = dict(guid=t.uint64, seq=t.int64, **fields)
+        return dataclasses.dataclass(pytypes.new_class(name, (idl.IdlStruct,), {"typename": typename}, body))
+
+    GetReq = struct("GetParameters_Request_", "rcl_interfaces::srv::dds_::GetParameters_Request_", {"names": t.sequence[str]})
+    GetResp = struct("GetParameters_Response_", "rcl_interfaces::srv::dds_::GetParameters_Response_", {"values": t.sequence[PV]})
+    SetReq = struct("SetParameters_Request_", "rcl_interfaces::srv::dds_::SetParameters_Request_", {"parameters": t.sequence[Param]})
+    SetResp = struct("SetParameters_Response_", "rcl_interfaces::srv::dds_::SetParameters_Response_", {"results": t.sequence[Result]})
+    dp = DomainParticipant(0)
+    node = args.node.strip("/")
+    qos = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(10), Policy.Durability.Volatile)
+    get_w = DataWriter(dp, Topic(dp, f"rq/{node}/get_parametersRequest", GetReq), qos=qos)
+    get_r = DataReader(dp, Topic(dp, f"rr/{node}/get_parametersReply", GetResp), qos=qos)
+    set_w = DataWriter(dp, Topic(dp, f"rq/{node}/set_parametersRequest", SetReq), qos=qos)
+    set_r = DataReader(dp, Topic(dp, f"rr/{node}/set_parametersReply", SetResp), qos=qos)
+    guid = 0x0123456789ABCDEF
+    seq = [0]
+
+    def call(writer, reader, req_cls, **fields):
+        seq[0] += 1
+        end = time.time() + 10.0
+        resend = 0.0
+        while time.time() < end:
+            if time.time() > resend:
+                writer.write(req_cls(guid=guid, seq=seq[0], **fields))
+                resend = time.time() + 1.0
+            for m in reader.take(N=10):
+                if m.guid == guid and m.seq == seq[0]:
+                    return m
+            time.sleep(0.02)
+        return None
+
+    def get(name):
+        m = call(get_w, get_r, GetReq, names=[name])
+        return None if m is None else m.values[0]
+
+    def put(name, value):
+        pv = PV(type=3, bool_value=False, integer_value=0, double_value=value, string_value="", byte_array_value=[], bool_array_value=[], integer_array_value=[], double_array_value=[], string_array_value=[])
+        m = call(set_w, set_r, SetReq, parameters=[Param(name=name, value=pv)])
+        return None if m is None else m.results[0]
+
+    r = Report()
+    time.sleep(args.settle)
+    v = get("estimator.position_gain")
+    r.check(v is not None and v.type == 3 and v.double_value == 0.4, f"get estimator.position_gain: {v}")
+    ok = put("estimator.position_gain", 0.55)
+    r.check(ok is not None and ok.successful, f"set estimator.position_gain := 0.55: {ok}")
+    v2 = get("estimator.position_gain")
+    r.check(v2 is not None and v2.double_value == 0.55, f"get after set: {v2}")
+    bad = put("estimator.position_gain", 2.0)
+    r.check(bad is not None and not bad.successful and "position_gain" in bad.reason, f"out-of-range set accepted: {bad}")
+    ro = put("control_rate_hz", 25.0)
+    r.check(ro is not None and not ro.successful and "read-only" in ro.reason, f"read-only set: {ro}")
+    unknown = get("no_such_parameter")
+    r.check(unknown is not None and unknown.type == 0, f"unknown parameter: {unknown}")
+    r.data.update(first=None if v is None else v.double_value, after=None if v2 is None else v2.double_value,
+                  rejected=None if bad is None else bad.reason, read_only=None if ro is None else ro.reason)
+    r.finish()
+
+
 def main():
     ap = argparse.ArgumentParser()
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -216,8 +290,11 @@ def main():
     o.add_argument("--nodes", default="sim_plant,arena_estimator,lut_decider,trajectory_planner")
     i = sub.add_parser("inject")
     i.add_argument("--settle", type=float, default=2.0)
+    p = sub.add_parser("params")
+    p.add_argument("--node", default="arena_estimator")
+    p.add_argument("--settle", type=float, default=1.0)
     a = ap.parse_args()
-    observe(a) if a.cmd == "observe" else inject(a)
+    {"observe": observe, "inject": inject, "params": params}[a.cmd](a)
 
 
 if __name__ == "__main__":

@@ -124,6 +124,13 @@ impl ArenaEstimator {
         &self.rules
     }
 
+    /// New gains and gates from the next detection on.
+    pub fn set_params(&mut self, params: EstimatorParams) -> Result<(), EstimatorError> {
+        params.validate()?;
+        self.params = params;
+        Ok(())
+    }
+
     /// Fuses one robot detection. Bad input is rejected with an error and changes nothing.
     pub fn on_robot_detection(&mut self, d: &RobotDetection) -> Result<(), EstimatorError> {
         finite("detection time", d.t)?;

@@ -3,7 +3,9 @@
 
 pub mod args;
 pub mod convert;
+pub mod param_service;
 pub mod params;
+pub mod raw;
 pub mod qos;
 pub mod ros;
 pub mod topics;

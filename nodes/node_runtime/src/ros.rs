@@ -233,6 +233,19 @@ impl RosNode {
         self.node.create_subscription::<M>(&t, None).map_err(|e| RuntimeError::Dds(format!("cannot subscribe {}: {e:?}", def.name)))
     }
 
+    /// Serves the ROS 2 parameter services over `params`: names in `live` may be set while
+    /// the node runs (each accepted set arrives on the returned channel), the rest are
+    /// read-only. Spawns the service task on the current tokio runtime.
+    pub fn serve_parameters<P: NodeParameters>(&self, params: &P, live: &[&'static str]) -> Result<tokio::sync::watch::Receiver<P>, RuntimeError> {
+        let (tx, rx) = tokio::sync::watch::channel(params.clone());
+        let store = crate::param_service::ParamStore::new(&self.fq_name(), params, live, move |p| {
+            let _ = tx.send(p);
+        });
+        let task = crate::param_service::services(&self.context.domain_participant(), &self.fq_name(), store)?;
+        tokio::spawn(task);
+        Ok(rx)
+    }
+
     /// Follows `/clock` when the node uses sim time. Returns a future to spawn.
     pub fn clock_task(&mut self) -> Result<Option<impl std::future::Future<Output = ()> + 'static>, RuntimeError> {
         let Some(t) = self.clock.sim.clone() else {

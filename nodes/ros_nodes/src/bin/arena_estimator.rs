@@ -74,6 +74,7 @@ fn main() {
         let (mut ros, p) = RosNode::init::<EstimatorNodeParams>("arena_estimator", |p| p.use_sim_time)?;
         let rules = p.preset.parse::<PresetName>().expect("validated").rules();
         let mut est = ArenaEstimator::new(rules, p.estimator.clone());
+        let mut live = ros.serve_parameters(&p, &["estimator"])?;
         let det_sub = ros.subscription(&topics::DETECTIONS)?;
         let odom_sub = ros.subscription(&topics::DRONE_ODOM)?;
         let status_sub = ros.subscription(&topics::PLANNER_STATUS)?;
@@ -94,6 +95,10 @@ fn main() {
         loop {
             tokio::select! {
                 _ = &mut shutdown => return Ok(()),
+                Ok(()) = live.changed() => {
+                    let np = live.borrow_and_update().estimator.clone();
+                    if let Err(e) = est.set_params(np) { log::error!("{e}"); }
+                }
                 m = dets.next() => match m {
                     Some(Ok((m, _))) => {
                         let (_, r, o) = convert::detections_from(&m);

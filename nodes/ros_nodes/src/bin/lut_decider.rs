@@ -88,6 +88,8 @@ fn main() {
         let state_sub = ros.subscription(&topics::ARENA_STATE)?;
         let status_sub = ros.subscription(&topics::PLANNER_STATUS)?;
         let decision_pub = ros.publisher(&topics::DECISION)?;
+        // Served for inspection; these nodes apply their parameters at start.
+        let _params = ros.serve_parameters(&p, &[])?;
         if let Some(task) = ros.clock_task()? {
             tokio::spawn(task);
         }

@@ -66,6 +66,8 @@ fn main() {
         let truth_pub = ros.publisher(&topics::GROUND_TRUTH)?;
         let score_pub = ros.publisher(&topics::SCORE)?;
         let sp_sub = ros.subscription(&topics::SETPOINT)?;
+        // Served for inspection; these nodes apply their parameters at start.
+        let _params = ros.serve_parameters(&p, &[])?;
         if let Some(task) = ros.clock_task()? {
             tokio::spawn(task);
         }

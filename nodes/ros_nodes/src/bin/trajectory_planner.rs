@@ -46,6 +46,8 @@ fn main() {
         let decision_sub = ros.subscription(&topics::DECISION)?;
         let sp_pub = ros.publisher(&topics::SETPOINT)?;
         let status_pub = ros.publisher(&topics::PLANNER_STATUS)?;
+        // Served for inspection; these nodes apply their parameters at start.
+        let _params = ros.serve_parameters(&p, &[])?;
         if let Some(task) = ros.clock_task()? {
             tokio::spawn(task);
         }

@@ -1,0 +1,296 @@
+//! ROS 2 parameter services (`get_parameters`, `set_parameters`, `set_parameters_atomically`,
+//! `list_parameters`, `describe_parameters`, `get_parameter_types`) over a node's typed
+//! parameter struct, answering both request formats in use: Fast DDS's (the request id
+//! travels as the sample identity, the reply carries it as related_sample_identity) and
+//! rmw_cyclonedds' (a 16-byte client guid + sequence header before the request, echoed
+//! before the reply). Each request is decoded both ways; the one that accounts for every
+//! byte decides the format. A set goes through the same type checks and validation as the
+//! command line; parameters the node cannot apply while running are reported read-only.
+
+use std::sync::{Arc, Mutex};
+
+use futures::StreamExt;
+use rustdds::no_key::{DataWriter, SimpleDataReader};
+use rustdds::{SampleIdentity, TopicKind, WriteOptionsBuilder};
+use serde::{de::DeserializeOwned, Serialize};
+use serde_json::Value;
+
+use shepherd_msgs::rcl_interfaces::msg::{ListParametersResult, Parameter, ParameterDescriptor, ParameterType, ParameterValue, SetParametersResult};
+use shepherd_msgs::rcl_interfaces::srv as srv;
+
+use crate::params::{flatten, set, NodeParameters};
+use crate::qos::Qos;
+use crate::raw::{decode_exact, encode, RawAdapter, RawCdr};
+use crate::RuntimeError;
+
+/// How a request arrived, to answer in kind.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RequestFormat {
+    FastDds,
+    Cyclone([u8; 16]),
+}
+
+/// Splits a request body into its format and the decoded request.
+pub fn decode_request<Req: DeserializeOwned>(body: &[u8]) -> Option<(RequestFormat, Req)> {
+    if let Some(r) = decode_exact::<Req>(body) {
+        return Some((RequestFormat::FastDds, r));
+    }
+    if body.len() >= 16 {
+        if let Some(r) = decode_exact::<Req>(&body[16..]) {
+            let mut h = [0u8; 16];
+            h.copy_from_slice(&body[..16]);
+            return Some((RequestFormat::Cyclone(h), r));
+        }
+    }
+    None
+}
+
+/// The reply body for a request of `format`.
+pub fn encode_reply<Resp: Serialize>(format: RequestFormat, resp: &Resp) -> Vec<u8> {
+    let body = encode(resp);
+    match format {
+        RequestFormat::FastDds => body,
+        RequestFormat::Cyclone(h) => {
+            let mut v = h.to_vec();
+            v.extend_from_slice(&body);
+            v
+        }
+    }
+}
+
+/// A node's parameters as the services see them.
+pub struct ParamStore {
+    node: String,
+    tree: Value,
+    descriptions: Vec<(&'static str, String)>,
+    /// Top-level names the node applies while running.
+    live: Vec<&'static str>,
+    apply: Box<dyn Fn(&Value) -> Result<(), String> + Send>,
+}
+
+pub fn to_parameter_value(v: &Value) -> ParameterValue {
+    let mut p = ParameterValue::default();
+    match v {
+        Value::Null => p.r#type = ParameterType::PARAMETER_NOT_SET,
+        Value::Bool(b) => (p.r#type, p.bool_value) = (ParameterType::PARAMETER_BOOL, *b),
+        Value::Number(n) if n.is_i64() || n.is_u64() => (p.r#type, p.integer_value) = (ParameterType::PARAMETER_INTEGER, n.as_i64().unwrap_or(i64::MAX)),
+        Value::Number(n) => (p.r#type, p.double_value) = (ParameterType::PARAMETER_DOUBLE, n.as_f64().unwrap_or(f64::NAN)),
+        Value::String(s) => (p.r#type, p.string_value) = (ParameterType::PARAMETER_STRING, s.clone()),
+        Value::Array(a) if a.iter().all(|x| x.is_boolean()) && !a.is_empty() => (p.r#type, p.bool_array_value) = (ParameterType::PARAMETER_BOOL_ARRAY, a.iter().filter_map(|x| x.as_bool()).collect()),
+        Value::Array(a) if a.iter().all(|x| x.is_i64()) && !a.is_empty() => (p.r#type, p.integer_array_value) = (ParameterType::PARAMETER_INTEGER_ARRAY, a.iter().filter_map(|x| x.as_i64()).collect()),
+        Value::Array(a) if a.iter().all(|x| x.is_string()) && !a.is_empty() => (p.r#type, p.string_array_value) = (ParameterType::PARAMETER_STRING_ARRAY, a.iter().filter_map(|x| x.as_str().map(String::from)).collect()),
+        Value::Array(a) => (p.r#type, p.double_array_value) = (ParameterType::PARAMETER_DOUBLE_ARRAY, a.iter().filter_map(|x| x.as_f64()).collect()),
+        Value::Object(_) => p.r#type = ParameterType::PARAMETER_NOT_SET,
+    }
+    p
+}
+
+pub fn from_parameter_value(p: &ParameterValue) -> Result<Value, String> {
+    Ok(match p.r#type {
+        ParameterType::PARAMETER_BOOL => Value::Bool(p.bool_value),
+        ParameterType::PARAMETER_INTEGER => Value::from(p.integer_value),
+        ParameterType::PARAMETER_DOUBLE => serde_json::Number::from_f64(p.double_value).map(Value::Number).ok_or("a double parameter must be finite")?,
+        ParameterType::PARAMETER_STRING => Value::String(p.string_value.clone()),
+        ParameterType::PARAMETER_BOOL_ARRAY => Value::from(p.bool_array_value.clone()),
+        ParameterType::PARAMETER_INTEGER_ARRAY => Value::from(p.integer_array_value.clone()),
+        ParameterType::PARAMETER_DOUBLE_ARRAY => Value::from(p.double_array_value.clone()),
+        ParameterType::PARAMETER_STRING_ARRAY => Value::from(p.string_array_value.clone()),
+        ParameterType::PARAMETER_NOT_SET => return Err("parameters cannot be unset".into()),
+        t => return Err(format!("unsupported parameter type {t}")),
+    })
+}
+
+impl ParamStore {
+    pub fn new<P: NodeParameters>(node: &str, params: &P, live: &[&'static str], on_change: impl Fn(P) + Send + 'static) -> ParamStore {
+        let node_name = node.to_string();
+        ParamStore {
+            node: node.to_string(),
+            tree: serde_json::to_value(params).expect("parameters serialise"),
+            descriptions: P::descriptions(),
+            live: live.to_vec(),
+            apply: Box::new(move |tree: &Value| {
+                let p: P = serde_json::from_value(tree.clone()).map_err(|e| e.to_string())?;
+                p.validate().map_err(|e| format!("{node_name}: {e}"))?;
+                on_change(p);
+                Ok(())
+            }),
+        }
+    }
+
+    fn get(&self, name: &str) -> Value {
+        let mut cur = &self.tree;
+        for part in name.split('.') {
+            match cur.get(part) {
+                Some(c) => cur = c,
+                None => return Value::Null,
+            }
+        }
+        if cur.is_object() {
+            Value::Null
+        } else {
+            cur.clone()
+        }
+    }
+
+    pub fn names(&self) -> Vec<String> {
+        flatten(&self.tree).into_iter().map(|(k, _)| k).collect()
+    }
+
+    fn is_live(&self, name: &str) -> bool {
+        let top = name.split('.').next().unwrap_or(name);
+        self.live.contains(&top)
+    }
+
+    fn set_one(&mut self, tree: &mut Value, p: &Parameter) -> Result<(), String> {
+        if !self.is_live(&p.name) {
+            if self.get(&p.name).is_null() {
+                return Err(format!("unknown parameter '{}'", p.name));
+            }
+            return Err(format!("parameter '{}' is read-only while the node runs; restart it with -p {}:=VALUE", p.name, p.name));
+        }
+        let v = from_parameter_value(&p.value)?;
+        set(tree, &self.node, &p.name, v).map_err(|e| e.to_string())
+    }
+
+    pub fn set(&mut self, params: &[Parameter]) -> Vec<SetParametersResult> {
+        params
+            .iter()
+            .map(|p| {
+                let mut tree = self.tree.clone();
+                match self.set_one(&mut tree, p).and_then(|_| (self.apply)(&tree)) {
+                    Ok(()) => {
+                        log::info!("parameter {} set", p.name);
+                        self.tree = tree;
+                        SetParametersResult { successful: true, reason: String::new() }
+                    }
+                    Err(reason) => SetParametersResult { successful: false, reason },
+                }
+            })
+            .collect()
+    }
+
+    pub fn set_atomically(&mut self, params: &[Parameter]) -> SetParametersResult {
+        let mut tree = self.tree.clone();
+        for p in params {
+            if let Err(reason) = self.set_one(&mut tree, p) {
+                return SetParametersResult { successful: false, reason };
+            }
+        }
+        match (self.apply)(&tree) {
+            Ok(()) => {
+                self.tree = tree;
+                SetParametersResult { successful: true, reason: String::new() }
+            }
+            Err(reason) => SetParametersResult { successful: false, reason },
+        }
+    }
+
+    pub fn describe(&self, name: &str) -> ParameterDescriptor {
+        let top = name.split('.').next().unwrap_or(name);
+        let description = self.descriptions.iter().find(|(n, _)| *n == top).map(|(_, d)| d.clone()).unwrap_or_default();
+        ParameterDescriptor { name: name.into(), r#type: to_parameter_value(&self.get(name)).r#type, description, read_only: !self.is_live(name), ..ParameterDescriptor::default() }
+    }
+
+    pub fn list(&self, prefixes: &[String]) -> ListParametersResult {
+        let names: Vec<String> = self.names().into_iter().filter(|n| prefixes.is_empty() || prefixes.iter().any(|p| n == p || n.starts_with(&format!("{p}.")))).collect();
+        let mut groups: Vec<String> = names.iter().filter_map(|n| n.rsplit_once('.').map(|(g, _)| g.to_string())).collect();
+        groups.sort();
+        groups.dedup();
+        ListParametersResult { names, prefixes: groups }
+    }
+}
+
+struct Endpoint {
+    reader: SimpleDataReader<RawCdr, RawAdapter>,
+    writer: DataWriter<RawCdr, RawAdapter>,
+    name: &'static str,
+}
+
+fn endpoint(dp: &rustdds::DomainParticipant, fq: &str, service: &'static str, srv_type: &str) -> Result<Endpoint, RuntimeError> {
+    let qos = Qos::Reliable(10).profile();
+    let q: rustdds::QosPolicies = (&qos).into();
+    let base = fq.trim_start_matches('/');
+    let dds = |e: rustdds::dds::CreateError| RuntimeError::Dds(format!("parameter service {service}: {e:?}"));
+    let rq = dp.create_topic(format!("rq/{base}/{service}Request"), format!("rcl_interfaces::srv::dds_::{srv_type}_Request_"), &q, TopicKind::NoKey).map_err(dds)?;
+    let rr = dp.create_topic(format!("rr/{base}/{service}Reply"), format!("rcl_interfaces::srv::dds_::{srv_type}_Response_"), &q, TopicKind::NoKey).map_err(dds)?;
+    let reader = dp.create_subscriber(&q).map_err(dds)?.create_simple_datareader_no_key::<RawCdr, RawAdapter>(&rq, Some(q.clone())).map_err(dds)?;
+    let writer = dp.create_publisher(&q).map_err(dds)?.create_datawriter_no_key::<RawCdr, RawAdapter>(&rr, Some(q.clone())).map_err(dds)?;
+    Ok(Endpoint { reader, writer, name: service })
+}
+
+async fn serve<Req: DeserializeOwned, Resp: Serialize>(ep: Endpoint, store: Arc<Mutex<ParamStore>>, handle: impl Fn(&mut ParamStore, Req) -> Resp) {
+    let mut s = std::pin::pin!(ep.reader.as_async_stream());
+    while let Some(r) = s.next().await {
+        let dcc = match r {
+            Ok(d) => d,
+            Err(e) => {
+                log::error!("parameter service {}: unreadable request: {e:?}", ep.name);
+                continue;
+            }
+        };
+        let identity = dcc.write_options.related_sample_identity().unwrap_or(SampleIdentity { writer_guid: dcc.writer_guid(), sequence_number: dcc.sequence_number });
+        let raw = dcc.into_value();
+        let Some((format, req)) = decode_request::<Req>(&raw.body) else {
+            log::error!("parameter service {}: a request that is neither a Fast DDS nor an rmw_cyclonedds {} request ({} bytes) was ignored", ep.name, ep.name, raw.body.len());
+            continue;
+        };
+        let resp = match store.lock() {
+            Ok(mut st) => handle(&mut st, req),
+            Err(_) => continue,
+        };
+        let body = encode_reply(format, &resp);
+        let opts = WriteOptionsBuilder::new().related_sample_identity(identity).build();
+        if let Err(e) = ep.writer.async_write_with_options(RawCdr { rep_id: rustdds::RepresentationIdentifier::CDR_LE, body: body.into() }, opts).await {
+            log::error!("parameter service {}: reply not sent: {e:?}", ep.name);
+        }
+    }
+}
+
+/// The six services of node `fq` over `store`; a future to spawn.
+pub fn services(dp: &rustdds::DomainParticipant, fq: &str, store: ParamStore) -> Result<impl std::future::Future<Output = ()> + Send + 'static, RuntimeError> {
+    let store = Arc::new(Mutex::new(store));
+    let get = endpoint(dp, fq, "get_parameters", "GetParameters")?;
+    let set_ = endpoint(dp, fq, "set_parameters", "SetParameters")?;
+    let atomic = endpoint(dp, fq, "set_parameters_atomically", "SetParametersAtomically")?;
+    let list = endpoint(dp, fq, "list_parameters", "ListParameters")?;
+    let describe = endpoint(dp, fq, "describe_parameters", "DescribeParameters")?;
+    let types = endpoint(dp, fq, "get_parameter_types", "GetParameterTypes")?;
+    let (s1, s2, s3, s4, s5, s6) = (store.clone(), store.clone(), store.clone(), store.clone(), store.clone(), store);
+    Ok(async move {
+        futures::join!(
+            serve(get, s1, |st, r: srv::GetParameters_Request| srv::GetParameters_Response { values: r.names.iter().map(|n| to_parameter_value(&st.get(n))).collect() }),
+            serve(set_, s2, |st, r: srv::SetParameters_Request| srv::SetParameters_Response { results: st.set(&r.parameters) }),
+            serve(atomic, s3, |st, r: srv::SetParametersAtomically_Request| srv::SetParametersAtomically_Response { result: st.set_atomically(&r.parameters) }),
+            serve(list, s4, |st, r: srv::ListParameters_Request| srv::ListParameters_Response { result: st.list(&r.prefixes) }),
+            serve(describe, s5, |st, r: srv::DescribeParameters_Request| srv::DescribeParameters_Response { descriptors: r.names.iter().map(|n| st.describe(n)).collect() }),
+            serve(types, s6, |st, r: srv::GetParameterTypes_Request| srv::GetParameterTypes_Response { types: r.names.iter().map(|n| to_parameter_value(&st.get(n)).r#type).collect() }),
+        );
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn both_request_formats_are_recognised() {
+        let req = srv::GetParameters_Request { names: vec!["use_sim_time".into(), "estimator.position_gain".into()] };
+        let body = encode(&req);
+        let (f, r) = decode_request::<srv::GetParameters_Request>(&body).unwrap();
+        assert_eq!((f, r), (RequestFormat::FastDds, req.clone()));
+        let mut cy = vec![7u8, 1, 2, 3, 4, 5, 6, 7, 42, 0, 0, 0, 0, 0, 0, 0];
+        cy.extend_from_slice(&body);
+        let (f, r) = decode_request::<srv::GetParameters_Request>(&cy).unwrap();
+        assert_eq!(r, req);
+        let RequestFormat::Cyclone(h) = f else { panic!("{f:?}") };
+        let reply = encode_reply(f, &srv::GetParameters_Response::default());
+        assert_eq!(&reply[..16], &h);
+        // An empty list request: 16 bytes plain, 32 with the header.
+        let empty = encode(&srv::ListParameters_Request::default());
+        assert_eq!(decode_request::<srv::ListParameters_Request>(&empty).unwrap().0, RequestFormat::FastDds);
+        let mut cy = vec![9u8; 16];
+        cy.extend_from_slice(&empty);
+        assert!(matches!(decode_request::<srv::ListParameters_Request>(&cy).unwrap().0, RequestFormat::Cyclone(_)));
+        assert!(decode_request::<srv::GetParameters_Request>(&[1, 2, 3]).is_none());
+    }
+}
