@@ -204,3 +204,26 @@ fn parameters_get_and_set_in_the_rmw_cyclonedds_format() {
     assert_eq!(report["after"], 0.55);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn parameters_get_and_set_in_the_fast_dds_format() {
+    netns::require_unshare();
+    netns::require_nodes();
+    let dir = cache("params-fastdds");
+    let s = netns::bin("shepherd");
+    let script = format!(
+        "{est} --ros-args -p lockstep:=false 2> est.log &\nsleep 1\n\
+         echo GET1 $({s} param get /arena_estimator estimator.heading_gain --mapping fastdds)\n\
+         {s} param set /arena_estimator estimator.heading_gain 0.25 --mapping fastdds\n\
+         echo GET2 $({s} param get /arena_estimator estimator.heading_gain --mapping fastdds)\n\
+         {s} param set /arena_estimator estimator.heading_gain 7 --mapping fastdds 2>&1; echo BAD $?\n\
+         kill -INT $!; wait",
+        est = netns::bin("arena_estimator")
+    );
+    let out = netns::isolated(&script, "").current_dir(&dir).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(text.contains("GET1 0.4"), "{text}");
+    assert!(text.contains("GET2 0.25"), "{text}");
+    assert!(text.contains("must be in (0, 1]") && text.contains("BAD 1"), "{text}");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -6,6 +6,7 @@ pub mod closed_loop;
 pub mod delay_fit;
 pub mod experiments;
 pub mod launch;
+pub mod param_tool;
 pub mod plot;
 
 pub use closed_loop::{run_episode, EpisodeResult, LoopConfig, Trace};

@@ -41,6 +41,44 @@ enum Command {
     /// Start the ROS 2 node set of a launch file (each node its own process) and report the
     /// game's score when it ends.
     Launch(LaunchArgs),
+    /// Get, set or list a running node's parameters (like `ros2 param`).
+    #[command(subcommand)]
+    Param(ParamCommand),
+}
+
+#[derive(Args)]
+struct ParamOpts {
+    /// Request format: fastdds (rmw_fastrtps) or cyclone (rmw_cyclonedds).
+    #[arg(long, value_enum, default_value = "fastdds")]
+    mapping: shepherd::param_tool::Mapping,
+    /// Seconds to wait for the node's reply.
+    #[arg(long, default_value_t = 5.0)]
+    timeout: f64,
+}
+
+#[derive(Subcommand)]
+enum ParamCommand {
+    /// Print a parameter's value.
+    Get {
+        node: String,
+        name: String,
+        #[command(flatten)]
+        opts: ParamOpts,
+    },
+    /// Set a parameter (VALUE is YAML: 0.5, true, text).
+    Set {
+        node: String,
+        name: String,
+        value: String,
+        #[command(flatten)]
+        opts: ParamOpts,
+    },
+    /// List a node's parameters.
+    List {
+        node: String,
+        #[command(flatten)]
+        opts: ParamOpts,
+    },
 }
 
 #[derive(Args)]
@@ -195,6 +233,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Lut(LutCommand::Sweep { common, from, to, step, episodes, seed, out }) => lut_sweep(common, from, to, step, episodes, seed, out, quiet),
         Command::Delay(DelayCommand::Fit { preset, flights, seed, out }) => delay_fit(preset, flights, seed, out),
         Command::Launch(a) => launch(a),
+        Command::Param(p) => param(p),
     }
 }
 
@@ -435,6 +474,24 @@ fn launch(a: LaunchArgs) -> Result<()> {
     }
     if outcome.interrupted {
         std::process::exit(130);
+    }
+    Ok(())
+}
+
+fn param(p: ParamCommand) -> Result<()> {
+    use shepherd::param_tool;
+    let t = |o: &ParamOpts| std::time::Duration::from_secs_f64(o.timeout.max(0.1));
+    match p {
+        ParamCommand::Get { node, name, opts } => println!("{}", param_tool::get(&node, &name, opts.mapping, t(&opts))?),
+        ParamCommand::Set { node, name, value, opts } => {
+            param_tool::set(&node, &name, &value, opts.mapping, t(&opts))?;
+            println!("set {name} := {value} on {node}");
+        }
+        ParamCommand::List { node, opts } => {
+            for n in param_tool::list(&node, opts.mapping, t(&opts))? {
+                println!("{n}");
+            }
+        }
     }
     Ok(())
 }
