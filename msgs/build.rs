@@ -46,6 +46,8 @@ struct MsgDef {
     constants: Vec<Constant>,
 }
 
+const EMPTY_MEMBER: &str = "structure_needs_at_least_one_member";
+
 const PRIMS: &[(&str, &str)] = &[
     ("bool", "bool"),
     ("byte", "u8"),
@@ -114,6 +116,10 @@ fn parse(pkg: &str, name: &str, text: &str) -> MsgDef {
             };
             fields.push(Field { name: fname, base, arr, default });
         }
+    }
+    if fields.is_empty() {
+        // As rosidl: an IDL struct needs a member, so a constants-only message carries one byte.
+        fields.push(Field { name: EMPTY_MEMBER.into(), base: Base::Prim("uint8", "u8"), arr: Arr::None, default: None });
     }
     MsgDef { pkg: pkg.into(), kind: "msg", name: name.into(), text: text.to_string(), fields, constants }
 }
@@ -279,6 +285,9 @@ fn main() {
             let schema_text = schema(&defs, &key);
             let _ = writeln!(out, "        /// `{pkg}/{kind}/{}`.\n        #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]\n        pub struct {} {{", d.name, d.name);
             for f in &d.fields {
+                if f.name == EMPTY_MEMBER {
+                    let _ = writeln!(out, "            #[serde(default)]");
+                }
                 if matches!(f.arr, Arr::Fixed(n) if n > 32) {
                     let _ = writeln!(out, "            #[serde(with = \"serde_big_array::BigArray\")]");
                 }

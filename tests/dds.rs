@@ -216,7 +216,7 @@ fn parameters_get_and_set_in_the_fast_dds_format() {
          echo GET1 $({s} param get /arena_estimator estimator.heading_gain --mapping fastdds)\n\
          {s} param set /arena_estimator estimator.heading_gain 0.25 --mapping fastdds\n\
          echo GET2 $({s} param get /arena_estimator estimator.heading_gain --mapping fastdds)\n\
-         {s} param set /arena_estimator estimator.heading_gain 7 --mapping fastdds 2>&1; echo BAD $?\n\
+         {s} param set /arena_estimator estimator.heading_gain 7 --mapping fastdds 2>&1 || echo BAD $?\n\
          kill -INT $!; wait",
         est = netns::bin("arena_estimator")
     );

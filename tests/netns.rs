@@ -7,6 +7,8 @@ use std::process::Command;
 
 /// Shell prologue run inside the new namespace before the command.
 const PROLOGUE: &str = r#"set -e
+# Whatever happens, stop the nodes this script started in the background.
+trap 'rc=$?; set +e; j=$(jobs -p); if [ -n "$j" ]; then kill -INT $j 2>/dev/null; sleep 0.3; kill -9 $j 2>/dev/null; fi; exit $rc' EXIT
 ip link set lo up
 ip link set lo multicast on
 ip route add 224.0.0.0/4 dev lo

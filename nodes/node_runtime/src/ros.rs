@@ -119,7 +119,7 @@ impl log::Log for NodeLogger {
         // This project's logs, and only errors from the DDS stack (its warnings are chatty:
         // message sizes, GUIDs not yet matched).
         let ours = !r.target().starts_with("rustdds") && !r.target().starts_with("ros2_client") && !r.target().starts_with("mio");
-        if !ours && r.level() > log::Level::Error {
+        if !ours && (r.level() > log::Level::Error || SHUTTING_DOWN.load(Ordering::Relaxed)) {
             return;
         }
         let msg = format!("{}", r.args());
@@ -145,6 +145,9 @@ impl log::Log for NodeLogger {
 }
 
 static LOGGER: std::sync::OnceLock<&'static NodeLogger> = std::sync::OnceLock::new();
+
+/// Set once shutdown starts: the DDS stack's teardown complaints are not news then.
+static SHUTTING_DOWN: AtomicBool = AtomicBool::new(false);
 
 /// Installs the node logger as the `log` backend (once per process), unless the process
 /// has its own (`take_over` false).
@@ -277,10 +280,12 @@ impl RosNode {
                 _ = notify.notified() => {}
             }
             flag.store(true, Ordering::Relaxed);
+            SHUTTING_DOWN.store(true, Ordering::Relaxed);
         }
     }
 
     pub fn request_shutdown(&self) {
+        SHUTTING_DOWN.store(true, Ordering::Relaxed);
         self.shutdown.store(true, Ordering::Relaxed);
         self.shutdown_notify.notify_waiters();
     }
