@@ -37,6 +37,7 @@ launch:
       name: sim_plant
       param:
         - {from: params/common.yaml}
+        - {name: use_sim_time, value: false}
         - {name: preset, value: $(var preset)}
         - {name: seed, value: $(var seed)}
         - {name: lockstep, value: $(var lockstep)}

@@ -2,6 +2,8 @@
 # node takes the names it has and skips the others.
 /**:
   ros__parameters:
+    # Nodes follow the plant's /clock (the plant itself sets this false: it is the clock).
+    use_sim_time: true
     control_rate_hz: 50.0
     sensor_rate_hz: 10.0
     sensor:

@@ -90,6 +90,9 @@ def observe(args):
         "score": DataReader(dp, Topic(dp, "rt/sim/score", ct.get("shepherd_msgs/msg/GameScore")), qos=RELIABLE),
     }
     discovery = DataReader(dp, Topic(dp, "ros_discovery_info", ct.get("rmw_dds_common/msg/ParticipantEntitiesInfo")), qos=LATCHED)
+    # /rosout is transient-local: a late reader still gets each writer's last record.
+    rosout = DataReader(dp, Topic(dp, "rt/rosout", ct.get("rcl_interfaces/msg/Log")), qos=LATCHED)
+    logs = {}
     r = Report()
     counts = {k: 0 for k in readers}
     nodes = set()
@@ -124,6 +127,9 @@ def observe(args):
                 elif name == "score":
                     r.check(m.herded + m.lost + m.stalled <= 10, f"score {m}")
                     finished = finished or m.finished
+        for m in rosout.take(N=1000):
+            r.check(m.level in (10, 20, 30, 40, 50), f"rosout level {m.level}")
+            logs.setdefault(m.name, []).append(m.stamp.sec + m.stamp.nanosec * 1e-9)
         for m in discovery.take(N=100):
             for n in m.node_entities_info_seq:
                 nodes.add(n.node_namespace.rstrip("/") + "/" + n.node_name)
@@ -133,7 +139,14 @@ def observe(args):
     r.check(max_robots == 10, f"arena state never listed all 10 robots ({max_robots})")
     for n in args.nodes.split(","):
         r.check("/" + n in nodes, f"node /{n} not seen in ros_discovery_info (seen {sorted(nodes)})")
-    r.data.update(counts=counts, nodes=sorted(nodes), last_clock=last_clock, actions=sorted(actions), finished=finished)
+    # /rosout carries the nodes' logs; a node with use_sim_time stamps them with /clock time.
+    decider = logs.get("lut_decider", [])
+    r.check(len(decider) > 0, f"no /rosout record from lut_decider (names seen: {sorted(logs)})")
+    r.check(all(s < 1e6 for s in decider), f"/lut_decider logs are not stamped with sim time: {decider[:3]}")
+    plant = logs.get("sim_plant", [])
+    r.check(len(plant) > 0 and all(s > 1e9 for s in plant), f"/sim_plant (wall clock) stamps: {plant[:3]}")
+    r.data.update(counts=counts, nodes=sorted(nodes), last_clock=last_clock, actions=sorted(actions), finished=finished,
+                  rosout={k: len(v) for k, v in logs.items()})
     r.finish()
 
 

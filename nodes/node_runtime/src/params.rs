@@ -9,14 +9,28 @@ use serde_json::Value;
 use crate::args::{params_from_file, FileParam, RosArgs};
 use crate::RuntimeError;
 
-/// Implemented by `node_parameters!`.
-pub trait NodeParameters: Serialize + DeserializeOwned + Default + Clone + Send + Sync + 'static {
+/// The parameters' descriptions, from their doc comments (implemented by `node_parameters!`).
+pub trait ParamDocs {
     /// (top-level name, description) of each parameter.
     fn descriptions() -> Vec<(&'static str, String)>;
+}
+
+/// A node's parameter struct.
+pub trait NodeParameters: ParamDocs + Serialize + DeserializeOwned + Default + Clone + Send + Sync + 'static {
     /// Checks the values together (ranges, consistency); names the bad parameter.
     fn validate(&self) -> Result<(), String> {
         Ok(())
     }
+}
+
+/// Checks that each named value is a positive finite number.
+pub fn positive(values: &[(&str, f64)]) -> Result<(), String> {
+    for (name, v) in values {
+        if !(v.is_finite() && *v > 0.0) {
+            return Err(format!("{name} = {v} must be a positive number"));
+        }
+    }
+    Ok(())
 }
 
 /// Declares a node's parameter struct with defaults; doc comments become descriptions.
@@ -31,8 +45,8 @@ macro_rules! node_parameters {
                 Self { $( $field: $default ),* }
             }
         }
-        impl $name {
-            pub fn descriptions_table() -> Vec<(&'static str, String)> {
+        impl $crate::params::ParamDocs for $name {
+            fn descriptions() -> Vec<(&'static str, String)> {
                 vec![ $( (stringify!($field), concat!($($doc, "\n"),*).trim().replace('\n', " ")) ),* ]
             }
         }
@@ -142,9 +156,6 @@ mod tests {
     }
 
     impl NodeParameters for TestParams {
-        fn descriptions() -> Vec<(&'static str, String)> {
-            Self::descriptions_table()
-        }
         fn validate(&self) -> Result<(), String> {
             if self.planner.rho <= 0.0 {
                 return Err(format!("planner.rho = {} must be positive", self.planner.rho));
@@ -163,7 +174,7 @@ mod tests {
         assert!(p.use_sim_time);
         assert_eq!(p.planner, Inner { rho: 2.0, samples: 8 });
         assert_eq!(p.policy, "paper-lut");
-        assert_eq!(TestParams::descriptions()[0], ("use_sim_time", "Use /clock.".to_string()));
+        assert_eq!(<TestParams as crate::params::ParamDocs>::descriptions()[0], ("use_sim_time", "Use /clock.".to_string()));
         assert!(flatten(&p).iter().any(|(k, _)| k == "planner.samples"));
     }
 

@@ -155,7 +155,9 @@ fn install_logger(fq: &str, level: log::LevelFilter, take_over: bool) -> Option<
     if !take_over {
         return None;
     }
-    let logger: &'static NodeLogger = Box::leak(Box::new(NodeLogger { name: fq.to_string(), level, rosout: Mutex::new(None), clock: Mutex::new(None) }));
+    // ROS logger names: `ns.node` without the leading slash.
+    let name = fq.trim_start_matches('/').replace('/', ".");
+    let logger: &'static NodeLogger = Box::leak(Box::new(NodeLogger { name, level, rosout: Mutex::new(None), clock: Mutex::new(None) }));
     if LOGGER.set(logger).is_ok() {
         log::set_logger(logger).ok();
         log::set_max_level(level);

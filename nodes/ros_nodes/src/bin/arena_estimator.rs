@@ -5,6 +5,7 @@
 //! planner status of step k-1 are in, so the result does not depend on arrival order.
 
 use futures::StreamExt;
+use node_runtime::params::positive;
 use node_runtime::{convert, node_parameters, topics, NodeParameters, RosNode};
 use ros_nodes::{bad_input, run_node, step_nanos, StepBuffer};
 
@@ -31,18 +32,10 @@ node_parameters! {
 }
 
 impl NodeParameters for EstimatorNodeParams {
-    fn descriptions() -> Vec<(&'static str, String)> {
-        Self::descriptions_table()
-    }
     fn validate(&self) -> Result<(), String> {
         self.preset.parse::<PresetName>().map_err(|e| format!("preset: {e}"))?;
         self.estimator.validate().map_err(|e| e.to_string())?;
-        for (n, v) in [("control_rate_hz", self.control_rate_hz), ("sensor_rate_hz", self.sensor_rate_hz)] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(format!("{n} = {v} must be a positive number"));
-            }
-        }
-        Ok(())
+        positive(&[("control_rate_hz", self.control_rate_hz), ("sensor_rate_hz", self.sensor_rate_hz)])
     }
 }
 

@@ -7,6 +7,7 @@
 //! answers every step, so the planner never waits for a decision that will not come.
 
 use futures::StreamExt;
+use node_runtime::params::positive;
 use node_runtime::{convert, node_parameters, topics, NodeParameters, RosNode};
 use ros_nodes::{bad_input, run_node, step_nanos, StepBuffer};
 
@@ -47,18 +48,13 @@ node_parameters! {
 }
 
 impl NodeParameters for DeciderParams {
-    fn descriptions() -> Vec<(&'static str, String)> {
-        Self::descriptions_table()
-    }
     fn validate(&self) -> Result<(), String> {
         self.preset.parse::<PresetName>().map_err(|e| format!("preset: {e}"))?;
         self.policy.parse::<PolicyName>().map_err(|e| format!("policy: {e}"))?;
         if self.samples == 0 {
             return Err("samples must be at least 1".into());
         }
-        if !(self.wait_s.is_finite() && self.wait_s > 0.0) {
-            return Err(format!("wait_s = {} must be a positive number", self.wait_s));
-        }
+        positive(&[("wait_s", self.wait_s), ("control_rate_hz", self.control_rate_hz)])?;
         if self.rollout.samples == 0 {
             return Err("rollout.samples must be at least 1".into());
         }

@@ -10,6 +10,7 @@ use std::time::{Duration, Instant};
 
 use futures::StreamExt;
 use game_model::{PresetName, TrajectorySetpoint};
+use node_runtime::params::positive;
 use node_runtime::{convert, node_parameters, topics, NodeParameters, RosNode};
 use ros_nodes::{bad_input, run_node, StepBuffer};
 use shepherd_msgs::shepherd_msgs::msg as sm;
@@ -40,17 +41,9 @@ node_parameters! {
 }
 
 impl NodeParameters for PlantParams {
-    fn descriptions() -> Vec<(&'static str, String)> {
-        Self::descriptions_table()
-    }
     fn validate(&self) -> Result<(), String> {
         self.preset.parse::<PresetName>().map_err(|e| format!("preset: {e}"))?;
-        for (n, v) in [("real_time_factor", self.real_time_factor), ("control_rate_hz", self.control_rate_hz), ("sensor.rate_hz", self.sensor.rate_hz), ("resend_s", self.resend_s), ("setpoint_timeout_s", self.setpoint_timeout_s)] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(format!("{n} = {v} must be a positive number"));
-            }
-        }
-        Ok(())
+        positive(&[("real_time_factor", self.real_time_factor), ("control_rate_hz", self.control_rate_hz), ("sensor.rate_hz", self.sensor.rate_hz), ("resend_s", self.resend_s), ("setpoint_timeout_s", self.setpoint_timeout_s)])
     }
 }
 

@@ -28,9 +28,6 @@ node_parameters! {
 }
 
 impl NodeParameters for PlannerNodeParams {
-    fn descriptions() -> Vec<(&'static str, String)> {
-        Self::descriptions_table()
-    }
     fn validate(&self) -> Result<(), String> {
         self.preset.parse::<PresetName>().map_err(|e| format!("preset: {e}"))?;
         self.planner.validate().map_err(|e| e.to_string())
