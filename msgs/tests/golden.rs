@@ -47,3 +47,16 @@ fn cdr_bytes_equal_rosbags_for_every_message_type() {
     assert_eq!(n, shepherd_msgs::ALL_TYPES.len());
     assert_eq!(n, golden.as_object().unwrap().len(), "every .msg file has a vector and a Rust type");
 }
+
+/// The upstream layouts under msgs/upstream/ are the real ones: rosbags' built-in ROS 2 Jazzy
+/// store (an independent copy of common_interfaces, rcl_interfaces, rosgraph_msgs) has the
+/// same fields, types and constants for each.
+#[test]
+fn upstream_layouts_equal_the_ros2_jazzy_definitions() {
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/interop/upstream_check.py");
+    let out = std::process::Command::new(python()).arg(&script).output().expect("python runs");
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|_| panic!("upstream_check.py: {}", String::from_utf8_lossy(&out.stderr)));
+    assert_eq!(report["errors"], serde_json::json!([]), "{report}");
+    assert!(report["checked"].as_u64().unwrap() >= 20, "{report}");
+    assert!(out.status.success());
+}

@@ -3,6 +3,7 @@
 
 pub mod args;
 pub mod convert;
+pub mod markers;
 pub mod param_service;
 pub mod params;
 pub mod raw;
@@ -14,6 +15,7 @@ pub use args::RosArgs;
 pub use params::NodeParameters;
 pub use qos::Qos;
 pub use ros::{Clock, RosNode};
+pub use ros2_client::Publisher;
 
 #[derive(Debug, thiserror::Error)]
 pub enum RuntimeError {

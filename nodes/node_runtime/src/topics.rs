@@ -3,7 +3,7 @@
 
 use std::marker::PhantomData;
 
-use shepherd_msgs::{builtin_interfaces, nav_msgs, rosgraph_msgs, shepherd_msgs as sm, RosMessage};
+use shepherd_msgs::{builtin_interfaces, nav_msgs, rosgraph_msgs, shepherd_msgs as sm, visualization_msgs, RosMessage};
 
 use crate::qos::Qos;
 
@@ -47,11 +47,12 @@ pub const SCORE: TopicDef<sm::msg::GameScore> = TopicDef::new("/sim/score", Qos:
 pub const ARENA_STATE: TopicDef<sm::msg::ArenaState> = TopicDef::new("/arena/state", Qos::Reliable(DATA_DEPTH), "arena_estimator", &["lut_decider", "trajectory_planner"]);
 pub const DECISION: TopicDef<sm::msg::Decision> = TopicDef::new("/decider/decision", Qos::Reliable(DATA_DEPTH), "lut_decider", &["trajectory_planner"]);
 pub const PLANNER_STATUS: TopicDef<sm::msg::PlannerStatus> = TopicDef::new("/planner/status", Qos::Reliable(DATA_DEPTH), "trajectory_planner", &["lut_decider", "arena_estimator"]);
+pub const MARKERS: TopicDef<visualization_msgs::msg::MarkerArray> = TopicDef::new("/arena/markers", Qos::Reliable(10), "arena_estimator", &["Foxglove, RViz (bags)"]);
 pub const SETPOINT: TopicDef<sm::msg::TrajectorySetpoint> = TopicDef::new("/planner/setpoint", Qos::Reliable(DATA_DEPTH), "trajectory_planner", &["sim_plant (or a flight-stack bridge)"]);
 
 /// Every topic, in the order of the data flow.
 pub fn all() -> Vec<TopicRow> {
-    vec![CLOCK.row(), DETECTIONS.row(), DRONE_ODOM.row(), GROUND_TRUTH.row(), SCORE.row(), ARENA_STATE.row(), DECISION.row(), PLANNER_STATUS.row(), SETPOINT.row()]
+    vec![CLOCK.row(), DETECTIONS.row(), DRONE_ODOM.row(), GROUND_TRUTH.row(), SCORE.row(), ARENA_STATE.row(), DECISION.row(), PLANNER_STATUS.row(), SETPOINT.row(), MARKERS.row()]
 }
 
 /// Game time of a stamp, s.
