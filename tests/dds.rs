@@ -35,7 +35,7 @@ fn lockstep_matches_in_process(preset: &str, config: &str, seed: u64, policy: &s
         .unwrap();
     let sim = json(&sim, "shepherd sim");
     let script = format!(
-        "exec {} launch {} --arg seed:={seed} --arg policy:={policy} --json --timeout 300",
+        "exec {} launch {} --arg seed:={seed} --arg policy:={policy} --json --no-record --timeout 300",
         netns::bin("shepherd"),
         root().join("launch_configs").join(config).display()
     );
@@ -69,7 +69,7 @@ fn lockstep_dds_game_equals_in_process_game_iarc_paper_lut() {
         .output()
         .unwrap();
     let sim = json(&sim, "shepherd sim");
-    let script = format!("exec {} launch {} --arg seed:=2 --arg policy:=paper-lut --json --timeout 300", netns::bin("shepherd"), root().join("launch_configs/sim_iarc.yaml").display());
+    let script = format!("exec {} launch {} --arg seed:=2 --arg policy:=paper-lut --json --no-record --timeout 300", netns::bin("shepherd"), root().join("launch_configs/sim_iarc.yaml").display());
     let launched = json(&netns::isolated(&script, "").env("SHEPHERD_CACHE_DIR", &cache).output().unwrap(), "shepherd launch");
     let e = &sim["episodes"][0];
     assert_eq!(launched["herded"], e["herded"]);
@@ -88,7 +88,7 @@ fn packets_on_extra_interface(range: &str) -> (u64, u64) {
                  ip addr add 192.0.2.1/24 dev shv0\nip addr add 192.0.2.2/24 dev shv1\n\
                  tx() { ip -s link show shv0 | awk '/TX:/{getline; print $2}'; }";
     let script = format!(
-        "echo TX_BEFORE $(tx)\n{} launch {} --arg discovery_range:={range} --arg seed:=4 --json --timeout 300 > /dev/null\necho TX_AFTER $(tx)",
+        "echo TX_BEFORE $(tx)\n{} launch {} --arg discovery_range:={range} --arg seed:=4 --json --no-record --timeout 300 > /dev/null\necho TX_AFTER $(tx)",
         netns::bin("shepherd"),
         root().join("launch_configs/sim.yaml").display()
     );
@@ -120,7 +120,7 @@ fn cyclonedds_peer_decodes_every_topic_and_sees_the_four_nodes() {
     netns::require_nodes();
     let cache = cache("interop");
     let script = format!(
-        "{py} {peer} observe --seconds 120 > peer.json & sleep 2\n{shepherd} launch {cfg} --quiet-nodes > launch.txt 2>&1\nwait $!\ncat peer.json",
+        "{py} {peer} observe --seconds 120 > peer.json & sleep 2\n{shepherd} launch {cfg} --quiet-nodes --no-record > launch.txt 2>&1\nwait $!\ncat peer.json",
         py = netns::python(),
         peer = peer(),
         shepherd = netns::bin("shepherd"),
@@ -225,5 +225,33 @@ fn parameters_get_and_set_in_the_fast_dds_format() {
     assert!(text.contains("GET1 0.4"), "{text}");
     assert!(text.contains("GET2 0.25"), "{text}");
     assert!(text.contains("must be in (0, 1]") && text.contains("BAD 1"), "{text}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn recorded_game_opens_in_independent_readers_and_evaluates_to_the_launched_score() {
+    netns::require_unshare();
+    netns::require_nodes();
+    let dir = cache("record");
+    let bags = dir.join("bags");
+    let script = format!(
+        "exec {} launch {} --arg seed:=5 --json --bag-dir {} --timeout 300",
+        netns::bin("shepherd"),
+        root().join("launch_configs/sim.yaml").display(),
+        bags.display()
+    );
+    let launched = json(&netns::isolated(&script, "").env("SHEPHERD_CACHE_DIR", &dir).output().unwrap(), "shepherd launch");
+    let bag = launched["bag"].as_str().expect("the launcher records by default").to_string();
+    let read = std::process::Command::new(netns::python()).arg(root().join("tests/interop/readbag.py")).arg(&bag).output().unwrap();
+    let report = json(&read, "readbag.py");
+    assert_eq!(report["errors"].as_array().unwrap().len(), 0, "{report}");
+    assert!(report["messages"].as_u64().unwrap() > 100_000);
+    let eval = std::process::Command::new(env!("CARGO_BIN_EXE_shepherd")).args(["eval", &bag, "--json"]).output().unwrap();
+    let eval = json(&eval, "shepherd eval");
+    for k in ["herded", "lost", "collisions"] {
+        assert_eq!(eval[k], launched[k], "{k}");
+    }
+    assert_eq!(eval["driven_distance_m"].as_f64().unwrap().to_bits(), launched["driven_distance_m"].as_f64().unwrap().to_bits());
+    assert_eq!(eval["final_robots"], launched["final_robots"]);
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -4,7 +4,7 @@
 # namespaces (unshare); nothing they start can reach the network.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-if ! .venv/bin/python -c 'import cyclonedds, rosbags' 2>/dev/null; then
+if ! .venv/bin/python -c 'import cyclonedds, rosbags, mcap, mcap_ros2' 2>/dev/null; then
   echo "tests/run.sh: creating .venv with the interop peers (tests/interop/requirements.txt)" >&2
   python3 -m venv .venv
   .venv/bin/pip install --quiet --upgrade pip

@@ -206,6 +206,8 @@ pub struct LaunchOutcome {
     pub failed_nodes: Vec<String>,
     /// Peak resident memory of each node (VmHWM), KiB, read just before stopping it.
     pub peak_rss_kib: BTreeMap<String, u64>,
+    /// The bag the game was recorded into.
+    pub bag: Option<String>,
     pub interrupted: bool,
 }
 
@@ -218,8 +220,24 @@ fn send_signal(child: &tokio::process::Child, sig: i32) {
     }
 }
 
-/// Runs the launch file until the game ends, Ctrl-C, or `timeout`.
-pub async fn run(file: &LaunchFile, timeout: Option<Duration>, quiet_nodes: bool) -> Result<LaunchOutcome> {
+/// The bag recorder's node entry: it starts first and stops last.
+pub fn recorder(bag: &Path) -> NodeSpec {
+    NodeSpec {
+        exec: "bag_recorder".into(),
+        name: "bag_recorder".into(),
+        namespace: "/".into(),
+        ros_args: vec!["--ros-args".into(), "-r".into(), "__node:=bag_recorder".into(), "-p".into(), format!("output:={}", bag.display())],
+    }
+}
+
+/// Runs the launch file until the game ends, Ctrl-C, or `timeout`; records the game into
+/// `bag` when given.
+pub async fn run(file: &LaunchFile, timeout: Option<Duration>, quiet_nodes: bool, bag: Option<&Path>) -> Result<LaunchOutcome> {
+    let mut file = file.clone();
+    if let Some(b) = bag {
+        file.nodes.insert(0, recorder(b));
+    }
+    let file = &file;
     for (k, v) in &file.env {
         std::env::set_var(k, v);
     }
@@ -228,7 +246,11 @@ pub async fn run(file: &LaunchFile, timeout: Option<Duration>, quiet_nodes: bool
     let truth_sub = ros.subscription(&topics::GROUND_TRUTH)?;
     let start = Instant::now();
     let mut children = Vec::new();
-    for n in &file.nodes {
+    for (k, n) in file.nodes.iter().enumerate() {
+        if k == 1 && bag.is_some() {
+            // Let the recorder come up before the game starts.
+            tokio::time::sleep(Duration::from_millis(300)).await;
+        }
         let path = resolve_exec(&n.exec);
         let mut cmd = tokio::process::Command::new(&path);
         cmd.args(&n.ros_args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).kill_on_drop(true);
@@ -301,20 +323,22 @@ pub async fn run(file: &LaunchFile, timeout: Option<Duration>, quiet_nodes: bool
             peak_rss_kib.insert(name.clone(), kib);
         }
     }
-    for (_, child) in &children {
+    // The nodes first, then the recorder (first in the list) so it stores their last words.
+    let first_node = usize::from(bag.is_some());
+    for (_, child) in &children[first_node..] {
         send_signal(child, libc::SIGINT);
     }
-    for (name, child) in children.iter_mut() {
-        match tokio::time::timeout(Duration::from_secs(5), child.wait()).await {
-            Ok(Ok(s)) if s.success() || s.code().is_none() => {}
-            Ok(Ok(s)) => failed.push(format!("{name} stopped with {s}")),
-            Ok(Err(e)) => failed.push(format!("{name}: {e}")),
-            Err(_) => {
-                let _ = child.start_kill();
-                failed.push(format!("{name} did not stop within 5 s of SIGINT and was killed"));
-            }
-        }
+    let mut stopped = Vec::new();
+    for (name, child) in children.iter_mut().skip(first_node) {
+        stopped.push(stop(name, child, Duration::from_secs(5)).await);
     }
+    if bag.is_some() {
+        tokio::time::sleep(Duration::from_millis(300)).await;
+        let (name, child) = &mut children[0];
+        send_signal(child, libc::SIGINT);
+        stopped.push(stop(name, child, Duration::from_secs(20)).await);
+    }
+    failed.extend(stopped.into_iter().flatten());
     failed.dedup();
     let score = last_score.ok_or_else(|| anyhow!("no score was received from the plant (is sim_plant in the launch file?); {}", failed.join("; ")))?;
     let sim_time = convert::seconds(&score.header.stamp);
@@ -334,8 +358,22 @@ pub async fn run(file: &LaunchFile, timeout: Option<Duration>, quiet_nodes: bool
         final_robots,
         failed_nodes: failed,
         peak_rss_kib,
+        bag: bag.map(|b| b.display().to_string()),
         interrupted,
     })
+}
+
+/// Waits for a child told to stop; what went wrong, if anything.
+async fn stop(name: &str, child: &mut tokio::process::Child, grace: Duration) -> Option<String> {
+    match tokio::time::timeout(grace, child.wait()).await {
+        Ok(Ok(s)) if s.success() || s.code().is_none() => None,
+        Ok(Ok(s)) => Some(format!("{name} stopped with {s}")),
+        Ok(Err(e)) => Some(format!("{name}: {e}")),
+        Err(_) => {
+            let _ = child.start_kill();
+            Some(format!("{name} did not stop within {:.0} s of SIGINT and was killed", grace.as_secs_f64()))
+        }
+    }
 }
 
 /// VmHWM of a process, KiB (Linux).

@@ -4,8 +4,11 @@
 pub mod cache;
 pub mod closed_loop;
 pub mod delay_fit;
+pub mod eval;
 pub mod experiments;
 pub mod launch;
+pub mod lockstep;
+pub mod node_params;
 pub mod param_tool;
 pub mod plot;
 

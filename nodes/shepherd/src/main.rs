@@ -44,6 +44,14 @@ enum Command {
     /// Get, set or list a running node's parameters (like `ros2 param`).
     #[command(subcommand)]
     Param(ParamCommand),
+    /// Evaluate a recorded game from its bag's ground truth.
+    Eval {
+        /// Bag directory (or its .mcap file).
+        bag: PathBuf,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 #[derive(Args)]
@@ -97,6 +105,12 @@ struct LaunchArgs {
     /// Forward only warnings and errors from the nodes.
     #[arg(long)]
     quiet_nodes: bool,
+    /// Do not record the game.
+    #[arg(long)]
+    no_record: bool,
+    /// Where recorded bags go.
+    #[arg(long, value_name = "DIR", default_value = "bags")]
+    bag_dir: PathBuf,
 }
 
 #[derive(Args, Clone)]
@@ -234,6 +248,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Delay(DelayCommand::Fit { preset, flights, seed, out }) => delay_fit(preset, flights, seed, out),
         Command::Launch(a) => launch(a),
         Command::Param(p) => param(p),
+        Command::Eval { bag, json } => eval(&bag, json),
     }
 }
 
@@ -449,8 +464,13 @@ fn launch(a: LaunchArgs) -> Result<()> {
     }
     let text = std::fs::read_to_string(&a.file).with_context(|| format!("cannot read launch file {}", a.file.display()))?;
     let file = shepherd::launch::LaunchFile::parse(&text, &a.file, &overrides)?;
+    let bag = (!a.no_record).then(|| {
+        let stem = a.file.file_stem().and_then(|s| s.to_str()).unwrap_or("game").to_string();
+        let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+        a.bag_dir.join(format!("{stem}-{secs}-{}", std::process::id()))
+    });
     let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
-    let outcome = rt.block_on(shepherd::launch::run(&file, a.timeout.map(std::time::Duration::from_secs_f64), a.quiet_nodes || a.json))?;
+    let outcome = rt.block_on(shepherd::launch::run(&file, a.timeout.map(std::time::Duration::from_secs_f64), a.quiet_nodes || a.json, bag.as_deref()))?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&outcome)?);
     } else {
@@ -468,6 +488,9 @@ fn launch(a: LaunchArgs) -> Result<()> {
         );
         let rss: Vec<String> = outcome.peak_rss_kib.iter().map(|(n, k)| format!("{n} {:.1} MiB", *k as f64 / 1024.0)).collect();
         println!("  peak RSS: {}", rss.join(", "));
+        if let Some(b) = &outcome.bag {
+            println!("  recorded to {b}");
+        }
     }
     if !outcome.failed_nodes.is_empty() {
         anyhow::bail!("node failure: {}", outcome.failed_nodes.join("; "));
@@ -492,6 +515,25 @@ fn param(p: ParamCommand) -> Result<()> {
                 println!("{n}");
             }
         }
+    }
+    Ok(())
+}
+
+fn eval(bag: &std::path::Path, json: bool) -> Result<()> {
+    let e = shepherd::eval::evaluate(bag)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&e)?);
+    } else {
+        println!("{}: {} messages, game time {:.1} s", bag.display(), e.messages, e.sim_time_s);
+        println!("  herded {}  d_sum {:.1} m  lost {}  stalled {}  collisions {}", e.herded, e.driven_distance_m, e.lost, e.stalled, e.collisions);
+        let times: Vec<String> = e.herd_times.iter().map(|(id, t)| format!("robot {id} at {t:.1} s")).collect();
+        println!("  herds: {}", if times.is_empty() { "none".into() } else { times.join(", ") });
+        if let (Some(m), Some(x)) = (e.delay_error_mean_s, e.delay_error_max_s) {
+            println!("  {} decisions; real - predicted action delay: mean {m:+.2} s, max {x:+.2} s", e.decisions);
+        }
+    }
+    if let Some(d) = &e.damaged {
+        eprintln!("warning: {d}; evaluated what was readable");
     }
     Ok(())
 }

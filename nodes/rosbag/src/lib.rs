@@ -1,0 +1,444 @@
+//! rosbag2 bags in MCAP (see `../shared/notes/ros2-facts.md`): a bag is a directory with
+//! `metadata.yaml` (version 8, integer QoS enums) and `NAME_0.mcap` (profile `ros2`,
+//! `ros2msg` schemas with their dependencies, `cdr` channels carrying `offered_qos_profiles`,
+//! zstd chunks, statistics, chunk and message indexes). Samples are stored as they arrived:
+//! the 4-byte CDR encapsulation header and the body, never decoded and re-encoded.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+pub const METADATA_VERSION: u32 = 8;
+
+/// Bytes of (uncompressed) messages per chunk.
+pub const DEFAULT_CHUNK_SIZE: u64 = 1 << 20;
+
+#[derive(Debug, thiserror::Error)]
+pub enum BagError {
+    #[error("bag {path}: {why}")]
+    Io { path: String, why: String },
+    #[error("bag {path}: MCAP: {why}")]
+    Mcap { path: String, why: String },
+    #[error("{0}")]
+    Damaged(Damage),
+    #[error("bag {path}: no topic {topic} (add it before writing to it)")]
+    UnknownTopic { path: String, topic: String },
+}
+
+/// The QoS a topic's writer offered, as rosbag2 records it (integer enums: reliability
+/// 1 reliable / 2 best effort; durability 1 transient local / 2 volatile; history 1 keep
+/// last / 2 keep all).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct OfferedQos {
+    pub reliable: bool,
+    pub transient_local: bool,
+    pub depth: u32,
+}
+
+impl OfferedQos {
+    /// The `offered_qos_profiles` YAML text (identical in the MCAP channel and metadata.yaml).
+    pub fn yaml(&self) -> String {
+        let inf = "\n    sec: 2147483647\n    nsec: 4294967295";
+        format!(
+            "- history: 1\n  depth: {}\n  reliability: {}\n  durability: {}\n  deadline:{inf}\n  lifespan:{inf}\n  liveliness: 1\n  liveliness_lease_duration:{inf}\n  avoid_ros_namespace_conventions: false",
+            self.depth,
+            if self.reliable { 1 } else { 2 },
+            if self.transient_local { 1 } else { 2 }
+        )
+    }
+}
+
+/// A recorded topic.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TopicInfo {
+    /// ROS name, `/arena/state`.
+    pub name: String,
+    /// `pkg/msg/Type`.
+    pub type_name: String,
+    pub qos: OfferedQos,
+}
+
+struct Channel {
+    id: u16,
+    info: TopicInfo,
+    count: u64,
+    sequence: u32,
+}
+
+/// Writes one bag.
+pub struct BagWriter {
+    dir: PathBuf,
+    file_name: String,
+    mcap: Option<mcap::Writer<BufWriter<File>>>,
+    schemas: BTreeMap<String, u16>,
+    channels: BTreeMap<String, Channel>,
+    start: Option<u64>,
+    end: u64,
+}
+
+fn io(path: &Path, e: impl std::fmt::Display) -> BagError {
+    BagError::Io { path: path.display().to_string(), why: e.to_string() }
+}
+
+impl BagWriter {
+    /// Creates the bag directory `dir` (which must not exist yet).
+    pub fn create(dir: &Path) -> Result<BagWriter, BagError> {
+        Self::create_with(dir, DEFAULT_CHUNK_SIZE)
+    }
+
+    /// As [`BagWriter::create`], closing a chunk once it holds `chunk_size` bytes of
+    /// messages (before compression). A chunk is written to the file as soon as it closes,
+    /// so a recorder killed outright loses at most the chunk it was filling.
+    pub fn create_with(dir: &Path, chunk_size: u64) -> Result<BagWriter, BagError> {
+        if dir.exists() {
+            return Err(io(dir, "already exists; rosbag2 does not write into an existing bag"));
+        }
+        std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+        let stem = dir.file_name().and_then(|s| s.to_str()).unwrap_or("bag").to_string();
+        Self::open_file(dir, format!("{stem}_0.mcap"), chunk_size)
+    }
+
+    fn open_file(dir: &Path, file_name: String, chunk_size: u64) -> Result<BagWriter, BagError> {
+        let path = dir.join(&file_name);
+        let file = File::create(&path).map_err(|e| io(&path, e))?;
+        let opts = mcap::WriteOptions::new()
+            .profile("ros2")
+            .compression(Some(mcap::Compression::Zstd))
+            .chunk_size(Some(chunk_size))
+            .emit_statistics(true)
+            .emit_message_indexes(true)
+            .emit_summary_offsets(true);
+        // The buffer is smaller than any chunk, so a closed chunk goes straight to the file.
+        let mcap = opts.create(BufWriter::with_capacity(4096, file)).map_err(|e| BagError::Mcap { path: path.display().to_string(), why: e.to_string() })?;
+        Ok(BagWriter { dir: dir.to_path_buf(), file_name, mcap: Some(mcap), schemas: BTreeMap::new(), channels: BTreeMap::new(), start: None, end: 0 })
+    }
+
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    fn mcap_err(&self, e: mcap::McapError) -> BagError {
+        BagError::Mcap { path: self.dir.join(&self.file_name).display().to_string(), why: e.to_string() }
+    }
+
+    pub fn has_topic(&self, name: &str) -> bool {
+        self.channels.contains_key(name)
+    }
+
+    /// Adds a topic with its schema text (the .msg text and its dependencies; empty when
+    /// the type is unknown here: readers then get the bytes without a decoder).
+    pub fn add_topic(&mut self, info: TopicInfo, schema_text: &str) -> Result<(), BagError> {
+        if self.channels.contains_key(&info.name) {
+            return Ok(());
+        }
+        let w = self.mcap.as_mut().expect("open until finish");
+        let schema_id = match self.schemas.get(&info.type_name) {
+            Some(id) => *id,
+            None => {
+                let id = w.add_schema(&info.type_name, "ros2msg", schema_text.as_bytes()).map_err(|e| BagError::Mcap { path: info.name.clone(), why: e.to_string() })?;
+                self.schemas.insert(info.type_name.clone(), id);
+                id
+            }
+        };
+        let mut meta = BTreeMap::new();
+        meta.insert("offered_qos_profiles".to_string(), info.qos.yaml());
+        meta.insert("topic_type_hash".to_string(), String::new());
+        let id = w.add_channel(schema_id, &info.name, "cdr", &meta).map_err(|e| BagError::Mcap { path: info.name.clone(), why: e.to_string() })?;
+        self.channels.insert(info.name.clone(), Channel { id, info, count: 0, sequence: 0 });
+        Ok(())
+    }
+
+    /// Writes one sample: `data` is the serialized message with its 4-byte CDR header;
+    /// `log_time` the receive time, `publish_time` the source time, ns.
+    pub fn write(&mut self, topic: &str, log_time: u64, publish_time: u64, data: &[u8]) -> Result<(), BagError> {
+        let Some(ch) = self.channels.get_mut(topic) else {
+            return Err(BagError::UnknownTopic { path: self.dir.display().to_string(), topic: topic.into() });
+        };
+        ch.sequence = ch.sequence.wrapping_add(1);
+        ch.count += 1;
+        let header = mcap::records::MessageHeader { channel_id: ch.id, sequence: ch.sequence, log_time, publish_time };
+        self.start = Some(self.start.map_or(log_time, |s| s.min(log_time)));
+        self.end = self.end.max(log_time);
+        let r = self.mcap.as_mut().expect("open until finish").write_to_known_channel(&header, data);
+        r.map_err(|e| self.mcap_err(e))
+    }
+
+    pub fn message_count(&self) -> u64 {
+        self.channels.values().map(|c| c.count).sum()
+    }
+
+    /// Finishes the MCAP file (summary, indexes) and writes `metadata.yaml`.
+    pub fn finish(mut self) -> Result<PathBuf, BagError> {
+        if let Some(mut w) = self.mcap.take() {
+            w.finish().map_err(|e| self.mcap_err(e))?;
+        }
+        let start = self.start.unwrap_or(0);
+        let duration = self.end.saturating_sub(start);
+        let total = self.message_count();
+        let mut topics = String::new();
+        for ch in self.channels.values() {
+            let q = ch.info.qos.yaml().replace('"', "\\\"").replace('\n', "\\n");
+            topics.push_str(&format!(
+                "    - topic_metadata:\n        name: {}\n        type: {}\n        serialization_format: cdr\n        offered_qos_profiles: \"{q}\"\n        type_description_hash: \"\"\n      message_count: {}\n",
+                ch.info.name, ch.info.type_name, ch.count
+            ));
+        }
+        let yaml = format!(
+            "rosbag2_bagfile_information:\n  version: {METADATA_VERSION}\n  storage_identifier: mcap\n  duration:\n    nanoseconds: {duration}\n  starting_time:\n    nanoseconds_since_epoch: {start}\n  message_count: {total}\n  topics_with_message_count:\n{topics}  compression_format: \"\"\n  compression_mode: \"\"\n  relative_file_paths:\n    - {f}\n  files:\n    - path: {f}\n      starting_time:\n        nanoseconds_since_epoch: {start}\n      duration:\n        nanoseconds: {duration}\n      message_count: {total}\n  custom_data: ~\n  ros_distro: jazzy\n",
+            f = self.file_name
+        );
+        let meta = self.dir.join("metadata.yaml");
+        std::fs::write(&meta, yaml).map_err(|e| io(&meta, e))?;
+        Ok(self.dir.clone())
+    }
+}
+
+/// One stored message.
+#[derive(Clone, Debug)]
+pub struct StoredMessage {
+    pub topic: String,
+    pub type_name: String,
+    pub sequence: u32,
+    pub log_time: u64,
+    pub publish_time: u64,
+    /// With its 4-byte CDR header.
+    pub data: Vec<u8>,
+}
+
+/// A part of an MCAP file that could not be read.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Damage {
+    pub file: String,
+    /// Byte offset of the record where reading failed.
+    pub offset: u64,
+    pub why: String,
+}
+
+impl std::fmt::Display for Damage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: at byte {}: {}", self.file, self.offset, self.why)
+    }
+}
+
+/// Everything readable in a bag.
+#[derive(Clone, Debug, Default)]
+pub struct BagContents {
+    /// The MCAP file read.
+    pub file: PathBuf,
+    /// Topics in channel order, with the QoS their writers offered.
+    pub topics: Vec<TopicInfo>,
+    /// Schema text of each type.
+    pub schemas: BTreeMap<String, String>,
+    /// Messages in file order (per topic, in arrival order).
+    pub messages: Vec<StoredMessage>,
+    /// What could not be read; empty for a complete bag.
+    pub damage: Vec<Damage>,
+    /// The file ends with its summary and footer (it was closed properly).
+    pub complete: bool,
+}
+
+impl BagContents {
+    pub fn topic(&self, name: &str) -> Option<&TopicInfo> {
+        self.topics.iter().find(|t| t.name == name)
+    }
+}
+
+/// The MCAP file of a bag directory (or the file itself).
+pub fn mcap_path(bag: &Path) -> Result<PathBuf, BagError> {
+    if bag.is_file() {
+        return Ok(bag.to_path_buf());
+    }
+    let rd = std::fs::read_dir(bag).map_err(|e| io(bag, e))?;
+    let mut files: Vec<PathBuf> = rd.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "mcap")).collect();
+    files.sort();
+    files.into_iter().next().ok_or_else(|| io(bag, "no .mcap file in the bag directory"))
+}
+
+const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
+
+/// The QoS of an `offered_qos_profiles` text (the first profile); `None` if unreadable.
+pub fn parse_offered_qos(text: &str) -> Option<OfferedQos> {
+    let v: serde_yaml::Value = serde_yaml::from_str(text).ok()?;
+    let p = v.as_sequence()?.first()?;
+    let int = |k: &str| p.get(k).and_then(|x| x.as_u64());
+    Some(OfferedQos { reliable: int("reliability")? != 2, transient_local: int("durability")? == 1, depth: int("depth").unwrap_or(0) as u32 })
+}
+
+struct ReadState {
+    schemas: BTreeMap<u16, (String, String)>,
+    channels: BTreeMap<u16, (String, u16)>,
+    contents: BagContents,
+    unknown_channels: std::collections::BTreeSet<u16>,
+}
+
+impl ReadState {
+    fn record(&mut self, rec: mcap::records::Record<'_>, out: &mut Vec<StoredMessage>) {
+        use mcap::records::Record;
+        match rec {
+            Record::Schema { header, data } => {
+                let text = String::from_utf8_lossy(&data).into_owned();
+                self.contents.schemas.entry(header.name.clone()).or_insert(text.clone());
+                self.schemas.insert(header.id, (header.name, text));
+            }
+            Record::Channel(c) => {
+                if self.channels.contains_key(&c.id) {
+                    return;
+                }
+                let type_name = self.schemas.get(&c.schema_id).map(|s| s.0.clone()).unwrap_or_default();
+                let qos = c.metadata.get("offered_qos_profiles").and_then(|q| parse_offered_qos(q)).unwrap_or(OfferedQos { reliable: true, transient_local: false, depth: 0 });
+                self.contents.topics.push(TopicInfo { name: c.topic.clone(), type_name, qos });
+                self.channels.insert(c.id, (c.topic, c.schema_id));
+            }
+            Record::Message { header, data } => match self.channels.get(&header.channel_id) {
+                Some((topic, schema)) => out.push(StoredMessage {
+                    topic: topic.clone(),
+                    type_name: self.schemas.get(schema).map(|s| s.0.clone()).unwrap_or_default(),
+                    sequence: header.sequence,
+                    log_time: header.log_time,
+                    publish_time: header.publish_time,
+                    data: data.into_owned(),
+                }),
+                None => {
+                    self.unknown_channels.insert(header.channel_id);
+                }
+            },
+            _ => {}
+        }
+    }
+}
+
+fn op_name(op: u8) -> String {
+    use mcap::records::op;
+    match op {
+        op::HEADER => "header".into(),
+        op::FOOTER => "footer".into(),
+        op::SCHEMA => "schema".into(),
+        op::CHANNEL => "channel".into(),
+        op::MESSAGE => "message".into(),
+        op::CHUNK => "chunk".into(),
+        op::MESSAGE_INDEX => "message index".into(),
+        op::DATA_END => "data end".into(),
+        op::STATISTICS => "statistics".into(),
+        other => format!("opcode 0x{other:02x}"),
+    }
+}
+
+/// Reads every readable message of a bag (a directory or an .mcap file) record by record.
+/// A truncated file keeps everything before the cut; a chunk that fails to decompress or
+/// its CRC check is skipped, reading goes on after it; each problem is reported with the
+/// file and the byte offset of the record. Only a file that is not MCAP at all is an error.
+pub fn read_bag(bag: &Path) -> Result<BagContents, BagError> {
+    let path = mcap_path(bag)?;
+    let bytes = std::fs::read(&path).map_err(|e| io(&path, e))?;
+    let file = path.display().to_string();
+    let damage = |offset: usize, why: String| Damage { file: file.clone(), offset: offset as u64, why };
+    if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
+        return Err(BagError::Damaged(damage(0, "not an MCAP file (no MCAP magic)".into())));
+    }
+    let mut st = ReadState { schemas: BTreeMap::new(), channels: BTreeMap::new(), contents: BagContents { file: path.clone(), ..Default::default() }, unknown_channels: Default::default() };
+    let mut messages = Vec::new();
+    let mut pos = MAGIC.len();
+    loop {
+        if pos == bytes.len() {
+            st.contents.damage.push(damage(pos, "the file ends here without its summary and footer (the recording was cut off; `shepherd bag recover` rebuilds them)".into()));
+            break;
+        }
+        if bytes.len() - pos < 9 {
+            st.contents.damage.push(damage(pos, format!("truncated record: {} bytes where a record header needs 9", bytes.len() - pos)));
+            break;
+        }
+        let op = bytes[pos];
+        let len = u64::from_le_bytes(bytes[pos + 1..pos + 9].try_into().expect("8 bytes"));
+        let body_start = pos + 9;
+        let available = (bytes.len() - body_start) as u64;
+        if len > available {
+            st.contents.damage.push(damage(pos, format!("truncated {} record: it needs {len} bytes, the file has {available} more", op_name(op))));
+            break;
+        }
+        let body = &bytes[body_start..body_start + len as usize];
+        match mcap::read::parse_record(op, body) {
+            Ok(mcap::records::Record::Chunk { header, data }) => {
+                let mut inner = Vec::new();
+                let mut failed = None;
+                match mcap::read::ChunkReader::new(header, &data) {
+                    Ok(reader) => {
+                        for r in reader {
+                            match r {
+                                Ok(r) => st.record(r, &mut inner),
+                                Err(e) => {
+                                    failed = Some(e.to_string());
+                                    break;
+                                }
+                            }
+                        }
+                    }
+                    Err(e) => failed = Some(e.to_string()),
+                }
+                match failed {
+                    None => messages.append(&mut inner),
+                    Some(why) => st.contents.damage.push(damage(pos, format!("chunk skipped ({} messages in it are lost): {why}", inner.len()))),
+                }
+            }
+            Ok(mcap::records::Record::DataEnd(_)) => {
+                st.contents.complete = true;
+                break;
+            }
+            Ok(mcap::records::Record::Footer(_)) => {
+                st.contents.complete = true;
+                break;
+            }
+            Ok(r) => st.record(r, &mut messages),
+            Err(e) => st.contents.damage.push(damage(pos, format!("unreadable {} record: {e}", op_name(op)))),
+        }
+        pos = body_start + len as usize;
+    }
+    if !st.unknown_channels.is_empty() {
+        st.contents.damage.push(damage(0, format!("messages on channels never defined (ids {:?}) were skipped", st.unknown_channels)));
+    }
+    st.contents.messages = messages;
+    Ok(st.contents)
+}
+
+/// What `recover` did.
+#[derive(Clone, Debug)]
+pub struct Recovered {
+    pub messages: u64,
+    pub damage: Vec<Damage>,
+    /// Where the damaged original was kept.
+    pub original: PathBuf,
+}
+
+/// Rebuilds a bag whose recording was cut off (or damaged): every readable message is
+/// written into a new, complete MCAP file (summary, indexes, statistics) and metadata.yaml is
+/// written from it. The original file is kept beside it as `NAME.mcap.damaged`.
+pub fn recover(bag: &Path) -> Result<Recovered, BagError> {
+    if !bag.is_dir() {
+        return Err(io(bag, "not a bag directory"));
+    }
+    let contents = read_bag(bag)?;
+    let file_name = contents.file.file_name().and_then(|s| s.to_str()).unwrap_or("bag_0.mcap").to_string();
+    let original = bag.join(format!("{file_name}.damaged"));
+    if original.exists() {
+        return Err(io(&original, "exists already: this bag was recovered before"));
+    }
+    std::fs::rename(&contents.file, &original).map_err(|e| io(&contents.file, e))?;
+    let _ = std::fs::remove_file(bag.join("metadata.yaml"));
+    let mut w = BagWriter::open_file(bag, file_name, DEFAULT_CHUNK_SIZE)?;
+    for t in &contents.topics {
+        w.add_topic(t.clone(), contents.schemas.get(&t.type_name).map_or("", |s| s.as_str()))?;
+    }
+    for m in &contents.messages {
+        w.write(&m.topic, m.log_time, m.publish_time, &m.data)?;
+    }
+    let messages = w.message_count();
+    w.finish()?;
+    Ok(Recovered { messages, damage: contents.damage, original })
+}
+
+/// Reads every message of a bag in file order; the damage found, if any, as one error.
+pub fn read_all(bag: &Path) -> Result<(Vec<StoredMessage>, Option<BagError>), BagError> {
+    let c = read_bag(bag)?;
+    let err = c.damage.first().cloned().map(BagError::Damaged);
+    Ok((c.messages, err))
+}
