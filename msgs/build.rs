@@ -127,7 +127,7 @@ fn parse(pkg: &str, name: &str, text: &str) -> MsgDef {
 fn rust_base(b: &Base) -> String {
     match b {
         Base::Prim(_, r) => r.to_string(),
-        Base::Str => "String".into(),
+        Base::Str => "::std::string::String".into(),
         Base::Msg(p, n) => format!("crate::{p}::msg::{n}"),
     }
 }
@@ -163,10 +163,10 @@ fn literal(b: &Base, v: &str) -> String {
 fn default_expr(f: &Field) -> String {
     let one = |b: &Base| match (b, &f.default) {
         (_, Some(d)) if matches!(f.arr, Arr::None) => match b {
-            Base::Str => format!("String::from({})", literal(b, d)),
+            Base::Str => format!("::std::string::String::from({})", literal(b, d)),
             _ => literal(b, d),
         },
-        (Base::Str, _) => "String::new()".into(),
+        (Base::Str, _) => "::std::string::String::new()".into(),
         (Base::Msg(..), _) => format!("{}::default()", rust_base(b)),
         (Base::Prim("bool", _), _) => "false".into(),
         (Base::Prim(_, r), _) if r.starts_with('f') => "0.0".into(),

@@ -227,31 +227,3 @@ fn parameters_get_and_set_in_the_fast_dds_format() {
     assert!(text.contains("must be in (0, 1]") && text.contains("BAD 1"), "{text}");
     std::fs::remove_dir_all(&dir).ok();
 }
-
-#[test]
-fn recorded_game_opens_in_independent_readers_and_evaluates_to_the_launched_score() {
-    netns::require_unshare();
-    netns::require_nodes();
-    let dir = cache("record");
-    let bags = dir.join("bags");
-    let script = format!(
-        "exec {} launch {} --arg seed:=5 --json --bag-dir {} --timeout 300",
-        netns::bin("shepherd"),
-        root().join("launch_configs/sim.yaml").display(),
-        bags.display()
-    );
-    let launched = json(&netns::isolated(&script, "").env("SHEPHERD_CACHE_DIR", &dir).output().unwrap(), "shepherd launch");
-    let bag = launched["bag"].as_str().expect("the launcher records by default").to_string();
-    let read = std::process::Command::new(netns::python()).arg(root().join("tests/interop/readbag.py")).arg(&bag).output().unwrap();
-    let report = json(&read, "readbag.py");
-    assert_eq!(report["errors"].as_array().unwrap().len(), 0, "{report}");
-    assert!(report["messages"].as_u64().unwrap() > 100_000);
-    let eval = std::process::Command::new(env!("CARGO_BIN_EXE_shepherd")).args(["eval", &bag, "--json"]).output().unwrap();
-    let eval = json(&eval, "shepherd eval");
-    for k in ["herded", "lost", "collisions"] {
-        assert_eq!(eval[k], launched[k], "{k}");
-    }
-    assert_eq!(eval["driven_distance_m"].as_f64().unwrap().to_bits(), launched["driven_distance_m"].as_f64().unwrap().to_bits());
-    assert_eq!(eval["final_robots"], launched["final_robots"]);
-    std::fs::remove_dir_all(&dir).ok();
-}

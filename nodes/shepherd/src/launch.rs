@@ -337,6 +337,11 @@ pub async fn run(file: &LaunchFile, timeout: Option<Duration>, quiet_nodes: bool
         let (name, child) = &mut children[0];
         send_signal(child, libc::SIGINT);
         stopped.push(stop(name, child, Duration::from_secs(20)).await);
+        if let Some(b) = bag {
+            if let Err(e) = save_launch(b, file) {
+                stopped.push(Some(format!("bag {}: {e:#}", b.display())));
+            }
+        }
     }
     failed.extend(stopped.into_iter().flatten());
     failed.dedup();
@@ -406,5 +411,81 @@ mod tests {
         let bad = LaunchFile::parse("launch:\n  - node: {exec: x, param: [{name: a, value: $(var nope)}]}\n", &dir.join("y.yaml"), &[]).unwrap_err().to_string();
         assert!(bad.contains("unknown launch argument 'nope'"), "{bad}");
         std::fs::remove_dir_all(&dir).ok();
+    }
+}
+
+/// What a bag keeps of the launch that recorded it (`launch.json` in the bag directory):
+/// each node's executable, name, namespace and `--ros-args`, with its parameter files copied
+/// into the bag (`params/`), so the nodes' parameters can be resolved again offline.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct SavedLaunch {
+    pub nodes: Vec<SavedNode>,
+}
+
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct SavedNode {
+    pub exec: String,
+    pub name: String,
+    pub namespace: String,
+    pub ros_args: Vec<String>,
+}
+
+pub const SAVED_LAUNCH: &str = "launch.json";
+
+/// Writes `launch.json` (and copies of the parameter files) into the bag directory.
+pub fn save_launch(bag: &Path, file: &LaunchFile) -> Result<()> {
+    let params_dir = bag.join("params");
+    let mut nodes = Vec::new();
+    let mut copied = 0;
+    for n in &file.nodes {
+        let mut args = Vec::new();
+        let mut it = n.ros_args.iter();
+        while let Some(a) = it.next() {
+            args.push(a.clone());
+            if a == "--params-file" {
+                let Some(src) = it.next() else { break };
+                std::fs::create_dir_all(&params_dir).with_context(|| format!("cannot create {}", params_dir.display()))?;
+                let base = Path::new(src).file_name().and_then(|s| s.to_str()).unwrap_or("params.yaml");
+                let rel = format!("params/{copied}_{base}");
+                std::fs::copy(src, bag.join(&rel)).with_context(|| format!("cannot copy parameter file {src} into the bag"))?;
+                copied += 1;
+                args.push(rel);
+            }
+        }
+        nodes.push(SavedNode { exec: n.exec.clone(), name: n.name.clone(), namespace: n.namespace.clone(), ros_args: args });
+    }
+    let path = bag.join(SAVED_LAUNCH);
+    std::fs::write(&path, serde_json::to_string_pretty(&SavedLaunch { nodes })?).with_context(|| format!("cannot write {}", path.display()))
+}
+
+impl SavedLaunch {
+    pub fn load(bag: &Path) -> Result<Option<SavedLaunch>> {
+        let path = bag.join(SAVED_LAUNCH);
+        if !path.exists() {
+            return Ok(None);
+        }
+        let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+        Ok(Some(serde_json::from_str(&text).with_context(|| format!("{}: not a saved launch", path.display()))?))
+    }
+
+    /// The parameters of the node running `exec`, as that node resolved them at start
+    /// (parameter files taken from the bag's copies).
+    pub fn parameters<P: node_runtime::NodeParameters>(&self, bag: &Path, exec: &str) -> Result<Option<P>> {
+        let Some(n) = self.nodes.iter().find(|n| n.exec == exec) else { return Ok(None) };
+        let mut args = Vec::new();
+        let mut it = n.ros_args.iter();
+        while let Some(a) = it.next() {
+            args.push(a.clone());
+            if a == "--params-file" {
+                if let Some(p) = it.next() {
+                    args.push(bag.join(p).display().to_string());
+                }
+            }
+        }
+        let ros = node_runtime::RosArgs::parse(args, &n.name).map_err(|e| anyhow!("{exec} in {}: {e}", bag.join(SAVED_LAUNCH).display()))?;
+        let name = ros.node_name.clone().unwrap_or_else(|| n.name.clone());
+        let ns = ros.namespace.clone().unwrap_or_else(|| n.namespace.clone());
+        let p = node_runtime::params::resolve::<P>(&name, &node_runtime::args::qualify(&name, &ns), &ros).map_err(|e| anyhow!("{exec} in {}: {e}", bag.join(SAVED_LAUNCH).display()))?;
+        Ok(Some(p))
     }
 }

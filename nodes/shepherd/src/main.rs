@@ -44,14 +44,14 @@ enum Command {
     /// Get, set or list a running node's parameters (like `ros2 param`).
     #[command(subcommand)]
     Param(ParamCommand),
-    /// Evaluate a recorded game from its bag's ground truth.
-    Eval {
-        /// Bag directory (or its .mcap file).
-        bag: PathBuf,
-        /// Print one JSON object.
-        #[arg(long)]
-        json: bool,
-    },
+    /// Evaluate a recorded game from its bag: score, herd times, decision timeline, the
+    /// action-delay predictor's error; offline replays of a decider policy.
+    Eval(EvalArgs),
+    /// Replay a bag onto the DDS graph, like `ros2 bag play`.
+    Play(PlayArgs),
+    /// Bag maintenance.
+    #[command(subcommand)]
+    Bag(BagCommand),
 }
 
 #[derive(Args)]
@@ -62,6 +62,88 @@ struct ParamOpts {
     /// Seconds to wait for the node's reply.
     #[arg(long, default_value_t = 5.0)]
     timeout: f64,
+}
+
+#[derive(Args)]
+struct EvalArgs {
+    /// Bag directory (or its .mcap file).
+    bag: PathBuf,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+    /// Draw trajectories.{png,svg} and timeline.{png,svg} into DIR.
+    #[arg(long, value_name = "DIR")]
+    plot: Option<PathBuf>,
+    /// Replay the recorded arena states through this decider policy offline and report
+    /// where its choices differ from the recorded ones.
+    #[arg(long)]
+    policy: Option<PolicyName>,
+    /// LUT file for --policy paper-lut (default: build or take from the cache).
+    #[arg(long, value_name = "FILE")]
+    lut: Option<PathBuf>,
+    /// Replay the recorded inputs (detections, odometry, planner reports) through the
+    /// estimator and decider cores with the recorded parameters, and check that they make
+    /// exactly the recorded decisions.
+    #[arg(long)]
+    reproduce: bool,
+}
+
+#[derive(Args)]
+struct PlayArgs {
+    /// Bag directory (or its .mcap file).
+    bag: PathBuf,
+    /// Playback speed factor.
+    #[arg(long, default_value_t = 1.0)]
+    rate: f64,
+    /// Publish /clock from the bag's time at HZ (default 40 Hz when given without a value).
+    #[arg(long, value_name = "HZ", num_args = 0..=1, default_missing_value = "40")]
+    clock: Option<f64>,
+    /// Play only these topics.
+    #[arg(long, num_args = 1..)]
+    topics: Vec<String>,
+    /// Start this many seconds into the bag.
+    #[arg(long, default_value_t = 0.0, value_name = "S")]
+    start_offset: f64,
+    /// Play only this many seconds of the bag (from the start offset).
+    #[arg(long, value_name = "S")]
+    duration: Option<f64>,
+    /// Play again from the start when done (until Ctrl-C).
+    #[arg(long = "loop")]
+    loop_: bool,
+    /// Wait this long for subscribers to match before playing, s.
+    #[arg(long, default_value_t = 1.0, value_name = "S")]
+    wait_for_subscribers: f64,
+}
+
+#[derive(Subcommand)]
+enum BagCommand {
+    /// Rebuild a bag whose recorder was killed (or whose file is damaged): every readable
+    /// message goes into a complete MCAP file with a new metadata.yaml.
+    Recover { bag: PathBuf },
+    /// Topics, counts, time span and damage of a bag.
+    Info { bag: PathBuf },
+    /// Benchmark the recorder: its storage path against a bare mcap writer, and a
+    /// bag_recorder process over DDS at rising message rates (run it in a network namespace).
+    Bench {
+        /// Messages for the storage comparison.
+        #[arg(long, default_value_t = 500_000)]
+        messages: usize,
+        /// Bytes per message (serialized, with the 4-byte CDR header).
+        #[arg(long, default_value_t = 100)]
+        size: usize,
+        /// Messages per DDS run.
+        #[arg(long, default_value_t = 200_000)]
+        dds_messages: usize,
+        /// Target publish rates for the DDS runs, msg/s.
+        #[arg(long, value_delimiter = ',', default_value = "20000,50000,100000,200000,250000,300000")]
+        rates: Vec<f64>,
+        /// Skip the DDS runs.
+        #[arg(long)]
+        no_dds: bool,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 #[derive(Subcommand)]
@@ -248,7 +330,11 @@ fn run(cli: Cli) -> Result<()> {
         Command::Delay(DelayCommand::Fit { preset, flights, seed, out }) => delay_fit(preset, flights, seed, out),
         Command::Launch(a) => launch(a),
         Command::Param(p) => param(p),
-        Command::Eval { bag, json } => eval(&bag, json),
+        Command::Eval(a) => eval(a),
+        Command::Play(a) => play(a),
+        Command::Bag(BagCommand::Recover { bag }) => bag_recover(&bag),
+        Command::Bag(BagCommand::Info { bag }) => bag_info(&bag),
+        Command::Bag(BagCommand::Bench { messages, size, dds_messages, rates, no_dds, json }) => bag_bench(messages, size, dds_messages, &rates, no_dds, json),
     }
 }
 
@@ -519,21 +605,136 @@ fn param(p: ParamCommand) -> Result<()> {
     Ok(())
 }
 
-fn eval(bag: &std::path::Path, json: bool) -> Result<()> {
-    let e = shepherd::eval::evaluate(bag)?;
-    if json {
-        println!("{}", serde_json::to_string_pretty(&e)?);
-    } else {
-        println!("{}: {} messages, game time {:.1} s", bag.display(), e.messages, e.sim_time_s);
+fn eval(a: EvalArgs) -> Result<()> {
+    let contents = shepherd::eval::read(&a.bag)?;
+    for d in &contents.damage {
+        eprintln!("warning: {d}; evaluating what is readable");
+    }
+    let e = shepherd::eval::evaluate_contents(&contents, &a.bag)?;
+    let mut out = serde_json::to_value(&e)?;
+    if !a.json {
+        println!("{}: {} messages, game time {:.1} s", a.bag.display(), e.messages, e.sim_time_s);
         println!("  herded {}  d_sum {:.1} m  lost {}  stalled {}  collisions {}", e.herded, e.driven_distance_m, e.lost, e.stalled, e.collisions);
         let times: Vec<String> = e.herd_times.iter().map(|(id, t)| format!("robot {id} at {t:.1} s")).collect();
         println!("  herds: {}", if times.is_empty() { "none".into() } else { times.join(", ") });
-        if let (Some(m), Some(x)) = (e.delay_error_mean_s, e.delay_error_max_s) {
-            println!("  {} decisions; real - predicted action delay: mean {m:+.2} s, max {x:+.2} s", e.decisions);
+        println!("  {} decisions:", e.decisions);
+        for x in &e.timeline {
+            println!("    {:6.1} s  robot {}  {:4}  predicted {:5.2} s  reward {:7.2}  -> {} {}", x.t, x.target, x.action, x.predicted_delay_s, x.expected_reward, x.outcome.as_deref().unwrap_or("(no outcome)"), x.end_t.map(|t| format!("at {t:.1} s")).unwrap_or_default());
+        }
+        if let (Some(m), Some(x), Some(p50), Some(p95)) = (e.delay_error_mean_s, e.delay_error_max_s, e.delay_error_p50_s, e.delay_error_p95_s) {
+            println!("  real - predicted action delay (decision to accomplished report): mean {m:+.2} s, median {p50:+.2} s, p95 {p95:+.2} s, max {x:+.2} s");
         }
     }
-    if let Some(d) = &e.damaged {
-        eprintln!("warning: {d}; evaluated what was readable");
+    if a.policy.is_some() || a.reproduce {
+        let (est, mut dec) = shepherd::eval::recorded_parameters(&a.bag)?;
+        if a.reproduce {
+            let replayed = shepherd::eval::replay_decisions(&contents, &est, &dec)?;
+            let recorded = shepherd::eval::recorded_decisions(&contents);
+            let first_difference = replayed.iter().zip(&recorded).position(|(x, y)| x != y).or_else(|| (replayed.len() != recorded.len()).then(|| replayed.len().min(recorded.len())));
+            let r = serde_json::json!({"recorded": recorded.len(), "replayed": replayed.len(), "identical": first_difference.is_none(), "first_difference": first_difference});
+            if !a.json {
+                match first_difference {
+                    None => println!("  reproduce: the estimator and decider cores make all {} recorded decisions exactly", recorded.len()),
+                    Some(k) => println!("  reproduce: decision {k} differs ({} recorded, {} replayed): recorded {:?}, replayed {:?}", recorded.len(), replayed.len(), recorded.get(k), replayed.get(k)),
+                }
+            }
+            out["reproduce"] = r;
+        }
+        if let Some(p) = a.policy {
+            dec.policy = p.as_str().to_string();
+            if let Some(l) = &a.lut {
+                dec.lut_file = l.display().to_string();
+            }
+            let c = shepherd::eval::compare_policy(&contents, &dec)?;
+            if !a.json {
+                println!("  policy {} offline vs recorded {}: {} of {} idle-planner steps chose the same; {} differ", c.policy, c.recorded_policy, c.same, c.compared, c.differ.len());
+                if let (Some(r), Some(o)) = (c.recorded_reward_mean, c.offline_reward_mean) {
+                    println!("  mean expected reward of the choices with a target: recorded {r:.2}, offline {o:.2}");
+                }
+                for d in c.differ.iter().filter(|d| d.recorded.0.is_some() || d.offline.0.is_some()).take(20) {
+                    println!("    {:6.1} s  recorded {:?} {} ({:.2})  offline {:?} {} ({:.2})", d.t, d.recorded.0, d.recorded.1, d.recorded.2, d.offline.0, d.offline.1, d.offline.2);
+                }
+            }
+            out["policy_comparison"] = serde_json::to_value(&c)?;
+        }
+    }
+    if let Some(dir) = &a.plot {
+        shepherd::eval::plot(&contents, &e, dir, &a.bag.file_name().and_then(|s| s.to_str()).unwrap_or("bag").to_string())?;
+        if !a.json {
+            println!("  pictures: {}/trajectories.png, {}/timeline.png (and .svg)", dir.display(), dir.display());
+        }
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    }
+    Ok(())
+}
+
+fn bag_recover(bag: &std::path::Path) -> Result<()> {
+    let r = rosbag::recover(bag)?;
+    for d in &r.damage {
+        println!("  {d}");
+    }
+    println!("{}: recovered {} messages into a complete bag; the original file is kept as {}", bag.display(), r.messages, r.original.display());
+    Ok(())
+}
+
+fn bag_info(bag: &std::path::Path) -> Result<()> {
+    let c = rosbag::read_bag(bag)?;
+    let (first, last) = c.messages.iter().fold((u64::MAX, 0), |(a, b), m| (a.min(m.log_time), b.max(m.log_time)));
+    println!("file: {}\nmessages: {}\nduration: {:.3} s\ncomplete: {}", c.file.display(), c.messages.len(), if c.messages.is_empty() { 0.0 } else { (last - first) as f64 * 1e-9 }, c.complete);
+    for t in &c.topics {
+        let n = c.messages.iter().filter(|m| m.topic == t.name).count();
+        println!("  {} | {} | {} msgs | {}", t.name, t.type_name, n, if t.qos.reliable { "reliable" } else { "best effort" });
+    }
+    for d in &c.damage {
+        println!("damage: {d}");
+    }
+    Ok(())
+}
+
+fn play(a: PlayArgs) -> Result<()> {
+    let opts = shepherd::play::PlayOptions {
+        rate: a.rate,
+        clock_hz: a.clock,
+        topics: a.topics,
+        start_offset_s: a.start_offset,
+        duration_s: a.duration,
+        looping: a.loop_,
+        wait_for_subscribers_s: a.wait_for_subscribers,
+    };
+    let rt = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
+    let report = rt.block_on(shepherd::play::play(&a.bag, &opts))?;
+    eprintln!("played {} messages on {} topics in {:.1} s{}", report.published, report.topics, report.wall_s, if report.interrupted { " (interrupted)" } else { "" });
+    Ok(())
+}
+
+fn bag_bench(messages: usize, size: usize, dds_messages: usize, rates: &[f64], no_dds: bool, json: bool) -> Result<()> {
+    let scratch = std::env::temp_dir().join(format!("shepherd-bag-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&scratch)?;
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    let st = shepherd::bag_bench::storage(messages, size, 3, &scratch)?;
+    if !json {
+        println!("storage, {} messages of {} bytes, best of 3, {cores} cores:", st.messages, st.message_bytes);
+        println!("  rosbag writer  {:>12.0} msg/s", st.bag_writer_msgs_per_s);
+        println!("  bare mcap      {:>12.0} msg/s", st.bare_mcap_msgs_per_s);
+        println!("  ratio          {:>12.3}", st.ratio);
+    }
+    let mut runs = Vec::new();
+    if !no_dds {
+        let recorder = std::env::current_exe()?.parent().map(|d| d.join("bag_recorder")).filter(|p| p.exists()).ok_or_else(|| anyhow::anyhow!("bag_recorder is not beside this shepherd binary: cargo build --release --workspace"))?;
+        let rt = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
+        for &rate in rates {
+            let r = rt.block_on(shepherd::bag_bench::dds(&recorder, dds_messages, size, rate, &scratch))?;
+            if !json {
+                println!("DDS, target {:>8.0} msg/s: achieved {:>8.0} msg/s, sent {}, recorded {}, lost {}", r.target_msgs_per_s, r.achieved_msgs_per_s, r.sent, r.recorded, r.lost);
+            }
+            runs.push(r);
+        }
+    }
+    let _ = std::fs::remove_dir_all(&scratch);
+    if json {
+        println!("{}", serde_json::to_string_pretty(&serde_json::json!({"cores": cores, "storage": st, "dds": runs}))?);
     }
     Ok(())
 }

@@ -184,3 +184,56 @@ pub fn sweep(dir: &Path, stem: &str, rows: &[SweepRow], title: &str) -> Result<(
     draw_sweep(SVGBackend::new(&svg, (900, 960)).into_drawing_area(), rows, title, true).with_context(|| format!("writing {}", svg.display()))?;
     Ok(())
 }
+
+/// One action of the decision timeline: from the decision to the planner's outcome.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct TimelineBar {
+    pub target: u8,
+    pub start: f64,
+    pub end: f64,
+    pub action: Action,
+    pub accomplished: bool,
+}
+
+fn draw_timeline<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, bars: &[TimelineBar], herds: &[(u8, f64)], duration: f64, robots: usize, title: &str, text: bool) -> Result<()> {
+    root.fill(&WHITE).map_err(to_err)?;
+    let mut b = ChartBuilder::on(&root);
+    b.margin(12).x_label_area_size(34).y_label_area_size(44);
+    if text {
+        b.caption(title, ("sans-serif", 18));
+    }
+    let top = robots.max(1) as f64 - 0.5;
+    let mut chart = b.build_cartesian_2d(0.0..duration, -0.5..top).map_err(to_err)?;
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc("game time (s)").y_desc("target robot").y_labels(robots.max(1)).y_label_formatter(&|y| format!("{}", y.round() as i64)).light_line_style(WHITE.mix(0.0));
+    if !text {
+        mesh.disable_x_axis().disable_y_axis();
+    }
+    mesh.draw().map_err(to_err)?;
+    // Actions: top touches green, head touches (landing in front) red; faded when the
+    // planner gave up (target gone, timeout, obstacle, superseded).
+    for bar in bars {
+        let c = if bar.action == Action::Head { RED } else { GREEN };
+        let style = if bar.accomplished { c.filled() } else { c.mix(0.3).filled() };
+        let y = f64::from(bar.target);
+        chart.draw_series(std::iter::once(Rectangle::new([(bar.start, y - 0.3), (bar.end.max(bar.start + 0.5), y + 0.3)], style))).map_err(to_err)?;
+    }
+    // Herds: a black diamond where each robot crossed the green edge.
+    for &(id, t) in herds {
+        chart.draw_series(std::iter::once(TriangleMarker::new((t, f64::from(id)), 7, BLACK.filled()))).map_err(to_err)?;
+    }
+    root.present().map_err(to_err)?;
+    Ok(())
+}
+
+/// Writes `STEM.png` and `STEM.svg`: which robot the drone worked on when, with which
+/// action and whether it was accomplished, and when each robot was herded.
+pub fn timeline(dir: &Path, stem: &str, bars: &[TimelineBar], herds: &[(u8, f64)], duration: f64, robots: usize, title: &str) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let text = ensure_font();
+    let png = dir.join(format!("{stem}.png"));
+    draw_timeline(BitMapBackend::new(&png, (1200, 420)).into_drawing_area(), bars, herds, duration, robots, title, text).with_context(|| format!("writing {}", png.display()))?;
+    let svg = dir.join(format!("{stem}.svg"));
+    draw_timeline(SVGBackend::new(&svg, (1200, 420)).into_drawing_area(), bars, herds, duration, robots, title, true).with_context(|| format!("writing {}", svg.display()))?;
+    Ok(())
+}

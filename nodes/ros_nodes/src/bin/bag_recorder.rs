@@ -103,6 +103,9 @@ fn main() {
                         .reliability(if reliable { Reliability::Reliable { max_blocking_time: rustdds::Duration::from_millis(100) } } else { Reliability::BestEffort })
                         .durability(if transient_local { Durability::TransientLocal } else { Durability::Volatile })
                         .history(if reliable { History::KeepAll } else { History::KeepLast { depth: p.depth } })
+                        // RustDDS caps a keep-all topic cache at 64 samples unless told otherwise;
+                        // room for a second of a fast topic between two polls.
+                        .resource_limits(rustdds::policy::ResourceLimits { max_samples: 1 << 20, max_instances: 1, max_samples_per_instance: 1 << 20 })
                         .build();
                     let topic = dp.create_topic(t.topic_name.clone(), t.type_name.clone(), &qos, TopicKind::NoKey);
                     let reader = topic.and_then(|topic| dp.create_subscriber(&qos).and_then(|s| s.create_simple_datareader_no_key::<RawCdr, RawAdapter>(&topic, Some(qos.clone()))));

@@ -1,0 +1,234 @@
+//! `shepherd play BAG`: publishes a bag's messages on the DDS graph as they were recorded,
+//! like `ros2 bag play`: scheduled by log time (scaled by `--rate`), each topic with the QoS
+//! its writer offered, the stored bytes as they are (no decode and re-encode), and with
+//! `--clock` a `/clock` (rosgraph_msgs/Clock) carrying the bag's time so nodes with
+//! `use_sim_time` follow the recording.
+
+use anyhow::{anyhow, Result};
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use node_runtime::raw::{RawAdapter, RawCdr};
+use rosbag::{BagContents, TopicInfo};
+use rustdds::no_key::DataWriter;
+use rustdds::policy::{Durability, History, Reliability};
+use rustdds::{QosPolicyBuilder, TopicKind};
+use shepherd_msgs::builtin_interfaces::msg::Time;
+use shepherd_msgs::rosgraph_msgs::msg::Clock;
+
+#[derive(Clone, Debug)]
+pub struct PlayOptions {
+    pub rate: f64,
+    pub clock_hz: Option<f64>,
+    /// Empty: every topic.
+    pub topics: Vec<String>,
+    pub start_offset_s: f64,
+    pub duration_s: Option<f64>,
+    pub looping: bool,
+    pub wait_for_subscribers_s: f64,
+}
+
+impl Default for PlayOptions {
+    fn default() -> Self {
+        PlayOptions { rate: 1.0, clock_hz: None, topics: Vec::new(), start_offset_s: 0.0, duration_s: None, looping: false, wait_for_subscribers_s: 1.0 }
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct PlayReport {
+    pub published: u64,
+    pub topics: usize,
+    pub wall_s: f64,
+    pub interrupted: bool,
+}
+
+/// What to publish: (index into `contents.messages`, bag time of the message, ns), in
+/// log-time order (ties in file order), from the start offset on, for the duration.
+pub fn schedule(contents: &BagContents, opts: &PlayOptions) -> Result<(u64, Vec<(usize, u64)>)> {
+    if !(opts.rate > 0.0 && opts.rate.is_finite()) {
+        return Err(anyhow!("--rate must be a positive number (got {})", opts.rate));
+    }
+    if !(opts.start_offset_s >= 0.0 && opts.start_offset_s.is_finite()) {
+        return Err(anyhow!("--start-offset must be >= 0 s (got {})", opts.start_offset_s));
+    }
+    if let Some(d) = opts.duration_s {
+        if !(d > 0.0 && d.is_finite()) {
+            return Err(anyhow!("--duration must be a positive number of seconds (got {d})"));
+        }
+    }
+    for t in &opts.topics {
+        if contents.topic(t).is_none() {
+            let have: Vec<&str> = contents.topics.iter().map(|t| t.name.as_str()).collect();
+            return Err(anyhow!("topic {t} is not in the bag (it has {})", have.join(", ")));
+        }
+    }
+    let first = contents.messages.iter().map(|m| m.log_time).min().unwrap_or(0);
+    let start = first + (opts.start_offset_s * 1e9) as u64;
+    let end = opts.duration_s.map(|d| start + (d * 1e9) as u64);
+    let skip_clock = opts.clock_hz.is_some();
+    let mut out: Vec<(usize, u64)> = contents
+        .messages
+        .iter()
+        .enumerate()
+        .filter(|(_, m)| m.log_time >= start && end.is_none_or(|e| m.log_time <= e))
+        .filter(|(_, m)| if opts.topics.is_empty() { !(skip_clock && m.topic == "/clock") } else { opts.topics.contains(&m.topic) })
+        .map(|(k, m)| (k, m.log_time))
+        .collect();
+    out.sort_by_key(|(k, t)| (*t, *k));
+    Ok((start, out))
+}
+
+/// `pkg/msg/Type` -> `pkg::msg::dds_::Type_`.
+pub fn dds_type(ros: &str) -> Option<String> {
+    let mut p = ros.split('/');
+    let (pkg, kind, name) = (p.next()?, p.next()?, p.next()?);
+    (p.next().is_none() && !name.is_empty()).then(|| format!("{pkg}::{kind}::dds_::{name}_"))
+}
+
+fn writer_for(dp: &rustdds::DomainParticipant, t: &TopicInfo) -> Result<DataWriter<RawCdr, RawAdapter>> {
+    let dds = dds_type(&t.type_name).ok_or_else(|| anyhow!("topic {} has no ROS type name ('{}'); cannot play it", t.name, t.type_name))?;
+    let name = format!("rt{}", t.name);
+    let qos = QosPolicyBuilder::new()
+        .reliability(if t.qos.reliable { Reliability::Reliable { max_blocking_time: rustdds::Duration::from_millis(1000) } } else { Reliability::BestEffort })
+        .durability(if t.qos.transient_local { Durability::TransientLocal } else { Durability::Volatile })
+        .history(History::KeepLast { depth: (t.qos.depth as i32).max(1000) })
+        .build();
+    let topic = dp.create_topic(name, dds, &qos, TopicKind::NoKey).map_err(|e| anyhow!("cannot create topic {}: {e:?}", t.name))?;
+    dp.create_publisher(&qos).map_err(|e| anyhow!("{e:?}"))?.create_datawriter_no_key::<RawCdr, RawAdapter>(&topic, Some(qos)).map_err(|e| anyhow!("cannot publish {}: {e:?}", t.name))
+}
+
+/// Plays the bag until its end (or Ctrl-C; with `looping`, until Ctrl-C).
+pub async fn play(bag: &Path, opts: &PlayOptions) -> Result<PlayReport> {
+    let contents = rosbag::read_bag(bag)?;
+    for d in &contents.damage {
+        log::warn!("{d}; playing what is readable");
+        eprintln!("warning: {d}; playing what is readable");
+    }
+    let (start, plan) = schedule(&contents, opts)?;
+    let ros = node_runtime::RosNode::plain("shepherd_play")?;
+    let dp = ros.context.domain_participant();
+    let mut writers: BTreeMap<String, DataWriter<RawCdr, RawAdapter>> = BTreeMap::new();
+    for &(k, _) in &plan {
+        let m = &contents.messages[k];
+        if !writers.contains_key(&m.topic) {
+            let info = contents.topic(&m.topic).ok_or_else(|| anyhow!("no channel for {}", m.topic))?;
+            writers.insert(m.topic.clone(), writer_for(&dp, info)?);
+        }
+    }
+    let clock = match opts.clock_hz {
+        Some(hz) if !(hz > 0.0 && hz.is_finite()) => return Err(anyhow!("--clock rate must be a positive number of Hz (got {hz})")),
+        Some(hz) => {
+            let info = TopicInfo { name: "/clock".into(), type_name: "rosgraph_msgs/msg/Clock".into(), qos: rosbag::OfferedQos { reliable: true, transient_local: false, depth: 10 } };
+            Some((writer_for(&dp, &info)?, Duration::from_secs_f64(1.0 / hz)))
+        }
+        None => None,
+    };
+    tokio::time::sleep(Duration::from_secs_f64(opts.wait_for_subscribers_s.max(0.0))).await;
+    let t0 = Instant::now();
+    let mut published = 0u64;
+    let mut bad_encoding: BTreeMap<String, u64> = BTreeMap::new();
+    let ctrl_c = tokio::signal::ctrl_c();
+    tokio::pin!(ctrl_c);
+    let mut interrupted = false;
+    'outer: loop {
+        let pass_start = Instant::now();
+        let at = |bag_ns: u64| pass_start + Duration::from_secs_f64((bag_ns - start) as f64 * 1e-9 / opts.rate);
+        let bag_time_now = |now: Instant| start + ((now - pass_start).as_secs_f64() * opts.rate * 1e9) as u64;
+        let mut next_clock = Instant::now();
+        for &(k, t) in &plan {
+            let due = at(t);
+            // Publish /clock ticks (and wait) until the message is due.
+            loop {
+                let now = Instant::now();
+                if let Some((w, period)) = &clock {
+                    if now >= next_clock {
+                        let ns = bag_time_now(now).min(t);
+                        let c = Clock { clock: Time::from_nanos(ns as i64) };
+                        let _ = w.async_write(RawCdr { rep_id: rustdds::RepresentationIdentifier::CDR_LE, body: node_runtime::raw::encode(&c).into() }, None).await;
+                        next_clock = now + *period;
+                    }
+                }
+                if now >= due {
+                    break;
+                }
+                let wake = clock.as_ref().map_or(due, |_| due.min(next_clock));
+                tokio::select! {
+                    _ = &mut ctrl_c => { interrupted = true; break 'outer; }
+                    _ = tokio::time::sleep_until(wake.into()) => {}
+                }
+            }
+            let m = &contents.messages[k];
+            if m.data.len() < 4 || m.data[..2] != [0, 1] {
+                *bad_encoding.entry(m.topic.clone()).or_default() += 1;
+                continue;
+            }
+            let w = &writers[&m.topic];
+            let body = bytes::Bytes::copy_from_slice(&m.data[4..]);
+            if let Err(e) = w.async_write(RawCdr { rep_id: rustdds::RepresentationIdentifier::CDR_LE, body }, None).await {
+                log::error!("cannot publish on {}: {e:?}", m.topic);
+                continue;
+            }
+            published += 1;
+        }
+        if !opts.looping {
+            break;
+        }
+    }
+    for (topic, n) in bad_encoding {
+        eprintln!("warning: {n} messages on {topic} are not little-endian plain CDR; they were not played");
+    }
+    // Let reliable writers deliver their last samples.
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    drop(ros);
+    Ok(PlayReport { published, topics: writers.len(), wall_s: t0.elapsed().as_secs_f64(), interrupted })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rosbag::{OfferedQos, StoredMessage};
+
+    fn bag() -> BagContents {
+        let qos = OfferedQos { reliable: true, transient_local: false, depth: 0 };
+        let topics = ["/a", "/b", "/clock"].iter().map(|n| TopicInfo { name: n.to_string(), type_name: "std_msgs/msg/Header".into(), qos }).collect();
+        // File order is not log-time order across topics (the recorder drains per topic).
+        let times = [("/a", 5), ("/a", 30), ("/b", 10), ("/b", 20), ("/clock", 15), ("/a", 40)];
+        let messages = times.iter().map(|(t, s)| StoredMessage { topic: t.to_string(), type_name: String::new(), sequence: 0, log_time: 1_000 + s * 1_000_000_000, publish_time: 0, data: vec![0, 1, 0, 0] }).collect();
+        BagContents { topics, messages, ..Default::default() }
+    }
+
+    #[test]
+    fn schedules_by_log_time_from_the_offset_for_the_duration() {
+        let b = bag();
+        let (start, plan) = schedule(&b, &PlayOptions::default()).unwrap();
+        assert_eq!(start, 5_000_001_000);
+        let times: Vec<u64> = plan.iter().map(|(_, t)| (t - 1_000) / 1_000_000_000).collect();
+        assert_eq!(times, vec![5, 10, 15, 20, 30, 40]);
+        let (_, plan) = schedule(&b, &PlayOptions { start_offset_s: 10.0, duration_s: Some(15.0), ..Default::default() }).unwrap();
+        let times: Vec<u64> = plan.iter().map(|(_, t)| (t - 1_000) / 1_000_000_000).collect();
+        assert_eq!(times, vec![15, 20, 30], "from first + 10 s to first + 25 s");
+        // With --clock the recorded /clock is replaced by the player's.
+        let (_, plan) = schedule(&b, &PlayOptions { clock_hz: Some(40.0), ..Default::default() }).unwrap();
+        assert!(plan.iter().all(|(k, _)| b.messages[*k].topic != "/clock"));
+        let (_, plan) = schedule(&b, &PlayOptions { topics: vec!["/b".into()], ..Default::default() }).unwrap();
+        assert_eq!(plan.len(), 2);
+    }
+
+    #[test]
+    fn bad_options_are_named() {
+        let b = bag();
+        let e = schedule(&b, &PlayOptions { rate: 0.0, ..Default::default() }).unwrap_err().to_string();
+        assert!(e.contains("--rate"), "{e}");
+        let e = schedule(&b, &PlayOptions { topics: vec!["/nope".into()], ..Default::default() }).unwrap_err().to_string();
+        assert!(e.contains("/nope") && e.contains("/a"), "{e}");
+        let e = schedule(&b, &PlayOptions { duration_s: Some(f64::NAN), ..Default::default() }).unwrap_err().to_string();
+        assert!(e.contains("--duration"), "{e}");
+    }
+
+    #[test]
+    fn dds_type_names() {
+        assert_eq!(dds_type("nav_msgs/msg/Odometry").as_deref(), Some("nav_msgs::msg::dds_::Odometry_"));
+        assert_eq!(dds_type("Odometry"), None);
+    }
+}

@@ -1,0 +1,237 @@
+//! Bags: a launched game is recorded over DDS, read back by independent readers, evaluated,
+//! replayed offline through the cores and over DDS into fresh nodes, and survives a killed
+//! recorder and a cut-off file. Every DDS participant runs in a private network namespace.
+
+mod netns;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("shepherd-bags-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn json(out: &std::process::Output, what: &str) -> serde_json::Value {
+    assert!(out.status.success(), "{what} failed ({}):\n{}\n{}", out.status, String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{what}: not JSON ({e}):\n{}", String::from_utf8_lossy(&out.stdout)))
+}
+
+fn shepherd(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_shepherd")).args(args).output().unwrap()
+}
+
+fn readbag(bag: &str) -> serde_json::Value {
+    json(&Command::new(netns::python()).arg(root().join("tests/interop/readbag.py")).arg(bag).output().unwrap(), "readbag.py")
+}
+
+/// One launched, recorded game (paper preset, lockstep, seed 5) shared by the tests here:
+/// (the launcher's JSON summary, the bag directory, the cache of fitted predictors).
+fn recorded_game() -> &'static (serde_json::Value, String, PathBuf) {
+    static GAME: OnceLock<(serde_json::Value, String, PathBuf)> = OnceLock::new();
+    GAME.get_or_init(|| {
+        netns::require_unshare();
+        netns::require_nodes();
+        let dir = scratch("game");
+        let script = format!("exec {} launch {} --arg seed:=5 --json --bag-dir {} --timeout 300", netns::bin("shepherd"), root().join("launch_configs/sim.yaml").display(), dir.join("bags").display());
+        let launched = json(&netns::isolated(&script, "").env("SHEPHERD_CACHE_DIR", &dir).output().unwrap(), "shepherd launch");
+        let bag = launched["bag"].as_str().expect("the launcher records by default").to_string();
+        (launched, bag, dir)
+    })
+}
+
+#[test]
+fn recorded_game_opens_in_independent_readers_and_evaluates_to_the_launched_score() {
+    let (launched, bag, _) = recorded_game();
+    let report = readbag(bag);
+    assert_eq!(report["errors"].as_array().unwrap().len(), 0, "{report}");
+    assert!(report["messages"].as_u64().unwrap() > 100_000);
+    let topics: Vec<&str> = report["topics"].as_array().unwrap().iter().map(|t| t.as_str().unwrap()).collect();
+    for t in ["/clock", "/arena/detections", "/drone/odom", "/arena/state", "/decider/decision", "/planner/status", "/planner/setpoint", "/sim/ground_truth", "/sim/score", "/arena/markers", "/rosout"] {
+        assert!(topics.contains(&t), "{t} was not recorded: {topics:?}");
+    }
+    let eval = json(&shepherd(&["eval", bag, "--json"]), "shepherd eval");
+    for k in ["herded", "lost", "collisions"] {
+        assert_eq!(eval[k], launched[k], "{k}");
+    }
+    assert_eq!(eval["driven_distance_m"].as_f64().unwrap().to_bits(), launched["driven_distance_m"].as_f64().unwrap().to_bits());
+    assert_eq!(eval["final_robots"], launched["final_robots"]);
+    // One herd time per herded robot, in game time, in order.
+    let herds = eval["herd_times"].as_array().unwrap();
+    assert_eq!(herds.len() as u64, launched["herded"].as_u64().unwrap());
+    let times: Vec<f64> = herds.iter().map(|h| h[1].as_f64().unwrap()).collect();
+    assert!(times.windows(2).all(|w| w[0] <= w[1]) && times.iter().all(|t| *t > 0.0 && *t <= 600.0), "{times:?}");
+    // The timeline: every decision with a target has an outcome after it.
+    let timeline = eval["timeline"].as_array().unwrap();
+    assert!(timeline.len() > 20);
+    assert!(timeline.iter().all(|x| x["end_t"].as_f64().is_none_or(|e| e >= x["t"].as_f64().unwrap())));
+    assert!(eval["delay_error_mean_s"].as_f64().unwrap().abs() < 2.0, "{}", eval["delay_error_mean_s"]);
+}
+
+#[test]
+fn replaying_the_bags_inputs_through_the_cores_reproduces_the_recorded_decisions() {
+    let (_, bag, _) = recorded_game();
+    let out = json(&shepherd(&["eval", bag, "--reproduce", "--json"]), "shepherd eval --reproduce");
+    let r = &out["reproduce"];
+    assert_eq!(r["identical"], true, "{r}");
+    assert!(r["recorded"].as_u64().unwrap() > 100, "{r}");
+    // Another policy offline: every idle step compared, and it does choose differently.
+    let out = json(&shepherd(&["eval", bag, "--policy", "paper-lut", "--json"]), "shepherd eval --policy");
+    let c = &out["policy_comparison"];
+    assert_eq!(c["recorded_policy"], "rollout");
+    assert_eq!(c["compared"], r["recorded"], "{c}");
+    assert_eq!(c["same"].as_u64().unwrap() + c["differ"].as_array().unwrap().len() as u64, c["compared"].as_u64().unwrap());
+    assert!(!c["differ"].as_array().unwrap().is_empty());
+}
+
+#[test]
+fn eval_plot_draws_trajectories_and_timeline() {
+    let (_, bag, _) = recorded_game();
+    let dir = scratch("plot");
+    let out = shepherd(&["eval", bag, "--plot", dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for f in ["trajectories.png", "trajectories.svg", "timeline.png", "timeline.svg"] {
+        let bytes = std::fs::read(dir.join(f)).unwrap_or_else(|_| panic!("{f} missing"));
+        assert!(bytes.len() > 2000, "{f} is nearly empty");
+    }
+    assert_eq!(&std::fs::read(dir.join("timeline.png")).unwrap()[..4], b"\x89PNG");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_cut_off_bag_is_evaluated_as_far_as_it_reads_and_the_damage_is_named() {
+    let (launched, bag, _) = recorded_game();
+    let dir = scratch("cut");
+    let src = rosbag::mcap_path(Path::new(bag)).unwrap();
+    let bytes = std::fs::read(&src).unwrap();
+    let copy = dir.join("cut_0.mcap");
+    std::fs::write(&copy, &bytes[..bytes.len() / 2]).unwrap();
+    let out = shepherd(&["eval", copy.to_str().unwrap(), "--json"]);
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    let e = json(&out, "shepherd eval of a cut-off bag");
+    assert!(stderr.contains(copy.to_str().unwrap()) && stderr.contains("at byte"), "the warning names the file and offset: {stderr}");
+    let damage = e["damage"].as_array().unwrap();
+    assert_eq!(damage.len(), 1, "{damage:?}");
+    // Half the file is about half the game: an earlier score, no more than the final one.
+    let t = e["sim_time_s"].as_f64().unwrap();
+    assert!(t > 100.0 && t < 500.0, "{t}");
+    assert!(e["herded"].as_u64().unwrap() <= launched["herded"].as_u64().unwrap());
+    // play warns the same way and plays the readable part.
+    let script = format!("exec {} play {} --rate 50 --wait-for-subscribers 0.2 --topics /sim/score", netns::bin("shepherd"), copy.display());
+    let out = netns::isolated(&script, "").output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains(copy.to_str().unwrap()) && stderr.contains("at byte"), "{stderr}");
+    let played: u64 = stderr.split("played ").nth(1).and_then(|r| r.split(' ').next()).and_then(|n| n.parse().ok()).unwrap_or_else(|| panic!("{stderr}"));
+    assert!(played > 1000, "{stderr}");
+    // Garbage is an error that names the file.
+    let junk = dir.join("junk_0.mcap");
+    std::fs::write(&junk, b"not a bag at all").unwrap();
+    let out = shepherd(&["eval", junk.to_str().unwrap()]);
+    assert!(!out.status.success());
+    let msg = String::from_utf8_lossy(&out.stderr);
+    assert!(msg.contains("junk_0.mcap") && msg.contains("not an MCAP file"), "{msg}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The recorded decisions.
+fn decisions(bag: &Path) -> Vec<shepherd_msgs::shepherd_msgs::msg::Decision> {
+    let c = rosbag::read_bag(bag).unwrap();
+    assert!(c.damage.is_empty(), "{:?}", c.damage);
+    shepherd::eval::recorded_decisions(&c)
+}
+
+#[test]
+fn play_with_clock_drives_fresh_estimator_and_decider_to_the_recorded_decisions() {
+    let (_, bag, cache) = recorded_game();
+    let dir = scratch("replay");
+    let saved: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(Path::new(bag).join("launch.json")).unwrap()).unwrap();
+    let args_of = |exec: &str| -> String {
+        let n = saved["nodes"].as_array().unwrap().iter().find(|n| n["exec"] == exec).unwrap();
+        n["ros_args"].as_array().unwrap().iter().map(|a| format!("'{}'", a.as_str().unwrap())).collect::<Vec<_>>().join(" ")
+    };
+    let out_bag = dir.join("replayed");
+    // Fresh nodes with the recorded parameters (use_sim_time among them), following the
+    // player's /clock; a recorder takes down what the fresh decider decides.
+    let script = format!(
+        "cd {bag}\n{est} {ea} -p use_sim_time:=true > {d}/est.txt 2>&1 &\nEST=$!\n{dec} {da} -p use_sim_time:=true > {d}/dec.txt 2>&1 &\nDEC=$!\n\
+         {rec} --ros-args -p output:={out} -p 'topics:=[/decider/decision, /clock]' &\nREC=$!\n\
+         for i in $(seq 600); do grep -q 'ready' {d}/dec.txt && break; sleep 0.1; done\nsleep 2\n\
+         {sh} play {bag} --clock --wait-for-subscribers 2 --topics /arena/detections /drone/odom /planner/status\n\
+         sleep 2\nkill -INT $REC $EST $DEC\nwait $REC\ncat {d}/est.txt {d}/dec.txt >&2",
+        bag = bag,
+        d = dir.display(),
+        est = netns::bin("arena_estimator"),
+        ea = args_of("arena_estimator"),
+        dec = netns::bin("lut_decider"),
+        da = args_of("lut_decider"),
+        rec = netns::bin("bag_recorder"),
+        out = out_bag.display(),
+        sh = netns::bin("shepherd"),
+    );
+    let out = netns::isolated(&script, "").env("SHEPHERD_CACHE_DIR", cache).output().unwrap();
+    let log = format!("{}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "{log}");
+    assert_eq!(readbag(out_bag.to_str().unwrap())["errors"], serde_json::json!([]));
+    let c = rosbag::read_bag(&out_bag).unwrap();
+    // The player's /clock carries the bag's time and goes forward.
+    let clocks: Vec<i64> = c.messages.iter().filter(|m| m.topic == "/clock").map(|m| node_runtime::raw::decode_exact::<shepherd_msgs::rosgraph_msgs::msg::Clock>(&m.data[4..]).unwrap().clock.to_nanos()).collect();
+    assert!(clocks.len() > 50 && clocks.windows(2).all(|w| w[0] <= w[1]), "{} /clock messages", clocks.len());
+    let replayed = shepherd::eval::recorded_decisions(&c);
+    let recorded = decisions(Path::new(bag));
+    assert!(recorded.len() > 100);
+    for (k, (a, b)) in recorded.iter().zip(&replayed).enumerate() {
+        assert_eq!(a, b, "decision {k} differs");
+    }
+    assert_eq!(replayed.len(), recorded.len(), "the fresh decider made {} decisions, the bag has {}:\n{log}", replayed.len(), recorded.len());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_killed_recorder_loses_at_most_its_open_chunk_and_bag_recover_restores_the_rest() {
+    let (_, bag, _) = recorded_game();
+    let dir = scratch("kill");
+    let out_bag = dir.join("killed");
+    let chunk_kib = 64;
+    // The recorder takes the whole game played at 10x, then is killed outright.
+    let script = format!(
+        "{rec} --ros-args -p output:={out} -p chunk_size_kib:={chunk_kib} -p 'topics:=[/drone/odom, /sim/ground_truth, /decider/decision]' &\nREC=$!\nsleep 2\n{sh} play {bag} --rate 10 --wait-for-subscribers 2 --topics /drone/odom /sim/ground_truth /decider/decision 2> play.txt\nsleep 2\nkill -KILL $REC\nwait $REC || true\ncat play.txt >&2",
+        rec = netns::bin("bag_recorder"),
+        out = out_bag.display(),
+        sh = netns::bin("shepherd"),
+    );
+    let out = netns::isolated(&script, "").current_dir(&dir).output().unwrap();
+    let log = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(out.status.success(), "{log}");
+    assert!(!out_bag.join("metadata.yaml").exists(), "a killed recorder cannot have finished the bag");
+    // What was published, from the original bag.
+    let original = rosbag::read_bag(Path::new(bag)).unwrap();
+    let sent: Vec<&rosbag::StoredMessage> = original.messages.iter().filter(|m| ["/drone/odom", "/sim/ground_truth", "/decider/decision"].contains(&m.topic.as_str())).collect();
+    assert!(log.contains(&format!("played {} messages", sent.len())), "{log}");
+    let r = shepherd(&["bag", "recover", out_bag.to_str().unwrap()]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let report = readbag(out_bag.to_str().unwrap());
+    assert_eq!(report["errors"].as_array().unwrap().len(), 0, "the recovered bag reads cleanly: {report}");
+    let got = rosbag::read_bag(&out_bag).unwrap();
+    // Recovered messages are intact samples of what was sent, in order per topic, and what
+    // is missing is at most one chunk's worth of bytes (plus one message that overflowed it).
+    let mut missing_bytes = 0usize;
+    let mut max_len = 0usize;
+    for t in ["/drone/odom", "/sim/ground_truth", "/decider/decision"] {
+        let s: Vec<&Vec<u8>> = sent.iter().filter(|m| m.topic == t).map(|m| &m.data).collect();
+        let g: Vec<&Vec<u8>> = got.messages.iter().filter(|m| m.topic == t).map(|m| &m.data).collect();
+        assert!(g.len() <= s.len());
+        assert_eq!(&s[..g.len()], &g[..], "{t}: the recovered messages are the first ones sent, unchanged");
+        missing_bytes += s[g.len()..].iter().map(|d| d.len()).sum::<usize>();
+        max_len = max_len.max(s.iter().map(|d| d.len()).max().unwrap_or(0));
+    }
+    assert!(missing_bytes <= chunk_kib * 1024 + max_len, "lost {missing_bytes} bytes, more than one {chunk_kib} KiB chunk");
+    std::fs::remove_dir_all(&dir).ok();
+}
