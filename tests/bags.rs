@@ -37,6 +37,7 @@ fn readbag(bag: &str) -> serde_json::Value {
 fn recorded_game() -> &'static (serde_json::Value, String, PathBuf) {
     static GAME: OnceLock<(serde_json::Value, String, PathBuf)> = OnceLock::new();
     GAME.get_or_init(|| {
+        let _serial = netns::serial();
         netns::require_unshare();
         netns::require_nodes();
         let dir = scratch("game");
@@ -108,6 +109,7 @@ fn eval_plot_draws_trajectories_and_timeline() {
 #[test]
 fn a_cut_off_bag_is_evaluated_as_far_as_it_reads_and_the_damage_is_named() {
     let (launched, bag, _) = recorded_game();
+    let _serial = netns::serial();
     let dir = scratch("cut");
     let src = rosbag::mcap_path(Path::new(bag)).unwrap();
     let bytes = std::fs::read(&src).unwrap();
@@ -151,6 +153,7 @@ fn decisions(bag: &Path) -> Vec<shepherd_msgs::shepherd_msgs::msg::Decision> {
 #[test]
 fn play_with_clock_drives_fresh_estimator_and_decider_to_the_recorded_decisions() {
     let (_, bag, cache) = recorded_game();
+    let _serial = netns::serial();
     let dir = scratch("replay");
     let saved: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(Path::new(bag).join("launch.json")).unwrap()).unwrap();
     let args_of = |exec: &str| -> String {
@@ -197,6 +200,7 @@ fn play_with_clock_drives_fresh_estimator_and_decider_to_the_recorded_decisions(
 #[test]
 fn a_killed_recorder_loses_at_most_its_open_chunk_and_bag_recover_restores_the_rest() {
     let (_, bag, _) = recorded_game();
+    let _serial = netns::serial();
     let dir = scratch("kill");
     let out_bag = dir.join("killed");
     let chunk_kib = 64;

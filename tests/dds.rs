@@ -54,11 +54,13 @@ fn lockstep_matches_in_process(preset: &str, config: &str, seed: u64, policy: &s
 
 #[test]
 fn lockstep_dds_game_equals_in_process_game_paper() {
+    let _serial = netns::serial();
     lockstep_matches_in_process("paper", "sim.yaml", 3, "rollout");
 }
 
 #[test]
 fn lockstep_dds_game_equals_in_process_game_iarc_paper_lut() {
+    let _serial = netns::serial();
     // The decider builds its LUT from the launch default M = 1200; the in-process run above
     // uses --samples 200 only for rollout. Use the same table size here.
     netns::require_unshare();
@@ -103,6 +105,7 @@ fn packets_on_extra_interface(range: &str) -> (u64, u64) {
 
 #[test]
 fn localhost_discovery_sends_nothing_on_other_interfaces() {
+    let _serial = netns::serial();
     let (before, after) = packets_on_extra_interface("LOCALHOST");
     assert_eq!(after - before, 0, "LOCALHOST: {} packets went out on a non-loopback interface", after - before);
     // Control: the default range does use that interface, so the counter can see traffic.
@@ -116,6 +119,7 @@ fn peer() -> String {
 
 #[test]
 fn cyclonedds_peer_decodes_every_topic_and_sees_the_four_nodes() {
+    let _serial = netns::serial();
     netns::require_unshare();
     netns::require_nodes();
     let cache = cache("interop");
@@ -139,6 +143,7 @@ fn cyclonedds_peer_decodes_every_topic_and_sees_the_four_nodes() {
 
 #[test]
 fn estimator_names_bad_input_and_keeps_working() {
+    let _serial = netns::serial();
     netns::require_unshare();
     netns::require_nodes();
     let dir = cache("inject");
@@ -162,6 +167,7 @@ fn estimator_names_bad_input_and_keeps_working() {
 
 #[test]
 fn bad_parameter_files_are_named_and_refused() {
+    let _serial = netns::serial();
     netns::require_unshare();
     netns::require_nodes();
     let dir = cache("params");
@@ -188,6 +194,7 @@ fn bad_parameter_files_are_named_and_refused() {
 
 #[test]
 fn parameters_get_and_set_in_the_rmw_cyclonedds_format() {
+    let _serial = netns::serial();
     netns::require_unshare();
     netns::require_nodes();
     let dir = cache("params-cyclone");
@@ -207,6 +214,7 @@ fn parameters_get_and_set_in_the_rmw_cyclonedds_format() {
 
 #[test]
 fn parameters_get_and_set_in_the_fast_dds_format() {
+    let _serial = netns::serial();
     netns::require_unshare();
     netns::require_nodes();
     let dir = cache("params-fastdds");

@@ -31,6 +31,15 @@ pub fn require_unshare() {
     assert!(ok, "DDS tests need `unshare --net --map-root-user` (util-linux, root or unprivileged user namespaces) to run hermetically; they will not run on the host network");
 }
 
+/// Holds the DDS tests of one test binary to one at a time: two node sets at once on a
+/// 2-core machine starve each other's discovery (once, a launched LOCALHOST game with an
+/// extra interface never matched one link within 300 s while another game ran beside it).
+#[allow(dead_code)]
+pub fn serial() -> std::sync::MutexGuard<'static, ()> {
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    LOCK.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// Path of a workspace binary built beside the test binary's target dir.
 pub fn bin(name: &str) -> String {
     let exe = std::path::PathBuf::from(env!("CARGO_BIN_EXE_shepherd"));
