@@ -31,7 +31,7 @@ node_parameters! {
         /// loses at most the chunk it was filling).
         pub chunk_size_kib: i32 = 1024,
         /// Check the readers this often, ms.
-        pub poll_period_ms: i32 = 2,
+        pub poll_period_ms: i32 = 5,
     }
 }
 
