@@ -296,3 +296,13 @@ impl RosNode {
         self.shutdown.load(Ordering::Relaxed)
     }
 }
+
+/// Drops a tool's DDS entities (participant, writers) with logging muted: RustDDS reports
+/// full internal channels while it tears down, which is not news to the user.
+pub fn quiet_teardown<T>(entities: T) {
+    let level = log::max_level();
+    log::set_max_level(log::LevelFilter::Off);
+    drop(entities);
+    std::thread::sleep(std::time::Duration::from_millis(50));
+    log::set_max_level(level);
+}

@@ -165,6 +165,7 @@ pub async fn dds(recorder: &Path, n: usize, size: usize, rate: f64, scratch: &Pa
     if !status.success() {
         bail!("the recorder exited with {status}");
     }
+    node_runtime::ros::quiet_teardown((writer, topic, ros));
     let c = rosbag::read_bag(&out)?;
     let recorded = c.messages.iter().filter(|m| m.topic == "/bench").count() as u64;
     let _ = std::fs::remove_dir_all(&out);

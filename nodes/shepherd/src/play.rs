@@ -180,8 +180,9 @@ pub async fn play(bag: &Path, opts: &PlayOptions) -> Result<PlayReport> {
     }
     // Let reliable writers deliver their last samples.
     tokio::time::sleep(Duration::from_millis(500)).await;
-    drop(ros);
-    Ok(PlayReport { published, topics: writers.len(), wall_s: t0.elapsed().as_secs_f64(), interrupted })
+    let topics = writers.len();
+    node_runtime::ros::quiet_teardown((writers, clock, ros));
+    Ok(PlayReport { published, topics, wall_s: t0.elapsed().as_secs_f64(), interrupted })
 }
 
 #[cfg(test)]
