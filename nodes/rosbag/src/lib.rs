@@ -255,6 +255,11 @@ pub fn mcap_path(bag: &Path) -> Result<PathBuf, BagError> {
     files.into_iter().next().ok_or_else(|| io(bag, "no .mcap file in the bag directory"))
 }
 
+/// Larger chunks than this are taken for damaged headers (the writer closes chunks at 1 MiB
+/// by default), as are claimed compression ratios beyond what zstd reaches on messages.
+const MAX_CHUNK_BYTES: u64 = 1 << 30;
+const MAX_COMPRESSION_RATIO: u64 = 1000;
+
 const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
 
 /// The QoS of an `offered_qos_profiles` text (the first profile); `None` if unreadable.
@@ -308,6 +313,50 @@ impl ReadState {
     }
 }
 
+/// A chunk's records, decompressed and CRC-checked, with every length checked against what
+/// is there: a damaged chunk is an error, never a huge allocation.
+fn decompress_chunk(header: &mcap::records::ChunkHeader, data: &[u8]) -> Result<Vec<u8>, String> {
+    let want = usize::try_from(header.uncompressed_size).map_err(|_| "uncompressed size does not fit in memory".to_string())?;
+    let out = match header.compression.as_str() {
+        "" => data.to_vec(),
+        "zstd" => {
+            let mut out = Vec::with_capacity(want.min(16 << 20));
+            let mut dec = zstd::stream::read::Decoder::new(data).map_err(|e| format!("zstd: {e}"))?;
+            // Read at most one byte past the claimed size, to notice a lie either way.
+            std::io::Read::read_to_end(&mut std::io::Read::take(&mut dec, want as u64 + 1), &mut out).map_err(|e| format!("zstd: {e}"))?;
+            out
+        }
+        other => return Err(format!("unsupported chunk compression '{other}'")),
+    };
+    if out.len() != want {
+        return Err(format!("decompressed to {} bytes, the header says {want}", out.len()));
+    }
+    if header.uncompressed_crc != 0 && crc32fast::hash(&out) != header.uncompressed_crc {
+        return Err("CRC mismatch".into());
+    }
+    Ok(out)
+}
+
+/// (offset, opcode, body) of each record in `buf`.
+fn split_records(buf: &[u8]) -> Result<Vec<(usize, u8, &[u8])>, String> {
+    let mut out = Vec::new();
+    let mut pos = 0;
+    while pos < buf.len() {
+        if buf.len() - pos < 9 {
+            return Err(format!("truncated record header at byte {pos} of the chunk"));
+        }
+        let op = buf[pos];
+        let len = u64::from_le_bytes(buf[pos + 1..pos + 9].try_into().expect("8 bytes"));
+        let start = pos + 9;
+        if len > (buf.len() - start) as u64 {
+            return Err(format!("{} record at byte {pos} of the chunk claims {len} bytes, {} are left", op_name(op), buf.len() - start));
+        }
+        out.push((pos, op, &buf[start..start + len as usize]));
+        pos = start + len as usize;
+    }
+    Ok(out)
+}
+
 fn op_name(op: u8) -> String {
     use mcap::records::op;
     match op {
@@ -337,6 +386,25 @@ pub fn read_bag(bag: &Path) -> Result<BagContents, BagError> {
         return Err(BagError::Damaged(damage(0, "not an MCAP file (no MCAP magic)".into())));
     }
     let mut st = ReadState { schemas: BTreeMap::new(), channels: BTreeMap::new(), contents: BagContents { file: path.clone(), ..Default::default() }, unknown_channels: Default::default() };
+    // A closed file repeats its schemas and channels in the summary: take them from there
+    // first, so that a damaged chunk holding a channel's definition does not orphan the
+    // channel's messages in the chunks after it.
+    if let Ok(Some(summary)) = mcap::read::Summary::read(&bytes) {
+        let mut schema_ids: Vec<u16> = summary.schemas.keys().copied().collect();
+        schema_ids.sort();
+        for id in schema_ids {
+            let sc = &summary.schemas[&id];
+            let header = mcap::records::SchemaHeader { id, name: sc.name.clone(), encoding: sc.encoding.clone() };
+            st.record(mcap::records::Record::Schema { header, data: std::borrow::Cow::Borrowed(&sc.data) }, &mut Vec::new());
+        }
+        let mut channel_ids: Vec<u16> = summary.channels.keys().copied().collect();
+        channel_ids.sort();
+        for id in channel_ids {
+            let c = &summary.channels[&id];
+            let channel = mcap::records::Channel { id, schema_id: c.schema.as_ref().map_or(0, |s| s.id), topic: c.topic.clone(), message_encoding: c.message_encoding.clone(), metadata: c.metadata.clone() };
+            st.record(mcap::records::Record::Channel(channel), &mut Vec::new());
+        }
+    }
     let mut messages = Vec::new();
     let mut pos = MAGIC.len();
     loop {
@@ -358,26 +426,29 @@ pub fn read_bag(bag: &Path) -> Result<BagContents, BagError> {
         }
         let body = &bytes[body_start..body_start + len as usize];
         match mcap::read::parse_record(op, body) {
+            Ok(mcap::records::Record::Chunk { header, .. }) if header.uncompressed_size > (MAX_CHUNK_BYTES).min(header.compressed_size.saturating_mul(MAX_COMPRESSION_RATIO).saturating_add(1 << 20)) => {
+                st.contents.damage.push(damage(pos, format!("chunk skipped: its header claims {} uncompressed bytes from {} compressed (damaged header)", header.uncompressed_size, header.compressed_size)));
+            }
             Ok(mcap::records::Record::Chunk { header, data }) => {
                 let mut inner = Vec::new();
-                let mut failed = None;
-                match mcap::read::ChunkReader::new(header, &data) {
-                    Ok(reader) => {
-                        for r in reader {
-                            match r {
+                match decompress_chunk(&header, &data).and_then(|buf| split_records(&buf).map(|r| r.into_iter().map(|(a, o, b)| (a, o, b.to_vec())).collect::<Vec<_>>())) {
+                    Ok(records) => {
+                        let mut failed = None;
+                        for (at, op, body) in records {
+                            match mcap::read::parse_record(op, &body) {
                                 Ok(r) => st.record(r, &mut inner),
                                 Err(e) => {
-                                    failed = Some(e.to_string());
+                                    failed = Some(format!("{} record at byte {at} of the chunk: {e}", op_name(op)));
                                     break;
                                 }
                             }
                         }
+                        match failed {
+                            None => messages.append(&mut inner),
+                            Some(why) => st.contents.damage.push(damage(pos, format!("chunk skipped ({} messages in it are lost): {why}", inner.len()))),
+                        }
                     }
-                    Err(e) => failed = Some(e.to_string()),
-                }
-                match failed {
-                    None => messages.append(&mut inner),
-                    Some(why) => st.contents.damage.push(damage(pos, format!("chunk skipped ({} messages in it are lost): {why}", inner.len()))),
+                    Err(why) => st.contents.damage.push(damage(pos, format!("chunk skipped: {why}"))),
                 }
             }
             Ok(mcap::records::Record::DataEnd(_)) => {

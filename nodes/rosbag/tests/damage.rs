@@ -107,6 +107,26 @@ fn a_corrupted_chunk_is_skipped_and_reading_goes_on() {
 }
 
 #[test]
+fn a_damaged_first_chunk_does_not_orphan_the_channels_it_defined() {
+    let dir = tmp("first-chunk");
+    write_bag(&dir, 500);
+    let file = mcap_file(&dir);
+    let mut bytes = std::fs::read(&file).unwrap();
+    // The first chunk starts right after the magic and the header record; its channel
+    // records go with it. The summary at the end of a closed file still has them.
+    for b in &mut bytes[200..264] {
+        *b ^= 0x5a;
+    }
+    std::fs::write(&file, &bytes).unwrap();
+    let c = read_bag(&dir).unwrap();
+    assert!(c.damage.iter().any(|d| d.why.contains("chunk skipped")), "{:?}", c.damage);
+    assert_eq!(c.topics.len(), 2);
+    assert!(c.messages.len() > 400 && c.messages.len() < 500, "{}", c.messages.len());
+    assert!(c.messages.iter().all(|m| m.topic == "/a" || m.topic == "/b"));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn not_an_mcap_file_is_an_error_naming_it() {
     let dir = tmp("garbage");
     std::fs::create_dir_all(&dir).unwrap();
