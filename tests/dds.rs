@@ -235,3 +235,48 @@ fn parameters_get_and_set_in_the_fast_dds_format() {
     assert!(text.contains("must be in (0, 1]") && text.contains("BAD 1"), "{text}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// In lockstep a sample lost at start (here: the decider starts 4 s after the others, so
+/// the first arena states reach nobody) must not stall the game: the plant re-sends the step
+/// it waits on, and each node answers a re-sent step with its output again. The game then
+/// plays out exactly as in process.
+#[test]
+fn a_node_that_starts_late_joins_the_lockstep_game_and_the_result_is_unchanged() {
+    let _serial = netns::serial();
+    netns::require_unshare();
+    netns::require_nodes();
+    let cache = cache("late");
+    let sim = std::process::Command::new(env!("CARGO_BIN_EXE_shepherd")).args(["sim", "--preset", "paper", "--policy", "rollout", "--seed", "5", "--json"]).env("SHEPHERD_CACHE_DIR", &cache).output().unwrap();
+    let sim = json(&sim, "shepherd sim");
+    let cfg = root().join("launch_configs/sim.yaml");
+    let file = shepherd::launch::LaunchFile::parse(&std::fs::read_to_string(&cfg).unwrap(), &cfg, &[("seed".into(), "5".into())]).unwrap();
+    let mut script = String::new();
+    for (k, v) in &file.env {
+        script.push_str(&format!("export {k}='{v}'\n"));
+    }
+    for n in &file.nodes {
+        if n.exec == "lut_decider" {
+            continue;
+        }
+        let args: Vec<String> = n.ros_args.iter().map(|a| format!("'{a}'")).collect();
+        script.push_str(&format!("{} {} > {}.txt 2>&1 &\n", netns::bin(&n.exec), args.join(" "), cache.join(&n.exec).display()));
+    }
+    let dec = file.nodes.iter().find(|n| n.exec == "lut_decider").unwrap();
+    let args: Vec<String> = dec.ros_args.iter().map(|a| format!("'{a}'")).collect();
+    let plant_log = cache.join("sim_plant.txt");
+    script.push_str(&format!(
+        "sleep 4\n{} {} > /dev/null 2>&1 &\nfor i in $(seq 1200); do grep -q 'game over' {p} && break; sleep 0.1; done\ncat {p}",
+        netns::bin("lut_decider"),
+        args.join(" "),
+        p = plant_log.display()
+    ));
+    let out = netns::isolated(&script, "").current_dir(root()).env("SHEPHERD_CACHE_DIR", &cache).output().unwrap();
+    let log = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(out.status.success(), "{log}\n{}", String::from_utf8_lossy(&out.stderr));
+    let over = log.lines().find(|l| l.contains("game over")).unwrap_or_else(|| panic!("the game did not finish:\n{log}"));
+    let field = |name: &str| over.split(&format!("{name}: ")).nth(1).and_then(|r| r.split([',', ' ', '}']).next()).unwrap_or_else(|| panic!("no {name} in {over}")).to_string();
+    let e = &sim["episodes"][0];
+    assert_eq!(field("herded").parse::<u64>().unwrap(), e["herded"].as_u64().unwrap(), "{over}");
+    assert_eq!(field("driven_distance").parse::<f64>().unwrap().to_bits(), e["driven_distance_m"].as_f64().unwrap().to_bits(), "{over}");
+    std::fs::remove_dir_all(&cache).ok();
+}

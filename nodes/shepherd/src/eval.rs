@@ -121,7 +121,7 @@ pub fn evaluate_contents(contents: &BagContents, bag: &Path) -> Result<Evaluatio
             }
             "/decider/decision" => {
                 if let Some(d) = decode::<sm::Decision>(m) {
-                    if d.has_target {
+                    if d.has_target && timeline.last().is_none_or(|l: &TimelineEntry| convert::time_of(l.t) != d.header.stamp) {
                         open.insert(d.header.stamp.to_nanos(), timeline.len());
                         timeline.push(TimelineEntry {
                             t: convert::seconds(&d.header.stamp),
@@ -244,8 +244,16 @@ pub fn replay_decisions(contents: &BagContents, est: &EstimatorNodeParams, dec: 
 }
 
 /// The bag's recorded decision messages, in order.
+/// A decision re-sent for the same step (the decider answers a re-sent step again) counts once.
 pub fn recorded_decisions(contents: &BagContents) -> Vec<sm::Decision> {
-    contents.messages.iter().filter(|m| m.topic == "/decider/decision").filter_map(decode::<sm::Decision>).collect()
+    let mut out: Vec<sm::Decision> = Vec::new();
+    for d in contents.messages.iter().filter(|m| m.topic == "/decider/decision").filter_map(decode::<sm::Decision>) {
+        if out.last().is_some_and(|l| l.header.stamp == d.header.stamp) {
+            continue;
+        }
+        out.push(d);
+    }
+    out
 }
 
 /// Where an offline policy chose otherwise than the recorded one.

@@ -75,13 +75,20 @@ pub struct EstimatorStepper {
     drones: StepBuffer<DroneState>,
     statuses: StepBuffer<PlannerStatus>,
     done: i64,
+    resend: bool,
     /// Inputs rejected since the caller last drained this.
     pub bad: Vec<BadInput>,
 }
 
 impl EstimatorStepper {
     pub fn new(est: ArenaEstimator, control_rate_hz: f64, sensor_rate_hz: f64) -> Self {
-        EstimatorStepper { est, dt_ns: step_nanos(control_rate_hz), control_rate_hz, sensor_rate_hz, frames: StepBuffer::default(), drones: StepBuffer::default(), statuses: StepBuffer::default(), done: -1, bad: Vec::new() }
+        EstimatorStepper { est, dt_ns: step_nanos(control_rate_hz), control_rate_hz, sensor_rate_hz, frames: StepBuffer::default(), drones: StepBuffer::default(), statuses: StepBuffer::default(), done: -1, resend: false, bad: Vec::new() }
+    }
+
+    /// The plant re-sent a step (its odometry came again): it is waiting for something that
+    /// was lost on the way, so the latest output should go out again. Clears the flag.
+    pub fn take_resend(&mut self) -> bool {
+        std::mem::take(&mut self.resend)
     }
 
     pub fn detections(&mut self, m: &sm::Detections) {
@@ -100,6 +107,9 @@ impl EstimatorStepper {
         match convert::drone_from_odometry(m) {
             Ok(d) => {
                 let t_ns = m.header.stamp.to_nanos();
+                if t_ns <= self.done || self.drones.get(t_ns).is_some() {
+                    self.resend = true;
+                }
                 if t_ns > self.done {
                     self.drones.insert(t_ns, d);
                 }
@@ -207,12 +217,24 @@ pub struct DeciderStepper {
     states: StepBuffer<ArenaEstimate>,
     idle_after: StepBuffer<bool>,
     done: i64,
+    resend: bool,
     pub bad: Vec<BadInput>,
 }
 
 impl DeciderStepper {
     pub fn new(pacer: DecisionPacer, control_rate_hz: f64) -> Self {
-        DeciderStepper { pacer, dt_ns: step_nanos(control_rate_hz), states: StepBuffer::default(), idle_after: StepBuffer::default(), done: -1, bad: Vec::new() }
+        DeciderStepper { pacer, dt_ns: step_nanos(control_rate_hz), states: StepBuffer::default(), idle_after: StepBuffer::default(), done: -1, resend: false, bad: Vec::new() }
+    }
+
+    /// The arena state of the step last decided on came again (the plant re-sent it): the
+    /// decision of that step should go out again. Clears the flag.
+    pub fn take_resend(&mut self) -> bool {
+        std::mem::take(&mut self.resend)
+    }
+
+    /// The last step processed (ns), -1 before the first.
+    pub fn done(&self) -> i64 {
+        self.done
     }
 
     pub fn state(&mut self, m: &sm::ArenaState) {
@@ -221,6 +243,8 @@ impl DeciderStepper {
                 let t_ns = m.header.stamp.to_nanos();
                 if t_ns > self.done {
                     self.states.insert(t_ns, a);
+                } else if t_ns == self.done {
+                    self.resend = true;
                 }
             }
             Err(e) => self.bad.push((topics::ARENA_STATE.name, e.to_string())),

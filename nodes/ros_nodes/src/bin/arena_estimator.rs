@@ -53,6 +53,7 @@ fn main() {
         let mut odoms = std::pin::pin!(odom_sub.async_stream());
         let mut statuses = std::pin::pin!(status_sub.async_stream());
         let mut stepper = EstimatorStepper::new(est, p.control_rate_hz, p.sensor_rate_hz);
+        let mut last_state: Option<shepherd_msgs::shepherd_msgs::msg::ArenaState> = None;
         loop {
             let mut free_running_state = None;
             tokio::select! {
@@ -94,10 +95,17 @@ fn main() {
             for (topic, e) in stepper.bad.drain(..) {
                 bad_input(topic, e);
             }
+            let resend = stepper.take_resend() && estimates.is_empty();
             for e in estimates {
                 let state = convert::arena_msg(&e);
                 let _ = state_pub.publish(state.clone());
                 markers.after_state(&marker_pub, &state);
+                last_state = Some(state);
+            }
+            // The plant re-sent a step: what it waits for was lost downstream; send the
+            // latest state again so the chain can answer (identical, so harmless if not).
+            if let (true, Some(s)) = (resend, &last_state) {
+                let _ = state_pub.publish(s.clone());
             }
         }
     });

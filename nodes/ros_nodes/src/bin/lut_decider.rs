@@ -35,6 +35,7 @@ fn main() {
         let mut states = std::pin::pin!(state_sub.async_stream());
         let mut statuses = std::pin::pin!(status_sub.async_stream());
         let mut planner_idle = true;
+        let mut last_decision: Option<shepherd_msgs::shepherd_msgs::msg::Decision> = None;
         loop {
             let mut decisions = Vec::new();
             tokio::select! {
@@ -78,7 +79,15 @@ fn main() {
                 bad_input(topic, e);
             }
             for d in decisions {
-                let _ = decision_pub.publish(convert::decision_msg(&d, name.as_str()));
+                let msg = convert::decision_msg(&d, name.as_str());
+                let _ = decision_pub.publish(msg.clone());
+                last_decision = Some(msg);
+            }
+            // The step last decided on came again: the decision may have been lost.
+            if stepper.take_resend() {
+                if let Some(m) = last_decision.as_ref().filter(|m| m.header.stamp.to_nanos() == stepper.done()) {
+                    let _ = decision_pub.publish(m.clone());
+                }
             }
         }
     });

@@ -56,6 +56,7 @@ fn main() {
         let mut decision_buf: StepBuffer<Decision> = StepBuffer::default();
         let mut latest_decision: Option<Decision> = None;
         let mut done: i64 = -1;
+        let mut last_out: Option<(shepherd_msgs::shepherd_msgs::msg::TrajectorySetpoint, shepherd_msgs::shepherd_msgs::msg::PlannerStatus)> = None;
         let fly = |planner: &mut ThreePhasePlanner, a: &ArenaEstimate, d: Option<Decision>| {
             if let Some(d) = d {
                 if d.target.is_some() && d.action != Action::None {
@@ -65,8 +66,10 @@ fn main() {
                 }
             }
             let (sp, status) = planner.tick(a.t, &a.drone, a);
-            let _ = sp_pub.publish(convert::setpoint_msg(&sp));
-            let _ = status_pub.publish(convert::status_msg(&status));
+            let out = (convert::setpoint_msg(&sp), convert::status_msg(&status));
+            let _ = sp_pub.publish(out.0.clone());
+            let _ = status_pub.publish(out.1.clone());
+            out
         };
         loop {
             tokio::select! {
@@ -84,7 +87,14 @@ fn main() {
                         Ok(a) => {
                             let t_ns = m.header.stamp.to_nanos();
                             if p.lockstep {
-                                if t_ns > done { arena_buf.insert(t_ns, a); }
+                                if t_ns > done {
+                                    arena_buf.insert(t_ns, a);
+                                } else if let (true, Some((sp, st))) = (t_ns == done, &last_out) {
+                                    // The plant re-sent this step: the setpoint or the status may
+                                    // have been lost; send them again (identical).
+                                    let _ = sp_pub.publish(sp.clone());
+                                    let _ = status_pub.publish(st.clone());
+                                }
                             } else {
                                 let d = if planner.is_idle() { latest_decision.take() } else { None };
                                 fly(&mut planner, &a, d);
@@ -107,7 +117,7 @@ fn main() {
                     None
                 };
                 let a = arena_buf.take(t_ns).expect("present");
-                fly(&mut planner, &a, d);
+                last_out = Some(fly(&mut planner, &a, d));
                 done = t_ns;
                 arena_buf.drop_through(t_ns);
                 decision_buf.drop_through(t_ns);
