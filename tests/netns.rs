@@ -32,8 +32,9 @@ pub fn require_unshare() {
 }
 
 /// Holds the DDS tests of one test binary to one at a time: two node sets at once on a
-/// 2-core machine starve each other's discovery (once, a launched LOCALHOST game with an
-/// extra interface never matched one link within 300 s while another game ran beside it).
+/// 2-core machine slow each other's discovery (once a LOCALHOST game stalled at t = 0 while
+/// another ran beside it, before lockstep learned to heal a lost sample), and one at a time
+/// the suite is faster.
 #[allow(dead_code)]
 pub fn serial() -> std::sync::MutexGuard<'static, ()> {
     static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
