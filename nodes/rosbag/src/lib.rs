@@ -114,16 +114,8 @@ impl BagWriter {
         Ok(BagWriter { dir: dir.to_path_buf(), file_name, mcap: Some(mcap), schemas: BTreeMap::new(), channels: BTreeMap::new(), start: None, end: 0 })
     }
 
-    pub fn dir(&self) -> &Path {
-        &self.dir
-    }
-
     fn mcap_err(&self, e: mcap::McapError) -> BagError {
         BagError::Mcap { path: self.dir.join(&self.file_name).display().to_string(), why: e.to_string() }
-    }
-
-    pub fn has_topic(&self, name: &str) -> bool {
-        self.channels.contains_key(name)
     }
 
     /// Adds a topic with its schema text (the .msg text and its dependencies; empty when
@@ -505,11 +497,4 @@ pub fn recover(bag: &Path) -> Result<Recovered, BagError> {
     let messages = w.message_count();
     w.finish()?;
     Ok(Recovered { messages, damage: contents.damage, original })
-}
-
-/// Reads every message of a bag in file order; the damage found, if any, as one error.
-pub fn read_all(bag: &Path) -> Result<(Vec<StoredMessage>, Option<BagError>), BagError> {
-    let c = read_bag(bag)?;
-    let err = c.damage.first().cloned().map(BagError::Damaged);
-    Ok((c.messages, err))
 }

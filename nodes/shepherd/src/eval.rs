@@ -5,21 +5,20 @@
 //! choices are compared with the recorded ones. A damaged bag is evaluated as far as it can
 //! be read; the damage (file and byte offset) is reported.
 
-use anyhow::{anyhow, bail, Result};
+use anyhow::{bail, Result};
 use serde::Serialize;
 use std::path::Path;
 
 use game_model::Action;
-use node_runtime::convert;
 use node_runtime::raw::decode_exact;
+use node_runtime::topics::{self, TopicDef};
+use node_runtime::convert;
 use rosbag::{BagContents, StoredMessage};
-use shepherd_msgs::nav_msgs::msg::Odometry;
 use shepherd_msgs::shepherd_msgs::msg as sm;
 
 use crate::closed_loop::Trace;
 use crate::launch::SavedLaunch;
-use crate::lockstep::{DeciderStepper, DecisionPacer, EstimatorStepper};
-use crate::node_params::{policy_spec, DeciderParams, EstimatorNodeParams};
+use crate::node_params::{decider_stepper, estimator_stepper, DeciderParams, EstimatorNodeParams};
 
 /// One decision with a target, and what became of it.
 #[derive(Clone, Debug, Serialize)]
@@ -63,9 +62,10 @@ pub struct Evaluation {
     pub damage: Vec<String>,
 }
 
-fn decode<T: serde::de::DeserializeOwned>(m: &StoredMessage) -> Option<T> {
+/// The message if it was recorded on `topic` and decodes as that topic's type.
+fn on<M: serde::de::DeserializeOwned>(m: &StoredMessage, topic: &TopicDef<M>) -> Option<M> {
     let data = &m.data;
-    (data.len() >= 4 && data[..2] == [0, 1]).then(|| decode_exact::<T>(&data[4..])).flatten()
+    (m.topic == topic.name && data.len() >= 4 && data[..2] == [0, 1]).then(|| decode_exact::<M>(&data[4..])).flatten()
 }
 
 fn action_name(code: u8) -> String {
@@ -106,51 +106,42 @@ pub fn evaluate_contents(contents: &BagContents, bag: &Path) -> Result<Evaluatio
     let mut open: std::collections::BTreeMap<i64, usize> = Default::default();
     let mut errors = Vec::new();
     for m in messages {
-        match m.topic.as_str() {
-            "/sim/score" => score = decode(m).or(score),
-            "/sim/ground_truth" => {
-                if let Some(t) = decode::<sm::ArenaState>(m) {
-                    let at = convert::seconds(&t.header.stamp);
-                    for r in &t.robots {
-                        if r.status == sm::RobotState::STATUS_HERDED && !herd_times.iter().any(|(id, _)| *id == r.id) {
-                            herd_times.push((r.id, at));
-                        }
-                    }
-                    truth = Some(t);
+        if let Some(s) = on(m, &topics::SCORE) {
+            score = Some(s);
+        } else if let Some(t) = on(m, &topics::GROUND_TRUTH) {
+            let at = convert::seconds(&t.header.stamp);
+            for r in &t.robots {
+                if r.status == sm::RobotState::STATUS_HERDED && !herd_times.iter().any(|(id, _)| *id == r.id) {
+                    herd_times.push((r.id, at));
                 }
             }
-            "/decider/decision" => {
-                if let Some(d) = decode::<sm::Decision>(m) {
-                    if d.has_target && timeline.last().is_none_or(|l: &TimelineEntry| convert::time_of(l.t) != d.header.stamp) {
-                        open.insert(d.header.stamp.to_nanos(), timeline.len());
-                        timeline.push(TimelineEntry {
-                            t: convert::seconds(&d.header.stamp),
-                            target: d.target,
-                            action: action_name(d.action),
-                            predicted_delay_s: d.predicted_delay,
-                            expected_reward: d.expected_reward,
-                            outcome: None,
-                            end_t: None,
-                        });
-                    }
+            truth = Some(t);
+        } else if let Some(d) = on(m, &topics::DECISION) {
+            if d.has_target && timeline.last().is_none_or(|l: &TimelineEntry| convert::time_of(l.t) != d.header.stamp) {
+                open.insert(d.header.stamp.to_nanos(), timeline.len());
+                timeline.push(TimelineEntry {
+                    t: convert::seconds(&d.header.stamp),
+                    target: d.target,
+                    action: action_name(d.action),
+                    predicted_delay_s: d.predicted_delay,
+                    expected_reward: d.expected_reward,
+                    outcome: None,
+                    end_t: None,
+                });
+            }
+        } else if let Some(s) = on(m, &topics::PLANNER_STATUS) {
+            if s.outcome == sm::PlannerStatus::OUTCOME_IN_PROGRESS {
+                continue;
+            }
+            if let Some(k) = open.remove(&s.decision_stamp.to_nanos()) {
+                let e = &mut timeline[k];
+                let end = convert::seconds(&s.header.stamp);
+                e.outcome = Some(outcome_name(s.outcome));
+                e.end_t = Some(end);
+                if s.outcome == sm::PlannerStatus::OUTCOME_ACCOMPLISHED {
+                    errors.push(end - e.t - e.predicted_delay_s);
                 }
             }
-            "/planner/status" => {
-                if let Some(s) = decode::<sm::PlannerStatus>(m) {
-                    if s.outcome != sm::PlannerStatus::OUTCOME_IN_PROGRESS {
-                        if let Some(k) = open.remove(&s.decision_stamp.to_nanos()) {
-                            let e = &mut timeline[k];
-                            let end = convert::seconds(&s.header.stamp);
-                            e.outcome = Some(outcome_name(s.outcome));
-                            e.end_t = Some(end);
-                            if s.outcome == sm::PlannerStatus::OUTCOME_ACCOMPLISHED {
-                                errors.push(end - e.t - e.predicted_delay_s);
-                            }
-                        }
-                    }
-                }
-            }
-            _ => {}
         }
     }
     let damage: Vec<String> = contents.damage.iter().map(|d| d.to_string()).collect();
@@ -201,39 +192,24 @@ pub fn recorded_parameters(bag: &Path) -> Result<(EstimatorNodeParams, DeciderPa
     }
 }
 
-fn rules_of(preset: &str) -> Result<game_model::Rules> {
-    Ok(preset.parse::<game_model::PresetName>().map_err(|e| anyhow!("preset: {e}"))?.rules())
-}
 
 /// Replays the bag's recorded inputs (detections, drone odometry, planner reports) through
 /// the estimator and decider cores with the nodes' lockstep sequencing, in the order the
 /// recorder received them; returns the decision messages the decider node would publish.
 pub fn replay_decisions(contents: &BagContents, est: &EstimatorNodeParams, dec: &DeciderParams) -> Result<Vec<sm::Decision>> {
-    let rules = rules_of(&est.preset)?;
-    let mut estimator = EstimatorStepper::new(arena_estimator::ArenaEstimator::new(rules.clone(), est.estimator.clone()), est.control_rate_hz, est.sensor_rate_hz);
-    let (name, spec) = policy_spec(dec)?;
-    let dec_rules = rules_of(&dec.preset)?;
-    let mut decider = DeciderStepper::new(DecisionPacer::new(spec.instantiate(&dec_rules, dec.seed), dec.wait_s), dec.control_rate_hz);
+    let mut estimator = estimator_stepper(est)?;
+    let (name, mut decider) = decider_stepper(dec)?;
     let mut out = Vec::new();
     for m in &contents.messages {
-        match m.topic.as_str() {
-            "/arena/detections" => {
-                if let Some(d) = decode::<sm::Detections>(m) {
-                    estimator.detections(&d);
-                }
-            }
-            "/drone/odom" => {
-                if let Some(o) = decode::<Odometry>(m) {
-                    estimator.odometry(&o);
-                }
-            }
-            "/planner/status" => {
-                if let Some(s) = decode::<sm::PlannerStatus>(m) {
-                    estimator.status(&s);
-                    decider.status(&s);
-                }
-            }
-            _ => continue,
+        if let Some(d) = on(m, &topics::DETECTIONS) {
+            estimator.detections(&d);
+        } else if let Some(o) = on(m, &topics::DRONE_ODOM) {
+            estimator.odometry(&o);
+        } else if let Some(s) = on(m, &topics::PLANNER_STATUS) {
+            estimator.status(&s);
+            decider.status(&s);
+        } else {
+            continue;
         }
         for a in estimator.ready() {
             decider.state(&convert::arena_msg(&a));
@@ -247,7 +223,7 @@ pub fn replay_decisions(contents: &BagContents, est: &EstimatorNodeParams, dec: 
 /// A decision re-sent for the same step (the decider answers a re-sent step again) counts once.
 pub fn recorded_decisions(contents: &BagContents) -> Vec<sm::Decision> {
     let mut out: Vec<sm::Decision> = Vec::new();
-    for d in contents.messages.iter().filter(|m| m.topic == "/decider/decision").filter_map(decode::<sm::Decision>) {
+    for d in contents.messages.iter().filter_map(|m| on(m, &topics::DECISION)) {
         if out.last().is_some_and(|l| l.header.stamp == d.header.stamp) {
             continue;
         }
@@ -282,23 +258,15 @@ pub struct PolicyComparison {
 /// Replays the recorded arena states (`/arena/state`) and planner reports through a decider
 /// core running `dec` offline; compares its choices with the recorded decisions step by step.
 pub fn compare_policy(contents: &BagContents, dec: &DeciderParams) -> Result<PolicyComparison> {
-    let (name, spec) = policy_spec(dec)?;
-    let rules = rules_of(&dec.preset)?;
-    let mut decider = DeciderStepper::new(DecisionPacer::new(spec.instantiate(&rules, dec.seed), dec.wait_s), dec.control_rate_hz);
+    let (name, mut decider) = decider_stepper(dec)?;
     let mut offline = Vec::new();
     for m in &contents.messages {
-        match m.topic.as_str() {
-            "/arena/state" => {
-                if let Some(s) = decode::<sm::ArenaState>(m) {
-                    decider.state(&s);
-                }
-            }
-            "/planner/status" => {
-                if let Some(s) = decode::<sm::PlannerStatus>(m) {
-                    decider.status(&s);
-                }
-            }
-            _ => continue,
+        if let Some(s) = on(m, &topics::ARENA_STATE) {
+            decider.state(&s);
+        } else if let Some(s) = on(m, &topics::PLANNER_STATUS) {
+            decider.status(&s);
+        } else {
+            continue;
         }
         offline.extend(decider.ready());
     }
@@ -346,10 +314,7 @@ pub fn plot(contents: &BagContents, e: &Evaluation, dir: &Path, title: &str) -> 
     let mut next = 0.0;
     let mut size = 20.0f64;
     for m in &contents.messages {
-        if m.topic != "/sim/ground_truth" {
-            continue;
-        }
-        let Some(t) = decode::<sm::ArenaState>(m) else { continue };
+        let Some(t) = on(m, &topics::GROUND_TRUTH) else { continue };
         let at = convert::seconds(&t.header.stamp);
         if at + 1e-9 < next {
             continue;

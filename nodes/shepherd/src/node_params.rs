@@ -89,7 +89,7 @@ impl NodeParameters for DeciderParams {
 /// from their files, or built and cached (as `shepherd sim` does).
 pub fn policy_spec(p: &DeciderParams) -> anyhow::Result<(PolicyName, crate::experiments::PolicySpec)> {
     use crate::experiments::{self, PolicySpec};
-    let rules = p.preset.parse::<PresetName>().map_err(|e| anyhow::anyhow!("preset: {e}"))?.rules();
+    let rules = rules_of(&p.preset)?;
     let cfg = crate::LoopConfig::new(rules.clone());
     let name = p.policy.parse::<PolicyName>().map_err(|e| anyhow::anyhow!("policy: {e}"))?;
     let opt = |s: &str| (!s.is_empty()).then(|| std::path::PathBuf::from(s));
@@ -104,4 +104,22 @@ pub fn policy_spec(p: &DeciderParams) -> anyhow::Result<(PolicyName, crate::expe
         }
     };
     Ok((name, spec))
+}
+
+fn rules_of(preset: &str) -> anyhow::Result<game_model::Rules> {
+    Ok(preset.parse::<PresetName>().map_err(|e| anyhow::anyhow!("preset: {e}"))?.rules())
+}
+
+/// The estimator core in its lockstep sequencing, as the node's parameters set it up.
+pub fn estimator_stepper(p: &EstimatorNodeParams) -> anyhow::Result<crate::lockstep::EstimatorStepper> {
+    let est = arena_estimator::ArenaEstimator::new(rules_of(&p.preset)?, p.estimator.clone());
+    Ok(crate::lockstep::EstimatorStepper::new(est, p.control_rate_hz, p.sensor_rate_hz))
+}
+
+/// The decider's policy, paced and in its lockstep sequencing, as the node's parameters set
+/// it up.
+pub fn decider_stepper(p: &DeciderParams) -> anyhow::Result<(PolicyName, crate::lockstep::DeciderStepper)> {
+    let (name, spec) = policy_spec(p)?;
+    let pacer = crate::lockstep::DecisionPacer::new(spec.instantiate(&rules_of(&p.preset)?, p.seed), p.wait_s);
+    Ok((name, crate::lockstep::DeciderStepper::new(pacer, p.control_rate_hz)))
 }

@@ -7,10 +7,8 @@
 use futures::StreamExt;
 use node_runtime::{convert, topics, RosNode};
 use ros_nodes::{bad_input, run_node};
-use shepherd::lockstep::EstimatorStepper;
 use shepherd::node_params::EstimatorNodeParams;
 
-use arena_estimator::ArenaEstimator;
 use game_model::PresetName;
 
 /// Publishes `/arena/markers` at most every `period_ns` of game time.
@@ -36,14 +34,13 @@ fn main() {
     run_node("arena_estimator", || async {
         let (mut ros, p) = RosNode::init::<EstimatorNodeParams>("arena_estimator", |p| p.use_sim_time)?;
         let rules = p.preset.parse::<PresetName>().expect("validated").rules();
-        let est = ArenaEstimator::new(rules.clone(), p.estimator.clone());
         let mut live = ros.serve_parameters(&p, &["estimator"])?;
         let det_sub = ros.subscription(&topics::DETECTIONS)?;
         let odom_sub = ros.subscription(&topics::DRONE_ODOM)?;
         let status_sub = ros.subscription(&topics::PLANNER_STATUS)?;
         let state_pub = ros.publisher(&topics::ARENA_STATE)?;
         let marker_pub = ros.publisher(&topics::MARKERS)?;
-        let mut markers = Markers { rules: rules.clone(), period_ns: game_model::time::to_nanos(p.markers_period_s), next_ns: 0, status: None };
+        let mut markers = Markers { rules, period_ns: game_model::time::to_nanos(p.markers_period_s), next_ns: 0, status: None };
         if let Some(task) = ros.clock_task()? {
             tokio::spawn(task);
         }
@@ -52,7 +49,7 @@ fn main() {
         let mut dets = std::pin::pin!(det_sub.async_stream());
         let mut odoms = std::pin::pin!(odom_sub.async_stream());
         let mut statuses = std::pin::pin!(status_sub.async_stream());
-        let mut stepper = EstimatorStepper::new(est, p.control_rate_hz, p.sensor_rate_hz);
+        let mut stepper = shepherd::node_params::estimator_stepper(&p)?;
         let mut last_state: Option<shepherd_msgs::shepherd_msgs::msg::ArenaState> = None;
         loop {
             let mut free_running_state = None;

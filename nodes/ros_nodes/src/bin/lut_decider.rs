@@ -9,18 +9,14 @@
 use futures::StreamExt;
 use node_runtime::{convert, topics, RosNode};
 use ros_nodes::{bad_input, run_node};
-use shepherd::lockstep::{DeciderStepper, DecisionPacer};
 use shepherd::node_params::DeciderParams;
 
 use game_model::interfaces::FlightPhase;
-use game_model::PresetName;
 
 fn main() {
     run_node("lut_decider", || async {
         let (mut ros, p) = RosNode::init::<DeciderParams>("lut_decider", |p| p.use_sim_time)?;
-        let rules = p.preset.parse::<PresetName>().expect("validated").rules();
-        let (name, spec) = shepherd::node_params::policy_spec(&p)?;
-        let mut stepper = DeciderStepper::new(DecisionPacer::new(spec.instantiate(&rules, p.seed), p.wait_s), p.control_rate_hz);
+        let (name, mut stepper) = shepherd::node_params::decider_stepper(&p)?;
         log::info!("policy {} ready", name);
         let state_sub = ros.subscription(&topics::ARENA_STATE)?;
         let status_sub = ros.subscription(&topics::PLANNER_STATUS)?;
