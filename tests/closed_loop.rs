@@ -1,25 +1,26 @@
 //! End-to-end tests of the in-process closed loop (plant, sensor, estimator, decider,
-//! planner), driving the same cores the nodes wrap.
+//! planner): the node set's own steppers, wired in memory.
 
 use game_model::PresetName;
-use lut_decider::{IdlePolicy, RolloutParams};
-use shepherd::experiments::{self, PolicySpec};
-use shepherd::{run_episode, LoopConfig};
+use lut_decider::{Lut, RolloutParams};
+use pipeline::decider::PolicySpec;
+use sim_harness::batch as experiments;
+use sim_harness::{run_episode, LoopConfig};
 
 fn predictor(cfg: &LoopConfig) -> game_model::ActionDelayPredictor {
-    experiments::fit_predictor(cfg, 200, 7).0.predictor
+    sim_harness::assets::fit_predictor(cfg, 200, 7).0.predictor
 }
 
 #[test]
 fn same_seed_same_game_bit_for_bit_and_independent_of_threads() {
     let cfg = LoopConfig::new(PresetName::Iarc.rules());
     let spec = PolicySpec::Rollout { predictor: predictor(&cfg), params: RolloutParams::default() };
-    let a = experiments::run_batch(&cfg, &spec, &[3, 4], &|| {});
+    let a = experiments::run_batch(&cfg, &spec, &[3, 4], &|| {}).unwrap();
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-    let b = pool.install(|| experiments::run_batch(&cfg, &spec, &[3, 4], &|| {}));
+    let b = pool.install(|| experiments::run_batch(&cfg, &spec, &[3, 4], &|| {})).unwrap();
     for (x, y) in a.iter().zip(&b) {
         assert_eq!(x.result, y.result);
-        let bits = |r: &shepherd::EpisodeResult| r.final_robots.iter().flatten().map(|v| v.to_bits()).collect::<Vec<_>>();
+        let bits = |r: &sim_harness::EpisodeResult| r.final_robots.iter().flatten().map(|v| v.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&x.result), bits(&y.result));
     }
     assert_ne!(a[0].result.final_robots, a[1].result.final_robots, "different seeds, different games");
@@ -31,7 +32,7 @@ fn fitted_predictor_covers_fresh_flights() {
     // were not used for the fit, in at least 95 % of cases.
     for preset in PresetName::ALL {
         let cfg = LoopConfig::new(preset.rules());
-        let (_, report) = experiments::fit_predictor(&cfg, 300, 11);
+        let (_, report) = sim_harness::assets::fit_predictor(&cfg, 300, 11);
         assert!(report.flights_fresh >= 240, "{preset}: only {} fresh flights made contact", report.flights_fresh);
         assert!(report.coverage_fresh >= 0.95, "{preset}: prediction covers only {:.3} of fresh flights", report.coverage_fresh);
         let p = &report.predictor;
@@ -49,7 +50,7 @@ fn without_the_drone_the_firmware_game_herds_almost_nothing() {
     let (mut herded, mut lost) = (0.0, 0.0);
     let n = 40;
     for seed in 0..n {
-        let r = run_episode(&cfg, seed, &mut IdlePolicy, None);
+        let r = run_episode(&cfg, seed, &PolicySpec::Idle, None).unwrap();
         herded += f64::from(r.score.herded);
         lost += f64::from(r.score.lost);
         assert_eq!(r.score.collisions, 0);
@@ -64,10 +65,10 @@ fn rollout_beats_the_paper_lut_policy_in_both_presets() {
     for preset in PresetName::ALL {
         let cfg = LoopConfig::new(preset.rules());
         let p = predictor(&cfg);
-        let lut = experiments::build_lut(&cfg.rules, &p, 300, 1, &|_| {}).unwrap();
+        let lut = Lut::build(&cfg.rules, &p, 300, 1, &|_| {}).unwrap();
         let seeds: Vec<u64> = (1..=8).collect();
-        let paper = experiments::summarize(&experiments::run_batch(&cfg, &PolicySpec::PaperLut(lut), &seeds, &|| {}));
-        let ours = experiments::summarize(&experiments::run_batch(&cfg, &PolicySpec::Rollout { predictor: p, params: RolloutParams::default() }, &seeds, &|| {}));
+        let paper = experiments::summarize(&experiments::run_batch(&cfg, &PolicySpec::PaperLut(lut), &seeds, &|| {}).unwrap());
+        let ours = experiments::summarize(&experiments::run_batch(&cfg, &PolicySpec::Rollout { predictor: p, params: RolloutParams::default() }, &seeds, &|| {}).unwrap());
         assert!(ours.herded_mean > paper.herded_mean, "{preset}: rollout {} vs paper-lut {}", ours.herded_mean, paper.herded_mean);
         assert!(ours.driven_distance_mean_m > paper.driven_distance_mean_m, "{preset}");
         assert_eq!(ours.collisions_total, 0, "{preset}: the drone must not touch obstacle robots");
@@ -77,9 +78,9 @@ fn rollout_beats_the_paper_lut_policy_in_both_presets() {
 #[test]
 fn the_paper_lut_policy_uses_both_operations_and_herds() {
     let cfg = LoopConfig::new(PresetName::Paper.rules());
-    let lut = experiments::build_lut(&cfg.rules, &predictor(&cfg), 300, 1, &|_| {}).unwrap();
+    let lut = Lut::build(&cfg.rules, &predictor(&cfg), 300, 1, &|_| {}).unwrap();
     let spec = PolicySpec::PaperLut(lut);
-    let (r, trace) = experiments::run_traced(&cfg, &spec, 2);
+    let (r, trace) = experiments::run_traced(&cfg, &spec, 2).unwrap();
     assert!(r.head_actions > 0 && r.top_actions > 0, "{r:?}");
     assert!(r.score.herded >= 3, "{r:?}");
     // Holding makes actions happen when the decider said (eq. 25), not earlier.

@@ -249,7 +249,7 @@ fn a_node_that_starts_late_joins_the_lockstep_game_and_the_result_is_unchanged()
     let sim = std::process::Command::new(env!("CARGO_BIN_EXE_shepherd")).args(["sim", "--preset", "paper", "--policy", "rollout", "--seed", "5", "--json"]).env("SHEPHERD_CACHE_DIR", &cache).output().unwrap();
     let sim = json(&sim, "shepherd sim");
     let cfg = root().join("launch_configs/sim.yaml");
-    let file = shepherd::launch::LaunchFile::parse(&std::fs::read_to_string(&cfg).unwrap(), &cfg, &[("seed".into(), "5".into())]).unwrap();
+    let file = shepherd::launch::LaunchPlan::load(&cfg, &[("seed".into(), "5".into())]).unwrap();
     let mut script = String::new();
     for (k, v) in &file.env {
         script.push_str(&format!("export {k}='{v}'\n"));
@@ -262,7 +262,11 @@ fn a_node_that_starts_late_joins_the_lockstep_game_and_the_result_is_unchanged()
         script.push_str(&format!("{} {} > {}.txt 2>&1 &\n", netns::bin(&n.exec), args.join(" "), cache.join(&n.exec).display()));
     }
     let dec = file.nodes.iter().find(|n| n.exec == "lut_decider").unwrap();
-    let args: Vec<String> = dec.ros_args.iter().map(|a| format!("'{a}'")).collect();
+    // Started by hand, the decider is given its predictor file as `shepherd launch` would:
+    // the one `shepherd sim` fitted into the cache above.
+    let predictor = std::fs::read_dir(&cache).unwrap().filter_map(|e| e.ok()).map(|e| e.path()).find(|p| p.file_name().unwrap().to_string_lossy().starts_with("delay-")).expect("shepherd sim cached its predictor");
+    let mut args: Vec<String> = dec.ros_args.iter().map(|a| format!("'{a}'")).collect();
+    args.extend(["-p".into(), format!("'delay_file:={}'", predictor.display())]);
     let plant_log = cache.join("sim_plant.txt");
     script.push_str(&format!(
         "sleep 4\n{} {} > /dev/null 2>&1 &\nfor i in $(seq 1200); do grep -q 'game over' {p} && break; sleep 0.1; done\ncat {p}",
@@ -279,4 +283,34 @@ fn a_node_that_starts_late_joins_the_lockstep_game_and_the_result_is_unchanged()
     assert_eq!(field("herded").parse::<u64>().unwrap(), e["herded"].as_u64().unwrap(), "{over}");
     assert_eq!(field("driven_distance").parse::<f64>().unwrap().to_bits(), e["driven_distance_m"].as_f64().unwrap().to_bits(), "{over}");
     std::fs::remove_dir_all(&cache).ok();
+}
+
+/// The decider loads its policy's asset file and never makes one: started without it (or
+/// with one that cannot be used), it exits 1 with an error that says how to make one.
+#[test]
+fn a_decider_without_its_asset_file_says_how_to_make_one() {
+    let _serial = netns::serial();
+    netns::require_unshare();
+    netns::require_nodes();
+    let dir = cache("assets");
+    let other = dir.join("iarc-delay.json");
+    let fit = std::process::Command::new(env!("CARGO_BIN_EXE_shepherd")).args(["delay", "fit", "--preset", "iarc", "--flights", "20", "--out", other.to_str().unwrap()]).output().unwrap();
+    assert!(fit.status.success(), "{}", String::from_utf8_lossy(&fit.stderr));
+    let cases: [(&[&str], &[&str]); 4] = [
+        (&["-p", "policy:=rollout"], &["policy 'rollout' needs an action-delay predictor", "-p delay_file:=FILE", "shepherd delay fit --preset paper"]),
+        (&["-p", "policy:=paper-lut"], &["policy 'paper-lut' needs a reward lookup table", "-p lut_file:=FILE", "shepherd lut build --preset paper --samples 1200"]),
+        (&["-p", "policy:=rollout", "-p", "delay_file:=/nonexistent/delay.json"], &["cannot read predictor file /nonexistent/delay.json"]),
+        (&["-p", "policy:=rollout", "-p", &format!("delay_file:={}", other.display())], &["was fitted for the 'iarc' rules", "shepherd delay fit --preset paper"]),
+    ];
+    for (args, needles) in cases {
+        let script = format!("exec {} --ros-args {}", netns::bin("lut_decider"), args.join(" "));
+        let out = netns::isolated(&script, "").env("SHEPHERD_CACHE_DIR", &dir).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        for n in needles {
+            assert!(err.contains(n), "{args:?}: the error does not say '{n}': {err}");
+        }
+    }
+    assert!(std::fs::read_dir(&dir).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().starts_with("delay-paper")), "the decider fitted a predictor itself");
+    std::fs::remove_dir_all(&dir).ok();
 }

@@ -1,21 +1,25 @@
-//! The ROS 2 node runtime shared by the shepherd nodes (see `../shared/notes/ros2-facts.md`
-//! for what ros2-client leaves to its users).
+//! Generic ROS 2 plumbing for nodes written on ros2-client, with no game types: what
+//! ros2-client leaves to its users (participant from `ROS_DOMAIN_ID` /
+//! `ROS_AUTOMATIC_DISCOVERY_RANGE`, `--ros-args`, typed parameters and the parameter
+//! services, sim time from `/clock`, logging to `/rosout`, SIGINT/SIGTERM, named QoS
+//! profiles, raw-sample endpoints) and the shell that makes a node executable wiring only.
 
 pub mod args;
-pub mod convert;
-pub mod markers;
 pub mod param_service;
 pub mod params;
-pub mod raw;
 pub mod qos;
+pub mod raw;
 pub mod ros;
-pub mod topics;
+pub mod shell;
+pub mod topic;
 
 pub use args::RosArgs;
 pub use params::NodeParameters;
 pub use qos::Qos;
-pub use ros::{Clock, RosNode};
+pub use ros::{Clock, RosNode, CLOCK_QOS, CLOCK_TOPIC};
 pub use ros2_client::Publisher;
+pub use shell::{run_node, Inbox, Next, Started};
+pub use topic::{TopicDef, TopicRow};
 
 #[derive(Debug, thiserror::Error)]
 pub enum RuntimeError {
@@ -31,6 +35,12 @@ pub enum RuntimeError {
     Invalid { node: String, why: String },
     #[error("environment variable {name}={value}: {why}")]
     Env { name: &'static str, value: String, why: String },
-    #[error("DDS: {0}")]
-    Dds(String),
+    #[error("{what}: {source}")]
+    Dds { what: String, source: Box<dyn std::error::Error + Send + Sync> },
+}
+
+/// Wraps a DDS-side error with what was being done.
+pub(crate) fn dds_error<E: std::error::Error + Send + Sync + 'static>(what: impl Into<String>) -> impl FnOnce(E) -> RuntimeError {
+    let what = what.into();
+    move |e| RuntimeError::Dds { what, source: Box::new(e) }
 }

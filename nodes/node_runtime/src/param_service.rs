@@ -10,8 +10,7 @@
 use std::sync::{Arc, Mutex};
 
 use futures::StreamExt;
-use rustdds::no_key::{DataWriter, SimpleDataReader};
-use rustdds::{SampleIdentity, TopicKind, WriteOptionsBuilder};
+use rustdds::{SampleIdentity, WriteOptionsBuilder};
 use serde::{de::DeserializeOwned, Serialize};
 use serde_json::Value;
 
@@ -20,7 +19,7 @@ use shepherd_msgs::rcl_interfaces::srv as srv;
 
 use crate::params::{flatten, set, NodeParameters};
 use crate::qos::Qos;
-use crate::raw::{decode_exact, encode, RawAdapter, RawCdr};
+use crate::raw::{decode_exact, encode, raw_reader, raw_writer, RawCdr, RawReader, RawWriter};
 use crate::RuntimeError;
 
 /// How a request arrived, to answer in kind.
@@ -201,20 +200,16 @@ impl ParamStore {
 }
 
 struct Endpoint {
-    reader: SimpleDataReader<RawCdr, RawAdapter>,
-    writer: DataWriter<RawCdr, RawAdapter>,
+    reader: RawReader,
+    writer: RawWriter,
     name: &'static str,
 }
 
 fn endpoint(dp: &rustdds::DomainParticipant, fq: &str, service: &'static str, srv_type: &str) -> Result<Endpoint, RuntimeError> {
-    let qos = Qos::Reliable(10).profile();
-    let q: rustdds::QosPolicies = (&qos).into();
+    let q: rustdds::QosPolicies = (&Qos::Reliable(10).profile()).into();
     let base = fq.trim_start_matches('/');
-    let dds = |e: rustdds::dds::CreateError| RuntimeError::Dds(format!("parameter service {service}: {e:?}"));
-    let rq = dp.create_topic(format!("rq/{base}/{service}Request"), format!("rcl_interfaces::srv::dds_::{srv_type}_Request_"), &q, TopicKind::NoKey).map_err(dds)?;
-    let rr = dp.create_topic(format!("rr/{base}/{service}Reply"), format!("rcl_interfaces::srv::dds_::{srv_type}_Response_"), &q, TopicKind::NoKey).map_err(dds)?;
-    let reader = dp.create_subscriber(&q).map_err(dds)?.create_simple_datareader_no_key::<RawCdr, RawAdapter>(&rq, Some(q.clone())).map_err(dds)?;
-    let writer = dp.create_publisher(&q).map_err(dds)?.create_datawriter_no_key::<RawCdr, RawAdapter>(&rr, Some(q.clone())).map_err(dds)?;
+    let reader = raw_reader(dp, &format!("rq/{base}/{service}Request"), &format!("rcl_interfaces::srv::dds_::{srv_type}_Request_"), &q)?;
+    let writer = raw_writer(dp, &format!("rr/{base}/{service}Reply"), &format!("rcl_interfaces::srv::dds_::{srv_type}_Response_"), &q)?;
     Ok(Endpoint { reader, writer, name: service })
 }
 
@@ -240,7 +235,7 @@ async fn serve<Req: DeserializeOwned, Resp: Serialize>(ep: Endpoint, store: Arc<
         };
         let body = encode_reply(format, &resp);
         let opts = WriteOptionsBuilder::new().related_sample_identity(identity).build();
-        if let Err(e) = ep.writer.async_write_with_options(RawCdr { rep_id: rustdds::RepresentationIdentifier::CDR_LE, body: body.into() }, opts).await {
+        if let Err(e) = ep.writer.async_write_with_options(RawCdr::cdr_le(body), opts).await {
             log::error!("parameter service {}: reply not sent: {e:?}", ep.name);
         }
     }

@@ -14,9 +14,16 @@ use rustdds::DomainParticipantBuilder;
 use shepherd_msgs::RosMessage;
 
 use crate::args::{qualify, RosArgs};
-use crate::params::{resolve, NodeParameters};
-use crate::topics::TopicDef;
-use crate::RuntimeError;
+use crate::params::{flatten, resolve, NodeParameters};
+use crate::qos::Qos;
+use crate::topic::TopicDef;
+use crate::{dds_error, RuntimeError};
+
+/// `/clock` as ROS 2 publishes it (`rosgraph_msgs/msg/Clock`), which a node with
+/// `use_sim_time` follows.
+pub const CLOCK_TOPIC: &str = "/clock";
+/// The QoS of `/clock` here.
+pub const CLOCK_QOS: Qos = Qos::Reliable(10);
 
 /// `ROS_AUTOMATIC_DISCOVERY_RANGE` (ROS 2 Iron and later).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -67,7 +74,7 @@ pub fn participant() -> Result<rustdds::DomainParticipant, RuntimeError> {
         DiscoveryRange::Localhost => b.with_only_networks([Ipv4Addr::LOCALHOST]).same_host_loopback(true),
         DiscoveryRange::Off => b.with_only_networks([Ipv4Addr::LOCALHOST]).same_host_loopback(false),
     };
-    b.build().map_err(|e| RuntimeError::Dds(format!("cannot create a participant on domain {domain}: {e:?}")))
+    b.build().map_err(dds_error(format!("cannot create a participant on domain {domain}")))
 }
 
 /// Where game time comes from.
@@ -175,16 +182,18 @@ fn level_from(s: Option<&str>) -> log::LevelFilter {
 }
 
 impl RosNode {
-    /// Parses the command line, resolves parameters, creates the participant and the node.
-    /// Errors name what was wrong (bad argument, parameter, environment variable).
-    pub fn init<P: NodeParameters>(default_name: &str, use_sim_time: impl Fn(&P) -> bool) -> Result<(RosNode, P), RuntimeError> {
+    /// Parses the command line, resolves parameters, creates the participant and the node;
+    /// a node whose parameters have `use_sim_time` set follows `/clock`. Errors name what
+    /// was wrong (bad argument, parameter, environment variable).
+    pub fn init<P: NodeParameters>(default_name: &str) -> Result<(RosNode, P), RuntimeError> {
         let args = RosArgs::parse(std::env::args().skip(1), default_name)?;
         let name = args.node_name.clone().unwrap_or_else(|| default_name.to_string());
         let namespace = args.namespace.clone().unwrap_or_else(|| "/".to_string());
         let fq = qualify(&name, &namespace);
         let logger = install_logger(&fq, level_from(args.log_level.as_deref()), true);
         let params: P = resolve(&name, &fq, &args)?;
-        let node = RosNode::create(args, name, namespace, use_sim_time(&params), logger)?;
+        let use_sim_time = flatten(&params).iter().any(|(k, v)| k == "use_sim_time" && v.as_bool() == Some(true));
+        let node = RosNode::create(args, name, namespace, use_sim_time, logger)?;
         Ok((node, params))
     }
 
@@ -197,11 +206,11 @@ impl RosNode {
 
     fn create(args: RosArgs, name: String, namespace: String, use_sim_time: bool, logger: Option<&'static NodeLogger>) -> Result<RosNode, RuntimeError> {
         let fq = qualify(&name, &namespace);
-        let context = Context::from_domain_participant(participant()?).map_err(|e| RuntimeError::Dds(format!("{e:?}")))?;
+        let context = Context::from_domain_participant(participant()?).map_err(dds_error("cannot create the ROS context"))?;
         let node_name = NodeName::new(&namespace, &name).map_err(|e| RuntimeError::Args(format!("bad node name '{namespace}' / '{name}': {e:?}")))?;
         let node = context
             .new_node(node_name, NodeOptions::new().enable_rosout(true).start_parameter_services(false))
-            .map_err(|e| RuntimeError::Dds(format!("cannot create node {fq}: {e:?}")))?;
+            .map_err(dds_error(format!("cannot create node {fq}")))?;
         let clock = Clock { sim: use_sim_time.then(|| Arc::new(AtomicI64::new(0))) };
         if let Some(logger) = logger {
             if let Ok(mut h) = logger.rosout.lock() {
@@ -225,17 +234,17 @@ impl RosNode {
         let name = Name::parse(&fq).map_err(|e| RuntimeError::Args(format!("bad topic name '{fq}': {e:?}")))?;
         self.node
             .create_topic(&name, MessageTypeName::new(M::PACKAGE, M::NAME), &def.qos.profile())
-            .map_err(|e| RuntimeError::Dds(format!("cannot create topic {fq}: {e:?}")))
+            .map_err(dds_error(format!("cannot create topic {fq}")))
     }
 
     pub fn publisher<M: RosMessage>(&mut self, def: &TopicDef<M>) -> Result<Publisher<M>, RuntimeError> {
         let t = self.topic(def)?;
-        self.node.create_publisher::<M>(&t, None).map_err(|e| RuntimeError::Dds(format!("cannot publish {}: {e:?}", def.name)))
+        self.node.create_publisher::<M>(&t, None).map_err(dds_error(format!("cannot publish {}", def.name)))
     }
 
     pub fn subscription<M: RosMessage + 'static>(&mut self, def: &TopicDef<M>) -> Result<Subscription<M>, RuntimeError> {
         let t = self.topic(def)?;
-        self.node.create_subscription::<M>(&t, None).map_err(|e| RuntimeError::Dds(format!("cannot subscribe {}: {e:?}", def.name)))
+        self.node.create_subscription::<M>(&t, None).map_err(dds_error(format!("cannot subscribe {}", def.name)))
     }
 
     /// Serves the ROS 2 parameter services over `params`: names in `live` may be set while
@@ -256,7 +265,8 @@ impl RosNode {
         let Some(t) = self.clock.sim.clone() else {
             return Ok(None);
         };
-        let sub = self.subscription(&crate::topics::CLOCK)?;
+        const CLOCK: TopicDef<shepherd_msgs::rosgraph_msgs::msg::Clock> = TopicDef::new(CLOCK_TOPIC, CLOCK_QOS, "", &[]);
+        let sub = self.subscription(&CLOCK)?;
         Ok(Some(async move {
             let mut s = std::pin::pin!(sub.async_stream());
             while let Some(r) = s.next().await {

@@ -1,39 +1,61 @@
 //! `shepherd eval BAG`: the game's outcome from a recorded bag's ground truth: score, the
 //! time of each herd, the decision timeline, and the action-delay predictor's error against
 //! the real delays (decision to accomplished action, from the planner's reports). With a
-//! policy, the recorded arena states are replayed through a decider core offline and its
-//! choices are compared with the recorded ones. A damaged bag is evaluated as far as it can
-//! be read; the damage (file and byte offset) is reported.
+//! policy, the recorded arena states are replayed through a decider stepper offline and its
+//! choices are compared with the recorded ones; with `--reproduce`, the recorded inputs go
+//! through the estimator and decider steppers (the nodes' own code) and must give exactly
+//! the recorded decisions. A damaged bag is evaluated as far as it can be read; the damage
+//! (file and byte offset) is reported.
 
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
 use serde::Serialize;
 use std::path::Path;
 
+use game_model::interfaces::ActionOutcome;
 use game_model::Action;
-use node_runtime::raw::decode_exact;
-use node_runtime::topics::{self, TopicDef};
-use node_runtime::convert;
+use lut_decider::PolicyName;
+use node_runtime::raw::decode_serialized;
+use node_runtime::TopicDef;
+use pipeline::decider::{DeciderOutput, DeciderParams, DeciderStepper};
+use pipeline::estimator::{EstimatorNodeParams, EstimatorOutput, EstimatorStepper};
+use pipeline::{convert, topics};
 use rosbag::{BagContents, StoredMessage};
 use shepherd_msgs::shepherd_msgs::msg as sm;
+use sim_harness::actions::{ActionLog, ActionRecord};
+use sim_harness::plot::{self, TimelineBar};
+use sim_harness::Trace;
 
-use crate::closed_loop::Trace;
-use crate::launch::SavedLaunch;
-use crate::node_params::{decider_stepper, estimator_stepper, DeciderParams, EstimatorNodeParams};
+use crate::cli::EvalArgs;
+use crate::launch::saved::{SavedLaunch, SAVED_LAUNCH};
 
 /// One decision with a target, and what became of it.
 #[derive(Clone, Debug, Serialize)]
 pub struct TimelineEntry {
     /// Decision time, s.
     pub t: f64,
-    pub target: u8,
-    /// `head` or `top`.
-    pub action: String,
+    pub target: u32,
+    pub action: Action,
     pub predicted_delay_s: f64,
     pub expected_reward: f64,
-    /// The planner's outcome (`accomplished`, `target_gone`, ...), if it reported one.
-    pub outcome: Option<String>,
+    /// The planner's outcome, if it reported one.
+    pub outcome: Option<ActionOutcome>,
     /// Game time of the outcome, s.
     pub end_t: Option<f64>,
+}
+
+impl From<&ActionRecord> for TimelineEntry {
+    fn from(r: &ActionRecord) -> Self {
+        let d = &r.decision;
+        TimelineEntry {
+            t: d.t,
+            target: d.target.unwrap_or(0),
+            action: d.action,
+            predicted_delay_s: d.predicted_delay,
+            expected_reward: d.expected_reward,
+            outcome: r.ended().then_some(r.outcome),
+            end_t: r.ended().then_some(r.end_t),
+        }
+    }
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -64,47 +86,27 @@ pub struct Evaluation {
 
 /// The message if it was recorded on `topic` and decodes as that topic's type.
 fn on<M: serde::de::DeserializeOwned>(m: &StoredMessage, topic: &TopicDef<M>) -> Option<M> {
-    let data = &m.data;
-    (m.topic == topic.name && data.len() >= 4 && data[..2] == [0, 1]).then(|| decode_exact::<M>(&data[4..])).flatten()
+    (m.topic == topic.name).then(|| decode_serialized::<M>(&m.data)).flatten()
 }
 
-fn action_name(code: u8) -> String {
-    match Action::from_index(code) {
-        Some(Action::Head) => "head".into(),
-        Some(Action::Top) => "top".into(),
-        Some(Action::None) => "none".into(),
-        None => format!("code {code}"),
+/// The actions of the recorded game, from its decisions and planner reports.
+fn actions(contents: &BagContents) -> Vec<ActionRecord> {
+    let mut log = ActionLog::default();
+    for m in &contents.messages {
+        if let Some(d) = on(m, &topics::DECISION) {
+            log.decision(&d);
+        } else if let Some(s) = on(m, &topics::PLANNER_STATUS) {
+            log.status(&s);
+        }
     }
+    log.records()
 }
 
-fn outcome_name(code: u8) -> String {
-    match code {
-        sm::PlannerStatus::OUTCOME_ACCOMPLISHED => "accomplished".into(),
-        sm::PlannerStatus::OUTCOME_TARGET_GONE => "target_gone".into(),
-        sm::PlannerStatus::OUTCOME_TIMEOUT => "timeout".into(),
-        sm::PlannerStatus::OUTCOME_OBSTACLE_TOO_CLOSE => "obstacle_too_close".into(),
-        sm::PlannerStatus::OUTCOME_SUPERSEDED => "superseded".into(),
-        c => format!("code {c}"),
-    }
-}
-
-/// Reads a bag; a file that is not MCAP at all is an error, any other damage is reported.
-pub fn read(bag: &Path) -> Result<BagContents> {
-    Ok(rosbag::read_bag(bag)?)
-}
-
-pub fn evaluate(bag: &Path) -> Result<Evaluation> {
-    evaluate_contents(&read(bag)?, bag)
-}
-
-pub fn evaluate_contents(contents: &BagContents, bag: &Path) -> Result<Evaluation> {
+pub fn evaluate(contents: &BagContents, bag: &Path) -> Result<Evaluation> {
     let messages = &contents.messages;
     let mut score: Option<sm::GameScore> = None;
     let mut truth: Option<sm::ArenaState> = None;
     let mut herd_times: Vec<(u8, f64)> = Vec::new();
-    let mut timeline: Vec<TimelineEntry> = Vec::new();
-    let mut open: std::collections::BTreeMap<i64, usize> = Default::default();
-    let mut errors = Vec::new();
     for m in messages {
         if let Some(s) = on(m, &topics::SCORE) {
             score = Some(s);
@@ -116,38 +118,15 @@ pub fn evaluate_contents(contents: &BagContents, bag: &Path) -> Result<Evaluatio
                 }
             }
             truth = Some(t);
-        } else if let Some(d) = on(m, &topics::DECISION) {
-            if d.has_target && timeline.last().is_none_or(|l: &TimelineEntry| convert::time_of(l.t) != d.header.stamp) {
-                open.insert(d.header.stamp.to_nanos(), timeline.len());
-                timeline.push(TimelineEntry {
-                    t: convert::seconds(&d.header.stamp),
-                    target: d.target,
-                    action: action_name(d.action),
-                    predicted_delay_s: d.predicted_delay,
-                    expected_reward: d.expected_reward,
-                    outcome: None,
-                    end_t: None,
-                });
-            }
-        } else if let Some(s) = on(m, &topics::PLANNER_STATUS) {
-            if s.outcome == sm::PlannerStatus::OUTCOME_IN_PROGRESS {
-                continue;
-            }
-            if let Some(k) = open.remove(&s.decision_stamp.to_nanos()) {
-                let e = &mut timeline[k];
-                let end = convert::seconds(&s.header.stamp);
-                e.outcome = Some(outcome_name(s.outcome));
-                e.end_t = Some(end);
-                if s.outcome == sm::PlannerStatus::OUTCOME_ACCOMPLISHED {
-                    errors.push(end - e.t - e.predicted_delay_s);
-                }
-            }
         }
     }
+    let records = actions(contents);
+    let errors: Vec<f64> = records.iter().filter(|r| r.outcome == ActionOutcome::Accomplished).map(|r| r.end_t - r.decision.t - r.decision.predicted_delay).collect();
     let damage: Vec<String> = contents.damage.iter().map(|d| d.to_string()).collect();
     let Some(score) = score else {
         bail!("{}: no /sim/score in the bag ({} messages read{})", bag.display(), messages.len(), damage.first().map(|d| format!("; {d}")).unwrap_or_default());
     };
+    let timeline: Vec<TimelineEntry> = records.iter().map(TimelineEntry::from).collect();
     Ok(Evaluation {
         herded: score.herded,
         driven_distance_m: score.driven_distance,
@@ -180,50 +159,24 @@ fn quantile(v: &[f64], q: f64) -> Option<f64> {
 }
 
 /// The nodes' parameters for an offline replay: from the bag's `launch.json` when it has
-/// one, else the nodes' defaults.
+/// one, else the nodes' defaults; the decider gets the asset file its policy needs.
 pub fn recorded_parameters(bag: &Path) -> Result<(EstimatorNodeParams, DeciderParams)> {
     let dir = if bag.is_file() { bag.parent().unwrap_or(Path::new(".")) } else { bag };
-    match SavedLaunch::load(dir)? {
-        Some(l) => Ok((l.parameters(dir, "arena_estimator")?.unwrap_or_default(), l.parameters(dir, "lut_decider")?.unwrap_or_default())),
+    let (est, mut dec) = match SavedLaunch::load(dir)? {
+        Some(l) => (l.parameters(dir, "arena_estimator")?.unwrap_or_default(), l.parameters(dir, "lut_decider")?.unwrap_or_default()),
         None => {
-            log::warn!("{} has no {}: using the nodes' default parameters", dir.display(), crate::launch::SAVED_LAUNCH);
-            Ok(Default::default())
+            log::warn!("{} has no {SAVED_LAUNCH}: using the nodes' default parameters", dir.display());
+            Default::default()
         }
-    }
+    };
+    sim_harness::assets::provide_decider_assets(&mut dec)?;
+    Ok((est, dec))
 }
 
-
-/// Replays the bag's recorded inputs (detections, drone odometry, planner reports) through
-/// the estimator and decider cores with the nodes' lockstep sequencing, in the order the
-/// recorder received them; returns the decision messages the decider node would publish.
-pub fn replay_decisions(contents: &BagContents, est: &EstimatorNodeParams, dec: &DeciderParams) -> Result<Vec<sm::Decision>> {
-    let mut estimator = estimator_stepper(est)?;
-    let (name, mut decider) = decider_stepper(dec)?;
-    let mut out = Vec::new();
-    for m in &contents.messages {
-        if let Some(d) = on(m, &topics::DETECTIONS) {
-            estimator.detections(&d);
-        } else if let Some(o) = on(m, &topics::DRONE_ODOM) {
-            estimator.odometry(&o);
-        } else if let Some(s) = on(m, &topics::PLANNER_STATUS) {
-            estimator.status(&s);
-            decider.status(&s);
-        } else {
-            continue;
-        }
-        for a in estimator.ready() {
-            decider.state(&convert::arena_msg(&a));
-        }
-        out.extend(decider.ready().iter().map(|d| convert::decision_msg(d, name.as_str())));
-    }
-    Ok(out)
-}
-
-/// The bag's recorded decision messages, in order.
-/// A decision re-sent for the same step (the decider answers a re-sent step again) counts once.
-pub fn recorded_decisions(contents: &BagContents) -> Vec<sm::Decision> {
+/// Decision messages with a re-sent one (the same step answered again) counted once.
+fn once_per_step(decisions: impl IntoIterator<Item = sm::Decision>) -> Vec<sm::Decision> {
     let mut out: Vec<sm::Decision> = Vec::new();
-    for d in contents.messages.iter().filter_map(|m| on(m, &topics::DECISION)) {
+    for d in decisions {
         if out.last().is_some_and(|l| l.header.stamp == d.header.stamp) {
             continue;
         }
@@ -232,19 +185,48 @@ pub fn recorded_decisions(contents: &BagContents) -> Vec<sm::Decision> {
     out
 }
 
+/// Replays the bag's recorded inputs (detections, drone odometry, planner reports) through
+/// the estimator and decider steppers, in the order the recorder received them; returns the
+/// decision messages the decider node publishes (a re-sent one counted once).
+pub fn replay_decisions(contents: &BagContents, est: &EstimatorNodeParams, dec: &DeciderParams) -> Result<Vec<sm::Decision>> {
+    let mut estimator = EstimatorStepper::from_params(&EstimatorNodeParams { markers_period_s: 0.0, ..est.clone() });
+    let mut decider = DeciderStepper::from_params(dec)?;
+    let mut est_out = EstimatorOutput::default();
+    let mut dec_out = DeciderOutput::default();
+    for m in &contents.messages {
+        if let Some(d) = on(m, &topics::DETECTIONS) {
+            estimator.detections(&d, &mut est_out);
+        } else if let Some(o) = on(m, &topics::DRONE_ODOM) {
+            estimator.odometry(&o, &mut est_out);
+        } else if let Some(s) = on(m, &topics::PLANNER_STATUS) {
+            decider.status(&s, &mut dec_out);
+            estimator.status(&s, &mut est_out);
+        }
+        for s in est_out.states.drain(..) {
+            decider.state(&s, &mut dec_out);
+        }
+    }
+    Ok(once_per_step(dec_out.decisions))
+}
+
+/// The bag's recorded decision messages, in order (a re-sent one counted once).
+pub fn recorded_decisions(contents: &BagContents) -> Vec<sm::Decision> {
+    once_per_step(contents.messages.iter().filter_map(|m| on(m, &topics::DECISION)))
+}
+
 /// Where an offline policy chose otherwise than the recorded one.
 #[derive(Clone, Debug, Serialize)]
 pub struct DecisionDiff {
     pub t: f64,
     /// (target or null, action, expected reward).
-    pub recorded: (Option<u8>, String, f64),
-    pub offline: (Option<u8>, String, f64),
+    pub recorded: (Option<u8>, Option<Action>, f64),
+    pub offline: (Option<u8>, Option<Action>, f64),
 }
 
 #[derive(Clone, Debug, Serialize)]
 pub struct PolicyComparison {
     pub recorded_policy: String,
-    pub policy: String,
+    pub policy: PolicyName,
     /// Recorded arena states the policy was asked about (the steps the planner was idle).
     pub compared: usize,
     pub same: usize,
@@ -256,49 +238,46 @@ pub struct PolicyComparison {
 }
 
 /// Replays the recorded arena states (`/arena/state`) and planner reports through a decider
-/// core running `dec` offline; compares its choices with the recorded decisions step by step.
+/// stepper running `dec` offline; compares its choices with the recorded decisions step by step.
 pub fn compare_policy(contents: &BagContents, dec: &DeciderParams) -> Result<PolicyComparison> {
-    let (name, mut decider) = decider_stepper(dec)?;
-    let mut offline = Vec::new();
+    let mut decider = DeciderStepper::from_params(dec)?;
+    let mut out = DeciderOutput::default();
     for m in &contents.messages {
         if let Some(s) = on(m, &topics::ARENA_STATE) {
-            decider.state(&s);
+            decider.state(&s, &mut out);
         } else if let Some(s) = on(m, &topics::PLANNER_STATUS) {
-            decider.status(&s);
-        } else {
-            continue;
+            decider.status(&s, &mut out);
         }
-        offline.extend(decider.ready());
     }
+    let offline = once_per_step(out.decisions);
     let recorded = recorded_decisions(contents);
     let by_stamp: std::collections::BTreeMap<i64, &sm::Decision> = recorded.iter().map(|d| (d.header.stamp.to_nanos(), d)).collect();
     let (mut compared, mut same, mut differ) = (0, 0, Vec::new());
     let (mut rec_rewards, mut off_rewards) = (Vec::new(), Vec::new());
+    let target = |d: &sm::Decision| d.has_target.then_some(d.target);
     for d in &offline {
-        let Some(r) = by_stamp.get(&game_model::time::to_nanos(d.t)) else { continue };
+        let Some(r) = by_stamp.get(&d.header.stamp.to_nanos()) else { continue };
         compared += 1;
-        let rec_target = r.has_target.then_some(r.target);
-        let off_target = d.target.map(|t| t as u8);
         if r.has_target {
             rec_rewards.push(r.expected_reward);
         }
-        if d.target.is_some() {
+        if d.has_target {
             off_rewards.push(d.expected_reward);
         }
-        if rec_target == off_target && (rec_target.is_none() || r.action == d.action.index() as u8) {
+        if target(r) == target(d) && (!r.has_target || r.action == d.action) {
             same += 1;
         } else {
             differ.push(DecisionDiff {
-                t: d.t,
-                recorded: (rec_target, action_name(r.action), r.expected_reward),
-                offline: (off_target, action_name(d.action.index() as u8), d.expected_reward),
+                t: convert::seconds(&d.header.stamp),
+                recorded: (target(r), Action::from_index(r.action), r.expected_reward),
+                offline: (target(d), Action::from_index(d.action), d.expected_reward),
             });
         }
     }
     let mean = |v: &[f64]| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
     Ok(PolicyComparison {
         recorded_policy: recorded.first().map(|d| d.policy.clone()).unwrap_or_default(),
-        policy: name.as_str().to_string(),
+        policy: decider.policy(),
         compared,
         same,
         differ,
@@ -309,7 +288,7 @@ pub fn compare_policy(contents: &BagContents, dec: &DeciderParams) -> Result<Pol
 
 /// Draws `DIR/trajectories.{png,svg}` (robots' true paths and the drone's, with the
 /// accomplished actions) and `DIR/timeline.{png,svg}` from a bag.
-pub fn plot(contents: &BagContents, e: &Evaluation, dir: &Path, title: &str) -> Result<()> {
+pub fn draw(contents: &BagContents, e: &Evaluation, dir: &Path, title: &str) -> Result<()> {
     let mut trace = Trace { interval: 0.5, ..Default::default() };
     let mut next = 0.0;
     let mut size = 20.0f64;
@@ -330,21 +309,105 @@ pub fn plot(contents: &BagContents, e: &Evaluation, dir: &Path, title: &str) -> 
         }
         trace.drone.push([t.drone_position.x, t.drone_position.y, t.drone_position.z]);
     }
-    for entry in e.timeline.iter().filter(|x| x.outcome.as_deref() == Some("accomplished")) {
-        let action = if entry.action == "head" { Action::Head } else { Action::Top };
-        trace.actions.push(crate::closed_loop::ActionRecord {
-            decision: game_model::interfaces::Decision { t: entry.t, target: Some(u32::from(entry.target)), action, predicted_delay: entry.predicted_delay_s, expected_reward: entry.expected_reward },
-            outcome: game_model::interfaces::ActionOutcome::Accomplished,
-            end_t: entry.end_t.unwrap_or(entry.t),
-            phase_durations: [0.0; 3],
-        });
-    }
+    trace.actions = actions(contents).into_iter().filter(|r| r.outcome == ActionOutcome::Accomplished).collect();
     let size = if size <= 20.0 { 20.0 } else { size.ceil() };
-    crate::plot::trajectories(dir, "trajectories", &trace, size, title)?;
-    let bars: Vec<crate::plot::TimelineBar> = e
+    plot::trajectories(dir, "trajectories", &trace, size, title)?;
+    let bars: Vec<TimelineBar> = e
         .timeline
         .iter()
-        .map(|x| crate::plot::TimelineBar { target: x.target, start: x.t, end: x.end_t.unwrap_or(e.sim_time_s), action: if x.action == "head" { Action::Head } else { Action::Top }, accomplished: x.outcome.as_deref() == Some("accomplished") })
+        .map(|x| TimelineBar { target: x.target as u8, start: x.t, end: x.end_t.unwrap_or(e.sim_time_s), action: x.action, accomplished: x.outcome == Some(ActionOutcome::Accomplished) })
         .collect();
-    crate::plot::timeline(dir, "timeline", &bars, &e.herd_times, e.sim_time_s.max(1.0), trace.robots.len().max(1), &format!("decisions: {title}"))
+    plot::timeline(dir, "timeline", &bars, &e.herd_times, e.sim_time_s.max(1.0), trace.robots.len().max(1), &format!("decisions: {title}"))?;
+    Ok(())
+}
+
+/// What `--reproduce` found.
+#[derive(Serialize)]
+pub struct Reproduction {
+    pub recorded: usize,
+    pub replayed: usize,
+    pub identical: bool,
+    pub first_difference: Option<usize>,
+}
+
+/// What `--json` prints.
+#[derive(Serialize)]
+pub struct EvalReport {
+    #[serde(flatten)]
+    pub evaluation: Evaluation,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reproduce: Option<Reproduction>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub policy_comparison: Option<PolicyComparison>,
+}
+
+fn action_name(a: Option<Action>) -> &'static str {
+    a.map_or("?", Action::as_str)
+}
+
+/// `shepherd eval`.
+pub fn run(a: EvalArgs) -> Result<()> {
+    let contents = rosbag::read_bag(&a.bag)?;
+    for d in &contents.damage {
+        eprintln!("warning: {d}; evaluating what is readable");
+    }
+    let e = evaluate(&contents, &a.bag)?;
+    if !a.json {
+        println!("{}: {} messages, game time {:.1} s", a.bag.display(), e.messages, e.sim_time_s);
+        println!("  herded {}  d_sum {:.1} m  lost {}  stalled {}  collisions {}", e.herded, e.driven_distance_m, e.lost, e.stalled, e.collisions);
+        let times: Vec<String> = e.herd_times.iter().map(|(id, t)| format!("robot {id} at {t:.1} s")).collect();
+        println!("  herds: {}", if times.is_empty() { "none".into() } else { times.join(", ") });
+        println!("  {} decisions:", e.decisions);
+        for x in &e.timeline {
+            let outcome = x.outcome.map(|o| format!("{o:?}")).unwrap_or_else(|| "(no outcome)".into());
+            println!("    {:6.1} s  robot {}  {:4}  predicted {:5.2} s  reward {:7.2}  -> {} {}", x.t, x.target, x.action.as_str(), x.predicted_delay_s, x.expected_reward, outcome, x.end_t.map(|t| format!("at {t:.1} s")).unwrap_or_default());
+        }
+        if let (Some(m), Some(x), Some(p50), Some(p95)) = (e.delay_error_mean_s, e.delay_error_max_s, e.delay_error_p50_s, e.delay_error_p95_s) {
+            println!("  real - predicted action delay (decision to accomplished report): mean {m:+.2} s, median {p50:+.2} s, p95 {p95:+.2} s, max {x:+.2} s");
+        }
+    }
+    let mut report = EvalReport { evaluation: e.clone(), reproduce: None, policy_comparison: None };
+    if a.policy.is_some() || a.reproduce {
+        let (est, mut dec) = recorded_parameters(&a.bag)?;
+        if a.reproduce {
+            let replayed = replay_decisions(&contents, &est, &dec)?;
+            let recorded = recorded_decisions(&contents);
+            let first_difference = replayed.iter().zip(&recorded).position(|(x, y)| x != y).or_else(|| (replayed.len() != recorded.len()).then(|| replayed.len().min(recorded.len())));
+            if !a.json {
+                match first_difference {
+                    None => println!("  reproduce: the estimator and decider steppers make all {} recorded decisions exactly", recorded.len()),
+                    Some(k) => println!("  reproduce: decision {k} differs ({} recorded, {} replayed): recorded {:?}, replayed {:?}", recorded.len(), replayed.len(), recorded.get(k), replayed.get(k)),
+                }
+            }
+            report.reproduce = Some(Reproduction { recorded: recorded.len(), replayed: replayed.len(), identical: first_difference.is_none(), first_difference });
+        }
+        if let Some(p) = a.policy {
+            dec.policy = p;
+            if let Some(l) = &a.lut {
+                dec.lut_file = l.display().to_string();
+            }
+            sim_harness::assets::provide_decider_assets(&mut dec)?;
+            let c = compare_policy(&contents, &dec).with_context(|| format!("replaying {} through policy {p}", a.bag.display()))?;
+            if !a.json {
+                println!("  policy {} offline vs recorded {}: {} of {} idle-planner steps chose the same; {} differ", c.policy, c.recorded_policy, c.same, c.compared, c.differ.len());
+                if let (Some(r), Some(o)) = (c.recorded_reward_mean, c.offline_reward_mean) {
+                    println!("  mean expected reward of the choices with a target: recorded {r:.2}, offline {o:.2}");
+                }
+                for d in c.differ.iter().filter(|d| d.recorded.0.is_some() || d.offline.0.is_some()).take(20) {
+                    println!("    {:6.1} s  recorded {:?} {} ({:.2})  offline {:?} {} ({:.2})", d.t, d.recorded.0, action_name(d.recorded.1), d.recorded.2, d.offline.0, action_name(d.offline.1), d.offline.2);
+                }
+            }
+            report.policy_comparison = Some(c);
+        }
+    }
+    if let Some(dir) = &a.plot {
+        draw(&contents, &e, dir, a.bag.file_name().and_then(|s| s.to_str()).unwrap_or("bag"))?;
+        if !a.json {
+            println!("  pictures: {}/trajectories.png, {}/timeline.png (and .svg)", dir.display(), dir.display());
+        }
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    }
+    Ok(())
 }

@@ -1,17 +1,34 @@
-//! The `shepherd` command's library: the in-process closed loop, the action-delay fit,
-//! experiment runners and pictures, composed from the node cores.
+//! The `shepherd` command's modules: the command line (`cli`), one module per command, and
+//! the launcher's file format, expansion and process supervisor. Nothing depends on this
+//! crate; its library target exists for its own end-to-end tests.
 
-pub mod bag_bench;
-pub mod cache;
-pub mod closed_loop;
-pub mod delay_fit;
+pub mod bag;
+pub mod cli;
+pub mod delay;
 pub mod eval;
-pub mod experiments;
 pub mod launch;
-pub mod lockstep;
-pub mod node_params;
-pub mod param_tool;
+pub mod lut;
+pub mod param;
 pub mod play;
-pub mod plot;
+pub mod sim;
+pub mod ui;
 
-pub use closed_loop::{run_episode, EpisodeResult, LoopConfig, Trace};
+use cli::{BagCommand, Cli, Command, DelayCommand, LutCommand};
+
+/// Runs one command line.
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    let quiet = cli.quiet;
+    match cli.command {
+        Command::Sim(a) => sim::run(a, quiet),
+        Command::Lut(LutCommand::Build(a)) => lut::build(a, quiet),
+        Command::Lut(LutCommand::Sweep(a)) => lut::sweep(a, quiet),
+        Command::Delay(DelayCommand::Fit(a)) => delay::fit(a),
+        Command::Launch(a) => launch::run(a),
+        Command::Param(p) => param::run(p),
+        Command::Eval(a) => eval::run(a),
+        Command::Play(a) => play::run(a),
+        Command::Bag(BagCommand::Recover { bag }) => bag::recover(&bag),
+        Command::Bag(BagCommand::Info { bag }) => bag::info(&bag),
+        Command::Bag(BagCommand::Bench(a)) => bag::bench(a),
+    }
+}

@@ -9,13 +9,12 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use node_runtime::raw::{RawAdapter, RawCdr};
+use node_runtime::raw::{dds_topic_name, dds_type_name, raw_writer, EndpointQos, RawCdr, RawWriter};
 use rosbag::{BagContents, TopicInfo};
-use rustdds::no_key::DataWriter;
-use rustdds::policy::{Durability, History, Reliability};
-use rustdds::{QosPolicyBuilder, TopicKind};
 use shepherd_msgs::builtin_interfaces::msg::Time;
 use shepherd_msgs::rosgraph_msgs::msg::Clock;
+
+use crate::cli::PlayArgs;
 
 #[derive(Clone, Debug)]
 pub struct PlayOptions {
@@ -79,23 +78,10 @@ pub fn schedule(contents: &BagContents, opts: &PlayOptions) -> Result<(u64, Vec<
     Ok((start, out))
 }
 
-/// `pkg/msg/Type` -> `pkg::msg::dds_::Type_`.
-pub fn dds_type(ros: &str) -> Option<String> {
-    let mut p = ros.split('/');
-    let (pkg, kind, name) = (p.next()?, p.next()?, p.next()?);
-    (p.next().is_none() && !name.is_empty()).then(|| format!("{pkg}::{kind}::dds_::{name}_"))
-}
-
-fn writer_for(dp: &rustdds::DomainParticipant, t: &TopicInfo) -> Result<DataWriter<RawCdr, RawAdapter>> {
-    let dds = dds_type(&t.type_name).ok_or_else(|| anyhow!("topic {} has no ROS type name ('{}'); cannot play it", t.name, t.type_name))?;
-    let name = format!("rt{}", t.name);
-    let qos = QosPolicyBuilder::new()
-        .reliability(if t.qos.reliable { Reliability::Reliable { max_blocking_time: rustdds::Duration::from_millis(1000) } } else { Reliability::BestEffort })
-        .durability(if t.qos.transient_local { Durability::TransientLocal } else { Durability::Volatile })
-        .history(History::KeepLast { depth: (t.qos.depth as i32).max(1000) })
-        .build();
-    let topic = dp.create_topic(name, dds, &qos, TopicKind::NoKey).map_err(|e| anyhow!("cannot create topic {}: {e:?}", t.name))?;
-    dp.create_publisher(&qos).map_err(|e| anyhow!("{e:?}"))?.create_datawriter_no_key::<RawCdr, RawAdapter>(&topic, Some(qos)).map_err(|e| anyhow!("cannot publish {}: {e:?}", t.name))
+fn writer_for(dp: &rustdds::DomainParticipant, t: &TopicInfo) -> Result<RawWriter> {
+    let dds = dds_type_name(&t.type_name).ok_or_else(|| anyhow!("topic {} has no ROS type name ('{}'); cannot play it", t.name, t.type_name))?;
+    let qos = EndpointQos { reliable: t.qos.reliable, transient_local: t.qos.transient_local, depth: Some((t.qos.depth as i32).max(1000)), max_samples: None, max_blocking_ms: 1000 };
+    Ok(raw_writer(dp, &dds_topic_name(&t.name), &dds, &qos.policies())?)
 }
 
 /// Plays the bag until its end (or Ctrl-C; with `looping`, until Ctrl-C).
@@ -108,7 +94,7 @@ pub async fn play(bag: &Path, opts: &PlayOptions) -> Result<PlayReport> {
     let (start, plan) = schedule(&contents, opts)?;
     let ros = node_runtime::RosNode::plain("shepherd_play")?;
     let dp = ros.context.domain_participant();
-    let mut writers: BTreeMap<String, DataWriter<RawCdr, RawAdapter>> = BTreeMap::new();
+    let mut writers: BTreeMap<String, RawWriter> = BTreeMap::new();
     for &(k, _) in &plan {
         let m = &contents.messages[k];
         if !writers.contains_key(&m.topic) {
@@ -145,7 +131,7 @@ pub async fn play(bag: &Path, opts: &PlayOptions) -> Result<PlayReport> {
                     if now >= next_clock {
                         let ns = bag_time_now(now).min(t);
                         let c = Clock { clock: Time::from_nanos(ns as i64) };
-                        let _ = w.async_write(RawCdr { rep_id: rustdds::RepresentationIdentifier::CDR_LE, body: node_runtime::raw::encode(&c).into() }, None).await;
+                        let _ = w.async_write(RawCdr::cdr_le(node_runtime::raw::encode(&c)), None).await;
                         next_clock = now + *period;
                     }
                 }
@@ -159,13 +145,12 @@ pub async fn play(bag: &Path, opts: &PlayOptions) -> Result<PlayReport> {
                 }
             }
             let m = &contents.messages[k];
-            if m.data.len() < 4 || m.data[..2] != [0, 1] {
+            let Some(raw) = RawCdr::from_serialized(&m.data) else {
                 *bad_encoding.entry(m.topic.clone()).or_default() += 1;
                 continue;
-            }
+            };
             let w = &writers[&m.topic];
-            let body = bytes::Bytes::copy_from_slice(&m.data[4..]);
-            if let Err(e) = w.async_write(RawCdr { rep_id: rustdds::RepresentationIdentifier::CDR_LE, body }, None).await {
+            if let Err(e) = w.async_write(raw, None).await {
                 log::error!("cannot publish on {}: {e:?}", m.topic);
                 continue;
             }
@@ -183,6 +168,23 @@ pub async fn play(bag: &Path, opts: &PlayOptions) -> Result<PlayReport> {
     let topics = writers.len();
     node_runtime::ros::quiet_teardown((writers, clock, ros));
     Ok(PlayReport { published, topics, wall_s: t0.elapsed().as_secs_f64(), interrupted })
+}
+
+/// `shepherd play`.
+pub fn run(a: PlayArgs) -> Result<()> {
+    let opts = PlayOptions {
+        rate: a.rate,
+        clock_hz: a.clock,
+        topics: a.topics,
+        start_offset_s: a.start_offset,
+        duration_s: a.duration,
+        looping: a.loop_,
+        wait_for_subscribers_s: a.wait_for_subscribers,
+    };
+    let rt = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
+    let report = rt.block_on(play(&a.bag, &opts))?;
+    eprintln!("played {} messages on {} topics in {:.1} s{}", report.published, report.topics, report.wall_s, if report.interrupted { " (interrupted)" } else { "" });
+    Ok(())
 }
 
 #[cfg(test)]
@@ -227,9 +229,4 @@ mod tests {
         assert!(e.contains("--duration"), "{e}");
     }
 
-    #[test]
-    fn dds_type_names() {
-        assert_eq!(dds_type("nav_msgs/msg/Odometry").as_deref(), Some("nav_msgs::msg::dds_::Odometry_"));
-        assert_eq!(dds_type("Odometry"), None);
-    }
 }

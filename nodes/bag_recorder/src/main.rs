@@ -1,0 +1,128 @@
+//! `bag_recorder`: records every topic of the graph as it appears (or the given ones) into a
+//! rosbag2 MCAP bag, storing each sample's bytes as they arrived. SIGINT or SIGTERM finishes
+//! the bag (summary, indexes, metadata.yaml). Killed outright (SIGKILL, power loss), the bag
+//! keeps every closed chunk; `shepherd bag recover` rebuilds its summary and metadata.yaml.
+
+use std::collections::BTreeMap;
+use std::time::Duration;
+
+use node_runtime::raw::{raw_reader, ros_type_name, EndpointQos, RawReader};
+use node_runtime::{node_parameters, run_node, NodeParameters, Started};
+use rosbag::{BagWriter, OfferedQos, TopicInfo};
+use rustdds::policy::{Durability, Reliability};
+
+node_parameters! {
+    /// Parameters of the bag_recorder node.
+    pub struct RecorderParams {
+        /// Follow /clock for log stamps.
+        pub use_sim_time: bool = false,
+        /// Bag directory to create (must not exist).
+        pub output: String = "bags/recording".into(),
+        /// Topics to record; empty records every topic that appears.
+        pub topics: Vec<String> = Vec::new(),
+        /// Look for new topics this often, s.
+        pub discovery_period_s: f64 = 0.25,
+        /// Reader history per topic for best-effort topics (reliable topics keep all).
+        pub depth: i32 = 1000,
+        /// Close an MCAP chunk at this many KiB of messages (killed outright, the recorder
+        /// loses at most the chunk it was filling).
+        pub chunk_size_kib: i32 = 1024,
+        /// Check the readers this often, ms.
+        pub poll_period_ms: i32 = 5,
+    }
+}
+
+impl NodeParameters for RecorderParams {
+    fn validate(&self) -> Result<(), String> {
+        node_runtime::params::positive(&[("discovery_period_s", self.discovery_period_s), ("depth", f64::from(self.depth)), ("chunk_size_kib", f64::from(self.chunk_size_kib)), ("poll_period_ms", f64::from(self.poll_period_ms))])?;
+        if self.output.is_empty() {
+            return Err("output must name a bag directory".into());
+        }
+        Ok(())
+    }
+}
+
+fn nanos(t: rustdds::Timestamp) -> u64 {
+    let ticks = t.to_ticks();
+    (ticks >> 32) * 1_000_000_000 + (((ticks & 0xffff_ffff) * 1_000_000_000) >> 32)
+}
+
+struct Recorded {
+    topic: String,
+    reader: RawReader,
+}
+
+fn main() {
+    run_node("bag_recorder", &[], |Started { ros, params: p, .. }: Started<RecorderParams>| async move {
+        let mut bag = BagWriter::create_with(std::path::Path::new(&p.output), p.chunk_size_kib as u64 * 1024)?;
+        log::info!("recording to {}", p.output);
+        let dp = ros.context.domain_participant();
+        let shutdown = ros.shutdown_signal();
+        tokio::pin!(shutdown);
+        let mut readers: Vec<Recorded> = Vec::new();
+        let mut seen: BTreeMap<String, String> = BTreeMap::new();
+        let mut poll = tokio::time::interval(Duration::from_millis(p.poll_period_ms as u64));
+        poll.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+        let mut next_discovery = std::time::Instant::now();
+        loop {
+            tokio::select! {
+                _ = &mut shutdown => break,
+                _ = poll.tick() => {}
+            }
+            if std::time::Instant::now() >= next_discovery {
+                next_discovery = std::time::Instant::now() + Duration::from_secs_f64(p.discovery_period_s);
+                for w in dp.discovered_writers() {
+                    let t = &w.publication_topic_data;
+                    let Some(name) = t.topic_name.strip_prefix("rt/").map(|n| format!("/{n}")) else { continue };
+                    if seen.contains_key(&name) || !(p.topics.is_empty() || p.topics.contains(&name)) {
+                        continue;
+                    }
+                    let Some(type_name) = ros_type_name(&t.type_name) else {
+                        log::warn!("topic {name} has a non-ROS type name '{}'; not recorded", t.type_name);
+                        seen.insert(name, String::new());
+                        continue;
+                    };
+                    let reliable = matches!(t.reliability, Some(Reliability::Reliable { .. }));
+                    let transient_local = matches!(t.durability, Some(Durability::TransientLocal));
+                    let qos = EndpointQos {
+                        reliable,
+                        transient_local,
+                        depth: (!reliable).then_some(p.depth),
+                        // RustDDS caps a keep-all topic cache at 64 samples unless told
+                        // otherwise; room for a second of a fast topic between two polls.
+                        max_samples: Some(1 << 20),
+                        max_blocking_ms: 100,
+                    };
+                    let reader = raw_reader(&dp, &t.topic_name, &t.type_name, &qos.policies());
+                    match reader {
+                        Ok(reader) => {
+                            let schema = shepherd_msgs::schema_of(&type_name).unwrap_or("");
+                            if schema.is_empty() {
+                                log::warn!("no definition of {type_name} here: {name} is recorded without a schema");
+                            }
+                            bag.add_topic(TopicInfo { name: name.clone(), type_name: type_name.clone(), qos: OfferedQos { reliable, transient_local, depth: 0 } }, schema)?;
+                            log::info!("recording {name} ({type_name})");
+                            readers.push(Recorded { topic: name.clone(), reader });
+                        }
+                        Err(e) => log::error!("cannot subscribe {name}: {e}"),
+                    }
+                    seen.insert(name, type_name);
+                }
+            }
+            for r in &readers {
+                r.reader.drain_read_notifications();
+                while let Ok(Some(dcc)) = r.reader.try_take_one() {
+                    let publish = dcc.source_timestamp().map(nanos).unwrap_or(0);
+                    let data = dcc.into_value().to_serialized();
+                    // Receive time, like ros2 bag record: the system clock, or /clock with use_sim_time.
+                    let now = ros.clock.now_nanos().max(0) as u64;
+                    bag.write(&r.topic, now, if publish == 0 { now } else { publish }, &data)?;
+                }
+            }
+        }
+        let n = bag.message_count();
+        let dir = bag.finish()?;
+        log::info!("bag {} complete: {n} messages", dir.display());
+        Ok::<(), anyhow::Error>(())
+    });
+}

@@ -1,0 +1,316 @@
+//! Between the cores' values and the messages. Outgoing is total; incoming checks what came
+//! from outside the process (finite numbers, known enum codes) and names the bad field.
+
+use nalgebra::{Vector2, Vector3};
+
+use game_model::interfaces::{ActionOutcome, ArenaEstimate, Decision, DroneState, FlightPhase, ObstacleDetection, ObstacleEstimate, PlannerStatus, RobotDetection, RobotEstimate, TrajectorySetpoint};
+use game_model::time::{from_nanos, to_nanos};
+use game_model::{Action, RobotStatus};
+use shepherd_msgs::builtin_interfaces::msg::Time;
+use shepherd_msgs::geometry_msgs::msg::{Point, Quaternion, Vector3 as MVector3};
+use shepherd_msgs::nav_msgs::msg::Odometry;
+use shepherd_msgs::shepherd_msgs::msg as sm;
+use shepherd_msgs::std_msgs::msg::Header;
+
+/// The arena frame (REP-105 `map`; ENU).
+pub const FRAME: &str = "map";
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ConvertError {
+    #[error("{msg}: field {field} is not finite ({value})")]
+    NonFinite { msg: &'static str, field: String, value: f64 },
+    #[error("{msg}: field {field} has unknown code {code}")]
+    BadCode { msg: &'static str, field: &'static str, code: u8 },
+}
+
+fn finite(msg: &'static str, field: &str, v: f64) -> Result<f64, ConvertError> {
+    finite_at(msg, || field.to_string(), v)
+}
+
+/// As `finite`, naming the field only when it is wrong (the name is built per element).
+fn finite_at(msg: &'static str, field: impl FnOnce() -> String, v: f64) -> Result<f64, ConvertError> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(ConvertError::NonFinite { msg, field: field(), value: v })
+    }
+}
+
+pub fn time_of(t: f64) -> Time {
+    Time::from_nanos(to_nanos(t))
+}
+
+pub fn seconds(t: &Time) -> f64 {
+    from_nanos(t.to_nanos())
+}
+
+pub fn header(t: f64) -> Header {
+    Header { stamp: time_of(t), frame_id: FRAME.into() }
+}
+
+pub fn detections_msg(t: f64, robots: &[RobotDetection], obstacles: &[ObstacleDetection]) -> sm::Detections {
+    sm::Detections {
+        header: header(t),
+        robots: robots.iter().map(|d| sm::RobotDetection { id: d.id as u8, x: d.pos.x, y: d.pos.y, heading: d.heading }).collect(),
+        obstacles: obstacles.iter().map(|d| sm::ObstacleDetection { id: d.id as u8, x: d.pos.x, y: d.pos.y }).collect(),
+    }
+}
+
+/// Detections as the estimator takes them. Values are checked by the estimator itself.
+pub fn detections_from(m: &sm::Detections) -> (f64, Vec<RobotDetection>, Vec<ObstacleDetection>) {
+    let t = seconds(&m.header.stamp);
+    let robots = m.robots.iter().map(|d| RobotDetection { id: u32::from(d.id), t, pos: Vector2::new(d.x, d.y), heading: d.heading }).collect();
+    let obstacles = m.obstacles.iter().map(|d| ObstacleDetection { id: u32::from(d.id), t, pos: Vector2::new(d.x, d.y) }).collect();
+    (t, robots, obstacles)
+}
+
+pub fn odometry_msg(s: &DroneState) -> Odometry {
+    let (sz, cz) = (s.yaw / 2.0).sin_cos();
+    let mut m = Odometry { header: header(s.t), child_frame_id: "base_link".into(), ..Odometry::default() };
+    m.pose.pose.position = Point { x: s.pos.x, y: s.pos.y, z: s.pos.z };
+    m.pose.pose.orientation = Quaternion { x: 0.0, y: 0.0, z: sz, w: cz };
+    // REP-105: twist in the child frame; the drone does not rotate its body in this model
+    // beyond yaw, so express the world-frame velocity rotated by -yaw.
+    let (sy, cy) = s.yaw.sin_cos();
+    m.twist.twist.linear = MVector3 { x: cy * s.vel.x + sy * s.vel.y, y: -sy * s.vel.x + cy * s.vel.y, z: s.vel.z };
+    m
+}
+
+pub fn drone_from_odometry(m: &Odometry) -> Result<DroneState, ConvertError> {
+    const M: &str = "nav_msgs/Odometry";
+    let p = &m.pose.pose.position;
+    let q = &m.pose.pose.orientation;
+    let v = &m.twist.twist.linear;
+    for (f, x) in [("pose.position.x", p.x), ("pose.position.y", p.y), ("pose.position.z", p.z), ("twist.linear.x", v.x), ("twist.linear.y", v.y), ("twist.linear.z", v.z), ("pose.orientation.z", q.z), ("pose.orientation.w", q.w)] {
+        finite(M, f, x)?;
+    }
+    let yaw = 2.0 * q.z.atan2(q.w);
+    let (sy, cy) = yaw.sin_cos();
+    Ok(DroneState { t: seconds(&m.header.stamp), pos: Vector3::new(p.x, p.y, p.z), vel: Vector3::new(cy * v.x - sy * v.y, sy * v.x + cy * v.y, v.z), yaw })
+}
+
+/// The world-frame velocity carried in an estimator's or plant's arena state (no rotation
+/// round trip, so the value crosses processes exactly).
+pub fn arena_msg(a: &ArenaEstimate) -> sm::ArenaState {
+    sm::ArenaState {
+        header: header(a.t),
+        robots: a
+            .robots
+            .iter()
+            .map(|r| sm::RobotState {
+                id: r.id as u8,
+                x: r.pos.x,
+                y: r.pos.y,
+                heading: r.heading,
+                turning: r.turning,
+                turn_remaining: r.turn_remaining,
+                time_in_period: r.time_in_period,
+                status: r.status.code(),
+                last_seen: time_of(r.last_seen),
+            })
+            .collect(),
+        obstacles: a.obstacles.iter().map(|o| sm::ObstacleState { id: o.id as u8, x: o.pos.x, y: o.pos.y, vx: o.vel.x, vy: o.vel.y }).collect(),
+        drone_position: Point { x: a.drone.pos.x, y: a.drone.pos.y, z: a.drone.pos.z },
+        drone_velocity: MVector3 { x: a.drone.vel.x, y: a.drone.vel.y, z: a.drone.vel.z },
+        drone_yaw: a.drone.yaw,
+    }
+}
+
+/// Checks an arena state from outside the process (finite numbers, known status codes),
+/// naming the bad field; allocates nothing.
+pub fn check_arena(m: &sm::ArenaState) -> Result<(), ConvertError> {
+    const M: &str = "shepherd_msgs/ArenaState";
+    for (i, r) in m.robots.iter().enumerate() {
+        if !(r.x.is_finite() && r.y.is_finite() && r.heading.is_finite() && r.turn_remaining.is_finite() && r.time_in_period.is_finite()) {
+            for (f, x) in [("x", r.x), ("y", r.y), ("heading", r.heading), ("turn_remaining", r.turn_remaining), ("time_in_period", r.time_in_period)] {
+                finite_at(M, || format!("robots[{i}].{f}"), x)?;
+            }
+        }
+        if RobotStatus::from_code(r.status).is_none() {
+            return Err(ConvertError::BadCode { msg: M, field: "robots[].status", code: r.status });
+        }
+    }
+    for (i, o) in m.obstacles.iter().enumerate() {
+        if !(o.x.is_finite() && o.y.is_finite() && o.vx.is_finite() && o.vy.is_finite()) {
+            for (f, x) in [("x", o.x), ("y", o.y), ("vx", o.vx), ("vy", o.vy)] {
+                finite_at(M, || format!("obstacles[{i}].{f}"), x)?;
+            }
+        }
+    }
+    let (p, v) = (&m.drone_position, &m.drone_velocity);
+    for (f, x) in [("drone_position.x", p.x), ("drone_position.y", p.y), ("drone_position.z", p.z), ("drone_velocity.x", v.x), ("drone_velocity.y", v.y), ("drone_velocity.z", v.z)] {
+        finite(M, f, x)?;
+    }
+    Ok(())
+}
+
+pub fn arena_from(m: &sm::ArenaState) -> Result<ArenaEstimate, ConvertError> {
+    check_arena(m)?;
+    Ok(arena_of_checked(m))
+}
+
+/// An arena state that [`check_arena`] accepted, as the cores take it.
+pub fn arena_of_checked(m: &sm::ArenaState) -> ArenaEstimate {
+    let t = seconds(&m.header.stamp);
+    let robots = m
+        .robots
+        .iter()
+        .map(|r| RobotEstimate {
+            id: u32::from(r.id),
+            pos: Vector2::new(r.x, r.y),
+            heading: r.heading,
+            turning: r.turning,
+            turn_remaining: r.turn_remaining,
+            time_in_period: r.time_in_period,
+            // Checked: every code is known.
+            status: RobotStatus::from_code(r.status).unwrap_or(RobotStatus::Active),
+            last_seen: seconds(&r.last_seen),
+        })
+        .collect();
+    let obstacles = m.obstacles.iter().map(|o| ObstacleEstimate { id: u32::from(o.id), pos: Vector2::new(o.x, o.y), vel: Vector2::new(o.vx, o.vy) }).collect();
+    let (p, v) = (&m.drone_position, &m.drone_velocity);
+    let drone = DroneState { t, pos: Vector3::new(p.x, p.y, p.z), vel: Vector3::new(v.x, v.y, v.z), yaw: if m.drone_yaw.is_finite() { m.drone_yaw } else { 0.0 } };
+    ArenaEstimate { t, robots, obstacles, drone }
+}
+
+pub fn decision_msg(d: &Decision, policy: &str) -> sm::Decision {
+    sm::Decision {
+        header: header(d.t),
+        has_target: d.target.is_some(),
+        target: d.target.unwrap_or(0) as u8,
+        action: d.action.index() as u8,
+        predicted_delay: d.predicted_delay,
+        expected_reward: d.expected_reward,
+        policy: policy.into(),
+    }
+}
+
+pub fn decision_from(m: &sm::Decision) -> Result<Decision, ConvertError> {
+    const M: &str = "shepherd_msgs/Decision";
+    let action = Action::from_index(m.action).ok_or(ConvertError::BadCode { msg: M, field: "action", code: m.action })?;
+    Ok(Decision {
+        t: seconds(&m.header.stamp),
+        target: m.has_target.then_some(u32::from(m.target)),
+        action,
+        predicted_delay: finite(M, "predicted_delay", m.predicted_delay)?,
+        expected_reward: if m.expected_reward.is_finite() { m.expected_reward } else { 0.0 },
+    })
+}
+
+pub fn status_msg(s: &PlannerStatus) -> sm::PlannerStatus {
+    sm::PlannerStatus {
+        header: header(s.t),
+        phase: s.phase as u8,
+        has_target: s.target.is_some(),
+        target: s.target.unwrap_or(0) as u8,
+        action: s.action.index() as u8,
+        decision_stamp: time_of(s.decision_t),
+        due_stamp: time_of(s.due_time),
+        cruise_duration: s.phase_durations[0],
+        track_duration: s.phase_durations[1],
+        approach_duration: s.phase_durations[2],
+        outcome: s.outcome as u8,
+    }
+}
+
+pub fn status_from(m: &sm::PlannerStatus) -> Result<PlannerStatus, ConvertError> {
+    const M: &str = "shepherd_msgs/PlannerStatus";
+    let phase = match m.phase {
+        0 => FlightPhase::Idle,
+        1 => FlightPhase::Cruise,
+        2 => FlightPhase::Track,
+        3 => FlightPhase::Approach,
+        c => return Err(ConvertError::BadCode { msg: M, field: "phase", code: c }),
+    };
+    let outcome = match m.outcome {
+        0 => ActionOutcome::InProgress,
+        1 => ActionOutcome::Accomplished,
+        2 => ActionOutcome::TargetGone,
+        3 => ActionOutcome::Timeout,
+        4 => ActionOutcome::ObstacleTooClose,
+        5 => ActionOutcome::Superseded,
+        c => return Err(ConvertError::BadCode { msg: M, field: "outcome", code: c }),
+    };
+    let action = Action::from_index(m.action).ok_or(ConvertError::BadCode { msg: M, field: "action", code: m.action })?;
+    Ok(PlannerStatus {
+        t: seconds(&m.header.stamp),
+        phase,
+        target: m.has_target.then_some(u32::from(m.target)),
+        action,
+        decision_t: seconds(&m.decision_stamp),
+        due_time: seconds(&m.due_stamp),
+        phase_durations: [m.cruise_duration, m.track_duration, m.approach_duration],
+        outcome,
+    })
+}
+
+pub fn setpoint_msg(s: &TrajectorySetpoint) -> sm::TrajectorySetpoint {
+    sm::TrajectorySetpoint {
+        header: header(s.t),
+        position: s.position.map(|v| v.unwrap_or(f64::NAN)),
+        velocity: s.velocity.map(|v| v.unwrap_or(f64::NAN)),
+        yaw: s.yaw.unwrap_or(f64::NAN),
+    }
+}
+
+/// NaN means "not controlled" (PX4 convention); infinities are refused.
+pub fn setpoint_from(m: &sm::TrajectorySetpoint) -> Result<TrajectorySetpoint, ConvertError> {
+    const M: &str = "shepherd_msgs/TrajectorySetpoint";
+    let field = |name: &'static str, i: usize, v: f64| -> Result<Option<f64>, ConvertError> {
+        if v.is_nan() {
+            Ok(None)
+        } else if v.is_infinite() {
+            Err(ConvertError::NonFinite { msg: M, field: format!("{name}[{i}]"), value: v })
+        } else {
+            Ok(Some(v))
+        }
+    };
+    let mut position = [None; 3];
+    let mut velocity = [None; 3];
+    for i in 0..3 {
+        position[i] = field("position", i, m.position[i])?;
+        velocity[i] = field("velocity", i, m.velocity[i])?;
+    }
+    let yaw = if m.yaw.is_finite() { Some(m.yaw) } else { None };
+    Ok(TrajectorySetpoint { t: seconds(&m.header.stamp), position, velocity, yaw })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn setpoint_nan_means_not_controlled_and_infinity_is_refused() {
+        let s = TrajectorySetpoint { t: 1.25, position: [Some(1.0), None, Some(1.5)], velocity: [None, Some(-0.5), None], yaw: None };
+        let m = setpoint_msg(&s);
+        assert!(m.position[1].is_nan());
+        assert_eq!(setpoint_from(&m).unwrap(), s);
+        let mut bad = m.clone();
+        bad.velocity[2] = f64::INFINITY;
+        assert!(setpoint_from(&bad).unwrap_err().to_string().contains("velocity[2]"));
+    }
+
+    #[test]
+    fn odometry_round_trip_and_nan_rejected() {
+        let s = DroneState { t: 3.0, pos: Vector3::new(1.0, 2.0, 1.6), vel: Vector3::new(0.5, -0.25, 0.1), yaw: 0.7 };
+        let back = drone_from_odometry(&odometry_msg(&s)).unwrap();
+        assert!((back.pos - s.pos).norm() < 1e-12 && (back.vel - s.vel).norm() < 1e-12 && (back.yaw - s.yaw).abs() < 1e-12);
+        let mut m = odometry_msg(&s);
+        m.pose.pose.position.y = f64::NAN;
+        assert!(drone_from_odometry(&m).unwrap_err().to_string().contains("pose.position.y"));
+    }
+
+    #[test]
+    fn arena_state_round_trips_exactly() {
+        let a = ArenaEstimate {
+            t: 12.34,
+            robots: vec![RobotEstimate { id: 3, pos: Vector2::new(1.1, 2.2), heading: 0.3, turning: true, turn_remaining: -0.7, time_in_period: 12.34, status: RobotStatus::Active, last_seen: 12.3 }],
+            obstacles: vec![ObstacleEstimate { id: 1, pos: Vector2::new(5.0, 6.0), vel: Vector2::new(0.1, 0.2) }],
+            drone: DroneState { t: 12.34, pos: Vector3::new(1.0, 2.0, 3.0), vel: Vector3::new(0.1, 0.2, 0.3), yaw: 0.0 },
+        };
+        assert_eq!(arena_from(&arena_msg(&a)).unwrap(), a);
+        let mut m = arena_msg(&a);
+        m.robots[0].status = 9;
+        assert!(arena_from(&m).unwrap_err().to_string().contains("unknown code 9"));
+    }
+}

@@ -1,0 +1,287 @@
+//! The `lut_decider` node: decides, whenever the planner is idle, which robot to act on and
+//! how (the paper's greedy LUT policy, the rollout policy, or none), from `/arena/state`.
+//! Publishes `/decider/decision` (a decision with no target means "wait").
+//!
+//! Lockstep: at step k it needs the arena state of step k and the planner status of step
+//! k-1 (which says whether the planner is idle at step k). While the planner is idle it
+//! answers every step, so the planner never waits for a decision that will not come.
+//! Free-running: it decides on each arena state while the planner last said it was idle.
+
+pub mod assets;
+
+use std::path::{Path, PathBuf};
+
+use game_model::interfaces::{ArenaEstimate, Decision, FlightPhase};
+use game_model::{Action, ActionDelayPredictor, PresetName, Rules};
+use lut_decider::{IdlePolicy, Lut, PaperLutPolicy, Policy, PolicyName, RolloutParams, RolloutPolicy};
+use node_runtime::node_parameters;
+use node_runtime::params::positive;
+use shepherd_msgs::shepherd_msgs::msg as sm;
+
+use crate::convert;
+use crate::lockstep::{BadInput, StepBuffer, StepClock};
+use crate::topics;
+use assets::AssetError;
+
+node_parameters! {
+    /// Parameters of the lut_decider node.
+    pub struct DeciderParams {
+        /// Follow /clock for log stamps.
+        pub use_sim_time: bool = false,
+        /// Rule preset: paper or iarc.
+        pub preset: PresetName = PresetName::Paper,
+        /// Decision policy: paper-lut, rollout or idle.
+        pub policy: PolicyName = PolicyName::Rollout,
+        /// Seed of the rollout policy's random streams (the game's seed reproduces `shepherd sim`).
+        pub seed: u64 = 1,
+        /// LUT file from `shepherd lut build` (paper-lut).
+        pub lut_file: String = String::new(),
+        /// Samples per LUT cell M of the table `shepherd launch` builds when lut_file is empty.
+        pub samples: u64 = 1200,
+        /// Seed of that LUT build.
+        pub lut_seed: u64 = 1,
+        /// Action-delay predictor file from `shepherd delay fit` (rollout).
+        pub delay_file: String = String::new(),
+        /// After a decision to wait, decide again this much later, s.
+        pub wait_s: f64 = 0.5,
+        /// Control steps per second (lockstep bookkeeping).
+        pub control_rate_hz: f64 = 50.0,
+        /// Answer step by step in lockstep with the plant.
+        pub lockstep: bool = true,
+        /// Rollout policy settings.
+        pub rollout: RolloutParams = RolloutParams::default(),
+    }
+}
+
+impl node_runtime::NodeParameters for DeciderParams {
+    fn validate(&self) -> Result<(), String> {
+        if self.samples == 0 {
+            return Err("samples must be at least 1".into());
+        }
+        positive(&[("wait_s", self.wait_s), ("control_rate_hz", self.control_rate_hz)])?;
+        if self.rollout.samples == 0 {
+            return Err("rollout.samples must be at least 1".into());
+        }
+        Ok(())
+    }
+}
+
+/// Everything a policy needs, loaded once (and shared by the episodes of a batch).
+#[derive(Clone)]
+pub enum PolicySpec {
+    PaperLut(Lut),
+    Rollout { predictor: ActionDelayPredictor, params: RolloutParams },
+    Idle,
+}
+
+impl PolicySpec {
+    pub fn name(&self) -> PolicyName {
+        match self {
+            PolicySpec::PaperLut(_) => PolicyName::PaperLut,
+            PolicySpec::Rollout { .. } => PolicyName::Rollout,
+            PolicySpec::Idle => PolicyName::Idle,
+        }
+    }
+
+    /// A policy of this kind for one game; `seed` seeds the rollout policy's streams.
+    pub fn instantiate(&self, rules: &Rules, seed: u64) -> Box<dyn Policy> {
+        match self {
+            PolicySpec::PaperLut(lut) => Box::new(PaperLutPolicy::new(lut.clone())),
+            PolicySpec::Rollout { predictor, params } => Box::new(RolloutPolicy::new(rules.clone(), predictor.clone(), params.clone(), seed)),
+            PolicySpec::Idle => Box::new(IdlePolicy),
+        }
+    }
+
+    /// The policy the parameters name, with its asset file loaded and checked. A policy
+    /// whose file is not given is an error that says how to make one.
+    pub fn from_params(p: &DeciderParams) -> Result<PolicySpec, AssetError> {
+        let rules = p.preset.rules();
+        let file = |s: &str| (!s.is_empty()).then(|| PathBuf::from(s));
+        Ok(match p.policy {
+            PolicyName::Idle => PolicySpec::Idle,
+            PolicyName::PaperLut => {
+                let path = file(&p.lut_file).ok_or_else(|| AssetError::Missing { policy: p.policy, what: "a reward lookup table", param: "lut_file", make: format!("shepherd lut build --preset {} --samples {} --seed {} --out FILE", p.preset, p.samples, p.lut_seed) })?;
+                PolicySpec::PaperLut(assets::load_lut(&path, &rules)?)
+            }
+            PolicyName::Rollout => {
+                let path = file(&p.delay_file).ok_or_else(|| AssetError::Missing { policy: p.policy, what: "an action-delay predictor", param: "delay_file", make: format!("shepherd delay fit --preset {} --out FILE", p.preset) })?;
+                PolicySpec::Rollout { predictor: assets::load_predictor(&path, &rules)?, params: p.rollout.clone() }
+            }
+        })
+    }
+
+    /// The asset file this policy reads, if any (named by the parameters).
+    pub fn asset_path(p: &DeciderParams) -> Option<&Path> {
+        match p.policy {
+            PolicyName::Idle => None,
+            PolicyName::PaperLut => Some(Path::new(&p.lut_file)),
+            PolicyName::Rollout => Some(Path::new(&p.delay_file)),
+        }
+    }
+}
+
+/// The decider's pacing: while the planner is idle it decides at every arena state, except
+/// that after deciding to wait it waits `wait_s` before asking the policy again.
+pub struct DecisionPacer {
+    policy: Box<dyn Policy>,
+    wait_s: f64,
+    next_decision: f64,
+    /// How many times the policy was asked.
+    pub policy_calls: u32,
+}
+
+impl DecisionPacer {
+    pub fn new(policy: Box<dyn Policy>, wait_s: f64) -> Self {
+        DecisionPacer { policy, wait_s, next_decision: 0.0, policy_calls: 0 }
+    }
+
+    /// The decision at game time `t`; `arena` is asked for only when the policy is.
+    pub fn decide_at(&mut self, t: f64, arena: impl FnOnce() -> ArenaEstimate) -> Decision {
+        if t < self.next_decision {
+            return Decision::wait(t);
+        }
+        self.policy_calls += 1;
+        let d = self.policy.decide(&arena());
+        if d.target.is_none() || d.action == Action::None {
+            self.next_decision = t + self.wait_s;
+        }
+        d
+    }
+}
+
+/// What the decider publishes in answer to its inputs (each input appends; the caller clears it).
+#[derive(Default)]
+pub struct DeciderOutput {
+    /// `/decider/decision`, in step order.
+    pub decisions: Vec<sm::Decision>,
+    pub bad: Vec<BadInput>,
+}
+
+impl DeciderOutput {
+    pub fn clear(&mut self) {
+        self.decisions.clear();
+        self.bad.clear();
+    }
+}
+
+/// The decision core (a policy, paced) in its node's sequencing.
+pub struct DeciderStepper {
+    pacer: DecisionPacer,
+    policy: PolicyName,
+    clock: StepClock,
+    lockstep: bool,
+    /// Arena states waiting for the planner's status of the step before (converted only
+    /// when a decision is made on them).
+    states: StepBuffer<sm::ArenaState>,
+    /// Whether the planner was idle after each step (from its status).
+    idle_after: StepBuffer<bool>,
+    /// The last step decided on (ns), -1 before the first.
+    done: i64,
+    /// Free-running: the planner's latest status said idle.
+    planner_idle: bool,
+    last_decision: Option<Decision>,
+}
+
+impl DeciderStepper {
+    pub fn new(pacer: DecisionPacer, policy: PolicyName, clock: StepClock, lockstep: bool) -> Self {
+        DeciderStepper { pacer, policy, clock, lockstep, states: StepBuffer::default(), idle_after: StepBuffer::default(), done: -1, planner_idle: true, last_decision: None }
+    }
+
+    /// The stepper as the node's parameters set it up (asset files loaded).
+    pub fn from_params(p: &DeciderParams) -> Result<Self, AssetError> {
+        let spec = PolicySpec::from_params(p)?;
+        Ok(DeciderStepper::from_spec(&spec, p))
+    }
+
+    /// The stepper for a policy already loaded, with the rest from the parameters.
+    pub fn from_spec(spec: &PolicySpec, p: &DeciderParams) -> Self {
+        let pacer = DecisionPacer::new(spec.instantiate(&p.preset.rules(), p.seed), p.wait_s);
+        DeciderStepper::new(pacer, spec.name(), StepClock::new(p.control_rate_hz), p.lockstep)
+    }
+
+    pub fn policy(&self) -> PolicyName {
+        self.policy
+    }
+
+    pub fn pacer(&self) -> &DecisionPacer {
+        &self.pacer
+    }
+
+    /// An arena state (`/arena/state`).
+    pub fn state(&mut self, m: &sm::ArenaState, out: &mut DeciderOutput) {
+        if let Err(e) = convert::check_arena(m) {
+            out.bad.push((topics::ARENA_STATE.name, e.to_string()));
+            return;
+        }
+        if !self.lockstep {
+            if self.planner_idle {
+                let d = self.pacer.decide_at(convert::seconds(&m.header.stamp), || convert::arena_of_checked(m));
+                if d.target.is_some() {
+                    self.planner_idle = false;
+                }
+                self.publish(d, out);
+            }
+            return;
+        }
+        let t_ns = m.header.stamp.to_nanos();
+        if t_ns <= self.done {
+            // The plant re-sent the step last decided on: the decision may have been lost.
+            if let Some(d) = self.last_decision.filter(|d| t_ns == self.done && game_model::time::to_nanos(d.t) == self.done) {
+                out.decisions.push(convert::decision_msg(&d, self.policy.as_str()));
+            }
+            return;
+        }
+        match self.idle_at(t_ns) {
+            // Nothing earlier is waiting and the planner's state is known: decide now.
+            Some(idle) if self.states.is_empty() => self.step(t_ns, idle, m, out),
+            _ => self.states.insert(t_ns, m.clone()),
+        }
+        self.ready(out);
+    }
+
+    /// A planner report (`/planner/status`): whether the planner is idle after its step.
+    pub fn status(&mut self, m: &sm::PlannerStatus, out: &mut DeciderOutput) {
+        match convert::status_from(m) {
+            Ok(s) if self.lockstep => self.idle_after.insert(m.header.stamp.to_nanos(), s.phase == FlightPhase::Idle),
+            Ok(s) => self.planner_idle = s.phase == FlightPhase::Idle,
+            Err(e) => out.bad.push((topics::PLANNER_STATUS.name, e.to_string())),
+        }
+        if self.lockstep {
+            self.ready(out);
+        }
+    }
+
+    /// Whether the planner is idle at the step stamped `t_ns`, if known yet.
+    fn idle_at(&self, t_ns: i64) -> Option<bool> {
+        if self.clock.is_first(t_ns) {
+            Some(true)
+        } else {
+            self.idle_after.get(self.clock.prev(t_ns)).copied()
+        }
+    }
+
+    /// Decides on every buffered step whose inputs are complete, in order.
+    fn ready(&mut self, out: &mut DeciderOutput) {
+        while let Some(t_ns) = self.states.first_after(self.done) {
+            let Some(idle) = self.idle_at(t_ns) else { break };
+            let m = self.states.take(t_ns).expect("first_after returned a present stamp");
+            self.step(t_ns, idle, &m, out);
+        }
+    }
+
+    /// Step `t_ns`, its inputs complete: a decision only where the planner is idle.
+    fn step(&mut self, t_ns: i64, idle: bool, m: &sm::ArenaState, out: &mut DeciderOutput) {
+        if idle {
+            let d = self.pacer.decide_at(convert::seconds(&m.header.stamp), || convert::arena_of_checked(m));
+            self.publish(d, out);
+        }
+        self.done = t_ns;
+        self.states.drop_through(t_ns);
+        self.idle_after.drop_through(self.clock.prev(t_ns));
+    }
+
+    fn publish(&mut self, d: Decision, out: &mut DeciderOutput) {
+        self.last_decision = Some(d);
+        out.decisions.push(convert::decision_msg(&d, self.policy.as_str()));
+    }
+}

@@ -1,0 +1,251 @@
+//! The `arena_estimator` node: fuses `/arena/detections` and `/drone/odom` (and the
+//! planner's reports of accomplished actions) into `/arena/state` at every odometry
+//! sample, and draws `/arena/markers`.
+//!
+//! Lockstep: step k is estimated once its odometry, its detections (on sensor steps) and
+//! the planner status of step k-1 are in, so the result does not depend on arrival order.
+//! Free-running: every input is applied as it comes, and each odometry sample gives a state.
+
+pub mod markers;
+
+use arena_estimator::{ArenaEstimator, EstimatorError, EstimatorParams};
+use game_model::interfaces::{ActionOutcome, DroneState, PlannerStatus};
+use game_model::{ObstacleDetection, PresetName, RobotDetection, Rules};
+use node_runtime::node_parameters;
+use node_runtime::params::positive;
+use shepherd_msgs::nav_msgs::msg::Odometry;
+use shepherd_msgs::shepherd_msgs::msg as sm;
+use shepherd_msgs::visualization_msgs::msg::MarkerArray;
+
+use crate::convert;
+use crate::lockstep::{BadInput, StepBuffer, StepClock};
+use crate::topics;
+
+node_parameters! {
+    /// Parameters of the arena_estimator node.
+    pub struct EstimatorNodeParams {
+        /// Follow /clock for log stamps.
+        pub use_sim_time: bool = false,
+        /// Rule preset: paper or iarc.
+        pub preset: PresetName = PresetName::Paper,
+        /// Wait for every input of a step before estimating it.
+        pub lockstep: bool = true,
+        /// Control steps per second of the plant's odometry.
+        pub control_rate_hz: f64 = 50.0,
+        /// Sensor frames per second (lockstep: which steps carry detections).
+        pub sensor_rate_hz: f64 = 10.0,
+        /// Publish /arena/markers every this many seconds of game time (0: never).
+        pub markers_period_s: f64 = 0.2,
+        /// Estimator gains and gates.
+        pub estimator: EstimatorParams = EstimatorParams::default(),
+    }
+}
+
+impl node_runtime::NodeParameters for EstimatorNodeParams {
+    fn validate(&self) -> Result<(), String> {
+        self.estimator.validate().map_err(|e| e.to_string())?;
+        if !(self.markers_period_s >= 0.0 && self.markers_period_s.is_finite()) {
+            return Err(format!("markers_period_s must be >= 0 (got {})", self.markers_period_s));
+        }
+        positive(&[("control_rate_hz", self.control_rate_hz), ("sensor_rate_hz", self.sensor_rate_hz)])
+    }
+}
+
+/// What the estimator publishes in answer to its inputs (each input appends; the caller
+/// clears it, so a loop allocates nothing once warm).
+#[derive(Default)]
+pub struct EstimatorOutput {
+    /// `/arena/state`, in step order.
+    pub states: Vec<sm::ArenaState>,
+    /// `/arena/markers`.
+    pub markers: Vec<MarkerArray>,
+    /// Inputs that were refused, and why.
+    pub bad: Vec<BadInput>,
+}
+
+impl EstimatorOutput {
+    pub fn clear(&mut self) {
+        self.states.clear();
+        self.markers.clear();
+        self.bad.clear();
+    }
+}
+
+type Frame = (Vec<RobotDetection>, Vec<ObstacleDetection>);
+
+/// Draws the markers at most every `period_ns` of game time.
+struct MarkerPacer {
+    rules: Rules,
+    period_ns: i64,
+    next_ns: i64,
+    status: Option<sm::PlannerStatus>,
+}
+
+/// The estimator core in its node's sequencing.
+pub struct EstimatorStepper {
+    est: ArenaEstimator,
+    clock: StepClock,
+    sensor_period: u64,
+    lockstep: bool,
+    frames: StepBuffer<Frame>,
+    drones: StepBuffer<DroneState>,
+    statuses: StepBuffer<PlannerStatus>,
+    /// The last step estimated (ns), -1 before the first.
+    done: i64,
+    /// Game time of the latest state published: a re-sent step gets it again (estimating
+    /// again at the same time, with nothing applied since, gives the same state).
+    last_t: Option<f64>,
+    markers: Option<MarkerPacer>,
+}
+
+impl EstimatorStepper {
+    /// `sensor_period`: control steps between sensor frames (lockstep waits for a frame on
+    /// those steps).
+    pub fn new(est: ArenaEstimator, clock: StepClock, sensor_period: u64, lockstep: bool) -> Self {
+        EstimatorStepper { est, clock, sensor_period, lockstep, frames: StepBuffer::default(), drones: StepBuffer::default(), statuses: StepBuffer::default(), done: -1, last_t: None, markers: None }
+    }
+
+    /// The stepper as the node's parameters set it up, markers included.
+    pub fn from_params(p: &EstimatorNodeParams) -> Self {
+        let rules = p.preset.rules();
+        let sensor_period = game_model::time::sensor_period_steps(p.control_rate_hz, p.sensor_rate_hz);
+        let s = EstimatorStepper::new(ArenaEstimator::new(rules.clone(), p.estimator.clone()), StepClock::new(p.control_rate_hz), sensor_period, p.lockstep);
+        s.with_markers(rules, p.markers_period_s)
+    }
+
+    /// Also draw `/arena/markers` every `period_s` of game time (0: never).
+    pub fn with_markers(mut self, rules: Rules, period_s: f64) -> Self {
+        let period_ns = game_model::time::to_nanos(period_s);
+        self.markers = (period_ns > 0).then_some(MarkerPacer { rules, period_ns, next_ns: 0, status: None });
+        self
+    }
+
+    pub fn set_params(&mut self, p: EstimatorParams) -> Result<(), EstimatorError> {
+        self.est.set_params(p)
+    }
+
+    /// A detection frame (`/arena/detections`).
+    pub fn detections(&mut self, m: &sm::Detections, out: &mut EstimatorOutput) {
+        let (_, robots, obstacles) = convert::detections_from(m);
+        if self.lockstep {
+            self.frames.insert(m.header.stamp.to_nanos(), (robots, obstacles));
+            self.ready(out);
+        } else {
+            apply_frame(&mut self.est, &(robots, obstacles), &mut out.bad);
+        }
+    }
+
+    /// A planner report (`/planner/status`).
+    pub fn status(&mut self, m: &sm::PlannerStatus, out: &mut EstimatorOutput) {
+        match convert::status_from(m) {
+            Ok(s) if self.lockstep => self.statuses.insert(m.header.stamp.to_nanos(), s),
+            Ok(s) => apply_status(&mut self.est, &s),
+            Err(e) => out.bad.push((topics::PLANNER_STATUS.name, e.to_string())),
+        }
+        if let Some(mk) = &mut self.markers {
+            mk.status = Some(m.clone());
+        }
+        if self.lockstep {
+            self.ready(out);
+        }
+    }
+
+    /// A drone odometry sample (`/drone/odom`): the step to estimate.
+    pub fn odometry(&mut self, m: &Odometry, out: &mut EstimatorOutput) {
+        let d = match convert::drone_from_odometry(m) {
+            Ok(d) => d,
+            Err(e) => {
+                out.bad.push((topics::DRONE_ODOM.name, e.to_string()));
+                return;
+            }
+        };
+        if !self.lockstep {
+            match self.est.on_drone_state(&d) {
+                Ok(()) => {
+                    let e = self.est.estimate(d.t);
+                    self.publish(convert::arena_msg(&e), out);
+                }
+                Err(e) => out.bad.push((topics::DRONE_ODOM.name, e.to_string())),
+            }
+            return;
+        }
+        let t_ns = m.header.stamp.to_nanos();
+        // The plant re-sent a step (its odometry came again): something it waits for was
+        // lost downstream.
+        let resend = t_ns <= self.done || self.drones.contains(t_ns);
+        if t_ns > self.done {
+            self.drones.insert(t_ns, d);
+        }
+        let before = out.states.len();
+        self.ready(out);
+        // Send the latest state again so the chain can answer (identical, so harmless if
+        // it was not lost).
+        if resend && out.states.len() == before {
+            if let Some(t) = self.last_t {
+                let e = self.est.estimate(t);
+                out.states.push(convert::arena_msg(&e));
+            }
+        }
+    }
+
+    /// Estimates every step whose inputs are complete, in order.
+    fn ready(&mut self, out: &mut EstimatorOutput) {
+        while let Some(t_ns) = self.drones.first_after(self.done) {
+            let needs_frame = self.clock.index(t_ns).is_multiple_of(self.sensor_period);
+            let prev = self.clock.prev(t_ns);
+            let status_ready = self.clock.is_first(t_ns) || self.statuses.contains(prev);
+            if (needs_frame && !self.frames.contains(t_ns)) || !status_ready {
+                break;
+            }
+            if let Some(s) = self.statuses.take(prev) {
+                apply_status(&mut self.est, &s);
+            }
+            if let Some(f) = self.frames.take(t_ns) {
+                apply_frame(&mut self.est, &f, &mut out.bad);
+            }
+            let d = self.drones.take(t_ns).expect("first_after returned a present stamp");
+            if let Err(e) = self.est.on_drone_state(&d) {
+                out.bad.push((topics::DRONE_ODOM.name, e.to_string()));
+            }
+            let e = self.est.estimate(d.t);
+            self.publish(convert::arena_msg(&e), out);
+            self.done = t_ns;
+            self.drones.drop_through(t_ns);
+            self.frames.drop_through(t_ns);
+            self.statuses.drop_through(prev);
+        }
+    }
+
+    fn publish(&mut self, state: sm::ArenaState, out: &mut EstimatorOutput) {
+        if let Some(mk) = &mut self.markers {
+            let t = state.header.stamp.to_nanos();
+            if t >= mk.next_ns {
+                mk.next_ns = t + mk.period_ns;
+                out.markers.push(markers::arena_markers(&mk.rules, &state, mk.status.as_ref()));
+            }
+        }
+        self.last_t = Some(convert::seconds(&state.header.stamp));
+        out.states.push(state);
+    }
+}
+
+fn apply_frame(est: &mut ArenaEstimator, (robots, obstacles): &Frame, bad: &mut Vec<BadInput>) {
+    for d in robots {
+        if let Err(e) = est.on_robot_detection(d) {
+            bad.push((topics::DETECTIONS.name, e.to_string()));
+        }
+    }
+    for d in obstacles {
+        if let Err(e) = est.on_obstacle_detection(d) {
+            bad.push((topics::DETECTIONS.name, e.to_string()));
+        }
+    }
+}
+
+fn apply_status(est: &mut ArenaEstimator, s: &PlannerStatus) {
+    if s.outcome == ActionOutcome::Accomplished {
+        if let Some(target) = s.target {
+            est.on_action_accomplished(target, s.action, s.t);
+        }
+    }
+}

@@ -1,0 +1,152 @@
+//! The `trajectory_planner` node: flies the decider's actions in three phases (cruise,
+//! track, approach) from `/arena/state`; publishes `/planner/setpoint` and
+//! `/planner/status` every control step.
+//!
+//! Lockstep: step k is flown once the arena state of step k is in and, when the planner is
+//! idle, the decider's answer for step k. Free-running: each arena state is flown at once,
+//! with the latest decision when the planner is idle.
+
+use game_model::interfaces::{ArenaEstimate, Decision, PlannerStatus, TrajectorySetpoint};
+use game_model::{Action, PresetName};
+use node_runtime::node_parameters;
+use shepherd_msgs::shepherd_msgs::msg as sm;
+use trajectory_planner::{PlannerParams, ThreePhasePlanner};
+
+use crate::convert;
+use crate::lockstep::{BadInput, StepBuffer};
+use crate::topics;
+
+node_parameters! {
+    /// Parameters of the trajectory_planner node.
+    pub struct PlannerNodeParams {
+        /// Follow /clock for log stamps.
+        pub use_sim_time: bool = false,
+        /// Rule preset: paper or iarc.
+        pub preset: PresetName = PresetName::Paper,
+        /// Fly step by step in lockstep with the plant.
+        pub lockstep: bool = true,
+        /// Planner gains, speeds, altitudes and phase thresholds.
+        pub planner: PlannerParams = PlannerParams::default(),
+    }
+}
+
+impl node_runtime::NodeParameters for PlannerNodeParams {
+    fn validate(&self) -> Result<(), String> {
+        self.planner.validate().map_err(|e| e.to_string())
+    }
+}
+
+/// One control step flown: `/planner/setpoint` and `/planner/status`.
+pub type FlownStep = (sm::TrajectorySetpoint, sm::PlannerStatus);
+
+/// What the planner publishes in answer to its inputs (each input appends; the caller clears it).
+#[derive(Default)]
+pub struct PlannerOutput {
+    /// In step order.
+    pub steps: Vec<FlownStep>,
+    pub bad: Vec<BadInput>,
+}
+
+impl PlannerOutput {
+    pub fn clear(&mut self) {
+        self.steps.clear();
+        self.bad.clear();
+    }
+}
+
+/// The planner core in its node's sequencing.
+pub struct PlannerStepper {
+    planner: ThreePhasePlanner,
+    lockstep: bool,
+    states: StepBuffer<ArenaEstimate>,
+    decisions: StepBuffer<Decision>,
+    /// Free-running: the decider's latest decision, not yet flown.
+    latest_decision: Option<Decision>,
+    /// The last step flown (ns), -1 before the first, and what it gave.
+    done: i64,
+    last_out: Option<(TrajectorySetpoint, PlannerStatus)>,
+}
+
+impl PlannerStepper {
+    pub fn new(planner: ThreePhasePlanner, lockstep: bool) -> Self {
+        PlannerStepper { planner, lockstep, states: StepBuffer::default(), decisions: StepBuffer::default(), latest_decision: None, done: -1, last_out: None }
+    }
+
+    pub fn from_params(p: &PlannerNodeParams) -> Self {
+        PlannerStepper::new(ThreePhasePlanner::new(p.preset.rules(), p.planner.clone()), p.lockstep)
+    }
+
+    /// A decision (`/decider/decision`).
+    pub fn decision(&mut self, m: &sm::Decision, out: &mut PlannerOutput) {
+        match convert::decision_from(m) {
+            Ok(d) if self.lockstep => {
+                self.decisions.insert(m.header.stamp.to_nanos(), d);
+                self.ready(out);
+            }
+            Ok(d) => self.latest_decision = Some(d),
+            Err(e) => out.bad.push((topics::DECISION.name, e.to_string())),
+        }
+    }
+
+    /// An arena state (`/arena/state`): the step to fly.
+    pub fn state(&mut self, m: &sm::ArenaState, out: &mut PlannerOutput) {
+        let a = match convert::arena_from(m) {
+            Ok(a) => a,
+            Err(e) => {
+                out.bad.push((topics::ARENA_STATE.name, e.to_string()));
+                return;
+            }
+        };
+        if !self.lockstep {
+            let d = if self.planner.is_idle() { self.latest_decision.take() } else { None };
+            let flown = self.fly(&a, d, &mut out.bad);
+            out.steps.push(messages(&flown));
+            return;
+        }
+        let t_ns = m.header.stamp.to_nanos();
+        if t_ns > self.done {
+            self.states.insert(t_ns, a);
+            self.ready(out);
+        } else if let (true, Some(last)) = (t_ns == self.done, &self.last_out) {
+            // The plant re-sent this step: the setpoint or the status may have been lost;
+            // send them again (identical).
+            out.steps.push(messages(last));
+        }
+    }
+
+    /// Flies every step whose inputs are complete, in order.
+    fn ready(&mut self, out: &mut PlannerOutput) {
+        while let Some(t_ns) = self.states.first_after(self.done) {
+            let d = if self.planner.is_idle() {
+                match self.decisions.take(t_ns) {
+                    Some(d) => Some(d),
+                    None => break,
+                }
+            } else {
+                None
+            };
+            let a = self.states.take(t_ns).expect("first_after returned a present stamp");
+            let flown = self.fly(&a, d, &mut out.bad);
+            out.steps.push(messages(&flown));
+            self.last_out = Some(flown);
+            self.done = t_ns;
+            self.states.drop_through(t_ns);
+            self.decisions.drop_through(t_ns);
+        }
+    }
+
+    fn fly(&mut self, a: &ArenaEstimate, d: Option<Decision>, bad: &mut Vec<BadInput>) -> (TrajectorySetpoint, PlannerStatus) {
+        if let Some(d) = d {
+            if d.target.is_some() && d.action != Action::None {
+                if let Err(e) = self.planner.set_decision(&d) {
+                    bad.push((topics::DECISION.name, e.to_string()));
+                }
+            }
+        }
+        self.planner.tick(a.t, &a.drone, a)
+    }
+}
+
+fn messages((sp, status): &(TrajectorySetpoint, PlannerStatus)) -> FlownStep {
+    (convert::setpoint_msg(sp), convert::status_msg(status))
+}

@@ -1,0 +1,107 @@
+//! `sim_plant`: the plant stepper on `/planner/setpoint`, publishing `/clock`,
+//! `/arena/detections`, `/drone/odom`, `/sim/ground_truth` and `/sim/score`. What needs a
+//! wall clock lives here: in lockstep, re-sending a step not answered within `resend_s`
+//! (and holding the last setpoint after `setpoint_timeout_s`); free-running, pacing the
+//! steps at `real_time_factor`; and the detection-to-setpoint latency.
+
+use std::time::{Duration, Instant};
+
+use node_runtime::{run_node, Inbox, Next, Started};
+use pipeline::plant::{PlantParams, PlantStepper};
+use pipeline::{log_bad_input, topics, StepBuffer};
+use shepherd_msgs::shepherd_msgs::msg::TrajectorySetpoint;
+
+fn main() {
+    run_node("sim_plant", &[], |Started { mut ros, params: p, .. }: Started<PlantParams>| async move {
+        let mut plant = PlantStepper::from_params(&p);
+        let clock_pub = ros.publisher(&topics::CLOCK)?;
+        let det_pub = ros.publisher(&topics::DETECTIONS)?;
+        let odom_pub = ros.publisher(&topics::DRONE_ODOM)?;
+        let truth_pub = ros.publisher(&topics::GROUND_TRUTH)?;
+        let score_pub = ros.publisher(&topics::SCORE)?;
+        let mut inbox: Inbox<TrajectorySetpoint> = Inbox::new(&ros);
+        inbox.subscribe(&mut ros, &topics::SETPOINT, |m| m)?;
+        let publish = |plant: &PlantStepper| {
+            let _ = clock_pub.publish(plant.clock());
+            let _ = truth_pub.publish(plant.truth());
+            let _ = score_pub.publish(plant.score());
+            if let Some(d) = plant.detections() {
+                let _ = det_pub.publish(d);
+            }
+            let _ = odom_pub.publish(plant.odometry());
+        };
+        let rules = &plant.world().rules;
+        log::info!("{} rules, seed {}, {}", rules.preset, p.seed, if p.lockstep { "lockstep".to_string() } else { format!("free-running at {}x", p.real_time_factor) });
+        let dt = 1.0 / p.control_rate_hz;
+        let started = Instant::now();
+        let mut step: u64 = 0;
+        // Wall time each sensor frame went out, to measure detection-to-setpoint latency.
+        let mut frame_sent: StepBuffer<Instant> = StepBuffer::default();
+        let mut latencies_ms: Vec<f64> = Vec::new();
+        let mut take = |plant: &mut PlantStepper, m: TrajectorySetpoint, frame_sent: &mut StepBuffer<Instant>| {
+            if let Some(sent) = frame_sent.take(m.header.stamp.to_nanos()) {
+                latencies_ms.push(sent.elapsed().as_secs_f64() * 1e3);
+            }
+            if let Err(bad) = plant.setpoint(&m) {
+                log_bad_input(&bad);
+            }
+        };
+        loop {
+            publish(&plant);
+            if plant.detections().is_some() {
+                frame_sent.insert(plant.t_ns(), Instant::now());
+            }
+            if plant.finished() {
+                break;
+            }
+            if p.lockstep {
+                let waited = Instant::now();
+                let mut resend_at = Instant::now() + Duration::from_secs_f64(p.resend_s);
+                while !plant.has_setpoint() {
+                    if waited.elapsed().as_secs_f64() > p.setpoint_timeout_s {
+                        log::warn!("no setpoint for t = {:.3} s after {:.1} s; holding the last one", plant.world().t, p.setpoint_timeout_s);
+                        break;
+                    }
+                    match inbox.next_until(Some(resend_at.into())).await {
+                        Next::Input(m) => take(&mut plant, m, &mut frame_sent),
+                        Next::Timeout => {
+                            publish(&plant);
+                            resend_at = Instant::now() + Duration::from_secs_f64(p.resend_s);
+                        }
+                        Next::Shutdown => return Ok(()),
+                    }
+                }
+            } else {
+                let due = started + Duration::from_secs_f64((step + 1) as f64 * dt / p.real_time_factor);
+                loop {
+                    match inbox.next_until(Some(due.into())).await {
+                        Next::Input(m) => take(&mut plant, m, &mut frame_sent),
+                        Next::Timeout => break,
+                        Next::Shutdown => return Ok(()),
+                    }
+                }
+            }
+            plant.advance();
+            step += 1;
+            // Frames never answered (free-running drops) are not latency samples.
+            frame_sent.drop_through(plant.t_ns() - 1_000_000_000);
+        }
+        log::info!("game over at t = {:.2} s: {:?}", plant.world().t, plant.world().score());
+        if !latencies_ms.is_empty() {
+            latencies_ms.sort_by(f64::total_cmp);
+            let q = |f: f64| latencies_ms[((latencies_ms.len() - 1) as f64 * f).round() as usize];
+            log::info!("detection-to-setpoint latency over {} frames: p50 {:.2} ms, p99 {:.2} ms, max {:.2} ms", latencies_ms.len(), q(0.5), q(0.99), q(1.0));
+        }
+        // Keep announcing the final score until told to stop.
+        loop {
+            match inbox.next_until(Some((Instant::now() + Duration::from_millis(500)).into())).await {
+                Next::Shutdown => return Ok::<(), anyhow::Error>(()),
+                Next::Input(_) => {}
+                Next::Timeout => {
+                    let _ = score_pub.publish(plant.score());
+                    let _ = truth_pub.publish(plant.truth());
+                }
+            }
+        }
+    });
+}

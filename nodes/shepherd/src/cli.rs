@@ -1,0 +1,300 @@
+//! The command line: every subcommand's arguments, and nothing else (the commands' bodies
+//! are in their own modules).
+
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+
+use game_model::PresetName;
+use lut_decider::PolicyName;
+
+/// Onboard autonomy for IARC Mission 7's shepherd game: the LUT decision and three-phase
+/// control scheme of Zhu et al. (IEEE TNNLS 2018), simulated headless in one process.
+#[derive(Parser)]
+#[command(name = "shepherd", version, propagate_version = true)]
+pub struct Cli {
+    /// More log output (-v info, -vv debug).
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    pub verbose: u8,
+    /// Only errors; no progress bars.
+    #[arg(short, long, global = true)]
+    pub quiet: bool,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Run 600 s games of the full closed loop (plant, sensor, estimator, decider,
+    /// planner) in process, and print each episode's score and a summary.
+    Sim(SimArgs),
+    /// Build the reward lookup table, or sweep its sample count (paper Fig. 7(c)).
+    #[command(subcommand)]
+    Lut(LutCommand),
+    /// Fit the action-delay predictor by flying the planner and drone model.
+    #[command(subcommand)]
+    Delay(DelayCommand),
+    /// Start the ROS 2 node set of a launch file (each node its own process) and report the
+    /// game's score when it ends.
+    Launch(LaunchArgs),
+    /// Get, set or list a running node's parameters (like `ros2 param`).
+    #[command(subcommand)]
+    Param(ParamCommand),
+    /// Evaluate a recorded game from its bag: score, herd times, decision timeline, the
+    /// action-delay predictor's error; offline replays of a decider policy.
+    Eval(EvalArgs),
+    /// Replay a bag onto the DDS graph, like `ros2 bag play`.
+    Play(PlayArgs),
+    /// Bag maintenance.
+    #[command(subcommand)]
+    Bag(BagCommand),
+}
+
+#[derive(Args)]
+pub struct ParamOpts {
+    /// Request format: fastdds (rmw_fastrtps) or cyclone (rmw_cyclonedds).
+    #[arg(long, value_enum, default_value = "fastdds")]
+    pub mapping: crate::param::Mapping,
+    /// Seconds to wait for the node's reply.
+    #[arg(long, default_value_t = 5.0)]
+    pub timeout: f64,
+}
+
+#[derive(Args)]
+pub struct EvalArgs {
+    /// Bag directory (or its .mcap file).
+    pub bag: PathBuf,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+    /// Draw trajectories.{png,svg} and timeline.{png,svg} into DIR.
+    #[arg(long, value_name = "DIR")]
+    pub plot: Option<PathBuf>,
+    /// Replay the recorded arena states through this decider policy offline and report
+    /// where its choices differ from the recorded ones.
+    #[arg(long)]
+    pub policy: Option<PolicyName>,
+    /// LUT file for --policy paper-lut (default: build or take from the cache).
+    #[arg(long, value_name = "FILE")]
+    pub lut: Option<PathBuf>,
+    /// Replay the recorded inputs (detections, odometry, planner reports) through the
+    /// estimator and decider cores with the recorded parameters, and check that they make
+    /// exactly the recorded decisions.
+    #[arg(long)]
+    pub reproduce: bool,
+}
+
+#[derive(Args)]
+pub struct PlayArgs {
+    /// Bag directory (or its .mcap file).
+    pub bag: PathBuf,
+    /// Playback speed factor.
+    #[arg(long, default_value_t = 1.0)]
+    pub rate: f64,
+    /// Publish /clock from the bag's time at HZ (default 40 Hz when given without a value).
+    #[arg(long, value_name = "HZ", num_args = 0..=1, default_missing_value = "40")]
+    pub clock: Option<f64>,
+    /// Play only these topics.
+    #[arg(long, num_args = 1..)]
+    pub topics: Vec<String>,
+    /// Start this many seconds into the bag.
+    #[arg(long, default_value_t = 0.0, value_name = "S")]
+    pub start_offset: f64,
+    /// Play only this many seconds of the bag (from the start offset).
+    #[arg(long, value_name = "S")]
+    pub duration: Option<f64>,
+    /// Play again from the start when done (until Ctrl-C).
+    #[arg(long = "loop")]
+    pub loop_: bool,
+    /// Wait this long for subscribers to match before playing, s.
+    #[arg(long, default_value_t = 1.0, value_name = "S")]
+    pub wait_for_subscribers: f64,
+}
+
+#[derive(Subcommand)]
+pub enum BagCommand {
+    /// Rebuild a bag whose recorder was killed (or whose file is damaged): every readable
+    /// message goes into a complete MCAP file with a new metadata.yaml.
+    Recover { bag: PathBuf },
+    /// Topics, counts, time span and damage of a bag.
+    Info { bag: PathBuf },
+    /// Benchmark the recorder: its storage path against a bare mcap writer, and a
+    /// bag_recorder process over DDS at rising message rates (run it in a network namespace).
+    Bench(BagBenchArgs),
+}
+
+#[derive(Args)]
+pub struct BagBenchArgs {
+    /// Messages for the storage comparison.
+    #[arg(long, default_value_t = 500_000)]
+    pub messages: usize,
+    /// Bytes per message (serialized, with the 4-byte CDR header).
+    #[arg(long, default_value_t = 100)]
+    pub size: usize,
+    /// Messages per DDS run.
+    #[arg(long, default_value_t = 200_000)]
+    pub dds_messages: usize,
+    /// Target publish rates for the DDS runs, msg/s.
+    #[arg(long, value_delimiter = ',', default_value = "20000,50000,100000,200000,250000,300000")]
+    pub rates: Vec<f64>,
+    /// Skip the DDS runs.
+    #[arg(long)]
+    pub no_dds: bool,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Subcommand)]
+pub enum ParamCommand {
+    /// Print a parameter's value.
+    Get {
+        node: String,
+        name: String,
+        #[command(flatten)]
+        opts: ParamOpts,
+    },
+    /// Set a parameter (VALUE is YAML: 0.5, true, text).
+    Set {
+        node: String,
+        name: String,
+        value: String,
+        #[command(flatten)]
+        opts: ParamOpts,
+    },
+    /// List a node's parameters.
+    List {
+        node: String,
+        #[command(flatten)]
+        opts: ParamOpts,
+    },
+}
+
+#[derive(Args)]
+pub struct LaunchArgs {
+    /// Launch file (ROS 2 YAML launch format), e.g. launch_configs/sim.yaml.
+    pub file: PathBuf,
+    /// Set a launch argument: NAME:=VALUE (repeatable).
+    #[arg(long = "arg", value_name = "NAME:=VALUE")]
+    pub args: Vec<String>,
+    /// Print the outcome as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+    /// Give up after this many seconds of wall time.
+    #[arg(long)]
+    pub timeout: Option<f64>,
+    /// Forward only warnings and errors from the nodes.
+    #[arg(long)]
+    pub quiet_nodes: bool,
+    /// Do not record the game.
+    #[arg(long)]
+    pub no_record: bool,
+    /// Where recorded bags go.
+    #[arg(long, value_name = "DIR", default_value = "bags")]
+    pub bag_dir: PathBuf,
+}
+
+#[derive(Args, Clone)]
+pub struct Common {
+    /// Rule preset: `paper` (the paper's simulation) or `iarc` (the ground-robot firmware).
+    #[arg(long, default_value = "paper")]
+    pub preset: PresetName,
+    /// Action-delay predictor file from `shepherd delay fit`; without it, the predictor is
+    /// fitted once and cached.
+    #[arg(long, value_name = "FILE")]
+    pub delay: Option<PathBuf>,
+}
+
+#[derive(Args)]
+pub struct SimArgs {
+    #[command(flatten)]
+    pub common: Common,
+    /// Decision policy: `paper-lut` (the paper's greedy LUT policy), `rollout` (ours), or
+    /// `idle` (the drone never acts: a baseline).
+    #[arg(long, default_value = "rollout")]
+    pub policy: PolicyName,
+    /// Number of episodes; episode k uses seed S + k.
+    #[arg(long, default_value_t = 1)]
+    pub episodes: u64,
+    /// Seed of the first episode.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Print one JSON object instead of tables.
+    #[arg(long)]
+    pub json: bool,
+    /// With --json, also report wall-clock timing (which makes the output vary run to run).
+    #[arg(long)]
+    pub timing: bool,
+    /// Write trajectory pictures (PNG and SVG, like the paper's Fig. 7(a)(b)) to DIR.
+    #[arg(long, value_name = "DIR")]
+    pub plot: Option<PathBuf>,
+    /// LUT file from `shepherd lut build` (paper-lut); without it, built and cached.
+    #[arg(long, value_name = "FILE")]
+    pub lut: Option<PathBuf>,
+    /// Samples per LUT cell M when the LUT is built here.
+    #[arg(long, default_value_t = 1200)]
+    pub samples: usize,
+    /// Seed of the LUT build.
+    #[arg(long, default_value_t = 1)]
+    pub lut_seed: u64,
+}
+
+#[derive(Subcommand)]
+pub enum LutCommand {
+    /// Build the LUT (Algorithm 2) and write it to a file.
+    Build(LutBuildArgs),
+    /// n_sum and d_sum of the paper's LUT policy against M (paper Fig. 7(c)), and how often
+    /// each table's greedy operation agrees with the largest-M table's (eq. 23).
+    Sweep(LutSweepArgs),
+}
+
+#[derive(Args)]
+pub struct LutBuildArgs {
+    #[command(flatten)]
+    pub common: Common,
+    /// Samples per cell M (eq. 20).
+    #[arg(long, default_value_t = 1200)]
+    pub samples: usize,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+}
+
+#[derive(Args)]
+pub struct LutSweepArgs {
+    #[command(flatten)]
+    pub common: Common,
+    #[arg(long, default_value_t = 60)]
+    pub from: usize,
+    #[arg(long, default_value_t = 1200)]
+    pub to: usize,
+    #[arg(long, default_value_t = 60)]
+    pub step: usize,
+    /// Episodes per M (the paper uses 5).
+    #[arg(long, default_value_t = 5)]
+    pub episodes: u64,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Directory for the table (JSON, CSV) and the picture (PNG, SVG).
+    #[arg(long, value_name = "DIR", default_value = "sweep")]
+    pub out: PathBuf,
+}
+
+#[derive(Subcommand)]
+pub enum DelayCommand {
+    /// Fit t_a(d) = t_cr(d) + t_tr + t_ap (eqs. 24-25) and write its parameters.
+    Fit(DelayFitArgs),
+}
+
+#[derive(Args)]
+pub struct DelayFitArgs {
+    #[arg(long, default_value = "paper")]
+    pub preset: PresetName,
+    /// Flights for the fit, and as many fresh ones to check it.
+    #[arg(long, default_value_t = sim_harness::assets::DEFAULT_FIT_FLIGHTS)]
+    pub flights: usize,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+}

@@ -1,0 +1,221 @@
+//! `shepherd launch FILE`: starts each node of a launch file as its own process (the
+//! recorder first, unless `--no-record`), gives the decider the asset file its policy
+//! needs (built or taken from the cache), watches the game through `/sim/score` and
+//! `/sim/ground_truth`, stops every node cleanly at the end of the game or on Ctrl-C, and
+//! reports the score, the speed and each node's peak memory.
+
+pub mod file;
+pub mod plan;
+pub mod saved;
+pub mod supervisor;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use anyhow::{anyhow, Context, Result};
+use futures::StreamExt;
+use serde::Serialize;
+
+use node_runtime::RosNode;
+use pipeline::decider::DeciderParams;
+use pipeline::{convert, topics};
+use shepherd_msgs::shepherd_msgs::msg as sm;
+
+use crate::cli::LaunchArgs;
+pub use plan::{LaunchError, LaunchPlan, NodeSpec};
+use supervisor::Supervisor;
+
+/// The parameters a node started as `spec` resolves (its `--ros-args` and parameter files,
+/// as the node itself reads them).
+pub fn node_parameters<P: node_runtime::NodeParameters>(spec: &NodeSpec) -> Result<P, node_runtime::RuntimeError> {
+    let ros = node_runtime::RosArgs::parse(spec.ros_args.iter().cloned(), &spec.name)?;
+    let name = ros.node_name.clone().unwrap_or_else(|| spec.name.clone());
+    let ns = ros.namespace.clone().unwrap_or_else(|| spec.namespace.clone());
+    node_runtime::params::resolve::<P>(&name, &node_runtime::args::qualify(&name, &ns), &ros)
+}
+
+/// Gives each decider of the plan the asset file its policy needs, when its parameters
+/// name none.
+fn provide_assets(plan: &mut LaunchPlan) -> Result<()> {
+    for n in plan.nodes.iter_mut().filter(|n| n.exec == "lut_decider") {
+        let given: DeciderParams = node_parameters(n).with_context(|| format!("node '{}'", n.name))?;
+        let mut p = given.clone();
+        sim_harness::assets::provide_decider_assets(&mut p).with_context(|| format!("node '{}': preparing its {} policy", n.name, p.policy))?;
+        for (name, before, after) in [("delay_file", &given.delay_file, &p.delay_file), ("lut_file", &given.lut_file, &p.lut_file)] {
+            if before != after {
+                n.ros_args.extend(["-p".into(), format!("{name}:={after}")]);
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The game as the launcher saw it end.
+#[derive(Clone, Debug, Serialize)]
+pub struct LaunchOutcome {
+    pub herded: u8,
+    pub driven_distance_m: f64,
+    pub lost: u8,
+    pub stalled: u8,
+    pub collisions: u32,
+    pub finished: bool,
+    pub sim_time_s: f64,
+    pub wall_s: f64,
+    pub times_real_time: f64,
+    /// Final true state of every robot: x, y, heading, status code (as `shepherd sim --json`).
+    pub final_robots: Vec<[f64; 4]>,
+    /// Nodes that exited on their own or failed to stop, with their exit status.
+    pub failed_nodes: Vec<String>,
+    /// Peak resident memory of each node (VmHWM), KiB, read just before stopping it.
+    pub peak_rss_kib: BTreeMap<String, u64>,
+    /// The bag the game was recorded into.
+    pub bag: Option<String>,
+    pub interrupted: bool,
+}
+
+/// The bag recorder's node: it starts first and stops last.
+fn recorder(bag: &Path) -> NodeSpec {
+    NodeSpec {
+        exec: "bag_recorder".into(),
+        name: "bag_recorder".into(),
+        namespace: "/".into(),
+        ros_args: vec!["--ros-args".into(), "-r".into(), "__node:=bag_recorder".into(), "-p".into(), format!("output:={}", bag.display())],
+    }
+}
+
+/// Runs the plan until the game ends, Ctrl-C, or `timeout`; records the game into `bag`
+/// when given.
+pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes: bool, bag: Option<&Path>) -> Result<LaunchOutcome> {
+    for (k, v) in &plan.env {
+        std::env::set_var(k, v);
+    }
+    let mut ros = RosNode::plain("shepherd_launch")?;
+    let score_sub = ros.subscription(&topics::SCORE)?;
+    let truth_sub = ros.subscription(&topics::GROUND_TRUTH)?;
+    let start = Instant::now();
+    let mut nodes = Supervisor::new(quiet_nodes);
+    if let Some(b) = bag {
+        nodes.start(&recorder(b))?;
+        // Let the recorder come up before the game starts.
+        tokio::time::sleep(Duration::from_millis(300)).await;
+    }
+    for n in &plan.nodes {
+        nodes.start(n)?;
+    }
+    let mut scores = std::pin::pin!(score_sub.async_stream());
+    let mut truths = std::pin::pin!(truth_sub.async_stream());
+    let mut last_score: Option<sm::GameScore> = None;
+    let mut last_truth: Option<sm::ArenaState> = None;
+    let mut failed = Vec::new();
+    let mut interrupted = false;
+    let deadline = timeout.map(|t| start + t);
+    let ctrl_c = tokio::signal::ctrl_c();
+    tokio::pin!(ctrl_c);
+    let mut poll = tokio::time::interval(Duration::from_millis(100));
+    loop {
+        tokio::select! {
+            _ = &mut ctrl_c => { interrupted = true; break; }
+            m = scores.next() => if let Some(Ok((m, _))) = m {
+                let finished = m.finished;
+                last_score = Some(m);
+                if finished { break; }
+            },
+            m = truths.next() => if let Some(Ok((m, _))) = m { last_truth = Some(m); },
+            _ = poll.tick() => {
+                failed.extend(nodes.exited());
+                if !failed.is_empty() { break; }
+                if deadline.is_some_and(|d| Instant::now() > d) {
+                    failed.push("timeout: the game did not end in time".into());
+                    break;
+                }
+            }
+        }
+    }
+    // Give the final ground truth a moment to arrive after the final score.
+    let settle = Instant::now() + Duration::from_millis(300);
+    while Instant::now() < settle {
+        tokio::select! {
+            m = truths.next() => if let Some(Ok((m, _))) = m { last_truth = Some(m); },
+            _ = tokio::time::sleep_until(settle.into()) => break,
+        }
+    }
+    let wall = start.elapsed().as_secs_f64();
+    let peak_rss_kib = nodes.peak_rss_kib();
+    // The nodes first, then the recorder, so that it stores their last words.
+    failed.extend(nodes.stop(|name| name != "bag_recorder", Duration::from_secs(5)).await);
+    if let Some(b) = bag {
+        tokio::time::sleep(Duration::from_millis(300)).await;
+        failed.extend(nodes.stop(|name| name == "bag_recorder", Duration::from_secs(20)).await);
+        if let Err(e) = saved::save_launch(b, plan) {
+            failed.push(format!("bag {}: {e}", b.display()));
+        }
+    }
+    failed.dedup();
+    let score = last_score.ok_or_else(|| anyhow!("no score was received from the plant (is sim_plant in the launch file?); {}", failed.join("; ")))?;
+    let sim_time = convert::seconds(&score.header.stamp);
+    let final_robots = last_truth.map(|t| t.robots.iter().map(|r| [r.x, r.y, r.heading, f64::from(r.status)]).collect()).unwrap_or_default();
+    Ok(LaunchOutcome {
+        herded: score.herded,
+        driven_distance_m: score.driven_distance,
+        lost: score.lost,
+        stalled: score.stalled,
+        collisions: score.collisions,
+        finished: score.finished,
+        sim_time_s: sim_time,
+        wall_s: wall,
+        times_real_time: sim_time / wall,
+        final_robots,
+        failed_nodes: failed,
+        peak_rss_kib,
+        bag: bag.map(|b| b.display().to_string()),
+        interrupted,
+    })
+}
+
+/// `shepherd launch`.
+pub fn run(a: LaunchArgs) -> Result<()> {
+    let overrides = plan::parse_overrides(&a.args)?;
+    let mut plan = LaunchPlan::load(&a.file, &overrides)?;
+    provide_assets(&mut plan)?;
+    let bag: Option<PathBuf> = (!a.no_record).then(|| {
+        let stem = a.file.file_stem().and_then(|s| s.to_str()).unwrap_or("game").to_string();
+        let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+        a.bag_dir.join(format!("{stem}-{secs}-{}", std::process::id()))
+    });
+    let timeout = match a.timeout {
+        Some(t) if t.is_finite() && t > 0.0 && t < 1e9 => Some(Duration::from_secs_f64(t)),
+        Some(t) => anyhow::bail!("--timeout must be a positive number of seconds (got {t})"),
+        None => None,
+    };
+    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
+    let outcome = rt.block_on(run_plan(&plan, timeout, a.quiet_nodes || a.json, bag.as_deref()))?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&outcome)?);
+    } else {
+        println!(
+            "\ngame {}: herded {}  d_sum {:.1} m  lost {}  stalled {}  collisions {}\n  {:.1} s of game in {:.1} s wall = {:.1}x real time",
+            if outcome.finished { "over" } else { "stopped" },
+            outcome.herded,
+            outcome.driven_distance_m,
+            outcome.lost,
+            outcome.stalled,
+            outcome.collisions,
+            outcome.sim_time_s,
+            outcome.wall_s,
+            outcome.times_real_time
+        );
+        let rss: Vec<String> = outcome.peak_rss_kib.iter().map(|(n, k)| format!("{n} {:.1} MiB", *k as f64 / 1024.0)).collect();
+        println!("  peak RSS: {}", rss.join(", "));
+        if let Some(b) = &outcome.bag {
+            println!("  recorded to {b}");
+        }
+    }
+    if !outcome.failed_nodes.is_empty() {
+        anyhow::bail!("node failure: {}", outcome.failed_nodes.join("; "));
+    }
+    if outcome.interrupted {
+        std::process::exit(130);
+    }
+    Ok(())
+}

@@ -1,0 +1,68 @@
+//! `shepherd lut build` (Algorithm 2) and `shepherd lut sweep` (paper Fig. 7(c)).
+
+use anyhow::Result;
+use std::time::Instant;
+
+use lut_decider::{Lut, LutAxes};
+use pipeline::decider::PolicySpec;
+use sim_harness::plot::{self, SweepRow};
+use sim_harness::{assets, batch, LoopConfig};
+
+use crate::cli::{LutBuildArgs, LutSweepArgs};
+use crate::ui::progress;
+
+pub fn build(a: LutBuildArgs, quiet: bool) -> Result<()> {
+    anyhow::ensure!(a.samples >= 1, "--samples must be at least 1");
+    let cfg = LoopConfig::new(a.common.preset.rules());
+    let predictor = assets::predictor_for(&cfg, a.common.delay.as_deref())?;
+    let pb = progress(quiet, LutAxes::table_i(&cfg.rules).state_cells() as u64, "LUT cells");
+    let start = Instant::now();
+    let lut = Lut::build(&cfg.rules, &predictor, a.samples, a.seed, &|n| pb.inc(n as u64))?;
+    let secs = start.elapsed().as_secs_f64();
+    pb.finish_and_clear();
+    assets::write_atomic(&a.out, lut.to_json().as_bytes())?;
+    let total = (lut.meta.axes.cells() * a.samples) as f64;
+    println!(
+        "wrote {} ({} rules, M = {}, {} cells): built in {secs:.2} s on {} threads, {:.2} M samples/s",
+        a.out.display(),
+        a.common.preset,
+        a.samples,
+        lut.meta.axes.cells(),
+        rayon::current_num_threads(),
+        total / secs / 1e6
+    );
+    Ok(())
+}
+
+pub fn sweep(a: LutSweepArgs, quiet: bool) -> Result<()> {
+    anyhow::ensure!(a.from >= 1 && a.step >= 1 && a.to >= a.from, "need 1 <= --from <= --to and --step >= 1");
+    anyhow::ensure!(a.episodes >= 1, "--episodes must be at least 1");
+    let cfg = LoopConfig::new(a.common.preset.rules());
+    let predictor = assets::predictor_for(&cfg, a.common.delay.as_deref())?;
+    let ms: Vec<usize> = (a.from..=a.to).step_by(a.step).collect();
+    let pb = progress(quiet, ms.len() as u64, "M values");
+    let seeds: Vec<u64> = (0..a.episodes).map(|k| a.seed + k).collect();
+    let mut rows = Vec::new();
+    let reference = Lut::build(&cfg.rules, &predictor, *ms.last().expect("from <= to gives at least one M"), 1, &|_| {})?;
+    for &m in &ms {
+        let lut = Lut::build(&cfg.rules, &predictor, m, 1, &|_| {})?;
+        let argmax_agreement = lut.argmax_agreement(&reference);
+        let eps = batch::run_batch(&cfg, &PolicySpec::PaperLut(lut), &seeds, &|| {})?;
+        let s = batch::summarize(&eps);
+        rows.push(SweepRow { samples: m, herded_mean: s.herded_mean, driven_distance_mean_m: s.driven_distance_mean_m, argmax_agreement });
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    let mut csv = String::from("samples_per_cell,herded_mean,driven_distance_mean_m,argmax_agreement\n");
+    println!("{:>6} {:>8} {:>10} {:>10}", "M", "n_sum", "d_sum(m)", "agreement");
+    for r in &rows {
+        println!("{:>6} {:>8.2} {:>10.1} {:>10.3}", r.samples, r.herded_mean, r.driven_distance_mean_m, r.argmax_agreement);
+        csv.push_str(&format!("{},{},{},{}\n", r.samples, r.herded_mean, r.driven_distance_mean_m, r.argmax_agreement));
+    }
+    let stem = format!("lut-sweep-{}", a.common.preset);
+    assets::write_atomic(&a.out.join(format!("{stem}.csv")), csv.as_bytes())?;
+    assets::write_json(&a.out.join(format!("{stem}.json")), &rows)?;
+    plot::sweep(&a.out, &stem, &rows, &format!("paper-lut, {} rules, {} episodes per M", a.common.preset, a.episodes))?;
+    println!("table and picture in {}", a.out.display());
+    Ok(())
+}

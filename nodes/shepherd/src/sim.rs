@@ -1,0 +1,157 @@
+//! `shepherd sim`: games of the node set in one process (the harness), with a table or a
+//! JSON report, and trajectory pictures.
+
+use anyhow::Result;
+use serde::Serialize;
+
+use game_model::PresetName;
+use lut_decider::{LutAxes, PolicyName, RolloutParams};
+use pipeline::decider::PolicySpec;
+use sim_harness::batch::{self, Summary, TimedEpisode};
+use sim_harness::{assets, plot, LoopConfig};
+
+use crate::cli::SimArgs;
+use crate::ui::progress;
+
+/// One episode, as `--json` reports it.
+#[derive(Serialize)]
+pub struct EpisodeReport {
+    pub seed: u64,
+    pub herded: u32,
+    pub driven_distance_m: f64,
+    pub lost: u32,
+    pub stalled: u32,
+    pub collisions: u32,
+    /// Times the policy was asked.
+    pub decisions: u32,
+    pub head_actions: u32,
+    pub top_actions: u32,
+    pub failed_actions: u32,
+    pub sim_time_s: f64,
+    /// Final true state of every robot: x, y, heading, status code.
+    pub final_robots: Vec<[f64; 4]>,
+}
+
+#[derive(Serialize)]
+pub struct TimingReport {
+    pub wall_s: f64,
+    pub wall_s_per_episode: f64,
+    pub times_real_time: f64,
+    pub threads: usize,
+}
+
+/// What `--json` prints.
+#[derive(Serialize)]
+pub struct SimReport {
+    pub preset: PresetName,
+    pub policy: PolicyName,
+    pub episodes: Vec<EpisodeReport>,
+    pub summary: Summary,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub timing: Option<TimingReport>,
+}
+
+impl From<&TimedEpisode> for EpisodeReport {
+    fn from(e: &TimedEpisode) -> Self {
+        let r = &e.result;
+        EpisodeReport {
+            seed: r.seed,
+            herded: r.score.herded,
+            driven_distance_m: r.score.driven_distance,
+            lost: r.score.lost,
+            stalled: r.score.stalled,
+            collisions: r.score.collisions,
+            decisions: r.decisions,
+            head_actions: r.head_actions,
+            top_actions: r.top_actions,
+            failed_actions: r.failed,
+            sim_time_s: r.sim_time,
+            final_robots: r.final_robots.clone(),
+        }
+    }
+}
+
+/// The policy the arguments name, with its predictor and table fitted, built or loaded.
+fn policy_spec(a: &SimArgs, cfg: &LoopConfig, quiet: bool) -> Result<PolicySpec> {
+    if a.policy == PolicyName::Idle {
+        return Ok(PolicySpec::Idle);
+    }
+    let predictor = assets::predictor_for(cfg, a.common.delay.as_deref())?;
+    Ok(match a.policy {
+        PolicyName::PaperLut => {
+            let pb = progress(quiet, LutAxes::table_i(&cfg.rules).state_cells() as u64, "LUT cells");
+            let lut = assets::lut_for(&cfg.rules, &predictor, a.samples, a.lut_seed, a.lut.as_deref(), &|n| pb.inc(n as u64));
+            pb.finish_and_clear();
+            PolicySpec::PaperLut(lut?)
+        }
+        PolicyName::Rollout => PolicySpec::Rollout { predictor, params: RolloutParams::default() },
+        PolicyName::Idle => PolicySpec::Idle,
+    })
+}
+
+pub fn run(a: SimArgs, quiet: bool) -> Result<()> {
+    anyhow::ensure!(a.episodes >= 1, "--episodes must be at least 1");
+    anyhow::ensure!(a.samples >= 1, "--samples must be at least 1");
+    let cfg = LoopConfig::new(a.common.preset.rules());
+    let spec = policy_spec(&a, &cfg, quiet || a.json)?;
+    let seeds: Vec<u64> = (0..a.episodes).map(|k| a.seed + k).collect();
+    let pb = progress(quiet || a.json, seeds.len() as u64, "episodes");
+    let start = std::time::Instant::now();
+    let eps = batch::run_batch(&cfg, &spec, &seeds, &|| pb.inc(1));
+    let wall = start.elapsed().as_secs_f64();
+    pb.finish_and_clear();
+    let eps = eps?;
+    let summary = batch::summarize(&eps);
+    let timing = batch::timing(&eps);
+    if let Some(dir) = &a.plot {
+        for &seed in seeds.iter().take(10) {
+            let (_, trace) = batch::run_traced(&cfg, &spec, seed)?;
+            let stem = format!("{}-{}-seed{seed}", a.common.preset, spec.name());
+            plot::trajectories(dir, &stem, &trace, cfg.rules.arena.size, &format!("{} rules, {}, seed {seed}", a.common.preset, spec.name()))?;
+        }
+        if !a.json {
+            println!("pictures in {}", dir.display());
+        }
+    }
+    if a.json {
+        let report = SimReport {
+            preset: a.common.preset,
+            policy: spec.name(),
+            episodes: eps.iter().map(EpisodeReport::from).collect(),
+            summary,
+            timing: a.timing.then(|| TimingReport { wall_s: wall, wall_s_per_episode: timing.wall_s_per_episode, times_real_time: timing.times_real_time, threads: rayon::current_num_threads() }),
+        };
+        println!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(());
+    }
+    print_table(&eps);
+    println!(
+        "\n{} rules, policy {}: {} episode(s)\n  herded n_sum  mean {:.2}  min {}  max {}\n  driven d_sum  mean {:.1} m (ideal 100 m)\n  lost {:.2}  stalled {:.2} per episode;  obstacle collisions {}\n  wall {:.2} s on {} threads;  one episode {:.3} s = {:.0}x real time",
+        a.common.preset,
+        spec.name(),
+        summary.episodes,
+        summary.herded_mean,
+        summary.herded_min,
+        summary.herded_max,
+        summary.driven_distance_mean_m,
+        summary.lost_mean,
+        summary.stalled_mean,
+        summary.collisions_total,
+        wall,
+        rayon::current_num_threads(),
+        timing.wall_s_per_episode,
+        timing.times_real_time
+    );
+    Ok(())
+}
+
+fn print_table(eps: &[TimedEpisode]) {
+    println!("{:>6} {:>7} {:>5} {:>8} {:>10} {:>11} {:>6} {:>5} {:>7} {:>8}", "seed", "herded", "lost", "stalled", "d_sum(m)", "collisions", "head", "top", "failed", "wall(s)");
+    for e in eps {
+        let r = &e.result;
+        println!(
+            "{:>6} {:>7} {:>5} {:>8} {:>10.1} {:>11} {:>6} {:>5} {:>7} {:>8.3}",
+            r.seed, r.score.herded, r.score.lost, r.score.stalled, r.score.driven_distance, r.score.collisions, r.head_actions, r.top_actions, r.failed, e.wall_s
+        );
+    }
+}

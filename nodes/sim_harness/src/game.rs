@@ -1,0 +1,250 @@
+//! The node set in one process: the plant, estimator, decider and planner steppers (the
+//! very code the node executables run) wired in memory as the launch files wire the nodes
+//! over DDS, in lockstep. One control step goes plant -> sensor -> estimator -> decider ->
+//! planner -> plant; the same seed gives the same game bit for bit, here and over DDS.
+
+use serde::{Deserialize, Serialize};
+
+use arena_estimator::{ArenaEstimator, EstimatorParams};
+use game_model::Rules;
+use pipeline::decider::{DecisionPacer, DeciderOutput, DeciderStepper, PolicySpec};
+use pipeline::estimator::{EstimatorOutput, EstimatorStepper};
+use pipeline::planner::{PlannerOutput, PlannerStepper};
+use pipeline::plant::PlantStepper;
+use pipeline::{BadInput, StepClock};
+use shepherd_msgs::shepherd_msgs::msg as sm;
+use sim_plant::{GameEvent, Score, Sensor, SensorParams, World};
+use trajectory_planner::{PlannerParams, ThreePhasePlanner};
+
+use crate::actions::{ActionLog, ActionRecord};
+
+/// Everything of a game but the policy and the seed.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LoopConfig {
+    pub rules: Rules,
+    pub sensor: SensorParams,
+    pub estimator: EstimatorParams,
+    pub planner: PlannerParams,
+    /// After a decision to wait, decide again this much later, s.
+    pub wait_s: f64,
+}
+
+impl LoopConfig {
+    pub fn new(rules: Rules) -> LoopConfig {
+        LoopConfig { rules, sensor: SensorParams::default(), estimator: EstimatorParams::default(), planner: PlannerParams::default(), wait_s: 0.5 }
+    }
+
+    /// Control steps between sensor frames.
+    pub fn sensor_period(&self) -> u64 {
+        game_model::time::sensor_period_steps(self.planner.control_rate_hz, self.sensor.rate_hz)
+    }
+
+    /// The plant of a new game.
+    pub fn plant(&self, seed: u64) -> PlantStepper {
+        PlantStepper::new(World::new(self.rules.clone(), seed), Sensor::new(self.sensor.clone(), seed), self.planner.control_rate_hz, true)
+    }
+
+    /// The estimator, for a game whose first step is stamped `start_ns`.
+    pub fn estimator(&self, rules: &Rules, start_ns: i64) -> EstimatorStepper {
+        let clock = StepClock::new(self.planner.control_rate_hz).starting_at(start_ns);
+        EstimatorStepper::new(ArenaEstimator::new(rules.clone(), self.estimator.clone()), clock, self.sensor_period(), true)
+    }
+
+    pub fn planner(&self, rules: &Rules, params: PlannerParams) -> PlannerStepper {
+        PlannerStepper::new(ThreePhasePlanner::new(rules.clone(), params), true)
+    }
+
+    /// The decider running `spec`'s policy, seeded with the game's seed.
+    pub fn decider(&self, spec: &PolicySpec, seed: u64) -> DeciderStepper {
+        let pacer = DecisionPacer::new(spec.instantiate(&self.rules, seed), self.wait_s);
+        DeciderStepper::new(pacer, spec.name(), StepClock::new(self.planner.control_rate_hz), true)
+    }
+
+    /// The four steppers of a game.
+    pub fn node_set(&self, spec: &PolicySpec, seed: u64) -> NodeSet<DeciderStepper> {
+        NodeSet::new(self.plant(seed), self.estimator(&self.rules, 0), self.decider(spec, seed), self.planner(&self.rules, self.planner.clone()))
+    }
+}
+
+/// Whatever answers the arena states with decisions: the decider node's stepper, or a
+/// scripted source (the delay fit's one decision).
+pub trait DecisionSource {
+    fn state(&mut self, m: &sm::ArenaState, out: &mut DeciderOutput);
+    fn status(&mut self, m: &sm::PlannerStatus, out: &mut DeciderOutput);
+}
+
+impl DecisionSource for DeciderStepper {
+    fn state(&mut self, m: &sm::ArenaState, out: &mut DeciderOutput) {
+        DeciderStepper::state(self, m, out)
+    }
+    fn status(&mut self, m: &sm::PlannerStatus, out: &mut DeciderOutput) {
+        DeciderStepper::status(self, m, out)
+    }
+}
+
+/// Why an in-process game stopped early.
+#[derive(Debug, thiserror::Error)]
+pub enum LoopError {
+    #[error("a stepper refused a message of another (a bug): {topic}: {why}")]
+    BadInput { topic: &'static str, why: String },
+    #[error("lockstep stalled at t = {t:.3} s: the planner flew no step (no decision for it?)")]
+    Stalled { t: f64 },
+}
+
+fn check(bad: &[BadInput]) -> Result<(), LoopError> {
+    match bad.first() {
+        Some((topic, why)) => Err(LoopError::BadInput { topic, why: why.clone() }),
+        None => Ok(()),
+    }
+}
+
+/// What one control step published (the messages the tools look at) and what happened.
+#[derive(Default)]
+pub struct StepRecord {
+    pub decisions: Vec<sm::Decision>,
+    pub statuses: Vec<sm::PlannerStatus>,
+    pub events: Vec<GameEvent>,
+}
+
+/// The node set's steppers, wired in memory.
+pub struct NodeSet<D> {
+    pub plant: PlantStepper,
+    pub estimator: EstimatorStepper,
+    pub decider: D,
+    pub planner: PlannerStepper,
+    // What the steppers publish, reused from step to step.
+    est_out: EstimatorOutput,
+    dec_out: DeciderOutput,
+    plan_out: PlannerOutput,
+}
+
+impl<D: DecisionSource> NodeSet<D> {
+    pub fn new(plant: PlantStepper, estimator: EstimatorStepper, decider: D, planner: PlannerStepper) -> Self {
+        NodeSet { plant, estimator, decider, planner, est_out: EstimatorOutput::default(), dec_out: DeciderOutput::default(), plan_out: PlannerOutput::default() }
+    }
+
+    /// One control step: the plant's outputs of step k through the estimator, the decider
+    /// and the planner (in the order a DDS graph delivers them in lockstep; the steppers do
+    /// not depend on it), then the plant advanced with the planner's setpoint. `rec` is
+    /// cleared and filled with what the step published.
+    pub fn step(&mut self, rec: &mut StepRecord) -> Result<(), LoopError> {
+        rec.decisions.clear();
+        rec.statuses.clear();
+        rec.events.clear();
+        self.est_out.clear();
+        if let Some(d) = self.plant.detections() {
+            self.estimator.detections(&d, &mut self.est_out);
+        }
+        self.estimator.odometry(&self.plant.odometry(), &mut self.est_out);
+        check(&self.est_out.bad)?;
+        self.plan_out.clear();
+        for s in &self.est_out.states {
+            self.dec_out.clear();
+            self.decider.state(s, &mut self.dec_out);
+            check(&self.dec_out.bad)?;
+            for d in &self.dec_out.decisions {
+                self.planner.decision(d, &mut self.plan_out);
+            }
+            rec.decisions.append(&mut self.dec_out.decisions);
+            self.planner.state(s, &mut self.plan_out);
+        }
+        check(&self.plan_out.bad)?;
+        self.est_out.clear();
+        self.dec_out.clear();
+        for (sp, status) in self.plan_out.steps.drain(..) {
+            self.estimator.status(&status, &mut self.est_out);
+            self.decider.status(&status, &mut self.dec_out);
+            self.plant.setpoint(&sp).map_err(|(topic, why)| LoopError::BadInput { topic, why })?;
+            rec.statuses.push(status);
+        }
+        check(&self.est_out.bad)?;
+        check(&self.dec_out.bad)?;
+        if !self.plant.has_setpoint() {
+            return Err(LoopError::Stalled { t: self.plant.world().t });
+        }
+        rec.events.extend_from_slice(self.plant.advance());
+        Ok(())
+    }
+}
+
+/// Outcome of one episode.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct EpisodeResult {
+    pub seed: u64,
+    pub score: Score,
+    /// Game time at the end, s.
+    pub sim_time: f64,
+    /// Times the policy was asked.
+    pub decisions: u32,
+    pub accomplished: u32,
+    pub failed: u32,
+    pub head_actions: u32,
+    pub top_actions: u32,
+    /// Final true state of every robot: x, y, heading, status code.
+    pub final_robots: Vec<[f64; 4]>,
+}
+
+/// Optional recording of an episode for pictures and inspection.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Trace {
+    /// Sampling interval of the paths, s.
+    pub interval: f64,
+    /// Per robot: (x, y) samples.
+    pub robots: Vec<Vec<[f64; 2]>>,
+    /// Drone (x, y, z) samples.
+    pub drone: Vec<[f64; 3]>,
+    pub events: Vec<GameEvent>,
+    pub actions: Vec<ActionRecord>,
+}
+
+/// Runs one game of `cfg.rules.arena.duration` seconds (or until no robot can move).
+pub fn run_episode(cfg: &LoopConfig, seed: u64, spec: &PolicySpec, mut trace: Option<&mut Trace>) -> Result<EpisodeResult, LoopError> {
+    let mut set = cfg.node_set(spec, seed);
+    let mut log = ActionLog::default();
+    let dt = cfg.planner.dt();
+    let trace_every = (0.5 / dt).round().max(1.0) as u64;
+    if let Some(tr) = trace.as_deref_mut() {
+        tr.interval = trace_every as f64 * dt;
+        tr.robots = vec![Vec::new(); set.plant.world().robots.len()];
+    }
+    let mut step: u64 = 0;
+    let mut rec = StepRecord::default();
+    while !set.plant.finished() {
+        set.step(&mut rec)?;
+        for d in &rec.decisions {
+            log.decision(d);
+        }
+        for s in &rec.statuses {
+            log.status(s);
+        }
+        step += 1;
+        if let Some(tr) = trace.as_deref_mut() {
+            if step.is_multiple_of(trace_every) {
+                let world = set.plant.world();
+                for (path, r) in tr.robots.iter_mut().zip(&world.robots) {
+                    path.push([r.pos.x, r.pos.y]);
+                }
+                let p = world.drone.pos;
+                tr.drone.push([p.x, p.y, p.z]);
+            }
+        }
+    }
+    let world = set.plant.world();
+    let records = log.records();
+    let counts = ActionLog::counts(&records);
+    if let Some(tr) = trace {
+        tr.events = world.events().to_vec();
+        tr.actions = records;
+    }
+    Ok(EpisodeResult {
+        seed,
+        score: world.score(),
+        sim_time: world.t,
+        decisions: set.decider.pacer().policy_calls,
+        accomplished: counts.accomplished,
+        failed: counts.failed,
+        head_actions: counts.head,
+        top_actions: counts.top,
+        final_robots: world.robots.iter().map(|r| [r.pos.x, r.pos.y, r.heading(), f64::from(r.status.code())]).collect(),
+    })
+}

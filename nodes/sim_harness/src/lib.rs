@@ -1,0 +1,13 @@
+//! The simulation harness: the node set's steppers wired in one process (`game`: the same
+//! code the node executables run, without DDS), the action-delay fit that flies them,
+//! batches of episodes, the decider's asset files with their cache, the actions of a game
+//! from its messages, and pictures. The CLI (`shepherd`) is its user.
+
+pub mod actions;
+pub mod assets;
+pub mod batch;
+pub mod delay_fit;
+pub mod game;
+pub mod plot;
+
+pub use game::{run_episode, EpisodeResult, LoopConfig, LoopError, NodeSet, Trace};

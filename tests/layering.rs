@@ -1,0 +1,118 @@
+//! The layering, as the workspace's dependency graph shows it (`cargo metadata` for who
+//! depends on whom, `cargo tree -p PACKAGE -e normal` for what each package links):
+//!
+//! - the cores (`nodes/cores/*`) import no DDS, no async runtime and no bag storage;
+//! - `node_runtime` is generic ROS plumbing: no game crate;
+//! - the pipeline (steppers and node executables) depends on the cores, `node_runtime`
+//!   and `shepherd_msgs` only among this workspace's crates, and neither it nor the
+//!   recorder node links the CLI, the harness, plotters, indicatif or clap's derive macros;
+//! - the CLI (`shepherd`) and the node packages are leaves: nothing depends on them.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+struct Graph {
+    /// package name -> names of its normal dependencies (direct).
+    deps: BTreeMap<String, BTreeSet<String>>,
+    workspace: BTreeSet<String>,
+}
+
+fn graph() -> &'static Graph {
+    static GRAPH: std::sync::OnceLock<Graph> = std::sync::OnceLock::new();
+    GRAPH.get_or_init(read_graph)
+}
+
+fn read_graph() -> Graph {
+    let manifest = concat!(env!("CARGO_MANIFEST_DIR"), "/../../Cargo.toml");
+    // Resolved for this host only, as `cargo tree` shows it (other platforms' crates are
+    // not downloaded).
+    let rustc = std::process::Command::new("rustc").arg("-vV").output().expect("rustc runs");
+    let host = String::from_utf8_lossy(&rustc.stdout).lines().find_map(|l| l.strip_prefix("host: ").map(str::to_string)).expect("rustc -vV names the host");
+    let out = std::process::Command::new(env!("CARGO")).args(["metadata", "--format-version", "1", "--offline", "--filter-platform", &host, "--manifest-path", manifest]).output().expect("cargo metadata runs");
+    assert!(out.status.success(), "cargo metadata failed: {}", String::from_utf8_lossy(&out.stderr));
+    let meta: serde_json::Value = serde_json::from_slice(&out.stdout).expect("cargo metadata prints JSON");
+    let name_of: BTreeMap<String, String> = meta["packages"].as_array().unwrap().iter().map(|p| (p["id"].as_str().unwrap().to_string(), p["name"].as_str().unwrap().to_string())).collect();
+    let workspace = meta["workspace_members"].as_array().unwrap().iter().map(|id| name_of[id.as_str().unwrap()].clone()).collect();
+    let mut deps = BTreeMap::new();
+    for node in meta["resolve"]["nodes"].as_array().unwrap() {
+        let from = name_of[node["id"].as_str().unwrap()].clone();
+        let normal: BTreeSet<String> = node["deps"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|d| d["dep_kinds"].as_array().unwrap().iter().any(|k| k["kind"].is_null()))
+            .map(|d| name_of[d["pkg"].as_str().unwrap()].clone())
+            .collect();
+        deps.entry(from).or_insert_with(BTreeSet::new).extend(normal);
+    }
+    Graph { deps, workspace }
+}
+
+impl Graph {
+    /// Every package `root` links, transitively, with the features `root` itself asks for:
+    /// `cargo tree -p ROOT -e normal` (the metadata graph unifies features across the
+    /// whole workspace, so the CLI's clap derive would show up everywhere).
+    fn closure(&self, root: &str) -> BTreeSet<String> {
+        let manifest = concat!(env!("CARGO_MANIFEST_DIR"), "/../../Cargo.toml");
+        let out = std::process::Command::new(env!("CARGO")).args(["tree", "--offline", "-e", "normal", "--prefix", "none", "-p", root, "--manifest-path", manifest]).output().expect("cargo tree runs");
+        assert!(out.status.success(), "cargo tree -p {root} failed: {}", String::from_utf8_lossy(&out.stderr));
+        String::from_utf8_lossy(&out.stdout).lines().skip(1).filter_map(|l| l.split_whitespace().next().map(str::to_string)).collect()
+    }
+
+    fn workspace_deps(&self, root: &str) -> BTreeSet<String> {
+        self.deps[root].iter().filter(|d| self.workspace.contains(*d)).cloned().collect()
+    }
+
+    fn dependents(&self, of: &str) -> Vec<String> {
+        self.deps.iter().filter(|(_, ds)| ds.contains(of)).map(|(p, _)| p.clone()).collect()
+    }
+}
+
+const CORES: [&str; 5] = ["game_model", "sim_plant", "arena_estimator", "lut_decider", "trajectory_planner"];
+
+#[test]
+fn cores_import_no_dds_runtime_or_storage() {
+    let g = graph();
+    for core in CORES {
+        let all = g.closure(core);
+        for banned in ["ros2-client", "rustdds", "tokio", "mcap", "shepherd_msgs", "node_runtime", "pipeline"] {
+            assert!(!all.contains(banned), "core {core} links {banned}");
+        }
+        for d in g.workspace_deps(core) {
+            assert!(CORES.contains(&d.as_str()), "core {core} depends on {d}, which is not a core");
+        }
+    }
+}
+
+#[test]
+fn node_runtime_is_generic_plumbing() {
+    let g = graph();
+    let all = g.closure("node_runtime");
+    for banned in CORES.iter().copied().chain(["pipeline", "rosbag", "sim_harness", "shepherd"]) {
+        assert!(!all.contains(banned), "node_runtime links {banned}");
+    }
+}
+
+#[test]
+fn node_executables_link_no_tool_crates() {
+    let g = graph();
+    let expected: BTreeSet<String> = CORES.iter().map(|s| s.to_string()).chain(["node_runtime".into(), "shepherd_msgs".into()]).collect();
+    let pipeline_ws = g.workspace_deps("pipeline");
+    assert!(pipeline_ws.is_subset(&expected), "the pipeline depends on {:?} beyond the cores, node_runtime and shepherd_msgs", pipeline_ws.difference(&expected).collect::<Vec<_>>());
+    for package in ["pipeline", "bag_recorder"] {
+        let all = g.closure(package);
+        for banned in ["shepherd", "sim_harness", "plotters", "indicatif", "clap_derive", "env_logger"] {
+            assert!(!all.contains(banned), "{package} (node executables) links {banned}");
+        }
+    }
+    assert_eq!(g.workspace_deps("bag_recorder"), ["node_runtime", "rosbag", "shepherd_msgs"].iter().map(|s| s.to_string()).collect(), "the recorder node stands on the runtime and the bag crate only");
+}
+
+#[test]
+fn the_cli_and_the_node_packages_are_leaves() {
+    let g = graph();
+    for leaf in ["shepherd", "bag_recorder"] {
+        assert!(g.dependents(leaf).is_empty(), "{leaf} is depended on by {:?}", g.dependents(leaf));
+    }
+    // The harness is a tool library: only the CLI uses it.
+    assert_eq!(g.dependents("sim_harness"), vec!["shepherd".to_string()]);
+}
