@@ -1,14 +1,17 @@
 //! Running DDS participants hermetically: every command that starts one goes into a fresh
 //! network namespace holding only loopback (multicast on), created here with
 //! `unshare --net --map-root-user`. Nothing can leave the machine, and concurrent tests
-//! cannot meet each other's participants.
+//! cannot meet each other's participants. The namespace has its own process-ID space too
+//! (`--pid --fork --mount-proc`): when the script ends, the kernel ends every process it
+//! started, so no node outlives its test.
 
 use std::process::Command;
 
 /// Shell prologue run inside the new namespace before the command.
 const PROLOGUE: &str = r#"set -e
-# Whatever happens, stop the nodes this script started in the background.
-trap 'rc=$?; set +e; j=$(jobs -p); if [ -n "$j" ]; then kill -INT $j 2>/dev/null; sleep 0.3; kill -9 $j 2>/dev/null; fi; exit $rc' EXIT
+# Whatever happens, ask every other process of this PID namespace (the nodes the script
+# started) to stop; when this shell, its init, exits, the kernel kills what is left.
+trap 'rc=$?; set +e; kill -INT -1 2>/dev/null && sleep 0.3; exit $rc' EXIT
 ip link set lo up
 ip link set lo multicast on
 ip route add 224.0.0.0/4 dev lo
@@ -20,15 +23,15 @@ ip route add 224.0.0.0/4 dev lo
 /// `extra_setup` runs after the prologue (e.g. adding a dummy interface).
 pub fn isolated(script: &str, extra_setup: &str) -> Command {
     let mut c = Command::new("unshare");
-    c.args(["--net", "--map-root-user", "--fork", "sh", "-c"]);
+    c.args(["--net", "--pid", "--mount-proc", "--map-root-user", "--fork", "sh", "-c"]);
     c.arg(format!("{PROLOGUE}{extra_setup}\n{script}"));
     c
 }
 
 /// Fails the test with a clear message when namespaces cannot be created here.
 pub fn require_unshare() {
-    let ok = Command::new("unshare").args(["--net", "--map-root-user", "true"]).status().map(|s| s.success()).unwrap_or(false);
-    assert!(ok, "DDS tests need `unshare --net --map-root-user` (util-linux, root or unprivileged user namespaces) to run hermetically; they will not run on the host network");
+    let ok = Command::new("unshare").args(["--net", "--pid", "--mount-proc", "--map-root-user", "--fork", "true"]).status().map(|s| s.success()).unwrap_or(false);
+    assert!(ok, "DDS tests need `unshare --net --pid --mount-proc --map-root-user` (util-linux, root or unprivileged user namespaces) to run hermetically; they will not run on the host network");
 }
 
 /// Holds the DDS tests of one test binary to one at a time: two node sets at once on a

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The test command (README.md, .ci/run): prepares the Python interop peers in .venv, builds
-# every binary, and runs every test. DDS tests create their own loopback-only network
-# namespaces (unshare); nothing they start can reach the network.
+# every binary, runs every test, and checks that no process it started is left. DDS tests
+# create their own loopback-only network (and process-ID) namespaces with unshare; nothing
+# they start can reach the network or outlive its test.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if ! .venv/bin/python -c 'import cyclonedds, rosbags, mcap, mcap_ros2' 2>/dev/null; then
@@ -12,4 +13,12 @@ if ! .venv/bin/python -c 'import cyclonedds, rosbags, mcap, mcap_ros2' 2>/dev/nu
 fi
 export SHEPHERD_PYTHON="$PWD/.venv/bin/python"
 cargo build --release --workspace
-cargo test --release --workspace "$@"
+status=0
+cargo test --release --workspace "$@" || status=$?
+bins="$PWD/target/release/(sim_plant|arena_estimator|lut_decider|trajectory_planner|bag_recorder|shepherd)( |$)"
+if left=$(pgrep -a -f "$bins"); then
+  echo "tests/run.sh: the tests left processes running:" >&2
+  echo "$left" >&2
+  status=1
+fi
+exit $status

@@ -122,13 +122,27 @@ pub fn resolve<P: NodeParameters>(node: &str, fq_name: &str, args: &RosArgs) -> 
     }
     entries.extend(args.params.iter().map(|(name, value)| FileParam { name: name.clone(), value: value.clone(), wildcard: false }));
     for FileParam { name, value, wildcard } in entries {
-        let v = serde_json::to_value(&value).map_err(|e| RuntimeError::BadParameter { node: node.into(), name: name.clone(), value: format!("{value:?}"), why: e.to_string() })?;
+        let shown = serde_yaml::to_string(&value).map(|t| t.trim().to_string()).unwrap_or_else(|_| format!("{value:?}"));
+        let bad = |why: String| RuntimeError::BadParameter { node: node.into(), name: name.clone(), value: shown.clone(), why };
+        if let serde_yaml::Value::Number(n) = &value {
+            if n.as_f64().is_some_and(|f| !f.is_finite()) {
+                return Err(bad("must be finite".into()));
+            }
+        }
+        let v = serde_json::to_value(&value).map_err(|e| bad(e.to_string()))?;
         match set(&mut tree, node, &name, v) {
-            Err(RuntimeError::UnknownParameter { .. }) if wildcard => log::debug!("{node}: /** parameter '{name}' is not one of this node's; skipped"),
+            Err(RuntimeError::UnknownParameter { .. }) if wildcard => {
+                log::debug!("{node}: /** parameter '{name}' is not one of this node's; skipped");
+                continue;
+            }
             r => r?,
         }
+        // The struct must still take the value (a preset or policy name, an integer's range).
+        if let Err(e) = serde_json::from_value::<P>(tree.clone()) {
+            return Err(bad(e.to_string()));
+        }
     }
-    let p: P = serde_json::from_value(tree).map_err(|e| RuntimeError::BadParameter { node: node.into(), name: "?".into(), value: "?".into(), why: e.to_string() })?;
+    let p: P = serde_json::from_value(tree).map_err(|e| RuntimeError::Invalid { node: node.into(), why: e.to_string() })?;
     p.validate().map_err(|why| RuntimeError::Invalid { node: node.into(), why })?;
     Ok(p)
 }
@@ -178,6 +192,35 @@ mod tests {
         assert!(flatten(&p).iter().any(|(k, _)| k == "planner.samples"));
     }
 
+    #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+    #[serde(rename_all = "lowercase")]
+    pub enum Mode {
+        Fast,
+        Slow,
+    }
+
+    crate::node_parameters! {
+        /// Typed fields.
+        pub struct TypedParams {
+            /// A mode.
+            pub mode: Mode = Mode::Fast,
+            /// A count.
+            pub count: u8 = 3,
+        }
+    }
+
+    impl NodeParameters for TypedParams {}
+
+    #[test]
+    fn typed_fields_take_their_names_and_refuse_others_by_name() {
+        let p: TypedParams = resolve("t", "/t", &args(&[("mode", "slow")])).unwrap();
+        assert_eq!(p.mode, Mode::Slow);
+        let e = resolve::<TypedParams>("t", "/t", &args(&[("mode", "warp")])).unwrap_err().to_string();
+        assert!(e.contains("parameter 'mode' := warp") && e.contains("unknown variant `warp`"), "{e}");
+        let e = resolve::<TypedParams>("t", "/t", &args(&[("count", "300")])).unwrap_err().to_string();
+        assert!(e.contains("parameter 'count' := 300"), "{e}");
+    }
+
     #[test]
     fn errors_name_key_and_value() {
         let e = resolve::<TestParams>("t", "/t", &args(&[("planner.rh0", "2")])).unwrap_err().to_string();
@@ -189,6 +232,6 @@ mod tests {
         let e = resolve::<TestParams>("t", "/t", &args(&[("planner.rho", "-1")])).unwrap_err().to_string();
         assert!(e.contains("planner.rho = -1 must be positive"), "{e}");
         let e = resolve::<TestParams>("t", "/t", &args(&[("planner.rho", ".nan")])).unwrap_err().to_string();
-        assert!(e.contains("must be finite") || e.contains("expected"), "{e}");
+        assert!(e.contains("parameter 'planner.rho' := .nan") && e.contains("must be finite"), "{e}");
     }
 }

@@ -1,4 +1,4 @@
-//! rosbag2 bags in MCAP (see `../shared/notes/ros2-facts.md`): a bag is a directory with
+//! rosbag2 bags in MCAP (see `docs/sources.md`): a bag is a directory with
 //! `metadata.yaml` (version 8, integer QoS enums) and `NAME_0.mcap` (profile `ros2`,
 //! `ros2msg` schemas with their dependencies, `cdr` channels carrying `offered_qos_profiles`,
 //! zstd chunks, statistics, chunk and message indexes). Samples are stored as they arrived:

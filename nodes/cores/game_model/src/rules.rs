@@ -1,5 +1,5 @@
 //! Rule presets: every number of the game is a named parameter here (see
-//! `../shared/notes/mission7-rules.md` for where each value comes from).
+//! `docs/sources.md` for where each value comes from).
 
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
