@@ -91,9 +91,6 @@ impl Clock {
             None => std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_nanos() as i64).unwrap_or(0),
         }
     }
-    pub fn is_sim(&self) -> bool {
-        self.sim.is_some()
-    }
 }
 
 /// A running node with its parameters.
@@ -104,8 +101,6 @@ pub struct RosNode {
     pub namespace: String,
     pub args: RosArgs,
     pub clock: Clock,
-    shutdown: Arc<AtomicBool>,
-    shutdown_notify: Arc<tokio::sync::Notify>,
 }
 
 struct NodeLogger {
@@ -220,9 +215,7 @@ impl RosNode {
                 *c = Some(clock.clone());
             }
         }
-        let shutdown = Arc::new(AtomicBool::new(false));
-        let shutdown_notify = Arc::new(tokio::sync::Notify::new());
-        Ok(RosNode { node, context, name, namespace, args, clock, shutdown, shutdown_notify })
+        Ok(RosNode { node, context, name, namespace, args, clock })
     }
 
     pub fn fq_name(&self) -> String {
@@ -278,32 +271,22 @@ impl RosNode {
         }))
     }
 
-    /// Resolves when SIGINT or SIGTERM arrives (or `request_shutdown` is called).
+    /// Resolves when SIGINT or SIGTERM arrives.
     pub fn shutdown_signal(&self) -> impl std::future::Future<Output = ()> + 'static {
-        let flag = self.shutdown.clone();
-        let notify = self.shutdown_notify.clone();
         async move {
             use tokio::signal::unix::{signal, SignalKind};
-            let mut term = signal(SignalKind::terminate()).expect("SIGTERM handler");
-            let mut int = signal(SignalKind::interrupt()).expect("SIGINT handler");
-            tokio::select! {
-                _ = term.recv() => log::info!("SIGTERM: shutting down"),
-                _ = int.recv() => log::info!("SIGINT: shutting down"),
-                _ = notify.notified() => {}
+            match (signal(SignalKind::terminate()), signal(SignalKind::interrupt())) {
+                (Ok(mut term), Ok(mut int)) => tokio::select! {
+                    _ = term.recv() => log::info!("SIGTERM: shutting down"),
+                    _ = int.recv() => log::info!("SIGINT: shutting down"),
+                },
+                (Err(e), _) | (_, Err(e)) => {
+                    log::error!("cannot watch SIGINT/SIGTERM ({e}); the node stops only when killed");
+                    std::future::pending::<()>().await;
+                }
             }
-            flag.store(true, Ordering::Relaxed);
             SHUTTING_DOWN.store(true, Ordering::Relaxed);
         }
-    }
-
-    pub fn request_shutdown(&self) {
-        SHUTTING_DOWN.store(true, Ordering::Relaxed);
-        self.shutdown.store(true, Ordering::Relaxed);
-        self.shutdown_notify.notify_waiters();
-    }
-
-    pub fn is_shutting_down(&self) -> bool {
-        self.shutdown.load(Ordering::Relaxed)
     }
 }
 

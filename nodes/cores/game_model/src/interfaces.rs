@@ -209,7 +209,3 @@ pub struct PlannerStatus {
 pub fn horizontal(v: &Vector3<f64>) -> Vector2<f64> {
     Vector2::new(v.x, v.y)
 }
-
-pub fn lift(v: Vector2<f64>, z: f64) -> Vector3<f64> {
-    Vector3::new(v.x, v.y, z)
-}

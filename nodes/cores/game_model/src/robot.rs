@@ -270,13 +270,6 @@ impl GroundRobot {
     pub fn is_turning(&self) -> bool {
         !self.turns.is_empty()
     }
-    /// Signed heading rate right now, rad/s.
-    pub fn heading_rate(&self, rules: &GroundRobotRules) -> f64 {
-        match self.turns.front() {
-            Some(r) => r.direction * rules.turn_rate(),
-            None => self.noise_rate,
-        }
-    }
     /// Velocity right now, m/s (zero while turning in place, eq. 7).
     pub fn velocity(&self, rules: &GroundRobotRules) -> Vector2<f64> {
         if self.status != RobotStatus::Active || self.is_turning() {

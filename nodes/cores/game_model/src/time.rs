@@ -12,12 +12,7 @@ pub fn to_nanos(t: f64) -> i64 {
     (t * 1e9).round() as i64
 }
 
-/// Whether control step `step` carries a sensor frame: every `round(control / sensor)` steps.
-pub fn is_sensor_step(step: u64, control_rate_hz: f64, sensor_rate_hz: f64) -> bool {
-    step % sensor_period_steps(control_rate_hz, sensor_rate_hz) == 0
-}
-
-/// Control steps between sensor frames.
+/// Control steps between sensor frames: a frame on every `round(control / sensor)`-th step.
 pub fn sensor_period_steps(control_rate_hz: f64, sensor_rate_hz: f64) -> u64 {
     (control_rate_hz / sensor_rate_hz).round().max(1.0) as u64
 }

@@ -183,7 +183,6 @@ pub struct ThreePhasePlanner {
     rules: Rules,
     params: PlannerParams,
     active: Option<ActiveAction>,
-    last: Option<PlannerStatus>,
 }
 
 fn cap(v: Vector2<f64>, max: f64) -> Vector2<f64> {
@@ -206,7 +205,7 @@ fn setpoint(t: f64, xy_pos: Option<Vector2<f64>>, xy_vel: Vector2<f64>, z: f64) 
 
 impl ThreePhasePlanner {
     pub fn new(rules: Rules, params: PlannerParams) -> ThreePhasePlanner {
-        ThreePhasePlanner { rules, params, active: None, last: None }
+        ThreePhasePlanner { rules, params, active: None }
     }
 
     pub fn params(&self) -> &PlannerParams {
@@ -246,11 +245,6 @@ impl ThreePhasePlanner {
             landing: None,
         });
         Ok(())
-    }
-
-    /// The last status reported.
-    pub fn last_status(&self) -> Option<&PlannerStatus> {
-        self.last.as_ref()
     }
 
     fn lead(&self, action: Action) -> f64 {
@@ -365,7 +359,6 @@ impl ThreePhasePlanner {
     pub fn tick(&mut self, now: f64, drone: &DroneState, arena: &ArenaEstimate) -> (TrajectorySetpoint, PlannerStatus) {
         let Some(mut a) = self.active.take() else {
             let s = self.status(now, None, ActionOutcome::InProgress);
-            self.last = Some(s);
             return (self.idle_setpoint(now, drone, arena), s);
         };
         let dt = self.params.dt();
@@ -373,7 +366,6 @@ impl ThreePhasePlanner {
         a.durations[idx] = now - a.phase_started;
         let (sp, outcome) = self.fly(now, drone, arena, &mut a, dt);
         let status = self.status(now, Some(&a), outcome);
-        self.last = Some(status);
         if outcome == ActionOutcome::InProgress {
             self.active = Some(a);
             (sp, status)

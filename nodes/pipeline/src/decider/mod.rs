@@ -9,7 +9,7 @@
 
 pub mod assets;
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use game_model::interfaces::{ArenaEstimate, Decision, FlightPhase};
 use game_model::{Action, ActionDelayPredictor, PresetName, Rules};
@@ -108,15 +108,6 @@ impl PolicySpec {
                 PolicySpec::Rollout { predictor: assets::load_predictor(&path, &rules)?, params: p.rollout.clone() }
             }
         })
-    }
-
-    /// The asset file this policy reads, if any (named by the parameters).
-    pub fn asset_path(p: &DeciderParams) -> Option<&Path> {
-        match p.policy {
-            PolicyName::Idle => None,
-            PolicyName::PaperLut => Some(Path::new(&p.lut_file)),
-            PolicyName::Rollout => Some(Path::new(&p.delay_file)),
-        }
     }
 }
 
