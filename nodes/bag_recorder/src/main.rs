@@ -22,8 +22,9 @@ node_parameters! {
         pub topics: Vec<String> = Vec::new(),
         /// Look for new topics this often, s.
         pub discovery_period_s: f64 = 0.25,
-        /// Reader history per topic for best-effort topics (reliable topics keep all).
-        pub depth: i32 = 1000,
+        /// Samples per topic the recorder may fall behind by (between two polls) before it
+        /// loses the oldest; its memory is bounded by this many samples per topic.
+        pub depth: i32 = 2000,
         /// Close an MCAP chunk at this many KiB of messages (killed outright, the recorder
         /// loses at most the chunk it was filling).
         pub chunk_size_kib: i32 = 1024,
@@ -88,9 +89,9 @@ fn main() {
                         reliable,
                         transient_local,
                         depth: (!reliable).then_some(p.depth),
-                        // RustDDS caps a keep-all topic cache at 64 samples unless told
-                        // otherwise; room for a second of a fast topic between two polls.
-                        max_samples: Some(1 << 20),
+                        // A reader's cache keeps even the samples taken from it, up to this
+                        // (RustDDS: 64 unless told); more would grow with the recording.
+                        max_samples: Some(p.depth),
                         max_blocking_ms: 100,
                     };
                     let reader = raw_reader(&dp, &t.topic_name, &t.type_name, &qos.policies());

@@ -111,7 +111,7 @@ pub async fn dds(recorder: &Path, n: usize, size: usize, rate: f64, scratch: &Pa
     let out = scratch.join(format!("dds-{}", rate as u64));
     let _ = std::fs::remove_dir_all(&out);
     let mut child = tokio::process::Command::new(recorder)
-        .args(["--ros-args", "-p", &format!("output:={}", out.display()), "-p", "topics:=[/bench]", "-p", "discovery_period_s:=0.05"])
+        .args(["--ros-args", "-p", &format!("output:={}", out.display()), "-p", "topics:=[/bench]", "-p", "discovery_period_s:=0.05", "-p", &format!("depth:={}", n + 1)])
         .stderr(std::process::Stdio::piped())
         .kill_on_drop(true)
         .spawn()
