@@ -120,28 +120,29 @@ pub fn arena_msg(a: &ArenaEstimate) -> sm::ArenaState {
 /// naming the bad field; allocates nothing.
 pub fn check_arena(m: &sm::ArenaState) -> Result<(), ConvertError> {
     const M: &str = "shepherd_msgs/ArenaState";
-    for (i, r) in m.robots.iter().enumerate() {
-        if !(r.x.is_finite() && r.y.is_finite() && r.heading.is_finite() && r.turn_remaining.is_finite() && r.time_in_period.is_finite()) {
+    // Fast path: a NaN or an infinity anywhere makes the sum non-finite (an overflow to
+    // infinity only sends a good state down the slow path, which finds nothing).
+    let (p, v) = (&m.drone_position, &m.drone_velocity);
+    let sum = m.robots.iter().map(|r| r.x + r.y + r.heading + r.turn_remaining + r.time_in_period).sum::<f64>() + m.obstacles.iter().map(|o| o.x + o.y + o.vx + o.vy).sum::<f64>() + p.x + p.y + p.z + v.x + v.y + v.z;
+    if !sum.is_finite() {
+        for (i, r) in m.robots.iter().enumerate() {
             for (f, x) in [("x", r.x), ("y", r.y), ("heading", r.heading), ("turn_remaining", r.turn_remaining), ("time_in_period", r.time_in_period)] {
                 finite_at(M, || format!("robots[{i}].{f}"), x)?;
             }
         }
-        if RobotStatus::from_code(r.status).is_none() {
-            return Err(ConvertError::BadCode { msg: M, field: "robots[].status", code: r.status });
-        }
-    }
-    for (i, o) in m.obstacles.iter().enumerate() {
-        if !(o.x.is_finite() && o.y.is_finite() && o.vx.is_finite() && o.vy.is_finite()) {
+        for (i, o) in m.obstacles.iter().enumerate() {
             for (f, x) in [("x", o.x), ("y", o.y), ("vx", o.vx), ("vy", o.vy)] {
                 finite_at(M, || format!("obstacles[{i}].{f}"), x)?;
             }
         }
+        for (f, x) in [("drone_position.x", p.x), ("drone_position.y", p.y), ("drone_position.z", p.z), ("drone_velocity.x", v.x), ("drone_velocity.y", v.y), ("drone_velocity.z", v.z)] {
+            finite(M, f, x)?;
+        }
     }
-    let (p, v) = (&m.drone_position, &m.drone_velocity);
-    for (f, x) in [("drone_position.x", p.x), ("drone_position.y", p.y), ("drone_position.z", p.z), ("drone_velocity.x", v.x), ("drone_velocity.y", v.y), ("drone_velocity.z", v.z)] {
-        finite(M, f, x)?;
+    match m.robots.iter().find(|r| RobotStatus::from_code(r.status).is_none()) {
+        Some(r) => Err(ConvertError::BadCode { msg: M, field: "robots[].status", code: r.status }),
+        None => Ok(()),
     }
-    Ok(())
 }
 
 pub fn arena_from(m: &sm::ArenaState) -> Result<ArenaEstimate, ConvertError> {
@@ -298,6 +299,29 @@ mod tests {
         let mut m = odometry_msg(&s);
         m.pose.pose.position.y = f64::NAN;
         assert!(drone_from_odometry(&m).unwrap_err().to_string().contains("pose.position.y"));
+    }
+
+    #[test]
+    fn a_bad_arena_state_names_its_field_and_a_huge_good_one_passes() {
+        let mut m = sm::ArenaState::default();
+        m.robots = (0..3u8).map(|id| sm::RobotState { id, x: 1.0, y: 2.0, ..Default::default() }).collect();
+        m.obstacles = vec![sm::ObstacleState::default(); 2];
+        assert!(check_arena(&m).is_ok());
+        m.robots[2].heading = f64::NAN;
+        assert!(check_arena(&m).unwrap_err().to_string().contains("robots[2].heading"));
+        m.robots[2].heading = 0.0;
+        m.obstacles[1].vy = f64::NEG_INFINITY;
+        assert!(check_arena(&m).unwrap_err().to_string().contains("obstacles[1].vy"));
+        m.obstacles[1].vy = 0.0;
+        m.drone_velocity.z = f64::INFINITY;
+        assert!(check_arena(&m).unwrap_err().to_string().contains("drone_velocity.z"));
+        m.drone_velocity.z = 0.0;
+        // Finite values whose sum overflows are still accepted.
+        m.robots[0].x = f64::MAX;
+        m.robots[1].x = f64::MAX;
+        assert!(check_arena(&m).is_ok());
+        m.robots[1].status = 42;
+        assert!(check_arena(&m).unwrap_err().to_string().contains("unknown code 42"));
     }
 
     #[test]
