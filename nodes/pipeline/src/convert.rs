@@ -303,9 +303,11 @@ mod tests {
 
     #[test]
     fn a_bad_arena_state_names_its_field_and_a_huge_good_one_passes() {
-        let mut m = sm::ArenaState::default();
-        m.robots = (0..3u8).map(|id| sm::RobotState { id, x: 1.0, y: 2.0, ..Default::default() }).collect();
-        m.obstacles = vec![sm::ObstacleState::default(); 2];
+        let mut m = sm::ArenaState {
+            robots: (0..3u8).map(|id| sm::RobotState { id, x: 1.0, y: 2.0, ..Default::default() }).collect(),
+            obstacles: vec![sm::ObstacleState::default(); 2],
+            ..Default::default()
+        };
         assert!(check_arena(&m).is_ok());
         m.robots[2].heading = f64::NAN;
         assert!(check_arena(&m).unwrap_err().to_string().contains("robots[2].heading"));

@@ -23,7 +23,7 @@ proptest! {
     /// Advancing in one step or in two gives the same motion: the plant's control-rate
     /// steps and the LUT's long advances integrate the same trajectory.
     #[test]
-    fn advance_is_step_size_independent(preset in 0u8..2, heading in 0.0..6.28f64, t0 in 0.0..100.0f64, d1 in 0.0..30.0f64, d2 in 0.0..30.0f64, seed in 0u64..1000) {
+    fn advance_is_step_size_independent(preset in 0u8..2, heading in 0.0..std::f64::consts::TAU, t0 in 0.0..100.0f64, d1 in 0.0..30.0f64, d2 in 0.0..30.0f64, seed in 0u64..1000) {
         let r = rules(preset);
         let mut a = robot(&r, heading, t0, seed);
         let mut b = a.clone();
@@ -39,7 +39,7 @@ proptest! {
 
     /// Speed never exceeds v0 (eq. 7) and t_turn counts down at rate 1 while turning.
     #[test]
-    fn speed_bound_and_countdown(preset in 0u8..2, heading in 0.0..6.28f64, t0 in 20.0..100.0f64, dt in 0.001..3.0f64, seed in 0u64..1000) {
+    fn speed_bound_and_countdown(preset in 0u8..2, heading in 0.0..std::f64::consts::TAU, t0 in 20.0..100.0f64, dt in 0.001..3.0f64, seed in 0u64..1000) {
         let r = rules(preset);
         let mut a = robot(&r, heading, t0, seed);
         let before = a.pos;
@@ -55,7 +55,7 @@ proptest! {
 
     /// Eq. 11 without noise: with no action the periodic mean state does not move.
     #[test]
-    fn periodic_mean_state_is_invariant_without_action(preset in 0u8..2, heading in 0.0..6.28f64, t0 in 0.0..100.0f64, dt in 0.0..60.0f64) {
+    fn periodic_mean_state_is_invariant_without_action(preset in 0u8..2, heading in 0.0..std::f64::consts::TAU, t0 in 0.0..100.0f64, dt in 0.0..60.0f64) {
         let mut r = rules(preset);
         r.robots.noise_max_heading_change = 0.0;
         let mut a = robot(&r, heading, t0, 1);

@@ -9,6 +9,7 @@
 //!   action to happen at the due time (eq. 25: the drone waits, never the other way);
 //! - **approach**: down onto the top pad for a top touch, or land at the point the robot
 //!   will reach at the due time for a head block, until within R;
+//!
 //! then report the action accomplished (or failed) and climb out.
 //!
 //! Pure: estimate and time in, setpoint and status out.

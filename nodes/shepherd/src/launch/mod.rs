@@ -36,14 +36,17 @@ pub fn node_parameters<P: node_runtime::NodeParameters>(spec: &NodeSpec) -> Resu
 }
 
 /// Gives each decider of the plan the asset file its policy needs, when its parameters
-/// name none.
-fn provide_assets(plan: &mut LaunchPlan) -> Result<()> {
+/// name none (made once and cached; the first launch of a preset takes a few seconds).
+pub fn provide_assets(plan: &mut LaunchPlan, quiet: bool) -> Result<()> {
     for n in plan.nodes.iter_mut().filter(|n| n.exec == "lut_decider") {
         let given: DeciderParams = node_parameters(n).with_context(|| format!("node '{}'", n.name))?;
         let mut p = given.clone();
         sim_harness::assets::provide_decider_assets(&mut p).with_context(|| format!("node '{}': preparing its {} policy", n.name, p.policy))?;
         for (name, before, after) in [("delay_file", &given.delay_file, &p.delay_file), ("lut_file", &given.lut_file, &p.lut_file)] {
             if before != after {
+                if !quiet {
+                    eprintln!("[shepherd launch] {}: {name}:={after}", n.name);
+                }
                 n.ros_args.extend(["-p".into(), format!("{name}:={after}")]);
             }
         }
@@ -177,7 +180,7 @@ pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes:
 pub fn run(a: LaunchArgs) -> Result<()> {
     let overrides = plan::parse_overrides(&a.args)?;
     let mut plan = LaunchPlan::load(&a.file, &overrides)?;
-    provide_assets(&mut plan)?;
+    provide_assets(&mut plan, a.json || a.quiet_nodes)?;
     let bag: Option<PathBuf> = (!a.no_record).then(|| {
         let stem = a.file.file_stem().and_then(|s| s.to_str()).unwrap_or("game").to_string();
         let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
