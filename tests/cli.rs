@@ -103,3 +103,178 @@ fn plot_writes_png_and_svg() {
     let svg = std::fs::read_to_string(d.join("pics/paper-rollout-seed1.svg")).unwrap();
     assert!(svg.contains("<svg") && svg.contains("polyline"));
 }
+
+fn wait_with_timeout(child: &mut std::process::Child, secs: u64) -> std::process::ExitStatus {
+    let end = std::time::Instant::now() + std::time::Duration::from_secs(secs);
+    loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            return s;
+        }
+        if std::time::Instant::now() > end {
+            let _ = child.kill();
+            panic!("the command did not end within {secs} s");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+/// Every seconds, rate and count option is checked once, where it is parsed: not finite,
+/// out of range or too large to allocate is a usage error (exit 2) naming the option.
+#[test]
+fn numeric_options_out_of_range_are_usage_errors_naming_the_option() {
+    let d = tmp("numbers");
+    let cases: &[(&[&str], &str)] = &[
+        (&["launch", "x.yaml", "--timeout", "nan"], "--timeout"),
+        (&["launch", "x.yaml", "--timeout", "inf"], "--timeout"),
+        (&["launch", "x.yaml", "--timeout", "1e300"], "--timeout"),
+        (&["launch", "x.yaml", "--timeout=-5"], "--timeout"),
+        (&["play", "x", "--rate", "1e-300"], "--rate"),
+        (&["play", "x", "--rate", "0"], "--rate"),
+        (&["play", "x", "--start-offset", "nan"], "--start-offset"),
+        (&["play", "x", "--duration=-1"], "--duration"),
+        (&["play", "x", "--clock", "0"], "--clock"),
+        (&["play", "x", "--wait-for-subscribers", "1e12"], "--wait-for-subscribers"),
+        (&["param", "get", "/n", "p", "--timeout", "inf"], "--timeout"),
+        (&["sim", "--episodes", "99999999999999"], "--episodes"),
+        (&["sim", "--episodes", "0"], "--episodes"),
+        (&["delay", "fit", "--flights", "18446744073709551615", "--out", "x.json"], "--flights"),
+        (&["lut", "build", "--samples", "1000000000", "--out", "x.json"], "--samples"),
+        (&["lut", "sweep", "--step", "0"], "--step"),
+        (&["bag", "bench", "--messages", "0"], "--messages"),
+        (&["bag", "bench", "--rates", "0"], "--rates"),
+        (&["bag", "bench", "--size", "2"], "--size"),
+    ];
+    for (args, option) in cases {
+        let o = shepherd(&d, args);
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {t}");
+        assert!(t.contains(option) && !t.contains("panicked"), "{args:?} does not name {option}: {t}");
+    }
+}
+
+/// Options that shape a policy the command does not run are refused, not ignored.
+#[test]
+fn options_a_policy_does_not_use_are_refused() {
+    let d = tmp("ignored");
+    for (args, needle) in [
+        (&["sim", "--policy", "rollout", "--lut", "t.json"][..], "--lut"),
+        (&["sim", "--policy", "rollout", "--samples", "30"][..], "--samples"),
+        (&["sim", "--policy", "idle", "--lut-seed", "3"][..], "--lut-seed"),
+        (&["sim", "--policy", "idle", "--delay", "d.json"][..], "--delay"),
+        (&["sim", "--policy", "paper-lut", "--lut", "t.json", "--samples", "30"][..], "--samples"),
+        (&["eval", "bag", "--lut", "t.json"][..], "--lut"),
+    ] {
+        let o = shepherd(&d, args);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {}", text(&o));
+        assert!(text(&o).contains(needle), "{args:?}: {}", text(&o));
+    }
+}
+
+/// A predictor file that would make a game or a table run for ever (a delay beyond the
+/// game) is refused at once, naming the field and the file; every cause is told once.
+#[test]
+fn implausible_asset_files_are_refused_at_once_naming_field_and_file() {
+    let d = tmp("implausible");
+    let f = d.join("delay.json");
+    let o = shepherd(&d, &["delay", "fit", "--preset", "paper", "--flights", "20", "--out", f.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let mut v: serde_json::Value = serde_json::from_slice(&std::fs::read(&f).unwrap()).unwrap();
+    v["predictor"]["track_s"] = serde_json::json!(1e30);
+    let huge = d.join("huge.json");
+    std::fs::write(&huge, v.to_string()).unwrap();
+    for args in [&["sim", "--delay", huge.to_str().unwrap()][..], &["lut", "build", "--samples", "2", "--delay", huge.to_str().unwrap(), "--out", d.join("t.json").to_str().unwrap()][..]] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_shepherd")).args(args).env("SHEPHERD_CACHE_DIR", &d).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::piped()).spawn().unwrap();
+        let status = wait_with_timeout(&mut child, 30);
+        let mut err = String::new();
+        std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+        assert_eq!(status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains("huge.json") && err.contains("predictor.track_s") && err.contains("more than the game's 600 s"), "{args:?}: {err}");
+        assert_eq!(err.matches("predicts more").count(), 1, "the cause is told twice: {err}");
+    }
+    // A file that is not a LUT, and a directory, each get one clear sentence.
+    let bad = d.join("bad.json");
+    std::fs::write(&bad, "{\"values\": []}").unwrap();
+    let o = shepherd(&d, &["sim", "--policy", "paper-lut", "--lut", bad.to_str().unwrap()]);
+    assert!(text(&o).contains("bad.json is not a LUT file: it has no meta.format") && text(&o).matches("not a LUT file").count() == 1, "{}", text(&o));
+    let o = shepherd(&d, &["lut", "build", "--samples", "2", "--out", d.to_str().unwrap()]);
+    assert!(text(&o).contains("cannot write") && text(&o).matches("Is a directory").count() == 1, "{}", text(&o));
+}
+
+/// Like other Unix tools, output into a closed pipe ends the command quietly.
+#[test]
+fn a_closed_pipe_ends_the_command_quietly() {
+    let d = tmp("pipe");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_shepherd")).args(["sim", "--policy", "idle", "--episodes", "40"]).env("SHEPHERD_CACHE_DIR", &d).stdout(std::process::Stdio::piped()).stderr(std::process::Stdio::piped()).spawn().unwrap();
+    let mut first = [0u8; 16];
+    std::io::Read::read_exact(child.stdout.as_mut().unwrap(), &mut first).unwrap();
+    drop(child.stdout.take());
+    let status = wait_with_timeout(&mut child, 60);
+    let mut err = String::new();
+    std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+    assert!(!err.contains("panicked") && !err.to_lowercase().contains("broken pipe"), "{err}");
+    use std::os::unix::process::ExitStatusExt;
+    assert!(status.success() || status.signal() == Some(libc_sigpipe()), "{status:?}: {err}");
+}
+
+fn libc_sigpipe() -> i32 {
+    13
+}
+
+/// A picture directory that cannot be made fails before any episode runs.
+#[test]
+fn a_bad_picture_directory_fails_before_the_episodes() {
+    let d = tmp("plotdir");
+    let blocker = d.join("file");
+    std::fs::write(&blocker, "").unwrap();
+    let start = std::time::Instant::now();
+    let o = shepherd(&d, &["sim", "--policy", "idle", "--episodes", "2000", "--plot", blocker.join("pics").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("cannot create the picture directory"), "{}", text(&o));
+    assert!(o.stdout.is_empty(), "no episode table: {}", String::from_utf8_lossy(&o.stdout));
+    assert!(start.elapsed() < std::time::Duration::from_secs(20), "it ran the episodes first");
+}
+
+/// SIGINT during a long `sim`: the episodes that finished are reported (JSON too), exit 130.
+#[test]
+fn sigint_reports_the_finished_episodes_and_exits_130() {
+    let d = tmp("sigint");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_shepherd")).args(["sim", "--policy", "idle", "--episodes", "100000", "--json"]).env("SHEPHERD_CACHE_DIR", &d).stdout(std::process::Stdio::piped()).stderr(std::process::Stdio::piped()).spawn().unwrap();
+    // The report can be larger than a pipe holds: read it while the command runs.
+    let mut stdout = child.stdout.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut out = String::new();
+        std::io::Read::read_to_string(&mut stdout, &mut out).unwrap();
+        out
+    });
+    std::thread::sleep(std::time::Duration::from_secs(3));
+    // SAFETY: kill(2) on our own child.
+    assert_eq!(unsafe { libc_kill(child.id() as i32, 2) }, 0);
+    let status = wait_with_timeout(&mut child, 60);
+    let out = reader.join().unwrap();
+    assert_eq!(status.code(), Some(130), "{out}");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("the JSON of the finished episodes");
+    let n = v["episodes"].as_array().unwrap().len();
+    assert!(n >= 1 && n < 100_000, "{n} episodes");
+    assert_eq!(v["interrupted"], true);
+    assert_eq!(v["summary"]["episodes"].as_u64().unwrap() as usize, n);
+}
+
+extern "C" {
+    #[link_name = "kill"]
+    fn libc_kill(pid: i32, sig: i32) -> i32;
+}
+
+/// Files are written through a temporary file of their own: a user's file beside the
+/// target is never touched, and nothing is left behind.
+#[test]
+fn writes_touch_no_other_file() {
+    let d = tmp("atomic");
+    let out = d.join("delay.json");
+    let mine = d.join("delay.tmp");
+    std::fs::write(&mine, "my notes").unwrap();
+    let o = shepherd(&d, &["delay", "fit", "--flights", "20", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(std::fs::read_to_string(&mine).unwrap(), "my notes");
+    let names: Vec<String> = std::fs::read_dir(&d).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).filter(|n| n.starts_with('.')).collect();
+    assert!(names.is_empty(), "temporary files left: {names:?}");
+}

@@ -35,7 +35,12 @@ node_parameters! {
 
 impl NodeParameters for RecorderParams {
     fn validate(&self) -> Result<(), String> {
-        node_runtime::params::positive(&[("discovery_period_s", self.discovery_period_s), ("depth", f64::from(self.depth)), ("chunk_size_kib", f64::from(self.chunk_size_kib)), ("poll_period_ms", f64::from(self.poll_period_ms))])?;
+        node_runtime::params::in_ranges(&[
+            ("discovery_period_s", self.discovery_period_s, 1e-3, node_runtime::params::MAX_SECONDS),
+            ("depth", f64::from(self.depth), 1.0, f64::from(1 << 24)),
+            ("chunk_size_kib", f64::from(self.chunk_size_kib), 1.0, f64::from(1 << 20)),
+            ("poll_period_ms", f64::from(self.poll_period_ms), 1.0, 60_000.0),
+        ])?;
         if self.output.is_empty() {
             return Err("output must name a bag directory".into());
         }

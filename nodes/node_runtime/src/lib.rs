@@ -39,6 +39,39 @@ pub enum RuntimeError {
     Dds { what: String, source: Box<dyn std::error::Error + Send + Sync> },
 }
 
+/// An error and its causes on one line, each cause once: a cause whose text the line
+/// already holds (an error type that prints its source itself) is not repeated.
+pub fn error_chain(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut out = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let text = c.to_string();
+        if !out.contains(&text) {
+            out.push_str(": ");
+            out.push_str(&text);
+        }
+        cause = c.source();
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    #[derive(Debug, thiserror::Error)]
+    #[error("cannot read x: {0}")]
+    struct Outer(#[source] std::io::Error);
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("loading failed")]
+    struct Top(#[source] Outer);
+
+    #[test]
+    fn each_cause_is_told_once() {
+        let e = Top(Outer(std::io::Error::other("disk on fire")));
+        assert_eq!(super::error_chain(&e), "loading failed: cannot read x: disk on fire");
+    }
+}
+
 /// Wraps a DDS-side error with what was being done.
 pub(crate) fn dds_error<E: std::error::Error + Send + Sync + 'static>(what: impl Into<String>) -> impl FnOnce(E) -> RuntimeError {
     let what = what.into();

@@ -23,14 +23,27 @@ pub trait NodeParameters: ParamDocs + Serialize + DeserializeOwned + Default + C
     }
 }
 
-/// Checks that each named value is a positive finite number.
-pub fn positive(values: &[(&str, f64)]) -> Result<(), String> {
-    for (name, v) in values {
-        if !(v.is_finite() && *v > 0.0) {
-            return Err(format!("{name} = {v} must be a positive number"));
+/// The longest span of time any option or parameter takes, s (about 11.6 days): beyond it a
+/// duration, a deadline or an allocation sized by it is a mistake, not a wish.
+pub const MAX_SECONDS: f64 = 1e6;
+
+/// Checks that each named value is a finite number in `[lo, hi]`; the error names the first
+/// that is not.
+pub fn in_ranges(values: &[(&str, f64, f64, f64)]) -> Result<(), String> {
+    for &(name, v, lo, hi) in values {
+        if !(v.is_finite() && v >= lo && v <= hi) {
+            return Err(format!("{name} = {v} must be a finite number from {lo} to {hi}"));
         }
     }
     Ok(())
+}
+
+/// A span of seconds from outside the process as a `Duration`: finite, from 0 to
+/// [`MAX_SECONDS`], named in the error. The one conversion every seconds option and
+/// parameter goes through.
+pub fn seconds(name: &str, v: f64) -> Result<std::time::Duration, String> {
+    in_ranges(&[(name, v, 0.0, MAX_SECONDS)])?;
+    Ok(std::time::Duration::from_secs_f64(v))
 }
 
 /// Declares a node's parameter struct with defaults; doc comments become descriptions.
@@ -150,6 +163,16 @@ pub fn resolve<P: NodeParameters>(node: &str, fq_name: &str, args: &RosArgs) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn seconds_and_ranges_name_what_is_out() {
+        assert_eq!(seconds("timeout", 1.5).unwrap(), std::time::Duration::from_millis(1500));
+        for bad in [f64::NAN, f64::INFINITY, -5.0, 1e300] {
+            let e = seconds("timeout", bad).unwrap_err();
+            assert!(e.starts_with(&format!("timeout = {bad} must be")), "{e}");
+        }
+        assert!(in_ranges(&[("a", 1.0, 0.0, 2.0), ("b", 3.0, 0.0, 2.0)]).unwrap_err().starts_with("b = 3"));
+    }
 
     #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize, Default)]
     pub struct Inner {

@@ -32,7 +32,7 @@ where
     P: NodeParameters,
     F: FnOnce(Started<P>) -> Fut,
     Fut: Future<Output = Result<(), E>>,
-    E: From<RuntimeError> + std::fmt::Display,
+    E: From<RuntimeError> + AsRef<dyn std::error::Error + Send + Sync + 'static>,
 {
     let rt = match tokio::runtime::Builder::new_current_thread().enable_all().build() {
         Ok(rt) => rt,
@@ -50,7 +50,8 @@ where
         body(Started { ros, params, param_changes }).await
     });
     if let Err(e) = result {
-        eprintln!("[ERROR] [{default_name}]: {e:#}");
+        let e: &(dyn std::error::Error + 'static) = e.as_ref();
+        eprintln!("[ERROR] [{default_name}]: {}", crate::error_chain(e));
         std::process::exit(1);
     }
     // Let the last samples (and the node's leave announcement) go out.

@@ -85,6 +85,9 @@ impl StepClock {
     }
 }
 
+/// The fastest control or sensor rate a node takes, Hz: a 600 s game at it is 600,000 steps.
+pub const MAX_RATE_HZ: f64 = 1000.0;
+
 /// A rejected input: (topic, what was wrong).
 pub type BadInput = (&'static str, String);
 

@@ -5,7 +5,28 @@ use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 
 use game_model::PresetName;
-use lut_decider::PolicyName;
+use lut_decider::{PolicyName, MAX_SAMPLES_PER_CELL};
+use node_runtime::params::MAX_SECONDS;
+
+/// A number from the command line: finite and in `[lo, hi]` (NaN, infinities and out-of-range
+/// values are usage errors, named by clap with the option).
+fn number_in(lo: f64, hi: f64, unit: &'static str) -> impl Fn(&str) -> Result<f64, String> + Clone + Send + Sync + 'static {
+    move |s: &str| {
+        let v: f64 = s.trim().parse().map_err(|_| format!("'{s}' is not a number"))?;
+        if v.is_finite() && v >= lo && v <= hi {
+            Ok(v)
+        } else {
+            Err(format!("must be a finite number of {unit} from {lo} to {hi}"))
+        }
+    }
+}
+
+/// A count from the command line in `[lo, hi]` (what it sizes is allocated up front).
+fn count(lo: u64, hi: u64) -> impl clap::builder::TypedValueParser<Value = usize> {
+    clap::builder::TypedValueParser::map(clap::value_parser!(u64).range(lo..=hi), |v| v as usize)
+}
+
+const MAX_SAMPLES: u64 = MAX_SAMPLES_PER_CELL as u64;
 
 /// Onboard autonomy for IARC Mission 7's shepherd game: the LUT decision and three-phase
 /// control scheme of Zhu et al. (IEEE TNNLS 2018), simulated headless in one process.
@@ -55,7 +76,7 @@ pub struct ParamOpts {
     #[arg(long, value_enum, default_value = "fastdds")]
     pub mapping: crate::param::Mapping,
     /// Seconds to wait for the node's reply.
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = 5.0, value_parser = number_in(0.1, MAX_SECONDS, "seconds"))]
     pub timeout: f64,
 }
 
@@ -88,25 +109,25 @@ pub struct PlayArgs {
     /// Bag directory (or its .mcap file).
     pub bag: PathBuf,
     /// Playback speed factor.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = number_in(1e-3, 1e4, "times the recorded speed"))]
     pub rate: f64,
     /// Publish /clock from the bag's time at HZ (default 40 Hz when given without a value).
-    #[arg(long, value_name = "HZ", num_args = 0..=1, default_missing_value = "40")]
+    #[arg(long, value_name = "HZ", num_args = 0..=1, default_missing_value = "40", value_parser = number_in(0.01, 1000.0, "Hz"))]
     pub clock: Option<f64>,
     /// Play only these topics.
     #[arg(long, num_args = 1..)]
     pub topics: Vec<String>,
     /// Start this many seconds into the bag.
-    #[arg(long, default_value_t = 0.0, value_name = "S")]
+    #[arg(long, default_value_t = 0.0, value_name = "S", value_parser = number_in(0.0, MAX_SECONDS, "seconds"))]
     pub start_offset: f64,
     /// Play only this many seconds of the bag (from the start offset).
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", value_parser = number_in(1e-3, MAX_SECONDS, "seconds"))]
     pub duration: Option<f64>,
     /// Play again from the start when done (until Ctrl-C).
     #[arg(long = "loop")]
     pub loop_: bool,
     /// Wait this long for subscribers to match before playing, s.
-    #[arg(long, default_value_t = 1.0, value_name = "S")]
+    #[arg(long, default_value_t = 1.0, value_name = "S", value_parser = number_in(0.0, 3600.0, "seconds"))]
     pub wait_for_subscribers: f64,
 }
 
@@ -125,16 +146,16 @@ pub enum BagCommand {
 #[derive(Args)]
 pub struct BagBenchArgs {
     /// Messages for the storage comparison.
-    #[arg(long, default_value_t = 500_000)]
+    #[arg(long, default_value_t = 500_000, value_parser = count(1, 10_000_000))]
     pub messages: usize,
     /// Bytes per message (serialized, with the 4-byte CDR header).
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = 100, value_parser = count(8, 1 << 20))]
     pub size: usize,
     /// Messages per DDS run.
-    #[arg(long, default_value_t = 200_000)]
+    #[arg(long, default_value_t = 200_000, value_parser = count(1, 10_000_000))]
     pub dds_messages: usize,
     /// Target publish rates for the DDS runs, msg/s.
-    #[arg(long, value_delimiter = ',', default_value = "20000,50000,100000,200000,250000,300000")]
+    #[arg(long, value_delimiter = ',', default_value = "20000,50000,100000,200000,250000,300000", value_parser = number_in(1.0, 1e7, "messages per second"))]
     pub rates: Vec<f64>,
     /// Skip the DDS runs.
     #[arg(long)]
@@ -180,7 +201,7 @@ pub struct LaunchArgs {
     #[arg(long)]
     pub json: bool,
     /// Give up after this many seconds of wall time.
-    #[arg(long)]
+    #[arg(long, value_parser = number_in(1e-3, MAX_SECONDS, "seconds"))]
     pub timeout: Option<f64>,
     /// Forward only warnings and errors from the nodes.
     #[arg(long)]
@@ -213,8 +234,8 @@ pub struct SimArgs {
     #[arg(long, default_value = "rollout")]
     pub policy: PolicyName,
     /// Number of episodes; episode k uses seed S + k.
-    #[arg(long, default_value_t = 1)]
-    pub episodes: u64,
+    #[arg(long, default_value_t = 1, value_parser = count(1, 100_000))]
+    pub episodes: usize,
     /// Seed of the first episode.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -230,12 +251,12 @@ pub struct SimArgs {
     /// LUT file from `shepherd lut build` (paper-lut); without it, built and cached.
     #[arg(long, value_name = "FILE")]
     pub lut: Option<PathBuf>,
-    /// Samples per LUT cell M when the LUT is built here.
-    #[arg(long, default_value_t = 1200)]
-    pub samples: usize,
-    /// Seed of the LUT build.
-    #[arg(long, default_value_t = 1)]
-    pub lut_seed: u64,
+    /// Samples per LUT cell M when the LUT is built here (paper-lut) [default: 1200].
+    #[arg(long, value_parser = count(1, MAX_SAMPLES))]
+    pub samples: Option<usize>,
+    /// Seed of the LUT build (paper-lut) [default: 1].
+    #[arg(long)]
+    pub lut_seed: Option<u64>,
 }
 
 #[derive(Subcommand)]
@@ -252,7 +273,7 @@ pub struct LutBuildArgs {
     #[command(flatten)]
     pub common: Common,
     /// Samples per cell M (eq. 20).
-    #[arg(long, default_value_t = 1200)]
+    #[arg(long, default_value_t = 1200, value_parser = count(1, MAX_SAMPLES))]
     pub samples: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -264,15 +285,15 @@ pub struct LutBuildArgs {
 pub struct LutSweepArgs {
     #[command(flatten)]
     pub common: Common,
-    #[arg(long, default_value_t = 60)]
+    #[arg(long, default_value_t = 60, value_parser = count(1, MAX_SAMPLES))]
     pub from: usize,
-    #[arg(long, default_value_t = 1200)]
+    #[arg(long, default_value_t = 1200, value_parser = count(1, MAX_SAMPLES))]
     pub to: usize,
-    #[arg(long, default_value_t = 60)]
+    #[arg(long, default_value_t = 60, value_parser = count(1, MAX_SAMPLES))]
     pub step: usize,
     /// Episodes per M (the paper uses 5).
-    #[arg(long, default_value_t = 5)]
-    pub episodes: u64,
+    #[arg(long, default_value_t = 5, value_parser = count(1, 10_000))]
+    pub episodes: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Directory for the table (JSON, CSV) and the picture (PNG, SVG).
@@ -291,7 +312,7 @@ pub struct DelayFitArgs {
     #[arg(long, default_value = "paper")]
     pub preset: PresetName,
     /// Flights for the fit, and as many fresh ones to check it.
-    #[arg(long, default_value_t = sim_harness::assets::DEFAULT_FIT_FLIGHTS)]
+    #[arg(long, default_value_t = sim_harness::assets::DEFAULT_FIT_FLIGHTS, value_parser = count(10, 100_000))]
     pub flights: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,

@@ -9,7 +9,6 @@ use sim_harness::{assets, LoopConfig};
 use crate::cli::DelayFitArgs;
 
 pub fn fit(a: DelayFitArgs) -> Result<()> {
-    anyhow::ensure!(a.flights >= 10, "--flights must be at least 10");
     let cfg = LoopConfig::new(a.preset.rules());
     let start = Instant::now();
     let (file, report) = assets::fit_predictor(&cfg, a.flights, a.seed);

@@ -347,6 +347,9 @@ fn action_name(a: Option<Action>) -> &'static str {
 
 /// `shepherd eval`.
 pub fn run(a: EvalArgs) -> Result<()> {
+    if a.lut.is_some() && a.policy != Some(PolicyName::PaperLut) {
+        anyhow::bail!("--lut is the table of --policy paper-lut; it is not used otherwise");
+    }
     let contents = rosbag::read_bag(&a.bag)?;
     for d in &contents.damage {
         eprintln!("warning: {d}; evaluating what is readable");

@@ -12,7 +12,6 @@ use crate::cli::{LutBuildArgs, LutSweepArgs};
 use crate::ui::progress;
 
 pub fn build(a: LutBuildArgs, quiet: bool) -> Result<()> {
-    anyhow::ensure!(a.samples >= 1, "--samples must be at least 1");
     let cfg = LoopConfig::new(a.common.preset.rules());
     let predictor = assets::predictor_for(&cfg, a.common.delay.as_deref())?;
     let pb = progress(quiet, LutAxes::table_i(&cfg.rules).state_cells() as u64, "LUT cells");
@@ -35,13 +34,12 @@ pub fn build(a: LutBuildArgs, quiet: bool) -> Result<()> {
 }
 
 pub fn sweep(a: LutSweepArgs, quiet: bool) -> Result<()> {
-    anyhow::ensure!(a.from >= 1 && a.step >= 1 && a.to >= a.from, "need 1 <= --from <= --to and --step >= 1");
-    anyhow::ensure!(a.episodes >= 1, "--episodes must be at least 1");
+    anyhow::ensure!(a.to >= a.from, "need --from <= --to");
     let cfg = LoopConfig::new(a.common.preset.rules());
     let predictor = assets::predictor_for(&cfg, a.common.delay.as_deref())?;
     let ms: Vec<usize> = (a.from..=a.to).step_by(a.step).collect();
     let pb = progress(quiet, ms.len() as u64, "M values");
-    let seeds: Vec<u64> = (0..a.episodes).map(|k| a.seed + k).collect();
+    let seeds: Vec<u64> = (0..a.episodes as u64).map(|k| a.seed.wrapping_add(k)).collect();
     let mut rows = Vec::new();
     let reference = Lut::build(&cfg.rules, &predictor, *ms.last().expect("from <= to gives at least one M"), 1, &|_| {})?;
     for &m in &ms {

@@ -91,10 +91,7 @@ pub fn list(node: &str, mapping: Mapping, timeout: Duration) -> Result<Vec<Strin
 
 /// `shepherd param`.
 pub fn run(p: ParamCommand) -> Result<()> {
-    let timeout = |o: &ParamOpts| -> Result<Duration> {
-        anyhow::ensure!(o.timeout.is_finite() && o.timeout > 0.0 && o.timeout < 1e6, "--timeout must be a positive number of seconds (got {})", o.timeout);
-        Ok(Duration::from_secs_f64(o.timeout.max(0.1)))
-    };
+    let timeout = |o: &ParamOpts| -> Result<Duration> { Ok(Duration::from_secs_f64(o.timeout)) };
     match p {
         ParamCommand::Get { node, name, opts } => println!("{}", get(&node, &name, opts.mapping, timeout(&opts)?)?),
         ParamCommand::Set { node, name, value, opts } => {

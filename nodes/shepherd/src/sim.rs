@@ -3,6 +3,7 @@
 
 use anyhow::Result;
 use serde::Serialize;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use game_model::PresetName;
 use lut_decider::{LutAxes, PolicyName, RolloutParams};
@@ -47,6 +48,9 @@ pub struct SimReport {
     pub policy: PolicyName,
     pub episodes: Vec<EpisodeReport>,
     pub summary: Summary,
+    /// Stopped by SIGINT: `episodes` holds those that finished.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub interrupted: bool,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub timing: Option<TimingReport>,
 }
@@ -80,7 +84,7 @@ fn policy_spec(a: &SimArgs, cfg: &LoopConfig, quiet: bool) -> Result<PolicySpec>
     Ok(match a.policy {
         PolicyName::PaperLut => {
             let pb = progress(quiet, LutAxes::table_i(&cfg.rules).state_cells() as u64, "LUT cells");
-            let lut = assets::lut_for(&cfg.rules, &predictor, a.samples, a.lut_seed, a.lut.as_deref(), &|n| pb.inc(n as u64));
+            let lut = assets::lut_for(&cfg.rules, &predictor, a.samples.unwrap_or(1200), a.lut_seed.unwrap_or(1), a.lut.as_deref(), &|n| pb.inc(n as u64));
             pb.finish_and_clear();
             PolicySpec::PaperLut(lut?)
         }
@@ -89,23 +93,65 @@ fn policy_spec(a: &SimArgs, cfg: &LoopConfig, quiet: bool) -> Result<PolicySpec>
     })
 }
 
+/// Set by SIGINT: no further episode starts.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn on_sigint(_: libc::c_int) {
+    INTERRUPTED.store(true, Ordering::Relaxed);
+}
+
+/// Options that shape a policy the arguments do not run are refused, not ignored.
+fn check_policy_options(a: &SimArgs) -> Result<()> {
+    let lut_options = [("--lut", a.lut.is_some()), ("--samples", a.samples.is_some()), ("--lut-seed", a.lut_seed.is_some())];
+    if a.policy != PolicyName::PaperLut {
+        if let Some((name, _)) = lut_options.iter().find(|(_, given)| *given) {
+            anyhow::bail!("{name} shapes the paper-lut policy's table; --policy {} does not use one", a.policy);
+        }
+    }
+    if a.policy == PolicyName::Idle && a.common.delay.is_some() {
+        anyhow::bail!("--delay is the action-delay predictor of a policy that acts; --policy idle never does");
+    }
+    if a.policy == PolicyName::PaperLut && a.lut.is_some() && (a.samples.is_some() || a.lut_seed.is_some() || a.common.delay.is_some()) {
+        anyhow::bail!("--samples, --lut-seed and --delay say how to build a table; with --lut FILE the table is read, not built");
+    }
+    Ok(())
+}
+
 pub fn run(a: SimArgs, quiet: bool) -> Result<()> {
-    anyhow::ensure!(a.episodes >= 1, "--episodes must be at least 1");
-    anyhow::ensure!(a.samples >= 1, "--samples must be at least 1");
+    check_policy_options(&a)?;
+    if let Some(dir) = &a.plot {
+        std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("cannot create the picture directory {}: {e}", dir.display()))?;
+    }
     let cfg = LoopConfig::new(a.common.preset.rules());
     let spec = policy_spec(&a, &cfg, quiet || a.json)?;
-    let seeds: Vec<u64> = (0..a.episodes).map(|k| a.seed + k).collect();
+    let seeds: Vec<u64> = (0..a.episodes as u64).map(|k| a.seed.wrapping_add(k)).collect();
     let pb = progress(quiet || a.json, seeds.len() as u64, "episodes");
+    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+    unsafe {
+        libc::signal(libc::SIGINT, on_sigint as *const () as libc::sighandler_t);
+    }
     let start = std::time::Instant::now();
-    let eps = batch::run_batch(&cfg, &spec, &seeds, &|| pb.inc(1));
+    let eps = batch::run_batch_until(&cfg, &spec, &seeds, &|| pb.inc(1), &INTERRUPTED);
     let wall = start.elapsed().as_secs_f64();
     pb.finish_and_clear();
     let eps = eps?;
-    let summary = batch::summarize(&eps);
-    let timing = batch::timing(&eps);
+    let interrupted = INTERRUPTED.load(Ordering::Relaxed) && eps.len() < seeds.len();
+    if interrupted {
+        eprintln!("interrupted: {} of {} episodes finished", eps.len(), seeds.len());
+    }
+    report(&a, &cfg, &spec, &seeds, &eps, wall, interrupted)?;
+    if interrupted {
+        std::process::exit(130);
+    }
+    Ok(())
+}
+
+fn report(a: &SimArgs, cfg: &LoopConfig, spec: &PolicySpec, seeds: &[u64], eps: &[TimedEpisode], wall: f64, interrupted: bool) -> Result<()> {
+    let summary = batch::summarize(eps);
+    let timing = batch::timing(eps);
     if let Some(dir) = &a.plot {
-        for &seed in seeds.iter().take(10) {
-            let (_, trace) = batch::run_traced(&cfg, &spec, seed)?;
+        for &seed in seeds.iter().take(10).filter(|s| eps.iter().any(|e| e.result.seed == **s)) {
+            let (_, trace) = batch::run_traced(cfg, spec, seed)?;
             let stem = format!("{}-{}-seed{seed}", a.common.preset, spec.name());
             plot::trajectories(dir, &stem, &trace, cfg.rules.arena.size, &format!("{} rules, {}, seed {seed}", a.common.preset, spec.name()))?;
         }
@@ -119,12 +165,13 @@ pub fn run(a: SimArgs, quiet: bool) -> Result<()> {
             policy: spec.name(),
             episodes: eps.iter().map(EpisodeReport::from).collect(),
             summary,
+            interrupted,
             timing: a.timing.then(|| TimingReport { wall_s: wall, wall_s_per_episode: timing.wall_s_per_episode, times_real_time: timing.times_real_time, threads: rayon::current_num_threads() }),
         };
         println!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());
     }
-    print_table(&eps);
+    print_table(eps);
     println!(
         "\n{} rules, policy {}: {} episode(s)\n  herded n_sum  mean {:.2}  min {}  max {}\n  driven d_sum  mean {:.1} m (ideal 100 m)\n  lost {:.2}  stalled {:.2} per episode;  obstacle collisions {}\n  wall {:.2} s on {} threads;  one episode {:.3} s = {:.0}x real time",
         a.common.preset,

@@ -2,6 +2,7 @@
 
 use rayon::prelude::*;
 use serde::Serialize;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use pipeline::decider::PolicySpec;
 
@@ -17,16 +18,26 @@ pub struct TimedEpisode {
 /// Runs episodes `seeds` in parallel; results in seed order. `progress` is called after
 /// each episode.
 pub fn run_batch(cfg: &LoopConfig, spec: &PolicySpec, seeds: &[u64], progress: &(dyn Fn() + Sync)) -> Result<Vec<TimedEpisode>, LoopError> {
-    seeds
+    run_batch_until(cfg, spec, seeds, progress, &AtomicBool::new(false))
+}
+
+/// As [`run_batch`], but once `stop` is set no further episode starts: the result holds the
+/// episodes that finished, in seed order.
+pub fn run_batch_until(cfg: &LoopConfig, spec: &PolicySpec, seeds: &[u64], progress: &(dyn Fn() + Sync), stop: &AtomicBool) -> Result<Vec<TimedEpisode>, LoopError> {
+    let done: Vec<Option<TimedEpisode>> = seeds
         .par_iter()
         .map(|&seed| {
+            if stop.load(Ordering::Relaxed) {
+                return Ok(None);
+            }
             let start = std::time::Instant::now();
             let result = run_episode(cfg, seed, spec, None)?;
             let wall_s = start.elapsed().as_secs_f64();
             progress();
-            Ok(TimedEpisode { result, wall_s })
+            Ok(Some(TimedEpisode { result, wall_s }))
         })
-        .collect()
+        .collect::<Result<_, LoopError>>()?;
+    Ok(done.into_iter().flatten().collect())
 }
 
 /// One episode with its trace, for pictures.

@@ -32,23 +32,31 @@ impl ActionDelayPredictor {
         }
     }
 
-    /// Rejects non-finite or negative parameters.
-    pub fn validate(&self) -> Result<(), crate::ModelError> {
+    /// Rejects parameters that are not finite, negative, or would predict a delay longer than
+    /// the game (`rules`' duration) for some target in its arena.
+    pub fn validate(&self, rules: &crate::Rules) -> Result<(), crate::ModelError> {
+        let game = rules.arena.duration;
+        let diagonal = rules.arena.size * std::f64::consts::SQRT_2;
         let fields = [
-            ("cruise_intercept_s", self.cruise_intercept_s),
-            ("cruise_s_per_m", self.cruise_s_per_m),
-            ("track_s", self.track_s),
-            ("approach_head_s", self.approach_head_s),
-            ("approach_top_s", self.approach_top_s),
+            ("cruise_intercept_s", self.cruise_intercept_s, self.cruise_intercept_s),
+            ("cruise_s_per_m", self.cruise_s_per_m, self.cruise_s_per_m * diagonal),
+            ("track_s", self.track_s, self.track_s),
+            ("approach_head_s", self.approach_head_s, self.approach_head_s),
+            ("approach_top_s", self.approach_top_s, self.approach_top_s),
         ];
-        for (name, v) in fields {
-            if !v.is_finite() || v < 0.0 {
-                return Err(crate::ModelError::BadParameter {
-                    name: format!("predictor.{name}"),
-                    value: v.to_string(),
-                    why: "must be a finite, non-negative number of seconds".into(),
-                });
-            }
+        for (name, v, seconds) in fields {
+            let why = if !v.is_finite() || v < 0.0 {
+                "must be a finite, non-negative number".to_string()
+            } else if seconds > game {
+                format!("predicts more than the game's {game} s")
+            } else {
+                continue;
+            };
+            return Err(crate::ModelError::BadParameter { name: format!("predictor.{name}"), value: v.to_string(), why });
+        }
+        let longest = self.predict(diagonal, Action::Top).max(self.predict(diagonal, Action::Head));
+        if longest > game {
+            return Err(crate::ModelError::BadParameter { name: "predictor".into(), value: format!("{longest:.1} s across the arena"), why: format!("predicts more than the game's {game} s") });
         }
         Ok(())
     }

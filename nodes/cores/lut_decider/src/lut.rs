@@ -12,6 +12,9 @@ use game_model::rng::{child, stream, Stream};
 use game_model::{action_rewards, wrap_2pi, Action, ActionDelayPredictor, GroundRobot, PresetName, Rules};
 
 pub const LUT_FORMAT: &str = "shepherd-lut";
+/// The most samples per cell a table is built with (M = 1200 in the paper; 100,000 takes
+/// about three minutes on two cores).
+pub const MAX_SAMPLES_PER_CELL: usize = 100_000;
 pub const LUT_VERSION: u32 = 1;
 
 /// The table's axes (Table I): distance 0-20 m in 1 m bins, heading 0-360 deg in 45 deg
@@ -94,14 +97,18 @@ pub enum LutError {
     Parse(#[source] serde_json::Error),
     #[error("is a '{found}' file, not a '{LUT_FORMAT}' file")]
     Format { found: String },
+    #[error("is not a LUT file: it has no meta.format")]
+    NoFormat,
     #[error("has LUT format version {found}; this build reads version {LUT_VERSION} (rebuild it with `shepherd lut build`)")]
     Version { found: u32 },
     #[error("was built for the '{file_preset}' rules (fingerprint {file_fp}), not for the '{preset}' rules in use (fingerprint {fp}); rebuild it with `shepherd lut build --preset {preset}`")]
     RulesMismatch { file_preset: PresetName, file_fp: String, preset: PresetName, fp: String },
     #[error("is damaged: {0}")]
     Damaged(String),
-    #[error("samples per cell must be at least 1")]
-    NoSamples,
+    #[error("samples per cell must be from 1 to {MAX_SAMPLES_PER_CELL} (got {0})")]
+    Samples(usize),
+    #[error("cannot be built with this predictor: {0}")]
+    Predictor(String),
 }
 
 impl Lut {
@@ -111,9 +118,11 @@ impl Lut {
     /// their comparison in eq. 22 is not blurred by sampling noise. `progress` is called
     /// with the number of state cells just finished.
     pub fn build(rules: &Rules, predictor: &ActionDelayPredictor, samples: usize, seed: u64, progress: &(dyn Fn(usize) + Sync)) -> Result<Lut, LutError> {
-        if samples == 0 {
-            return Err(LutError::NoSamples);
+        if !(1..=MAX_SAMPLES_PER_CELL).contains(&samples) {
+            return Err(LutError::Samples(samples));
         }
+        // Each sample runs for t_a(d) + 2T: a predictor beyond the game would run for ever.
+        predictor.validate(rules).map_err(|e| LutError::Predictor(e.to_string()))?;
         let axes = LutAxes::table_i(rules);
         let rr = &rules.robots;
         let period = rr.reversal_interval;
@@ -185,7 +194,7 @@ impl Lut {
     /// Reads the text of a LUT file and checks that it was built for `rules`.
     pub fn from_json(text: &str, rules: &Rules) -> Result<Lut, LutError> {
         let head: serde_json::Value = serde_json::from_str(text).map_err(LutError::Parse)?;
-        let format = head.get("meta").and_then(|m| m.get("format")).and_then(|f| f.as_str()).unwrap_or("");
+        let format = head.get("meta").and_then(|m| m.get("format")).and_then(|f| f.as_str()).ok_or(LutError::NoFormat)?;
         if format != LUT_FORMAT {
             return Err(LutError::Format { found: format.to_string() });
         }
@@ -197,13 +206,18 @@ impl Lut {
         if lut.meta.rules_fingerprint != rules.fingerprint() || lut.meta.preset != rules.preset {
             return Err(LutError::RulesMismatch { file_preset: lut.meta.preset, file_fp: lut.meta.rules_fingerprint.clone(), preset: rules.preset, fp: rules.fingerprint() });
         }
-        if lut.values.len() != lut.meta.axes.cells() || lut.meta.axes != LutAxes::table_i(rules) {
+        if lut.meta.axes != LutAxes::table_i(rules) {
+            return Err(LutError::Damaged(format!("its axes are not Table I's for the '{}' rules", rules.preset)));
+        }
+        if lut.values.len() != lut.meta.axes.cells() {
             return Err(LutError::Damaged(format!("{} values for {} cells", lut.values.len(), lut.meta.axes.cells())));
         }
-        if let Some(i) = lut.values.iter().position(|v| !v.is_finite()) {
-            return Err(LutError::Damaged(format!("value {i} is not finite")));
+        // A reward is a change of mean y: no robot moves further than across the arena and back.
+        let bound = 2.0 * rules.arena.size;
+        if let Some((i, v)) = lut.values.iter().enumerate().find(|(_, v)| !(v.is_finite() && v.abs() <= bound)) {
+            return Err(LutError::Damaged(format!("value {i} = {v} is not a reward (finite, within +-{bound} m)")));
         }
-        lut.meta.predictor.validate().map_err(|e| LutError::Damaged(e.to_string()))?;
+        lut.meta.predictor.validate(rules).map_err(|e| LutError::Damaged(e.to_string()))?;
         Ok(lut)
     }
 }
@@ -247,6 +261,18 @@ mod tests {
         let err = Lut::from_json(&text, &Rules::iarc()).unwrap_err().to_string();
         assert!(err.contains("built for the 'paper' rules") && err.contains("'iarc'"), "{err}");
         assert!(Lut::from_json("{\"meta\": {\"format\": \"x\"}}", &rules).unwrap_err().to_string().contains("not a 'shepherd-lut' file"));
+        assert!(Lut::from_json("{\"values\": []}", &rules).unwrap_err().to_string().contains("no meta.format"));
+        let mut edited = lut.clone();
+        edited.values[5] = 1e9;
+        assert!(Lut::from_json(&edited.to_json(), &rules).unwrap_err().to_string().contains("value 5 = 1000000000 is not a reward"));
+        edited.values.pop();
+        assert!(Lut::from_json(&edited.to_json(), &rules).unwrap_err().to_string().contains("2399 values for 2400 cells"));
+        let mut axes = lut.clone();
+        axes.meta.axes.distance_bins += 1;
+        assert!(Lut::from_json(&axes.to_json(), &rules).unwrap_err().to_string().contains("axes are not Table I's"));
+        let huge = ActionDelayPredictor { track_s: 1e30, ..predictor() };
+        assert!(Lut::build(&rules, &huge, 1, 1, &|_| {}).unwrap_err().to_string().contains("predictor.track_s"));
+        assert!(Lut::build(&rules, &predictor(), MAX_SAMPLES_PER_CELL + 1, 1, &|_| {}).is_err());
         assert!(Lut::from_json("{trunc", &rules).unwrap_err().to_string().contains("is not a LUT file"));
     }
 

@@ -124,6 +124,12 @@ impl PlannerParams {
                 return Err(PlannerError::BadParameter { name: name.into(), value: v, why: "must be a positive number" });
             }
         }
+        // A control rate or a flight time beyond these would make a game run for ever.
+        for (name, v, max) in [("control_rate_hz", self.control_rate_hz, 1000.0), ("max_flight_time", self.max_flight_time, 1e6)] {
+            if v > max {
+                return Err(PlannerError::BadParameter { name: name.into(), value: v, why: "is beyond what a game can run" });
+            }
+        }
         if self.avoidance_lookahead <= self.safety_radius {
             return Err(PlannerError::BadParameter { name: "avoidance_lookahead".into(), value: self.avoidance_lookahead, why: "must exceed safety_radius" });
         }

@@ -57,7 +57,7 @@ impl PredictorFile {
         if f.rules_fingerprint != rules.fingerprint() {
             return Err(AssetError::PredictorRules { path: p(), file_preset: f.preset, file_fp: f.rules_fingerprint, preset: rules.preset, fp: rules.fingerprint() });
         }
-        f.predictor.validate().map_err(|source| AssetError::BadPredictor { path: p(), source })?;
+        f.predictor.validate(rules).map_err(|source| AssetError::BadPredictor { path: p(), source })?;
         Ok(f)
     }
 }

@@ -15,11 +15,11 @@ use game_model::interfaces::{ArenaEstimate, Decision, FlightPhase};
 use game_model::{Action, ActionDelayPredictor, PresetName, Rules};
 use lut_decider::{IdlePolicy, Lut, PaperLutPolicy, Policy, PolicyName, RolloutParams, RolloutPolicy};
 use node_runtime::node_parameters;
-use node_runtime::params::positive;
+use node_runtime::params::{in_ranges, MAX_SECONDS};
 use shepherd_msgs::shepherd_msgs::msg as sm;
 
 use crate::convert;
-use crate::lockstep::{BadInput, StepBuffer, StepClock};
+use crate::lockstep::{BadInput, StepBuffer, StepClock, MAX_RATE_HZ};
 use crate::topics;
 use assets::AssetError;
 
@@ -55,14 +55,12 @@ node_parameters! {
 
 impl node_runtime::NodeParameters for DeciderParams {
     fn validate(&self) -> Result<(), String> {
-        if self.samples == 0 {
-            return Err("samples must be at least 1".into());
-        }
-        positive(&[("wait_s", self.wait_s), ("control_rate_hz", self.control_rate_hz)])?;
-        if self.rollout.samples == 0 {
-            return Err("rollout.samples must be at least 1".into());
-        }
-        Ok(())
+        in_ranges(&[
+            ("samples", self.samples as f64, 1.0, lut_decider::MAX_SAMPLES_PER_CELL as f64),
+            ("wait_s", self.wait_s, 1e-3, MAX_SECONDS),
+            ("control_rate_hz", self.control_rate_hz, 1.0, MAX_RATE_HZ),
+            ("rollout.samples", self.rollout.samples as f64, 1.0, 10_000.0),
+        ])
     }
 }
 

@@ -12,7 +12,9 @@ use arena_estimator::{ArenaEstimator, EstimatorError, EstimatorParams};
 use game_model::interfaces::{ActionOutcome, DroneState, PlannerStatus};
 use game_model::{ObstacleDetection, PresetName, RobotDetection, Rules};
 use node_runtime::node_parameters;
-use node_runtime::params::positive;
+use node_runtime::params::{in_ranges, MAX_SECONDS};
+
+use crate::lockstep::MAX_RATE_HZ;
 use shepherd_msgs::nav_msgs::msg::Odometry;
 use shepherd_msgs::shepherd_msgs::msg as sm;
 use shepherd_msgs::visualization_msgs::msg::MarkerArray;
@@ -44,10 +46,7 @@ node_parameters! {
 impl node_runtime::NodeParameters for EstimatorNodeParams {
     fn validate(&self) -> Result<(), String> {
         self.estimator.validate().map_err(|e| e.to_string())?;
-        if !(self.markers_period_s >= 0.0 && self.markers_period_s.is_finite()) {
-            return Err(format!("markers_period_s must be >= 0 (got {})", self.markers_period_s));
-        }
-        positive(&[("control_rate_hz", self.control_rate_hz), ("sensor_rate_hz", self.sensor_rate_hz)])
+        in_ranges(&[("control_rate_hz", self.control_rate_hz, 1.0, MAX_RATE_HZ), ("sensor_rate_hz", self.sensor_rate_hz, 0.01, self.control_rate_hz), ("markers_period_s", self.markers_period_s, 0.0, MAX_SECONDS)])
     }
 }
 

@@ -7,14 +7,14 @@
 
 use game_model::{PresetName, TrajectorySetpoint};
 use node_runtime::node_parameters;
-use node_runtime::params::positive;
+use node_runtime::params::{in_ranges, MAX_SECONDS};
 use shepherd_msgs::nav_msgs::msg::Odometry;
 use shepherd_msgs::rosgraph_msgs::msg::Clock;
 use shepherd_msgs::shepherd_msgs::msg as sm;
 use sim_plant::{GameEvent, Sensor, SensorFrame, SensorParams, World};
 
 use crate::convert;
-use crate::lockstep::{BadInput, StepBuffer, StepClock};
+use crate::lockstep::{BadInput, StepBuffer, StepClock, MAX_RATE_HZ};
 use crate::topics;
 
 node_parameters! {
@@ -43,7 +43,15 @@ node_parameters! {
 
 impl node_runtime::NodeParameters for PlantParams {
     fn validate(&self) -> Result<(), String> {
-        positive(&[("real_time_factor", self.real_time_factor), ("control_rate_hz", self.control_rate_hz), ("sensor.rate_hz", self.sensor.rate_hz), ("resend_s", self.resend_s), ("setpoint_timeout_s", self.setpoint_timeout_s)])
+        in_ranges(&[
+            ("real_time_factor", self.real_time_factor, 1e-3, 1e4),
+            ("control_rate_hz", self.control_rate_hz, 1.0, MAX_RATE_HZ),
+            ("sensor.rate_hz", self.sensor.rate_hz, 0.01, self.control_rate_hz),
+            ("sensor.sigma_pos", self.sensor.sigma_pos, 0.0, 10.0),
+            ("sensor.sigma_heading", self.sensor.sigma_heading, 0.0, 10.0),
+            ("resend_s", self.resend_s, 1e-3, MAX_SECONDS),
+            ("setpoint_timeout_s", self.setpoint_timeout_s, 1e-3, MAX_SECONDS),
+        ])
     }
 }
 

@@ -186,11 +186,7 @@ pub fn run(a: LaunchArgs) -> Result<()> {
         let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
         a.bag_dir.join(format!("{stem}-{secs}-{}", std::process::id()))
     });
-    let timeout = match a.timeout {
-        Some(t) if t.is_finite() && t > 0.0 && t < 1e9 => Some(Duration::from_secs_f64(t)),
-        Some(t) => anyhow::bail!("--timeout must be a positive number of seconds (got {t})"),
-        None => None,
-    };
+    let timeout = a.timeout.map(Duration::from_secs_f64);
     let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
     let outcome = rt.block_on(run_plan(&plan, timeout, a.quiet_nodes || a.json, bag.as_deref()))?;
     if a.json {
