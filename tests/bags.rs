@@ -24,8 +24,9 @@ fn json(out: &std::process::Output, what: &str) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{what}: not JSON ({e}):\n{}", String::from_utf8_lossy(&out.stdout)))
 }
 
+/// The CLI with the recorded game's cache (never the user's own).
 fn shepherd(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_shepherd")).args(args).output().unwrap()
+    Command::new(env!("CARGO_BIN_EXE_shepherd")).args(args).env("SHEPHERD_CACHE_DIR", &recorded_game().2).output().unwrap()
 }
 
 fn readbag(bag: &str) -> serde_json::Value {
@@ -69,10 +70,14 @@ fn recorded_game_opens_in_independent_readers_and_evaluates_to_the_launched_scor
     assert_eq!(herds.len() as u64, launched["herded"].as_u64().unwrap());
     let times: Vec<f64> = herds.iter().map(|h| h[1].as_f64().unwrap()).collect();
     assert!(times.windows(2).all(|w| w[0] <= w[1]) && times.iter().all(|t| *t > 0.0 && *t <= 600.0), "{times:?}");
-    // The timeline: every decision with a target has an outcome after it.
+    // The timeline: nearly every decision with a target has an outcome (only the action in
+    // flight when the game ended may have none), after the decision.
     let timeline = eval["timeline"].as_array().unwrap();
     assert!(timeline.len() > 20);
-    assert!(timeline.iter().all(|x| x["end_t"].as_f64().is_none_or(|e| e >= x["t"].as_f64().unwrap())));
+    let ended: Vec<&serde_json::Value> = timeline.iter().filter(|x| !x["outcome"].is_null()).collect();
+    assert!(ended.len() + 1 >= timeline.len(), "{} of {} decisions have an outcome", ended.len(), timeline.len());
+    assert!(ended.iter().all(|x| x["end_t"].as_f64().unwrap() >= x["t"].as_f64().unwrap()));
+    assert!(ended.iter().any(|x| x["outcome"] == "accomplished"));
     assert!(eval["delay_error_mean_s"].as_f64().unwrap().abs() < 2.0, "{}", eval["delay_error_mean_s"]);
 }
 
@@ -237,5 +242,78 @@ fn a_killed_recorder_loses_at_most_its_open_chunk_and_bag_recover_restores_the_r
         max_len = max_len.max(s.iter().map(|d| d.len()).max().unwrap_or(0));
     }
     assert!(missing_bytes <= chunk_kib * 1024 + max_len, "lost {missing_bytes} bytes, more than one {chunk_kib} KiB chunk");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `--reproduce` fails (exit 1) when the replay decides otherwise, and says where, readably.
+#[test]
+fn reproduce_fails_and_shows_the_first_difference_when_the_replay_differs() {
+    let (_, bag, _) = recorded_game();
+    let dir = scratch("reproduce-differs");
+    let copy = dir.join("bag");
+    std::fs::create_dir_all(&copy).unwrap();
+    for e in std::fs::read_dir(bag).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_file() {
+            std::fs::copy(&p, copy.join(p.file_name().unwrap())).unwrap();
+        } else {
+            let sub = copy.join(p.file_name().unwrap());
+            std::fs::create_dir_all(&sub).unwrap();
+            for f in std::fs::read_dir(&p).unwrap() {
+                let f = f.unwrap().path();
+                std::fs::copy(&f, sub.join(f.file_name().unwrap())).unwrap();
+            }
+        }
+    }
+    // The decider's rollouts drew other random numbers in this "recording".
+    let launch = copy.join("launch.json");
+    let text = std::fs::read_to_string(&launch).unwrap().replace("\"seed:=5\"", "\"seed:=6\"");
+    std::fs::write(&launch, text).unwrap();
+    let out = shepherd(&["eval", copy.to_str().unwrap(), "--reproduce"]);
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    assert!(text.contains("reproduce: decision") && text.contains("differs") && text.contains("recorded at ") && text.contains("replayed at "), "{text}");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("does not make the recorded decisions"));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `bag info` lists every topic with its type and count, the span and whether it is complete.
+#[test]
+fn bag_info_lists_topics_counts_and_completeness() {
+    let (_, bag, _) = recorded_game();
+    let out = shepherd(&["bag", "info", bag]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    let c = rosbag::read_bag(Path::new(bag)).unwrap();
+    assert!(text.contains("complete: true"), "{text}");
+    assert!(text.contains(&format!("messages: {}", c.messages.len())), "{text}");
+    for t in &c.topics {
+        let n = c.messages.iter().filter(|m| m.topic == t.name).count();
+        assert!(text.contains(&format!("  {} | {} | {n} msgs", t.name, t.type_name)), "{}: {text}", t.name);
+    }
+}
+
+/// `play --loop` plays the chosen span again and again until stopped.
+#[test]
+fn play_loop_plays_the_span_again() {
+    let (_, bag, _) = recorded_game();
+    let _serial = netns::serial();
+    let c = rosbag::read_bag(Path::new(bag)).unwrap();
+    let first = c.messages.iter().map(|m| m.log_time).min().unwrap();
+    let first_score = c.messages.iter().filter(|m| m.topic == "/sim/score").map(|m| m.log_time).min().unwrap();
+    // The span starts a whole millisecond after the first score (play takes an offset in
+    // seconds) and lasts 0.5 s.
+    let offset_ms = (first_score - first) / 1_000_000 + 1;
+    let from = first + offset_ms * 1_000_000;
+    let one_pass = c.messages.iter().filter(|m| m.topic == "/sim/score" && m.log_time >= from && m.log_time <= from + 500_000_000).count();
+    assert!(one_pass > 0);
+    let script = format!("{} play {bag} --topics /sim/score --start-offset {} --duration 0.5 --rate 5 --loop --wait-for-subscribers 0 2> play.txt &\nP=$!\nsleep 4\nkill -INT $P\nwait $P\ncat play.txt >&2", netns::bin("shepherd"), offset_ms as f64 / 1000.0);
+    let dir = scratch("loop");
+    let out = netns::isolated(&script, "").current_dir(&dir).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    let played: usize = err.split("played ").nth(1).and_then(|r| r.split(' ').next()).and_then(|n| n.parse().ok()).unwrap_or_else(|| panic!("{err}"));
+    assert!(err.contains("(interrupted)"), "{err}");
+    // 0.5 s of bag at 5x is 0.1 s a pass: in 4 s, many passes.
+    assert!(played >= 5 * one_pass, "played {played}, one pass is {one_pass}: {err}");
     std::fs::remove_dir_all(&dir).ok();
 }

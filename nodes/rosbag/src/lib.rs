@@ -4,12 +4,14 @@
 //! zstd chunks, statistics, chunk and message indexes). Samples are stored as they arrived:
 //! the 4-byte CDR encapsulation header and the body, never decoded and re-encoded.
 
+pub mod metadata;
+
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
-pub const METADATA_VERSION: u32 = 8;
+pub use metadata::{Metadata, METADATA_VERSION};
 
 /// Bytes of (uncompressed) messages per chunk.
 pub const DEFAULT_CHUNK_SIZE: u64 = 1 << 20;
@@ -24,6 +26,8 @@ pub enum BagError {
     Damaged(Damage),
     #[error("bag {path}: no topic {topic} (add it before writing to it)")]
     UnknownTopic { path: String, topic: String },
+    #[error("{path}: {why}")]
+    Metadata { path: String, why: String },
 }
 
 /// The QoS a topic's writer offered, as rosbag2 records it (integer enums: reliability
@@ -79,6 +83,16 @@ pub struct BagWriter {
 
 fn io(path: &Path, e: impl std::fmt::Display) -> BagError {
     BagError::Io { path: path.display().to_string(), why: e.to_string() }
+}
+
+/// Refuses what is not a regular file (a FIFO would block the reader for ever).
+fn regular_file(path: &Path) -> Result<(), BagError> {
+    let meta = std::fs::metadata(path).map_err(|e| io(path, e))?;
+    if meta.is_file() {
+        Ok(())
+    } else {
+        Err(io(path, "not a regular file"))
+    }
 }
 
 impl BagWriter {
@@ -167,20 +181,9 @@ impl BagWriter {
         }
         let start = self.start.unwrap_or(0);
         let duration = self.end.saturating_sub(start);
-        let total = self.message_count();
-        let mut topics = String::new();
-        for ch in self.channels.values() {
-            let q = ch.info.qos.yaml().replace('"', "\\\"").replace('\n', "\\n");
-            topics.push_str(&format!(
-                "    - topic_metadata:\n        name: {}\n        type: {}\n        serialization_format: cdr\n        offered_qos_profiles: \"{q}\"\n        type_description_hash: \"\"\n      message_count: {}\n",
-                ch.info.name, ch.info.type_name, ch.count
-            ));
-        }
-        let yaml = format!(
-            "rosbag2_bagfile_information:\n  version: {METADATA_VERSION}\n  storage_identifier: mcap\n  duration:\n    nanoseconds: {duration}\n  starting_time:\n    nanoseconds_since_epoch: {start}\n  message_count: {total}\n  topics_with_message_count:\n{topics}  compression_format: \"\"\n  compression_mode: \"\"\n  relative_file_paths:\n    - {f}\n  files:\n    - path: {f}\n      starting_time:\n        nanoseconds_since_epoch: {start}\n      duration:\n        nanoseconds: {duration}\n      message_count: {total}\n  custom_data: ~\n  ros_distro: jazzy\n",
-            f = self.file_name
-        );
-        let meta = self.dir.join("metadata.yaml");
+        let topics: Vec<(&TopicInfo, u64)> = self.channels.values().map(|c| (&c.info, c.count)).collect();
+        let yaml = metadata::text(&self.file_name, &topics, start, duration);
+        let meta = self.dir.join(metadata::FILE_NAME);
         std::fs::write(&meta, yaml).map_err(|e| io(&meta, e))?;
         Ok(self.dir.clone())
     }
@@ -216,8 +219,12 @@ impl std::fmt::Display for Damage {
 /// Everything readable in a bag.
 #[derive(Clone, Debug, Default)]
 pub struct BagContents {
-    /// The MCAP file read.
+    /// The (first) MCAP file read.
     pub file: PathBuf,
+    /// Every MCAP file read, in order.
+    pub files: Vec<PathBuf>,
+    /// Where `metadata.yaml` disagrees with the files (each line names both).
+    pub warnings: Vec<String>,
     /// Topics in channel order, with the QoS their writers offered.
     pub topics: Vec<TopicInfo>,
     /// Schema text of each type.
@@ -236,15 +243,34 @@ impl BagContents {
     }
 }
 
-/// The MCAP file of a bag directory (or the file itself).
-pub fn mcap_path(bag: &Path) -> Result<PathBuf, BagError> {
-    if bag.is_file() {
-        return Ok(bag.to_path_buf());
+/// The MCAP files of a bag, and its metadata: a file given itself; for a directory, the files
+/// its `metadata.yaml` lists, or without one (a recording cut off before it was written)
+/// its one `.mcap` file (several are an error: which one is meant?).
+pub fn bag_files(bag: &Path) -> Result<(Vec<PathBuf>, Option<Metadata>), BagError> {
+    if !bag.is_dir() {
+        regular_file(bag)?;
+        return Ok((vec![bag.to_path_buf()], None));
+    }
+    if let Some(meta) = metadata::read(bag)? {
+        return Ok((meta.files.clone(), Some(meta)));
     }
     let rd = std::fs::read_dir(bag).map_err(|e| io(bag, e))?;
     let mut files: Vec<PathBuf> = rd.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "mcap")).collect();
     files.sort();
-    files.into_iter().next().ok_or_else(|| io(bag, "no .mcap file in the bag directory"))
+    match files.len() {
+        0 => Err(io(bag, "no .mcap file in the bag directory")),
+        1 => Ok((files, None)),
+        _ => Err(io(bag, format!("no metadata.yaml says which of its {} .mcap files to read ({})", files.len(), files.iter().filter_map(|f| f.file_name()).map(|f| f.to_string_lossy().into_owned()).collect::<Vec<_>>().join(", ")))),
+    }
+}
+
+/// The MCAP file of a one-file bag (or the file itself).
+pub fn mcap_path(bag: &Path) -> Result<PathBuf, BagError> {
+    let (mut files, _) = bag_files(bag)?;
+    if files.len() > 1 {
+        return Err(io(bag, format!("the bag has {} files; this reads one-file bags", files.len())));
+    }
+    Ok(files.remove(0))
 }
 
 /// Larger chunks than this are taken for damaged headers (the writer closes chunks at 1 MiB
@@ -368,16 +394,40 @@ fn op_name(op: u8) -> String {
 /// Reads every readable message of a bag (a directory or an .mcap file) record by record.
 /// A truncated file keeps everything before the cut; a chunk that fails to decompress or
 /// its CRC check is skipped, reading goes on after it; each problem is reported with the
-/// file and the byte offset of the record. Only a file that is not MCAP at all is an error.
+/// file and the byte offset of the record. A file that is not MCAP at all, and metadata
+/// that cannot be read, are errors; metadata that disagrees with the files is a warning.
 pub fn read_bag(bag: &Path) -> Result<BagContents, BagError> {
-    let path = mcap_path(bag)?;
+    let (files, meta) = bag_files(bag)?;
+    let mut contents = BagContents { file: files[0].clone(), complete: true, ..Default::default() };
+    for f in &files {
+        let c = read_mcap(f)?;
+        for t in c.topics {
+            if contents.topic(&t.name).is_none() {
+                contents.topics.push(t);
+            }
+        }
+        contents.schemas.extend(c.schemas);
+        contents.messages.extend(c.messages);
+        contents.damage.extend(c.damage);
+        contents.complete &= c.complete;
+    }
+    contents.files = files;
+    if let Some(m) = &meta {
+        contents.warnings = m.mismatches(&contents.messages);
+    }
+    Ok(contents)
+}
+
+fn read_mcap(path: &Path) -> Result<BagContents, BagError> {
+    let path = path.to_path_buf();
+    regular_file(&path)?;
     let bytes = std::fs::read(&path).map_err(|e| io(&path, e))?;
     let file = path.display().to_string();
     let damage = |offset: usize, why: String| Damage { file: file.clone(), offset: offset as u64, why };
     if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
         return Err(BagError::Damaged(damage(0, "not an MCAP file (no MCAP magic)".into())));
     }
-    let mut st = ReadState { schemas: BTreeMap::new(), channels: BTreeMap::new(), contents: BagContents { file: path.clone(), ..Default::default() }, unknown_channels: Default::default() };
+    let mut st = ReadState { schemas: BTreeMap::new(), channels: BTreeMap::new(), contents: BagContents { file: path.clone(), files: vec![path.clone()], ..Default::default() }, unknown_channels: Default::default() };
     // A closed file repeats its schemas and channels in the summary: take them from there
     // first, so that a damaged chunk holding a channel's definition does not orphan the
     // channel's messages in the chunks after it.
@@ -444,11 +494,18 @@ pub fn read_bag(bag: &Path) -> Result<BagContents, BagError> {
                 }
             }
             Ok(mcap::records::Record::DataEnd(_)) => {
-                st.contents.complete = true;
+                // What follows the data is the summary, then the footer and the closing magic.
+                st.contents.complete = ends_closed(&bytes);
+                if !st.contents.complete {
+                    st.contents.damage.push(damage(pos, "the summary or footer after the data is cut off (no footer and closing magic at the end; `shepherd bag recover` rebuilds them)".into()));
+                }
                 break;
             }
             Ok(mcap::records::Record::Footer(_)) => {
-                st.contents.complete = true;
+                st.contents.complete = ends_closed(&bytes);
+                if !st.contents.complete {
+                    st.contents.damage.push(damage(pos, "the closing magic after the footer is missing".into()));
+                }
                 break;
             }
             Ok(r) => st.record(r, &mut messages),
@@ -463,13 +520,24 @@ pub fn read_bag(bag: &Path) -> Result<BagContents, BagError> {
     Ok(st.contents)
 }
 
+/// Whether an MCAP file ends as a closed one does: a footer record (opcode 0x02, 20 bytes)
+/// and the closing magic.
+fn ends_closed(bytes: &[u8]) -> bool {
+    const FOOTER: usize = 1 + 8 + 20;
+    let n = bytes.len();
+    n >= MAGIC.len() * 2 + FOOTER && bytes.ends_with(MAGIC) && {
+        let f = &bytes[n - MAGIC.len() - FOOTER..n - MAGIC.len()];
+        f[0] == 0x02 && u64::from_le_bytes(f[1..9].try_into().expect("8 bytes")) == 20
+    }
+}
+
 /// What `recover` did.
 #[derive(Clone, Debug)]
 pub struct Recovered {
     pub messages: u64,
     pub damage: Vec<Damage>,
-    /// Where the damaged original was kept.
-    pub original: PathBuf,
+    /// Where the damaged original was kept; `None` when the bag was intact and left as it was.
+    pub original: Option<PathBuf>,
 }
 
 /// Rebuilds a bag whose recording was cut off (or damaged): every readable message is
@@ -479,14 +547,32 @@ pub fn recover(bag: &Path) -> Result<Recovered, BagError> {
     if !bag.is_dir() {
         return Err(io(bag, "not a bag directory"));
     }
-    let contents = read_bag(bag)?;
+    // Damaged metadata is rebuilt too: read the file(s) as if it were not there.
+    let contents = match read_bag(bag) {
+        Err(BagError::Metadata { .. }) => {
+            let file = only_mcap_file(bag)?;
+            read_mcap(&file)?
+        }
+        other => other?,
+    };
+    if contents.files.len() > 1 {
+        return Err(io(bag, format!("the bag has {} files; recover rebuilds one-file bags", contents.files.len())));
+    }
+    let has_metadata = bag.join(metadata::FILE_NAME).exists();
+    if contents.complete && contents.damage.is_empty() && contents.warnings.is_empty() && has_metadata {
+        return Ok(Recovered { messages: contents.messages.len() as u64, damage: Vec::new(), original: None });
+    }
+    if contents.messages.is_empty() {
+        let why = contents.damage.first().map_or("no message in it".to_string(), |d| d.to_string());
+        return Err(io(&contents.file, format!("nothing readable to recover ({why}); the bag is left as it was")));
+    }
     let file_name = contents.file.file_name().and_then(|s| s.to_str()).unwrap_or("bag_0.mcap").to_string();
     let original = bag.join(format!("{file_name}.damaged"));
     if original.exists() {
         return Err(io(&original, "exists already: this bag was recovered before"));
     }
     std::fs::rename(&contents.file, &original).map_err(|e| io(&contents.file, e))?;
-    let _ = std::fs::remove_file(bag.join("metadata.yaml"));
+    let _ = std::fs::remove_file(bag.join(metadata::FILE_NAME));
     let mut w = BagWriter::open_file(bag, file_name, DEFAULT_CHUNK_SIZE)?;
     for t in &contents.topics {
         w.add_topic(t.clone(), contents.schemas.get(&t.type_name).map_or("", |s| s.as_str()))?;
@@ -496,5 +582,15 @@ pub fn recover(bag: &Path) -> Result<Recovered, BagError> {
     }
     let messages = w.message_count();
     w.finish()?;
-    Ok(Recovered { messages, damage: contents.damage, original })
+    Ok(Recovered { messages, damage: contents.damage, original: Some(original) })
+}
+
+/// The one `.mcap` file of a bag directory, whatever its metadata says.
+fn only_mcap_file(bag: &Path) -> Result<PathBuf, BagError> {
+    let rd = std::fs::read_dir(bag).map_err(|e| io(bag, e))?;
+    let files: Vec<PathBuf> = rd.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "mcap")).collect();
+    match files.as_slice() {
+        [one] => Ok(one.clone()),
+        _ => Err(io(bag, format!("{} .mcap files; recover rebuilds one-file bags", files.len()))),
+    }
 }

@@ -145,14 +145,115 @@ fn recover_rebuilds_a_complete_bag_from_a_cut_off_one() {
     std::fs::write(&file, &bytes[..bytes.len() / 2]).unwrap();
     std::fs::remove_file(dir.join("metadata.yaml")).unwrap();
     let r = recover(&dir).unwrap();
-    assert!(r.original.exists());
+    assert!(r.original.as_ref().unwrap().exists());
+    // Half the file is about half the messages: everything in the whole chunks is kept
+    // (a 4 KiB chunk holds about 20).
+    assert!(r.messages > 200 && r.messages < 500, "{}", r.messages);
     let c = read_bag(&dir).unwrap();
     assert!(c.complete && c.damage.is_empty(), "{:?}", c.damage);
     assert_eq!(c.messages.len() as u64, r.messages);
     assert!(c.messages.iter().zip(&payloads).all(|(m, p)| &m.data == p));
     let meta = std::fs::read_to_string(dir.join("metadata.yaml")).unwrap();
     assert!(meta.contains(&format!("message_count: {}", r.messages)), "{meta}");
-    assert!(recover(&dir).is_err(), "a second recover would overwrite the kept original");
+    // The bag is whole now: a second recover leaves it, and the kept original, as they are.
+    let kept = std::fs::read(r.original.as_ref().unwrap()).unwrap();
+    assert!(recover(&dir).unwrap().original.is_none(), "a second recover rewrote a complete bag");
+    assert_eq!(std::fs::read(r.original.as_ref().unwrap()).unwrap(), kept);
     assert_eq!(independent_readback(&dir)["messages"], r.messages);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn recover_leaves_an_intact_bag_as_it_is_and_refuses_to_keep_nothing() {
+    let dir = tmp("recover-intact");
+    write_bag(&dir, 100);
+    let file = mcap_file(&dir);
+    let before = std::fs::read(&file).unwrap();
+    let r = recover(&dir).unwrap();
+    assert!(r.original.is_none() && r.messages == 100, "{r:?}");
+    assert_eq!(std::fs::read(&file).unwrap(), before, "an intact bag is not rewritten");
+    assert!(!dir.join(format!("{}.damaged", file.file_name().unwrap().to_string_lossy())).exists(), "nor relabelled damaged");
+    // Nothing readable: an error, and the file stays where it was.
+    std::fs::write(&file, &before[..40]).unwrap();
+    std::fs::remove_file(dir.join("metadata.yaml")).unwrap();
+    let e = recover(&dir).err().expect("nothing to recover is an error").to_string();
+    assert!(e.contains("nothing readable to recover"), "{e}");
+    assert!(file.exists());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_file_cut_after_its_data_is_damage_not_complete() {
+    let dir = tmp("no-footer");
+    write_bag(&dir, 100);
+    let file = mcap_file(&dir);
+    let bytes = std::fs::read(&file).unwrap();
+    // Cut off the closing magic, then the whole footer: the data is all there, the file is not closed.
+    for cut in [8, 37, 200] {
+        std::fs::write(&file, &bytes[..bytes.len() - cut]).unwrap();
+        let c = read_bag(&file).unwrap();
+        assert!(!c.complete, "cut {cut}: reported complete");
+        assert_eq!(c.damage.len(), 1, "cut {cut}: {:?}", c.damage);
+        assert_eq!(c.messages.len(), 100, "cut {cut}: the messages are all there");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `metadata.yaml` is read and checked: what it cannot describe is an error naming it, what
+/// disagrees with the files is a warning naming both, and only the files it lists are read.
+#[test]
+fn metadata_is_checked_against_the_files() {
+    let dir = tmp("metadata");
+    write_bag(&dir, 50);
+    let meta_path = dir.join("metadata.yaml");
+    let meta = std::fs::read_to_string(&meta_path).unwrap();
+    let name = mcap_file(&dir).file_name().unwrap().to_string_lossy().into_owned();
+    let listed = format!("    - {name}\n  files");
+    assert!(meta.contains(&listed));
+    assert!(read_bag(&dir).unwrap().warnings.is_empty());
+    let errors = [
+        ("", "no rosbag2_bagfile_information"),
+        ("[unclosed", "not YAML"),
+        ("rosbag2_bagfile_information: {}", "version"),
+        (&meta.replace("version: 8", "version: 42"), "version 42"),
+        (&meta.replace("storage_identifier: mcap", "storage_identifier: sqlite3"), "storage 'sqlite3'"),
+        (&meta.replace(&listed, "    - ../elsewhere_0.mcap\n  files"), "not inside the bag directory"),
+        (&meta.replace(&listed, "    - other_0.mcap\n  files"), "does not hold"),
+    ];
+    for (text, needle) in errors {
+        std::fs::write(&meta_path, text).unwrap();
+        let e = read_bag(&dir).err().unwrap_or_else(|| panic!("{needle}: accepted")).to_string();
+        assert!(e.contains("metadata.yaml") && e.contains(needle), "{needle}: {e}");
+    }
+    // False counts: read, with a warning naming the metadata and what the file holds.
+    std::fs::write(&meta_path, meta.replace("message_count: 50", "message_count: 51")).unwrap();
+    let c = read_bag(&dir).unwrap();
+    assert_eq!(c.messages.len(), 50);
+    assert!(c.warnings.iter().any(|w| w.contains("metadata.yaml says 51 messages, the bag holds 50")), "{:?}", c.warnings);
+    // A second .mcap file: metadata says which one; without metadata it is an error naming both.
+    std::fs::write(&meta_path, &meta).unwrap();
+    std::fs::copy(mcap_file(&dir), dir.join("aaa_0.mcap")).unwrap();
+    let c = read_bag(&dir).unwrap();
+    assert_eq!(c.files, vec![dir.join(&name)], "only the listed file is read");
+    std::fs::remove_file(&meta_path).unwrap();
+    let e = read_bag(&dir).err().expect("two files and no metadata: which one?").to_string();
+    assert!(e.contains("aaa_0.mcap") && e.contains(&name) && e.contains("which of its 2"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A FIFO where a bag file should be is refused at once instead of blocking the reader.
+#[test]
+fn a_fifo_is_not_read() {
+    let dir = tmp("fifo");
+    std::fs::create_dir_all(&dir).unwrap();
+    let fifo = dir.join("f_0.mcap");
+    let ok = std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success();
+    assert!(ok, "mkfifo");
+    let (tx, rx) = std::sync::mpsc::channel();
+    let d = dir.clone();
+    std::thread::spawn(move || tx.send(read_bag(&d).map(|_| ()).map_err(|e| e.to_string())).unwrap());
+    let r = rx.recv_timeout(std::time::Duration::from_secs(10)).expect("read_bag blocked on a FIFO");
+    let e = r.unwrap_err();
+    assert!(e.contains("f_0.mcap") && e.contains("not a regular file"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -327,7 +327,41 @@ pub struct Reproduction {
     pub recorded: usize,
     pub replayed: usize,
     pub identical: bool,
-    pub first_difference: Option<usize>,
+    pub first_difference: Option<DecisionDifference>,
+}
+
+/// The first decision the replay made otherwise.
+#[derive(Serialize)]
+pub struct DecisionDifference {
+    pub index: usize,
+    pub recorded: Option<DecisionText>,
+    pub replayed: Option<DecisionText>,
+}
+
+/// A decision message, readably.
+#[derive(Serialize)]
+pub struct DecisionText {
+    pub t: f64,
+    pub target: Option<u8>,
+    pub action: Option<Action>,
+    pub predicted_delay_s: f64,
+    pub expected_reward: f64,
+    pub policy: String,
+}
+
+impl From<&sm::Decision> for DecisionText {
+    fn from(d: &sm::Decision) -> Self {
+        DecisionText { t: convert::seconds(&d.header.stamp), target: d.has_target.then_some(d.target), action: Action::from_index(d.action), predicted_delay_s: d.predicted_delay, expected_reward: d.expected_reward, policy: d.policy.clone() }
+    }
+}
+
+impl std::fmt::Display for DecisionText {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.target {
+            Some(t) => write!(f, "at {:.2} s: robot {t}, {} (predicted delay {:.3} s, reward {:.4})", self.t, action_name(self.action), self.predicted_delay_s, self.expected_reward),
+            None => write!(f, "at {:.2} s: wait", self.t),
+        }
+    }
 }
 
 /// What `--json` prints.
@@ -351,6 +385,9 @@ pub fn run(a: EvalArgs) -> Result<()> {
         anyhow::bail!("--lut is the table of --policy paper-lut; it is not used otherwise");
     }
     let contents = rosbag::read_bag(&a.bag)?;
+    for w in &contents.warnings {
+        eprintln!("warning: {w}");
+    }
     for d in &contents.damage {
         eprintln!("warning: {d}; evaluating what is readable");
     }
@@ -376,13 +413,18 @@ pub fn run(a: EvalArgs) -> Result<()> {
             let replayed = replay_decisions(&contents, &est, &dec)?;
             let recorded = recorded_decisions(&contents);
             let first_difference = replayed.iter().zip(&recorded).position(|(x, y)| x != y).or_else(|| (replayed.len() != recorded.len()).then(|| replayed.len().min(recorded.len())));
+            let difference = first_difference.map(|k| DecisionDifference { index: k, recorded: recorded.get(k).map(DecisionText::from), replayed: replayed.get(k).map(DecisionText::from) });
             if !a.json {
-                match first_difference {
+                match &difference {
                     None => println!("  reproduce: the estimator and decider steppers make all {} recorded decisions exactly", recorded.len()),
-                    Some(k) => println!("  reproduce: decision {k} differs ({} recorded, {} replayed): recorded {:?}, replayed {:?}", recorded.len(), replayed.len(), recorded.get(k), replayed.get(k)),
+                    Some(d) => {
+                        println!("  reproduce: decision {} differs ({} recorded, {} replayed):", d.index, recorded.len(), replayed.len());
+                        println!("    recorded {}", d.recorded.as_ref().map_or("(none)".into(), |x| x.to_string()));
+                        println!("    replayed {}", d.replayed.as_ref().map_or("(none)".into(), |x| x.to_string()));
+                    }
                 }
             }
-            report.reproduce = Some(Reproduction { recorded: recorded.len(), replayed: replayed.len(), identical: first_difference.is_none(), first_difference });
+            report.reproduce = Some(Reproduction { recorded: recorded.len(), replayed: replayed.len(), identical: difference.is_none(), first_difference: difference });
         }
         if let Some(p) = a.policy {
             dec.policy = p;
@@ -411,6 +453,9 @@ pub fn run(a: EvalArgs) -> Result<()> {
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
+    }
+    if report.reproduce.as_ref().is_some_and(|r| !r.identical) {
+        anyhow::bail!("--reproduce: the replay does not make the recorded decisions");
     }
     Ok(())
 }

@@ -75,6 +75,10 @@ pub fn schedule(contents: &BagContents, opts: &PlayOptions) -> Result<(u64, Vec<
         .map(|(k, m)| (k, m.log_time))
         .collect();
     out.sort_by_key(|(k, t)| (*t, *k));
+    if out.is_empty() {
+        let last = contents.messages.iter().map(|m| m.log_time).max().unwrap_or(first);
+        return Err(anyhow!("nothing to play: no message of the chosen topics from {:.3} s into the bag on (it spans {:.3} s)", opts.start_offset_s, (last - first) as f64 * 1e-9));
+    }
     Ok((start, out))
 }
 
@@ -87,8 +91,10 @@ fn writer_for(dp: &rustdds::DomainParticipant, t: &TopicInfo) -> Result<RawWrite
 /// Plays the bag until its end (or Ctrl-C; with `looping`, until Ctrl-C).
 pub async fn play(bag: &Path, opts: &PlayOptions) -> Result<PlayReport> {
     let contents = rosbag::read_bag(bag)?;
+    for w in &contents.warnings {
+        eprintln!("warning: {w}");
+    }
     for d in &contents.damage {
-        log::warn!("{d}; playing what is readable");
         eprintln!("warning: {d}; playing what is readable");
     }
     let (start, plan) = schedule(&contents, opts)?;
@@ -216,6 +222,9 @@ mod tests {
         assert!(plan.iter().all(|(k, _)| b.messages[*k].topic != "/clock"));
         let (_, plan) = schedule(&b, &PlayOptions { topics: vec!["/b".into()], ..Default::default() }).unwrap();
         assert_eq!(plan.len(), 2);
+        // Nothing left to play (which --loop would replay at full speed for ever) is an error.
+        let e = schedule(&b, &PlayOptions { start_offset_s: 100.0, looping: true, ..Default::default() }).unwrap_err().to_string();
+        assert!(e.contains("nothing to play") && e.contains("spans 35.000 s"), "{e}");
     }
 
     #[test]

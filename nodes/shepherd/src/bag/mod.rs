@@ -12,17 +12,24 @@ pub fn recover(bag: &Path) -> Result<()> {
     for d in &r.damage {
         println!("  {d}");
     }
-    println!("{}: recovered {} messages into a complete bag; the original file is kept as {}", bag.display(), r.messages, r.original.display());
+    match &r.original {
+        Some(original) => println!("{}: recovered {} messages into a complete bag; the original file is kept as {}", bag.display(), r.messages, original.display()),
+        None => println!("{}: complete and consistent ({} messages); nothing to recover, nothing changed", bag.display(), r.messages),
+    }
     Ok(())
 }
 
 pub fn info(bag: &Path) -> Result<()> {
     let c = rosbag::read_bag(bag)?;
     let (first, last) = c.messages.iter().fold((u64::MAX, 0), |(a, b), m| (a.min(m.log_time), b.max(m.log_time)));
-    println!("file: {}\nmessages: {}\nduration: {:.3} s\ncomplete: {}", c.file.display(), c.messages.len(), if c.messages.is_empty() { 0.0 } else { (last - first) as f64 * 1e-9 }, c.complete);
+    let files: Vec<String> = c.files.iter().map(|f| f.display().to_string()).collect();
+    println!("file: {}\nmessages: {}\nduration: {:.3} s\ncomplete: {}", files.join(", "), c.messages.len(), if c.messages.is_empty() { 0.0 } else { (last - first) as f64 * 1e-9 }, c.complete);
     for t in &c.topics {
         let n = c.messages.iter().filter(|m| m.topic == t.name).count();
         println!("  {} | {} | {} msgs | {}", t.name, t.type_name, n, if t.qos.reliable { "reliable" } else { "best effort" });
+    }
+    for w in &c.warnings {
+        println!("warning: {w}");
     }
     for d in &c.damage {
         println!("damage: {d}");
