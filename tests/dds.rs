@@ -314,3 +314,115 @@ fn a_decider_without_its_asset_file_says_how_to_make_one() {
     assert!(std::fs::read_dir(&dir).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().starts_with("delay-paper")), "the decider fitted a predictor itself");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A cache with the default predictor fitted, shared by the launcher tests.
+fn launcher_cache() -> &'static PathBuf {
+    static CACHE: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    CACHE.get_or_init(|| {
+        let d = cache("launcher");
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_shepherd")).args(["sim", "--policy", "rollout", "--json"]).env("SHEPHERD_CACHE_DIR", &d).output().unwrap();
+        json(&o, "shepherd sim (fitting the predictor)");
+        d
+    })
+}
+
+/// Shell: how many node processes run in this (PID) namespace.
+const COUNT_NODES: &str = "nodes() { for p in /proc/[0-9]*; do readlink $p/exe; done 2>/dev/null | grep -c -E '/(sim_plant|arena_estimator|lut_decider|trajectory_planner|bag_recorder)$'; }";
+
+/// Starts the real-time node set, waits for its four nodes, then runs `then` (with the
+/// launcher's pid in $L); prints NODES_BEFORE, then what `then` prints.
+fn with_running_launch(then: &str) -> String {
+    netns::require_unshare();
+    netns::require_nodes();
+    let script = format!(
+        "{COUNT_NODES}\n{sh} launch {cfg} --no-record > launch.txt 2>&1 &\nL=$!\nfor i in $(seq 300); do [ \"$(nodes)\" -ge 4 ] && break; sleep 0.1; done\necho NODES_BEFORE $(nodes)\n{then}",
+        sh = netns::bin("shepherd"),
+        cfg = root().join("launch_configs/sim_realtime.yaml").display()
+    );
+    let dir = cache("launcher-run");
+    let out = netns::isolated(&script, "").current_dir(&dir).env("SHEPHERD_CACHE_DIR", launcher_cache()).output().unwrap();
+    let text = format!("{}\n{}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr), std::fs::read_to_string(dir.join("launch.txt")).unwrap_or_default());
+    std::fs::remove_dir_all(&dir).ok();
+    text
+}
+
+fn number_after(text: &str, key: &str) -> i64 {
+    text.lines().find_map(|l| l.strip_prefix(key)).and_then(|v| v.trim().parse().ok()).unwrap_or_else(|| panic!("no {key} in:\n{text}"))
+}
+
+/// Killed outright (SIGKILL: no chance to stop them), the launcher still takes its nodes
+/// with it.
+#[test]
+fn the_nodes_die_with_a_killed_launcher() {
+    let _serial = netns::serial();
+    let text = with_running_launch("kill -KILL $L\nfor i in $(seq 50); do [ \"$(nodes)\" = 0 ] && break; sleep 0.1; done\necho NODES_AFTER $(nodes)");
+    assert_eq!(number_after(&text, "NODES_BEFORE"), 4, "{text}");
+    assert_eq!(number_after(&text, "NODES_AFTER"), 0, "nodes outlived their launcher:\n{text}");
+}
+
+/// Ctrl-C (SIGINT) and SIGTERM stop every node cleanly; the launcher exits 130.
+#[test]
+fn ctrl_c_and_sigterm_stop_every_node_and_exit_130() {
+    let _serial = netns::serial();
+    for sig in ["INT", "TERM"] {
+        let text = with_running_launch(&format!("sleep 1\nkill -{sig} $L\nrc=0; wait $L || rc=$?\necho LAUNCH_EXIT $rc\necho NODES_AFTER $(nodes)"));
+        assert_eq!(number_after(&text, "NODES_BEFORE"), 4, "{sig}: {text}");
+        assert_eq!(number_after(&text, "LAUNCH_EXIT"), 130, "{sig}: {text}");
+        assert_eq!(number_after(&text, "NODES_AFTER"), 0, "{sig}: {text}");
+        assert!(!text.contains("was killed") && !text.contains("stopped with"), "{sig}: a node did not stop cleanly:\n{text}");
+    }
+}
+
+/// A node that dies ends the launch with a non-zero exit naming it.
+#[test]
+fn the_launcher_exits_non_zero_naming_a_node_that_died() {
+    let _serial = netns::serial();
+    let text = with_running_launch("for p in /proc/[0-9]*; do case $(readlink $p/exe) in */lut_decider) kill -KILL ${p#/proc/};; esac; done\nrc=0; wait $L || rc=$?\necho LAUNCH_EXIT $rc\necho NODES_AFTER $(nodes)");
+    assert_eq!(number_after(&text, "LAUNCH_EXIT"), 1, "{text}");
+    assert!(text.contains("lut_decider exited early"), "{text}");
+    assert_eq!(number_after(&text, "NODES_AFTER"), 0, "{text}");
+}
+
+/// `ROS_DOMAIN_ID` separates graphs: a node on domain 7 answers on 7 and is not seen on 0.
+#[test]
+fn ros_domain_id_separates_graphs() {
+    let _serial = netns::serial();
+    netns::require_unshare();
+    netns::require_nodes();
+    let s = netns::bin("shepherd");
+    let script = format!(
+        "ROS_DOMAIN_ID=7 {est} --ros-args -p lockstep:=false 2> est.log &\n\
+         echo SAME $(ROS_DOMAIN_ID=7 {s} param get /arena_estimator estimator.heading_gain --timeout 10 2>&1)\n\
+         echo OTHER $(ROS_DOMAIN_ID=0 {s} param get /arena_estimator estimator.heading_gain --timeout 3 2>&1)",
+        est = netns::bin("arena_estimator")
+    );
+    let dir = cache("domain");
+    let out = netns::isolated(&script, "").current_dir(&dir).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(text.contains("SAME 0.4"), "{text}");
+    assert!(text.contains("OTHER error: no reply from /arena_estimator/get_parameters"), "{text}");
+    let bad = netns::isolated(&format!("ROS_DOMAIN_ID=500 {}", netns::bin("arena_estimator")), "").output().unwrap();
+    assert_eq!(bad.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("ROS_DOMAIN_ID=500"), "{}", String::from_utf8_lossy(&bad.stderr));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Free-running (no lockstep), at 20x real time: the game runs to its end on its own clock,
+/// the drone acts and herds, and the plant measures detection-to-setpoint latency.
+#[test]
+fn a_free_running_game_plays_to_the_end() {
+    let _serial = netns::serial();
+    netns::require_unshare();
+    netns::require_nodes();
+    let script = format!("exec {} launch {} --arg real_time_factor:=20 --no-record --timeout 120", netns::bin("shepherd"), root().join("launch_configs/sim_realtime.yaml").display());
+    let out = netns::isolated(&script, "").env("SHEPHERD_CACHE_DIR", launcher_cache()).output().unwrap();
+    let text = format!("{}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "{text}");
+    assert!(text.contains("game over"), "{text}");
+    let herded = text.lines().find_map(|l| l.split("herded ").nth(1)).and_then(|r| r.split_whitespace().next()).and_then(|n| n.parse::<u32>().ok()).unwrap_or_else(|| panic!("{text}"));
+    assert!(herded >= 1, "the drone herded nothing free-running: {text}");
+    assert!(text.contains("free-running at 20x") && text.contains("detection-to-setpoint latency"), "{text}");
+    // 600 s of game at 20x: about 30 s of wall time, not lockstep's 12.
+    let wall: f64 = text.lines().filter(|l| l.contains(" s wall")).find_map(|l| l.split(" s wall").next().and_then(|p| p.rsplit(' ').next()).and_then(|v| v.parse().ok())).unwrap_or_else(|| panic!("{text}"));
+    assert!(wall > 25.0, "wall {wall} s: the plant did not keep its own clock");
+}

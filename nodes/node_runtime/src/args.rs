@@ -14,9 +14,30 @@ pub struct RosArgs {
     pub remaps: Vec<(String, String)>,
     pub node_name: Option<String>,
     pub namespace: Option<String>,
-    pub log_level: Option<String>,
+    /// `--log-level LEVEL`: the default level.
+    pub log_level: Option<log::LevelFilter>,
+    /// `--log-level NAME:=LEVEL`: the level of logger NAME.
+    pub logger_levels: Vec<(String, log::LevelFilter)>,
     /// Arguments outside `--ros-args` blocks (the program's own).
     pub other: Vec<String>,
+}
+
+/// An rcutils severity (`debug`, `info`, `warn`, `error`, `fatal`, any case).
+fn parse_level(s: &str) -> Result<log::LevelFilter, RuntimeError> {
+    match s.to_ascii_lowercase().as_str() {
+        "debug" => Ok(log::LevelFilter::Debug),
+        "info" => Ok(log::LevelFilter::Info),
+        "warn" => Ok(log::LevelFilter::Warn),
+        "error" | "fatal" => Ok(log::LevelFilter::Error),
+        _ => Err(RuntimeError::Args(format!("--log-level: unknown severity '{s}' (expected debug, info, warn, error or fatal)"))),
+    }
+}
+
+impl RosArgs {
+    /// The level of logger `name` (a node's logger is `ns.node`, without the leading slash).
+    pub fn level_of(&self, name: &str) -> log::LevelFilter {
+        self.logger_levels.iter().rev().find(|(n, _)| n == name).map(|(_, l)| *l).or(self.log_level).unwrap_or(log::LevelFilter::Info)
+    }
 }
 
 fn split_assign(flag: &str, s: &str) -> Result<(String, String), RuntimeError> {
@@ -53,7 +74,13 @@ impl RosArgs {
                 }
                 "--params-file" => out.params_files.push(value(&a)?),
                 "-r" | "--remap" => remaps.push(split_assign(&a, &value(&a)?)?),
-                "--log-level" => out.log_level = Some(value(&a)?),
+                "--log-level" => {
+                    let v = value(&a)?;
+                    match v.split_once(":=") {
+                        Some((name, level)) => out.logger_levels.push((name.to_string(), parse_level(level)?)),
+                        None => out.log_level = Some(parse_level(&v)?),
+                    }
+                }
                 "-e" | "--enclave" => {
                     value(&a)?;
                 }
@@ -72,7 +99,8 @@ impl RosArgs {
             }
             match key {
                 "__node" | "__name" => out.node_name = Some(to.clone()),
-                "__ns" => out.namespace = Some(if to.starts_with('/') { to.clone() } else { format!("/{to}") }),
+                "__ns" if to.starts_with('/') => out.namespace = Some(to.clone()),
+                "__ns" => return Err(RuntimeError::Args(format!("-r __ns:={to}: a namespace must be absolute (start with '/'), as rcl requires"))),
                 _ => out.remaps.push((key.to_string(), to.clone())),
             }
         }
@@ -186,6 +214,18 @@ mod tests {
         assert!(e.contains("unknown --ros-args option '--frobnicate'"), "{e}");
         let e = RosArgs::parse(argv("--ros-args -p"), "n").unwrap_err().to_string();
         assert!(e.contains("-p needs a value"), "{e}");
+        let e = RosArgs::parse(argv("--ros-args --log-level bogus"), "n").unwrap_err().to_string();
+        assert!(e.contains("unknown severity 'bogus'"), "{e}");
+        let e = RosArgs::parse(argv("--ros-args -r __ns:=no_slash"), "n").unwrap_err().to_string();
+        assert!(e.contains("must be absolute"), "{e}");
+    }
+
+    #[test]
+    fn log_levels_default_and_per_logger() {
+        let a = RosArgs::parse(argv("--ros-args --log-level WARN --log-level team.dec:=debug"), "dec").unwrap();
+        assert_eq!(a.level_of("team.dec"), log::LevelFilter::Debug);
+        assert_eq!(a.level_of("other"), log::LevelFilter::Warn);
+        assert_eq!(RosArgs::default().level_of("x"), log::LevelFilter::Info);
     }
 
     #[test]

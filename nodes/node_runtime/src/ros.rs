@@ -151,29 +151,24 @@ static LOGGER: std::sync::OnceLock<&'static NodeLogger> = std::sync::OnceLock::n
 /// Set once shutdown starts: the DDS stack's teardown complaints are not news then.
 static SHUTTING_DOWN: AtomicBool = AtomicBool::new(false);
 
+/// The ROS logger name of node `fq`: `ns.node`, without the leading slash.
+fn logger_name(fq: &str) -> String {
+    fq.trim_start_matches('/').replace('/', ".")
+}
+
 /// Installs the node logger as the `log` backend (once per process), unless the process
 /// has its own (`take_over` false).
 fn install_logger(fq: &str, level: log::LevelFilter, take_over: bool) -> Option<&'static NodeLogger> {
     if !take_over {
         return None;
     }
-    // ROS logger names: `ns.node` without the leading slash.
-    let name = fq.trim_start_matches('/').replace('/', ".");
+    let name = logger_name(fq);
     let logger: &'static NodeLogger = Box::leak(Box::new(NodeLogger { name, level, rosout: Mutex::new(None), clock: Mutex::new(None) }));
     if LOGGER.set(logger).is_ok() {
         log::set_logger(logger).ok();
         log::set_max_level(level);
     }
     LOGGER.get().copied()
-}
-
-fn level_from(s: Option<&str>) -> log::LevelFilter {
-    match s.map(|s| s.to_ascii_lowercase()) {
-        Some(l) if l == "debug" => log::LevelFilter::Debug,
-        Some(l) if l == "warn" => log::LevelFilter::Warn,
-        Some(l) if l == "error" || l == "fatal" => log::LevelFilter::Error,
-        _ => log::LevelFilter::Info,
-    }
 }
 
 impl RosNode {
@@ -185,7 +180,7 @@ impl RosNode {
         let name = args.node_name.clone().unwrap_or_else(|| default_name.to_string());
         let namespace = args.namespace.clone().unwrap_or_else(|| "/".to_string());
         let fq = qualify(&name, &namespace);
-        let logger = install_logger(&fq, level_from(args.log_level.as_deref()), true);
+        let logger = install_logger(&fq, args.level_of(&logger_name(&fq)), true);
         let params: P = resolve(&name, &fq, &args)?;
         let use_sim_time = flatten(&params).iter().any(|(k, v)| k == "use_sim_time" && v.as_bool() == Some(true));
         let node = RosNode::create(args, name, namespace, use_sim_time, logger)?;

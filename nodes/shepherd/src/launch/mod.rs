@@ -13,7 +13,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use anyhow::{anyhow, Context, Result};
+use anyhow::{Context, Result};
 use futures::StreamExt;
 use serde::Serialize;
 
@@ -90,6 +90,9 @@ fn recorder(bag: &Path) -> NodeSpec {
 /// Runs the plan until the game ends, Ctrl-C, or `timeout`; records the game into `bag`
 /// when given.
 pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes: bool, bag: Option<&Path>) -> Result<LaunchOutcome> {
+    if !plan.nodes.iter().any(|n| n.exec == "sim_plant") && timeout.is_none() {
+        eprintln!("[shepherd launch] no sim_plant in the launch file: nothing will end the game; running until Ctrl-C (or --timeout)");
+    }
     for (k, v) in &plan.env {
         std::env::set_var(k, v);
     }
@@ -113,12 +116,13 @@ pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes:
     let mut failed = Vec::new();
     let mut interrupted = false;
     let deadline = timeout.map(|t| start + t);
-    let ctrl_c = tokio::signal::ctrl_c();
-    tokio::pin!(ctrl_c);
+    let mut sigint = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::interrupt())?;
+    let mut sigterm = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())?;
     let mut poll = tokio::time::interval(Duration::from_millis(100));
     loop {
         tokio::select! {
-            _ = &mut ctrl_c => { interrupted = true; break; }
+            _ = sigint.recv() => { interrupted = true; break; }
+            _ = sigterm.recv() => { interrupted = true; break; }
             m = scores.next() => if let Some(Ok((m, _))) = m {
                 let finished = m.finished;
                 last_score = Some(m);
@@ -155,7 +159,12 @@ pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes:
         }
     }
     failed.dedup();
-    let score = last_score.ok_or_else(|| anyhow!("no score was received from the plant (is sim_plant in the launch file?); {}", failed.join("; ")))?;
+    let score = match last_score {
+        Some(s) => s,
+        None if !failed.is_empty() => anyhow::bail!("node failure before the game reported a score: {}", failed.join("; ")),
+        None if interrupted => anyhow::bail!("stopped before the game reported a score"),
+        None => anyhow::bail!("no score was received from the plant (is sim_plant in the launch file?)"),
+    };
     let sim_time = convert::seconds(&score.header.stamp);
     let final_robots = last_truth.map(|t| t.robots.iter().map(|r| [r.x, r.y, r.heading, f64::from(r.status)]).collect()).unwrap_or_default();
     Ok(LaunchOutcome {

@@ -87,6 +87,20 @@ impl Supervisor {
         let path = resolve_exec(&n.exec);
         let mut cmd = tokio::process::Command::new(&path);
         cmd.args(&n.ros_args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).kill_on_drop(true);
+        // A node dies with the launcher, even when the launcher is killed outright: the
+        // kernel sends it SIGTERM when the thread that started it (this one) ends.
+        let launcher = std::process::id() as libc::pid_t;
+        // SAFETY: prctl, getppid and raise are async-signal-safe, as pre_exec requires.
+        unsafe {
+            cmd.pre_exec(move || {
+                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+                if libc::getppid() != launcher {
+                    // The launcher was gone before the signal was armed.
+                    libc::raise(libc::SIGTERM);
+                }
+                Ok(())
+            });
+        }
         let mut child = cmd.spawn().map_err(|source| StartError { name: n.name.clone(), exec: path, source })?;
         if let Some(s) = child.stdout.take() {
             forward(n.name.clone(), s, false, self.quiet);
