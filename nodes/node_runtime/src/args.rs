@@ -194,7 +194,7 @@ mod tests {
 
     #[test]
     fn parses_a_typical_command_line() {
-        let a = RosArgs::parse(argv("--verbose --ros-args -p use_sim_time:=true -p planner.rho:=1.5 -p name:=hello --params-file p.yaml -r __node:=dec2 -r __ns:=team -r /arena/state:=/est/state -r other:__node:=x -- tail"), "lut_decider").unwrap();
+        let a = RosArgs::parse(argv("--verbose --ros-args -p use_sim_time:=true -p planner.rho:=1.5 -p name:=hello --params-file p.yaml -r __node:=dec2 -r __ns:=/team -r /arena/state:=/est/state -r other:__node:=x -- tail"), "lut_decider").unwrap();
         assert_eq!(a.other, vec!["--verbose", "tail"]);
         assert_eq!(a.params[0], ("use_sim_time".into(), serde_yaml::Value::Bool(true)));
         assert_eq!(a.params[1].1.as_f64(), Some(1.5));

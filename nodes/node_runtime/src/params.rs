@@ -115,6 +115,11 @@ pub fn set(tree: &mut Value, node: &str, name: &str, value: Value) -> Result<(),
         _ => false,
     };
     if !ok {
+        // YAML reads an integer too large for 64 bits as text.
+        let out_of_range = matches!((&*cur, &value), (Value::Number(_), Value::String(s)) if s.parse::<f64>().is_ok_and(f64::is_finite));
+        if out_of_range {
+            return Err(bad(format!("{} out of range for {}", "a number", kind(cur))));
+        }
         return Err(bad(format!("expected {}, got {}", kind(cur), kind(&value))));
     }
     if let Value::Number(v) = &value {
@@ -202,7 +207,8 @@ mod tests {
     }
 
     fn args(ps: &[(&str, &str)]) -> RosArgs {
-        RosArgs { params: ps.iter().map(|(k, v)| (k.to_string(), serde_yaml::from_str(v).unwrap())).collect(), ..RosArgs::default() }
+        // As the command line reads values: YAML, else text.
+        RosArgs { params: ps.iter().map(|(k, v)| (k.to_string(), serde_yaml::from_str(v).unwrap_or_else(|_| serde_yaml::Value::String(v.to_string())))).collect(), ..RosArgs::default() }
     }
 
     #[test]
@@ -242,6 +248,8 @@ mod tests {
         assert!(e.contains("parameter 'mode' := warp") && e.contains("unknown variant `warp`"), "{e}");
         let e = resolve::<TypedParams>("t", "/t", &args(&[("count", "300")])).unwrap_err().to_string();
         assert!(e.contains("parameter 'count' := 300"), "{e}");
+        let e = resolve::<TypedParams>("t", "/t", &args(&[("count", "99999999999999999999")])).unwrap_err().to_string();
+        assert!(e.contains("parameter 'count'") && e.contains("out of range for an integer"), "{e}");
     }
 
     #[test]

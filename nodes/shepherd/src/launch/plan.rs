@@ -153,8 +153,12 @@ impl LaunchPlan {
                         None => exec.clone(),
                     };
                     let at = format!("{at} (node {name})");
+                    // launch_ros makes a relative namespace absolute.
                     let namespace = match &n.namespace {
-                        Some(v) => sub.scalar(v, &at)?,
+                        Some(v) => match sub.scalar(v, &at)? {
+                            ns if ns.starts_with('/') => ns,
+                            ns => format!("/{ns}"),
+                        },
                         None => "/".into(),
                     };
                     let mut ros_args = vec!["--ros-args".to_string(), "-r".into(), format!("__node:={name}")];
