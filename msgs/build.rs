@@ -272,6 +272,7 @@ fn main() {
     });
     let mut registry = String::new();
     let mut each = String::new();
+    let mut srv_each = String::new();
     for (pkg, list) in &by_pkg {
         let _ = writeln!(out, "pub mod {pkg} {{");
         for kind in ["msg", "srv"] {
@@ -316,6 +317,7 @@ fn main() {
                 d.name, pkg, kind, d.name, schema_text
             );
             if kind == "srv" {
+                let _ = writeln!(srv_each, "        $m!($crate::{pkg}::srv::{}, {:?});", d.name, format!("{pkg}/srv/{}", d.name));
                 continue;
             }
             let _ = writeln!(registry, "    ({:?}, {:?}, <{pkg}::msg::{} as crate::RosMessage>::SCHEMA),", format!("{pkg}/msg/{}", d.name), d.name, d.name);
@@ -327,6 +329,7 @@ fn main() {
     }
     let _ = writeln!(out, "/// Every message type: (`pkg/msg/Type`, `Type`, schema text).\npub const ALL_TYPES: &[(&str, &str, &str)] = &[\n{registry}];");
     let _ = writeln!(out, "/// Invokes `$m!(Type, \"pkg/msg/Type\")` for every message type.\n#[macro_export]\nmacro_rules! for_each_message_type {{\n    ($m:ident) => {{\n{each}    }};\n}}");
+    let _ = writeln!(out, "/// Invokes `$m!(Type, \"pkg/srv/Type_Request\")` for every half of every service type.\n#[macro_export]\nmacro_rules! for_each_service_half {{\n    ($m:ident) => {{\n{srv_each}    }};\n}}");
     let dest = PathBuf::from(std::env::var("OUT_DIR").unwrap()).join("generated.rs");
     std::fs::write(dest, out).unwrap();
 }

@@ -98,10 +98,21 @@ fn plot_writes_png_and_svg() {
     let d = tmp("plot");
     let o = shepherd(&d, &["sim", "--preset", "paper", "--plot", d.join("pics").to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o));
-    let png = std::fs::read(d.join("pics/paper-rollout-seed1.png")).unwrap();
-    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    // The picture shows the game: the green edge, a path in each robot's colour, the drone's.
+    let decoder = png::Decoder::new(std::fs::File::open(d.join("pics/paper-rollout-seed1.png")).unwrap());
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert_eq!((info.width, info.height), (1200, 620));
+    assert_eq!(info.color_type, png::ColorType::Rgb);
+    let count = |c: [u8; 3]| buf[..info.buffer_size()].chunks(3).filter(|p| *p == c).count();
+    assert!(count([0, 255, 0]) > 500, "the green edge is missing: {} green pixels", count([0, 255, 0]));
+    let palette = [[31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189], [140, 86, 75], [227, 119, 194], [127, 127, 127], [188, 189, 34], [23, 190, 207]];
+    let drawn = palette.iter().filter(|c| count(**c) > 50).count();
+    assert!(drawn >= 8, "only {drawn} of the 10 robots' paths are drawn");
+    assert!(count([60, 60, 60]) > 200, "the drone's path is missing");
     let svg = std::fs::read_to_string(d.join("pics/paper-rollout-seed1.svg")).unwrap();
-    assert!(svg.contains("<svg") && svg.contains("polyline"));
+    assert!(svg.contains("<svg") && svg.matches("<polyline").count() >= 12, "{} polylines", svg.matches("<polyline").count());
 }
 
 fn wait_with_timeout(child: &mut std::process::Child, secs: u64) -> std::process::ExitStatus {

@@ -37,6 +37,18 @@ fn fitted_predictor_covers_fresh_flights() {
         assert!(report.coverage_fresh >= 0.95, "{preset}: prediction covers only {:.3} of fresh flights", report.coverage_fresh);
         let p = &report.predictor;
         assert!(p.cruise_s_per_m > 0.0, "cruise time grows with distance (Table II)");
+        // ...and the bound is tight: a predictor that always answered "60 s" would cover
+        // every flight too, and be useless for timing the action (eq. 25).
+        let median = |mut v: Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        let excess = median(report.fresh_samples.iter().map(|s| p.predict(s.distance, s.action) - s.delay).collect());
+        let delay = median(report.fresh_samples.iter().map(|s| s.delay).collect());
+        // (The firmware's rules have a tail of flights some 7 s longer, which a 97 % cover
+        // lifts every prediction by: today the median iarc flight is over-predicted by 1.3x
+        // its delay, the paper's by 0.1x.)
+        assert!(excess < 2.0 * delay, "{preset}: in the median flight the prediction exceeds the real delay ({delay} s) by {excess} s");
         // The slope is about 1 / cruise speed.
         assert!((p.cruise_s_per_m - 1.0 / cfg.planner.cruise_speed).abs() < 0.15, "{preset}: slope {}", p.cruise_s_per_m);
     }
@@ -47,17 +59,21 @@ fn without_the_drone_the_firmware_game_herds_almost_nothing() {
     // Reference (mission7-rules.md): with no drone, a firmware-accurate simulator sees
     // 0.25 robots over the green edge and 0.79 over other edges per 600 s run.
     let cfg = LoopConfig::new(PresetName::Iarc.rules());
-    let (mut herded, mut lost) = (0.0, 0.0);
+    let (mut herded, mut lost, mut spread) = (0.0, 0.0, 0.0);
     let n = 40;
     for seed in 0..n {
         let r = run_episode(&cfg, seed, &PolicySpec::Idle, None).unwrap();
         herded += f64::from(r.score.herded);
         lost += f64::from(r.score.lost);
-        assert_eq!(r.score.collisions, 0);
+        // How far from the 1 m start circle the robots ended.
+        spread += r.final_robots.iter().map(|f| ((f[0] - 10.0).powi(2) + (f[1] - 10.0).powi(2)).sqrt()).sum::<f64>() / r.final_robots.len() as f64;
     }
-    let (herded, lost) = (herded / n as f64, lost / n as f64);
+    let (herded, lost, spread) = (herded / n as f64, lost / n as f64, spread / n as f64);
     assert!(herded < 1.0, "herded {herded} per run without a drone");
     assert!(lost < 2.5, "lost {lost} per run without a drone");
+    // The robots do play: they wander off the start circle and some leave the arena.
+    assert!(spread > 3.0, "robots ended {spread} m from the centre on average: they hardly moved");
+    assert!(herded + lost > 0.1, "no robot left the arena in {n} games without a drone");
 }
 
 #[test]

@@ -185,8 +185,9 @@ fn bad_parameter_files_are_named_and_refused() {
         let err = String::from_utf8_lossy(&out.stderr).to_string();
         assert_eq!(out.status.code(), Some(1), "{file}: {err}");
         assert!(err.contains(needle), "{file}: error does not say '{needle}': {err}");
+        // A value from a file names the file; a check across values names the value.
         if file != "range.yaml" {
-            assert!(err.contains(file) || err.contains("parameter"), "{file}: error does not name the file or key: {err}");
+            assert!(err.contains(&path.display().to_string()), "{file}: error does not name the file: {err}");
         }
     }
     std::fs::remove_dir_all(&dir).ok();

@@ -1,9 +1,10 @@
 //! Golden vectors: the CDR bytes of the generated Rust types equal what rosbags serializes
-//! from the same .msg definitions (tests/interop/golden.py), for every message type, and
-//! rosbags' bytes decode to the same value.
+//! from the same .msg and .srv definitions (tests/interop/golden.py), for every message type
+//! and every half of every service, each with a full value and an empty one (empty sequences
+//! and strings), and rosbags' bytes decode to the same value.
 
 use byteorder::LittleEndian;
-use shepherd_msgs::{for_each_message_type, RosMessage};
+use shepherd_msgs::{for_each_message_type, for_each_service_half, RosMessage};
 
 fn python() -> String {
     std::env::var("SHEPHERD_PYTHON").unwrap_or_else(|_| {
@@ -18,6 +19,11 @@ fn hex(s: &str) -> Vec<u8> {
 }
 
 fn check<T: RosMessage + PartialEq + std::fmt::Debug>(name: &str, golden: &serde_json::Value) {
+    check_one::<T>(name, golden);
+    check_one::<T>(&format!("{name}#empty"), golden);
+}
+
+fn check_one<T: RosMessage + PartialEq + std::fmt::Debug>(name: &str, golden: &serde_json::Value) {
     let g = &golden[name];
     assert!(!g.is_null(), "rosbags made no vector for {name}");
     let value: T = serde_json::from_value(g["value"].clone()).unwrap_or_else(|e| panic!("{name}: value does not fit the Rust type: {e}"));
@@ -45,7 +51,9 @@ fn cdr_bytes_equal_rosbags_for_every_message_type() {
     }
     for_each_message_type!(one);
     assert_eq!(n, shepherd_msgs::ALL_TYPES.len());
-    assert_eq!(n, golden.as_object().unwrap().len(), "every .msg file has a vector and a Rust type");
+    for_each_service_half!(one);
+    assert!(n > shepherd_msgs::ALL_TYPES.len() + 10, "the service halves are checked too");
+    assert_eq!(2 * n, golden.as_object().unwrap().len(), "every .msg and .srv file has its vectors and a Rust type");
 }
 
 /// The upstream layouts under msgs/upstream/ are the real ones: rosbags' built-in ROS 2 Jazzy

@@ -1,6 +1,8 @@
-"""Golden CDR vectors: for every message type of msgs/ (and the upstream layouts), a
-deterministic sample value and the bytes rosbags' CDR serializer makes of it, from the
-.msg definitions alone. Prints JSON {type: {"value": {...}, "cdr": hex}}."""
+"""Golden CDR vectors: for every message type of msgs/ (and the upstream layouts) and every
+half of every service type, a deterministic sample value and the bytes rosbags' CDR
+serializer makes of it, from the .msg/.srv definitions alone; and for each type a second,
+"empty" value (every sequence empty, every string ""). Prints JSON
+{type: {"value": {...}, "cdr": hex}, "type#empty": {...}}."""
 
 import json
 import sys
@@ -17,8 +19,8 @@ NP = {"bool": np.bool_, "byte": np.uint8, "char": np.uint8, "int8": np.int8, "ui
 
 
 class Gen:
-    def __init__(self, store, defs):
-        self.store, self.defs, self.k = store, defs, 0
+    def __init__(self, store, defs, empty=False):
+        self.store, self.defs, self.k, self.empty = store, defs, 0, empty
 
     def base(self, name):
         self.k += 1
@@ -31,7 +33,7 @@ class Gen:
         if name in ("float32", "float64"):
             return k * 0.125 - 7.0
         if name == "string":
-            return "s" * (k % 5) + str(k)
+            return "" if self.empty else "s" * (k % 5) + str(k)
         raise ValueError(name)
 
     def node(self, node):
@@ -44,7 +46,7 @@ class Gen:
             return self.message(detail)
         inner, n = detail
         if kind == Nodetype.SEQUENCE:
-            n = (self.k % 3) + 1
+            n = 0 if self.empty else (self.k % 3) + 1
         pairs = [self.node(inner) for _ in range(n)]
         js = [p[0] for p in pairs]
         if inner[0] == Nodetype.BASE and inner[1][0] != "string":
@@ -62,10 +64,11 @@ class Gen:
 def main():
     store, defs = msgtypes.typestore()
     out = {}
-    for name, _path in msgtypes.msg_files():
-        g = Gen(store, defs)
-        js, msg = g.message(name)
-        out[name] = {"value": js, "cdr": bytes(store.serialize_cdr(msg, name)).hex()}
+    names = [(name, name) for name, _path in msgtypes.msg_files()] + msgtypes.srv_halves(store, defs)
+    for name, registered in names:
+        for key, empty in ((name, False), (name + "#empty", True)):
+            js, msg = Gen(store, defs, empty).message(registered)
+            out[key] = {"value": js, "cdr": bytes(store.serialize_cdr(msg, registered)).hex()}
     json.dump(out, sys.stdout, indent=1, sort_keys=True)
 
 

@@ -23,6 +23,25 @@ def msg_files():
     return out
 
 
+def srv_halves(store, defs):
+    """Registers the request and response of every upstream .srv file (as the message types
+    `pkg/msg/Name_Request` and `_Response`: rosbags resolves the field types of a .srv
+    against its package's messages that way); returns (`pkg/srv/Name_Request`, registered
+    name) pairs."""
+    names = []
+    halves = {}
+    for pkg in sorted((MSGS / "upstream").iterdir()):
+        for path in sorted((pkg / "srv").glob("*.srv")) if pkg.is_dir() else []:
+            request, response = path.read_text().split("---")
+            for half, text in (("Request", request), ("Response", response)):
+                registered = f"{pkg.name}/msg/{path.stem}_{half}"
+                halves.update(get_types_from_msg(text, registered))
+                names.append((f"{pkg.name}/srv/{path.stem}_{half}", registered))
+    store.register(halves)
+    defs.update(halves)
+    return names
+
+
 def typestore():
     """A rosbags typestore holding exactly our .msg definitions."""
     store = get_typestore(Stores.EMPTY)

@@ -27,6 +27,8 @@ pub enum RuntimeError {
     Args(String),
     #[error("parameter file {path}: {why}")]
     ParamsFile { path: String, why: String },
+    #[error("parameter file {path}: {source}")]
+    InFile { path: String, source: Box<RuntimeError> },
     #[error("node {node}: unknown parameter '{name}'")]
     UnknownParameter { node: String, name: String },
     #[error("node {node}: parameter '{name}' := {value}: {why}")]

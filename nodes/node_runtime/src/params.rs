@@ -134,35 +134,45 @@ pub fn set(tree: &mut Value, node: &str, name: &str, value: Value) -> Result<(),
 /// The node's parameters: defaults, then each `--params-file` in order, then each `-p`.
 pub fn resolve<P: NodeParameters>(node: &str, fq_name: &str, args: &RosArgs) -> Result<P, RuntimeError> {
     let mut tree = serde_json::to_value(P::default()).expect("parameters serialise");
-    let mut entries = Vec::new();
+    // Each value with where it came from: a parameter file, or the command line (None).
+    let mut entries: Vec<(Option<&str>, FileParam)> = Vec::new();
     for f in &args.params_files {
-        entries.extend(params_from_file(f, fq_name)?);
+        entries.extend(params_from_file(f, fq_name)?.into_iter().map(|p| (Some(f.as_str()), p)));
     }
-    entries.extend(args.params.iter().map(|(name, value)| FileParam { name: name.clone(), value: value.clone(), wildcard: false }));
-    for FileParam { name, value, wildcard } in entries {
-        let shown = serde_yaml::to_string(&value).map(|t| t.trim().to_string()).unwrap_or_else(|_| format!("{value:?}"));
-        let bad = |why: String| RuntimeError::BadParameter { node: node.into(), name: name.clone(), value: shown.clone(), why };
-        if let serde_yaml::Value::Number(n) = &value {
-            if n.as_f64().is_some_and(|f| !f.is_finite()) {
-                return Err(bad("must be finite".into()));
-            }
-        }
-        let v = serde_json::to_value(&value).map_err(|e| bad(e.to_string()))?;
-        match set(&mut tree, node, &name, v) {
-            Err(RuntimeError::UnknownParameter { .. }) if wildcard => {
-                log::debug!("{node}: /** parameter '{name}' is not one of this node's; skipped");
-                continue;
-            }
-            r => r?,
-        }
-        // The struct must still take the value (a preset or policy name, an integer's range).
-        if let Err(e) = serde_json::from_value::<P>(tree.clone()) {
-            return Err(bad(e.to_string()));
-        }
+    entries.extend(args.params.iter().map(|(name, value)| (None, FileParam { name: name.clone(), value: value.clone(), wildcard: false })));
+    for (file, entry) in entries {
+        apply_entry::<P>(&mut tree, node, entry).map_err(|e| match file {
+            Some(path) => RuntimeError::InFile { path: path.to_string(), source: Box::new(e) },
+            None => e,
+        })?;
     }
     let p: P = serde_json::from_value(tree).map_err(|e| RuntimeError::Invalid { node: node.into(), why: e.to_string() })?;
     p.validate().map_err(|why| RuntimeError::Invalid { node: node.into(), why })?;
     Ok(p)
+}
+
+/// Sets one parameter in the tree, checking that `P` still takes it.
+fn apply_entry<P: NodeParameters>(tree: &mut Value, node: &str, FileParam { name, value, wildcard }: FileParam) -> Result<(), RuntimeError> {
+    let shown = serde_yaml::to_string(&value).map(|t| t.trim().to_string()).unwrap_or_else(|_| format!("{value:?}"));
+    let bad = |why: String| RuntimeError::BadParameter { node: node.into(), name: name.clone(), value: shown.clone(), why };
+    if let serde_yaml::Value::Number(n) = &value {
+        if n.as_f64().is_some_and(|f| !f.is_finite()) {
+            return Err(bad("must be finite".into()));
+        }
+    }
+    let v = serde_json::to_value(&value).map_err(|e| bad(e.to_string()))?;
+    match set(tree, node, &name, v) {
+        Err(RuntimeError::UnknownParameter { .. }) if wildcard => {
+            log::debug!("{node}: /** parameter '{name}' is not one of this node's; skipped");
+            return Ok(());
+        }
+        r => r?,
+    }
+    // The struct must still take the value (a preset or policy name, an integer's range).
+    if let Err(e) = serde_json::from_value::<P>(tree.clone()) {
+        return Err(bad(e.to_string()));
+    }
+    Ok(())
 }
 
 #[cfg(test)]

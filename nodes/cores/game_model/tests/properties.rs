@@ -90,15 +90,21 @@ fn heading_noise_is_zero_mean() {
         let r = preset.rules();
         let rr = &r.robots;
         let n = 4000;
-        let mut sum = 0.0;
+        let (mut sum, mut sq) = (0.0, 0.0);
         for seed in 0..n {
             let t0 = 20.0 + rr.reversal_duration;
             let mut a = robot(&r, 1.0, t0, seed);
             let h0 = a.heading();
             a.advance(rr, t0, 39.9);
-            sum += wrap_pi(a.heading() - h0);
+            let d = wrap_pi(a.heading() - h0);
+            sum += d;
+            sq += d * d;
         }
         let mean = sum / n as f64;
         assert!(mean.abs() < 0.01, "{preset}: mean heading drift {mean} rad");
+        // ...and there is noise: the several bursts of a period spread the heading by a good
+        // part of one burst's bound (zero noise would pass the test above).
+        let std = (sq / n as f64 - mean * mean).sqrt();
+        assert!(std > 0.3 * rr.noise_max_heading_change, "{preset}: heading spread {std} rad, one burst's bound {}", rr.noise_max_heading_change);
     }
 }

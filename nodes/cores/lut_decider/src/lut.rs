@@ -266,7 +266,8 @@ mod tests {
         edited.values[5] = 1e9;
         assert!(Lut::from_json(&edited.to_json(), &rules).unwrap_err().to_string().contains("value 5 = 1000000000 is not a reward"));
         edited.values.pop();
-        assert!(Lut::from_json(&edited.to_json(), &rules).unwrap_err().to_string().contains("2399 values for 2400 cells"));
+        let cells = lut.meta.axes.cells();
+        assert!(Lut::from_json(&edited.to_json(), &rules).unwrap_err().to_string().contains(&format!("{} values for {cells} cells", cells - 1)));
         let mut axes = lut.clone();
         axes.meta.axes.distance_bins += 1;
         assert!(Lut::from_json(&axes.to_json(), &rules).unwrap_err().to_string().contains("axes are not Table I's"));

@@ -278,3 +278,56 @@ impl Policy for RolloutPolicy {
         best
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use game_model::interfaces::{DroneState, ObstacleEstimate};
+    use nalgebra::Vector3;
+
+    fn predictor() -> ActionDelayPredictor {
+        ActionDelayPredictor { cruise_intercept_s: 1.0, cruise_s_per_m: 0.35, track_s: 0.8, approach_head_s: 2.2, approach_top_s: 1.4 }
+    }
+
+    /// The arena at game time `t` with one robot at (x, y) heading `heading`.
+    fn arena(rules: &Rules, t: f64, x: f64, y: f64, heading: f64, obstacles: Vec<ObstacleEstimate>) -> ArenaEstimate {
+        let robot = RobotEstimate { id: 0, pos: Vector2::new(x, y), heading, turning: false, turn_remaining: 0.0, time_in_period: rules.time_in_period(t), status: RobotStatus::Active, last_seen: t };
+        ArenaEstimate { t, robots: vec![robot], obstacles, drone: DroneState { t, pos: Vector3::new(x, y + 3.0, 1.6), vel: Vector3::zeros(), yaw: 0.0 } }
+    }
+
+    fn policy(rules: &Rules, params: RolloutParams) -> RolloutPolicy {
+        RolloutPolicy::new(rules.clone(), predictor(), params, 1)
+    }
+
+    #[test]
+    fn turns_a_robot_heading_away_from_the_green_edge() {
+        let rules = Rules::paper();
+        // Heading north (away from y = 0), early in its period: a head touch sends it south.
+        let d = policy(&rules, RolloutParams::default()).decide(&arena(&rules, 22.0, 10.0, 6.0, std::f64::consts::FRAC_PI_2, vec![]));
+        assert_eq!(d.target, Some(0), "{d:?}");
+        assert_eq!(d.action, Action::Head, "{d:?}");
+        assert!(d.expected_reward > 1.0, "{d:?}");
+        assert!((d.predicted_delay - predictor().predict(3.0, Action::Head)).abs() < 1e-9, "{d:?}");
+    }
+
+    #[test]
+    fn leaves_a_robot_that_crosses_the_green_edge_on_its_own() {
+        let rules = Rules::paper();
+        // Heading south, 1.5 m from the edge, 18 s before its next reversal.
+        let d = policy(&rules, RolloutParams::default()).decide(&arena(&rules, 22.0, 10.0, 1.5, -std::f64::consts::FRAC_PI_2, vec![]));
+        assert_eq!(d.target, None, "{d:?}");
+    }
+
+    #[test]
+    fn no_contact_point_near_a_predicted_obstacle_robot() {
+        let rules = Rules::iarc();
+        let obstacle = ObstacleEstimate { id: 0, pos: Vector2::new(15.0, 10.0), vel: Vector2::zeros() };
+        let case = |margin: f64| {
+            let params = RolloutParams { obstacle_margin: margin, ..RolloutParams::default() };
+            policy(&rules, params).decide(&arena(&rules, 22.0, 10.0, 6.0, std::f64::consts::FRAC_PI_2, vec![obstacle]))
+        };
+        assert_eq!(case(0.0).target, Some(0), "with no margin the robot is worth acting on");
+        // A margin wider than the arena puts every contact point near the obstacle robot.
+        assert_eq!(case(40.0).target, None, "{:?}", case(40.0));
+    }
+}

@@ -78,3 +78,36 @@ impl Sensor {
         SensorFrame { robots, obstacles, drone: world.drone.state(t) }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use game_model::PresetName;
+
+    /// Detections carry zero-mean Gaussian noise of the configured spread; zero spread is exact.
+    #[test]
+    fn noise_has_the_configured_spread() {
+        let world = World::new(PresetName::Iarc.rules(), 4);
+        let params = SensorParams { rate_hz: 10.0, sigma_pos: 0.05, sigma_heading: 0.03 };
+        let mut sensor = Sensor::new(params.clone(), 9);
+        let (mut ex, mut ex2, mut eh2, mut n) = (0.0, 0.0, 0.0, 0.0);
+        for _ in 0..2000 {
+            let f = sensor.observe(&world);
+            for (d, r) in f.robots.iter().zip(&world.robots) {
+                let e = d.pos.x - r.pos.x;
+                ex += e;
+                ex2 += e * e;
+                eh2 += game_model::wrap_pi(d.heading - r.heading()).powi(2);
+                n += 1.0;
+            }
+        }
+        let (mean, sd, sdh) = (ex / n, (ex2 / n).sqrt(), (eh2 / n).sqrt());
+        assert!(mean.abs() < 0.003, "mean position error {mean}");
+        assert!((sd / params.sigma_pos - 1.0).abs() < 0.05, "position spread {sd}, configured {}", params.sigma_pos);
+        assert!((sdh / params.sigma_heading - 1.0).abs() < 0.05, "heading spread {sdh}, configured {}", params.sigma_heading);
+        let mut exact = Sensor::new(SensorParams { sigma_pos: 0.0, sigma_heading: 0.0, ..params }, 9);
+        let f = exact.observe(&world);
+        assert!(f.robots.iter().zip(&world.robots).all(|(d, r)| d.pos == r.pos));
+        assert_eq!(f.obstacles.len(), world.obstacles.len());
+    }
+}

@@ -398,4 +398,36 @@ mod tests {
         }
         assert_eq!(w.score().collisions, 1);
     }
+
+    /// Two robots driving at each other: under the firmware's rules their bumpers meet and
+    /// both turn around; under the paper's (no bumpers) they drive on.
+    #[test]
+    fn bumpers_turn_robots_that_meet() {
+        for (preset, bumpers) in [(PresetName::Iarc, true), (PresetName::Paper, false)] {
+            let mut rules = preset.rules();
+            rules.robots.count = 2;
+            rules.robots.noise_max_heading_change = 0.0;
+            rules.obstacles.count = 0;
+            let rr = rules.robots.clone();
+            // 3 s into a period: the reversal at 20 s is over.
+            let t0 = 23.0;
+            let a = GroundRobot::natural(0, Vector2::new(8.0, 10.0), 0.0, t0, &rr, game_model::rng::stream(1, game_model::rng::Stream::GroundRobot, 0));
+            let b = GroundRobot::natural(1, Vector2::new(12.0, 10.0), std::f64::consts::PI, t0, &rr, game_model::rng::stream(1, game_model::rng::Stream::GroundRobot, 1));
+            let mut w = World::from_parts(rules, t0, vec![a, b], vec![], crate::Drone::landed_at(Vector2::new(2.0, 2.0)));
+            let sp = hover(0.0, Vector3::new(2.0, 2.0, 0.0));
+            // 2 m each at 0.33 m/s: they meet after about 6 s; 10 s is well before the timer.
+            while w.t < t0 + 10.0 {
+                w.step(&sp, 0.02);
+            }
+            let (ha, hb) = (w.robots[0].heading(), w.robots[1].heading());
+            let gap = w.robots[1].pos.x - w.robots[0].pos.x;
+            if bumpers {
+                assert!(gap > 0.0, "{preset}: they passed through each other");
+                assert!((ha - std::f64::consts::PI).abs() < 0.05 && hb.abs().min((hb - std::f64::consts::TAU).abs()) < 0.05, "{preset}: headings {ha} {hb}");
+            } else {
+                assert!(gap < 0.0, "{preset}: without bumpers they drive through each other");
+                assert!(ha.abs() < 1e-9 && (hb - std::f64::consts::PI).abs() < 1e-9, "{preset}: headings {ha} {hb}");
+            }
+        }
+    }
 }

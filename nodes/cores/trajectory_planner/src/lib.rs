@@ -611,6 +611,49 @@ mod tests {
         assert!((t - (23.0 + 14.0)).abs() < 1.0, "accomplished at {t}, due at 37");
     }
 
+    /// Crossing the arena through the obstacle robots' circle, the drone (at cruise
+    /// altitude, below their poles) keeps clear of every one of them.
+    #[test]
+    fn cruise_keeps_clear_of_obstacle_robots() {
+        let rules = Rules::iarc();
+        let params = PlannerParams::default();
+        let (or, ar) = (&rules.obstacles, &rules.arena);
+        let c = Vector2::new(ar.size / 2.0, ar.size / 2.0);
+        let mut closest = f64::INFINITY;
+        for k in 0..12 {
+            let a = k as f64 * std::f64::consts::TAU / 12.0;
+            let dir = Vector2::new(a.cos(), a.sin());
+            let t0 = 23.0;
+            let robot = GroundRobot::natural(0, c + dir * 8.0, a + std::f64::consts::FRAC_PI_2, t0, &rules.robots, stream(k, Stream::GroundRobot, 0));
+            let mut drone = Drone::landed_at(c - dir * 8.0);
+            drone.pos.z = params.cruise_altitude;
+            // Obstacle robots spread so that one sits on the straight path.
+            let mut obstacles = game_model::ObstacleRobot::start_all(or);
+            for o in &mut obstacles {
+                o.angle += a;
+            }
+            let mut world = World::from_parts(rules.clone(), t0, vec![robot], obstacles, drone);
+            let mut planner = ThreePhasePlanner::new(rules.clone(), params.clone());
+            planner.set_decision(&Decision { t: t0, target: Some(0), action: Action::Top, predicted_delay: 0.0, expected_reward: 0.0 }).unwrap();
+            loop {
+                let arena = world.truth();
+                let (sp, status) = planner.tick(world.t, &arena.drone, &arena);
+                if status.outcome != ActionOutcome::InProgress {
+                    break;
+                }
+                assert!(world.t < t0 + 120.0, "the flight did not end");
+                world.step(&sp, params.dt());
+                if world.drone.pos.z < or.pole_height {
+                    for o in &world.obstacles {
+                        closest = closest.min((o.position(or, ar) - Vector2::new(world.drone.pos.x, world.drone.pos.y)).norm());
+                    }
+                }
+            }
+            assert_eq!(world.score().collisions, 0, "flight {k} hit an obstacle robot");
+        }
+        assert!(closest > or.body_radius + rules.drone.radius + 0.2, "came within {closest} m of an obstacle robot's pole");
+    }
+
     #[test]
     fn bad_decisions_are_rejected() {
         let mut p = ThreePhasePlanner::new(Rules::paper(), PlannerParams::default());
