@@ -52,6 +52,8 @@ fn recorded_game() -> &'static (serde_json::Value, String, PathBuf) {
 #[test]
 fn recorded_game_opens_in_independent_readers_and_evaluates_to_the_launched_score() {
     let (launched, bag, _) = recorded_game();
+    // Heavy work (readers, replays, table builds) waits for the DDS tests beside it.
+    let _serial = netns::serial();
     let report = readbag(bag);
     assert_eq!(report["errors"].as_array().unwrap().len(), 0, "{report}");
     assert!(report["messages"].as_u64().unwrap() > 100_000);
@@ -84,6 +86,8 @@ fn recorded_game_opens_in_independent_readers_and_evaluates_to_the_launched_scor
 #[test]
 fn replaying_the_bags_inputs_through_the_cores_reproduces_the_recorded_decisions() {
     let (_, bag, _) = recorded_game();
+    // Heavy work (readers, replays, table builds) waits for the DDS tests beside it.
+    let _serial = netns::serial();
     let out = json(&shepherd(&["eval", bag, "--reproduce", "--json"]), "shepherd eval --reproduce");
     let r = &out["reproduce"];
     assert_eq!(r["identical"], true, "{r}");
@@ -100,6 +104,8 @@ fn replaying_the_bags_inputs_through_the_cores_reproduces_the_recorded_decisions
 #[test]
 fn eval_plot_draws_trajectories_and_timeline() {
     let (_, bag, _) = recorded_game();
+    // Heavy work (readers, replays, table builds) waits for the DDS tests beside it.
+    let _serial = netns::serial();
     let dir = scratch("plot");
     let out = shepherd(&["eval", bag, "--plot", dir.to_str().unwrap()]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -170,8 +176,8 @@ fn play_with_clock_drives_fresh_estimator_and_decider_to_the_recorded_decisions(
     // player's /clock; a recorder takes down what the fresh decider decides.
     let script = format!(
         "cd {bag}\n{est} {ea} -p use_sim_time:=true > {d}/est.txt 2>&1 &\nEST=$!\n{dec} {da} -p use_sim_time:=true > {d}/dec.txt 2>&1 &\nDEC=$!\n\
-         {rec} --ros-args -p output:={out} -p 'topics:=[/decider/decision, /clock]' &\nREC=$!\n\
-         for i in $(seq 600); do grep -q 'ready' {d}/dec.txt && break; sleep 0.1; done\nsleep 2\n\
+         {rec} --ros-args -p output:={out} -p 'topics:=[/decider/decision, /clock]' 2> {d}/rec.txt &\nREC=$!\n\
+         for i in $(seq 600); do grep -q 'recording /decider/decision' {d}/rec.txt && break; sleep 0.1; done\n\
          {sh} play {bag} --clock --wait-for-subscribers 2 --topics /arena/detections /drone/odom /planner/status\n\
          sleep 2\nkill -INT $REC $EST $DEC\nwait $REC\ncat {d}/est.txt {d}/dec.txt >&2",
         bag = bag,
@@ -211,7 +217,7 @@ fn a_killed_recorder_loses_at_most_its_open_chunk_and_bag_recover_restores_the_r
     let chunk_kib = 64;
     // The recorder takes the whole game played at 10x, then is killed outright.
     let script = format!(
-        "{rec} --ros-args -p output:={out} -p chunk_size_kib:={chunk_kib} -p 'topics:=[/drone/odom, /sim/ground_truth, /decider/decision]' &\nREC=$!\nsleep 2\n{sh} play {bag} --rate 10 --wait-for-subscribers 2 --topics /drone/odom /sim/ground_truth /decider/decision 2> play.txt\nsleep 2\nkill -KILL $REC\nwait $REC || true\ncat play.txt >&2",
+        "{rec} --ros-args -p output:={out} -p chunk_size_kib:={chunk_kib} -p 'topics:=[/drone/odom, /sim/ground_truth, /decider/decision]' 2> rec.txt &\nREC=$!\nfor i in $(seq 300); do grep -q 'recording to' rec.txt && break; sleep 0.1; done\n{sh} play {bag} --rate 10 --wait-for-subscribers 2 --topics /drone/odom /sim/ground_truth /decider/decision 2> play.txt\nsleep 2\nkill -KILL $REC\nwait $REC || true\ncat play.txt >&2",
         rec = netns::bin("bag_recorder"),
         out = out_bag.display(),
         sh = netns::bin("shepherd"),
@@ -249,6 +255,8 @@ fn a_killed_recorder_loses_at_most_its_open_chunk_and_bag_recover_restores_the_r
 #[test]
 fn reproduce_fails_and_shows_the_first_difference_when_the_replay_differs() {
     let (_, bag, _) = recorded_game();
+    // Heavy work (readers, replays, table builds) waits for the DDS tests beside it.
+    let _serial = netns::serial();
     let dir = scratch("reproduce-differs");
     let copy = dir.join("bag");
     std::fs::create_dir_all(&copy).unwrap();
@@ -281,6 +289,8 @@ fn reproduce_fails_and_shows_the_first_difference_when_the_replay_differs() {
 #[test]
 fn bag_info_lists_topics_counts_and_completeness() {
     let (_, bag, _) = recorded_game();
+    // Heavy work (readers, replays, table builds) waits for the DDS tests beside it.
+    let _serial = netns::serial();
     let out = shepherd(&["bag", "info", bag]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8_lossy(&out.stdout).to_string();

@@ -29,7 +29,7 @@ fn lockstep_matches_in_process(preset: &str, config: &str, seed: u64, policy: &s
     netns::require_nodes();
     let cache = cache(&format!("{preset}-{seed}"));
     let sim = std::process::Command::new(env!("CARGO_BIN_EXE_shepherd"))
-        .args(["sim", "--preset", preset, "--policy", policy, "--seed", &seed.to_string(), "--samples", "200", "--json"])
+        .args(["sim", "--preset", preset, "--policy", policy, "--seed", &seed.to_string(), "--json"])
         .env("SHEPHERD_CACHE_DIR", &cache)
         .output()
         .unwrap();
@@ -61,8 +61,8 @@ fn lockstep_dds_game_equals_in_process_game_paper() {
 #[test]
 fn lockstep_dds_game_equals_in_process_game_iarc_paper_lut() {
     let _serial = netns::serial();
-    // The decider builds its LUT from the launch default M = 1200; the in-process run above
-    // uses --samples 200 only for rollout. Use the same table size here.
+    // The launcher builds the decider's LUT with the decider's default M = 1200, as
+    // `shepherd sim` does by default.
     netns::require_unshare();
     let cache = cache("iarc-lut");
     let sim = std::process::Command::new(env!("CARGO_BIN_EXE_shepherd"))
@@ -124,7 +124,7 @@ fn cyclonedds_peer_decodes_every_topic_and_sees_the_four_nodes() {
     netns::require_nodes();
     let cache = cache("interop");
     let script = format!(
-        "{py} {peer} observe --seconds 120 > peer.json & sleep 2\n{shepherd} launch {cfg} --quiet-nodes --no-record > launch.txt 2>&1\nwait $!\ncat peer.json",
+        "{py} {peer} observe --seconds 120 --ready peer.ready > peer.json &\nfor i in $(seq 300); do [ -f peer.ready ] && break; sleep 0.1; done\n{shepherd} launch {cfg} --quiet-nodes --no-record > launch.txt 2>&1\nwait $!\ncat peer.json",
         py = netns::python(),
         peer = peer(),
         shepherd = netns::bin("shepherd"),
@@ -148,7 +148,7 @@ fn estimator_names_bad_input_and_keeps_working() {
     netns::require_nodes();
     let dir = cache("inject");
     let script = format!(
-        "{est} --ros-args -p lockstep:=false 2> est.log &\nsleep 1\n{py} {peer} inject > peer.json; s=$?\nkill -INT $!; wait\ncat peer.json; echo ===; cat est.log; exit $s",
+        "{est} --ros-args -p lockstep:=false 2> est.log &\n{py} {peer} inject > peer.json; s=$?\nkill -INT $!; wait\ncat peer.json; echo ===; cat est.log; exit $s",
         est = netns::bin("arena_estimator"),
         py = netns::python(),
         peer = peer()
@@ -200,7 +200,7 @@ fn parameters_get_and_set_in_the_rmw_cyclonedds_format() {
     netns::require_nodes();
     let dir = cache("params-cyclone");
     let script = format!(
-        "{est} --ros-args -p lockstep:=false 2> est.log &\nsleep 1\n{py} {peer} params > peer.json; s=$?\nkill -INT $!; wait\ncat peer.json; exit $s",
+        "{est} --ros-args -p lockstep:=false 2> est.log &\n{py} {peer} params > peer.json; s=$?\nkill -INT $!; wait\ncat peer.json; exit $s",
         est = netns::bin("arena_estimator"),
         py = netns::python(),
         peer = peer()
@@ -221,7 +221,7 @@ fn parameters_get_and_set_in_the_fast_dds_format() {
     let dir = cache("params-fastdds");
     let s = netns::bin("shepherd");
     let script = format!(
-        "{est} --ros-args -p lockstep:=false 2> est.log &\nsleep 1\n\
+        "{est} --ros-args -p lockstep:=false 2> est.log &\n\
          echo GET1 $({s} param get /arena_estimator estimator.heading_gain --mapping fastdds)\n\
          {s} param set /arena_estimator estimator.heading_gain 0.25 --mapping fastdds\n\
          echo GET2 $({s} param get /arena_estimator estimator.heading_gain --mapping fastdds)\n\

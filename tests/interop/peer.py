@@ -10,6 +10,7 @@ import argparse
 import json
 import math
 import sys
+import pathlib
 import time
 
 from cyclonedds.core import Policy, Qos
@@ -79,6 +80,17 @@ def check_arena(r, m, last):
     return stamp
 
 
+def wait_matched(*entities, timeout=20.0):
+    """Waits until every writer has a matched subscription and every reader a matched
+    publication (instead of sleeping and hoping discovery is done)."""
+    end = time.time() + timeout
+    while time.time() < end:
+        if all((e.get_matched_subscriptions() if isinstance(e, DataWriter) else e.get_matched_publications()) for e in entities):
+            return True
+        time.sleep(0.02)
+    return False
+
+
 def observe(args):
     ct = types()
     dp = DomainParticipant(0)
@@ -100,6 +112,8 @@ def observe(args):
     max_robots = 0
     actions = set()
     finished = False
+    if args.ready:
+        pathlib.Path(args.ready).write_text("ready")
     end = time.time() + args.seconds
     while time.time() < end and not finished:
         for name, rd in readers.items():
@@ -176,7 +190,7 @@ def inject(args):
     dp2 = DomainParticipant(0)
     bad_w = DataWriter(dp2, Topic(dp2, "rt/arena/detections", Bad), qos=RELIABLE)
     r = Report()
-    time.sleep(args.settle)
+    r.check(wait_matched(det_w, odom_w, state_r, bad_w), "the estimator's endpoints never matched ours")
 
     def stamp(t_s):
         return Header(stamp=Time(sec=int(t_s), nanosec=int(round((t_s - int(t_s)) * 1e9))), frame_id="map")
@@ -277,7 +291,7 @@ def params(args):
         return None if m is None else m.results[0]
 
     r = Report()
-    time.sleep(args.settle)
+    r.check(wait_matched(get_w, get_r, set_w, set_r), "the node's parameter services never matched")
     v = get("estimator.position_gain")
     r.check(v is not None and v.type == 3 and v.double_value == 0.4, f"get estimator.position_gain: {v}")
     ok = put("estimator.position_gain", 0.55)
@@ -301,11 +315,10 @@ def main():
     o = sub.add_parser("observe")
     o.add_argument("--seconds", type=float, default=60.0)
     o.add_argument("--nodes", default="sim_plant,arena_estimator,lut_decider,trajectory_planner")
-    i = sub.add_parser("inject")
-    i.add_argument("--settle", type=float, default=2.0)
+    o.add_argument("--ready", help="write this file once the readers exist")
+    sub.add_parser("inject")
     p = sub.add_parser("params")
     p.add_argument("--node", default="arena_estimator")
-    p.add_argument("--settle", type=float, default=1.0)
     a = ap.parse_args()
     {"observe": observe, "inject": inject, "params": params}[a.cmd](a)
 
