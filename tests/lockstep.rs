@@ -144,6 +144,14 @@ fn estimator_decider_and_planner_publish_the_same_whatever_the_interleaving() {
     let ordered: Vec<DecIn> = states.iter().zip(&statuses).flat_map(|(s, st)| [DecIn::State(s.clone()), DecIn::Status(st.clone())]).collect();
     let decisions = run_decider(&ordered);
     assert!(decisions.iter().any(|d| d.has_target), "the decider chose actions");
+    // A decision at step k exactly when the planner reported idle after step k - 1 (the
+    // first step has no report: the drone starts idle).
+    let decided: std::collections::BTreeSet<i64> = decisions.iter().map(|d| d.header.stamp.to_nanos()).collect();
+    assert_eq!(decided.len(), decisions.len(), "one decision per step");
+    for (k, s) in states.iter().enumerate() {
+        let idle = k == 0 || statuses[k - 1].phase == sm::PlannerStatus::PHASE_IDLE;
+        assert_eq!(decided.contains(&s.header.stamp.to_nanos()), idle, "step {k}: a decision only where the planner was idle after the step before");
+    }
     for seed in 1..=3 {
         let mixed = interleave(vec![states.iter().cloned().map(DecIn::State).collect(), statuses.iter().cloned().map(DecIn::Status).collect()], seed);
         assert_same("the decider's decisions", &once(&run_decider(&mixed), |d| d.header.stamp.to_nanos()), &decisions);

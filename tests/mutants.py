@@ -1,0 +1,118 @@
+#!/usr/bin/env python3
+"""Mutation check of the test suite: each entry breaks one feature (a text replacement in
+one file), runs the tests that must catch it, reports CAUGHT or MISSED, and restores the
+file. Run from anywhere: `python3 tests/mutants.py [NAME-SUBSTRING...]` (DDS entries need
+unshare, as tests/run.sh). Not part of the test command: each entry rebuilds."""
+import os, re, subprocess, sys
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+M = [
+ ("estimator waits for no planner report", "nodes/pipeline/src/estimator/mod.rs",
+  "let status_ready = self.clock.is_first(t_ns) || self.statuses.contains(prev);", "let status_ready = true;",
+  ["cargo", "test", "--release", "-p", "sim_harness", "--test", "lockstep"]),
+ ("decider decides without the planner's report", "nodes/pipeline/src/decider/mod.rs",
+  "            self.idle_after.get(self.clock.prev(t_ns)).copied()", "            Some(true)",
+  ["cargo", "test", "--release", "-p", "sim_harness", "--test", "lockstep"]),
+ ("metadata.yaml ignored", "nodes/rosbag/src/lib.rs",
+  "    if let Some(meta) = metadata::read(bag)? {", "    if let Some(meta) = None::<Metadata> {",
+  ["cargo", "test", "--release", "-p", "rosbag", "--test", "damage", "metadata"]),
+ ("a file without its footer is complete", "nodes/rosbag/src/lib.rs",
+  "    n >= MAGIC.len() * 2 + FOOTER && bytes.ends_with(MAGIC) && {", "    true || {",
+  ["cargo", "test", "--release", "-p", "rosbag", "--test", "damage", "cut_after"]),
+ ("recover rewrites an intact bag", "nodes/rosbag/src/lib.rs",
+  "    if contents.complete && contents.damage.is_empty() && contents.warnings.is_empty() && has_metadata {", "    if false {",
+  ["cargo", "test", "--release", "-p", "rosbag", "--test", "damage", "intact"]),
+ ("FIFOs read", "nodes/rosbag/src/lib.rs",
+  "    if meta.is_file() {", "    if meta.is_file() || std::os::unix::fs::FileTypeExt::is_fifo(&meta.file_type()) {",
+  ["cargo", "test", "--release", "-p", "rosbag", "--test", "damage", "fifo"]),
+ ("causes printed twice", "nodes/node_runtime/src/lib.rs",
+  "        if !out.contains(&text) {", "        if true {",
+  ["cargo", "test", "--release", "-p", "shepherd", "--test", "cli", "implausible"]),
+ ("predictor allowed beyond the game", "nodes/cores/game_model/src/delay.rs",
+  "            } else if seconds > game {", "            } else if seconds > f64::MAX {",
+  ["cargo", "test", "--release", "-p", "shepherd", "--test", "cli", "implausible"]),
+ ("LUT values not checked", "nodes/cores/lut_decider/src/lut.rs",
+  "find(|(_, v)| !(v.is_finite() && v.abs() <= bound))", "find(|(_, v)| !v.is_finite())",
+  ["cargo", "test", "--release", "-p", "lut_decider", "file_text"]),
+ ("a seconds option not range-checked", "nodes/shepherd/src/cli.rs",
+  "        if v.is_finite() && v >= lo && v <= hi {", "        if !v.is_nan() {",
+  ["cargo", "test", "--release", "-p", "shepherd", "--test", "cli", "numeric"]),
+ ("options a policy ignores accepted", "nodes/shepherd/src/sim.rs",
+  "    check_policy_options(&a)?;\n", "",
+  ["cargo", "test", "--release", "-p", "shepherd", "--test", "cli", "options_a_policy"]),
+ ("SIGPIPE not restored", "nodes/shepherd/src/main.rs",
+  "        libc::signal(libc::SIGPIPE, libc::SIG_DFL);", "        libc::signal(libc::SIGPIPE, libc::SIG_IGN);",
+  ["cargo", "test", "--release", "-p", "shepherd", "--test", "cli", "closed_pipe"]),
+ ("SIGINT not caught in sim", "nodes/shepherd/src/sim.rs",
+  "        libc::signal(libc::SIGINT, on_sigint as *const () as libc::sighandler_t);", "",
+  ["cargo", "test", "--release", "-p", "shepherd", "--test", "cli", "sigint"]),
+ ("no sensor noise", "nodes/cores/sim_plant/src/sensor.rs",
+  "                pos: r.pos + Vector2::new(self.pos_noise.sample(&mut self.rng), self.pos_noise.sample(&mut self.rng)),", "                pos: r.pos,",
+  ["cargo", "test", "--release", "-p", "sim_plant", "noise"]),
+ ("no bumpers", "nodes/cores/sim_plant/src/world.rs",
+  "        if self.rules.robots.bumper_collisions {\n            self.bumpers();", "        if false {\n            self.bumpers();",
+  ["cargo", "test", "--release", "-p", "sim_plant", "bumpers"]),
+ ("rollout ignores obstacles", "nodes/cores/lut_decider/src/policy.rs",
+  "            if self.obstacle_near(arena, contact, delay) {", "            if false && self.obstacle_near(arena, contact, delay) {",
+  ["cargo", "test", "--release", "-p", "lut_decider", "obstacle"]),
+ ("no robot noise", "nodes/cores/game_model/src/robot.rs",
+  "    fn start_noise_burst(&mut self, rules: &GroundRobotRules) {", "    fn start_noise_burst(&mut self, rules: &GroundRobotRules) {\n        if true { return; }",
+  ["cargo", "test", "--release", "-p", "game_model", "--test", "properties", "zero_mean"]),
+ ("robot paths not drawn", "nodes/sim_harness/src/plot.rs",
+  "            chart.draw_series(LineSeries::new(path.iter().map(|p| (p[0], p[1])), c.stroke_width(2))).map_err(to_err)?;", "",
+  ["cargo", "test", "--release", "-p", "shepherd", "--test", "cli", "plot_writes"]),
+ ("parameter errors without the file", "nodes/node_runtime/src/params.rs",
+  "            Some(path) => RuntimeError::InFile { path: path.to_string(), source: Box::new(e) },", "            Some(_) => e,",
+  ["sh", "-c", "cargo build --release -p pipeline && cargo test --release -p shepherd --test dds bad_parameter"]),
+ ("log level not checked", "nodes/node_runtime/src/args.rs",
+  '        _ => Err(RuntimeError::Args(format!("--log-level: unknown severity', '        _ => Ok(log::LevelFilter::Info), #[allow(unreachable_patterns)] _ => Err(RuntimeError::Args(format!("--log-level: unknown severity',
+  ["cargo", "test", "--release", "-p", "node_runtime", "errors_name_the_problem"]),
+ ("no PDEATHSIG", "nodes/shepherd/src/launch/supervisor.rs",
+  "                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);", "",
+  ["sh", "-c", "cargo build --release -p shepherd && cargo test --release -p shepherd --test dds killed_launcher"]),
+ ("node death ignored", "nodes/shepherd/src/launch/mod.rs",
+  "                failed.extend(nodes.exited());", "                let _ = nodes.exited();",
+  ["sh", "-c", "cargo build --release -p shepherd && cargo test --release -p shepherd --test dds exits_non_zero"]),
+ ("reproduce exits 0", "nodes/shepherd/src/eval.rs",
+  "    if report.reproduce.as_ref().is_some_and(|r| !r.identical) {", "    if false {",
+  ["sh", "-c", "cargo build --release -p shepherd && cargo test --release -p shepherd --test bags reproduce_fails"]),
+ ("temp file beside target with fixed name", "nodes/sim_harness/src/assets.rs",
+  '    let tmp = dir.join(format!(".{name}.{}.{}.tmp", std::process::id(), COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed)));',
+  '    let tmp = path.with_extension("tmp"); let _ = &COUNTER; let _ = &name;',
+  ["cargo", "test", "--release", "-p", "shepherd", "--test", "cli", "writes_touch"]),
+ ("unknown launch argument accepted", "nodes/shepherd/src/launch/plan.rs",
+  "            return Err(LaunchError::UnknownArg { path: path.to_path_buf(), name: name.clone(), declared: declared.join(\", \") });",
+  "            let _ = declared;",
+  ["cargo", "test", "--release", "-p", "shepherd", "--lib", "errors_name"]),
+
+]
+only = sys.argv[1:]
+env = dict(os.environ, SHEPHERD_PYTHON=os.environ.get("SHEPHERD_PYTHON", f"{ROOT}/.venv/bin/python"))
+missed = 0
+for name, path, old, new, cmd in M:
+    if only and not any(o in name for o in only):
+        continue
+    p = os.path.join(ROOT, path)
+    src = open(p).read()
+    if old not in src:
+        print(f"SKIP {name}: text not found (update the entry)")
+        missed += 1
+        continue
+    open(p, "w").write(src.replace(old, new, 1))
+    try:
+        r = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=1200)
+        out = r.stdout + r.stderr
+        compiled = "error[" not in out and "could not compile" not in out
+        ran = sum(int(a) + int(b) for a, b in re.findall(r"(\d+) passed; (\d+) failed", out)) > 0
+        if not compiled:
+            verdict = "NOT COMPILED"
+        elif not ran:
+            verdict = "NO TEST RAN"
+        else:
+            verdict = "CAUGHT" if r.returncode != 0 else "MISSED"
+        missed += verdict != "CAUGHT"
+        print(f"{verdict}: {name} ({' '.join(cmd)})", flush=True)
+        if not compiled:
+            print("\n".join(l for l in out.splitlines() if l.startswith("error"))[:500])
+    finally:
+        open(p, "w").write(src)
+sys.exit(1 if missed else 0)
