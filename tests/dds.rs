@@ -213,8 +213,37 @@ fn parameters_get_and_set_in_the_rmw_cyclonedds_format() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// A Fast DDS client that calls the parameter services exactly as rmw_fastrtps does (the
+/// DDS under ROS 2's default RMW: related_sample_identity = its reply reader with an
+/// unknown sequence number; a reply is its own only with the request's sequence number)
+/// gets, sets and re-reads a parameter, and is refused an out-of-range value with the
+/// reason.
 #[test]
-fn parameters_get_and_set_in_the_fast_dds_format() {
+fn a_fast_dds_client_as_rmw_fastrtps_gets_and_sets_parameters() {
+    let _serial = netns::serial();
+    netns::require_unshare();
+    netns::require_nodes();
+    let peer = netns::fastdds_peer();
+    let dir = cache("params-fastdds-peer");
+    let script = format!(
+        "{est} --ros-args -p lockstep:=false 2> est.log &\n{peer} params /arena_estimator estimator.heading_gain 0.25 7 > peer.json; s=$?\nkill -INT $!; wait\ncat peer.json; exit $s",
+        est = netns::bin("arena_estimator"),
+    );
+    let out = netns::isolated(&script, "").current_dir(&dir).output().unwrap();
+    let report = json(&out, "Fast DDS parameter client");
+    assert_eq!(report["errors"].as_array().map(Vec::len), Some(0), "{report}");
+    assert_eq!(report["unmatched_replies"], 0, "replies the client could not match to its requests: {report}");
+    assert_eq!(report["first"], 0.4, "{report}");
+    assert_eq!(report["set_ok"], true, "{report}");
+    assert_eq!(report["after"], 0.25, "the set took effect: {report}");
+    assert_eq!(report["bad_ok"], false, "{report}");
+    assert!(report["bad_reason"].as_str().unwrap().contains("must be in (0, 1]"), "{report}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `shepherd param` (ros2-client's client) in the Fast DDS request mapping.
+#[test]
+fn shepherd_param_gets_and_sets_in_the_fast_dds_mapping() {
     let _serial = netns::serial();
     netns::require_unshare();
     netns::require_nodes();

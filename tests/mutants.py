@@ -84,6 +84,9 @@ M = [
   "            let _ = declared;",
   ["cargo", "test", "--release", "-p", "shepherd", "--lib", "errors_name"]),
 
+ ("parameter replies echo the request's related identity", "nodes/node_runtime/src/param_service.rs",
+  "    SampleIdentity { writer_guid, sequence_number }\n}", "    related.unwrap_or(SampleIdentity { writer_guid, sequence_number })\n}",
+  ["sh", "-c", "cargo build --release -p pipeline && cargo test --release -p shepherd --test dds a_fast_dds_client"]),
 ]
 only = sys.argv[1:]
 env = dict(os.environ, SHEPHERD_PYTHON=os.environ.get("SHEPHERD_PYTHON", f"{ROOT}/.venv/bin/python"))

@@ -67,3 +67,24 @@ pub fn require_nodes() {
         assert!(std::path::Path::new(&bin(n)).exists(), "node executable {} is missing: run ./tests/run.sh or `cargo build --release --workspace` first", bin(n));
     }
 }
+
+/// The Fast DDS interop peer (tests/interop/fastdds), built once per test binary with
+/// Debian's Fast DDS and fastddsgen (`tests/run.sh` installs them).
+#[allow(dead_code)]
+pub fn fastdds_peer() -> String {
+    static PEER: std::sync::OnceLock<Result<String, String>> = std::sync::OnceLock::new();
+    let built = PEER.get_or_init(|| {
+        let exe = std::path::PathBuf::from(env!("CARGO_BIN_EXE_shepherd"));
+        let out = exe.parent().unwrap().parent().unwrap().join("fastdds");
+        let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/interop/fastdds/build.sh");
+        let o = Command::new(&script).arg(&out).output().map_err(|e| format!("cannot run {}: {e}", script.display()))?;
+        if !o.status.success() {
+            return Err(format!("{} failed: {}", script.display(), String::from_utf8_lossy(&o.stderr)));
+        }
+        Ok(String::from_utf8_lossy(&o.stdout).trim().to_string())
+    });
+    match built {
+        Ok(p) => p.clone(),
+        Err(e) => panic!("the Fast DDS peer is needed and could not be built (run ./tests/run.sh, which installs libfastrtps-dev and fastddsgen): {e}"),
+    }
+}

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The test command (README.md, .ci/run): prepares the Python interop peers in .venv, builds
-# every binary, runs every test, and checks that no process it started is left. DDS tests
+# The test command (README.md, .ci/run): prepares the Python interop peers in .venv and the
+# Fast DDS one (apt packages, then a C++ build), builds every binary, runs every test, and
+# checks that no process it started is left. DDS tests
 # create their own loopback-only network (and process-ID) namespaces with unshare; nothing
 # they start can reach the network or outlive its test.
 set -euo pipefail
@@ -11,11 +12,20 @@ if ! .venv/bin/python -c 'import cyclonedds, rosbags, mcap, mcap_ros2' 2>/dev/nu
   .venv/bin/pip install --quiet --upgrade pip
   .venv/bin/pip install --quiet -r tests/interop/requirements.txt
 fi
+# The Fast DDS peer (tests/interop/fastdds) builds against Debian's eProsima Fast DDS.
+fastdds_pkgs="libfastrtps-dev fastddsgen g++"
+if ! dpkg -s $fastdds_pkgs >/dev/null 2>&1; then
+  echo "tests/run.sh: installing the Fast DDS interop peer's packages ($fastdds_pkgs)" >&2
+  sudo=""; [ "$(id -u)" = 0 ] || sudo="sudo"
+  $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -q $fastdds_pkgs >/dev/null \
+    || { $sudo apt-get update -q >/dev/null && $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -q $fastdds_pkgs >/dev/null; }
+fi
+tests/interop/fastdds/build.sh target/fastdds >/dev/null
 export SHEPHERD_PYTHON="$PWD/.venv/bin/python"
 cargo build --release --workspace
 status=0
 cargo test --release --workspace "$@" || status=$?
-bins="$PWD/target/release/(sim_plant|arena_estimator|lut_decider|trajectory_planner|bag_recorder|shepherd)( |$)"
+bins="$PWD/target/(release/(sim_plant|arena_estimator|lut_decider|trajectory_planner|bag_recorder|shepherd)|fastdds/fastdds_peer)( |$)"
 if left=$(pgrep -a -f "$bins"); then
   echo "tests/run.sh: the tests left processes running:" >&2
   echo "$left" >&2

@@ -57,6 +57,12 @@ pub fn error_chain(e: &(dyn std::error::Error + 'static)) -> String {
     out
 }
 
+/// Wraps a DDS-side error with what was being done.
+pub(crate) fn dds_error<E: std::error::Error + Send + Sync + 'static>(what: impl Into<String>) -> impl FnOnce(E) -> RuntimeError {
+    let what = what.into();
+    move |e| RuntimeError::Dds { what, source: Box::new(e) }
+}
+
 #[cfg(test)]
 mod tests {
     #[derive(Debug, thiserror::Error)]
@@ -72,10 +78,4 @@ mod tests {
         let e = Top(Outer(std::io::Error::other("disk on fire")));
         assert_eq!(super::error_chain(&e), "loading failed: cannot read x: disk on fire");
     }
-}
-
-/// Wraps a DDS-side error with what was being done.
-pub(crate) fn dds_error<E: std::error::Error + Send + Sync + 'static>(what: impl Into<String>) -> impl FnOnce(E) -> RuntimeError {
-    let what = what.into();
-    move |e| RuntimeError::Dds { what, source: Box::new(e) }
 }

@@ -10,7 +10,8 @@
 use std::sync::{Arc, Mutex};
 
 use futures::StreamExt;
-use rustdds::{SampleIdentity, WriteOptionsBuilder};
+use rustdds::dds::statusevents::{DataWriterStatus, StatusEvented};
+use rustdds::{SampleIdentity, SequenceNumber, WriteOptionsBuilder, GUID};
 use serde::{de::DeserializeOwned, Serialize};
 use serde_json::Value;
 
@@ -64,8 +65,11 @@ pub struct ParamStore {
     descriptions: Vec<(&'static str, String)>,
     /// Top-level names the node applies while running.
     live: Vec<&'static str>,
-    apply: Box<dyn Fn(&Value) -> Result<(), String> + Send>,
+    apply: Applier,
 }
+
+/// Checks a whole parameter tree and hands it to the node (an error says why not).
+type Applier = Box<dyn Fn(&Value) -> Result<(), String> + Send>;
 
 pub fn to_parameter_value(v: &Value) -> ParameterValue {
     let mut p = ParameterValue::default();
@@ -213,8 +217,49 @@ fn endpoint(dp: &rustdds::DomainParticipant, fq: &str, service: &'static str, sr
     Ok(Endpoint { reader, writer, name: service })
 }
 
+/// The identity a reply names as its related sample, as rmw_fastrtps' service answers:
+/// the request's own sequence number, and the GUID of the client's reply reader when the
+/// request names one as its related sample (rmw_fastrtps clients send (reader GUID,
+/// SEQUENCENUMBER_UNKNOWN) and match a reply by GUID and sequence number), else the
+/// request writer's GUID (clients that send no related identity).
+fn reply_identity(writer: GUID, sequence_number: SequenceNumber, related: Option<SampleIdentity>) -> SampleIdentity {
+    let writer_guid = related.map(|r| r.writer_guid).filter(|g| *g != GUID::GUID_UNKNOWN).unwrap_or(writer);
+    SampleIdentity { writer_guid, sequence_number }
+}
+
+/// Waits (a bounded time) until the reply writer has matched the client's reply reader,
+/// as rmw_fastrtps' service does: a client may send its request as soon as its own
+/// endpoints match, before this writer has discovered its reader, and a reply sent then
+/// is lost. `matched` holds the readers matched so far (from the writer's status events).
+async fn wait_for_reader(ep: &Endpoint, matched: &mut std::collections::BTreeSet<GUID>, reader: GUID) {
+    let deadline = std::time::Instant::now() + REPLY_READER_WAIT;
+    loop {
+        while let Some(status) = ep.writer.try_recv_status() {
+            if let DataWriterStatus::PublicationMatched { current, reader, .. } = status {
+                if current.count_change() > 0 {
+                    matched.insert(reader);
+                } else if current.count_change() < 0 {
+                    matched.remove(&reader);
+                }
+            }
+        }
+        if matched.contains(&reader) {
+            return;
+        }
+        if std::time::Instant::now() > deadline {
+            log::warn!("parameter service {}: the client's reply reader {reader:?} is not matched after {:?}; replying anyway", ep.name, REPLY_READER_WAIT);
+            return;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(10)).await;
+    }
+}
+
+/// How long a reply waits for the client's reply reader to be matched.
+const REPLY_READER_WAIT: std::time::Duration = std::time::Duration::from_secs(2);
+
 async fn serve<Req: DeserializeOwned, Resp: Serialize>(ep: Endpoint, store: Arc<Mutex<ParamStore>>, handle: impl Fn(&mut ParamStore, Req) -> Resp) {
     let mut s = std::pin::pin!(ep.reader.as_async_stream());
+    let mut matched = std::collections::BTreeSet::new();
     while let Some(r) = s.next().await {
         let dcc = match r {
             Ok(d) => d,
@@ -223,7 +268,7 @@ async fn serve<Req: DeserializeOwned, Resp: Serialize>(ep: Endpoint, store: Arc<
                 continue;
             }
         };
-        let identity = dcc.write_options.related_sample_identity().unwrap_or(SampleIdentity { writer_guid: dcc.writer_guid(), sequence_number: dcc.sequence_number });
+        let identity = reply_identity(dcc.writer_guid(), dcc.sequence_number, dcc.write_options.related_sample_identity());
         let raw = dcc.into_value();
         let Some((format, req)) = decode_request::<Req>(&raw.body) else {
             log::error!("parameter service {}: a request that is neither a Fast DDS nor an rmw_cyclonedds {} request ({} bytes) was ignored", ep.name, ep.name, raw.body.len());
@@ -233,6 +278,9 @@ async fn serve<Req: DeserializeOwned, Resp: Serialize>(ep: Endpoint, store: Arc<
             Ok(mut st) => handle(&mut st, req),
             Err(_) => continue,
         };
+        if format == RequestFormat::FastDds && identity.writer_guid.entity_id.entity_kind.is_reader() {
+            wait_for_reader(&ep, &mut matched, identity.writer_guid).await;
+        }
         let body = encode_reply(format, &resp);
         let opts = WriteOptionsBuilder::new().related_sample_identity(identity).build();
         if let Err(e) = ep.writer.async_write_with_options(RawCdr::cdr_le(body), opts).await {
@@ -287,5 +335,23 @@ mod tests {
         cy.extend_from_slice(&empty);
         assert!(matches!(decode_request::<srv::ListParameters_Request>(&cy).unwrap().0, RequestFormat::Cyclone(_)));
         assert!(decode_request::<srv::GetParameters_Request>(&[1, 2, 3]).is_none());
+    }
+
+    /// rmw_fastrtps (rmw_request.cpp, rmw_response.cpp): the client names its reply reader
+    /// with an unknown sequence number and takes a reply whose related identity is (that
+    /// reader or its request writer, the sequence number its request was written with).
+    #[test]
+    fn a_reply_names_the_reply_reader_and_the_requests_own_sequence_number() {
+        // GUIDs of one participant: entity kind 0x03 a writer, 0x04 a reader (RTPS 9.3.1.2).
+        let writer = GUID::from_bytes([1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 0, 0, 1, 0x03]);
+        let reader = GUID::from_bytes([1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 0, 0, 2, 0x04]);
+        assert!(reader.entity_id.entity_kind.is_reader() && !writer.entity_id.entity_kind.is_reader());
+        let seq = SequenceNumber::from(7i64);
+        let fast = reply_identity(writer, seq, Some(SampleIdentity { writer_guid: reader, sequence_number: SequenceNumber::UNKNOWN }));
+        assert_eq!((fast.writer_guid, fast.sequence_number), (reader, seq));
+        let bare = reply_identity(writer, seq, None);
+        assert_eq!((bare.writer_guid, bare.sequence_number), (writer, seq));
+        let unknown = reply_identity(writer, seq, Some(SampleIdentity { writer_guid: GUID::GUID_UNKNOWN, sequence_number: SequenceNumber::UNKNOWN }));
+        assert_eq!((unknown.writer_guid, unknown.sequence_number), (writer, seq));
     }
 }
