@@ -3,7 +3,7 @@
 one file), runs the tests that must catch it, reports CAUGHT or MISSED, and restores the
 file. Run from anywhere: `python3 tests/mutants.py [NAME-SUBSTRING...]` (DDS entries need
 unshare, as tests/run.sh). Not part of the test command: each entry rebuilds."""
-import os, re, subprocess, sys
+import os, re, signal, subprocess, sys
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 M = [
  ("estimator waits for no planner report", "nodes/pipeline/src/estimator/mod.rs",
@@ -89,6 +89,8 @@ M = [
   ["sh", "-c", "cargo build --release -p pipeline && cargo test --release -p shepherd --test dds a_fast_dds_client"]),
 ]
 only = sys.argv[1:]
+# A stopped run still restores the file it broke (the `finally` below).
+signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
 env = dict(os.environ, SHEPHERD_PYTHON=os.environ.get("SHEPHERD_PYTHON", f"{ROOT}/.venv/bin/python"))
 missed = 0
 for name, path, old, new, cmd in M:
