@@ -2,6 +2,8 @@
 #   target/release/shepherd launch launch_configs/sim_realtime.yaml [--arg seed:=7] [--arg policy:=paper-lut]
 launch:
   - arg: {name: preset, default: paper}
+  # A rules file (YAML or JSON, `shepherd rules show` prints one) over the preset, for every node.
+  - arg: {name: rules_file, default: ""}
   - arg: {name: seed, default: "1"}
   - arg: {name: policy, default: rollout}
   - arg: {name: lockstep, default: "false"}
@@ -15,6 +17,7 @@ launch:
       param:
         - {from: params/common.yaml}
         - {name: preset, value: $(var preset)}
+        - {name: rules_file, value: $(var rules_file)}
         - {name: lockstep, value: $(var lockstep)}
   - node:
       exec: lut_decider
@@ -22,6 +25,7 @@ launch:
       param:
         - {from: params/common.yaml}
         - {name: preset, value: $(var preset)}
+        - {name: rules_file, value: $(var rules_file)}
         - {name: policy, value: $(var policy)}
         - {name: seed, value: $(var seed)}
         - {name: lockstep, value: $(var lockstep)}
@@ -31,6 +35,7 @@ launch:
       param:
         - {from: params/common.yaml}
         - {name: preset, value: $(var preset)}
+        - {name: rules_file, value: $(var rules_file)}
         - {name: lockstep, value: $(var lockstep)}
   - node:
       exec: sim_plant
@@ -39,6 +44,7 @@ launch:
         - {from: params/common.yaml}
         - {name: use_sim_time, value: false}
         - {name: preset, value: $(var preset)}
+        - {name: rules_file, value: $(var rules_file)}
         - {name: seed, value: $(var seed)}
         - {name: lockstep, value: $(var lockstep)}
         - {name: real_time_factor, value: $(var real_time_factor)}

@@ -289,3 +289,45 @@ fn writes_touch_no_other_file() {
     let names: Vec<String> = std::fs::read_dir(&d).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).filter(|n| n.starts_with('.')).collect();
     assert!(names.is_empty(), "temporary files left: {names:?}");
 }
+
+#[test]
+fn rules_files_and_single_rules_change_the_game_and_bad_ones_are_named() {
+    let dir = tmp("rules");
+    // `rules show` prints a complete rules file; read back, it gives the same rules.
+    let show = shepherd(&dir, &["rules", "show", "--preset", "iarc", "--set", "robots.reversal_duration=2.15"]);
+    assert!(show.status.success(), "{}", text(&show));
+    let file = dir.join("iarc-create2.yaml");
+    std::fs::write(&file, &show.stdout).unwrap();
+    let f = file.to_str().unwrap();
+    let back = shepherd(&dir, &["rules", "show", "--json", "--rules", f]);
+    let back: serde_json::Value = serde_json::from_slice(&back.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&back)));
+    assert_eq!(back["preset"], "iarc", "the file's preset key chooses the preset");
+    assert_eq!(back["robots"]["reversal_duration"], 2.15);
+    assert_eq!(back["obstacles"]["count"], 4);
+    // The game follows them: the robot count, and the report names what changed.
+    let sim = shepherd(&dir, &["sim", "--policy", "idle", "--rules", f, "--set", "robots.count=4", "--json"]);
+    let sim: serde_json::Value = serde_json::from_slice(&sim.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&sim)));
+    assert_eq!(sim["episodes"][0]["final_robots"].as_array().unwrap().len(), 4);
+    let mut changed: Vec<&str> = sim["rules_changed"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+    changed.sort();
+    assert_eq!(changed, ["robots.count", "robots.reversal_duration"]);
+    // Unknown keys and bad values are errors naming the key.
+    let bad = shepherd(&dir, &["sim", "--policy", "idle", "--set", "robots.sped=0.3"]);
+    assert!(!bad.status.success() && text(&bad).contains("robots.sped") && text(&bad).contains("speed"), "{}", text(&bad));
+    let bad = shepherd(&dir, &["sim", "--policy", "idle", "--set", "robots.exit_rule=vanish"]);
+    assert!(!bad.status.success() && text(&bad).contains("robots.exit_rule") && text(&bad).contains("hold_at_edge"), "{}", text(&bad));
+    std::fs::write(dir.join("list.yaml"), "- 1\n").unwrap();
+    let bad = shepherd(&dir, &["sim", "--policy", "idle", "--rules", dir.join("list.yaml").to_str().unwrap()]);
+    assert!(!bad.status.success() && text(&bad).contains("list.yaml"), "{}", text(&bad));
+    let bad = shepherd(&dir, &["sim", "--policy", "idle", "--rules", dir.join("none.yaml").to_str().unwrap()]);
+    assert!(!bad.status.success() && text(&bad).contains("none.yaml"), "{}", text(&bad));
+    // A table built for other rules is refused.
+    let lut = dir.join("four.json");
+    let built = shepherd(&dir, &["lut", "build", "--samples", "1", "--set", "robots.count=4", "--out", lut.to_str().unwrap()]);
+    assert!(built.status.success(), "{}", text(&built));
+    let refused = shepherd(&dir, &["sim", "--policy", "paper-lut", "--lut", lut.to_str().unwrap()]);
+    assert!(!refused.status.success() && text(&refused).contains("built for"), "{}", text(&refused));
+    let taken = shepherd(&dir, &["sim", "--policy", "paper-lut", "--set", "robots.count=4", "--lut", lut.to_str().unwrap(), "--json"]);
+    assert!(taken.status.success(), "{}", text(&taken));
+    std::fs::remove_dir_all(&dir).ok();
+}

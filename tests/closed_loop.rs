@@ -83,7 +83,7 @@ fn rollout_beats_the_paper_lut_policy_in_both_presets() {
         let p = predictor(&cfg);
         let lut = Lut::build(&cfg.rules, &p, 300, 1, &|_| {}).unwrap();
         let seeds: Vec<u64> = (1..=8).collect();
-        let paper = experiments::summarize(&experiments::run_batch(&cfg, &PolicySpec::PaperLut(lut), &seeds, &|| {}).unwrap());
+        let paper = experiments::summarize(&experiments::run_batch(&cfg, &PolicySpec::PaperLut(lut, Default::default()), &seeds, &|| {}).unwrap());
         let ours = experiments::summarize(&experiments::run_batch(&cfg, &PolicySpec::Rollout { predictor: p, params: RolloutParams::default() }, &seeds, &|| {}).unwrap());
         assert!(ours.herded_mean > paper.herded_mean, "{preset}: rollout {} vs paper-lut {}", ours.herded_mean, paper.herded_mean);
         assert!(ours.driven_distance_mean_m > paper.driven_distance_mean_m, "{preset}");
@@ -95,11 +95,57 @@ fn rollout_beats_the_paper_lut_policy_in_both_presets() {
 fn the_paper_lut_policy_uses_both_operations_and_herds() {
     let cfg = LoopConfig::new(PresetName::Paper.rules());
     let lut = Lut::build(&cfg.rules, &predictor(&cfg), 300, 1, &|_| {}).unwrap();
-    let spec = PolicySpec::PaperLut(lut);
+    let spec = PolicySpec::PaperLut(lut, Default::default());
     let (r, trace) = experiments::run_traced(&cfg, &spec, 2).unwrap();
     assert!(r.head_actions > 0 && r.top_actions > 0, "{r:?}");
     assert!(r.score.herded >= 3, "{r:?}");
     // Holding makes actions happen when the decider said (eq. 25), not earlier.
     let early = trace.actions.iter().filter(|a| a.end_t < a.decision.due_time() - 1.0).count();
     assert!(early * 10 <= trace.actions.len(), "{early} of {} actions more than 1 s early", trace.actions.len());
+}
+
+#[test]
+fn ideal_execution_applies_each_action_exactly_after_its_predicted_delay() {
+    // Paper Sec. VII / Alg. 1: the action takes effect at t + t_a on the true state.
+    let cfg = LoopConfig::new(PresetName::Paper.rules()).with_execution(sim_harness::Execution::Ideal);
+    let lut = Lut::build(&cfg.rules, &predictor(&cfg), 200, 1, &|_| {}).unwrap();
+    let (r, trace) = experiments::run_traced(&cfg, &PolicySpec::PaperLut(lut, Default::default()), 3).unwrap();
+    let dt = cfg.planner.dt();
+    assert!(r.accomplished > 20, "{r:?}");
+    assert_eq!(r.score.collisions, 0);
+    for a in &trace.actions {
+        assert!((a.end_t - a.decision.due_time()).abs() <= dt + 1e-9, "acted at {} for a decision due at {}", a.end_t, a.decision.due_time());
+        if a.outcome == game_model::interfaces::ActionOutcome::Accomplished {
+            let robot = a.decision.target.unwrap() as usize;
+            let touched = trace.events.iter().any(|e| {
+                (e.t - a.end_t).abs() < 1e-9
+                    && matches!((e.kind, a.decision.action), (sim_plant::GameEventKind::HeadTouch { robot: x }, game_model::Action::Head) | (sim_plant::GameEventKind::TopTouch { robot: x }, game_model::Action::Top) if x == robot)
+            });
+            assert!(touched, "no touch event on robot {robot} at {}", a.end_t);
+        }
+    }
+    // The next decision comes when the previous action is done (t^{k+1} = t^k + t_a^k).
+    for w in trace.actions.windows(2) {
+        assert!(w[1].decision.t >= w[0].end_t - 1e-9, "{:?} before {:?} ended", w[1].decision, w[0]);
+    }
+    // Same seed, same game.
+    let again = experiments::run_traced(&cfg, &PolicySpec::PaperLut(Lut::build(&cfg.rules, &predictor(&cfg), 200, 1, &|_| {}).unwrap(), Default::default()), 3).unwrap().0;
+    assert_eq!(r, again);
+}
+
+#[test]
+fn rules_change_the_game_the_harness_plays() {
+    // A held robot stays in play; a stalled one leaves it. With the drone idle and robots
+    // faster, some reach a side edge in every game.
+    let mut held = PresetName::Paper.rules();
+    held.robots.speed = 0.6;
+    let mut stalled = held.clone();
+    stalled.robots.exit_rule = game_model::rules::ExitRule::StallAtEdge;
+    let (mut n_held, mut n_stalled) = (0, 0);
+    for seed in 1..=6 {
+        n_held += run_episode(&LoopConfig::new(held.clone()), seed, &PolicySpec::Idle, None).unwrap().score.stalled;
+        n_stalled += run_episode(&LoopConfig::new(stalled.clone()), seed, &PolicySpec::Idle, None).unwrap().score.stalled;
+    }
+    assert_eq!(n_held, 0, "a held robot is never stalled");
+    assert!(n_stalled > 0, "with stall_at_edge some robot stalls in 6 games");
 }

@@ -24,18 +24,19 @@ fn bits(v: &serde_json::Value) -> Vec<u64> {
 }
 
 /// Launches `config` in lockstep and compares it with the in-process game of the same seed.
-fn lockstep_matches_in_process(preset: &str, config: &str, seed: u64, policy: &str) {
+/// `sim_rules` and `launch_rules` are the same rules, given to `shepherd sim` and to
+/// `shepherd launch` (which hands them to every node as parameters).
+fn lockstep_matches_in_process(preset: &str, config: &str, seed: u64, policy: &str, sim_rules: &[&str], launch_rules: &str) -> serde_json::Value {
     netns::require_unshare();
     netns::require_nodes();
     let cache = cache(&format!("{preset}-{seed}"));
-    let sim = std::process::Command::new(env!("CARGO_BIN_EXE_shepherd"))
-        .args(["sim", "--preset", preset, "--policy", policy, "--seed", &seed.to_string(), "--json"])
-        .env("SHEPHERD_CACHE_DIR", &cache)
-        .output()
-        .unwrap();
+    let seed_text = seed.to_string();
+    let mut args = vec!["sim", "--preset", preset, "--policy", policy, "--seed", &seed_text, "--json"];
+    args.extend_from_slice(sim_rules);
+    let sim = std::process::Command::new(env!("CARGO_BIN_EXE_shepherd")).args(&args).env("SHEPHERD_CACHE_DIR", &cache).output().unwrap();
     let sim = json(&sim, "shepherd sim");
     let script = format!(
-        "exec {} launch {} --arg seed:={seed} --arg policy:={policy} --json --no-record --timeout 300",
+        "exec {} launch {} --arg seed:={seed} --arg policy:={policy} {launch_rules} --json --no-record --timeout 300",
         netns::bin("shepherd"),
         root().join("launch_configs").join(config).display()
     );
@@ -50,12 +51,29 @@ fn lockstep_matches_in_process(preset: &str, config: &str, seed: u64, policy: &s
     assert_eq!(bits(&launched["final_robots"]), bits(&e["final_robots"]), "final robot states bit for bit");
     assert_eq!(launched["failed_nodes"].as_array().unwrap().len(), 0, "{launched}");
     std::fs::remove_dir_all(&cache).ok();
+    launched
 }
 
 #[test]
 fn lockstep_dds_game_equals_in_process_game_paper() {
     let _serial = netns::serial();
-    lockstep_matches_in_process("paper", "sim.yaml", 3, "rollout");
+    let launched = lockstep_matches_in_process("paper", "sim.yaml", 3, "rollout", &[], "");
+    assert_eq!(launched["final_robots"].as_array().unwrap().len(), 10);
+}
+
+#[test]
+fn lockstep_dds_game_follows_a_rules_file_and_single_rules_like_the_in_process_game() {
+    let _serial = netns::serial();
+    // A rules file through the launch file's rules_file argument, one rule through
+    // `shepherd launch --set`: every node must play by both (7 robots, random-side top touches).
+    let dir = cache("rules-file");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("seven.yaml");
+    std::fs::write(&file, "robots:\n  count: 7\n").unwrap();
+    let f = file.display().to_string();
+    let launched = lockstep_matches_in_process("paper", "sim.yaml", 5, "rollout", &["--rules", &f, "--set", "robots.top_touch_turn=random_side"], &format!("--arg rules_file:={f} --set robots.top_touch_turn=random_side"));
+    assert_eq!(launched["final_robots"].as_array().unwrap().len(), 7, "{launched}");
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]

@@ -99,12 +99,18 @@ fn kind(v: &Value) -> &'static str {
 /// Sets dotted `name` to `value` in `tree`, checking that the parameter exists and that the
 /// value has its type.
 pub fn set(tree: &mut Value, node: &str, name: &str, value: Value) -> Result<(), RuntimeError> {
+    let mut value = value;
     let mut cur = &mut *tree;
     for part in name.split('.') {
         cur = match cur.get_mut(part) {
             Some(c) => c,
             None => return Err(RuntimeError::UnknownParameter { node: node.into(), name: name.into() }),
         };
+    }
+    // An empty value (`-p name:=`, or a launch argument that expands to nothing) is YAML's
+    // null: for a text parameter it is the empty text.
+    if value.is_null() && cur.is_string() {
+        value = Value::String(String::new());
     }
     let bad = |why: String| RuntimeError::BadParameter { node: node.into(), name: name.into(), value: value.to_string(), why };
     let ok = match (&*cur, &value) {
@@ -219,6 +225,14 @@ mod tests {
     fn args(ps: &[(&str, &str)]) -> RosArgs {
         // As the command line reads values: YAML, else text.
         RosArgs { params: ps.iter().map(|(k, v)| (k.to_string(), serde_yaml::from_str(v).unwrap_or_else(|_| serde_yaml::Value::String(v.to_string())))).collect(), ..RosArgs::default() }
+    }
+
+    #[test]
+    fn an_empty_value_of_a_text_parameter_is_the_empty_text() {
+        let p: TestParams = resolve("t", "/t", &args(&[("policy", "")])).unwrap();
+        assert_eq!(p.policy, "");
+        // ...but not of a number.
+        assert!(resolve::<TestParams>("t", "/t", &args(&[("planner.rho", "")])).is_err());
     }
 
     #[test]

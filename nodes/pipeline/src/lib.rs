@@ -17,6 +17,7 @@ pub mod estimator;
 pub mod lockstep;
 pub mod planner;
 pub mod plant;
+pub mod rules;
 pub mod topics;
 
 pub use lockstep::{BadInput, StepBuffer, StepClock};

@@ -68,6 +68,55 @@ pub enum Command {
     /// Bag maintenance.
     #[command(subcommand)]
     Bag(BagCommand),
+    /// The rule sets: print one complete, as a rules file to start from.
+    #[command(subcommand)]
+    Rules(RulesCommand),
+    /// The experiments of docs/reproduction.md (tables as JSON and Markdown).
+    #[command(subcommand)]
+    Repro(ReproCommand),
+}
+
+#[derive(Args, Clone)]
+pub struct ReproOpts {
+    /// Episodes per configuration; episode k uses seed S + k.
+    #[arg(long, default_value_t = 100, value_parser = count(1, 100_000))]
+    pub episodes: usize,
+    /// Seed of the first episode.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Samples per LUT cell M (paper-lut).
+    #[arg(long, default_value_t = 1200, value_parser = count(1, MAX_SAMPLES))]
+    pub samples: usize,
+    /// Directory for the tables.
+    #[arg(long, value_name = "DIR", default_value = "docs/reproduction")]
+    pub out: PathBuf,
+}
+
+#[derive(Subcommand)]
+pub enum ReproCommand {
+    /// The paper preset's readings (edge rule x turning robot x top-touch direction) for
+    /// paper-lut under both executions; each smaller reading one at a time; every policy.
+    Readings(ReproOpts),
+    /// Every policy under the iarc rules before and after the firmware v2.2 fixes.
+    Iarc {
+        #[command(flatten)]
+        opts: ReproOpts,
+        /// Rules file of the iarc preset as it was before the fixes.
+        #[arg(long, value_name = "FILE", default_value = "docs/rules/iarc-before-v2.2.yaml")]
+        before: PathBuf,
+    },
+}
+
+#[derive(Subcommand)]
+pub enum RulesCommand {
+    /// Print the complete rules (YAML, or JSON with --json) that the options give, and
+    /// which rules differ from the preset.
+    Show {
+        #[command(flatten)]
+        rules: RulesArgs,
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 #[derive(Args)]
@@ -97,6 +146,12 @@ pub struct EvalArgs {
     /// LUT file for --policy paper-lut (default: build or take from the cache).
     #[arg(long, value_name = "FILE")]
     pub lut: Option<PathBuf>,
+    /// Rules file for the offline replays, instead of the recorded nodes' rules_file.
+    #[arg(long = "rules", value_name = "FILE")]
+    pub rules_file: Option<PathBuf>,
+    /// One rule for the offline replays over the recorded ones, KEY=VALUE (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     /// Replay the recorded inputs (detections, odometry, planner reports) through the
     /// estimator and decider cores with the recorded parameters, and check that they make
     /// exactly the recorded decisions.
@@ -197,6 +252,12 @@ pub struct LaunchArgs {
     /// Set a launch argument: NAME:=VALUE (repeatable).
     #[arg(long = "arg", value_name = "NAME:=VALUE")]
     pub args: Vec<String>,
+    /// Rules file for every game node (its rules_file parameter), over each node's preset.
+    #[arg(long = "rules", value_name = "FILE")]
+    pub rules_file: Option<PathBuf>,
+    /// One rule for every game node (its rules_set parameter), KEY=VALUE (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     /// Print the outcome as one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -214,11 +275,40 @@ pub struct LaunchArgs {
     pub bag_dir: PathBuf,
 }
 
+/// Which rules a game follows: a preset, a rules file over it, single rules over both.
 #[derive(Args, Clone)]
-pub struct Common {
+pub struct RulesArgs {
     /// Rule preset: `paper` (the paper's simulation) or `iarc` (the ground-robot firmware).
     #[arg(long, default_value = "paper")]
     pub preset: PresetName,
+    /// Rules file (YAML or JSON; `shepherd rules show` prints a complete one) applied over
+    /// the preset; a top-level `preset:` key in it chooses the preset.
+    #[arg(long = "rules", value_name = "FILE")]
+    pub rules_file: Option<PathBuf>,
+    /// One rule over the preset and the file, e.g. `--set robots.top_touch_turn=random_side`
+    /// (repeatable, applied in order).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+}
+
+impl RulesArgs {
+    pub fn file_param(&self) -> String {
+        self.rules_file.as_ref().map(|f| f.display().to_string()).unwrap_or_default()
+    }
+    /// The rules these arguments give.
+    pub fn rules(&self) -> Result<game_model::Rules, pipeline::rules::RulesLoadError> {
+        pipeline::rules::load(self.preset, &self.file_param(), &self.set)
+    }
+    /// Whether anything beyond `--preset` was given.
+    pub fn changed(&self) -> bool {
+        self.rules_file.is_some() || !self.set.is_empty()
+    }
+}
+
+#[derive(Args, Clone)]
+pub struct Common {
+    #[command(flatten)]
+    pub rules: RulesArgs,
     /// Action-delay predictor file from `shepherd delay fit`; without it, the predictor is
     /// fitted once and cached.
     #[arg(long, value_name = "FILE")]
@@ -257,6 +347,20 @@ pub struct SimArgs {
     /// Seed of the LUT build (paper-lut) [default: 1].
     #[arg(long)]
     pub lut_seed: Option<u64>,
+    /// How the LUT build draws its samples (paper-lut): `common` (the three operations of a
+    /// cell share them) or `independent` (each table element its own, as Algorithm 2)
+    /// [default: common].
+    #[arg(long)]
+    pub sampling: Option<lut_decider::Sampling>,
+    /// The heading a still-turning robot is looked up at (paper-lut): `current`,
+    /// `after-turn` (once its pending rotation is done) or `excluded` [default: current].
+    #[arg(long)]
+    pub turning: Option<lut_decider::TurningRobot>,
+    /// How decisions are carried out: `closed-loop` (the node set: sensor, estimator,
+    /// planner, flight) or `ideal` (paper Sec. VII, Alg. 1: the action takes effect exactly
+    /// after its predicted delay on the true state, and the drone is then at the target).
+    #[arg(long, default_value = "closed-loop")]
+    pub execution: sim_harness::Execution,
 }
 
 #[derive(Subcommand)]
@@ -277,6 +381,10 @@ pub struct LutBuildArgs {
     pub samples: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// `common` (the three operations of a cell share their samples) or `independent`
+    /// (each table element its own, as Algorithm 2).
+    #[arg(long, default_value = "common")]
+    pub sampling: lut_decider::Sampling,
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
 }
@@ -294,6 +402,15 @@ pub struct LutSweepArgs {
     /// Episodes per M (the paper uses 5).
     #[arg(long, default_value_t = 5, value_parser = count(1, 10_000))]
     pub episodes: usize,
+    /// `common` or `independent` (each table element sampled on its own, as Algorithm 2).
+    #[arg(long, default_value = "common")]
+    pub sampling: lut_decider::Sampling,
+    /// The heading a still-turning robot is looked up at: current, after-turn or excluded.
+    #[arg(long, default_value = "current")]
+    pub turning: lut_decider::TurningRobot,
+    /// How decisions are carried out: closed-loop or ideal.
+    #[arg(long, default_value = "closed-loop")]
+    pub execution: sim_harness::Execution,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Directory for the table (JSON, CSV) and the picture (PNG, SVG).
@@ -309,8 +426,8 @@ pub enum DelayCommand {
 
 #[derive(Args)]
 pub struct DelayFitArgs {
-    #[arg(long, default_value = "paper")]
-    pub preset: PresetName,
+    #[command(flatten)]
+    pub rules: RulesArgs,
     /// Flights for the fit, and as many fresh ones to check it.
     #[arg(long, default_value_t = sim_harness::assets::DEFAULT_FIT_FLIGHTS, value_parser = count(10, 100_000))]
     pub flights: usize,

@@ -9,7 +9,7 @@ use sim_harness::{assets, LoopConfig};
 use crate::cli::DelayFitArgs;
 
 pub fn fit(a: DelayFitArgs) -> Result<()> {
-    let cfg = LoopConfig::new(a.preset.rules());
+    let cfg = LoopConfig::new(a.rules.rules()?);
     let start = Instant::now();
     let (file, report) = assets::fit_predictor(&cfg, a.flights, a.seed);
     let secs = start.elapsed().as_secs_f64();

@@ -160,15 +160,27 @@ fn quantile(v: &[f64], q: f64) -> Option<f64> {
 
 /// The nodes' parameters for an offline replay: from the bag's `launch.json` when it has
 /// one, else the nodes' defaults; the decider gets the asset file its policy needs.
-pub fn recorded_parameters(bag: &Path) -> Result<(EstimatorNodeParams, DeciderParams)> {
+/// `rules`, when given, replaces the recorded nodes' rules (a rules file and single rules
+/// added to the recorded ones); the decider's asset files are then made for the new rules.
+pub fn recorded_parameters(bag: &Path, rules: Option<(Option<&Path>, &[String])>) -> Result<(EstimatorNodeParams, DeciderParams)> {
     let dir = if bag.is_file() { bag.parent().unwrap_or(Path::new(".")) } else { bag };
-    let (est, mut dec) = match SavedLaunch::load(dir)? {
+    let (mut est, mut dec): (EstimatorNodeParams, DeciderParams) = match SavedLaunch::load(dir)? {
         Some(l) => (l.parameters(dir, "arena_estimator")?.unwrap_or_default(), l.parameters(dir, "lut_decider")?.unwrap_or_default()),
         None => {
             log::warn!("{} has no {SAVED_LAUNCH}: using the nodes' default parameters", dir.display());
             Default::default()
         }
     };
+    if let Some((file, sets)) = rules {
+        if let Some(f) = file {
+            est.rules_file = f.display().to_string();
+            dec.rules_file = est.rules_file.clone();
+        }
+        est.rules_set.extend(sets.iter().cloned());
+        dec.rules_set.extend(sets.iter().cloned());
+        dec.lut_file.clear();
+        dec.delay_file.clear();
+    }
     sim_harness::assets::provide_decider_assets(&mut dec)?;
     Ok((est, dec))
 }
@@ -189,7 +201,7 @@ fn once_per_step(decisions: impl IntoIterator<Item = sm::Decision>) -> Vec<sm::D
 /// the estimator and decider steppers, in the order the recorder received them; returns the
 /// decision messages the decider node publishes (a re-sent one counted once).
 pub fn replay_decisions(contents: &BagContents, est: &EstimatorNodeParams, dec: &DeciderParams) -> Result<Vec<sm::Decision>> {
-    let mut estimator = EstimatorStepper::from_params(&EstimatorNodeParams { markers_period_s: 0.0, ..est.clone() });
+    let mut estimator = EstimatorStepper::from_params(&EstimatorNodeParams { markers_period_s: 0.0, ..est.clone() })?;
     let mut decider = DeciderStepper::from_params(dec)?;
     let mut est_out = EstimatorOutput::default();
     let mut dec_out = DeciderOutput::default();
@@ -408,7 +420,8 @@ pub fn run(a: EvalArgs) -> Result<()> {
     }
     let mut report = EvalReport { evaluation: e.clone(), reproduce: None, policy_comparison: None };
     if a.policy.is_some() || a.reproduce {
-        let (est, mut dec) = recorded_parameters(&a.bag)?;
+        let rules = (a.rules_file.is_some() || !a.set.is_empty()).then_some((a.rules_file.as_deref(), a.set.as_slice()));
+        let (est, mut dec) = recorded_parameters(&a.bag, rules)?;
         if a.reproduce {
             let replayed = replay_decisions(&contents, &est, &dec)?;
             let recorded = recorded_decisions(&contents);

@@ -10,10 +10,11 @@ pub mod launch;
 pub mod lut;
 pub mod param;
 pub mod play;
+pub mod repro;
 pub mod sim;
 pub mod ui;
 
-use cli::{BagCommand, Cli, Command, DelayCommand, LutCommand};
+use cli::{BagCommand, Cli, Command, DelayCommand, LutCommand, RulesCommand};
 
 /// Runs one command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -30,5 +31,17 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Bag(BagCommand::Recover { bag }) => bag::recover(&bag),
         Command::Bag(BagCommand::Info { bag }) => bag::info(&bag),
         Command::Bag(BagCommand::Bench(a)) => bag::bench(a),
+        Command::Repro(c) => repro::run(c, quiet),
+        Command::Rules(RulesCommand::Show { rules, json }) => {
+            let r = rules.rules()?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+            } else {
+                let changes = r.changes();
+                println!("# {} rules{}; fingerprint {}", r.preset, if changes.is_empty() { String::new() } else { format!(", changed: {}", changes.join(", ")) }, r.fingerprint());
+                print!("{}", r.to_yaml());
+            }
+            Ok(())
+        }
     }
 }

@@ -12,11 +12,11 @@ use crate::cli::{LutBuildArgs, LutSweepArgs};
 use crate::ui::progress;
 
 pub fn build(a: LutBuildArgs, quiet: bool) -> Result<()> {
-    let cfg = LoopConfig::new(a.common.preset.rules());
+    let cfg = LoopConfig::new(a.common.rules.rules()?);
     let predictor = assets::predictor_for(&cfg, a.common.delay.as_deref())?;
     let pb = progress(quiet, LutAxes::table_i(&cfg.rules).state_cells() as u64, "LUT cells");
     let start = Instant::now();
-    let lut = Lut::build(&cfg.rules, &predictor, a.samples, a.seed, &|n| pb.inc(n as u64))?;
+    let lut = Lut::build_with(&cfg.rules, &predictor, a.samples, a.seed, a.sampling, &|n| pb.inc(n as u64))?;
     let secs = start.elapsed().as_secs_f64();
     pb.finish_and_clear();
     assets::write_atomic(&a.out, lut.to_json().as_bytes())?;
@@ -24,7 +24,7 @@ pub fn build(a: LutBuildArgs, quiet: bool) -> Result<()> {
     println!(
         "wrote {} ({} rules, M = {}, {} cells): built in {secs:.2} s on {} threads, {:.2} M samples/s",
         a.out.display(),
-        a.common.preset,
+        cfg.rules.describe(),
         a.samples,
         lut.meta.axes.cells(),
         rayon::current_num_threads(),
@@ -35,17 +35,17 @@ pub fn build(a: LutBuildArgs, quiet: bool) -> Result<()> {
 
 pub fn sweep(a: LutSweepArgs, quiet: bool) -> Result<()> {
     anyhow::ensure!(a.to >= a.from, "need --from <= --to");
-    let cfg = LoopConfig::new(a.common.preset.rules());
+    let cfg = LoopConfig::new(a.common.rules.rules()?).with_execution(a.execution);
     let predictor = assets::predictor_for(&cfg, a.common.delay.as_deref())?;
     let ms: Vec<usize> = (a.from..=a.to).step_by(a.step).collect();
     let pb = progress(quiet, ms.len() as u64, "M values");
     let seeds: Vec<u64> = (0..a.episodes as u64).map(|k| a.seed.wrapping_add(k)).collect();
     let mut rows = Vec::new();
-    let reference = Lut::build(&cfg.rules, &predictor, *ms.last().expect("from <= to gives at least one M"), 1, &|_| {})?;
+    let reference = Lut::build_with(&cfg.rules, &predictor, *ms.last().expect("from <= to gives at least one M"), 1, a.sampling, &|_| {})?;
     for &m in &ms {
-        let lut = Lut::build(&cfg.rules, &predictor, m, 1, &|_| {})?;
+        let lut = Lut::build_with(&cfg.rules, &predictor, m, 1, a.sampling, &|_| {})?;
         let argmax_agreement = lut.argmax_agreement(&reference);
-        let eps = batch::run_batch(&cfg, &PolicySpec::PaperLut(lut), &seeds, &|| {})?;
+        let eps = batch::run_batch(&cfg, &PolicySpec::PaperLut(lut, a.turning), &seeds, &|| {})?;
         let s = batch::summarize(&eps);
         rows.push(SweepRow { samples: m, herded_mean: s.herded_mean, driven_distance_mean_m: s.driven_distance_mean_m, argmax_agreement });
         pb.inc(1);
@@ -57,10 +57,10 @@ pub fn sweep(a: LutSweepArgs, quiet: bool) -> Result<()> {
         println!("{:>6} {:>8.2} {:>10.1} {:>10.3}", r.samples, r.herded_mean, r.driven_distance_mean_m, r.argmax_agreement);
         csv.push_str(&format!("{},{},{},{}\n", r.samples, r.herded_mean, r.driven_distance_mean_m, r.argmax_agreement));
     }
-    let stem = format!("lut-sweep-{}", a.common.preset);
+    let stem = format!("lut-sweep-{}", a.common.rules.preset);
     assets::write_atomic(&a.out.join(format!("{stem}.csv")), csv.as_bytes())?;
     assets::write_json(&a.out.join(format!("{stem}.json")), &rows)?;
-    plot::sweep(&a.out, &stem, &rows, &format!("paper-lut, {} rules, {} episodes per M", a.common.preset, a.episodes))?;
+    plot::sweep(&a.out, &stem, &rows, &format!("paper-lut, {} rules, {} episodes per M", cfg.rules.describe(), a.episodes))?;
     println!("table and picture in {}", a.out.display());
     Ok(())
 }

@@ -45,6 +45,10 @@ pub struct TimingReport {
 #[derive(Serialize)]
 pub struct SimReport {
     pub preset: PresetName,
+    pub execution: sim_harness::Execution,
+    /// The rules that differ from the preset's (from --rules and --set).
+    pub rules_changed: Vec<String>,
+    pub rules_fingerprint: String,
     pub policy: PolicyName,
     pub episodes: Vec<EpisodeReport>,
     pub summary: Summary,
@@ -84,9 +88,9 @@ fn policy_spec(a: &SimArgs, cfg: &LoopConfig, quiet: bool) -> Result<PolicySpec>
     Ok(match a.policy {
         PolicyName::PaperLut => {
             let pb = progress(quiet, LutAxes::table_i(&cfg.rules).state_cells() as u64, "LUT cells");
-            let lut = assets::lut_for(&cfg.rules, &predictor, a.samples.unwrap_or(1200), a.lut_seed.unwrap_or(1), a.lut.as_deref(), &|n| pb.inc(n as u64));
+            let lut = assets::lut_for(&cfg.rules, &predictor, a.samples.unwrap_or(1200), a.lut_seed.unwrap_or(1), a.sampling.unwrap_or_default(), a.lut.as_deref(), &|n| pb.inc(n as u64));
             pb.finish_and_clear();
-            PolicySpec::PaperLut(lut?)
+            PolicySpec::PaperLut(lut?, a.turning.unwrap_or_default())
         }
         PolicyName::Rollout => PolicySpec::Rollout { predictor, params: RolloutParams::default() },
         PolicyName::Idle => PolicySpec::Idle,
@@ -102,7 +106,7 @@ extern "C" fn on_sigint(_: libc::c_int) {
 
 /// Options that shape a policy the arguments do not run are refused, not ignored.
 fn check_policy_options(a: &SimArgs) -> Result<()> {
-    let lut_options = [("--lut", a.lut.is_some()), ("--samples", a.samples.is_some()), ("--lut-seed", a.lut_seed.is_some())];
+    let lut_options = [("--lut", a.lut.is_some()), ("--samples", a.samples.is_some()), ("--lut-seed", a.lut_seed.is_some()), ("--sampling", a.sampling.is_some()), ("--turning", a.turning.is_some())];
     if a.policy != PolicyName::PaperLut {
         if let Some((name, _)) = lut_options.iter().find(|(_, given)| *given) {
             anyhow::bail!("{name} shapes the paper-lut policy's table; --policy {} does not use one", a.policy);
@@ -111,8 +115,8 @@ fn check_policy_options(a: &SimArgs) -> Result<()> {
     if a.policy == PolicyName::Idle && a.common.delay.is_some() {
         anyhow::bail!("--delay is the action-delay predictor of a policy that acts; --policy idle never does");
     }
-    if a.policy == PolicyName::PaperLut && a.lut.is_some() && (a.samples.is_some() || a.lut_seed.is_some() || a.common.delay.is_some()) {
-        anyhow::bail!("--samples, --lut-seed and --delay say how to build a table; with --lut FILE the table is read, not built");
+    if a.policy == PolicyName::PaperLut && a.lut.is_some() && (a.samples.is_some() || a.lut_seed.is_some() || a.sampling.is_some() || a.common.delay.is_some()) {
+        anyhow::bail!("--samples, --lut-seed, --sampling and --delay say how to build a table; with --lut FILE the table is read, not built");
     }
     Ok(())
 }
@@ -122,7 +126,7 @@ pub fn run(a: SimArgs, quiet: bool) -> Result<()> {
     if let Some(dir) = &a.plot {
         std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("cannot create the picture directory {}: {e}", dir.display()))?;
     }
-    let cfg = LoopConfig::new(a.common.preset.rules());
+    let cfg = LoopConfig::new(a.common.rules.rules()?).with_execution(a.execution);
     let spec = policy_spec(&a, &cfg, quiet || a.json)?;
     let seeds: Vec<u64> = (0..a.episodes as u64).map(|k| a.seed.wrapping_add(k)).collect();
     let pb = progress(quiet || a.json, seeds.len() as u64, "episodes");
@@ -152,8 +156,8 @@ fn report(a: &SimArgs, cfg: &LoopConfig, spec: &PolicySpec, seeds: &[u64], eps: 
     if let Some(dir) = &a.plot {
         for &seed in seeds.iter().take(10).filter(|s| eps.iter().any(|e| e.result.seed == **s)) {
             let (_, trace) = batch::run_traced(cfg, spec, seed)?;
-            let stem = format!("{}-{}-seed{seed}", a.common.preset, spec.name());
-            plot::trajectories(dir, &stem, &trace, cfg.rules.arena.size, &format!("{} rules, {}, seed {seed}", a.common.preset, spec.name()))?;
+            let stem = format!("{}-{}-seed{seed}", a.common.rules.preset, spec.name());
+            plot::trajectories(dir, &stem, &trace, cfg.rules.arena.size, &format!("{} rules, {}, seed {seed}", cfg.rules.describe(), spec.name()))?;
         }
         if !a.json {
             println!("pictures in {}", dir.display());
@@ -161,7 +165,10 @@ fn report(a: &SimArgs, cfg: &LoopConfig, spec: &PolicySpec, seeds: &[u64], eps: 
     }
     if a.json {
         let report = SimReport {
-            preset: a.common.preset,
+            preset: a.common.rules.preset,
+            execution: cfg.execution,
+            rules_changed: cfg.rules.changes(),
+            rules_fingerprint: cfg.rules.fingerprint(),
             policy: spec.name(),
             episodes: eps.iter().map(EpisodeReport::from).collect(),
             summary,
@@ -173,14 +180,17 @@ fn report(a: &SimArgs, cfg: &LoopConfig, spec: &PolicySpec, seeds: &[u64], eps: 
     }
     print_table(eps);
     println!(
-        "\n{} rules, policy {}: {} episode(s)\n  herded n_sum  mean {:.2}  min {}  max {}\n  driven d_sum  mean {:.1} m (ideal 100 m)\n  lost {:.2}  stalled {:.2} per episode;  obstacle collisions {}\n  wall {:.2} s on {} threads;  one episode {:.3} s = {:.0}x real time",
-        a.common.preset,
+        "\n{} rules, policy {}, {} execution: {} episode(s)\n  herded n_sum  mean {:.2} ± {:.2} (95 % CI)  min {}  max {}\n  driven d_sum  mean {:.1} ± {:.1} m (ideal 100 m)\n  lost {:.2}  stalled {:.2} per episode;  obstacle collisions {}\n  wall {:.2} s on {} threads;  one episode {:.3} s = {:.0}x real time",
+        cfg.rules.describe(),
         spec.name(),
+        cfg.execution,
         summary.episodes,
         summary.herded_mean,
+        summary.herded_ci95,
         summary.herded_min,
         summary.herded_max,
         summary.driven_distance_mean_m,
+        summary.driven_distance_ci95_m,
         summary.lost_mean,
         summary.stalled_mean,
         summary.collisions_total,

@@ -14,7 +14,7 @@ fn bench(c: &mut Criterion) {
         let cfg = LoopConfig::new(preset.rules());
         let (file, _) = assets::fit_predictor(&cfg, 200, 1);
         let lut = Lut::build(&cfg.rules, &file.predictor, 200, 1, &|_| {}).unwrap();
-        for spec in [PolicySpec::PaperLut(lut), PolicySpec::Rollout { predictor: file.predictor.clone(), params: RolloutParams::default() }] {
+        for spec in [PolicySpec::PaperLut(lut, Default::default()), PolicySpec::Rollout { predictor: file.predictor.clone(), params: RolloutParams::default() }] {
             g.bench_function(format!("{preset}: {}", spec.name()), |b| {
                 b.iter(|| run_episode(&cfg, 1, &spec, None).unwrap())
             });

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use game_model::{ActionDelayPredictor, Rules};
-use lut_decider::{Lut, LutError, PolicyName};
+use lut_decider::{Lut, LutError, PolicyName, Sampling};
 use pipeline::decider::assets::{self, AssetError, PredictorFile, PREDICTOR_FORMAT};
 use pipeline::decider::DeciderParams;
 
@@ -25,6 +25,8 @@ pub enum BuildError {
     Lut(#[from] LutError),
     #[error("cannot write {path}: {source}")]
     Write { path: PathBuf, source: std::io::Error },
+    #[error(transparent)]
+    Rules(#[from] pipeline::rules::RulesLoadError),
 }
 
 /// `$SHEPHERD_CACHE_DIR`, else `$XDG_CACHE_HOME/shepherd`, else `~/.cache/shepherd`.
@@ -105,20 +107,24 @@ pub fn predictor_for(cfg: &LoopConfig, file: Option<&Path>) -> Result<ActionDela
 
 /// The cached LUT file for `rules` and `predictor` with `samples` per cell (built, with
 /// `progress` told of the state cells done, when missing).
-pub fn cached_lut(rules: &Rules, predictor: &ActionDelayPredictor, samples: usize, seed: u64, progress: &(dyn Fn(usize) + Sync)) -> Result<PathBuf, BuildError> {
-    let path = cache_dir().join(format!("lut-{}-{}-{}-M{samples}-s{seed}.json", rules.preset, rules.fingerprint(), predictor.fingerprint()));
+pub fn cached_lut(rules: &Rules, predictor: &ActionDelayPredictor, samples: usize, seed: u64, sampling: Sampling, progress: &(dyn Fn(usize) + Sync)) -> Result<PathBuf, BuildError> {
+    let kind = match sampling {
+        Sampling::Common => String::new(),
+        Sampling::Independent => "-independent".into(),
+    };
+    let path = cache_dir().join(format!("lut-{}-{}-{}-M{samples}-s{seed}{kind}.json", rules.preset, rules.fingerprint(), predictor.fingerprint()));
     if assets::load_lut(&path, rules).is_err() {
-        let lut = Lut::build(rules, predictor, samples, seed, progress)?;
+        let lut = Lut::build_with(rules, predictor, samples, seed, sampling, progress)?;
         write_atomic(&path, lut.to_json().as_bytes())?;
     }
     Ok(path)
 }
 
 /// The LUT: from `file`, or the cached one.
-pub fn lut_for(rules: &Rules, predictor: &ActionDelayPredictor, samples: usize, seed: u64, file: Option<&Path>, progress: &(dyn Fn(usize) + Sync)) -> Result<Lut, BuildError> {
+pub fn lut_for(rules: &Rules, predictor: &ActionDelayPredictor, samples: usize, seed: u64, sampling: Sampling, file: Option<&Path>, progress: &(dyn Fn(usize) + Sync)) -> Result<Lut, BuildError> {
     let path = match file {
         Some(f) => f.to_path_buf(),
-        None => cached_lut(rules, predictor, samples, seed, progress)?,
+        None => cached_lut(rules, predictor, samples, seed, sampling, progress)?,
     };
     Ok(assets::load_lut(&path, rules)?)
 }
@@ -127,7 +133,7 @@ pub fn lut_for(rules: &Rules, predictor: &ActionDelayPredictor, samples: usize, 
 /// cached one, made first if need be (as `shepherd sim` would use). What `shepherd launch`
 /// and `shepherd eval` do before they start a decider.
 pub fn provide_decider_assets(p: &mut DeciderParams) -> Result<(), BuildError> {
-    let cfg = LoopConfig::new(p.preset.rules());
+    let cfg = LoopConfig::new(pipeline::rules::GameRules::rules(p)?);
     let given = |s: &str| (!s.is_empty()).then(|| PathBuf::from(s));
     match p.policy {
         PolicyName::Idle => {}
@@ -139,7 +145,7 @@ pub fn provide_decider_assets(p: &mut DeciderParams) -> Result<(), BuildError> {
         PolicyName::PaperLut => {
             if p.lut_file.is_empty() {
                 let predictor = predictor_for(&cfg, given(&p.delay_file).as_deref())?;
-                p.lut_file = cached_lut(&cfg.rules, &predictor, p.samples as usize, p.lut_seed, &|_| {})?.display().to_string();
+                p.lut_file = cached_lut(&cfg.rules, &predictor, p.samples as usize, p.lut_seed, p.lut_sampling, &|_| {})?.display().to_string();
             }
         }
     }

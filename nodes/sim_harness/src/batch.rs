@@ -52,9 +52,12 @@ pub fn run_traced(cfg: &LoopConfig, spec: &PolicySpec, seed: u64) -> Result<(Epi
 pub struct Summary {
     pub episodes: usize,
     pub herded_mean: f64,
+    /// Half-width of the 95 % confidence interval of the mean (Student's t).
+    pub herded_ci95: f64,
     pub herded_min: u32,
     pub herded_max: u32,
     pub driven_distance_mean_m: f64,
+    pub driven_distance_ci95_m: f64,
     pub lost_mean: f64,
     pub stalled_mean: f64,
     pub collisions_total: u32,
@@ -69,15 +72,50 @@ pub struct Timing {
     pub times_real_time: f64,
 }
 
+/// The 0.975 quantile of Student's t with `df` degrees of freedom (table to 30, then the
+/// Cornish-Fisher expansion, within 1e-3 of the exact value).
+pub fn t975(df: usize) -> f64 {
+    const T: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+        2.052, 2.048, 2.045, 2.042,
+    ];
+    match df {
+        0 => f64::INFINITY,
+        1..=30 => T[df - 1],
+        _ => {
+            let (z, v) = (1.959_964_f64, df as f64);
+            z + (z.powi(3) + z) / (4.0 * v) + (5.0 * z.powi(5) + 16.0 * z.powi(3) + 3.0 * z) / (96.0 * v * v)
+        }
+    }
+}
+
+/// Mean and the half-width of its 95 % confidence interval (0 for fewer than two values).
+pub fn mean_ci95(v: &[f64]) -> (f64, f64) {
+    let n = v.len();
+    if n == 0 {
+        return (0.0, 0.0);
+    }
+    let mean = v.iter().sum::<f64>() / n as f64;
+    if n < 2 {
+        return (mean, 0.0);
+    }
+    let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+    (mean, t975(n - 1) * (var / n as f64).sqrt())
+}
+
 pub fn summarize(eps: &[TimedEpisode]) -> Summary {
     let n = eps.len().max(1) as f64;
     let herded: Vec<u32> = eps.iter().map(|e| e.result.score.herded).collect();
+    let (herded_mean, herded_ci95) = mean_ci95(&herded.iter().map(|&h| f64::from(h)).collect::<Vec<_>>());
+    let (driven_distance_mean_m, driven_distance_ci95_m) = mean_ci95(&eps.iter().map(|e| e.result.score.driven_distance).collect::<Vec<_>>());
     Summary {
         episodes: eps.len(),
-        herded_mean: herded.iter().map(|&h| f64::from(h)).sum::<f64>() / n,
+        herded_mean,
+        herded_ci95,
         herded_min: herded.iter().copied().min().unwrap_or(0),
         herded_max: herded.iter().copied().max().unwrap_or(0),
-        driven_distance_mean_m: eps.iter().map(|e| e.result.score.driven_distance).sum::<f64>() / n,
+        driven_distance_mean_m,
+        driven_distance_ci95_m,
         lost_mean: eps.iter().map(|e| f64::from(e.result.score.lost)).sum::<f64>() / n,
         stalled_mean: eps.iter().map(|e| f64::from(e.result.score.stalled)).sum::<f64>() / n,
         collisions_total: eps.iter().map(|e| e.result.score.collisions).sum(),
@@ -89,4 +127,21 @@ pub fn timing(eps: &[TimedEpisode]) -> Timing {
     let wall: f64 = eps.iter().map(|e| e.wall_s).sum();
     let sim: f64 = eps.iter().map(|e| e.result.sim_time).sum();
     Timing { wall_s_total: wall, wall_s_per_episode: wall / n, times_real_time: if wall > 0.0 { sim / wall } else { f64::INFINITY } }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn confidence_interval_of_known_samples() {
+        // Five values 1..5: mean 3, s = 1.5811, t(4) = 2.776: half-width 1.963.
+        let (m, h) = mean_ci95(&[1.0, 2.0, 3.0, 4.0, 5.0]);
+        assert!((m - 3.0).abs() < 1e-12 && (h - 1.963).abs() < 1e-3, "{m} {h}");
+        // t quantiles from tables: df 60 -> 2.000, df 99 -> 1.984, df 120 -> 1.980.
+        for (df, t) in [(60, 2.000), (99, 1.984), (120, 1.980)] {
+            assert!((t975(df) - t).abs() < 1e-3, "df {df}: {}", t975(df));
+        }
+        assert_eq!(mean_ci95(&[4.0]), (4.0, 0.0));
+    }
 }

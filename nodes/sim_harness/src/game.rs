@@ -18,6 +18,44 @@ use trajectory_planner::{PlannerParams, ThreePhasePlanner};
 
 use crate::actions::{ActionLog, ActionRecord};
 
+/// How an in-process game carries its decisions out.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Execution {
+    /// The node set: sensor, estimator, decider, planner and the drone's flight.
+    #[default]
+    ClosedLoop,
+    /// The paper's evaluation (Sec. VII, Alg. 1): true state, each action exactly after
+    /// its predicted delay (`crate::ideal`).
+    Ideal,
+}
+
+impl Execution {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Execution::ClosedLoop => "closed-loop",
+            Execution::Ideal => "ideal",
+        }
+    }
+}
+
+impl std::fmt::Display for Execution {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for Execution {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "closed-loop" => Ok(Execution::ClosedLoop),
+            "ideal" => Ok(Execution::Ideal),
+            other => Err(format!("unknown execution '{other}' (expected 'closed-loop' or 'ideal')")),
+        }
+    }
+}
+
 /// Everything of a game but the policy and the seed.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LoopConfig {
@@ -27,11 +65,16 @@ pub struct LoopConfig {
     pub planner: PlannerParams,
     /// After a decision to wait, decide again this much later, s.
     pub wait_s: f64,
+    pub execution: Execution,
 }
 
 impl LoopConfig {
     pub fn new(rules: Rules) -> LoopConfig {
-        LoopConfig { rules, sensor: SensorParams::default(), estimator: EstimatorParams::default(), planner: PlannerParams::default(), wait_s: 0.5 }
+        LoopConfig { rules, sensor: SensorParams::default(), estimator: EstimatorParams::default(), planner: PlannerParams::default(), wait_s: 0.5, execution: Execution::ClosedLoop }
+    }
+
+    pub fn with_execution(self, execution: Execution) -> LoopConfig {
+        LoopConfig { execution, ..self }
     }
 
     /// Control steps between sensor frames.
@@ -197,8 +240,17 @@ pub struct Trace {
     pub actions: Vec<ActionRecord>,
 }
 
-/// Runs one game of `cfg.rules.arena.duration` seconds (or until no robot can move).
-pub fn run_episode(cfg: &LoopConfig, seed: u64, spec: &PolicySpec, mut trace: Option<&mut Trace>) -> Result<EpisodeResult, LoopError> {
+/// Runs one game of `cfg.rules.arena.duration` seconds (or until no robot can move), with
+/// the decisions carried out as `cfg.execution` says.
+pub fn run_episode(cfg: &LoopConfig, seed: u64, spec: &PolicySpec, trace: Option<&mut Trace>) -> Result<EpisodeResult, LoopError> {
+    match cfg.execution {
+        Execution::ClosedLoop => run_closed_loop(cfg, seed, spec, trace),
+        Execution::Ideal => Ok(crate::ideal::run_ideal_episode(cfg, seed, spec, trace)),
+    }
+}
+
+/// One game of the node set's steppers in lockstep.
+fn run_closed_loop(cfg: &LoopConfig, seed: u64, spec: &PolicySpec, mut trace: Option<&mut Trace>) -> Result<EpisodeResult, LoopError> {
     let mut set = cfg.node_set(spec, seed);
     let mut log = ActionLog::default();
     let dt = cfg.planner.dt();

@@ -8,6 +8,7 @@ pub mod assets;
 pub mod batch;
 pub mod delay_fit;
 pub mod game;
+pub mod ideal;
 pub mod plot;
 
-pub use game::{run_episode, EpisodeResult, LoopConfig, LoopError, NodeSet, Trace};
+pub use game::{run_episode, EpisodeResult, Execution, LoopConfig, LoopError, NodeSet, Trace};

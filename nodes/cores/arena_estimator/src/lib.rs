@@ -192,7 +192,7 @@ impl ArenaEstimator {
         if !model.is_turning() {
             track.heading_before_turn = model.heading();
         }
-        model.check_exit(rules.arena.size, rr.exit_rule);
+        model.check_exit_past(rules.arena.size, rules.arena.removal_margin, rr.exit_rule);
         track.last_seen = d.t;
         track.last_measurement = Some((d.t, d.heading));
         Ok(())
@@ -246,7 +246,7 @@ impl ArenaEstimator {
             if t > track.t_model {
                 model.advance(rr, track.t_model, t);
                 track.t_model = t;
-                model.check_exit(rules.arena.size, rr.exit_rule);
+                model.check_exit_past(rules.arena.size, rules.arena.removal_margin, rr.exit_rule);
             }
             if model.status.in_arena() && t - track.last_seen > timeout {
                 // Unseen: it left. By the edge it was closest to.

@@ -12,13 +12,15 @@ pub mod obstacle;
 pub mod rng;
 pub mod robot;
 pub mod rules;
+pub mod rules_layers;
 
 pub use delay::ActionDelayPredictor;
 pub use interfaces::*;
-pub use mean_state::{action_rewards, apply_action, periodic_mean_state, PeriodicMeanState};
+pub use mean_state::{action_reward, action_rewards, apply_action, periodic_mean_state, PeriodicMeanState};
 pub use obstacle::ObstacleRobot;
 pub use robot::{wrap_2pi, wrap_pi, GroundRobot, Integrals, RobotStatus, TurnStack};
 pub use rules::{PresetName, Rules};
+pub use rules_layers::RulesError;
 
 /// Errors of the game model.
 #[derive(Debug, thiserror::Error, PartialEq)]

@@ -70,6 +70,19 @@ pub fn action_rewards(robot: &GroundRobot, rules: &GroundRobotRules, t_k: f64, d
     out
 }
 
+/// The instant reward of one operation alone, as `action_rewards` computes it for that
+/// operation: for tables whose elements are sampled each on its own (Alg. 2).
+pub fn action_reward(robot: &GroundRobot, rules: &GroundRobotRules, t_k: f64, action: Action, delay: f64) -> f64 {
+    let window = 2.0 * rules.reversal_interval;
+    let before = robot.clone().advance(rules, t_k, t_k + window).position.y / window;
+    let t_a = t_k + delay.max(0.0);
+    let mut b = robot.clone();
+    b.advance(rules, t_k, t_a);
+    apply_action(&mut b, rules, action);
+    let after = b.advance(rules, t_a, t_a + window).position.y / window;
+    -(after - before)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -16,6 +16,8 @@ pub enum Stream {
     DelayFit = 4,
     Rollout = 5,
     Scenario = 6,
+    /// One element (cell and operation) of a LUT sampled on its own.
+    LutElement = 7,
 }
 
 /// SplitMix64 finaliser: a bijective mixer used to derive stream seeds.

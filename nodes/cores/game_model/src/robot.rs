@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::{PI, TAU};
 
 use crate::rng::SimRng;
-use crate::rules::{ExitRule, GroundRobotRules, TopTouchTurn, TriggerDuringTurn};
+use crate::rules::{ExitRule, GroundRobotRules, Timers, TopTouchTurn, TriggerDuringTurn};
 
 /// Where a robot is in the game.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -48,11 +48,24 @@ impl RobotStatus {
     }
 }
 
-/// One pending rotation: time left at omega0 and its sign.
+/// What a rotation on the stack comes from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TurnKind {
+    /// 180 deg: the timer, a head touch or a bumper.
+    #[default]
+    Reversal,
+    /// 45 deg: a top touch.
+    TopTouch,
+}
+
+/// One pending rotation: time left at omega0, its sign and what it comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Rotation {
     pub remaining: f64,
     pub direction: f64,
+    #[serde(default)]
+    pub kind: TurnKind,
 }
 
 const STACK_CAPACITY: usize = 8;
@@ -68,7 +81,7 @@ pub struct TurnStack {
 
 impl Default for TurnStack {
     fn default() -> Self {
-        TurnStack { items: [Rotation { remaining: 0.0, direction: 0.0 }; STACK_CAPACITY], len: 0 }
+        TurnStack { items: [Rotation { remaining: 0.0, direction: 0.0, kind: TurnKind::Reversal }; STACK_CAPACITY], len: 0 }
     }
 }
 
@@ -89,15 +102,20 @@ impl TurnStack {
     pub fn clear(&mut self) {
         self.len = 0;
     }
-    /// Pushes a rotation of `duration` seconds in `direction`.
+    /// Pushes a reversal-kind rotation of `duration` seconds in `direction`.
     pub fn push(&mut self, duration: f64, direction: f64) {
+        self.push_kind(duration, direction, TurnKind::Reversal)
+    }
+
+    /// Pushes a rotation of `duration` seconds in `direction` coming from `kind`.
+    pub fn push_kind(&mut self, duration: f64, direction: f64, kind: TurnKind) {
         if duration <= 0.0 {
             return;
         }
-        if self.len > 0 && self.items[self.len - 1].direction == direction {
+        if self.len > 0 && self.items[self.len - 1].direction == direction && self.items[self.len - 1].kind == kind {
             self.items[self.len - 1].remaining += duration;
         } else if self.len < STACK_CAPACITY {
-            self.items[self.len] = Rotation { remaining: duration, direction };
+            self.items[self.len] = Rotation { remaining: duration, direction, kind };
             self.len += 1;
         } else {
             // Eight alternating commands pending is far beyond any game; fold the newest
@@ -152,6 +170,10 @@ pub struct GroundRobot {
     next_noise_change: f64,
     /// Whether a noise burst is in progress.
     noise_active: bool,
+    /// Per-robot timers: start of the next burst (start to start).
+    next_noise_start: f64,
+    /// Per-robot timers: the reversal is due and waits for a burst or a top touch to end.
+    reversal_due: bool,
     /// False for the noise-free copies that planners and estimators predict with.
     pub noisy: bool,
     rng: SimRng,
@@ -233,14 +255,17 @@ impl GroundRobot {
             next_reversal: (periods + 1.0) * interval,
             next_noise_change: 0.0,
             noise_active: false,
+            next_noise_start: 0.0,
+            reversal_due: false,
             noisy: true,
             rng,
         };
-        if periods >= 1.0 && tau < rules.reversal_duration {
+        if (periods >= 1.0 || rules.reversal_at_start) && tau < rules.reversal_duration {
             robot.turns.push(rules.reversal_duration - tau, rules.reversal_direction);
         }
         let k = (t / rules.noise_interval).floor();
         let burst_start = k * rules.noise_interval;
+        robot.next_noise_start = burst_start + rules.noise_interval;
         if t < burst_start + rules.noise_duration {
             robot.start_noise_burst(rules);
             robot.next_noise_change = burst_start + rules.noise_duration;
@@ -281,6 +306,26 @@ impl GroundRobot {
     pub fn next_reversal(&self) -> f64 {
         self.next_reversal
     }
+    /// Turning in place after a top touch right now.
+    pub fn top_touching(&self) -> bool {
+        self.turns.front().is_some_and(|r| r.kind == TurnKind::TopTouch)
+    }
+    pub fn noise_active(&self) -> bool {
+        self.noise_active
+    }
+
+    /// Ends a noise burst in progress early; the next one comes on schedule.
+    fn cancel_noise(&mut self, rules: &GroundRobotRules) {
+        if !self.noise_active {
+            return;
+        }
+        self.noise_active = false;
+        self.noise_rate = 0.0;
+        self.next_noise_change = match rules.timers {
+            Timers::Global => self.next_noise_change + (rules.noise_interval - rules.noise_duration),
+            Timers::PerRobot => self.next_noise_start,
+        };
+    }
 
     fn start_noise_burst(&mut self, rules: &GroundRobotRules) {
         self.noise_active = true;
@@ -306,6 +351,8 @@ impl GroundRobot {
         match (rules.head_touch_during_turn, self.is_turning()) {
             (TriggerDuringTurn::Ignore, true) => return false,
             (TriggerDuringTurn::Interrupt, true) => self.turns.clear(),
+            (TriggerDuringTurn::IgnoreWhileReversing, true) if !self.top_touching() => return false,
+            (TriggerDuringTurn::IgnoreWhileReversing, true) => self.turns.clear(),
             _ => {}
         }
         self.turns.push(rules.reversal_duration, rules.reversal_direction);
@@ -320,11 +367,17 @@ impl GroundRobot {
         match (rules.top_touch_during_turn, self.is_turning()) {
             (TriggerDuringTurn::Ignore, true) => return false,
             (TriggerDuringTurn::Interrupt, true) => self.turns.clear(),
+            (TriggerDuringTurn::IgnoreWhileReversing, true) if !self.top_touching() => return false,
+            (TriggerDuringTurn::IgnoreWhileReversing, true) => self.turns.clear(),
             _ => {}
+        }
+        if rules.top_touch_cancels_noise {
+            self.cancel_noise(rules);
         }
         let direction = match rules.top_touch_turn {
             TopTouchTurn::Clockwise => -1.0,
-            TopTouchTurn::RandomLeftRight => {
+            TopTouchTurn::WithReversal => rules.reversal_direction,
+            TopTouchTurn::RandomSide => {
                 if self.rng.gen_bool(0.5) {
                     1.0
                 } else {
@@ -332,7 +385,7 @@ impl GroundRobot {
                 }
             }
         };
-        self.turns.push(rules.top_touch_duration(), direction);
+        self.turns.push_kind(rules.top_touch_duration(), direction, TurnKind::TopTouch);
         true
     }
 
@@ -350,7 +403,8 @@ impl GroundRobot {
                 out.direction += self.dir * dt;
                 break;
             }
-            let mut end = t1.min(self.next_reversal).min(self.next_noise_change);
+            let reversal_at = if self.reversal_due { f64::INFINITY } else { self.next_reversal };
+            let mut end = t1.min(reversal_at).min(self.next_noise_change);
             let turning = self.turns.front();
             if let Some(r) = turning {
                 end = end.min(t + r.remaining);
@@ -387,37 +441,79 @@ impl GroundRobot {
                 }
             }
             t = end;
-            if t >= self.next_reversal {
-                self.timer_reversal(rules);
-                self.next_reversal += rules.reversal_interval;
-            }
-            if t >= self.next_noise_change {
-                if self.noise_active && rules.noise_duration < rules.noise_interval {
-                    self.noise_active = false;
-                    self.noise_rate = 0.0;
-                    self.next_noise_change += rules.noise_interval - rules.noise_duration;
-                } else {
-                    self.start_noise_burst(rules);
-                    self.next_noise_change += rules.noise_duration;
+            match rules.timers {
+                Timers::Global => {
+                    if t >= self.next_reversal {
+                        self.timer_reversal(rules);
+                        self.next_reversal += rules.reversal_interval;
+                    }
+                    if t >= self.next_noise_change {
+                        if self.noise_active && rules.noise_duration < rules.noise_interval {
+                            self.noise_active = false;
+                            self.noise_rate = 0.0;
+                            self.next_noise_change += rules.noise_interval - rules.noise_duration;
+                        } else {
+                            self.start_noise_burst(rules);
+                            self.next_noise_change += rules.noise_duration;
+                        }
+                    }
                 }
+                Timers::PerRobot => self.own_timers(rules, t),
             }
         }
         out
     }
 
-    /// Applies the arena edges after a move: crossing y <= 0 scores; another edge stops the
-    /// robot there or removes it, by the rule set. Returns the new status if it changed.
+    /// The firmware's per-robot timers at time `t` (a segment boundary).
+    fn own_timers(&mut self, rules: &GroundRobotRules, t: f64) {
+        if t >= self.next_noise_change {
+            if self.noise_active && rules.noise_duration < rules.noise_interval {
+                self.noise_active = false;
+                self.noise_rate = 0.0;
+                self.next_noise_change = self.next_noise_start;
+            } else {
+                self.start_noise_burst(rules);
+                self.next_noise_change = t + rules.noise_duration;
+                self.next_noise_start = t + rules.noise_interval;
+            }
+        }
+        if !self.reversal_due && t >= self.next_reversal {
+            self.reversal_due = true;
+        }
+        if self.reversal_due && !self.noise_active && !self.top_touching() {
+            self.reversal_due = false;
+            self.timer_reversal(rules);
+            self.next_reversal = t + rules.reversal_interval;
+        }
+    }
+
+    /// Applies the arena edges after a move: crossing y <= 0 scores; another edge stalls the
+    /// robot there, holds it there in play, or removes it, by the rule set. Returns the new
+    /// status if it changed (a held robot stays `Active`).
     pub fn check_exit(&mut self, size: f64, exit_rule: ExitRule) -> Option<RobotStatus> {
+        self.check_exit_past(size, 0.0, exit_rule)
+    }
+
+    /// As `check_exit`, with robots leaving (scoring or lost) only `margin` past a line.
+    pub fn check_exit_past(&mut self, size: f64, margin: f64, exit_rule: ExitRule) -> Option<RobotStatus> {
         if self.status != RobotStatus::Active {
             return None;
         }
         let p = self.pos;
-        let status = if p.y <= 0.0 {
+        let leaves = exit_rule == ExitRule::RemoveAsLost;
+        let past = |v: f64| if leaves { v <= -margin || v >= size + margin } else { v <= 0.0 || v >= size };
+        let status = if p.y <= -margin {
             RobotStatus::Herded
-        } else if p.x <= 0.0 || p.x >= size || p.y >= size {
+        } else if past(p.x) || (if leaves { p.y >= size + margin } else { p.y >= size }) {
             match exit_rule {
-                ExitRule::StopAtEdge => RobotStatus::Stalled,
+                ExitRule::StallAtEdge => RobotStatus::Stalled,
                 ExitRule::RemoveAsLost => RobotStatus::Lost,
+                ExitRule::HoldAtEdge => {
+                    // Pushing against the edge: what lies past it is taken back, the motion
+                    // along it stays; heading, timer and pending turns are untouched.
+                    self.pos = Vector2::new(p.x.clamp(0.0, size), p.y.min(size));
+                    return None;
+                }
             }
         } else {
             return None;
@@ -437,7 +533,71 @@ mod tests {
 
     fn quiet(mut r: GroundRobotRules) -> GroundRobotRules {
         r.noise_max_heading_change = 0.0;
+        r.reversal_at_start = false;
         r
+    }
+
+    #[test]
+    fn timer_at_start_reverses_at_t0() {
+        let mut rules = quiet(Rules::paper().robots);
+        rules.reversal_at_start = true;
+        let mut r = GroundRobot::natural(0, Vector2::new(10.0, 10.0), 0.0, 0.0, &rules, stream(1, Stream::GroundRobot, 0));
+        assert!((r.turns.t_turn() - rules.reversal_duration).abs() < 1e-12, "eq. 1 fires at t = 0");
+        r.advance(&rules, 0.0, 10.0);
+        assert!(r.pos.x < 10.0 && (wrap_pi(r.heading() - PI)).abs() < 1e-9);
+        // Mid-game states are the same either way.
+        let a = GroundRobot::natural(0, Vector2::new(10.0, 10.0), 0.0, 41.0, &rules, stream(1, Stream::GroundRobot, 0));
+        let b = GroundRobot::natural(0, Vector2::new(10.0, 10.0), 0.0, 41.0, &quiet(rules.clone()), stream(1, Stream::GroundRobot, 0));
+        assert_eq!(a.turns, b.turns);
+    }
+
+    #[test]
+    fn top_touch_directions() {
+        let mut rules = quiet(Rules::paper().robots);
+        for (turn, dir) in [(TopTouchTurn::WithReversal, 1.0), (TopTouchTurn::Clockwise, -1.0)] {
+            rules.top_touch_turn = turn;
+            for reversal in [1.0, -1.0] {
+                rules.reversal_direction = reversal;
+                let mut r = GroundRobot::natural(0, Vector2::new(10.0, 10.0), 0.0, 3.0, &rules, stream(1, Stream::GroundRobot, 0));
+                r.top_touch(&rules);
+                let want = if turn == TopTouchTurn::WithReversal { reversal } else { dir };
+                assert_eq!(r.turns.front().unwrap().direction, want, "{turn:?} reversal {reversal}");
+            }
+        }
+        rules.top_touch_turn = TopTouchTurn::RandomSide;
+        let sides: Vec<f64> = (0..64)
+            .map(|i| {
+                let mut r = GroundRobot::natural(0, Vector2::new(10.0, 10.0), 0.0, 3.0, &rules, stream(i, Stream::GroundRobot, 0));
+                r.top_touch(&rules);
+                r.turns.front().unwrap().direction
+            })
+            .collect();
+        assert!(sides.contains(&1.0) && sides.contains(&-1.0), "random side takes both");
+    }
+
+    #[test]
+    fn held_at_the_edge_stays_in_play_and_turns_back() {
+        let rules = quiet(Rules::paper().robots);
+        // Heading west towards x = 0, 1 s from it; the timer reverses it at t = 20.
+        let mut r = GroundRobot::natural(0, Vector2::new(0.33, 10.0), PI, 1.0, &rules, stream(1, Stream::GroundRobot, 0));
+        let mut t = 1.0;
+        while t < 19.0 {
+            r.advance(&rules, t, t + 0.02);
+            assert_eq!(r.check_exit(20.0, ExitRule::HoldAtEdge), None);
+            t += 0.02;
+        }
+        assert_eq!(r.status, RobotStatus::Active);
+        assert!(r.pos.x >= 0.0 && r.pos.x < 1e-9, "held on the edge: {}", r.pos.x);
+        assert!((r.pos.y - 10.0).abs() < 1e-9, "no motion along the edge when facing it");
+        while t < 30.0 {
+            r.advance(&rules, t, t + 0.02);
+            r.check_exit(20.0, ExitRule::HoldAtEdge);
+            t += 0.02;
+        }
+        assert!(r.pos.x > 2.0, "after the reversal it drives back in: {}", r.pos.x);
+        // An action turns a held robot too.
+        let mut s = GroundRobot::natural(1, Vector2::new(0.0, 10.0), PI, 5.0, &rules, stream(1, Stream::GroundRobot, 1));
+        assert!(s.head_touch(&rules));
     }
 
     #[test]
@@ -530,7 +690,7 @@ mod tests {
         assert_eq!(r.pos.y, 0.0);
         let mut s = GroundRobot::natural(1, Vector2::new(0.1, 10.0), PI, 1.0, &rules.robots, stream(1, Stream::GroundRobot, 1));
         s.advance(&rules.robots, 1.0, 2.0);
-        assert_eq!(s.check_exit(20.0, ExitRule::StopAtEdge), Some(RobotStatus::Stalled));
+        assert_eq!(s.check_exit(20.0, ExitRule::StallAtEdge), Some(RobotStatus::Stalled));
         let p = s.pos;
         s.advance(&rules.robots, 2.0, 10.0);
         assert_eq!(s.pos, p, "a stalled robot stays put");
@@ -541,5 +701,75 @@ mod tests {
         assert!((wrap_pi(3.0 * PI) - PI).abs() < 1e-12);
         assert!((wrap_pi(-0.5) + 0.5).abs() < 1e-12);
         assert!(wrap_2pi(-1e-18) < TAU);
+    }
+
+    fn firmware() -> GroundRobotRules {
+        let mut r = Rules::iarc().robots;
+        r.noise_max_heading_change = 0.0;
+        r
+    }
+
+    #[test]
+    fn firmware_reversal_waits_out_a_noise_burst_on_the_robots_own_clock() {
+        // Bursts of 0.85 s start at 0, 5, 10, 15, 20 s on the robot's clock; the 20 s
+        // reversal falls into the burst at 20 s and waits for its end (firmware v2.2).
+        let rules = firmware();
+        let mut r = GroundRobot::natural(0, Vector2::new(10.0, 10.0), 0.0, 0.0, &rules, stream(1, Stream::GroundRobot, 0));
+        r.advance(&rules, 0.0, 20.5);
+        assert!(!r.is_turning() && r.noise_active(), "still in the burst at 20.5 s, reversal waiting");
+        r.advance(&rules, 20.5, 20.9);
+        assert!(r.is_turning(), "the reversal starts when the burst ends (20.85 s)");
+        // The next one is 20 s after this one, not at 40 s.
+        r.advance(&rules, 20.9, 40.5);
+        assert!(!r.is_turning(), "no reversal at 40 s");
+        r.advance(&rules, 40.5, 40.9);
+        assert!(r.is_turning(), "reversal at 40.85 s");
+        // With the global schedule (the paper's eq. 1) it comes at 20 s exactly.
+        let global = GroundRobotRules { timers: Timers::Global, ..firmware() };
+        let mut g = GroundRobot::natural(0, Vector2::new(10.0, 10.0), 0.0, 0.0, &global, stream(1, Stream::GroundRobot, 0));
+        g.advance(&global, 0.0, 20.01);
+        assert!(g.is_turning());
+    }
+
+    #[test]
+    fn firmware_top_touch_cancels_a_burst_and_the_reversal_waits_for_it() {
+        let rules = firmware();
+        let mut r = GroundRobot::natural(0, Vector2::new(10.0, 10.0), 0.0, 0.0, &rules, stream(1, Stream::GroundRobot, 0));
+        r.advance(&rules, 0.0, 19.9);
+        assert!(!r.noise_active());
+        r.advance(&rules, 19.9, 19.95);
+        assert!(r.top_touch(&rules));
+        // The burst due at 20 s starts during the top touch (a burst turns nothing while
+        // turning in place), the reversal waits for both.
+        r.advance(&rules, 19.95, 20.1);
+        assert!(r.top_touching() && r.noise_active());
+        assert!(r.top_touch(&rules), "a new top touch replaces the one in progress");
+        assert!(!r.noise_active(), "and cancels the burst");
+        r.advance(&rules, 20.1, 20.1 + rules.top_touch_duration() + 0.01);
+        assert!(r.is_turning() && !r.top_touching(), "the waiting reversal follows the top touch at once");
+    }
+
+    #[test]
+    fn firmware_bumper_reverses_during_a_top_touch_but_not_during_a_reversal() {
+        let rules = firmware();
+        let mut r = GroundRobot::natural(0, Vector2::new(10.0, 10.0), 0.0, 3.0, &rules, stream(1, Stream::GroundRobot, 0));
+        assert!(r.top_touch(&rules));
+        assert!(r.head_touch(&rules), "bumper during a top touch");
+        assert!(!r.top_touching() && (r.turns.t_turn() - rules.reversal_duration).abs() < 1e-12, "the top touch is replaced by a reversal");
+        assert!(!r.head_touch(&rules), "bumper during a reversal is ignored");
+        assert!((rules.reversal_duration - 2.15).abs() < 1e-12 && (rules.top_touch_duration() - 2.15 / 4.0).abs() < 1e-12, "reverseLength 2150 ms, topTouchTime a quarter");
+    }
+
+    #[test]
+    fn robots_leave_only_past_the_margin() {
+        let rules = firmware();
+        let mut r = GroundRobot::natural(0, Vector2::new(10.0, -0.3), 0.0, 3.0, &rules, stream(1, Stream::GroundRobot, 0));
+        assert_eq!(r.check_exit_past(20.0, 0.5, ExitRule::RemoveAsLost), None, "0.3 m past the green line: still in play");
+        r.pos.y = -0.6;
+        assert_eq!(r.check_exit_past(20.0, 0.5, ExitRule::RemoveAsLost), Some(RobotStatus::Herded));
+        let mut s = GroundRobot::natural(1, Vector2::new(20.4, 5.0), 0.0, 3.0, &rules, stream(1, Stream::GroundRobot, 1));
+        assert_eq!(s.check_exit_past(20.0, 0.5, ExitRule::RemoveAsLost), None);
+        s.pos.x = 20.51;
+        assert_eq!(s.check_exit_past(20.0, 0.5, ExitRule::RemoveAsLost), Some(RobotStatus::Lost));
     }
 }

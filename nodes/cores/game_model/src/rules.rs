@@ -55,8 +55,12 @@ impl FromStr for PresetName {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum TopTouchTurn {
-    /// pi/4 to the left or right at random (paper Sec. II).
-    RandomLeftRight,
+    /// pi/4 to the left or right at random (the prose of paper Sec. II).
+    #[serde(alias = "random_left_right")]
+    RandomSide,
+    /// The same way as the reversal (paper eqs. 7-8: one signed turn rate omega0 for every
+    /// rotation on the stack).
+    WithReversal,
     /// Always clockwise (firmware).
     Clockwise,
 }
@@ -71,14 +75,33 @@ pub enum TriggerDuringTurn {
     Ignore,
     /// Cancels the turn in progress and replaces it (firmware top touch).
     Interrupt,
+    /// Ignored during a reversal; cancels a top touch in progress and replaces it
+    /// (firmware v2.2 bumper: a bumper hit during a top touch reverses).
+    IgnoreWhileReversing,
+}
+
+/// Whose clock the reversal timer and the noise bursts run on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Timers {
+    /// One global schedule (paper eq. 1): reversals at k Delta, bursts at k noise_interval.
+    Global,
+    /// Each robot's own clock (firmware v2.2): a burst starts `noise_interval` after the
+    /// previous one started; the reversal comes `reversal_interval` after the previous one,
+    /// but waits out a noise burst or a top touch in progress, so robots drift apart.
+    PerRobot,
 }
 
 /// What happens to a ground robot that reaches a non-green edge.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ExitRule {
-    /// It stops there and stays in the arena (paper Sec. VII).
-    StopAtEdge,
+    /// It stops there for good and leaves play (no timer, no action turns it again).
+    #[serde(alias = "stop_at_edge")]
+    StallAtEdge,
+    /// It is held at the edge (it cannot drive through it) but stays in play: the timer
+    /// and the drone's actions still turn it, and it drives back into the arena.
+    HoldAtEdge,
     /// It leaves the arena and is lost (competition rules).
     RemoveAsLost,
 }
@@ -99,6 +122,9 @@ pub struct GroundRobotRules {
     pub start_radius: f64,
     /// Reversal period Delta of the global timer, s (eq. 1).
     pub reversal_interval: f64,
+    /// The timer also fires at t = 0 (eq. 1: delta_timer = 1 when t mod Delta = 0), so the
+    /// robots start with a reversal; otherwise the first one comes at t = Delta.
+    pub reversal_at_start: bool,
     /// Time a 180 deg reversal takes, s: pi / omega0 (eq. 8).
     pub reversal_duration: f64,
     /// Sign of the reversal rotation: +1 counter-clockwise, -1 clockwise.
@@ -112,6 +138,11 @@ pub struct GroundRobotRules {
     pub noise_duration: f64,
     /// Each burst turns the heading by a uniform amount in +-this, rad (zero mean, eq. 7's nu).
     pub noise_max_heading_change: f64,
+    pub timers: Timers,
+    /// A top touch cancels a noise burst in progress (firmware v2.2).
+    pub top_touch_cancels_noise: bool,
+    /// Overlapping robots are pushed apart (bodies are solid; the firmware robots are).
+    pub separate_overlaps: bool,
     /// Head touch or bumper while turning.
     pub head_touch_during_turn: TriggerDuringTurn,
     /// Top touch while turning.
@@ -144,6 +175,9 @@ pub struct ObstacleRules {
     pub body_radius: f64,
     /// Height of the pole the drone must not touch, m.
     pub pole_height: f64,
+    /// They stop for any robot (ground or obstacle) and for a landed drone in front of
+    /// them (firmware v2.2), not only for driving ground robots.
+    pub stop_for_anything: bool,
 }
 
 /// The aerial robot as the plant models it (setpoint in, state out).
@@ -174,6 +208,9 @@ pub struct ArenaRules {
     pub size: f64,
     /// Game length T_total, s.
     pub duration: f64,
+    /// A robot leaves the arena (scores, or is lost) this far past an edge line, m
+    /// (0: on the line).
+    pub removal_margin: f64,
 }
 
 /// A complete rule set.
@@ -187,12 +224,24 @@ pub struct Rules {
 }
 
 impl Rules {
-    /// The paper's simulation (Sec. VII): 2 m start circle, pi/4 top touch to a random side,
-    /// robots stop at the edges, no obstacle robots in the herding simulation.
+    /// The paper's simulation (Sec. VII): 2 m start circle, no obstacle robots in the
+    /// herding simulation. Where the paper can be read two ways, the model equations it
+    /// integrates come before its prose:
+    ///
+    /// - `top_touch_turn: with_reversal`. Sec. II says a top touch turns the robot "to the
+    ///   right or left randomly", but the model of eqs. 7-8 adds pi/(4 omega0) to t_turn and
+    ///   rotates at the one signed rate omega0, the way of the reversal (so does the real
+    ///   firmware, in its own direction). `random_side` keeps the prose.
+    /// - `reversal_at_start: true`. Eq. 1 fires the timer when t mod Delta = 0, t = 0
+    ///   included.
+    /// - `exit_rule: hold_at_edge`. Sec. VII: "when one sheep touches the boundary ... it
+    ///   stops moving". No equation takes a robot out of eqs. 1, 7 and 8, so it stops moving
+    ///   at the edge while its timer and the drone's actions still turn it back into the
+    ///   arena; `stall_at_edge` (stopped for good) is the other reading.
     pub fn paper() -> Rules {
         Rules {
             preset: PresetName::Paper,
-            arena: ArenaRules { size: 20.0, duration: 600.0 },
+            arena: ArenaRules { size: 20.0, duration: 600.0, removal_margin: 0.0 },
             robots: GroundRobotRules {
                 count: 10,
                 speed: 0.33,
@@ -201,16 +250,20 @@ impl Rules {
                 top_pad_radius: 0.17,
                 start_radius: 2.0,
                 reversal_interval: 20.0,
+                reversal_at_start: true,
                 reversal_duration: 2.456,
                 reversal_direction: 1.0,
                 top_touch_angle: PI / 4.0,
-                top_touch_turn: TopTouchTurn::RandomLeftRight,
+                top_touch_turn: TopTouchTurn::WithReversal,
                 noise_interval: 2.5,
                 noise_duration: 2.5,
                 noise_max_heading_change: 5.0_f64.to_radians(),
+                timers: Timers::Global,
+                top_touch_cancels_noise: false,
+                separate_overlaps: false,
                 head_touch_during_turn: TriggerDuringTurn::Stack,
                 top_touch_during_turn: TriggerDuringTurn::Stack,
-                exit_rule: ExitRule::StopAtEdge,
+                exit_rule: ExitRule::HoldAtEdge,
                 bumper_collisions: false,
             },
             obstacles: ObstacleRules {
@@ -220,32 +273,47 @@ impl Rules {
                 direction: -1.0,
                 body_radius: 0.17,
                 pole_height: 2.0,
+                stop_for_anything: false,
             },
             drone: DroneRules::default_vehicle(),
         }
     }
 
-    /// The ground-robot firmware: 1 m start circle, 45 deg clockwise top touch, noise bursts
-    /// every 5 s, bumper ignored while reversing, robots leaving by a non-green edge are lost,
-    /// 4 obstacle robots on 5 m circles.
+    /// The ground-robot firmware v2.2, Create 2 build (mission7-rules.md, "Firmware v2.2 vs
+    /// the iarc preset"): 1 m start circle; reversals of 2.15 s (`reverseLength`) and top
+    /// touches of a quarter of that, 45 deg clockwise; noise bursts of 0.85 s every 5 s and
+    /// the 20 s reversal, each on the robot's own clock (the reversal waits out a burst or a
+    /// top touch); a bumper hit is ignored while reversing and reverses during a top touch;
+    /// a top touch cancels a burst; robots are 0.2 m tall, solid (pushed apart), and leave
+    /// 0.5 m past a line (lost unless it is the green one); 4 obstacle robots on 5 m circles
+    /// that stop for anything in front of them, a landed drone included.
+    /// `docs/rules/iarc-before-v2.2.yaml` keeps the values of the preset before these fixes.
     pub fn iarc() -> Rules {
         let paper = Rules::paper();
         Rules {
             preset: PresetName::Iarc,
+            arena: ArenaRules { removal_margin: 0.5, ..paper.arena },
             robots: GroundRobotRules {
                 start_radius: 1.0,
+                height: 0.20,
+                // The firmware's reversal timer first fires 20 s after power-on.
+                reversal_at_start: false,
+                reversal_duration: 2.15,
                 reversal_direction: -1.0,
                 top_touch_turn: TopTouchTurn::Clockwise,
                 noise_interval: 5.0,
                 noise_duration: 0.85,
                 noise_max_heading_change: 12.5_f64.to_radians(),
-                head_touch_during_turn: TriggerDuringTurn::Ignore,
+                timers: Timers::PerRobot,
+                top_touch_cancels_noise: true,
+                separate_overlaps: true,
+                head_touch_during_turn: TriggerDuringTurn::IgnoreWhileReversing,
                 top_touch_during_turn: TriggerDuringTurn::Interrupt,
                 exit_rule: ExitRule::RemoveAsLost,
                 bumper_collisions: true,
                 ..paper.robots
             },
-            obstacles: ObstacleRules { count: 4, ..paper.obstacles },
+            obstacles: ObstacleRules { count: 4, stop_for_anything: true, ..paper.obstacles },
             ..paper
         }
     }
@@ -296,6 +364,10 @@ impl Rules {
                 value: r.reversal_duration.to_string(),
                 why: "must be shorter than robots.reversal_interval".into(),
             });
+        }
+        let m = self.arena.removal_margin;
+        if !(m.is_finite() && m >= 0.0 && m < self.arena.size / 2.0) {
+            return Err(ModelError::BadParameter { name: "arena.removal_margin".into(), value: m.to_string(), why: "must be from 0 to half the arena size".into() });
         }
         if r.count == 0 || r.count > 255 {
             return Err(ModelError::BadParameter { name: "robots.count".into(), value: r.count.to_string(), why: "must be 1..=255".into() });

@@ -58,6 +58,9 @@ proptest! {
     fn periodic_mean_state_is_invariant_without_action(preset in 0u8..2, heading in 0.0..std::f64::consts::TAU, t0 in 0.0..100.0f64, dt in 0.0..60.0f64) {
         let mut r = rules(preset);
         r.robots.noise_max_heading_change = 0.0;
+        // Only a strictly periodic timer (eq. 1) makes the mean invariant: the firmware's
+        // per-robot reversal waits out noise bursts and drifts.
+        r.robots.timers = game_model::rules::Timers::Global;
         let mut a = robot(&r, heading, t0, 1);
         let s0 = periodic_mean_state(&a, &r.robots, t0);
         a.advance(&r.robots, t0, t0 + dt);

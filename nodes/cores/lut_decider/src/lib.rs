@@ -4,5 +4,5 @@
 pub mod lut;
 pub mod policy;
 
-pub use lut::{Lut, LutAxes, LutError, LutMeta, MAX_SAMPLES_PER_CELL};
-pub use policy::{IdlePolicy, PaperLutPolicy, Policy, PolicyName, RolloutParams, RolloutPolicy};
+pub use lut::{Lut, LutAxes, LutError, LutMeta, Sampling, MAX_SAMPLES_PER_CELL};
+pub use policy::{IdlePolicy, PaperLutPolicy, Policy, PolicyName, RolloutParams, RolloutPolicy, TurningRobot};

@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use game_model::rng::{child, stream, Stream};
-use game_model::{action_rewards, wrap_2pi, Action, ActionDelayPredictor, GroundRobot, PresetName, Rules};
+use game_model::{action_reward, action_rewards, wrap_2pi, Action, ActionDelayPredictor, GroundRobot, PresetName, Rules};
 
 pub const LUT_FORMAT: &str = "shepherd-lut";
 /// The most samples per cell a table is built with (M = 1200 in the paper; 100,000 takes
@@ -68,6 +68,45 @@ impl LutAxes {
     }
 }
 
+/// How the samples of a state cell are drawn.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Sampling {
+    /// The three operations of a cell share their M sampled states and noise (common random
+    /// numbers): their comparison in eq. 22 is not blurred by sampling noise.
+    #[default]
+    Common,
+    /// Every table element (cell and operation) draws its own M states, as Algorithm 2
+    /// samples each element on its own.
+    Independent,
+}
+
+impl Sampling {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Sampling::Common => "common",
+            Sampling::Independent => "independent",
+        }
+    }
+}
+
+impl std::str::FromStr for Sampling {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "common" => Ok(Sampling::Common),
+            "independent" => Ok(Sampling::Independent),
+            other => Err(format!("unknown sampling '{other}' (expected 'common' or 'independent')")),
+        }
+    }
+}
+
+impl std::fmt::Display for Sampling {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// What a table was built from; recorded in its file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LutMeta {
@@ -78,6 +117,9 @@ pub struct LutMeta {
     pub predictor: ActionDelayPredictor,
     /// M of eq. 20.
     pub samples_per_cell: usize,
+    /// Tables written before this field were built with common random numbers.
+    #[serde(default)]
+    pub sampling: Sampling,
     pub seed: u64,
     pub axes: LutAxes,
 }
@@ -118,6 +160,11 @@ impl Lut {
     /// their comparison in eq. 22 is not blurred by sampling noise. `progress` is called
     /// with the number of state cells just finished.
     pub fn build(rules: &Rules, predictor: &ActionDelayPredictor, samples: usize, seed: u64, progress: &(dyn Fn(usize) + Sync)) -> Result<Lut, LutError> {
+        Lut::build_with(rules, predictor, samples, seed, Sampling::Common, progress)
+    }
+
+    /// Builds the table with the samples drawn as `sampling` says.
+    pub fn build_with(rules: &Rules, predictor: &ActionDelayPredictor, samples: usize, seed: u64, sampling: Sampling, progress: &(dyn Fn(usize) + Sync)) -> Result<Lut, LutError> {
         if !(1..=MAX_SAMPLES_PER_CELL).contains(&samples) {
             return Err(LutError::Samples(samples));
         }
@@ -130,18 +177,35 @@ impl Lut {
             .into_par_iter()
             .map(|state| {
                 let [(d0, d1), (h0, h1), (t0, t1)] = axes.cell_bounds(state);
-                let mut rng = stream(seed, Stream::Lut, state as u64);
-                let mut sums = [0.0f64; 3];
-                for _ in 0..samples {
+                // One sampled state: distance, a robot at its heading and decision time
+                // (one period in, so that a robot early in its period is mid-reversal).
+                let draw = |rng: &mut game_model::rng::SimRng| {
                     let d = rng.gen_range(d0..d1);
                     let heading = rng.gen_range(h0..h1);
                     let tau = rng.gen_range(t0..t1);
-                    // One period in, so that a robot early in its period is mid-reversal.
                     let t_k = period + tau;
-                    let robot = GroundRobot::natural(0, Vector2::zeros(), heading, t_k, rr, child(&mut rng));
-                    let delays = Action::ALL.map(|a| predictor.predict(d, a));
-                    for (s, r) in sums.iter_mut().zip(action_rewards(&robot, rr, t_k, delays)) {
-                        *s += r;
+                    (d, t_k, GroundRobot::natural(0, Vector2::zeros(), heading, t_k, rr, child(rng)))
+                };
+                let mut sums = [0.0f64; 3];
+                match sampling {
+                    Sampling::Common => {
+                        let mut rng = stream(seed, Stream::Lut, state as u64);
+                        for _ in 0..samples {
+                            let (d, t_k, robot) = draw(&mut rng);
+                            let delays = Action::ALL.map(|a| predictor.predict(d, a));
+                            for (s, r) in sums.iter_mut().zip(action_rewards(&robot, rr, t_k, delays)) {
+                                *s += r;
+                            }
+                        }
+                    }
+                    Sampling::Independent => {
+                        for a in Action::ALL {
+                            let mut rng = stream(seed, Stream::LutElement, (state * 3 + a.index()) as u64);
+                            for _ in 0..samples {
+                                let (d, t_k, robot) = draw(&mut rng);
+                                sums[a.index()] += action_reward(&robot, rr, t_k, a, predictor.predict(d, a));
+                            }
+                        }
                     }
                 }
                 progress(1);
@@ -156,6 +220,7 @@ impl Lut {
                 rules_fingerprint: rules.fingerprint(),
                 predictor: predictor.clone(),
                 samples_per_cell: samples,
+                sampling,
                 seed,
                 axes,
             },
@@ -296,5 +361,26 @@ mod tests {
         for k in 0..lut.meta.axes.state_cells() {
             assert!(lut.values[k * 3].abs() < 0.3, "cell {k}: {}", lut.values[k * 3]);
         }
+    }
+
+    #[test]
+    fn independent_sampling_estimates_the_same_table_with_its_own_draws() {
+        let rules = Rules::paper();
+        let common = Lut::build_with(&rules, &predictor(), 150, 1, Sampling::Common, &|_| {}).unwrap();
+        let indep = Lut::build_with(&rules, &predictor(), 150, 1, Sampling::Independent, &|_| {}).unwrap();
+        assert_eq!(indep.meta.sampling, Sampling::Independent);
+        assert_ne!(common.values, indep.values);
+        // Both estimate eq. 20's expectation: the mean gap over every element is small...
+        let n = common.values.len() as f64;
+        let gap = common.values.iter().zip(&indep.values).map(|(a, b)| (a - b).abs()).sum::<f64>() / n;
+        assert!(gap < 0.4, "mean |common - independent| = {gap} m");
+        // ...but the no-action baseline is exactly shared only by common random numbers;
+        // sampled on its own it carries the sampling noise of eq. 11 (the paper's flat
+        // Fig. 7(c) start comes from there).
+        let none_spread = |l: &Lut| (0..l.meta.axes.state_cells()).map(|k| l.values[k * 3].abs()).sum::<f64>() / l.meta.axes.state_cells() as f64;
+        assert!(none_spread(&indep) > none_spread(&common), "{} vs {}", none_spread(&indep), none_spread(&common));
+        // Deterministic, and recorded in the file.
+        assert_eq!(Lut::build_with(&rules, &predictor(), 150, 1, Sampling::Independent, &|_| {}).unwrap(), indep);
+        assert_eq!(Lut::from_json(&indep.to_json(), &rules).unwrap().meta.sampling, Sampling::Independent);
     }
 }

@@ -58,15 +58,59 @@ fn candidates(arena: &ArenaEstimate) -> impl Iterator<Item = (&RobotEstimate, f6
     arena.robots.iter().filter(|r| r.status == RobotStatus::Active).map(move |r| (r, (r.pos - drone).norm()))
 }
 
+/// Which heading the table is read at for a robot that is still turning in place (after
+/// the timer's reversal or an earlier action). Decisions come when the previous action
+/// ends, so the last target is often still turning when the next decision is made.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TurningRobot {
+    /// Its heading right now, mid-rotation (eq. 18 read literally: s_i(t)).
+    #[default]
+    Current,
+    /// The heading it will have once its pending rotation is done.
+    AfterTurn,
+    /// Not a candidate until its rotation is done.
+    Excluded,
+}
+
+impl TurningRobot {
+    pub const ALL: [TurningRobot; 3] = [TurningRobot::Current, TurningRobot::AfterTurn, TurningRobot::Excluded];
+    pub fn as_str(self) -> &'static str {
+        match self {
+            TurningRobot::Current => "current",
+            TurningRobot::AfterTurn => "after-turn",
+            TurningRobot::Excluded => "excluded",
+        }
+    }
+}
+
+impl fmt::Display for TurningRobot {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for TurningRobot {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        TurningRobot::ALL.into_iter().find(|p| p.as_str() == s).ok_or_else(|| format!("unknown turning-robot reading '{s}' (expected 'current', 'after-turn' or 'excluded')"))
+    }
+}
+
 /// The paper's policy: a = argmax_a r-hat(d_{g,i}, theta_i, t, a_{i,j}) over every robot
 /// still in the arena and every operation (eqs. 18, 22). Position-blind by design.
 pub struct PaperLutPolicy {
     lut: Lut,
+    turning: TurningRobot,
 }
 
 impl PaperLutPolicy {
     pub fn new(lut: Lut) -> PaperLutPolicy {
-        PaperLutPolicy { lut }
+        PaperLutPolicy { lut, turning: TurningRobot::Current }
+    }
+    /// The policy reading a turning robot's state as `turning` says.
+    pub fn with_turning(lut: Lut, turning: TurningRobot) -> PaperLutPolicy {
+        PaperLutPolicy { lut, turning }
     }
     pub fn lut(&self) -> &Lut {
         &self.lut
@@ -82,8 +126,13 @@ impl Policy for PaperLutPolicy {
         let mut best = Decision::wait(arena.t);
         let mut best_value = f64::NEG_INFINITY;
         for (r, d) in candidates(arena) {
+            let heading = match self.turning {
+                TurningRobot::Excluded if r.turning => continue,
+                TurningRobot::AfterTurn => game_model::wrap_2pi(r.heading + r.turn_remaining),
+                _ => r.heading,
+            };
             for action in Action::ALL {
-                let v = self.lut.value(d, r.heading, r.time_in_period, action);
+                let v = self.lut.value(d, heading, r.time_in_period, action);
                 if v > best_value {
                     best_value = v;
                     best = Decision {
@@ -179,7 +228,7 @@ impl RolloutPolicy {
             let step = (margin / rr.speed).max(0.25).min(t1 - t);
             integral += robot.advance(rr, t, t + step).position.y;
             t += step;
-            robot.check_exit(size, rr.exit_rule);
+            robot.check_exit_past(size, self.rules.arena.removal_margin, rr.exit_rule);
         }
         integral
     }
@@ -329,5 +378,39 @@ mod tests {
         assert_eq!(case(0.0).target, Some(0), "with no margin the robot is worth acting on");
         // A margin wider than the arena puts every contact point near the obstacle robot.
         assert_eq!(case(40.0).target, None, "{:?}", case(40.0));
+    }
+
+    #[test]
+    fn a_turning_robot_is_read_as_the_option_says() {
+        // A table that rewards a head touch only on a robot heading east (bin 0) and a top
+        // touch only on one heading north (bin 2); everything else is worth nothing.
+        let rules = Rules::paper();
+        let mut lut = crate::lut::Lut::build(&rules, &predictor(), 1, 1, &|_| {}).unwrap();
+        lut.values.iter_mut().for_each(|v| *v = 0.0);
+        let axes = lut.meta.axes.clone();
+        for d in 0..20 {
+            for t in 0..10 {
+                let (dd, tt) = (d as f64 + 0.5, 2.0 * t as f64 + 1.0);
+                lut.values[axes.state_index(dd, 0.0, tt) * 3 + Action::Head.index()] = 5.0;
+                lut.values[axes.state_index(dd, std::f64::consts::FRAC_PI_2, tt) * 3 + Action::Top.index()] = 3.0;
+            }
+        }
+        // The robot heads east now, and is turning a quarter turn counter-clockwise.
+        let mut a = arena(&rules, 25.0, 10.0, 6.0, 0.0, vec![]);
+        a.robots[0].turning = true;
+        a.robots[0].turn_remaining = std::f64::consts::FRAC_PI_2;
+        let decide = |turning, a: &ArenaEstimate| PaperLutPolicy::with_turning(lut.clone(), turning).decide(a);
+        let now = decide(TurningRobot::Current, &a);
+        assert_eq!((now.target, now.action), (Some(0), Action::Head), "{now:?}");
+        let after = decide(TurningRobot::AfterTurn, &a);
+        assert_eq!((after.target, after.action), (Some(0), Action::Top), "read at its heading after the turn: {after:?}");
+        let excluded = decide(TurningRobot::Excluded, &a);
+        assert_eq!(excluded.target, None, "no other candidate: {excluded:?}");
+        // Once it has stopped turning every reading agrees.
+        a.robots[0].turning = false;
+        a.robots[0].turn_remaining = 0.0;
+        for t in TurningRobot::ALL {
+            assert_eq!(decide(t, &a).action, Action::Head, "{t}");
+        }
     }
 }

@@ -189,14 +189,17 @@ impl World {
             robot.advance(&self.rules.robots, t0, t1);
         }
         self.t = t1;
+        if self.rules.robots.separate_overlaps {
+            self.separate();
+        }
         if self.rules.robots.bumper_collisions {
             self.bumpers();
         }
         self.drone_contacts();
         self.obstacle_collisions();
-        let size = self.rules.arena.size;
+        let (size, margin) = (self.rules.arena.size, self.rules.arena.removal_margin);
         for robot in &mut self.robots {
-            if let Some(status) = robot.check_exit(size, self.rules.robots.exit_rule) {
+            if let Some(status) = robot.check_exit_past(size, margin, self.rules.robots.exit_rule) {
                 let robot_id = robot.id;
                 let kind = match status {
                     RobotStatus::Herded => GameEventKind::Herded { robot: robot_id },
@@ -209,20 +212,82 @@ impl World {
         &self.events[first_event..]
     }
 
+    /// Applies `action` to robot `robot` directly, as the paper's ideal execution does
+    /// (Alg. 1: the action takes effect at once on the true state, no flight); records the
+    /// touch event. Returns whether the robot took it (an unknown or inactive robot does not).
+    pub fn act(&mut self, robot: usize, action: game_model::Action) -> bool {
+        let rr = &self.rules.robots;
+        let Some(r) = self.robots.get_mut(robot) else { return false };
+        if !game_model::apply_action(r, rr, action) {
+            return false;
+        }
+        let kind = match action {
+            game_model::Action::Head => GameEventKind::HeadTouch { robot },
+            game_model::Action::Top => GameEventKind::TopTouch { robot },
+            game_model::Action::None => return false,
+        };
+        self.events.push(GameEvent { t: self.t, kind });
+        true
+    }
+
     fn step_obstacles(&mut self, dt: f64) {
         let (or, ar) = (&self.rules.obstacles, &self.rules.arena);
         let reach = or.body_radius + self.rules.robots.radius + 0.02;
+        let positions: Vec<Vector2<f64>> = self.obstacles.iter().map(|o| o.position(or, ar)).collect();
+        let drone_landed = self.drone.pos.z <= self.rules.drone.head_block_max_altitude;
+        let drone_xy = horizontal(&self.drone.pos);
         for k in 0..self.obstacles.len() {
             let o = &self.obstacles[k];
-            let p = o.position(or, ar);
+            let p = positions[k];
             let fwd = game_model::obstacle::velocity_at_angle(or, o.angle).normalize();
-            let blocked = self.robots.iter().any(|r| {
-                let rel = r.pos - p;
-                r.status == RobotStatus::Active && rel.norm() < reach && rel.dot(&fwd) > 0.0
-            });
+            let ahead = |q: Vector2<f64>, reach: f64| {
+                let rel = q - p;
+                rel.norm() < reach && rel.dot(&fwd) > 0.0
+            };
+            let mut blocked = self.robots.iter().any(|r| if or.stop_for_anything { r.status.in_arena() } else { r.status == RobotStatus::Active } && ahead(r.pos, reach));
+            if or.stop_for_anything {
+                blocked |= positions.iter().enumerate().any(|(j, q)| j != k && ahead(*q, 2.0 * or.body_radius + 0.02));
+                blocked |= drone_landed && ahead(drone_xy, or.body_radius + self.rules.drone.radius + 0.02);
+            }
             let o = &mut self.obstacles[k];
             o.stopped = blocked;
             o.advance(or, dt);
+        }
+    }
+
+    /// Solid bodies: overlapping ground robots are pushed apart, each by half the overlap;
+    /// a ground robot overlapping an obstacle robot (which keeps to its circle) is pushed
+    /// out of it.
+    fn separate(&mut self) {
+        let rr = &self.rules.robots;
+        let (or, ar) = (&self.rules.obstacles, &self.rules.arena);
+        let n = self.robots.len();
+        for i in 0..n {
+            for j in i + 1..n {
+                if self.robots[i].status != RobotStatus::Active || self.robots[j].status != RobotStatus::Active {
+                    continue;
+                }
+                let rel = self.robots[j].pos - self.robots[i].pos;
+                let d = rel.norm();
+                let overlap = 2.0 * rr.radius - d;
+                if overlap > 0.0 {
+                    let u = if d > 1e-9 { rel / d } else { Vector2::new(1.0, 0.0) };
+                    self.robots[i].pos -= u * (overlap / 2.0);
+                    self.robots[j].pos += u * (overlap / 2.0);
+                }
+            }
+        }
+        for o in &self.obstacles {
+            let q = o.position(or, ar);
+            for r in self.robots.iter_mut().filter(|r| r.status == RobotStatus::Active) {
+                let rel = r.pos - q;
+                let d = rel.norm();
+                let overlap = rr.radius + or.body_radius - d;
+                if overlap > 0.0 {
+                    let u = if d > 1e-9 { rel / d } else { Vector2::new(1.0, 0.0) };
+                    r.pos += u * overlap;
+                }
+            }
         }
     }
 
@@ -301,7 +366,7 @@ impl World {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use game_model::PresetName;
+    use game_model::{ObstacleRobot, PresetName};
     use nalgebra::Vector3;
 
     fn hover(t: f64, p: Vector3<f64>) -> TrajectorySetpoint {
@@ -428,6 +493,47 @@ mod tests {
                 assert!(gap < 0.0, "{preset}: without bumpers they drive through each other");
                 assert!(ha.abs() < 1e-9 && (hb - std::f64::consts::PI).abs() < 1e-9, "{preset}: headings {ha} {hb}");
             }
+        }
+    }
+
+    #[test]
+    fn overlapping_robots_are_pushed_apart_when_bodies_are_solid() {
+        for (preset, solid) in [(PresetName::Iarc, true), (PresetName::Paper, false)] {
+            let mut rules = preset.rules();
+            rules.robots.count = 2;
+            rules.robots.bumper_collisions = false;
+            rules.obstacles.count = 0;
+            let rr = rules.robots.clone();
+            let a = GroundRobot::natural(0, Vector2::new(10.0, 10.0), 0.0, 3.0, &rr, stream(1, Stream::GroundRobot, 0));
+            let b = GroundRobot::natural(1, Vector2::new(10.1, 10.0), std::f64::consts::FRAC_PI_2, 3.0, &rr, stream(1, Stream::GroundRobot, 1));
+            let mut w = World::from_parts(rules, 3.0, vec![a, b], vec![], Drone::landed_at(Vector2::new(2.0, 2.0)));
+            w.step(&hover(0.0, Vector3::new(2.0, 2.0, 0.0)), 0.02);
+            let gap = (w.robots[1].pos - w.robots[0].pos).norm();
+            if solid {
+                assert!(gap >= 2.0 * rr.radius - 1e-9, "{preset}: still overlapping, {gap} m apart");
+            } else {
+                assert!(gap < 2.0 * rr.radius, "{preset}: {gap}");
+            }
+        }
+    }
+
+    #[test]
+    fn firmware_obstacle_robots_stop_for_a_landed_drone_in_front() {
+        for (preset, stops) in [(PresetName::Iarc, true), (PresetName::Paper, false)] {
+            let mut rules = preset.rules();
+            rules.robots.count = 1;
+            rules.obstacles.count = 1;
+            let o = ObstacleRobot::start_all(&rules.obstacles);
+            let p = o[0].position(&rules.obstacles, &rules.arena);
+            let fwd = game_model::obstacle::velocity_at_angle(&rules.obstacles, o[0].angle).normalize();
+            let drone_at = p + fwd * (rules.obstacles.body_radius + rules.drone.radius - 0.02);
+            let r = GroundRobot::natural(0, Vector2::new(10.0, 10.0), 0.0, 3.0, &rules.robots, stream(1, Stream::GroundRobot, 0));
+            let mut w = World::from_parts(rules, 3.0, vec![r], o, Drone::landed_at(drone_at));
+            let sp = hover(0.0, Vector3::new(drone_at.x, drone_at.y, 0.0));
+            for _ in 0..10 {
+                w.step(&sp, 0.02);
+            }
+            assert_eq!(w.obstacles[0].stopped, stops, "{preset}");
         }
     }
 }

@@ -38,6 +38,8 @@ pub enum AssetError {
     BadPredictor { path: PathBuf, source: game_model::ModelError },
     #[error("{} {source}", path.display())]
     Lut { path: PathBuf, source: LutError },
+    #[error(transparent)]
+    Rules(#[from] crate::rules::RulesLoadError),
     #[error("policy '{policy}' needs {what}: set -p {param}:=FILE (make one with `{make}`; `shepherd launch` makes and passes it for you)")]
     Missing { policy: lut_decider::PolicyName, what: &'static str, param: &'static str, make: String },
 }

@@ -13,13 +13,14 @@ use std::path::PathBuf;
 
 use game_model::interfaces::{ArenaEstimate, Decision, FlightPhase};
 use game_model::{Action, ActionDelayPredictor, PresetName, Rules};
-use lut_decider::{IdlePolicy, Lut, PaperLutPolicy, Policy, PolicyName, RolloutParams, RolloutPolicy};
+use lut_decider::{IdlePolicy, Lut, PaperLutPolicy, Policy, PolicyName, RolloutParams, RolloutPolicy, Sampling, TurningRobot};
 use node_runtime::node_parameters;
 use node_runtime::params::{in_ranges, MAX_SECONDS};
 use shepherd_msgs::shepherd_msgs::msg as sm;
 
 use crate::convert;
 use crate::lockstep::{BadInput, StepBuffer, StepClock, MAX_RATE_HZ};
+use crate::rules::GameRules;
 use crate::topics;
 use assets::AssetError;
 
@@ -30,6 +31,10 @@ node_parameters! {
         pub use_sim_time: bool = false,
         /// Rule preset: paper or iarc.
         pub preset: PresetName = PresetName::Paper,
+        /// Rules file (YAML or JSON, as `shepherd rules show` prints) applied over the preset; empty: none.
+        pub rules_file: String = String::new(),
+        /// Single rule overrides KEY=VALUE (e.g. robots.top_touch_turn=with_reversal), applied after rules_file.
+        pub rules_set: Vec<String> = Vec::new(),
         /// Decision policy: paper-lut, rollout or idle.
         pub policy: PolicyName = PolicyName::Rollout,
         /// Seed of the rollout policy's random streams (the game's seed reproduces `shepherd sim`).
@@ -40,6 +45,10 @@ node_parameters! {
         pub samples: u64 = 1200,
         /// Seed of that LUT build.
         pub lut_seed: u64 = 1,
+        /// How that LUT build draws its samples: common (the three operations of a cell share them) or independent (Alg. 2).
+        pub lut_sampling: Sampling = Sampling::Common,
+        /// paper-lut: the heading a still-turning robot is looked up at: current, after-turn or excluded.
+        pub turning_robot: TurningRobot = TurningRobot::Current,
         /// Action-delay predictor file from `shepherd delay fit` (rollout).
         pub delay_file: String = String::new(),
         /// After a decision to wait, decide again this much later, s.
@@ -52,6 +61,8 @@ node_parameters! {
         pub rollout: RolloutParams = RolloutParams::default(),
     }
 }
+
+crate::rules::game_rules!(DeciderParams);
 
 impl node_runtime::NodeParameters for DeciderParams {
     fn validate(&self) -> Result<(), String> {
@@ -67,7 +78,8 @@ impl node_runtime::NodeParameters for DeciderParams {
 /// Everything a policy needs, loaded once (and shared by the episodes of a batch).
 #[derive(Clone)]
 pub enum PolicySpec {
-    PaperLut(Lut),
+    /// The table, and how a turning robot's state is read from it.
+    PaperLut(Lut, TurningRobot),
     Rollout { predictor: ActionDelayPredictor, params: RolloutParams },
     Idle,
 }
@@ -75,7 +87,7 @@ pub enum PolicySpec {
 impl PolicySpec {
     pub fn name(&self) -> PolicyName {
         match self {
-            PolicySpec::PaperLut(_) => PolicyName::PaperLut,
+            PolicySpec::PaperLut(..) => PolicyName::PaperLut,
             PolicySpec::Rollout { .. } => PolicyName::Rollout,
             PolicySpec::Idle => PolicyName::Idle,
         }
@@ -84,7 +96,7 @@ impl PolicySpec {
     /// A policy of this kind for one game; `seed` seeds the rollout policy's streams.
     pub fn instantiate(&self, rules: &Rules, seed: u64) -> Box<dyn Policy> {
         match self {
-            PolicySpec::PaperLut(lut) => Box::new(PaperLutPolicy::new(lut.clone())),
+            PolicySpec::PaperLut(lut, turning) => Box::new(PaperLutPolicy::with_turning(lut.clone(), *turning)),
             PolicySpec::Rollout { predictor, params } => Box::new(RolloutPolicy::new(rules.clone(), predictor.clone(), params.clone(), seed)),
             PolicySpec::Idle => Box::new(IdlePolicy),
         }
@@ -93,13 +105,13 @@ impl PolicySpec {
     /// The policy the parameters name, with its asset file loaded and checked. A policy
     /// whose file is not given is an error that says how to make one.
     pub fn from_params(p: &DeciderParams) -> Result<PolicySpec, AssetError> {
-        let rules = p.preset.rules();
+        let rules = p.rules()?;
         let file = |s: &str| (!s.is_empty()).then(|| PathBuf::from(s));
         Ok(match p.policy {
             PolicyName::Idle => PolicySpec::Idle,
             PolicyName::PaperLut => {
                 let path = file(&p.lut_file).ok_or_else(|| AssetError::Missing { policy: p.policy, what: "a reward lookup table", param: "lut_file", make: format!("shepherd lut build --preset {} --samples {} --seed {} --out FILE", p.preset, p.samples, p.lut_seed) })?;
-                PolicySpec::PaperLut(assets::load_lut(&path, &rules)?)
+                PolicySpec::PaperLut(assets::load_lut(&path, &rules)?, p.turning_robot)
             }
             PolicyName::Rollout => {
                 let path = file(&p.delay_file).ok_or_else(|| AssetError::Missing { policy: p.policy, what: "an action-delay predictor", param: "delay_file", make: format!("shepherd delay fit --preset {} --out FILE", p.preset) })?;
@@ -179,13 +191,13 @@ impl DeciderStepper {
     /// The stepper as the node's parameters set it up (asset files loaded).
     pub fn from_params(p: &DeciderParams) -> Result<Self, AssetError> {
         let spec = PolicySpec::from_params(p)?;
-        Ok(DeciderStepper::from_spec(&spec, p))
+        DeciderStepper::from_spec(&spec, p)
     }
 
     /// The stepper for a policy already loaded, with the rest from the parameters.
-    pub fn from_spec(spec: &PolicySpec, p: &DeciderParams) -> Self {
-        let pacer = DecisionPacer::new(spec.instantiate(&p.preset.rules(), p.seed), p.wait_s);
-        DeciderStepper::new(pacer, spec.name(), StepClock::new(p.control_rate_hz), p.lockstep)
+    pub fn from_spec(spec: &PolicySpec, p: &DeciderParams) -> Result<Self, AssetError> {
+        let pacer = DecisionPacer::new(spec.instantiate(&p.rules()?, p.seed), p.wait_s);
+        Ok(DeciderStepper::new(pacer, spec.name(), StepClock::new(p.control_rate_hz), p.lockstep))
     }
 
     pub fn policy(&self) -> PolicyName {

@@ -17,7 +17,7 @@ enum Event {
 
 fn main() {
     run_node("arena_estimator", &["estimator"], |Started { mut ros, params, param_changes }: Started<EstimatorNodeParams>| async move {
-        let mut stepper = EstimatorStepper::from_params(&params);
+        let mut stepper = EstimatorStepper::from_params(&params)?;
         let state_pub = ros.publisher(&topics::ARENA_STATE)?;
         let marker_pub = ros.publisher(&topics::MARKERS)?;
         let mut inbox = Inbox::new(&ros);

@@ -21,6 +21,7 @@ use shepherd_msgs::visualization_msgs::msg::MarkerArray;
 
 use crate::convert;
 use crate::lockstep::{BadInput, StepBuffer, StepClock};
+use crate::rules::{GameRules, RulesLoadError};
 use crate::topics;
 
 node_parameters! {
@@ -30,6 +31,10 @@ node_parameters! {
         pub use_sim_time: bool = false,
         /// Rule preset: paper or iarc.
         pub preset: PresetName = PresetName::Paper,
+        /// Rules file (YAML or JSON, as `shepherd rules show` prints) applied over the preset; empty: none.
+        pub rules_file: String = String::new(),
+        /// Single rule overrides KEY=VALUE (e.g. robots.top_touch_turn=with_reversal), applied after rules_file.
+        pub rules_set: Vec<String> = Vec::new(),
         /// Wait for every input of a step before estimating it.
         pub lockstep: bool = true,
         /// Control steps per second of the plant's odometry.
@@ -42,6 +47,8 @@ node_parameters! {
         pub estimator: EstimatorParams = EstimatorParams::default(),
     }
 }
+
+crate::rules::game_rules!(EstimatorNodeParams);
 
 impl node_runtime::NodeParameters for EstimatorNodeParams {
     fn validate(&self) -> Result<(), String> {
@@ -105,11 +112,11 @@ impl EstimatorStepper {
     }
 
     /// The stepper as the node's parameters set it up, markers included.
-    pub fn from_params(p: &EstimatorNodeParams) -> Self {
-        let rules = p.preset.rules();
+    pub fn from_params(p: &EstimatorNodeParams) -> Result<Self, RulesLoadError> {
+        let rules = p.rules()?;
         let sensor_period = game_model::time::sensor_period_steps(p.control_rate_hz, p.sensor_rate_hz);
         let s = EstimatorStepper::new(ArenaEstimator::new(rules.clone(), p.estimator.clone()), StepClock::new(p.control_rate_hz), sensor_period, p.lockstep);
-        s.with_markers(rules, p.markers_period_s)
+        Ok(s.with_markers(rules, p.markers_period_s))
     }
 
     /// Also draw `/arena/markers` every `period_s` of game time (0: never).

@@ -13,7 +13,7 @@ enum Input {
 
 fn main() {
     run_node("trajectory_planner", &[], |Started { mut ros, params, .. }: Started<PlannerNodeParams>| async move {
-        let mut stepper = PlannerStepper::from_params(&params);
+        let mut stepper = PlannerStepper::from_params(&params)?;
         let sp_pub = ros.publisher(&topics::SETPOINT)?;
         let status_pub = ros.publisher(&topics::PLANNER_STATUS)?;
         let mut inbox = Inbox::new(&ros);

@@ -14,6 +14,7 @@ use trajectory_planner::{PlannerParams, ThreePhasePlanner};
 
 use crate::convert;
 use crate::lockstep::{BadInput, StepBuffer};
+use crate::rules::{GameRules, RulesLoadError};
 use crate::topics;
 
 node_parameters! {
@@ -23,12 +24,18 @@ node_parameters! {
         pub use_sim_time: bool = false,
         /// Rule preset: paper or iarc.
         pub preset: PresetName = PresetName::Paper,
+        /// Rules file (YAML or JSON, as `shepherd rules show` prints) applied over the preset; empty: none.
+        pub rules_file: String = String::new(),
+        /// Single rule overrides KEY=VALUE (e.g. robots.top_touch_turn=with_reversal), applied after rules_file.
+        pub rules_set: Vec<String> = Vec::new(),
         /// Fly step by step in lockstep with the plant.
         pub lockstep: bool = true,
         /// Planner gains, speeds, altitudes and phase thresholds.
         pub planner: PlannerParams = PlannerParams::default(),
     }
 }
+
+crate::rules::game_rules!(PlannerNodeParams);
 
 impl node_runtime::NodeParameters for PlannerNodeParams {
     fn validate(&self) -> Result<(), String> {
@@ -72,8 +79,8 @@ impl PlannerStepper {
         PlannerStepper { planner, lockstep, states: StepBuffer::default(), decisions: StepBuffer::default(), latest_decision: None, done: -1, last_out: None }
     }
 
-    pub fn from_params(p: &PlannerNodeParams) -> Self {
-        PlannerStepper::new(ThreePhasePlanner::new(p.preset.rules(), p.planner.clone()), p.lockstep)
+    pub fn from_params(p: &PlannerNodeParams) -> Result<Self, RulesLoadError> {
+        Ok(PlannerStepper::new(ThreePhasePlanner::new(p.rules()?, p.planner.clone()), p.lockstep))
     }
 
     /// A decision (`/decider/decision`).

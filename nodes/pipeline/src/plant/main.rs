@@ -13,7 +13,7 @@ use shepherd_msgs::shepherd_msgs::msg::TrajectorySetpoint;
 
 fn main() {
     run_node("sim_plant", &[], |Started { mut ros, params: p, .. }: Started<PlantParams>| async move {
-        let mut plant = PlantStepper::from_params(&p);
+        let mut plant = PlantStepper::from_params(&p)?;
         let clock_pub = ros.publisher(&topics::CLOCK)?;
         let det_pub = ros.publisher(&topics::DETECTIONS)?;
         let odom_pub = ros.publisher(&topics::DRONE_ODOM)?;

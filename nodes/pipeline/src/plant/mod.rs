@@ -15,6 +15,7 @@ use sim_plant::{GameEvent, Sensor, SensorFrame, SensorParams, World};
 
 use crate::convert;
 use crate::lockstep::{BadInput, StepBuffer, StepClock, MAX_RATE_HZ};
+use crate::rules::{GameRules, RulesLoadError};
 use crate::topics;
 
 node_parameters! {
@@ -24,6 +25,10 @@ node_parameters! {
         pub use_sim_time: bool = false,
         /// Rule preset: paper or iarc.
         pub preset: PresetName = PresetName::Paper,
+        /// Rules file (YAML or JSON, as `shepherd rules show` prints) applied over the preset; empty: none.
+        pub rules_file: String = String::new(),
+        /// Single rule overrides KEY=VALUE (e.g. robots.top_touch_turn=with_reversal), applied after rules_file.
+        pub rules_set: Vec<String> = Vec::new(),
         /// Seed of the game (robots' noise, sensor noise).
         pub seed: u64 = 1,
         /// Advance only when the planner's setpoint for the step has arrived.
@@ -40,6 +45,8 @@ node_parameters! {
         pub setpoint_timeout_s: f64 = 10.0,
     }
 }
+
+crate::rules::game_rules!(PlantParams);
 
 impl node_runtime::NodeParameters for PlantParams {
     fn validate(&self) -> Result<(), String> {
@@ -81,8 +88,8 @@ impl PlantStepper {
     }
 
     /// A new game as the node's parameters set it up.
-    pub fn from_params(p: &PlantParams) -> Self {
-        PlantStepper::new(World::new(p.preset.rules(), p.seed), Sensor::new(p.sensor.clone(), p.seed), p.control_rate_hz, p.lockstep)
+    pub fn from_params(p: &PlantParams) -> Result<Self, RulesLoadError> {
+        Ok(PlantStepper::new(World::new(p.rules()?, p.seed), Sensor::new(p.sensor.clone(), p.seed), p.control_rate_hz, p.lockstep))
     }
 
     fn observe(&mut self) {

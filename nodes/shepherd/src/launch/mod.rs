@@ -54,6 +54,50 @@ pub fn provide_assets(plan: &mut LaunchPlan, quiet: bool) -> Result<()> {
     Ok(())
 }
 
+/// The game nodes, which all take `preset`, `rules_file` and `rules_set`.
+const GAME_NODES: [&str; 4] = ["sim_plant", "arena_estimator", "lut_decider", "trajectory_planner"];
+
+/// Gives every game node of the plan the rules file and single rules of `--rules` and
+/// `--set` (after what the launch file gives them, so they win).
+pub fn apply_rules(plan: &mut LaunchPlan, file: Option<&Path>, sets: &[String]) -> Result<()> {
+    let file = match file {
+        Some(f) => Some(std::fs::canonicalize(f).with_context(|| format!("rules file {}", f.display()))?),
+        None => None,
+    };
+    for n in plan.nodes.iter_mut().filter(|n| GAME_NODES.contains(&n.exec.as_str())) {
+        if let Some(f) = &file {
+            n.ros_args.extend(["-p".into(), format!("rules_file:={}", f.display())]);
+        }
+        if !sets.is_empty() {
+            n.ros_args.extend(["-p".into(), format!("rules_set:={}", serde_json::to_string(sets)?)]);
+        }
+    }
+    Ok(())
+}
+
+/// The rules each game node of the plan will play by; an error names a node whose rules
+/// cannot be put together, or two nodes that would play by different rules.
+pub fn check_rules(plan: &LaunchPlan) -> Result<()> {
+    use pipeline::rules::GameRules;
+    let mut seen: Vec<(String, game_model::Rules)> = Vec::new();
+    for n in plan.nodes.iter().filter(|n| GAME_NODES.contains(&n.exec.as_str())) {
+        let rules = match n.exec.as_str() {
+            "sim_plant" => node_parameters::<pipeline::plant::PlantParams>(n)?.rules(),
+            "arena_estimator" => node_parameters::<pipeline::estimator::EstimatorNodeParams>(n)?.rules(),
+            "lut_decider" => node_parameters::<DeciderParams>(n)?.rules(),
+            _ => node_parameters::<pipeline::planner::PlannerNodeParams>(n)?.rules(),
+        }
+        .with_context(|| format!("node '{}'", n.name))?;
+        if let Some((other, r)) = seen.first() {
+            if r.fingerprint() != rules.fingerprint() {
+                anyhow::bail!("nodes '{other}' and '{}' would play by different rules ({} / {}); give them the same preset, rules_file and rules_set", n.name, r.describe(), rules.describe());
+            }
+        }
+        seen.push((n.name.clone(), rules));
+    }
+    Ok(())
+}
+
 /// The game as the launcher saw it end.
 #[derive(Clone, Debug, Serialize)]
 pub struct LaunchOutcome {
@@ -189,6 +233,8 @@ pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes:
 pub fn run(a: LaunchArgs) -> Result<()> {
     let overrides = plan::parse_overrides(&a.args)?;
     let mut plan = LaunchPlan::load(&a.file, &overrides)?;
+    apply_rules(&mut plan, a.rules_file.as_deref(), &a.set)?;
+    check_rules(&plan)?;
     provide_assets(&mut plan, a.json || a.quiet_nodes)?;
     let bag: Option<PathBuf> = (!a.no_record).then(|| {
         let stem = a.file.file_stem().and_then(|s| s.to_str()).unwrap_or("game").to_string();
@@ -226,4 +272,49 @@ pub fn run(a: LaunchArgs) -> Result<()> {
         std::process::exit(130);
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plan(text: &str, name: &str) -> (LaunchPlan, PathBuf) {
+        let dir = std::env::temp_dir().join(format!("launch-rules-{}-{name}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        (LaunchPlan::parse(text, &dir.join("x.yaml"), &[]).unwrap(), dir)
+    }
+
+    const TWO: &str = "launch:\n  - arg: {name: rules_file, default: ''}\n  - node:\n      exec: sim_plant\n      param:\n        - {name: preset, value: paper}\n        - {name: rules_file, value: $(var rules_file)}\n  - node:\n      exec: arena_estimator\n      param:\n        - {name: preset, value: PRESET}\n";
+
+    #[test]
+    fn nodes_that_would_play_by_different_rules_are_refused() {
+        let (p, dir) = plan(&TWO.replace("PRESET", "iarc"), "differ");
+        let e = format!("{:#}", check_rules(&p).unwrap_err());
+        assert!(e.contains("different rules") && e.contains("sim_plant") && e.contains("arena_estimator"), "{e}");
+        let (p, _) = plan(&TWO.replace("PRESET", "paper"), "same");
+        check_rules(&p).unwrap();
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn rules_and_sets_reach_every_game_node() {
+        let (mut p, dir) = plan(&TWO.replace("PRESET", "paper"), "apply");
+        let f = dir.join("r.yaml");
+        std::fs::write(&f, "robots: {count: 4}\n").unwrap();
+        apply_rules(&mut p, Some(&f), &["robots.top_touch_turn=clockwise".into()]).unwrap();
+        use pipeline::rules::GameRules;
+        let plant = node_parameters::<pipeline::plant::PlantParams>(&p.nodes[0]).unwrap().rules().unwrap();
+        let est = node_parameters::<pipeline::estimator::EstimatorNodeParams>(&p.nodes[1]).unwrap().rules().unwrap();
+        assert_eq!(plant, est);
+        assert_eq!(plant.robots.count, 4);
+        assert_eq!(plant.robots.top_touch_turn, game_model::rules::TopTouchTurn::Clockwise);
+        check_rules(&p).unwrap();
+        // The launch file's empty rules_file is an empty text, not a null.
+        let (p, _) = plan(&TWO.replace("PRESET", "paper"), "empty");
+        assert_eq!(node_parameters::<pipeline::plant::PlantParams>(&p.nodes[0]).unwrap().rules_file, "");
+        // A missing file is named.
+        let (mut p, _) = plan(&TWO.replace("PRESET", "paper"), "missing");
+        assert!(apply_rules(&mut p, Some(&dir.join("nope.yaml")), &[]).is_err());
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

@@ -1,0 +1,203 @@
+//! `shepherd repro`: the experiments of `docs/reproduction.md`, each written as a JSON
+//! file and a Markdown table into `--out` (the document quotes them).
+//!
+//! - `readings`: the paper preset's readings (edge rule x turning robot x top-touch
+//!   direction) for paper-lut under both executions, then each smaller reading (timer at
+//!   t = 0, LUT sampling) changed one at a time from the chosen defaults, and every policy at
+//!   the defaults.
+//! - `iarc`: every policy under the iarc preset before the firmware v2.2 fixes (the rules
+//!   file `docs/rules/iarc-before-v2.2.yaml`) and after (the preset).
+
+use anyhow::{Context, Result};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+use game_model::{PresetName, Rules};
+use lut_decider::{PolicyName, RolloutParams, Sampling, TurningRobot};
+use pipeline::decider::PolicySpec;
+use sim_harness::batch::{self, Summary};
+use sim_harness::{assets, Execution, LoopConfig};
+
+use crate::cli::{ReproCommand, ReproOpts};
+use crate::ui::progress;
+
+/// One measured configuration.
+#[derive(Clone, Debug, Serialize)]
+pub struct Row {
+    pub label: String,
+    pub policy: PolicyName,
+    pub execution: Execution,
+    /// The rules changed from the preset, KEY=VALUE.
+    pub rules: Vec<String>,
+    pub turning: TurningRobot,
+    pub sampling: Sampling,
+    pub summary: Summary,
+    /// The command that measures this row alone.
+    pub command: String,
+}
+
+struct Runner {
+    episodes: usize,
+    seed: u64,
+    samples: usize,
+    quiet: bool,
+}
+
+impl Runner {
+    fn seeds(&self) -> Vec<u64> {
+        (0..self.episodes as u64).map(|k| self.seed + k).collect()
+    }
+
+    fn spec(&self, cfg: &LoopConfig, policy: PolicyName, turning: TurningRobot, sampling: Sampling) -> Result<PolicySpec> {
+        Ok(match policy {
+            PolicyName::Idle => PolicySpec::Idle,
+            PolicyName::Rollout => PolicySpec::Rollout { predictor: assets::predictor_for(cfg, None)?, params: RolloutParams::default() },
+            PolicyName::PaperLut => {
+                let predictor = assets::predictor_for(cfg, None)?;
+                PolicySpec::PaperLut(assets::lut_for(&cfg.rules, &predictor, self.samples, 1, sampling, None, &|_| {})?, turning)
+            }
+        })
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn run(&self, label: &str, preset: PresetName, rules_file: Option<&Path>, sets: &[String], policy: PolicyName, execution: Execution, turning: TurningRobot, sampling: Sampling) -> Result<Row> {
+        let file_param = rules_file.map(|p| p.display().to_string()).unwrap_or_default();
+        let rules: Rules = pipeline::rules::load(preset, &file_param, sets)?;
+        let cfg = LoopConfig::new(rules).with_execution(execution);
+        let spec = self.spec(&cfg, policy, turning, sampling).with_context(|| format!("preparing {label}"))?;
+        let eps = batch::run_batch(&cfg, &spec, &self.seeds(), &|| {})?;
+        let summary = batch::summarize(&eps);
+        let mut command = format!("shepherd sim --preset {preset} --policy {policy} --execution {execution} --episodes {} --seed {}", self.episodes, self.seed);
+        if let Some(f) = rules_file {
+            command.push_str(&format!(" --rules {}", f.display()));
+        }
+        for s in sets {
+            command.push_str(&format!(" --set {s}"));
+        }
+        if policy == PolicyName::PaperLut {
+            command.push_str(&format!(" --samples {}", self.samples));
+            if turning != TurningRobot::Current {
+                command.push_str(&format!(" --turning {turning}"));
+            }
+            if sampling != Sampling::Common {
+                command.push_str(&format!(" --sampling {sampling}"));
+            }
+        }
+        if !self.quiet {
+            eprintln!("{label:<60} {policy:<9} {execution:<11} herded {:.2} +- {:.2}  d_sum {:.1} +- {:.1} m", summary.herded_mean, summary.herded_ci95, summary.driven_distance_mean_m, summary.driven_distance_ci95_m);
+        }
+        Ok(Row { label: label.into(), policy, execution, rules: cfg.rules.changes().iter().map(|k| k.to_string()).collect(), turning, sampling, summary, command })
+    }
+}
+
+fn cell(r: &Row) -> String {
+    format!("{:.2} ± {:.2} / {:.1} ± {:.1} m", r.summary.herded_mean, r.summary.herded_ci95, r.summary.driven_distance_mean_m, r.summary.driven_distance_ci95_m)
+}
+
+fn write(out: &Path, stem: &str, rows: &[Row], markdown: &str) -> Result<()> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    assets::write_json(&out.join(format!("{stem}.json")), &rows)?;
+    assets::write_atomic(&out.join(format!("{stem}.md")), markdown.as_bytes())?;
+    Ok(())
+}
+
+fn sets(s: &[&str]) -> Vec<String> {
+    s.iter().map(|x| x.to_string()).collect()
+}
+
+/// The factorial table of the paper preset's readings and the one-at-a-time table.
+fn readings(r: &Runner, out: &Path) -> Result<()> {
+    let edges = [("permanent stall", "stall_at_edge"), ("held at the edge, in play", "hold_at_edge")];
+    let tops = [("random side", "random_side"), ("with the reversal", "with_reversal")];
+    let turnings = [TurningRobot::Current, TurningRobot::Excluded, TurningRobot::AfterTurn];
+    let executions = [Execution::Ideal, Execution::ClosedLoop];
+    let total = (executions.len() * edges.len() * turnings.len() * tops.len()) as u64;
+    let pb = progress(r.quiet, total, "configurations");
+    let mut rows = Vec::new();
+    let mut md = String::new();
+    for execution in executions {
+        md.push_str(&format!(
+            "\n**paper-lut, {execution} execution** (herded n_sum / driven d_sum, mean ± 95 % CI over seeds {}..{}; M = {}):\n\n| edge rule | target still turning | top touch: random side | top touch: with the reversal |\n|---|---|---|---|\n",
+            r.seed,
+            r.seed + r.episodes as u64 - 1,
+            r.samples
+        ));
+        for (edge_label, edge) in edges {
+            for turning in turnings {
+                let mut cells = Vec::new();
+                for (top_label, top) in tops {
+                    let s = sets(&[&format!("robots.exit_rule={edge}"), &format!("robots.top_touch_turn={top}")]);
+                    let row = r.run(&format!("{edge_label}, turning {turning}, top touch {top_label}"), PresetName::Paper, None, &s, PolicyName::PaperLut, execution, turning, Sampling::Common)?;
+                    cells.push(cell(&row));
+                    rows.push(row);
+                    pb.inc(1);
+                }
+                md.push_str(&format!("| {edge_label} | {turning} | {} | {} |\n", cells[0], cells[1]));
+            }
+        }
+    }
+    pb.finish_and_clear();
+    // One reading at a time from the chosen defaults, and every policy at the defaults.
+    let mut md2 = String::from("\n| change from the paper preset's defaults | policy | ideal execution | closed loop |\n|---|---|---|---|\n");
+    let variants: [(&str, Vec<String>, TurningRobot, Sampling); 6] = [
+        ("none (the defaults)", vec![], TurningRobot::Current, Sampling::Common),
+        ("turning robot read after its pending turn", vec![], TurningRobot::AfterTurn, Sampling::Common),
+        ("timer first fires at t = Delta, not t = 0", sets(&["robots.reversal_at_start=false"]), TurningRobot::Current, Sampling::Common),
+        ("LUT elements sampled independently (Alg. 2)", vec![], TurningRobot::Current, Sampling::Independent),
+        ("no heading noise", sets(&["robots.noise_max_heading_change=0"]), TurningRobot::Current, Sampling::Common),
+        ("heading noise +-10 deg per burst", sets(&["robots.noise_max_heading_change=0.17453292519943295"]), TurningRobot::Current, Sampling::Common),
+    ];
+    for (label, s, turning, sampling) in &variants {
+        let a = r.run(label, PresetName::Paper, None, s, PolicyName::PaperLut, Execution::Ideal, *turning, *sampling)?;
+        let b = r.run(label, PresetName::Paper, None, s, PolicyName::PaperLut, Execution::ClosedLoop, *turning, *sampling)?;
+        md2.push_str(&format!("| {label} | paper-lut | {} | {} |\n", cell(&a), cell(&b)));
+        rows.push(a);
+        rows.push(b);
+    }
+    for policy in [PolicyName::Rollout, PolicyName::Idle] {
+        let a = r.run("none (the defaults)", PresetName::Paper, None, &[], policy, Execution::Ideal, TurningRobot::Current, Sampling::Common)?;
+        let b = r.run("none (the defaults)", PresetName::Paper, None, &[], policy, Execution::ClosedLoop, TurningRobot::Current, Sampling::Common)?;
+        md2.push_str(&format!("| none (the defaults) | {policy} | {} | {} |\n", cell(&a), cell(&b)));
+        rows.push(a);
+        rows.push(b);
+    }
+    md.push_str(&md2);
+    write(out, "readings", &rows, &md)?;
+    println!("{md}");
+    Ok(())
+}
+
+/// Every policy under the iarc rules before and after the firmware v2.2 fixes.
+fn iarc(r: &Runner, out: &Path, before: &Path) -> Result<()> {
+    let mut rows = Vec::new();
+    let mut md = format!(
+        "\n**iarc preset, closed loop** (herded / d_sum, mean ± 95 % CI over seeds {}..{}), before the firmware v2.2 fixes (`--rules {}`) and after (the preset):\n\n| policy | before | after |\n|---|---|---|\n",
+        r.seed,
+        r.seed + r.episodes as u64 - 1,
+        before.display()
+    );
+    for policy in [PolicyName::PaperLut, PolicyName::Rollout, PolicyName::Idle] {
+        let a = r.run("iarc before v2.2 fixes", PresetName::Iarc, Some(before), &[], policy, Execution::ClosedLoop, TurningRobot::Current, Sampling::Common)?;
+        let b = r.run("iarc (firmware v2.2)", PresetName::Iarc, None, &[], policy, Execution::ClosedLoop, TurningRobot::Current, Sampling::Common)?;
+        md.push_str(&format!("| {policy} | {} | {} |\n", cell(&a), cell(&b)));
+        rows.push(a);
+        rows.push(b);
+    }
+    write(out, "iarc", &rows, &md)?;
+    println!("{md}");
+    Ok(())
+}
+
+pub fn run(c: ReproCommand, quiet: bool) -> Result<()> {
+    let runner = |o: &ReproOpts| (Runner { episodes: o.episodes, seed: o.seed, samples: o.samples, quiet }, o.out.clone());
+    match c {
+        ReproCommand::Readings(o) => {
+            let (r, out) = runner(&o);
+            readings(&r, &out)
+        }
+        ReproCommand::Iarc { opts, before } => {
+            let (r, out): (Runner, PathBuf) = runner(&opts);
+            iarc(&r, &out, &before)
+        }
+    }
+}
