@@ -294,7 +294,7 @@ fn writes_touch_no_other_file() {
 fn rules_files_and_single_rules_change_the_game_and_bad_ones_are_named() {
     let dir = tmp("rules");
     // `rules show` prints a complete rules file; read back, it gives the same rules.
-    let show = shepherd(&dir, &["rules", "show", "--preset", "iarc", "--set", "robots.reversal_duration=2.15"]);
+    let show = shepherd(&dir, &["rules", "show", "--preset", "iarc", "--set", "robots.reversal_duration=2.3"]);
     assert!(show.status.success(), "{}", text(&show));
     let file = dir.join("iarc-create2.yaml");
     std::fs::write(&file, &show.stdout).unwrap();
@@ -302,7 +302,7 @@ fn rules_files_and_single_rules_change_the_game_and_bad_ones_are_named() {
     let back = shepherd(&dir, &["rules", "show", "--json", "--rules", f]);
     let back: serde_json::Value = serde_json::from_slice(&back.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&back)));
     assert_eq!(back["preset"], "iarc", "the file's preset key chooses the preset");
-    assert_eq!(back["robots"]["reversal_duration"], 2.15);
+    assert_eq!(back["robots"]["reversal_duration"], 2.3);
     assert_eq!(back["obstacles"]["count"], 4);
     // The game follows them: the robot count, and the report names what changed.
     let sim = shepherd(&dir, &["sim", "--policy", "idle", "--rules", f, "--set", "robots.count=4", "--json"]);
