@@ -6,6 +6,8 @@ launch:
   - arg: {name: rules_file, default: ""}
   - arg: {name: seed, default: "1"}
   - arg: {name: policy, default: rollout}
+  # Weights from `shepherd dqn train`, for --arg policy:=dqn.
+  - arg: {name: dqn_file, default: ""}
   - arg: {name: lockstep, default: "true"}
   - arg: {name: real_time_factor, default: "1.0"}
   # Simulations stay on this host (LOCALHOST, SUBNET or OFF).
@@ -27,6 +29,7 @@ launch:
         - {name: preset, value: $(var preset)}
         - {name: rules_file, value: $(var rules_file)}
         - {name: policy, value: $(var policy)}
+        - {name: dqn_file, value: $(var dqn_file)}
         - {name: seed, value: $(var seed)}
         - {name: lockstep, value: $(var lockstep)}
   - node:

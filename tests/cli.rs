@@ -331,3 +331,32 @@ fn rules_files_and_single_rules_change_the_game_and_bad_ones_are_named() {
     assert!(taken.status.success(), "{}", text(&taken));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn dqn_train_writes_weights_and_a_learning_curve_that_sim_runs() {
+    let dir = tmp("dqn");
+    let w = dir.join("w.safetensors");
+    let ws = w.to_str().unwrap();
+    let out = shepherd(&dir, &["dqn", "train", "--steps", "300", "--layers", "32", "--eval-every", "150", "--out", ws]);
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(text(&out).contains("steps/s"), "{}", text(&out));
+    let csv = std::fs::read_to_string(dir.join("w-curve.csv")).unwrap();
+    let steps: Vec<&str> = csv.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();
+    assert_eq!(steps, ["0", "150", "300"], "{csv}");
+    assert_eq!(&std::fs::read(dir.join("w-curve.png")).unwrap()[..4], b"\x89PNG");
+    let sim = shepherd(&dir, &["sim", "--policy", "dqn", "--dqn", ws, "--json"]);
+    let sim: serde_json::Value = serde_json::from_slice(&sim.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&sim)));
+    let e = &sim["episodes"][0];
+    assert!(e["decisions"].as_u64().unwrap() > 10, "{e}");
+    assert_eq!(sim["policy"], "dqn");
+    // Refused: no weights, weights for other rules, weights given to another policy.
+    let none = shepherd(&dir, &["sim", "--policy", "dqn"]);
+    assert!(!none.status.success() && text(&none).contains("dqn train"), "{}", text(&none));
+    let other = shepherd(&dir, &["sim", "--policy", "dqn", "--dqn", ws, "--preset", "iarc"]);
+    assert!(!other.status.success() && text(&other).contains("trained for the 'paper' rules"), "{}", text(&other));
+    let wrong = shepherd(&dir, &["sim", "--policy", "rollout", "--dqn", ws]);
+    assert!(!wrong.status.success() && text(&wrong).contains("--dqn"), "{}", text(&wrong));
+    let bad = shepherd(&dir, &["dqn", "train", "--steps", "10", "--layers", "0", "--out", ws]);
+    assert!(!bad.status.success() && text(&bad).contains("--layers"), "{}", text(&bad));
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -149,3 +149,22 @@ fn rules_change_the_game_the_harness_plays() {
     assert_eq!(n_held, 0, "a held robot is never stalled");
     assert!(n_stalled > 0, "with stall_at_edge some robot stalls in 6 games");
 }
+
+#[test]
+fn dqn_training_is_reproducible_and_learns() {
+    use sim_harness::dqn_train::{train, TrainParams};
+    let cfg = LoopConfig::new(PresetName::Paper.rules());
+    let p = TrainParams { steps: 2_500, hidden: vec![64], eval_every: 2_500, learn_start: 500, epsilon_decay: 0.4, ..TrainParams::default() };
+    let pred = predictor(&cfg);
+    let a = train(&cfg, &pred, &p, &|_| {}).unwrap();
+    let b = train(&cfg, &pred, &p, &|_| {}).unwrap();
+    assert_eq!(a.net.to_safetensors(&a.meta).unwrap(), b.net.to_safetensors(&b.meta).unwrap(), "same seed, same weights");
+    assert_eq!(a.curve, b.curve);
+    let (first, last) = (&a.curve[0], a.curve.last().unwrap());
+    assert_eq!(first.steps, 0);
+    assert_eq!(last.steps, 2_500);
+    // An untrained network herds next to nothing; 2,500 steps of Q-learning do better.
+    assert!(last.herded_mean >= first.herded_mean + 1.0 && last.driven_distance_mean_m > first.driven_distance_mean_m + 15.0, "{:?}", a.curve);
+    let c = train(&cfg, &pred, &TrainParams { seed: 2, ..p }, &|_| {}).unwrap();
+    assert_ne!(a.net.to_safetensors(&a.meta).unwrap(), c.net.to_safetensors(&c.meta).unwrap(), "another seed, other weights");
+}

@@ -62,6 +62,21 @@ fn lockstep_dds_game_equals_in_process_game_paper() {
 }
 
 #[test]
+fn the_dqn_runs_as_the_decider_node_like_in_process() {
+    let _serial = netns::serial();
+    netns::require_unshare();
+    let dir = cache("dqn-weights");
+    std::fs::create_dir_all(&dir).unwrap();
+    let w = dir.join("dqn.safetensors");
+    let f = w.display().to_string();
+    let trained = std::process::Command::new(env!("CARGO_BIN_EXE_shepherd")).args(["-q", "dqn", "train", "--steps", "400", "--layers", "32", "--eval-every", "400", "--out", &f]).env("SHEPHERD_CACHE_DIR", &dir).output().unwrap();
+    assert!(trained.status.success(), "{}", String::from_utf8_lossy(&trained.stderr));
+    let launched = lockstep_matches_in_process("paper", "sim.yaml", 6, "dqn", &["--dqn", &f], &format!("--arg dqn_file:={f}"));
+    assert!(launched["herded"].as_u64().is_some(), "{launched}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn lockstep_dds_game_follows_a_rules_file_and_single_rules_like_the_in_process_game() {
     let _serial = netns::serial();
     // A rules file through the launch file's rules_file argument, one rule through
@@ -470,7 +485,8 @@ fn a_free_running_game_plays_to_the_end() {
     let herded = text.lines().find_map(|l| l.split("herded ").nth(1)).and_then(|r| r.split_whitespace().next()).and_then(|n| n.parse::<u32>().ok()).unwrap_or_else(|| panic!("{text}"));
     assert!(herded >= 1, "the drone herded nothing free-running: {text}");
     assert!(text.contains("free-running at 20x") && text.contains("detection-to-setpoint latency"), "{text}");
-    // 600 s of game at 20x: about 30 s of wall time, not lockstep's 12.
-    let wall: f64 = text.lines().filter(|l| l.contains(" s wall")).find_map(|l| l.split(" s wall").next().and_then(|p| p.rsplit(' ').next()).and_then(|v| v.parse().ok())).unwrap_or_else(|| panic!("{text}"));
-    assert!(wall > 25.0, "wall {wall} s: the plant did not keep its own clock");
+    // The plant keeps its own clock: about 20x real time (lockstep runs at some 50x). The
+    // game may end early, when every robot is herded, so the speed is what is checked.
+    let speed: f64 = text.lines().filter(|l| l.contains("x real time")).find_map(|l| l.split("x real time").next().and_then(|p| p.rsplit(' ').next()).and_then(|v| v.trim_start_matches('=').parse().ok())).unwrap_or_else(|| panic!("{text}"));
+    assert!(speed > 14.0 && speed < 21.0, "{speed}x real time: the plant did not keep its own clock at 20x");
 }

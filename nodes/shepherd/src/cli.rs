@@ -74,6 +74,47 @@ pub enum Command {
     /// The experiments of docs/reproduction.md (tables as JSON and Markdown).
     #[command(subcommand)]
     Repro(ReproCommand),
+    /// The DQN of Algorithm 1: train one.
+    #[command(subcommand)]
+    Dqn(DqnCommand),
+}
+
+#[derive(Subcommand)]
+pub enum DqnCommand {
+    /// Train a Q-network in ideal execution (epsilon-greedy, replay buffer, target network)
+    /// and write its weights (safetensors), its learning curve (JSON, CSV, PNG, SVG).
+    Train(DqnTrainArgs),
+}
+
+#[derive(Args)]
+pub struct DqnTrainArgs {
+    #[command(flatten)]
+    pub common: Common,
+    /// Training steps (decisions).
+    #[arg(long, default_value_t = 20_000, value_parser = clap::value_parser!(u64).range(1..=100_000_000))]
+    pub steps: u64,
+    /// Hidden layer widths; the paper's network is 4096,2048,1024,512,256.
+    #[arg(long, value_delimiter = ',', default_value = "256,256", value_parser = clap::value_parser!(u64).range(1..=65_536))]
+    pub layers: Vec<u64>,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Discount per decision.
+    #[arg(long, default_value_t = 0.9, value_parser = number_in(0.0, 0.999, "(a discount)"))]
+    pub gamma: f64,
+    #[arg(long, default_value_t = 5e-4, value_parser = number_in(1e-7, 0.5, "(a learning rate)"))]
+    pub lr: f64,
+    /// Steps between evaluations of the greedy policy on the tuning games 901..905.
+    #[arg(long, default_value_t = 1_000, value_parser = clap::value_parser!(u64).range(1..=100_000_000))]
+    pub eval_every: u64,
+    /// Threads of the network's matrix products (1: reproducible bit for bit).
+    #[arg(long, default_value_t = 1, value_parser = count(1, 256))]
+    pub threads: usize,
+    /// Weights file to write (safetensors).
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// Where the learning curve goes [default: beside --out].
+    #[arg(long, value_name = "DIR")]
+    pub plot: Option<PathBuf>,
 }
 
 #[derive(Args, Clone)]
@@ -341,6 +382,9 @@ pub struct SimArgs {
     /// LUT file from `shepherd lut build` (paper-lut); without it, built and cached.
     #[arg(long, value_name = "FILE")]
     pub lut: Option<PathBuf>,
+    /// Q-network weights from `shepherd dqn train` (dqn).
+    #[arg(long, value_name = "FILE")]
+    pub dqn: Option<PathBuf>,
     /// Samples per LUT cell M when the LUT is built here (paper-lut) [default: 1200].
     #[arg(long, value_parser = count(1, MAX_SAMPLES))]
     pub samples: Option<usize>,

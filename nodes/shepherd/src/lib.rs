@@ -5,6 +5,7 @@
 pub mod bag;
 pub mod cli;
 pub mod delay;
+pub mod dqn;
 pub mod eval;
 pub mod launch;
 pub mod lut;
@@ -14,7 +15,7 @@ pub mod repro;
 pub mod sim;
 pub mod ui;
 
-use cli::{BagCommand, Cli, Command, DelayCommand, LutCommand, RulesCommand};
+use cli::{BagCommand, Cli, Command, DelayCommand, DqnCommand, LutCommand, RulesCommand};
 
 /// Runs one command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -32,6 +33,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Bag(BagCommand::Info { bag }) => bag::info(&bag),
         Command::Bag(BagCommand::Bench(a)) => bag::bench(a),
         Command::Repro(c) => repro::run(c, quiet),
+        Command::Dqn(DqnCommand::Train(a)) => dqn::train(a, quiet),
         Command::Rules(RulesCommand::Show { rules, json }) => {
             let r = rules.rules()?;
             if json {

@@ -51,6 +51,7 @@ impl Runner {
     fn spec(&self, cfg: &LoopConfig, policy: PolicyName, turning: TurningRobot, sampling: Sampling) -> Result<PolicySpec> {
         Ok(match policy {
             PolicyName::Idle => PolicySpec::Idle,
+            PolicyName::Dqn => anyhow::bail!("the dqn rows are measured with `shepherd sim --policy dqn --dqn FILE`"),
             PolicyName::Rollout => PolicySpec::Rollout { predictor: assets::predictor_for(cfg, None)?, params: RolloutParams::default() },
             PolicyName::PaperLut => {
                 let predictor = assets::predictor_for(cfg, None)?;

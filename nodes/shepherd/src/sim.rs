@@ -84,6 +84,11 @@ fn policy_spec(a: &SimArgs, cfg: &LoopConfig, quiet: bool) -> Result<PolicySpec>
     if a.policy == PolicyName::Idle {
         return Ok(PolicySpec::Idle);
     }
+    if a.policy == PolicyName::Dqn {
+        let path = a.dqn.as_deref().ok_or_else(|| anyhow::anyhow!("--policy dqn needs --dqn FILE, weights from `shepherd dqn train --preset {} --out FILE`", cfg.rules.preset))?;
+        let (net, meta) = pipeline::decider::assets::load_dqn(path, &cfg.rules)?;
+        return Ok(PolicySpec::Dqn { net, meta });
+    }
     let predictor = assets::predictor_for(cfg, a.common.delay.as_deref())?;
     Ok(match a.policy {
         PolicyName::PaperLut => {
@@ -94,6 +99,7 @@ fn policy_spec(a: &SimArgs, cfg: &LoopConfig, quiet: bool) -> Result<PolicySpec>
         }
         PolicyName::Rollout => PolicySpec::Rollout { predictor, params: RolloutParams::default() },
         PolicyName::Idle => PolicySpec::Idle,
+        PolicyName::Dqn => unreachable!("handled above"),
     })
 }
 
@@ -107,6 +113,12 @@ extern "C" fn on_sigint(_: libc::c_int) {
 /// Options that shape a policy the arguments do not run are refused, not ignored.
 fn check_policy_options(a: &SimArgs) -> Result<()> {
     let lut_options = [("--lut", a.lut.is_some()), ("--samples", a.samples.is_some()), ("--lut-seed", a.lut_seed.is_some()), ("--sampling", a.sampling.is_some()), ("--turning", a.turning.is_some())];
+    if a.policy != PolicyName::Dqn && a.dqn.is_some() {
+        anyhow::bail!("--dqn gives the dqn policy its weights; --policy {} does not use them", a.policy);
+    }
+    if a.policy == PolicyName::Dqn && a.common.delay.is_some() {
+        anyhow::bail!("--delay: the dqn policy uses the predictor it was trained with (in its weights file)");
+    }
     if a.policy != PolicyName::PaperLut {
         if let Some((name, _)) = lut_options.iter().find(|(_, given)| *given) {
             anyhow::bail!("{name} shapes the paper-lut policy's table; --policy {} does not use one", a.policy);

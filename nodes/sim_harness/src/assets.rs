@@ -136,7 +136,8 @@ pub fn provide_decider_assets(p: &mut DeciderParams) -> Result<(), BuildError> {
     let cfg = LoopConfig::new(pipeline::rules::GameRules::rules(p)?);
     let given = |s: &str| (!s.is_empty()).then(|| PathBuf::from(s));
     match p.policy {
-        PolicyName::Idle => {}
+        // Training takes minutes: the weights come from `shepherd dqn train`, never made here.
+        PolicyName::Idle | PolicyName::Dqn => {}
         PolicyName::Rollout => {
             if p.delay_file.is_empty() {
                 p.delay_file = cached_predictor(&cfg)?.display().to_string();

@@ -7,6 +7,7 @@ pub mod actions;
 pub mod assets;
 pub mod batch;
 pub mod delay_fit;
+pub mod dqn_train;
 pub mod game;
 pub mod ideal;
 pub mod plot;

@@ -253,3 +253,41 @@ pub fn timeline(dir: &Path, stem: &str, bars: &[TimelineBar], herds: &[(u8, f64)
     let svg = dir.join(format!("{stem}.svg"));
     draw(&svg, draw_timeline(SVGBackend::new(&svg, (1200, 420)).into_drawing_area(), bars, herds, duration, robots, title, true))
 }
+
+fn draw_curve<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, rows: &[crate::dqn_train::CurvePoint], title: &str, text: bool) -> Result<()> {
+    root.fill(&WHITE).map_err(to_err)?;
+    let areas = root.split_evenly((2, 1));
+    let s_max = rows.iter().map(|r| r.steps).max().unwrap_or(1).max(1) as f64;
+    type Get = fn(&crate::dqn_train::CurvePoint) -> f64;
+    for (area, label, max, f) in [(&areas[0], "n_sum (robots herded)", 10.0, (|r: &crate::dqn_train::CurvePoint| r.herded_mean) as Get), (&areas[1], "d_sum (m)", 100.0, |r| r.driven_distance_mean_m)] {
+        let mut b = ChartBuilder::on(area);
+        b.margin(12).x_label_area_size(32).y_label_area_size(44);
+        if text {
+            b.caption(format!("{title}: {label}"), ("sans-serif", 16));
+        }
+        let lo = rows.iter().map(f).fold(0.0f64, f64::min);
+        let mut chart = b.build_cartesian_2d(0.0..s_max * 1.02, lo..max * 1.05).map_err(to_err)?;
+        let mut mesh = chart.configure_mesh();
+        mesh.x_desc("training steps").y_desc(label);
+        if !text {
+            mesh.disable_x_axis().disable_y_axis();
+        }
+        mesh.draw().map_err(to_err)?;
+        chart.draw_series(LineSeries::new(rows.iter().map(|r| (r.steps as f64, f(r))), BLUE.stroke_width(2))).map_err(to_err)?;
+        chart.draw_series(rows.iter().map(|r| Circle::new((r.steps as f64, f(r)), 3, BLUE.filled()))).map_err(to_err)?;
+        chart.draw_series(LineSeries::new(vec![(0.0, max), (s_max, max)], BLACK.mix(0.4))).map_err(to_err)?;
+    }
+    root.present().map_err(to_err)?;
+    Ok(())
+}
+
+/// Writes `STEM.png` and `STEM.svg`: the greedy policy's n_sum and d_sum against training
+/// steps (paper Fig. 6(c)).
+pub fn learning_curve(dir: &Path, stem: &str, rows: &[crate::dqn_train::CurvePoint], title: &str) -> std::result::Result<(), PlotError> {
+    create(dir)?;
+    let text = ensure_font();
+    let png = dir.join(format!("{stem}.png"));
+    draw(&png, draw_curve(BitMapBackend::new(&png, (900, 640)).into_drawing_area(), rows, title, text))?;
+    let svg = dir.join(format!("{stem}.svg"));
+    draw(&svg, draw_curve(SVGBackend::new(&svg, (900, 640)).into_drawing_area(), rows, title, true))
+}

@@ -18,6 +18,8 @@ pub enum Stream {
     Scenario = 6,
     /// One element (cell and operation) of a LUT sampled on its own.
     LutElement = 7,
+    /// DQN training: initial weights, exploration, minibatches.
+    Dqn = 8,
 }
 
 /// SplitMix64 finaliser: a bijective mixer used to derive stream seeds.

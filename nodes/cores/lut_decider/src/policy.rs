@@ -27,15 +27,18 @@ pub enum PolicyName {
     Rollout,
     /// Never acts: the game without a drone (baseline).
     Idle,
+    /// The paper's deep Q-network (Algorithm 1), from a weights file.
+    Dqn,
 }
 
 impl PolicyName {
-    pub const ALL: [PolicyName; 3] = [PolicyName::PaperLut, PolicyName::Rollout, PolicyName::Idle];
+    pub const ALL: [PolicyName; 4] = [PolicyName::PaperLut, PolicyName::Rollout, PolicyName::Idle, PolicyName::Dqn];
     pub fn as_str(self) -> &'static str {
         match self {
             PolicyName::PaperLut => "paper-lut",
             PolicyName::Rollout => "rollout",
             PolicyName::Idle => "idle",
+            PolicyName::Dqn => "dqn",
         }
     }
 }
@@ -49,7 +52,7 @@ impl fmt::Display for PolicyName {
 impl FromStr for PolicyName {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        PolicyName::ALL.into_iter().find(|p| p.as_str() == s).ok_or_else(|| format!("unknown policy '{s}' (expected 'paper-lut', 'rollout' or 'idle')"))
+        PolicyName::ALL.into_iter().find(|p| p.as_str() == s).ok_or_else(|| format!("unknown policy '{s}' (expected 'paper-lut', 'rollout', 'idle' or 'dqn')"))
     }
 }
 

@@ -38,6 +38,8 @@ pub enum AssetError {
     BadPredictor { path: PathBuf, source: game_model::ModelError },
     #[error("{} {source}", path.display())]
     Lut { path: PathBuf, source: LutError },
+    #[error("{} {source}", path.display())]
+    Dqn { path: PathBuf, source: lut_decider::dqn::DqnError },
     #[error(transparent)]
     Rules(#[from] crate::rules::RulesLoadError),
     #[error("policy '{policy}' needs {what}: set -p {param}:=FILE (make one with `{make}`; `shepherd launch` makes and passes it for you)")]
@@ -72,4 +74,10 @@ pub fn load_predictor(path: &Path, rules: &Rules) -> Result<ActionDelayPredictor
 /// The table of a LUT file built for `rules`.
 pub fn load_lut(path: &Path, rules: &Rules) -> Result<Lut, AssetError> {
     Lut::from_json(&read("LUT", path)?, rules).map_err(|source| AssetError::Lut { path: path.to_path_buf(), source })
+}
+
+/// Reads a Q-network weights file (`shepherd dqn train`) and checks that it was trained for `rules`.
+pub fn load_dqn(path: &Path, rules: &Rules) -> Result<(lut_decider::QNet, lut_decider::DqnMeta), AssetError> {
+    let bytes = std::fs::read(path).map_err(|source| AssetError::Read { what: "DQN weights", path: path.to_path_buf(), source })?;
+    lut_decider::QNet::from_safetensors(&bytes, rules).map_err(|source| AssetError::Dqn { path: path.to_path_buf(), source })
 }

@@ -13,7 +13,7 @@ use std::path::PathBuf;
 
 use game_model::interfaces::{ArenaEstimate, Decision, FlightPhase};
 use game_model::{Action, ActionDelayPredictor, PresetName, Rules};
-use lut_decider::{IdlePolicy, Lut, PaperLutPolicy, Policy, PolicyName, RolloutParams, RolloutPolicy, Sampling, TurningRobot};
+use lut_decider::{DqnMeta, DqnPolicy, IdlePolicy, Lut, QNet, PaperLutPolicy, Policy, PolicyName, RolloutParams, RolloutPolicy, Sampling, TurningRobot};
 use node_runtime::node_parameters;
 use node_runtime::params::{in_ranges, MAX_SECONDS};
 use shepherd_msgs::shepherd_msgs::msg as sm;
@@ -51,6 +51,8 @@ node_parameters! {
         pub turning_robot: TurningRobot = TurningRobot::Current,
         /// Action-delay predictor file from `shepherd delay fit` (rollout).
         pub delay_file: String = String::new(),
+        /// Q-network weights (safetensors) from `shepherd dqn train` (dqn).
+        pub dqn_file: String = String::new(),
         /// After a decision to wait, decide again this much later, s.
         pub wait_s: f64 = 0.5,
         /// Control steps per second (lockstep bookkeeping).
@@ -82,6 +84,8 @@ pub enum PolicySpec {
     PaperLut(Lut, TurningRobot),
     Rollout { predictor: ActionDelayPredictor, params: RolloutParams },
     Idle,
+    /// A trained Q-network and what it was trained for.
+    Dqn { net: QNet, meta: DqnMeta },
 }
 
 impl PolicySpec {
@@ -90,6 +94,7 @@ impl PolicySpec {
             PolicySpec::PaperLut(..) => PolicyName::PaperLut,
             PolicySpec::Rollout { .. } => PolicyName::Rollout,
             PolicySpec::Idle => PolicyName::Idle,
+            PolicySpec::Dqn { .. } => PolicyName::Dqn,
         }
     }
 
@@ -99,6 +104,7 @@ impl PolicySpec {
             PolicySpec::PaperLut(lut, turning) => Box::new(PaperLutPolicy::with_turning(lut.clone(), *turning)),
             PolicySpec::Rollout { predictor, params } => Box::new(RolloutPolicy::new(rules.clone(), predictor.clone(), params.clone(), seed)),
             PolicySpec::Idle => Box::new(IdlePolicy),
+            PolicySpec::Dqn { net, meta } => Box::new(DqnPolicy::new(net.clone(), meta.clone(), rules.clone())),
         }
     }
 
@@ -109,6 +115,11 @@ impl PolicySpec {
         let file = |s: &str| (!s.is_empty()).then(|| PathBuf::from(s));
         Ok(match p.policy {
             PolicyName::Idle => PolicySpec::Idle,
+            PolicyName::Dqn => {
+                let path = file(&p.dqn_file).ok_or_else(|| AssetError::Missing { policy: p.policy, what: "a trained Q-network", param: "dqn_file", make: format!("shepherd dqn train --preset {} --steps 20000 --out FILE", p.preset) })?;
+                let (net, meta) = assets::load_dqn(&path, &rules)?;
+                PolicySpec::Dqn { net, meta }
+            }
             PolicyName::PaperLut => {
                 let path = file(&p.lut_file).ok_or_else(|| AssetError::Missing { policy: p.policy, what: "a reward lookup table", param: "lut_file", make: format!("shepherd lut build --preset {} --samples {} --seed {} --out FILE", p.preset, p.samples, p.lut_seed) })?;
                 PolicySpec::PaperLut(assets::load_lut(&path, &rules)?, p.turning_robot)
