@@ -131,6 +131,9 @@ pub struct ReproOpts {
     /// Directory for the tables.
     #[arg(long, value_name = "DIR", default_value = "docs/reproduction")]
     pub out: PathBuf,
+    /// DQN weights for dqn rows (readings: the paper preset's; iarc: the firmware's).
+    #[arg(long, value_name = "FILE")]
+    pub dqn: Option<PathBuf>,
 }
 
 #[derive(Subcommand)]
@@ -138,6 +141,9 @@ pub enum ReproCommand {
     /// The paper preset's readings (edge rule x turning robot x top-touch direction) for
     /// paper-lut under both executions; each smaller reading one at a time; every policy.
     Readings(ReproOpts),
+    /// When in the reversal period paper-lut's head touches take effect (Sec. VII-B's
+    /// "double U-turn").
+    Uturn(ReproOpts),
     /// Every policy under the iarc rules before and after the firmware v2.2 fixes.
     Iarc {
         #[command(flatten)]
@@ -145,6 +151,9 @@ pub enum ReproCommand {
         /// Rules file of the iarc preset as it was before the fixes.
         #[arg(long, value_name = "FILE", default_value = "docs/rules/iarc-before-v2.2.yaml")]
         before: PathBuf,
+        /// DQN weights trained for the rules before the fixes (with --dqn: dqn rows).
+        #[arg(long, value_name = "FILE")]
+        dqn_before: Option<PathBuf>,
     },
 }
 
@@ -396,8 +405,10 @@ pub struct SimArgs {
     /// [default: common].
     #[arg(long)]
     pub sampling: Option<lut_decider::Sampling>,
-    /// The heading a still-turning robot is looked up at (paper-lut): `current`,
-    /// `after-turn` (once its pending rotation is done) or `excluded` [default: current].
+    /// The heading a still-turning robot is looked up at (paper-lut): `natural` (after its
+    /// pending action turns, the timer's reversal left to the table, whose samples include
+    /// it), `current` (mid-rotation), `after-turn` (once every pending rotation is done) or
+    /// `excluded` [default: natural].
     #[arg(long)]
     pub turning: Option<lut_decider::TurningRobot>,
     /// How decisions are carried out: `closed-loop` (the node set: sensor, estimator,
@@ -449,8 +460,8 @@ pub struct LutSweepArgs {
     /// `common` or `independent` (each table element sampled on its own, as Algorithm 2).
     #[arg(long, default_value = "common")]
     pub sampling: lut_decider::Sampling,
-    /// The heading a still-turning robot is looked up at: current, after-turn or excluded.
-    #[arg(long, default_value = "current")]
+    /// The heading a still-turning robot is looked up at: natural, current, after-turn or excluded.
+    #[arg(long, default_value = "natural")]
     pub turning: lut_decider::TurningRobot,
     /// How decisions are carried out: closed-loop or ideal.
     #[arg(long, default_value = "closed-loop")]

@@ -47,20 +47,20 @@ pub fn sweep(a: LutSweepArgs, quiet: bool) -> Result<()> {
         let argmax_agreement = lut.argmax_agreement(&reference);
         let eps = batch::run_batch(&cfg, &PolicySpec::PaperLut(lut, a.turning), &seeds, &|| {})?;
         let s = batch::summarize(&eps);
-        rows.push(SweepRow { samples: m, herded_mean: s.herded_mean, driven_distance_mean_m: s.driven_distance_mean_m, argmax_agreement });
+        rows.push(SweepRow { samples: m, herded_mean: s.herded_mean, herded_ci95: s.herded_ci95, driven_distance_mean_m: s.driven_distance_mean_m, driven_distance_ci95_m: s.driven_distance_ci95_m, argmax_agreement });
         pb.inc(1);
     }
     pb.finish_and_clear();
-    let mut csv = String::from("samples_per_cell,herded_mean,driven_distance_mean_m,argmax_agreement\n");
-    println!("{:>6} {:>8} {:>10} {:>10}", "M", "n_sum", "d_sum(m)", "agreement");
+    let mut csv = String::from("samples_per_cell,herded_mean,herded_ci95,driven_distance_mean_m,driven_distance_ci95_m,argmax_agreement\n");
+    println!("{:>6} {:>14} {:>16} {:>10}", "M", "n_sum", "d_sum(m)", "agreement");
     for r in &rows {
-        println!("{:>6} {:>8.2} {:>10.1} {:>10.3}", r.samples, r.herded_mean, r.driven_distance_mean_m, r.argmax_agreement);
-        csv.push_str(&format!("{},{},{},{}\n", r.samples, r.herded_mean, r.driven_distance_mean_m, r.argmax_agreement));
+        println!("{:>6} {:>7.2} ± {:<4.2} {:>7.1} ± {:<5.1} {:>10.3}", r.samples, r.herded_mean, r.herded_ci95, r.driven_distance_mean_m, r.driven_distance_ci95_m, r.argmax_agreement);
+        csv.push_str(&format!("{},{},{},{},{},{}\n", r.samples, r.herded_mean, r.herded_ci95, r.driven_distance_mean_m, r.driven_distance_ci95_m, r.argmax_agreement));
     }
     let stem = format!("lut-sweep-{}", a.common.rules.preset);
     assets::write_atomic(&a.out.join(format!("{stem}.csv")), csv.as_bytes())?;
     assets::write_json(&a.out.join(format!("{stem}.json")), &rows)?;
-    plot::sweep(&a.out, &stem, &rows, &format!("paper-lut, {} rules, {} episodes per M", cfg.rules.describe(), a.episodes))?;
+    plot::sweep(&a.out, &stem, &rows, &format!("paper-lut, {} rules, {} execution, {} sampling, {} episodes per M", cfg.rules.describe(), cfg.execution, a.sampling, a.episodes))?;
     println!("table and picture in {}", a.out.display());
     Ok(())
 }

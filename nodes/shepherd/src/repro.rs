@@ -41,6 +41,8 @@ struct Runner {
     seed: u64,
     samples: usize,
     quiet: bool,
+    /// Weights for the dqn rows.
+    dqn: Option<PathBuf>,
 }
 
 impl Runner {
@@ -51,7 +53,11 @@ impl Runner {
     fn spec(&self, cfg: &LoopConfig, policy: PolicyName, turning: TurningRobot, sampling: Sampling) -> Result<PolicySpec> {
         Ok(match policy {
             PolicyName::Idle => PolicySpec::Idle,
-            PolicyName::Dqn => anyhow::bail!("the dqn rows are measured with `shepherd sim --policy dqn --dqn FILE`"),
+            PolicyName::Dqn => {
+                let path = self.dqn.as_deref().context("a dqn row needs weights (--dqn FILE)")?;
+                let (net, meta) = pipeline::decider::assets::load_dqn(path, &cfg.rules)?;
+                PolicySpec::Dqn { net, meta }
+            }
             PolicyName::Rollout => PolicySpec::Rollout { predictor: assets::predictor_for(cfg, None)?, params: RolloutParams::default() },
             PolicyName::PaperLut => {
                 let predictor = assets::predictor_for(cfg, None)?;
@@ -75,9 +81,12 @@ impl Runner {
         for s in sets {
             command.push_str(&format!(" --set {s}"));
         }
+        if let (PolicyName::Dqn, Some(f)) = (policy, &self.dqn) {
+            command.push_str(&format!(" --dqn {}", f.display()));
+        }
         if policy == PolicyName::PaperLut {
             command.push_str(&format!(" --samples {}", self.samples));
-            if turning != TurningRobot::Current {
+            if turning != TurningRobot::default() {
                 command.push_str(&format!(" --turning {turning}"));
             }
             if sampling != Sampling::Common {
@@ -110,7 +119,7 @@ fn sets(s: &[&str]) -> Vec<String> {
 fn readings(r: &Runner, out: &Path) -> Result<()> {
     let edges = [("permanent stall", "stall_at_edge"), ("held at the edge, in play", "hold_at_edge")];
     let tops = [("random side", "random_side"), ("with the reversal", "with_reversal")];
-    let turnings = [TurningRobot::Current, TurningRobot::Excluded, TurningRobot::AfterTurn];
+    let turnings = [TurningRobot::Current, TurningRobot::Excluded, TurningRobot::AfterTurn, TurningRobot::Natural];
     let executions = [Execution::Ideal, Execution::ClosedLoop];
     let total = (executions.len() * edges.len() * turnings.len() * tops.len()) as u64;
     let pb = progress(r.quiet, total, "configurations");
@@ -141,12 +150,12 @@ fn readings(r: &Runner, out: &Path) -> Result<()> {
     // One reading at a time from the chosen defaults, and every policy at the defaults.
     let mut md2 = String::from("\n| change from the paper preset's defaults | policy | ideal execution | closed loop |\n|---|---|---|---|\n");
     let variants: [(&str, Vec<String>, TurningRobot, Sampling); 6] = [
-        ("none (the defaults)", vec![], TurningRobot::Current, Sampling::Common),
-        ("turning robot read after its pending turn", vec![], TurningRobot::AfterTurn, Sampling::Common),
-        ("timer first fires at t = Delta, not t = 0", sets(&["robots.reversal_at_start=false"]), TurningRobot::Current, Sampling::Common),
-        ("LUT elements sampled independently (Alg. 2)", vec![], TurningRobot::Current, Sampling::Independent),
-        ("no heading noise", sets(&["robots.noise_max_heading_change=0"]), TurningRobot::Current, Sampling::Common),
-        ("heading noise +-10 deg per burst", sets(&["robots.noise_max_heading_change=0.17453292519943295"]), TurningRobot::Current, Sampling::Common),
+        ("none (the defaults)", vec![], TurningRobot::Natural, Sampling::Common),
+        ("turning robot read at its current heading", vec![], TurningRobot::Current, Sampling::Common),
+        ("timer first fires at t = Delta, not t = 0", sets(&["robots.reversal_at_start=false"]), TurningRobot::Natural, Sampling::Common),
+        ("LUT elements sampled independently (Alg. 2)", vec![], TurningRobot::Natural, Sampling::Independent),
+        ("no heading noise", sets(&["robots.noise_max_heading_change=0"]), TurningRobot::Natural, Sampling::Common),
+        ("heading noise +-10 deg per burst", sets(&["robots.noise_max_heading_change=0.17453292519943295"]), TurningRobot::Natural, Sampling::Common),
     ];
     for (label, s, turning, sampling) in &variants {
         let a = r.run(label, PresetName::Paper, None, s, PolicyName::PaperLut, Execution::Ideal, *turning, *sampling)?;
@@ -155,9 +164,13 @@ fn readings(r: &Runner, out: &Path) -> Result<()> {
         rows.push(a);
         rows.push(b);
     }
-    for policy in [PolicyName::Rollout, PolicyName::Idle] {
-        let a = r.run("none (the defaults)", PresetName::Paper, None, &[], policy, Execution::Ideal, TurningRobot::Current, Sampling::Common)?;
-        let b = r.run("none (the defaults)", PresetName::Paper, None, &[], policy, Execution::ClosedLoop, TurningRobot::Current, Sampling::Common)?;
+    let mut policies = vec![PolicyName::Rollout, PolicyName::Idle];
+    if r.dqn.is_some() {
+        policies.push(PolicyName::Dqn);
+    }
+    for policy in policies {
+        let a = r.run("none (the defaults)", PresetName::Paper, None, &[], policy, Execution::Ideal, TurningRobot::default(), Sampling::Common)?;
+        let b = r.run("none (the defaults)", PresetName::Paper, None, &[], policy, Execution::ClosedLoop, TurningRobot::default(), Sampling::Common)?;
         md2.push_str(&format!("| none (the defaults) | {policy} | {} | {} |\n", cell(&a), cell(&b)));
         rows.push(a);
         rows.push(b);
@@ -169,7 +182,7 @@ fn readings(r: &Runner, out: &Path) -> Result<()> {
 }
 
 /// Every policy under the iarc rules before and after the firmware v2.2 fixes.
-fn iarc(r: &Runner, out: &Path, before: &Path) -> Result<()> {
+fn iarc(r: &mut Runner, out: &Path, before: &Path, dqn: (Option<PathBuf>, Option<PathBuf>)) -> Result<()> {
     let mut rows = Vec::new();
     let mut md = format!(
         "\n**iarc preset, closed loop** (herded / d_sum, mean ± 95 % CI over seeds {}..{}), before the firmware v2.2 fixes (`--rules {}`) and after (the preset):\n\n| policy | before | after |\n|---|---|---|\n",
@@ -177,9 +190,15 @@ fn iarc(r: &Runner, out: &Path, before: &Path) -> Result<()> {
         r.seed + r.episodes as u64 - 1,
         before.display()
     );
-    for policy in [PolicyName::PaperLut, PolicyName::Rollout, PolicyName::Idle] {
-        let a = r.run("iarc before v2.2 fixes", PresetName::Iarc, Some(before), &[], policy, Execution::ClosedLoop, TurningRobot::Current, Sampling::Common)?;
-        let b = r.run("iarc (firmware v2.2)", PresetName::Iarc, None, &[], policy, Execution::ClosedLoop, TurningRobot::Current, Sampling::Common)?;
+    let mut policies = vec![PolicyName::PaperLut, PolicyName::Rollout, PolicyName::Idle];
+    if dqn.0.is_some() && dqn.1.is_some() {
+        policies.push(PolicyName::Dqn);
+    }
+    for policy in policies {
+        r.dqn = dqn.0.clone();
+        let a = r.run("iarc before v2.2 fixes", PresetName::Iarc, Some(before), &[], policy, Execution::ClosedLoop, TurningRobot::default(), Sampling::Common)?;
+        r.dqn = dqn.1.clone();
+        let b = r.run("iarc (firmware v2.2)", PresetName::Iarc, None, &[], policy, Execution::ClosedLoop, TurningRobot::default(), Sampling::Common)?;
         md.push_str(&format!("| {policy} | {} | {} |\n", cell(&a), cell(&b)));
         rows.push(a);
         rows.push(b);
@@ -189,16 +208,52 @@ fn iarc(r: &Runner, out: &Path, before: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Sec. VII-B's "double U-turn": when in its period the paper-lut policy's head touches
+/// take effect (the paper: 15 < t mod T < 20, against human operators' 0-5 s).
+fn uturn(r: &Runner, out: &Path) -> Result<()> {
+    let mut md = format!("\n**When paper-lut's head touches take effect** (time in the reversal period, 2 s bins; share of all head touches over seeds {}..{}):\n\n| execution | 0-2 | 2-4 | 4-6 | 6-8 | 8-10 | 10-12 | 12-14 | 14-16 | 16-18 | 18-20 | head touches | top touches |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n", r.seed, r.seed + r.episodes as u64 - 1);
+    let mut all = Vec::new();
+    for execution in [Execution::Ideal, Execution::ClosedLoop] {
+        let cfg = LoopConfig::new(PresetName::Paper.rules()).with_execution(execution);
+        let spec = r.spec(&cfg, PolicyName::PaperLut, TurningRobot::default(), Sampling::Common)?;
+        let mut bins = [0u32; 10];
+        let mut top = 0u32;
+        for seed in r.seeds() {
+            let (_, trace) = batch::run_traced(&cfg, &spec, seed)?;
+            for a in trace.actions.iter().filter(|a| a.outcome == game_model::interfaces::ActionOutcome::Accomplished) {
+                match a.decision.action {
+                    game_model::Action::Head => bins[((cfg.rules.time_in_period(a.end_t) / 2.0) as usize).min(9)] += 1,
+                    game_model::Action::Top => top += 1,
+                    game_model::Action::None => {}
+                }
+            }
+        }
+        let n: u32 = bins.iter().sum();
+        let cells: Vec<String> = bins.iter().map(|&b| format!("{:.0} %", 100.0 * f64::from(b) / f64::from(n.max(1)))).collect();
+        md.push_str(&format!("| {execution} | {} | {n} | {top} |\n", cells.join(" | ")));
+        all.push(serde_json::json!({"execution": execution, "head_touches_by_2s_bin": bins, "top_touches": top}));
+    }
+    std::fs::create_dir_all(out)?;
+    assets::write_json(&out.join("uturn.json"), &all)?;
+    assets::write_atomic(&out.join("uturn.md"), md.as_bytes())?;
+    println!("{md}");
+    Ok(())
+}
+
 pub fn run(c: ReproCommand, quiet: bool) -> Result<()> {
-    let runner = |o: &ReproOpts| (Runner { episodes: o.episodes, seed: o.seed, samples: o.samples, quiet }, o.out.clone());
+    let runner = |o: &ReproOpts| (Runner { episodes: o.episodes, seed: o.seed, samples: o.samples, quiet, dqn: o.dqn.clone() }, o.out.clone());
     match c {
         ReproCommand::Readings(o) => {
             let (r, out) = runner(&o);
             readings(&r, &out)
         }
-        ReproCommand::Iarc { opts, before } => {
-            let (r, out): (Runner, PathBuf) = runner(&opts);
-            iarc(&r, &out, &before)
+        ReproCommand::Uturn(o) => {
+            let (r, out) = runner(&o);
+            uturn(&r, &out)
+        }
+        ReproCommand::Iarc { opts, before, dqn_before } => {
+            let (mut r, out): (Runner, PathBuf) = runner(&opts);
+            iarc(&mut r, &out, &before, (dqn_before, opts.dqn.clone()))
         }
     }
 }

@@ -157,7 +157,9 @@ pub fn trajectories(dir: &Path, stem: &str, trace: &Trace, size: f64, title: &st
 pub struct SweepRow {
     pub samples: usize,
     pub herded_mean: f64,
+    pub herded_ci95: f64,
     pub driven_distance_mean_m: f64,
+    pub driven_distance_ci95_m: f64,
     /// Fraction of state cells whose greedy operation equals the largest-M table's (eq. 23).
     pub argmax_agreement: f64,
 }

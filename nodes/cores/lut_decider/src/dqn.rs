@@ -72,7 +72,7 @@ pub fn action_count(n: usize) -> usize {
 
 /// The (target, operation) of output `k`; `None` for "wait".
 pub fn action_of(k: usize, n: usize) -> Option<(u32, Action)> {
-    (k < 2 * n).then(|| ((k / 2) as u32, if k % 2 == 0 { Action::Head } else { Action::Top }))
+    (k < 2 * n).then_some(((k / 2) as u32, if k.is_multiple_of(2) { Action::Head } else { Action::Top }))
 }
 
 /// The outputs that can be taken now: actions on robots still driving, and "wait".

@@ -68,22 +68,41 @@ fn candidates(arena: &ArenaEstimate) -> impl Iterator<Item = (&RobotEstimate, f6
 #[serde(rename_all = "kebab-case")]
 pub enum TurningRobot {
     /// Its heading right now, mid-rotation (eq. 18 read literally: s_i(t)).
-    #[default]
     Current,
     /// The heading it will have once its pending rotation is done.
     AfterTurn,
     /// Not a candidate until its rotation is done.
     Excluded,
+    /// As the table's own samples are: a robot in its natural state (Alg. 2 samples the
+    /// heading of a robot whose timer reversal, early in a period, is still to come), so
+    /// the heading after its pending action turns, with the timer's reversal left for the
+    /// table. `after-turn` counts that reversal twice. The default: the table is a
+    /// function of natural states, and a state is looked up as the one it stands for.
+    #[default]
+    Natural,
 }
 
 impl TurningRobot {
-    pub const ALL: [TurningRobot; 3] = [TurningRobot::Current, TurningRobot::AfterTurn, TurningRobot::Excluded];
+    pub const ALL: [TurningRobot; 4] = [TurningRobot::Current, TurningRobot::AfterTurn, TurningRobot::Excluded, TurningRobot::Natural];
     pub fn as_str(self) -> &'static str {
         match self {
             TurningRobot::Current => "current",
             TurningRobot::AfterTurn => "after-turn",
             TurningRobot::Excluded => "excluded",
+            TurningRobot::Natural => "natural",
         }
+    }
+}
+
+/// The rotation a robot in its natural state still has to do at game time `t`: the rest
+/// of the timer's reversal early in a period (signed, rad; 0 otherwise).
+pub fn natural_turn_remaining(rules: &game_model::rules::GroundRobotRules, t: f64) -> f64 {
+    let periods = (t / rules.reversal_interval).floor();
+    let tau = t - periods * rules.reversal_interval;
+    if (periods >= 1.0 || rules.reversal_at_start) && tau < rules.reversal_duration {
+        (rules.reversal_duration - tau) * rules.turn_rate() * rules.reversal_direction
+    } else {
+        0.0
     }
 }
 
@@ -96,7 +115,7 @@ impl fmt::Display for TurningRobot {
 impl FromStr for TurningRobot {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        TurningRobot::ALL.into_iter().find(|p| p.as_str() == s).ok_or_else(|| format!("unknown turning-robot reading '{s}' (expected 'current', 'after-turn' or 'excluded')"))
+        TurningRobot::ALL.into_iter().find(|p| p.as_str() == s).ok_or_else(|| format!("unknown turning-robot reading '{s}' (expected 'current', 'after-turn', 'excluded' or 'natural')"))
     }
 }
 
@@ -105,15 +124,17 @@ impl FromStr for TurningRobot {
 pub struct PaperLutPolicy {
     lut: Lut,
     turning: TurningRobot,
+    /// The ground robots' rules (the `natural` reading needs the timer's).
+    robots: Option<game_model::rules::GroundRobotRules>,
 }
 
 impl PaperLutPolicy {
     pub fn new(lut: Lut) -> PaperLutPolicy {
-        PaperLutPolicy { lut, turning: TurningRobot::Current }
+        PaperLutPolicy { lut, turning: TurningRobot::Current, robots: None }
     }
-    /// The policy reading a turning robot's state as `turning` says.
-    pub fn with_turning(lut: Lut, turning: TurningRobot) -> PaperLutPolicy {
-        PaperLutPolicy { lut, turning }
+    /// The policy reading a turning robot's state as `turning` says, for `rules`.
+    pub fn with_turning(lut: Lut, turning: TurningRobot, rules: &Rules) -> PaperLutPolicy {
+        PaperLutPolicy { lut, turning, robots: Some(rules.robots.clone()) }
     }
     pub fn lut(&self) -> &Lut {
         &self.lut
@@ -132,6 +153,13 @@ impl Policy for PaperLutPolicy {
             let heading = match self.turning {
                 TurningRobot::Excluded if r.turning => continue,
                 TurningRobot::AfterTurn => game_model::wrap_2pi(r.heading + r.turn_remaining),
+                TurningRobot::Natural if r.turning => {
+                    let natural = self.robots.as_ref().map_or(0.0, |rr| natural_turn_remaining(rr, arena.t));
+                    // The timer's reversal is part of what is pending when there is that much
+                    // left the same way; the rest came from actions.
+                    let action_part = if natural != 0.0 && r.turn_remaining * natural > 0.0 && r.turn_remaining.abs() >= natural.abs() - 1e-6 { r.turn_remaining - natural } else { r.turn_remaining };
+                    game_model::wrap_2pi(r.heading + action_part)
+                }
                 _ => r.heading,
             };
             for action in Action::ALL {
@@ -402,13 +430,25 @@ mod tests {
         let mut a = arena(&rules, 25.0, 10.0, 6.0, 0.0, vec![]);
         a.robots[0].turning = true;
         a.robots[0].turn_remaining = std::f64::consts::FRAC_PI_2;
-        let decide = |turning, a: &ArenaEstimate| PaperLutPolicy::with_turning(lut.clone(), turning).decide(a);
+        let decide = |turning, a: &ArenaEstimate| PaperLutPolicy::with_turning(lut.clone(), turning, &rules).decide(a);
         let now = decide(TurningRobot::Current, &a);
         assert_eq!((now.target, now.action), (Some(0), Action::Head), "{now:?}");
         let after = decide(TurningRobot::AfterTurn, &a);
         assert_eq!((after.target, after.action), (Some(0), Action::Top), "read at its heading after the turn: {after:?}");
         let excluded = decide(TurningRobot::Excluded, &a);
         assert_eq!(excluded.target, None, "no other candidate: {excluded:?}");
+        // Natural: at t = 25 s no timer reversal is pending, so it reads as after-turn.
+        assert_eq!(decide(TurningRobot::Natural, &a).action, Action::Top);
+        // At t = 21 s (1 s into a period) a pending quarter turn that is the rest of the
+        // timer's reversal is left for the table: read at its current heading.
+        let mut b = arena(&rules, 20.0 + rules.robots.reversal_duration - 0.5 * rules.robots.reversal_duration / 2.0, 10.0, 6.0, 0.0, vec![]);
+        b.robots[0].turning = true;
+        b.robots[0].turn_remaining = natural_turn_remaining(&rules.robots, b.t);
+        assert!((b.robots[0].turn_remaining - std::f64::consts::FRAC_PI_4).abs() < 1e-9, "{}", b.robots[0].turn_remaining);
+        assert_eq!(decide(TurningRobot::Natural, &b).action, Action::Head, "the timer's reversal is not counted twice");
+        // ...plus a quarter turn from a top touch: that part is counted.
+        b.robots[0].turn_remaining += std::f64::consts::FRAC_PI_2;
+        assert_eq!(decide(TurningRobot::Natural, &b).action, Action::Top);
         // Once it has stopped turning every reading agrees.
         a.robots[0].turning = false;
         a.robots[0].turn_remaining = 0.0;

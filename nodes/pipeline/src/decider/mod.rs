@@ -47,8 +47,8 @@ node_parameters! {
         pub lut_seed: u64 = 1,
         /// How that LUT build draws its samples: common (the three operations of a cell share them) or independent (Alg. 2).
         pub lut_sampling: Sampling = Sampling::Common,
-        /// paper-lut: the heading a still-turning robot is looked up at: current, after-turn or excluded.
-        pub turning_robot: TurningRobot = TurningRobot::Current,
+        /// paper-lut: the heading a still-turning robot is looked up at: natural, current, after-turn or excluded.
+        pub turning_robot: TurningRobot = TurningRobot::Natural,
         /// Action-delay predictor file from `shepherd delay fit` (rollout).
         pub delay_file: String = String::new(),
         /// Q-network weights (safetensors) from `shepherd dqn train` (dqn).
@@ -101,7 +101,7 @@ impl PolicySpec {
     /// A policy of this kind for one game; `seed` seeds the rollout policy's streams.
     pub fn instantiate(&self, rules: &Rules, seed: u64) -> Box<dyn Policy> {
         match self {
-            PolicySpec::PaperLut(lut, turning) => Box::new(PaperLutPolicy::with_turning(lut.clone(), *turning)),
+            PolicySpec::PaperLut(lut, turning) => Box::new(PaperLutPolicy::with_turning(lut.clone(), *turning, rules)),
             PolicySpec::Rollout { predictor, params } => Box::new(RolloutPolicy::new(rules.clone(), predictor.clone(), params.clone(), seed)),
             PolicySpec::Idle => Box::new(IdlePolicy),
             PolicySpec::Dqn { net, meta } => Box::new(DqnPolicy::new(net.clone(), meta.clone(), rules.clone())),
