@@ -29,9 +29,9 @@ fn help_and_usage_errors() {
     let o = shepherd(&d, &["sim", "--preset", "mars"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("unknown preset 'mars'"));
-    let o = shepherd(&d, &["sim", "--policy", "dqn"]);
+    let o = shepherd(&d, &["sim", "--policy", "mcts"]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(text(&o).contains("unknown policy 'dqn'"));
+    assert!(text(&o).contains("unknown policy 'mcts'"));
 }
 
 #[test]
