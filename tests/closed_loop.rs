@@ -172,6 +172,10 @@ fn dqn_training_is_reproducible_and_learns() {
     assert_eq!(last.steps, 2_500);
     // An untrained network herds next to nothing; 2,500 steps of Q-learning do better.
     assert!(last.herded_mean >= first.herded_mean + 1.0 && last.driven_distance_mean_m > first.driven_distance_mean_m + 15.0, "{:?}", a.curve);
+    // The targets come from the target network, synchronised every target_every steps: how
+    // often changes what is learnt.
+    let d = train(&cfg, &pred, &TrainParams { target_every: 100, ..p.clone() }, &|_| {}).unwrap();
+    assert_ne!(a.net.to_safetensors(&a.meta).unwrap(), d.net.to_safetensors(&d.meta).unwrap(), "the target network's schedule is used");
     let c = train(&cfg, &pred, &TrainParams { seed: 2, ..p }, &|_| {}).unwrap();
     assert_ne!(a.net.to_safetensors(&a.meta).unwrap(), c.net.to_safetensors(&c.meta).unwrap(), "another seed, other weights");
 }

@@ -85,7 +85,7 @@ M = [
   ["cargo", "test", "--release", "-p", "shepherd", "--lib", "errors_name"]),
 
  ("held robot stalled like the permanent stall", "nodes/cores/game_model/src/robot.rs",
-  "                ExitRule::HoldAtEdge => {\n", "                ExitRule::HoldAtEdge if false => {\n",
+  "                ExitRule::StallAtEdge => RobotStatus::Stalled,", "                ExitRule::StallAtEdge | ExitRule::HoldAtEdge => RobotStatus::Stalled,",
   ["cargo", "test", "--release", "-p", "sim_harness", "--test", "closed_loop", "rules_change"]),
  ("top touch with the reversal turns clockwise", "nodes/cores/game_model/src/robot.rs",
   "            TopTouchTurn::WithReversal => rules.reversal_direction,", "            TopTouchTurn::WithReversal => -1.0,",
