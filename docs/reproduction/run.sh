@@ -23,7 +23,7 @@ $S -q lut sweep --execution ideal --sampling common --episodes 100 --out $D/swee
 # Trajectories like Fig. 7(a)(b) and Fig. 6(a)(b).
 $S -q sim --policy paper-lut --execution ideal --episodes 1 --seed 1 --plot $D/pictures
 $S -q sim --policy dqn --dqn $D/dqn-paper.safetensors --execution ideal --episodes 1 --seed 1 --plot $D/pictures
-# Sec. VII-B: when the head touches take effect.
-$S -q repro uturn --out $D
+# Sec. VII-B: when the head touches take effect; Fig. 6(a)(b): consecutive actions on one target.
+$S -q repro uturn --out $D --dqn $D/dqn-paper.safetensors
 # Where the table stops being good enough: M below the paper's first value.
 $S -q lut sweep --execution ideal --sampling independent --episodes 100 --from 1 --to 61 --step 6 --out $D/sweep-independent-small-m

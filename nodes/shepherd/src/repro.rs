@@ -233,6 +233,33 @@ fn uturn(r: &Runner, out: &Path) -> Result<()> {
         md.push_str(&format!("| {execution} | {} | {n} | {top} |\n", cells.join(" | ")));
         all.push(serde_json::json!({"execution": execution, "head_touches_by_2s_bin": bins, "top_touches": top}));
     }
+    // Fig. 6(a)(b): the DQN "prefers a sequence of same action type on a certain target".
+    md.push_str(&format!("\n**Consecutive actions on one target** (ideal execution, seeds {}..{}: of the actions that follow an action, the share on the same robot, and with the same operation too):\n\n| policy | same target | same target and operation | actions |\n|---|---|---|---|\n", r.seed, r.seed + r.episodes as u64 - 1));
+    let mut policies = vec![PolicyName::PaperLut, PolicyName::Rollout];
+    if r.dqn.is_some() {
+        policies.push(PolicyName::Dqn);
+    }
+    for policy in policies {
+        let cfg = LoopConfig::new(PresetName::Paper.rules()).with_execution(Execution::Ideal);
+        let spec = r.spec(&cfg, policy, TurningRobot::default(), Sampling::Common)?;
+        let (mut pairs, mut same, mut same_op, mut n) = (0u32, 0u32, 0u32, 0u32);
+        for seed in r.seeds() {
+            let (_, trace) = batch::run_traced(&cfg, &spec, seed)?;
+            n += trace.actions.len() as u32;
+            for w in trace.actions.windows(2) {
+                pairs += 1;
+                if w[0].decision.target == w[1].decision.target {
+                    same += 1;
+                    if w[0].decision.action == w[1].decision.action {
+                        same_op += 1;
+                    }
+                }
+            }
+        }
+        let pct = |k: u32| 100.0 * f64::from(k) / f64::from(pairs.max(1));
+        md.push_str(&format!("| {policy} | {:.0} % | {:.0} % | {n} |\n", pct(same), pct(same_op)));
+        all.push(serde_json::json!({"policy": policy, "pairs": pairs, "same_target": same, "same_target_and_operation": same_op}));
+    }
     std::fs::create_dir_all(out)?;
     assets::write_json(&out.join("uturn.json"), &all)?;
     assets::write_atomic(&out.join("uturn.md"), md.as_bytes())?;
