@@ -4,4 +4,4 @@ RobotState[] robots
 ObstacleState[] obstacles
 geometry_msgs/Point drone_position
 geometry_msgs/Vector3 drone_velocity
-float64 drone_yaw
+float64 drone_yaw  # [rad] counter-clockwise from +x

@@ -7,6 +7,6 @@ std_msgs/Header header
 bool has_target
 uint8 target
 uint8 action
-float64 predicted_delay
-float64 expected_reward
+float64 predicted_delay  # [s] t_a-hat, from header.stamp to the action
+float64 expected_reward  # [m] LUT value or rollout estimate (a change of mean y)
 string policy

@@ -4,5 +4,5 @@ uint8 herded
 uint8 lost
 uint8 stalled
 uint32 collisions
-float64 driven_distance
+float64 driven_distance  # [m] d_sum = sum of y_i(0) - y_i(t)
 bool finished

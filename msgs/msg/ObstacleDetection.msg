@@ -1,4 +1,4 @@
 # One observation of an obstacle robot, in the arena frame.
 uint8 id
-float64 x
-float64 y
+float64 x  # [m] arena frame
+float64 y  # [m] arena frame

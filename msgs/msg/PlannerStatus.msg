@@ -16,7 +16,7 @@ uint8 target
 uint8 action
 builtin_interfaces/Time decision_stamp
 builtin_interfaces/Time due_stamp
-float64 cruise_duration
-float64 track_duration
-float64 approach_duration
+float64 cruise_duration  # [s] of the current or last action
+float64 track_duration  # [s]
+float64 approach_duration  # [s]
 uint8 outcome

@@ -4,13 +4,13 @@ uint8 STATUS_HERDED=1
 uint8 STATUS_LOST=2
 uint8 STATUS_STALLED=3
 uint8 id
-float64 x
-float64 y
-float64 heading
+float64 x  # [m] arena frame
+float64 y  # [m] arena frame; the green edge is y = 0
+float64 heading  # [rad] yaw, counter-clockwise from +x, in [0, 2 pi)
 # Turning in place, and the signed rotation still to go (rad, counter-clockwise positive).
 bool turning
-float64 turn_remaining
+float64 turn_remaining  # [rad]
 # Seconds since the last global reversal trigger (the LUT's t axis).
-float64 time_in_period
+float64 time_in_period  # [s]
 uint8 status
 builtin_interfaces/Time last_seen

@@ -2,6 +2,6 @@
 # NaN means "not controlled". Position and velocity together mean track the position with
 # the velocity as feed-forward.
 std_msgs/Header header
-float64[3] position
-float64[3] velocity
-float64 yaw
+float64[3] position  # [m] x, y, z in the arena frame (z up)
+float64[3] velocity  # [m/s] feed-forward velocity
+float64 yaw  # [rad] counter-clockwise from +x
