@@ -242,9 +242,7 @@ impl GroundRobot {
     /// that time with no action applied: mid-reversal if the reversal timer fired less than
     /// a reversal ago (t >= Delta), with the noise schedule running.
     pub fn natural(id: usize, pos: Vector2<f64>, heading: f64, t: f64, rules: &GroundRobotRules, rng: SimRng) -> GroundRobot {
-        let interval = rules.reversal_interval;
-        let periods = (t / interval).floor();
-        let tau = t - periods * interval;
+        let periods = (t / rules.reversal_interval).floor();
         let mut robot = GroundRobot {
             id,
             pos,
@@ -252,7 +250,7 @@ impl GroundRobot {
             turns: TurnStack::default(),
             status: RobotStatus::Active,
             noise_rate: 0.0,
-            next_reversal: (periods + 1.0) * interval,
+            next_reversal: (periods + 1.0) * rules.reversal_interval,
             next_noise_change: 0.0,
             noise_active: false,
             next_noise_start: 0.0,
@@ -260,9 +258,7 @@ impl GroundRobot {
             noisy: true,
             rng,
         };
-        if (periods >= 1.0 || rules.reversal_at_start) && tau < rules.reversal_duration {
-            robot.turns.push(rules.reversal_duration - tau, rules.reversal_direction);
-        }
+        robot.turns.push(rules.timer_reversal_left(t), rules.reversal_direction);
         let k = (t / rules.noise_interval).floor();
         let burst_start = k * rules.noise_interval;
         robot.next_noise_start = burst_start + rules.noise_interval;

@@ -161,6 +161,18 @@ impl GroundRobotRules {
     pub fn top_touch_duration(&self) -> f64 {
         self.top_touch_angle / self.turn_rate()
     }
+    /// Time left of the timer's reversal for a robot in its natural state at game time `t`
+    /// (no action applied; the global schedule of eq. 1): the rest of the reversal early in a
+    /// period, 0 otherwise.
+    pub fn timer_reversal_left(&self, t: f64) -> f64 {
+        let periods = (t / self.reversal_interval).floor();
+        let tau = t - periods * self.reversal_interval;
+        if (periods >= 1.0 || self.reversal_at_start) && tau < self.reversal_duration {
+            self.reversal_duration - tau
+        } else {
+            0.0
+        }
+    }
 }
 
 /// The obstacle robots ("wolves").

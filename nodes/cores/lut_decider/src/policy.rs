@@ -97,13 +97,7 @@ impl TurningRobot {
 /// The rotation a robot in its natural state still has to do at game time `t`: the rest
 /// of the timer's reversal early in a period (signed, rad; 0 otherwise).
 pub fn natural_turn_remaining(rules: &game_model::rules::GroundRobotRules, t: f64) -> f64 {
-    let periods = (t / rules.reversal_interval).floor();
-    let tau = t - periods * rules.reversal_interval;
-    if (periods >= 1.0 || rules.reversal_at_start) && tau < rules.reversal_duration {
-        (rules.reversal_duration - tau) * rules.turn_rate() * rules.reversal_direction
-    } else {
-        0.0
-    }
+    rules.timer_reversal_left(t) * rules.turn_rate() * rules.reversal_direction
 }
 
 impl fmt::Display for TurningRobot {
