@@ -27,3 +27,8 @@ $S -q sim --policy dqn --dqn $D/dqn-paper.safetensors --execution ideal --episod
 $S -q repro uturn --out $D --dqn $D/dqn-paper.safetensors
 # Where the table stops being good enough: M below the paper's first value.
 $S -q lut sweep --execution ideal --sampling independent --episodes 100 --from 1 --to 61 --step 6 --out $D/sweep-independent-small-m
+# The iarc rules in ideal execution (section 6).
+for P in paper-lut rollout idle; do
+  $S -q sim --preset iarc --policy $P --execution ideal --episodes 100 --json > $D/iarc-ideal-$P.json
+done
+$S -q sim --preset iarc --policy dqn --dqn $D/dqn-iarc.safetensors --execution ideal --episodes 100 --json > $D/iarc-ideal-dqn.json
