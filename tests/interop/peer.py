@@ -290,16 +290,34 @@ def params(args):
         m = call(set_w, set_r, SetReq, parameters=[Param(name=name, value=pv)])
         return None if m is None else m.results[0]
 
+    # /parameter_events as rclcpp's ParameterEventsQoS (reliable, volatile, keep last 1000).
+    ev_r = DataReader(dp, Topic(dp, "rt/parameter_events", ct.get("rcl_interfaces/msg/ParameterEvent")),
+                      qos=Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(1000), Policy.Durability.Volatile))
+    events = []
+
+    def changed(name, value, timeout=5.0):
+        """Whether an event of this node reports `name` changed to `value` within `timeout`."""
+        end = time.time() + timeout
+        while time.time() < end:
+            events.extend(ev_r.take(N=100))
+            for e in events:
+                if e.node == "/" + node and any(p.name == name and p.value.double_value == value for p in e.changed_parameters):
+                    return True
+            time.sleep(0.05)
+        return False
+
     r = Report()
-    r.check(wait_matched(get_w, get_r, set_w, set_r), "the node's parameter services never matched")
+    r.check(wait_matched(get_w, get_r, set_w, set_r, ev_r), "the node's parameter services or /parameter_events never matched")
     v = get("estimator.position_gain")
     r.check(v is not None and v.type == 3 and v.double_value == 0.4, f"get estimator.position_gain: {v}")
     ok = put("estimator.position_gain", 0.55)
     r.check(ok is not None and ok.successful, f"set estimator.position_gain := 0.55: {ok}")
     v2 = get("estimator.position_gain")
     r.check(v2 is not None and v2.double_value == 0.55, f"get after set: {v2}")
+    r.check(changed("estimator.position_gain", 0.55), f"no /parameter_events event for the accepted set (events seen: {len(events)})")
     bad = put("estimator.position_gain", 2.0)
     r.check(bad is not None and not bad.successful and "position_gain" in bad.reason, f"out-of-range set accepted: {bad}")
+    r.check(not changed("estimator.position_gain", 2.0, timeout=1.0), "a refused set was published as a parameter event")
     ro = put("control_rate_hz", 25.0)
     r.check(ro is not None and not ro.successful and "read-only" in ro.reason, f"read-only set: {ro}")
     unknown = get("no_such_parameter")

@@ -15,7 +15,7 @@ use rustdds::{SampleIdentity, SequenceNumber, WriteOptionsBuilder, GUID};
 use serde::{de::DeserializeOwned, Serialize};
 use serde_json::Value;
 
-use shepherd_msgs::rcl_interfaces::msg::{ListParametersResult, Parameter, ParameterDescriptor, ParameterType, ParameterValue, SetParametersResult};
+use shepherd_msgs::rcl_interfaces::msg::{ListParametersResult, Parameter, ParameterDescriptor, ParameterEvent, ParameterType, ParameterValue, SetParametersResult};
 use shepherd_msgs::rcl_interfaces::srv as srv;
 
 use crate::params::{flatten, set, NodeParameters};
@@ -66,6 +66,9 @@ pub struct ParamStore {
     /// Top-level names the node applies while running.
     live: Vec<&'static str>,
     apply: Applier,
+    /// `/parameter_events` not yet published: the node's parameters at start (as new), then
+    /// one event per accepted set (as changed).
+    events: Vec<ParameterEvent>,
 }
 
 /// Checks a whole parameter tree and hands it to the node (an error says why not).
@@ -106,7 +109,7 @@ pub fn from_parameter_value(p: &ParameterValue) -> Result<Value, String> {
 impl ParamStore {
     pub fn new<P: NodeParameters>(node: &str, params: &P, live: &[&'static str], on_change: impl Fn(P) + Send + 'static) -> ParamStore {
         let node_name = node.to_string();
-        ParamStore {
+        let mut store = ParamStore {
             node: node.to_string(),
             tree: serde_json::to_value(params).expect("parameters serialise"),
             descriptions: P::descriptions(),
@@ -117,7 +120,22 @@ impl ParamStore {
                 on_change(p);
                 Ok(())
             }),
-        }
+            events: Vec::new(),
+        };
+        let all: Vec<Parameter> = flatten(&store.tree).into_iter().map(|(name, v)| Parameter { value: to_parameter_value(&v), name }).collect();
+        store.events.push(ParameterEvent { node: store.node.clone(), new_parameters: all, ..ParameterEvent::default() });
+        store
+    }
+
+    /// Records an accepted change of `names` for `/parameter_events`.
+    fn changed(&mut self, names: &[&str]) {
+        let changed = names.iter().map(|n| Parameter { name: n.to_string(), value: to_parameter_value(&self.get(n)) }).collect();
+        self.events.push(ParameterEvent { node: self.node.clone(), changed_parameters: changed, ..ParameterEvent::default() });
+    }
+
+    /// The parameter events not yet published, oldest first.
+    pub fn take_events(&mut self) -> Vec<ParameterEvent> {
+        std::mem::take(&mut self.events)
     }
 
     fn get(&self, name: &str) -> Value {
@@ -164,6 +182,7 @@ impl ParamStore {
                     Ok(()) => {
                         log::info!("parameter {} set", p.name);
                         self.tree = tree;
+                        self.changed(&[p.name.as_str()]);
                         SetParametersResult { successful: true, reason: String::new() }
                     }
                     Err(reason) => SetParametersResult { successful: false, reason },
@@ -182,6 +201,8 @@ impl ParamStore {
         match (self.apply)(&tree) {
             Ok(()) => {
                 self.tree = tree;
+                let names: Vec<&str> = params.iter().map(|p| p.name.as_str()).collect();
+                self.changed(&names);
                 SetParametersResult { successful: true, reason: String::new() }
             }
             Err(reason) => SetParametersResult { successful: false, reason },
@@ -257,7 +278,23 @@ async fn wait_for_reader(ep: &Endpoint, matched: &mut std::collections::BTreeSet
 /// How long a reply waits for the client's reply reader to be matched.
 const REPLY_READER_WAIT: std::time::Duration = std::time::Duration::from_secs(2);
 
-async fn serve<Req: DeserializeOwned, Resp: Serialize>(ep: Endpoint, store: Arc<Mutex<ParamStore>>, handle: impl Fn(&mut ParamStore, Req) -> Resp) {
+/// Publishes the store's pending parameter events, stamped with the wall clock (as rclcpp's
+/// parameter service stamps them with its node clock's time of the change).
+async fn publish_events(events: &RawWriter, store: &Arc<Mutex<ParamStore>>) {
+    let pending = match store.lock() {
+        Ok(mut st) => st.take_events(),
+        Err(_) => return,
+    };
+    let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+    for mut e in pending {
+        e.stamp = shepherd_msgs::builtin_interfaces::msg::Time { sec: now.as_secs() as i32, nanosec: now.subsec_nanos() };
+        if let Err(err) = events.async_write(RawCdr::cdr_le(encode(&e)), None).await {
+            log::error!("/parameter_events: not sent: {err:?}");
+        }
+    }
+}
+
+async fn serve<Req: DeserializeOwned, Resp: Serialize>(ep: Endpoint, store: Arc<Mutex<ParamStore>>, events: Arc<RawWriter>, handle: impl Fn(&mut ParamStore, Req) -> Resp) {
     let mut s = std::pin::pin!(ep.reader.as_async_stream());
     let mut matched = std::collections::BTreeSet::new();
     while let Some(r) = s.next().await {
@@ -286,6 +323,7 @@ async fn serve<Req: DeserializeOwned, Resp: Serialize>(ep: Endpoint, store: Arc<
         if let Err(e) = ep.writer.async_write_with_options(RawCdr::cdr_le(body), opts).await {
             log::error!("parameter service {}: reply not sent: {e:?}", ep.name);
         }
+        publish_events(&events, &store).await;
     }
 }
 
@@ -298,15 +336,21 @@ pub fn services(dp: &rustdds::DomainParticipant, fq: &str, store: ParamStore) ->
     let list = endpoint(dp, fq, "list_parameters", "ListParameters")?;
     let describe = endpoint(dp, fq, "describe_parameters", "DescribeParameters")?;
     let types = endpoint(dp, fq, "get_parameter_types", "GetParameterTypes")?;
-    let (s1, s2, s3, s4, s5, s6) = (store.clone(), store.clone(), store.clone(), store.clone(), store.clone(), store);
+    // rclcpp's ParameterEventsQoS: reliable, volatile, keep last 1000.
+    let eq: rustdds::QosPolicies = (&Qos::Reliable(1000).profile()).into();
+    let events = Arc::new(raw_writer(dp, "rt/parameter_events", "rcl_interfaces::msg::dds_::ParameterEvent_", &eq)?);
+    let (s1, s2, s3, s4, s5, s6) = (store.clone(), store.clone(), store.clone(), store.clone(), store.clone(), store.clone());
+    let (e1, e2, e3, e4, e5, e6) = (events.clone(), events.clone(), events.clone(), events.clone(), events.clone(), events.clone());
     Ok(async move {
+        // The start event (every parameter, as new).
+        publish_events(&events, &store).await;
         futures::join!(
-            serve(get, s1, |st, r: srv::GetParameters_Request| srv::GetParameters_Response { values: r.names.iter().map(|n| to_parameter_value(&st.get(n))).collect() }),
-            serve(set_, s2, |st, r: srv::SetParameters_Request| srv::SetParameters_Response { results: st.set(&r.parameters) }),
-            serve(atomic, s3, |st, r: srv::SetParametersAtomically_Request| srv::SetParametersAtomically_Response { result: st.set_atomically(&r.parameters) }),
-            serve(list, s4, |st, r: srv::ListParameters_Request| srv::ListParameters_Response { result: st.list(&r.prefixes) }),
-            serve(describe, s5, |st, r: srv::DescribeParameters_Request| srv::DescribeParameters_Response { descriptors: r.names.iter().map(|n| st.describe(n)).collect() }),
-            serve(types, s6, |st, r: srv::GetParameterTypes_Request| srv::GetParameterTypes_Response { types: r.names.iter().map(|n| to_parameter_value(&st.get(n)).r#type).collect() }),
+            serve(get, s1, e1, |st, r: srv::GetParameters_Request| srv::GetParameters_Response { values: r.names.iter().map(|n| to_parameter_value(&st.get(n))).collect() }),
+            serve(set_, s2, e2, |st, r: srv::SetParameters_Request| srv::SetParameters_Response { results: st.set(&r.parameters) }),
+            serve(atomic, s3, e3, |st, r: srv::SetParametersAtomically_Request| srv::SetParametersAtomically_Response { result: st.set_atomically(&r.parameters) }),
+            serve(list, s4, e4, |st, r: srv::ListParameters_Request| srv::ListParameters_Response { result: st.list(&r.prefixes) }),
+            serve(describe, s5, e5, |st, r: srv::DescribeParameters_Request| srv::DescribeParameters_Response { descriptors: r.names.iter().map(|n| st.describe(n)).collect() }),
+            serve(types, s6, e6, |st, r: srv::GetParameterTypes_Request| srv::GetParameterTypes_Response { types: r.names.iter().map(|n| to_parameter_value(&st.get(n)).r#type).collect() }),
         );
     })
 }
@@ -314,6 +358,56 @@ pub fn services(dp: &rustdds::DomainParticipant, fq: &str, store: ParamStore) ->
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    crate::node_parameters! {
+        /// Parameters of a test node.
+        pub struct EventParams {
+            /// A live gain.
+            pub gain: f64 = 0.5,
+            /// A read-only rate.
+            pub rate_hz: f64 = 50.0,
+        }
+    }
+
+    impl NodeParameters for EventParams {
+        fn validate(&self) -> Result<(), String> {
+            if self.gain > 1.0 {
+                return Err(format!("gain = {} must be at most 1", self.gain));
+            }
+            Ok(())
+        }
+    }
+
+    fn double(v: f64) -> ParameterValue {
+        ParameterValue { r#type: ParameterType::PARAMETER_DOUBLE, double_value: v, ..ParameterValue::default() }
+    }
+
+    /// rclcpp publishes every declared parameter as new when the node starts, and each
+    /// accepted change as changed; a refused set publishes nothing.
+    #[test]
+    fn parameter_events_at_start_and_on_every_accepted_set() {
+        let mut store = ParamStore::new("/ns/node", &EventParams::default(), &["gain"], |_| {});
+        let start = store.take_events();
+        assert_eq!(start.len(), 1);
+        assert_eq!(start[0].node, "/ns/node");
+        let mut names: Vec<&str> = start[0].new_parameters.iter().map(|p| p.name.as_str()).collect();
+        names.sort();
+        assert_eq!(names, ["gain", "rate_hz"]);
+        assert!(start[0].changed_parameters.is_empty());
+        assert!(store.take_events().is_empty(), "taken once");
+        let ok = store.set(&[Parameter { name: "gain".into(), value: double(0.75) }]);
+        assert!(ok[0].successful);
+        let ev = store.take_events();
+        assert_eq!(ev.len(), 1);
+        assert_eq!(ev[0].changed_parameters.len(), 1);
+        assert_eq!((ev[0].changed_parameters[0].name.as_str(), ev[0].changed_parameters[0].value.double_value), ("gain", 0.75));
+        for refused in [store.set(&[Parameter { name: "gain".into(), value: double(2.0) }]), store.set(&[Parameter { name: "rate_hz".into(), value: double(10.0) }])] {
+            assert!(!refused[0].successful);
+        }
+        assert!(store.take_events().is_empty(), "a refused set is no event");
+        assert!(store.set_atomically(&[Parameter { name: "gain".into(), value: double(0.25) }]).successful);
+        assert_eq!(store.take_events()[0].changed_parameters[0].value.double_value, 0.25);
+    }
 
     #[test]
     fn both_request_formats_are_recognised() {
