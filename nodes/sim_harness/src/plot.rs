@@ -164,34 +164,44 @@ pub struct SweepRow {
     pub argmax_agreement: f64,
 }
 
-fn draw_sweep<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, rows: &[SweepRow], title: &str, text: bool) -> Result<()> {
+/// One panel of a stacked line plot: its label, its ideal value (drawn as a grey line) and
+/// how a row gives its value.
+type Panel<'a, R> = (&'a str, f64, fn(&R) -> f64);
+
+/// Stacked line panels over one x axis (`x` of each row, labelled `x_desc`).
+fn draw_panels<DB: DrawingBackend, R>(root: DrawingArea<DB, Shift>, rows: &[R], x: fn(&R) -> f64, x_desc: &str, panels: &[Panel<'_, R>], title: &str, text: bool) -> Result<()> {
     root.fill(&WHITE).map_err(to_err)?;
-    let areas = root.split_evenly((3, 1));
-    let m_max = rows.iter().map(|r| r.samples).max().unwrap_or(1) as f64;
-    for (area, label, max, f) in [
-        (&areas[0], "n_sum (robots herded)", 10.0, (|r: &SweepRow| r.herded_mean) as fn(&SweepRow) -> f64),
-        (&areas[1], "d_sum (m)", 100.0, |r: &SweepRow| r.driven_distance_mean_m),
-        (&areas[2], "greedy action agrees with largest M", 1.0, |r: &SweepRow| r.argmax_agreement),
-    ] {
+    let areas = root.split_evenly((panels.len(), 1));
+    let x_max = rows.iter().map(x).fold(1.0f64, f64::max);
+    for (area, &(label, max, f)) in areas.iter().zip(panels) {
         let mut b = ChartBuilder::on(area);
         b.margin(12).x_label_area_size(32).y_label_area_size(44);
         if text {
             b.caption(format!("{title}: {label}"), ("sans-serif", 16));
         }
         let lo = rows.iter().map(f).fold(0.0f64, f64::min);
-        let mut chart = b.build_cartesian_2d(0.0..m_max * 1.02, lo..max * 1.05).map_err(to_err)?;
+        let mut chart = b.build_cartesian_2d(0.0..x_max * 1.02, lo..max * 1.05).map_err(to_err)?;
         let mut mesh = chart.configure_mesh();
-        mesh.x_desc("samples per cell M").y_desc(label);
+        mesh.x_desc(x_desc).y_desc(label);
         if !text {
             mesh.disable_x_axis().disable_y_axis();
         }
         mesh.draw().map_err(to_err)?;
-        chart.draw_series(LineSeries::new(rows.iter().map(|r| (r.samples as f64, f(r))), BLUE.stroke_width(2))).map_err(to_err)?;
-        chart.draw_series(rows.iter().map(|r| Circle::new((r.samples as f64, f(r)), 3, BLUE.filled()))).map_err(to_err)?;
-        chart.draw_series(LineSeries::new(vec![(0.0, max), (m_max, max)], BLACK.mix(0.4))).map_err(to_err)?;
+        chart.draw_series(LineSeries::new(rows.iter().map(|r| (x(r), f(r))), BLUE.stroke_width(2))).map_err(to_err)?;
+        chart.draw_series(rows.iter().map(|r| Circle::new((x(r), f(r)), 3, BLUE.filled()))).map_err(to_err)?;
+        chart.draw_series(LineSeries::new(vec![(0.0, max), (x_max, max)], BLACK.mix(0.4))).map_err(to_err)?;
     }
     root.present().map_err(to_err)?;
     Ok(())
+}
+
+fn draw_sweep<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, rows: &[SweepRow], title: &str, text: bool) -> Result<()> {
+    let panels: [Panel<'_, SweepRow>; 3] = [
+        ("n_sum (robots herded)", 10.0, |r| r.herded_mean),
+        ("d_sum (m)", 100.0, |r| r.driven_distance_mean_m),
+        ("greedy action agrees with largest M", 1.0, |r| r.argmax_agreement),
+    ];
+    draw_panels(root, rows, |r| r.samples as f64, "samples per cell M", &panels, title, text)
 }
 
 /// Writes `STEM.png` and `STEM.svg` with the sweep.
@@ -257,30 +267,8 @@ pub fn timeline(dir: &Path, stem: &str, bars: &[TimelineBar], herds: &[(u8, f64)
 }
 
 fn draw_curve<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, rows: &[crate::dqn_train::CurvePoint], title: &str, text: bool) -> Result<()> {
-    root.fill(&WHITE).map_err(to_err)?;
-    let areas = root.split_evenly((2, 1));
-    let s_max = rows.iter().map(|r| r.steps).max().unwrap_or(1).max(1) as f64;
-    type Get = fn(&crate::dqn_train::CurvePoint) -> f64;
-    for (area, label, max, f) in [(&areas[0], "n_sum (robots herded)", 10.0, (|r: &crate::dqn_train::CurvePoint| r.herded_mean) as Get), (&areas[1], "d_sum (m)", 100.0, |r| r.driven_distance_mean_m)] {
-        let mut b = ChartBuilder::on(area);
-        b.margin(12).x_label_area_size(32).y_label_area_size(44);
-        if text {
-            b.caption(format!("{title}: {label}"), ("sans-serif", 16));
-        }
-        let lo = rows.iter().map(f).fold(0.0f64, f64::min);
-        let mut chart = b.build_cartesian_2d(0.0..s_max * 1.02, lo..max * 1.05).map_err(to_err)?;
-        let mut mesh = chart.configure_mesh();
-        mesh.x_desc("training steps").y_desc(label);
-        if !text {
-            mesh.disable_x_axis().disable_y_axis();
-        }
-        mesh.draw().map_err(to_err)?;
-        chart.draw_series(LineSeries::new(rows.iter().map(|r| (r.steps as f64, f(r))), BLUE.stroke_width(2))).map_err(to_err)?;
-        chart.draw_series(rows.iter().map(|r| Circle::new((r.steps as f64, f(r)), 3, BLUE.filled()))).map_err(to_err)?;
-        chart.draw_series(LineSeries::new(vec![(0.0, max), (s_max, max)], BLACK.mix(0.4))).map_err(to_err)?;
-    }
-    root.present().map_err(to_err)?;
-    Ok(())
+    let panels: [Panel<'_, crate::dqn_train::CurvePoint>; 2] = [("n_sum (robots herded)", 10.0, |r| r.herded_mean), ("d_sum (m)", 100.0, |r| r.driven_distance_mean_m)];
+    draw_panels(root, rows, |r| r.steps as f64, "training steps", &panels, title, text)
 }
 
 /// Writes `STEM.png` and `STEM.svg`: the greedy policy's n_sum and d_sum against training
