@@ -17,7 +17,7 @@ launch:
       exec: arena_estimator
       name: arena_estimator
       param:
-        - {from: params/common.yaml}
+        - {from: $(dirname)/params/common.yaml}
         - {name: preset, value: $(var preset)}
         - {name: rules_file, value: $(var rules_file)}
         - {name: lockstep, value: $(var lockstep)}
@@ -25,7 +25,7 @@ launch:
       exec: lut_decider
       name: lut_decider
       param:
-        - {from: params/common.yaml}
+        - {from: $(dirname)/params/common.yaml}
         - {name: preset, value: $(var preset)}
         - {name: rules_file, value: $(var rules_file)}
         - {name: policy, value: $(var policy)}
@@ -36,7 +36,7 @@ launch:
       exec: trajectory_planner
       name: trajectory_planner
       param:
-        - {from: params/common.yaml}
+        - {from: $(dirname)/params/common.yaml}
         - {name: preset, value: $(var preset)}
         - {name: rules_file, value: $(var rules_file)}
         - {name: lockstep, value: $(var lockstep)}
@@ -44,7 +44,7 @@ launch:
       exec: sim_plant
       name: sim_plant
       param:
-        - {from: params/common.yaml}
+        - {from: $(dirname)/params/common.yaml}
         - {name: use_sim_time, value: false}
         - {name: preset, value: $(var preset)}
         - {name: rules_file, value: $(var rules_file)}

@@ -274,6 +274,98 @@ fn a_fast_dds_client_as_rmw_fastrtps_gets_and_sets_parameters() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// The README's topic table: (fully qualified name in the root namespace, publisher QoS,
+/// subscription QoS) as its text states them.
+fn readme_topic_table() -> Vec<(String, String, String)> {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    readme
+        .lines()
+        .filter_map(|l| {
+            let cells: Vec<&str> = l.trim().trim_matches('|').split('|').map(str::trim).collect();
+            (l.starts_with("| `") && cells.len() == 7 && cells[1].contains("/msg/")).then(|| {
+                let name = cells[0].trim_matches('`');
+                (format!("/{}", name.trim_start_matches('/')), cells[2].to_string(), cells[3].to_string())
+            })
+        })
+        .collect()
+}
+
+/// QoS per topic (issue 10, item 5) and peer part (b): a Fast DDS subscriber (the DDS under
+/// ROS 2's default RMW, types from IDL derived by hand from the .msg files) decodes the
+/// arena state of a launched game, and what Fast DDS discovery reports of every publisher
+/// and every subscription of the node set has the reliability and durability that the
+/// README's topic table promises (sensor subscriptions best effort, `/clock` best effort,
+/// the score and the static markers transient local).
+#[test]
+fn qos_per_topic_as_the_table_says_seen_by_fast_dds_which_decodes_the_arena_state() {
+    let _serial = netns::serial();
+    netns::require_unshare();
+    netns::require_nodes();
+    let peer = netns::fastdds_peer();
+    let dir = cache("fastdds-observe");
+    let script = format!(
+        "rm -f f.ready\n{peer} observe 150 f.ready > peer.json &\nfor i in $(seq 300); do [ -f f.ready ] && break; sleep 0.1; done\n{shepherd} launch {cfg} --quiet-nodes --no-record > launch.txt 2>&1\nwait $!; s=$?\ncat peer.json; exit $s",
+        shepherd = netns::bin("shepherd"),
+        cfg = root().join("launch_configs/sim.yaml").display()
+    );
+    let out = netns::isolated(&script, "").current_dir(&dir).env("SHEPHERD_CACHE_DIR", &dir).output().unwrap();
+    let report = json(&out, "Fast DDS observer");
+    assert_eq!(report["errors"].as_array().map(Vec::len), Some(0), "{}", report["errors"]);
+    // 600 s at 50 Hz, and the first state at t = 0.
+    assert_eq!(report["arena_states"], 30001, "every arena state of the lockstep game decoded");
+    assert_eq!(report["max_robots"], 10);
+    assert_eq!(report["last_stamp"], 600.0);
+    assert_eq!(report["frame_ids"], serde_json::json!(["map"]));
+    let endpoints = report["endpoints"].as_array().unwrap();
+    let table = readme_topic_table();
+    assert!(table.len() >= 11, "README topic table: {table:?}");
+    let words = |e: &serde_json::Value| format!("{}, {},", if e["reliable"] == true { "reliable" } else { "best effort" }, if e["transient_local"] == true { "transient local" } else { "volatile" });
+    for (name, pub_qos, sub_qos) in &table {
+        let dds = format!("rt{name}");
+        let of = |kind: &str| endpoints.iter().filter(|e| e["kind"] == kind && e["topic"] == dds.as_str()).collect::<Vec<_>>();
+        let (writers, readers) = (of("writer"), of("reader"));
+        assert!(!writers.is_empty(), "{name}: no publisher discovered");
+        for w in writers {
+            assert!(pub_qos.starts_with(&words(w)), "{name}: a publisher offers {}; the table says {pub_qos}", words(w));
+        }
+        for r in &readers {
+            assert!(sub_qos.starts_with(&words(r)), "{name}: a subscription requests {}; the table says {sub_qos}", words(r));
+        }
+        if !name.contains("markers") {
+            assert!(!readers.is_empty(), "{name}: no subscription discovered");
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `/clock` best effort (issue 10, item 2) and peer part (c): a Fast DDS publisher sends
+/// `/clock` as `ros2 bag play --clock` does (best effort, keep last 1) from t = 1000 s; a
+/// node with `use_sim_time` (the recorder, whose log times are its clock, as `ros2 bag
+/// record --use-sim-time`) follows it. A reliable `/clock` subscription never matches such
+/// a publisher, and the log times would stay at 0.
+#[test]
+fn a_node_with_use_sim_time_follows_a_best_effort_clock_from_fast_dds() {
+    let _serial = netns::serial();
+    netns::require_unshare();
+    netns::require_nodes();
+    let peer = netns::fastdds_peer();
+    let dir = cache("fastdds-clock");
+    let _ = std::fs::remove_dir_all(dir.join("bag"));
+    let read = "import json, glob\nfrom mcap.reader import make_reader\nf = open(glob.glob('bag/*.mcap')[0], 'rb')\nprint(json.dumps([m.log_time for _, ch, m in make_reader(f).iter_messages() if ch.topic == '/clock']))";
+    let script = format!(
+        "{rec} --ros-args -p use_sim_time:=true -p output:=bag -p 'topics:=[/clock]' 2> rec.log &\n{peer} clock 1000 3 50 > peer.json; s=$?\nsleep 0.5; kill -INT $!; wait\n[ $s = 0 ] || {{ cat peer.json; exit $s; }}\n{py} -c \"{read}\"",
+        rec = netns::bin("bag_recorder"),
+        py = netns::python(),
+    );
+    let out = netns::isolated(&script, "").current_dir(&dir).output().unwrap();
+    let log_times: Vec<u64> = serde_json::from_value(json(&out, "clock publisher and recorder")).unwrap();
+    assert!(log_times.len() >= 100, "{} /clock samples recorded of 150 sent", log_times.len());
+    let on_sim_time = log_times.iter().filter(|&&t| (1_000_000_000_000..1_004_000_000_000).contains(&t)).count();
+    assert!(on_sim_time as f64 >= 0.95 * log_times.len() as f64, "only {on_sim_time} of {} log times on the published clock (1000..1004 s): first {:?}", log_times.len(), &log_times[..5]);
+    assert!(*log_times.last().unwrap() >= 1_002_000_000_000, "the clock did not advance: last log time {}", log_times.last().unwrap());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 /// `shepherd param` (ros2-client's client) in the Fast DDS request mapping.
 #[test]
 fn shepherd_param_gets_and_sets_in_the_fast_dds_mapping() {

@@ -129,6 +129,15 @@ M = [
  ("parameter replies echo the request's related identity", "nodes/node_runtime/src/param_service.rs",
   "    SampleIdentity { writer_guid, sequence_number }\n}", "    related.unwrap_or(SampleIdentity { writer_guid, sequence_number })\n}",
   ["sh", "-c", "cargo build --release -p pipeline && cargo test --release -p shepherd --test dds a_fast_dds_client"]),
+ ("/clock subscribed reliable", "nodes/node_runtime/src/ros.rs",
+  "pub const CLOCK_QOS: Qos = Qos::SensorData(1);", "pub const CLOCK_QOS: Qos = Qos::Reliable(10);",
+  ["sh", "-c", "cargo build --release --workspace && cargo test --release -p shepherd --test dds a_node_with_use_sim_time"]),
+ ("sensor subscriptions reliable", "nodes/pipeline/src/topics.rs",
+  "    .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))\n    .because(SENSOR);\npub const DRONE_ODOM", "    .because(SENSOR);\npub const DRONE_ODOM",
+  ["sh", "-c", "cargo build --release --workspace && cargo test --release -p shepherd --test dds estimator_names_bad_input"]),
+ ("score not latched", "nodes/pipeline/src/topics.rs",
+  'TopicDef::new("sim/score", Qos::Latched,', 'TopicDef::new("sim/score", Qos::Reliable(DATA_DEPTH),',
+  ["sh", "-c", "cargo build --release --workspace && cargo test --release -p shepherd --test dds cyclonedds_peer"]),
 ]
 only = sys.argv[1:]
 # A stopped run still restores the file it broke (the `finally` below).

@@ -91,6 +91,9 @@ def wait_matched(*entities, timeout=20.0):
     return False
 
 
+BEST_EFFORT = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(5), Policy.Durability.Volatile)
+
+
 def observe(args):
     ct = types()
     dp = DomainParticipant(0)
@@ -98,9 +101,15 @@ def observe(args):
         "arena_state": DataReader(dp, Topic(dp, "rt/arena/state", ct.get("shepherd_msgs/msg/ArenaState")), qos=RELIABLE),
         "decision": DataReader(dp, Topic(dp, "rt/decider/decision", ct.get("shepherd_msgs/msg/Decision")), qos=RELIABLE),
         "odom": DataReader(dp, Topic(dp, "rt/drone/odom", ct.get("nav_msgs/msg/Odometry")), qos=RELIABLE),
-        "clock": DataReader(dp, Topic(dp, "rt/clock", ct.get("rosgraph_msgs/msg/Clock")), qos=RELIABLE),
-        "score": DataReader(dp, Topic(dp, "rt/sim/score", ct.get("shepherd_msgs/msg/GameScore")), qos=RELIABLE),
+        # As rclcpp's ClockQoS subscribes.
+        "clock": DataReader(dp, Topic(dp, "rt/clock", ct.get("rosgraph_msgs/msg/Clock")), qos=BEST_EFFORT),
+        # Transient local: matches only a publisher that keeps the last score for late joiners.
+        "score": DataReader(dp, Topic(dp, "rt/sim/score", ct.get("shepherd_msgs/msg/GameScore")), qos=LATCHED),
     }
+    static_markers = None
+    markers_type = ct.get("visualization_msgs/msg/MarkerArray")
+    static_outline = 0
+    started = time.time()
     discovery = DataReader(dp, Topic(dp, "ros_discovery_info", ct.get("rmw_dds_common/msg/ParticipantEntitiesInfo")), qos=LATCHED)
     # /rosout is transient-local: a late reader still gets each writer's last record.
     rosout = DataReader(dp, Topic(dp, "rt/rosout", ct.get("rcl_interfaces/msg/Log")), qos=LATCHED)
@@ -147,6 +156,12 @@ def observe(args):
         for m in discovery.take(N=100):
             for n in m.node_entities_info_seq:
                 nodes.add(n.node_namespace.rstrip("/") + "/" + n.node_name)
+        # A viewer that joins 3 s into the game still gets the arena outline, sent once at start.
+        if static_markers is None and time.time() > started + 3.0:
+            static_markers = DataReader(dp, Topic(dp, "rt/arena/static_markers", markers_type), qos=LATCHED)
+        if static_markers is not None:
+            for m in static_markers.take(N=10):
+                static_outline += sum(1 for k in m.markers if k.ns == "arena" and k.header.frame_id == "map")
         time.sleep(0.02)
     for k, n in counts.items():
         r.check(n > 0, f"no {k} sample decoded")
@@ -159,7 +174,8 @@ def observe(args):
     r.check(all(s < 1e6 for s in decider), f"/lut_decider logs are not stamped with sim time: {decider[:3]}")
     plant = logs.get("sim_plant", [])
     r.check(len(plant) > 0 and all(s > 1e9 for s in plant), f"/sim_plant (wall clock) stamps: {plant[:3]}")
-    r.data.update(counts=counts, nodes=sorted(nodes), last_clock=last_clock, actions=sorted(actions), finished=finished,
+    r.check(static_outline >= 2, f"a late viewer got {static_outline} arena outline markers from /arena/static_markers (want the border and the green edge)")
+    r.data.update(counts=counts, nodes=sorted(nodes), last_clock=last_clock, static_outline=static_outline, actions=sorted(actions), finished=finished,
                   rosout={k: len(v) for k, v in logs.items()})
     r.finish()
 
@@ -174,8 +190,10 @@ def inject(args):
     Header = ct.get("std_msgs/msg/Header")
     Time = ct.get("builtin_interfaces/msg/Time")
     dp = DomainParticipant(0)
-    det_w = DataWriter(dp, Topic(dp, "rt/arena/detections", Det), qos=RELIABLE)
-    odom_w = DataWriter(dp, Topic(dp, "rt/drone/odom", Odom), qos=RELIABLE)
+    # Best effort, as sensor drivers, MAVROS and PX4 publish (SensorDataQoS): the estimator's
+    # subscriptions must accept them (REP 2003).
+    det_w = DataWriter(dp, Topic(dp, "rt/arena/detections", Det), qos=BEST_EFFORT)
+    odom_w = DataWriter(dp, Topic(dp, "rt/drone/odom", Odom), qos=BEST_EFFORT)
     state_r = DataReader(dp, Topic(dp, "rt/arena/state", ct.get("shepherd_msgs/msg/ArenaState")), qos=RELIABLE)
     # A different layout under the same type name: a malformed sample for the node.
     import dataclasses

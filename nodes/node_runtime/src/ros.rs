@@ -22,8 +22,9 @@ use crate::{dds_error, RuntimeError};
 /// `/clock` as ROS 2 publishes it (`rosgraph_msgs/msg/Clock`), which a node with
 /// `use_sim_time` follows.
 pub const CLOCK_TOPIC: &str = "/clock";
-/// The QoS of `/clock` here.
-pub const CLOCK_QOS: Qos = Qos::Reliable(10);
+/// The QoS of `/clock`: rclcpp's ClockQoS (best effort, volatile, keep last 1), which
+/// `ros2 bag play --clock` and Gazebo publish and every node subscribes with.
+pub const CLOCK_QOS: Qos = Qos::SensorData(1);
 
 /// `ROS_AUTOMATIC_DISCOVERY_RANGE` (ROS 2 Iron and later).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -217,22 +218,24 @@ impl RosNode {
         qualify(&self.name, &self.namespace)
     }
 
-    fn topic<M: RosMessage>(&mut self, def: &TopicDef<M>) -> Result<rustdds::Topic, RuntimeError> {
+    fn topic<M: RosMessage>(&mut self, def: &TopicDef<M>, qos: Qos) -> Result<rustdds::Topic, RuntimeError> {
         let fq = self.args.remap(def.name, &self.namespace);
         let name = Name::parse(&fq).map_err(|e| RuntimeError::Args(format!("bad topic name '{fq}': {e:?}")))?;
         self.node
-            .create_topic(&name, MessageTypeName::new(M::PACKAGE, M::NAME), &def.qos.profile())
+            .create_topic(&name, MessageTypeName::new(M::PACKAGE, M::NAME), &qos.profile())
             .map_err(dds_error(format!("cannot create topic {fq}")))
     }
 
+    /// A publisher with the QoS the topic offers.
     pub fn publisher<M: RosMessage>(&mut self, def: &TopicDef<M>) -> Result<Publisher<M>, RuntimeError> {
-        let t = self.topic(def)?;
-        self.node.create_publisher::<M>(&t, None).map_err(dds_error(format!("cannot publish {}", def.name)))
+        let t = self.topic(def, def.qos)?;
+        self.node.create_publisher::<M>(&t, Some(def.qos.profile())).map_err(dds_error(format!("cannot publish {}", def.name)))
     }
 
+    /// A subscription with the QoS the topic's subscriptions request.
     pub fn subscription<M: RosMessage + 'static>(&mut self, def: &TopicDef<M>) -> Result<Subscription<M>, RuntimeError> {
-        let t = self.topic(def)?;
-        self.node.create_subscription::<M>(&t, None).map_err(dds_error(format!("cannot subscribe {}", def.name)))
+        let t = self.topic(def, def.sub_qos)?;
+        self.node.create_subscription::<M>(&t, Some(def.sub_qos.profile())).map_err(dds_error(format!("cannot subscribe {}", def.name)))
     }
 
     /// Serves the ROS 2 parameter services over `params`: names in `live` may be set while

@@ -4,24 +4,45 @@
 use node_runtime::{Qos, TopicDef, TopicRow, CLOCK_QOS, CLOCK_TOPIC};
 use shepherd_msgs::{nav_msgs, rosgraph_msgs, shepherd_msgs as sm, visualization_msgs};
 
-/// Depth of the data topics: lockstep never has more than a few samples in flight, and a
-/// free-running node that falls this far behind should drop the oldest.
-pub const DATA_DEPTH: usize = 100;
+/// Depth of the pipeline's own topics (reliable): lockstep has one step in flight, and a
+/// free-running node that falls ten samples behind should drop the oldest, not replay them.
+pub const DATA_DEPTH: usize = 10;
+/// rclcpp's SystemDefaultsQoS depth, which REP 2003 asks sensor drivers to publish with.
+pub const SENSOR_PUB_DEPTH: usize = 10;
+/// rclcpp's SensorDataQoS depth (best effort, keep last 5), which REP 2003 asks consumers
+/// of raw sensor data to subscribe with.
+pub const SENSOR_SUB_DEPTH: usize = 5;
 
-pub const CLOCK: TopicDef<rosgraph_msgs::msg::Clock> = TopicDef::new(CLOCK_TOPIC, CLOCK_QOS, "sim_plant", &["every node with use_sim_time"]);
-pub const DETECTIONS: TopicDef<sm::msg::Detections> = TopicDef::new("/arena/detections", Qos::Reliable(DATA_DEPTH), "sim_plant", &["arena_estimator"]);
-pub const DRONE_ODOM: TopicDef<nav_msgs::msg::Odometry> = TopicDef::new("/drone/odom", Qos::Reliable(DATA_DEPTH), "sim_plant", &["arena_estimator"]);
-pub const GROUND_TRUTH: TopicDef<sm::msg::ArenaState> = TopicDef::new("/sim/ground_truth", Qos::Reliable(DATA_DEPTH), "sim_plant", &["shepherd launch"]);
-pub const SCORE: TopicDef<sm::msg::GameScore> = TopicDef::new("/sim/score", Qos::Reliable(DATA_DEPTH), "sim_plant", &["shepherd launch"]);
-pub const ARENA_STATE: TopicDef<sm::msg::ArenaState> = TopicDef::new("/arena/state", Qos::Reliable(DATA_DEPTH), "arena_estimator", &["lut_decider", "trajectory_planner"]);
-pub const DECISION: TopicDef<sm::msg::Decision> = TopicDef::new("/decider/decision", Qos::Reliable(DATA_DEPTH), "lut_decider", &["trajectory_planner"]);
-pub const PLANNER_STATUS: TopicDef<sm::msg::PlannerStatus> = TopicDef::new("/planner/status", Qos::Reliable(DATA_DEPTH), "trajectory_planner", &["lut_decider", "arena_estimator"]);
-pub const MARKERS: TopicDef<visualization_msgs::msg::MarkerArray> = TopicDef::new("/arena/markers", Qos::Reliable(10), "arena_estimator", &["Foxglove, RViz (bags)"]);
-pub const SETPOINT: TopicDef<sm::msg::TrajectorySetpoint> = TopicDef::new("/planner/setpoint", Qos::Reliable(DATA_DEPTH), "trajectory_planner", &["sim_plant (or a flight-stack bridge)"]);
+const SENSOR: &str = "REP 2003: a sensor driver offers SystemDefaultsQoS, its consumer takes SensorDataQoS, so best-effort drivers (MAVROS, PX4, cameras) are accepted";
+
+pub const CLOCK: TopicDef<rosgraph_msgs::msg::Clock> = TopicDef::new(CLOCK_TOPIC, CLOCK_QOS, "sim_plant", &["every node with use_sim_time"])
+    .because("rclcpp's ClockQoS, as `ros2 bag play --clock` and Gazebo publish it");
+pub const DETECTIONS: TopicDef<sm::msg::Detections> = TopicDef::new("arena/detections", Qos::Reliable(SENSOR_PUB_DEPTH), "sim_plant", &["arena_estimator"])
+    .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
+    .because(SENSOR);
+pub const DRONE_ODOM: TopicDef<nav_msgs::msg::Odometry> = TopicDef::new("drone/odom", Qos::Reliable(SENSOR_PUB_DEPTH), "sim_plant", &["arena_estimator"])
+    .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
+    .because(SENSOR);
+pub const GROUND_TRUTH: TopicDef<sm::msg::ArenaState> = TopicDef::new("sim/ground_truth", Qos::Reliable(DATA_DEPTH), "sim_plant", &["shepherd launch"])
+    .because("the evaluator wants every sample; shallow, since only the newest matters live");
+pub const SCORE: TopicDef<sm::msg::GameScore> = TopicDef::new("sim/score", Qos::Latched, "sim_plant", &["shepherd launch"])
+    .because("a late joiner (`ros2 topic echo`, the launcher) gets the current score at once");
+pub const ARENA_STATE: TopicDef<sm::msg::ArenaState> = TopicDef::new("arena/state", Qos::Reliable(DATA_DEPTH), "arena_estimator", &["lut_decider", "trajectory_planner"])
+    .because("each state is an input of a lockstep step; a lost one would be re-sent, a stale backlog is dropped");
+pub const DECISION: TopicDef<sm::msg::Decision> = TopicDef::new("decider/decision", Qos::Reliable(DATA_DEPTH), "lut_decider", &["trajectory_planner"])
+    .because("a decision is an event the planner must not miss");
+pub const PLANNER_STATUS: TopicDef<sm::msg::PlannerStatus> = TopicDef::new("planner/status", Qos::Reliable(DATA_DEPTH), "trajectory_planner", &["lut_decider", "arena_estimator"])
+    .because("phase changes and action reports are events the decider must not miss");
+pub const MARKERS: TopicDef<visualization_msgs::msg::MarkerArray> = TopicDef::new("arena/markers", Qos::Reliable(DATA_DEPTH), "arena_estimator", &["Foxglove, RViz (bags)"])
+    .because("5 Hz of game time, the newest wins; not latched (RustDDS would keep 30 MiB of arrays for late joiners)");
+pub const STATIC_MARKERS: TopicDef<visualization_msgs::msg::MarkerArray> = TopicDef::new("arena/static_markers", Qos::Latched, "arena_estimator", &["Foxglove, RViz"])
+    .because("the arena outline, sent once: a viewer that joins later still gets it (as REP 2003 maps)");
+pub const SETPOINT: TopicDef<sm::msg::TrajectorySetpoint> = TopicDef::new("planner/setpoint", Qos::Reliable(1), "trajectory_planner", &["sim_plant (or a flight-stack bridge)"])
+    .because("only the newest setpoint may be flown: keep last 1, so no stale backlog is replayed");
 
 /// Every topic, in the order of the data flow.
 pub fn all() -> Vec<TopicRow> {
-    vec![CLOCK.row(), DETECTIONS.row(), DRONE_ODOM.row(), GROUND_TRUTH.row(), SCORE.row(), ARENA_STATE.row(), DECISION.row(), PLANNER_STATUS.row(), SETPOINT.row(), MARKERS.row()]
+    vec![CLOCK.row(), DETECTIONS.row(), DRONE_ODOM.row(), GROUND_TRUTH.row(), SCORE.row(), ARENA_STATE.row(), DECISION.row(), PLANNER_STATUS.row(), SETPOINT.row(), MARKERS.row(), STATIC_MARKERS.row()]
 }
 
 #[cfg(test)]
@@ -29,9 +50,11 @@ mod tests {
     #[test]
     fn readme_topic_table_matches_the_code() {
         let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../README.md")).expect("README.md");
-        for t in super::all() {
-            let row = format!("| `{}` | `{}` | {} | {} | {} |", t.name, t.type_name, t.qos, t.publisher, t.subscribers.join(", "));
-            assert!(readme.contains(&row), "README.md lacks or misstates the row:\n{row}");
-        }
+        let missing: Vec<String> = super::all()
+            .iter()
+            .map(|t| format!("| `{}` | `{}` | {} | {} | {} | {} | {} |", t.name, t.type_name, t.qos, t.sub_qos, t.publisher, t.subscribers.join(", "), t.why))
+            .filter(|row| !readme.contains(row.as_str()))
+            .collect();
+        assert!(missing.is_empty(), "README.md lacks or misstates the rows:\n{}", missing.join("\n"));
     }
 }

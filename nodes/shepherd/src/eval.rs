@@ -86,7 +86,7 @@ pub struct Evaluation {
 
 /// The message if it was recorded on `topic` and decodes as that topic's type.
 fn on<M: serde::de::DeserializeOwned>(m: &StoredMessage, topic: &TopicDef<M>) -> Option<M> {
-    (m.topic == topic.name).then(|| decode_serialized::<M>(&m.data)).flatten()
+    (m.topic == topic.resolved("/")).then(|| decode_serialized::<M>(&m.data)).flatten()
 }
 
 /// The actions of the recorded game, from its decisions and planner reports.

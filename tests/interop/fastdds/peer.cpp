@@ -13,15 +13,32 @@
 //    reply reader or request writer and carries that sequence number (rclcpp matches
 //    pending requests by sequence number). Replies that fail this are counted, not used.
 //
-// Usage: fastdds_peer params NODE NAME VALUE BAD_VALUE
-//   gets the double parameter NAME of node NODE (e.g. /arena_estimator), sets it to
-//   VALUE, gets it again, then tries BAD_VALUE, and prints one JSON object:
-//   {"first": .., "set_ok": .., "after": .., "bad_ok": .., "bad_reason": "..",
-//    "unmatched_replies": N, "errors": [..]}
-// Exit status 0 when every step got its reply, 1 otherwise. ROS_DOMAIN_ID picks the domain.
+// Usage:
+//   fastdds_peer params NODE NAME VALUE BAD_VALUE
+//     gets the double parameter NAME of node NODE (e.g. /arena_estimator), sets it to
+//     VALUE, gets it again, then tries BAD_VALUE, and prints one JSON object:
+//     {"first": .., "set_ok": .., "after": .., "bad_ok": .., "bad_reason": "..",
+//      "unmatched_replies": N, "errors": [..]}
+//   fastdds_peer observe SECONDS READY_FILE
+//     subscribes to rt/arena/state as rclcpp's default QoS does (reliable, volatile, keep
+//     last 10), decodes each sample (types from shepherd_msgs.idl), and records the topic,
+//     reliability and durability of every writer and reader that discovery announces;
+//     writes READY_FILE once its reader exists, stops after SECONDS or once the writers of
+//     the arena state are gone, and prints {"arena_states": N, "max_robots": .., "frame_ids":
+//     [..], "last_stamp": .., "endpoints": [{"kind", "topic", "reliable",
+//     "transient_local"}, ..], "errors": [..]}.
+//   fastdds_peer clock START_S SECONDS RATE_HZ
+//     publishes rosgraph_msgs/msg/Clock on rt/clock best effort, volatile, keep last 1 (as
+//     rclcpp's ClockQoS, `ros2 bag play --clock`), from START_S advancing in real time, at
+//     RATE_HZ for SECONDS, and prints {"published": N, "first_s": .., "last_s": .., "errors": []}.
+// Exit status 0 when every step worked, 1 otherwise. ROS_DOMAIN_ID picks the domain.
 
+#include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
+#include <fstream>
+#include <mutex>
 #include <iostream>
 #include <sstream>
 #include <string>
@@ -38,8 +55,12 @@
 #include <fastdds/dds/topic/TypeSupport.hpp>
 #include <fastrtps/rtps/common/WriteParams.h>
 
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
+
 #include "rcl_interfaces.h"
 #include "rcl_interfacesPubSubTypes.h"
+#include "shepherd_msgs.h"
+#include "shepherd_msgsPubSubTypes.h"
 
 using namespace eprosima::fastdds::dds;
 using eprosima::fastrtps::rtps::GUID_t;
@@ -189,7 +210,9 @@ bool set_double(ServiceClient<srv::SetParameters_Request_, srv::SetParameters_Re
     return true;
 }
 
-int params(const std::string& node, const std::string& name, double value, double bad) {
+// A participant as rmw_fastrtps creates one, on ROS_DOMAIN_ID; null (after printing the
+// error report) when it cannot be created.
+DomainParticipant* participant(DomainParticipantListener* listener) {
     const char* domain_env = std::getenv("ROS_DOMAIN_ID");
     DomainId_t domain = domain_env ? static_cast<DomainId_t>(std::atoi(domain_env)) : 0;
     DomainParticipantQos pq = PARTICIPANT_QOS_DEFAULT;
@@ -197,11 +220,27 @@ int params(const std::string& node, const std::string& name, double value, doubl
     // rmw_fastrtps puts the security enclave in the participant's user data.
     std::string enclave = "enclave=/;";
     pq.user_data().data_vec(std::vector<eprosima::fastrtps::rtps::octet>(enclave.begin(), enclave.end()));
-    DomainParticipant* p = DomainParticipantFactory::get_instance()->create_participant(domain, pq);
-    if (p == nullptr) {
-        std::cout << "{\"errors\": [\"cannot create a Fast DDS participant\"]}" << std::endl;
-        return 1;
-    }
+    DomainParticipant* p = DomainParticipantFactory::get_instance()->create_participant(domain, pq, listener, StatusMask::none());
+    if (p == nullptr) std::cout << "{\"errors\": [\"cannot create a Fast DDS participant\"]}" << std::endl;
+    return p;
+}
+
+void finish(DomainParticipant* p) {
+    p->delete_contained_entities();
+    DomainParticipantFactory::get_instance()->delete_participant(p);
+}
+
+std::string errors_json() {
+    std::ostringstream out;
+    out << "[";
+    for (size_t i = 0; i < errors.size(); ++i) out << (i ? ", " : "") << json_string(errors[i]);
+    out << "]";
+    return out.str();
+}
+
+int params(const std::string& node, const std::string& name, double value, double bad) {
+    DomainParticipant* p = participant(nullptr);
+    if (p == nullptr) return 1;
     ServiceClient<srv::GetParameters_Request_, srv::GetParameters_Response_> get(p, node, "get_parameters", TypeSupport(new srv::GetParameters_Request_PubSubType()), TypeSupport(new srv::GetParameters_Response_PubSubType()));
     ServiceClient<srv::SetParameters_Request_, srv::SetParameters_Response_> set(p, node, "set_parameters", TypeSupport(new srv::SetParameters_Request_PubSubType()), TypeSupport(new srv::SetParameters_Response_PubSubType()));
     double first = 0, after = 0;
@@ -221,12 +260,151 @@ int params(const std::string& node, const std::string& name, double value, doubl
         << ", \"after\": " << json_number(after, have_after)
         << ", \"bad_ok\": " << (have_bad ? (bad_ok ? "true" : "false") : "null")
         << ", \"bad_reason\": " << json_string(bad_reason)
-        << ", \"unmatched_replies\": " << unmatched_replies << ", \"errors\": [";
-    for (size_t i = 0; i < errors.size(); ++i) out << (i ? ", " : "") << json_string(errors[i]);
-    out << "]}";
+        << ", \"unmatched_replies\": " << unmatched_replies << ", \"errors\": " << errors_json() << "}";
     std::cout << out.str() << std::endl;
-    p->delete_contained_entities();
-    DomainParticipantFactory::get_instance()->delete_participant(p);
+    finish(p);
+    return errors.empty() ? 0 : 1;
+}
+
+// What discovery announced about one remote endpoint.
+struct Endpoint {
+    std::string kind, topic;
+    bool reliable, transient_local;
+};
+
+// Records every remote writer and reader that discovery reports.
+class Discovery : public DomainParticipantListener {
+public:
+    void on_publisher_discovery(DomainParticipant*, eprosima::fastrtps::rtps::WriterDiscoveryInfo&& info) override {
+        if (info.status != eprosima::fastrtps::rtps::WriterDiscoveryInfo::DISCOVERED_WRITER) return;
+        const auto& q = info.info.m_qos;
+        add({"writer", info.info.topicName().to_string(), q.m_reliability.kind == RELIABLE_RELIABILITY_QOS, q.m_durability.kind == TRANSIENT_LOCAL_DURABILITY_QOS});
+    }
+    void on_subscriber_discovery(DomainParticipant*, eprosima::fastrtps::rtps::ReaderDiscoveryInfo&& info) override {
+        if (info.status != eprosima::fastrtps::rtps::ReaderDiscoveryInfo::DISCOVERED_READER) return;
+        const auto& q = info.info.m_qos;
+        add({"reader", info.info.topicName().to_string(), q.m_reliability.kind == RELIABLE_RELIABILITY_QOS, q.m_durability.kind == TRANSIENT_LOCAL_DURABILITY_QOS});
+    }
+    std::vector<Endpoint> endpoints() {
+        std::lock_guard<std::mutex> g(mutex_);
+        return seen_;
+    }
+
+private:
+    void add(Endpoint e) {
+        std::lock_guard<std::mutex> g(mutex_);
+        seen_.push_back(std::move(e));
+    }
+    std::mutex mutex_;
+    std::vector<Endpoint> seen_;
+};
+
+bool finite(double v) { return std::isfinite(v); }
+
+int observe(double seconds, const std::string& ready) {
+    namespace sm = shepherd_msgs::msg::dds_;
+    Discovery discovery;
+    DomainParticipant* p = participant(&discovery);
+    if (p == nullptr) return 1;
+    // Discovery callbacks only: the data reader is polled.
+    p->set_listener(&discovery, StatusMask::none());
+    TypeSupport type(new sm::ArenaState_PubSubType());
+    type.register_type(p);
+    Topic* topic = p->create_topic("rt/arena/state", type.get_type_name(), TOPIC_QOS_DEFAULT);
+    DataReaderQos rq = DATAREADER_QOS_DEFAULT;
+    rq.reliability().kind = RELIABLE_RELIABILITY_QOS;
+    rq.durability().kind = VOLATILE_DURABILITY_QOS;
+    rq.history().kind = KEEP_LAST_HISTORY_QOS;
+    rq.history().depth = 10;
+    DataReader* reader = p->create_subscriber(SUBSCRIBER_QOS_DEFAULT)->create_datareader(topic, rq);
+    if (!ready.empty()) std::ofstream(ready) << "ready";
+    long states = 0;
+    size_t max_robots = 0;
+    double last_stamp = -1.0;
+    std::vector<std::string> frames;
+    bool was_matched = false;
+    auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(static_cast<long>(seconds * 1000));
+    while (std::chrono::steady_clock::now() < end) {
+        SubscriptionMatchedStatus m;
+        reader->get_subscription_matched_status(m);
+        if (m.current_count > 0) was_matched = true;
+        else if (was_matched) break;  // the estimator is gone: the game is over
+        if (!reader->wait_for_unread_message(eprosima::fastrtps::Duration_t(0, 100000000))) continue;
+        sm::ArenaState_ s;
+        SampleInfo info;
+        while (reader->take_next_sample(&s, &info) == ReturnCode_t::RETCODE_OK) {
+            if (!info.valid_data) continue;
+            states++;
+            double stamp = s.header_().stamp_().sec_() + s.header_().stamp_().nanosec_() * 1e-9;
+            if (stamp < last_stamp && errors.size() < 20) errors.push_back("arena state stamp went back");
+            last_stamp = stamp;
+            if (frames.empty() || frames.back() != s.header_().frame_id_()) frames.push_back(s.header_().frame_id_());
+            max_robots = std::max(max_robots, s.robots_().size());
+            for (const auto& r : s.robots_()) {
+                bool ok = r.id_() < 10 && finite(r.x_()) && finite(r.y_()) && finite(r.heading_()) && r.heading_() >= 0.0 && r.heading_() < 6.2832 &&
+                          r.time_in_period_() >= 0.0 && r.time_in_period_() < 20.0 && r.status_() <= 3 && r.x_() > -0.5 && r.x_() < 20.5 && r.y_() > -0.5 && r.y_() < 20.5;
+                if (!ok && errors.size() < 20) errors.push_back("robot " + std::to_string(r.id_()) + " decoded out of range");
+            }
+            if (!(finite(s.drone_position_().x_()) && finite(s.drone_yaw_())) && errors.size() < 20) errors.push_back("drone fields not finite");
+        }
+    }
+    std::ostringstream out;
+    out << "{\"arena_states\": " << states << ", \"max_robots\": " << max_robots << ", \"last_stamp\": " << json_number(last_stamp, true) << ", \"frame_ids\": [";
+    for (size_t i = 0; i < frames.size() && i < 10; ++i) out << (i ? ", " : "") << json_string(frames[i]);
+    out << "], \"endpoints\": [";
+    auto eps = discovery.endpoints();
+    for (size_t i = 0; i < eps.size(); ++i) {
+        out << (i ? ", " : "") << "{\"kind\": " << json_string(eps[i].kind) << ", \"topic\": " << json_string(eps[i].topic)
+            << ", \"reliable\": " << (eps[i].reliable ? "true" : "false") << ", \"transient_local\": " << (eps[i].transient_local ? "true" : "false") << "}";
+    }
+    out << "], \"errors\": " << errors_json() << "}";
+    std::cout << out.str() << std::endl;
+    p->set_listener(nullptr);
+    finish(p);
+    return errors.empty() ? 0 : 1;
+}
+
+int clock(double start_s, double seconds, double rate_hz) {
+    namespace rg = rosgraph_msgs::msg::dds_;
+    DomainParticipant* p = participant(nullptr);
+    if (p == nullptr) return 1;
+    TypeSupport type(new rg::Clock_PubSubType());
+    type.register_type(p);
+    Topic* topic = p->create_topic("rt/clock", type.get_type_name(), TOPIC_QOS_DEFAULT);
+    // rclcpp's ClockQoS.
+    DataWriterQos wq = DATAWRITER_QOS_DEFAULT;
+    wq.reliability().kind = BEST_EFFORT_RELIABILITY_QOS;
+    wq.durability().kind = VOLATILE_DURABILITY_QOS;
+    wq.history().kind = KEEP_LAST_HISTORY_QOS;
+    wq.history().depth = 1;
+    DataWriter* writer = p->create_publisher(PUBLISHER_QOS_DEFAULT)->create_datawriter(topic, wq);
+    // Wait (up to 20 s) for a subscriber, as `ros2 bag play` would be started beside the nodes.
+    auto limit = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    PublicationMatchedStatus m;
+    do {
+        writer->get_publication_matched_status(m);
+        if (m.current_count > 0) break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    } while (std::chrono::steady_clock::now() < limit);
+    if (m.current_count == 0) errors.push_back("no /clock subscriber matched");
+    long n = 0;
+    double first = -1, last = -1;
+    auto t0 = std::chrono::steady_clock::now();
+    auto period = std::chrono::microseconds(static_cast<long>(1e6 / rate_hz));
+    for (auto next = t0; std::chrono::duration<double>(next - t0).count() < seconds; next += period) {
+        std::this_thread::sleep_until(next);
+        double t = start_s + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        rg::Clock_ c;
+        c.clock_().sec_(static_cast<int32_t>(std::floor(t)));
+        c.clock_().nanosec_(static_cast<uint32_t>((t - std::floor(t)) * 1e9));
+        if (writer->write(&c)) {
+            n++;
+            if (first < 0) first = t;
+            last = t;
+        }
+    }
+    std::cout << "{\"published\": " << n << ", \"first_s\": " << json_number(first, n > 0) << ", \"last_s\": " << json_number(last, n > 0) << ", \"errors\": " << errors_json() << "}" << std::endl;
+    finish(p);
     return errors.empty() ? 0 : 1;
 }
 
@@ -240,6 +418,8 @@ int main(int argc, char** argv) {
         double bad = std::strtod(a[4].c_str(), &end);
         return params(a[1], a[2], value, bad);
     }
-    std::cerr << "usage: fastdds_peer params NODE NAME VALUE BAD_VALUE" << std::endl;
+    if (a.size() == 3 && a[0] == "observe") return observe(std::strtod(a[1].c_str(), nullptr), a[2]);
+    if (a.size() == 4 && a[0] == "clock") return clock(std::strtod(a[1].c_str(), nullptr), std::strtod(a[2].c_str(), nullptr), std::strtod(a[3].c_str(), nullptr));
+    std::cerr << "usage: fastdds_peer params NODE NAME VALUE BAD_VALUE | observe SECONDS READY_FILE | clock START_S SECONDS RATE_HZ" << std::endl;
     return 2;
 }

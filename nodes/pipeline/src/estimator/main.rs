@@ -1,9 +1,11 @@
 //! `arena_estimator`: the estimator stepper on `/arena/detections`, `/drone/odom` and
-//! `/planner/status`, publishing `/arena/state` and `/arena/markers`. The `estimator.*`
+//! `/planner/status`, publishing `/arena/state`, `/arena/markers` and (once, latched)
+//! `/arena/static_markers`. The `estimator.*`
 //! parameters can be set while it runs.
 
 use node_runtime::{run_node, Inbox, Started};
 use pipeline::estimator::{EstimatorNodeParams, EstimatorOutput, EstimatorStepper};
+use pipeline::rules::GameRules;
 use pipeline::{log_bad_input, topics};
 use shepherd_msgs::nav_msgs::msg::Odometry;
 use shepherd_msgs::shepherd_msgs::msg as sm;
@@ -20,6 +22,8 @@ fn main() {
         let mut stepper = EstimatorStepper::from_params(&params)?;
         let state_pub = ros.publisher(&topics::ARENA_STATE)?;
         let marker_pub = ros.publisher(&topics::MARKERS)?;
+        let static_marker_pub = ros.publisher(&topics::STATIC_MARKERS)?;
+        let _ = static_marker_pub.publish(pipeline::estimator::markers::static_markers(&params.rules()?));
         let mut inbox = Inbox::new(&ros);
         inbox.subscribe(&mut ros, &topics::DETECTIONS, Event::Detections)?;
         inbox.subscribe(&mut ros, &topics::DRONE_ODOM, Event::Odometry)?;

@@ -83,16 +83,26 @@ fn action_name(action: u8) -> &'static str {
     }
 }
 
-/// The markers of one arena state and the planner's latest status.
-pub fn arena_markers(rules: &Rules, state: &sm::ArenaState, status: Option<&sm::PlannerStatus>) -> MarkerArray {
+/// The arena's border and its green edge (namespace "arena"), stamped like `state`.
+fn arena_outline(rules: &Rules, state: &sm::ArenaState) -> Vec<Marker> {
     let s = rules.arena.size;
-    let mut out = Vec::new();
     let mut border = marker(state, "arena", 0, Marker::LINE_STRIP, point(0.0, 0.0, 0.0), [0.08, 0.0, 0.0], WHITE);
     border.points = vec![point(0.0, 0.0, 0.0), point(s, 0.0, 0.0), point(s, s, 0.0), point(0.0, s, 0.0), point(0.0, 0.0, 0.0)];
-    out.push(border);
     let mut green = marker(state, "arena", 1, Marker::LINE_LIST, point(0.0, 0.0, 0.0), [0.25, 0.0, 0.0], GREEN);
     green.points = vec![point(0.0, 0.0, 0.01), point(s, 0.0, 0.01)];
-    out.push(green);
+    vec![border, green]
+}
+
+/// What never moves (the arena's outline in `map`), for the latched `arena/static_markers`:
+/// published once, it reaches every viewer that joins later.
+pub fn static_markers(rules: &Rules) -> MarkerArray {
+    let state = sm::ArenaState { header: shepherd_msgs::std_msgs::msg::Header { frame_id: crate::convert::FRAME.into(), ..Default::default() }, ..Default::default() };
+    MarkerArray { markers: arena_outline(rules, &state).into_iter().map(|m| Marker { frame_locked: true, ..m }).collect() }
+}
+
+/// The markers of one arena state and the planner's latest status.
+pub fn arena_markers(rules: &Rules, state: &sm::ArenaState, status: Option<&sm::PlannerStatus>) -> MarkerArray {
+    let mut out = arena_outline(rules, state);
     let r = rules.robots.radius;
     for robot in &state.robots {
         let id = i32::from(robot.id);
