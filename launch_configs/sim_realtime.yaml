@@ -1,53 +1,8 @@
 # The full node set at real time (1x), free-running: what a flight would see.
 #   target/release/shepherd launch launch_configs/sim_realtime.yaml [--arg seed:=7] [--arg policy:=paper-lut]
+# sim.yaml, free-running; every argument of sim.yaml can be given here.
 launch:
-  - arg: {name: preset, default: paper}
-  # A rules file (YAML or JSON, `shepherd rules show` prints one) over the preset, for every node.
-  - arg: {name: rules_file, default: ""}
-  - arg: {name: seed, default: "1"}
-  - arg: {name: policy, default: rollout}
-  # Weights from `shepherd dqn train`, for --arg policy:=dqn.
-  - arg: {name: dqn_file, default: ""}
-  - arg: {name: lockstep, default: "false"}
-  - arg: {name: real_time_factor, default: "1.0"}
-  # Simulations stay on this host (LOCALHOST, SUBNET or OFF).
-  - arg: {name: discovery_range, default: LOCALHOST}
-  - set_env: {name: ROS_AUTOMATIC_DISCOVERY_RANGE, value: $(var discovery_range)}
-  - node:
-      exec: arena_estimator
-      name: arena_estimator
-      param:
-        - {from: $(dirname)/params/common.yaml}
-        - {name: preset, value: $(var preset)}
-        - {name: rules_file, value: $(var rules_file)}
-        - {name: lockstep, value: $(var lockstep)}
-  - node:
-      exec: lut_decider
-      name: lut_decider
-      param:
-        - {from: $(dirname)/params/common.yaml}
-        - {name: preset, value: $(var preset)}
-        - {name: rules_file, value: $(var rules_file)}
-        - {name: policy, value: $(var policy)}
-        - {name: dqn_file, value: $(var dqn_file)}
-        - {name: seed, value: $(var seed)}
-        - {name: lockstep, value: $(var lockstep)}
-  - node:
-      exec: trajectory_planner
-      name: trajectory_planner
-      param:
-        - {from: $(dirname)/params/common.yaml}
-        - {name: preset, value: $(var preset)}
-        - {name: rules_file, value: $(var rules_file)}
-        - {name: lockstep, value: $(var lockstep)}
-  - node:
-      exec: sim_plant
-      name: sim_plant
-      param:
-        - {from: $(dirname)/params/common.yaml}
-        - {name: use_sim_time, value: false}
-        - {name: preset, value: $(var preset)}
-        - {name: rules_file, value: $(var rules_file)}
-        - {name: seed, value: $(var seed)}
-        - {name: lockstep, value: $(var lockstep)}
-        - {name: real_time_factor, value: $(var real_time_factor)}
+  - include:
+      file: $(dirname)/sim.yaml
+      arg:
+        - {name: lockstep, value: "false"}

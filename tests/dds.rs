@@ -582,3 +582,88 @@ fn a_free_running_game_plays_to_the_end() {
     let speed: f64 = text.lines().filter(|l| l.contains("x real time")).find_map(|l| l.split("x real time").next().and_then(|p| p.rsplit(' ').next()).and_then(|v| v.trim_start_matches('=').parse().ok())).unwrap_or_else(|| panic!("{text}"));
     assert!(speed > 14.0 && speed < 21.0, "{speed}x real time: the plant did not keep its own clock at 20x");
 }
+
+/// The in-process game of `seed` (paper rules, rollout) as `shepherd sim --json` reports it.
+fn in_process_game(seed: u64, cache: &Path) -> serde_json::Value {
+    let sim = std::process::Command::new(env!("CARGO_BIN_EXE_shepherd")).args(["sim", "--preset", "paper", "--policy", "rollout", "--seed", &seed.to_string(), "--json"]).env("SHEPHERD_CACHE_DIR", cache).output().unwrap();
+    json(&sim, "shepherd sim")["episodes"][0].clone()
+}
+
+/// Relative topic names (issue 10, item 6): two full node sets in one graph, pushed into
+/// /uav1 and /uav2 by `launch_configs/two_vehicles.yaml` (groups, push_ros_namespace,
+/// set_remap, include), each play their own game; each game's result equals the single
+/// game of its seed bit for bit, so no sample crossed from one vehicle to the other.
+#[test]
+fn two_vehicles_in_one_graph_each_play_their_single_vehicle_game() {
+    let _serial = netns::serial();
+    netns::require_unshare();
+    netns::require_nodes();
+    let cache = cache("two-vehicles");
+    let script = format!(
+        "exec {} launch {} --arg seed1:=3 --arg seed2:=6 --json --no-record --timeout 400",
+        netns::bin("shepherd"),
+        root().join("launch_configs/two_vehicles.yaml").display()
+    );
+    let launched = json(&netns::isolated(&script, "").env("SHEPHERD_CACHE_DIR", &cache).output().unwrap(), "shepherd launch two_vehicles.yaml");
+    assert_eq!(launched["failed_nodes"].as_array().map(Vec::len), Some(0), "{}", launched["failed_nodes"]);
+    let games = launched["games"].as_array().unwrap();
+    assert_eq!(games.iter().map(|g| g["namespace"].as_str().unwrap()).collect::<Vec<_>>(), ["/uav1", "/uav2"]);
+    for (g, seed) in games.iter().zip([3, 6]) {
+        let e = in_process_game(seed, &cache);
+        assert_eq!(g["finished"], true, "{g}");
+        assert_eq!(g["herded"], e["herded"], "{}: herded", g["namespace"]);
+        assert_eq!(g["driven_distance_m"].as_f64().unwrap().to_bits(), e["driven_distance_m"].as_f64().unwrap().to_bits(), "{}: d_sum bit for bit", g["namespace"]);
+        assert_eq!(bits(&g["final_robots"]), bits(&e["final_robots"]), "{}: final robot states bit for bit", g["namespace"]);
+    }
+    for n in ["uav1/sim_plant", "uav2/lut_decider", "uav2/arena_estimator"] {
+        assert!(launched["peak_rss_kib"].get(n).is_some() || n.ends_with("sim_plant"), "{n} not among the launched nodes: {}", launched["peak_rss_kib"]);
+    }
+    std::fs::remove_dir_all(&cache).ok();
+}
+
+/// The plant ends cleanly at game over (issue 10, item 8): free-running on its own, with
+/// nothing to stop it (as under `ros2 launch`), it plays its 2 s game, announces the score
+/// for `linger_s` and exits with status 0.
+#[test]
+fn the_plant_ends_cleanly_at_game_over_on_its_own() {
+    let _serial = netns::serial();
+    netns::require_unshare();
+    netns::require_nodes();
+    let dir = cache("plant-ends");
+    let script = format!(
+        "timeout 60 {} --ros-args -p lockstep:=false -p real_time_factor:=4.0 -p 'rules_set:=[arena.duration=2]' -p linger_s:=0.5 2> plant.log; s=$?\necho EXIT $s\ncat plant.log",
+        netns::bin("sim_plant")
+    );
+    let out = netns::isolated(&script, "").current_dir(&dir).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(text.contains("EXIT 0\n"), "the plant did not exit cleanly by itself (124 = still running after 60 s):\n{text}");
+    assert!(text.contains("game over at t = 2.00 s") && text.contains("exiting after 0.5 s"), "{text}");
+    assert!(!text.contains("[ERROR]"), "errors on the way out:\n{text}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `respawn` (issue 10, item 8): a decider declared `respawn: true` that is killed mid-game
+/// is started again after its `respawn_delay`, rejoins the lockstep game, and the game
+/// plays to its end; the launcher reports the respawn, not a failure.
+#[test]
+fn a_respawning_node_killed_mid_game_is_started_again_and_the_game_ends() {
+    let _serial = netns::serial();
+    netns::require_unshare();
+    netns::require_nodes();
+    let dir = cache("respawn");
+    let sim = std::fs::read_to_string(root().join("launch_configs/sim.yaml")).unwrap();
+    let params = root().join("launch_configs/params").canonicalize().unwrap();
+    let text = sim.replace("$(dirname)/params", &params.display().to_string()).replace("      name: lut_decider\n", "      name: lut_decider\n      respawn: true\n      respawn_delay: 0.5\n");
+    assert!(text.contains("respawn: true"), "sim.yaml no longer names its decider lut_decider");
+    std::fs::write(dir.join("respawn.yaml"), text).unwrap();
+    let script = format!(
+        "{} launch respawn.yaml --json --no-record --timeout 300 > out.json 2> err.txt &\nL=$!\nfor i in $(seq 600); do pidof lut_decider > /dev/null && break; sleep 0.1; done\nsleep 3\nkill -9 $(pidof lut_decider)\nwait $L; s=$?\ncat out.json; exit $s",
+        netns::bin("shepherd")
+    );
+    let out = netns::isolated(&script, "").current_dir(&dir).env("SHEPHERD_CACHE_DIR", &dir).output().unwrap();
+    let launched = json(&out, "shepherd launch with a respawning decider");
+    assert_eq!(launched["finished"], true, "{launched}");
+    assert_eq!(launched["failed_nodes"].as_array().map(Vec::len), Some(0), "{}", launched["failed_nodes"]);
+    assert_eq!(launched["respawned"]["lut_decider"], 1, "{}", launched["respawned"]);
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -16,7 +16,7 @@ pub mod topic;
 pub use args::RosArgs;
 pub use params::NodeParameters;
 pub use qos::Qos;
-pub use ros::{Clock, RosNode, CLOCK_QOS, CLOCK_TOPIC};
+pub use ros::{begin_shutdown, Clock, RosNode, CLOCK_QOS, CLOCK_TOPIC};
 pub use ros2_client::Publisher;
 pub use shell::{run_node, Inbox, Next, Started};
 pub use topic::{TopicDef, TopicRow};

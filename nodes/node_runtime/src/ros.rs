@@ -152,6 +152,12 @@ static LOGGER: std::sync::OnceLock<&'static NodeLogger> = std::sync::OnceLock::n
 /// Set once shutdown starts: the DDS stack's teardown complaints are not news then.
 static SHUTTING_DOWN: AtomicBool = AtomicBool::new(false);
 
+/// Marks the start of a node's own shutdown (it ends by itself, not on a signal): the DDS
+/// stack's teardown complaints are muted from here on.
+pub fn begin_shutdown() {
+    SHUTTING_DOWN.store(true, Ordering::Relaxed);
+}
+
 /// The ROS logger name of node `fq`: `ns.node`, without the leading slash.
 fn logger_name(fq: &str) -> String {
     fq.trim_start_matches('/').replace('/', ".")
@@ -219,7 +225,12 @@ impl RosNode {
     }
 
     fn topic<M: RosMessage>(&mut self, def: &TopicDef<M>, qos: Qos) -> Result<rustdds::Topic, RuntimeError> {
-        let fq = self.args.remap(def.name, &self.namespace);
+        let ns = self.namespace.clone();
+        self.topic_in(def, qos, &ns)
+    }
+
+    fn topic_in<M: RosMessage>(&mut self, def: &TopicDef<M>, qos: Qos, namespace: &str) -> Result<rustdds::Topic, RuntimeError> {
+        let fq = self.args.remap(def.name, namespace);
         let name = Name::parse(&fq).map_err(|e| RuntimeError::Args(format!("bad topic name '{fq}': {e:?}")))?;
         self.node
             .create_topic(&name, MessageTypeName::new(M::PACKAGE, M::NAME), &qos.profile())
@@ -236,6 +247,13 @@ impl RosNode {
     pub fn subscription<M: RosMessage + 'static>(&mut self, def: &TopicDef<M>) -> Result<Subscription<M>, RuntimeError> {
         let t = self.topic(def, def.sub_qos)?;
         self.node.create_subscription::<M>(&t, Some(def.sub_qos.profile())).map_err(dds_error(format!("cannot subscribe {}", def.name)))
+    }
+
+    /// A subscription to `def` resolved in `namespace` instead of the node's own (a tool
+    /// that watches several node sets).
+    pub fn subscription_in<M: RosMessage + 'static>(&mut self, def: &TopicDef<M>, namespace: &str) -> Result<Subscription<M>, RuntimeError> {
+        let t = self.topic_in(def, def.sub_qos, namespace)?;
+        self.node.create_subscription::<M>(&t, Some(def.sub_qos.profile())).map_err(dds_error(format!("cannot subscribe {}", def.resolved(namespace))))
     }
 
     /// Serves the ROS 2 parameter services over `params`: names in `live` may be set while

@@ -112,8 +112,15 @@ impl PlannerStepper {
         }
         let t_ns = m.header.stamp.to_nanos();
         if t_ns > self.done {
+            let resent = self.states.contains(t_ns);
             self.states.insert(t_ns, a);
             self.ready(out);
+            if let (true, true, Some(last)) = (resent, self.done < t_ns, &self.last_out) {
+                // Re-sent while this step waits for its decision: the decider may lack the
+                // status of the step before (lost, or the decider was restarted); send the
+                // last step's messages again (the plant ignores the stale setpoint).
+                out.steps.push(messages(last));
+            }
         } else if let (true, Some(last)) = (t_ns == self.done, &self.last_out) {
             // The plant re-sent this step: the setpoint or the status may have been lost;
             // send them again (identical).

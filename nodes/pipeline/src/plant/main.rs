@@ -2,7 +2,8 @@
 //! `/arena/detections`, `/drone/odom`, `/sim/ground_truth` and `/sim/score`. What needs a
 //! wall clock lives here: in lockstep, re-sending a step not answered within `resend_s`
 //! (and holding the last setpoint after `setpoint_timeout_s`); free-running, pacing the
-//! steps at `real_time_factor`; and the detection-to-setpoint latency.
+//! steps at `real_time_factor`; the detection-to-setpoint latency; and, after game over,
+//! announcing the final score for `linger_s` before exiting.
 
 use std::time::{Duration, Instant};
 
@@ -92,9 +93,11 @@ fn main() {
             let q = |f: f64| latencies_ms[((latencies_ms.len() - 1) as f64 * f).round() as usize];
             log::info!("detection-to-setpoint latency over {} frames: p50 {:.2} ms, p99 {:.2} ms, max {:.2} ms", latencies_ms.len(), q(0.5), q(0.99), q(1.0));
         }
-        // Keep announcing the final score until told to stop.
-        loop {
-            match inbox.next_until(Some((Instant::now() + Duration::from_millis(500)).into())).await {
+        // Keep announcing the final score for linger_s, then end: the game is over in every
+        // mode (under `ros2 launch` nothing else would stop the plant).
+        let end = Instant::now() + Duration::from_secs_f64(p.linger_s);
+        while Instant::now() < end {
+            match inbox.next_until(Some((Instant::now() + Duration::from_millis(500)).min(end).into())).await {
                 Next::Shutdown => return Ok::<(), anyhow::Error>(()),
                 Next::Input(_) => {}
                 Next::Timeout => {
@@ -103,5 +106,8 @@ fn main() {
                 }
             }
         }
+        log::info!("game over: exiting after {:.1} s", p.linger_s);
+        node_runtime::begin_shutdown();
+        Ok(())
     });
 }

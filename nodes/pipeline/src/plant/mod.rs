@@ -43,6 +43,10 @@ node_parameters! {
         pub resend_s: f64 = 0.5,
         /// Lockstep: after this long without the step's setpoint, warn and hold the last one, s.
         pub setpoint_timeout_s: f64 = 10.0,
+        /// After game over, keep announcing the final score and ground truth this long
+        /// (wall time, s), then exit cleanly: the score is latched, so a tool that joins
+        /// later still reads it while the plant runs.
+        pub linger_s: f64 = 3.0,
     }
 }
 
@@ -58,6 +62,7 @@ impl node_runtime::NodeParameters for PlantParams {
             ("sensor.sigma_heading", self.sensor.sigma_heading, 0.0, 10.0),
             ("resend_s", self.resend_s, 1e-3, MAX_SECONDS),
             ("setpoint_timeout_s", self.setpoint_timeout_s, 1e-3, MAX_SECONDS),
+            ("linger_s", self.linger_s, 0.0, MAX_SECONDS),
         ])
     }
 }

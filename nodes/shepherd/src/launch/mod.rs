@@ -4,7 +4,6 @@
 //! `/sim/ground_truth`, stops every node cleanly at the end of the game or on Ctrl-C, and
 //! reports the score, the speed and each node's peak memory.
 
-pub mod file;
 pub mod plan;
 pub mod saved;
 pub mod supervisor;
@@ -98,7 +97,24 @@ pub fn check_rules(plan: &LaunchPlan) -> Result<()> {
     Ok(())
 }
 
-/// The game as the launcher saw it end.
+/// One game as the launcher saw it end (one per sim_plant of the launch file).
+#[derive(Clone, Debug, Serialize)]
+pub struct GameOutcome {
+    /// The plant's namespace (`/` for a single node set).
+    pub namespace: String,
+    pub herded: u8,
+    pub driven_distance_m: f64,
+    pub lost: u8,
+    pub stalled: u8,
+    pub collisions: u32,
+    pub finished: bool,
+    pub sim_time_s: f64,
+    /// Final true state of every robot: x, y, heading, status code (as `shepherd sim --json`).
+    pub final_robots: Vec<[f64; 4]>,
+}
+
+/// The launch as the launcher saw it end: the first game's figures at the top level (the
+/// only game of a single node set), every game in `games`.
 #[derive(Clone, Debug, Serialize)]
 pub struct LaunchOutcome {
     pub herded: u8,
@@ -112,8 +128,11 @@ pub struct LaunchOutcome {
     pub times_real_time: f64,
     /// Final true state of every robot: x, y, heading, status code (as `shepherd sim --json`).
     pub final_robots: Vec<[f64; 4]>,
+    pub games: Vec<GameOutcome>,
     /// Nodes that exited on their own or failed to stop, with their exit status.
     pub failed_nodes: Vec<String>,
+    /// Nodes restarted after exiting (`respawn: true`), and how often.
+    pub respawned: BTreeMap<String, u32>,
     /// Peak resident memory of each node (VmHWM), KiB, read just before stopping it.
     pub peak_rss_kib: BTreeMap<String, u64>,
     /// The bag the game was recorded into.
@@ -128,21 +147,60 @@ fn recorder(bag: &Path) -> NodeSpec {
         name: "bag_recorder".into(),
         namespace: "/".into(),
         ros_args: vec!["--ros-args".into(), "-r".into(), "__node:=bag_recorder".into(), "-p".into(), format!("output:={}", bag.display())],
+        ..NodeSpec::default()
     }
 }
 
-/// Runs the plan until the game ends, Ctrl-C, or `timeout`; records the game into `bag`
-/// when given.
+/// What the launcher follows of one game.
+struct Watched {
+    namespace: String,
+    score: Option<sm::GameScore>,
+    truth: Option<sm::ArenaState>,
+}
+
+impl Watched {
+    fn done(&self) -> bool {
+        self.score.as_ref().is_some_and(|s| s.finished)
+    }
+
+    fn outcome(&self) -> Option<GameOutcome> {
+        let s = self.score.as_ref()?;
+        Some(GameOutcome {
+            namespace: self.namespace.clone(),
+            herded: s.herded,
+            driven_distance_m: s.driven_distance,
+            lost: s.lost,
+            stalled: s.stalled,
+            collisions: s.collisions,
+            finished: s.finished,
+            sim_time_s: convert::seconds(&s.header.stamp),
+            final_robots: self.truth.as_ref().map(|t| t.robots.iter().map(|r| [r.x, r.y, r.heading, f64::from(r.status)]).collect()).unwrap_or_default(),
+        })
+    }
+}
+
+/// Runs the plan until every game ends, Ctrl-C, or `timeout`; records the games into `bag`
+/// when given. Each sim_plant of the plan is a game, watched through the score and ground
+/// truth in its namespace.
 pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes: bool, bag: Option<&Path>) -> Result<LaunchOutcome> {
-    if !plan.nodes.iter().any(|n| n.exec == "sim_plant") && timeout.is_none() {
-        eprintln!("[shepherd launch] no sim_plant in the launch file: nothing will end the game; running until Ctrl-C (or --timeout)");
+    let mut namespaces: Vec<String> = plan.nodes.iter().filter(|n| n.exec == "sim_plant").map(|n| n.namespace.clone()).collect();
+    if namespaces.is_empty() {
+        if timeout.is_none() {
+            eprintln!("[shepherd launch] no sim_plant in the launch file: nothing will end the game; running until Ctrl-C (or --timeout)");
+        }
+        namespaces.push("/".into());
     }
     for (k, v) in &plan.env {
         std::env::set_var(k, v);
     }
     let mut ros = RosNode::plain("shepherd_launch")?;
-    let score_sub = ros.subscription(&topics::SCORE)?;
-    let truth_sub = ros.subscription(&topics::GROUND_TRUTH)?;
+    let mut score_subs = Vec::new();
+    let mut truth_subs = Vec::new();
+    for ns in &namespaces {
+        score_subs.push(ros.subscription_in(&topics::SCORE, ns)?);
+        truth_subs.push(ros.subscription_in(&topics::GROUND_TRUTH, ns)?);
+    }
+    let mut games: Vec<Watched> = namespaces.iter().map(|ns| Watched { namespace: ns.clone(), score: None, truth: None }).collect();
     let start = Instant::now();
     let mut nodes = Supervisor::new(quiet_nodes);
     if let Some(b) = bag {
@@ -153,10 +211,8 @@ pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes:
     for n in &plan.nodes {
         nodes.start(n)?;
     }
-    let mut scores = std::pin::pin!(score_sub.async_stream());
-    let mut truths = std::pin::pin!(truth_sub.async_stream());
-    let mut last_score: Option<sm::GameScore> = None;
-    let mut last_truth: Option<sm::ArenaState> = None;
+    let mut scores = futures::stream::select_all(score_subs.iter().enumerate().map(|(k, s)| s.async_stream().map(move |m| (k, m)).boxed()));
+    let mut truths = futures::stream::select_all(truth_subs.iter().enumerate().map(|(k, s)| s.async_stream().map(move |m| (k, m)).boxed()));
     let mut failed = Vec::new();
     let mut interrupted = false;
     let deadline = timeout.map(|t| start + t);
@@ -167,14 +223,19 @@ pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes:
         tokio::select! {
             _ = sigint.recv() => { interrupted = true; break; }
             _ = sigterm.recv() => { interrupted = true; break; }
-            m = scores.next() => if let Some(Ok((m, _))) = m {
-                let finished = m.finished;
-                last_score = Some(m);
-                if finished { break; }
+            m = scores.next() => if let Some((k, Ok((m, _)))) = m {
+                games[k].score = Some(m);
+                if games.iter().all(Watched::done) { break; }
             },
-            m = truths.next() => if let Some(Ok((m, _))) = m { last_truth = Some(m); },
+            m = truths.next() => if let Some((k, Ok((m, _)))) = m { games[k].truth = Some(m); },
             _ = poll.tick() => {
-                failed.extend(nodes.exited());
+                for e in nodes.exited() {
+                    // A plant ends by itself once its game is over: that is no failure.
+                    let game_over = e.exec == "sim_plant" && e.status.success() && games.iter().any(|g| g.namespace == e.namespace && g.done());
+                    if !game_over {
+                        failed.push(format!("{} exited early ({})", e.name, e.status));
+                    }
+                }
                 if !failed.is_empty() { break; }
                 if deadline.is_some_and(|d| Instant::now() > d) {
                     failed.push("timeout: the game did not end in time".into());
@@ -187,12 +248,13 @@ pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes:
     let settle = Instant::now() + Duration::from_millis(300);
     while Instant::now() < settle {
         tokio::select! {
-            m = truths.next() => if let Some(Ok((m, _))) = m { last_truth = Some(m); },
+            m = truths.next() => if let Some((k, Ok((m, _)))) = m { games[k].truth = Some(m); },
             _ = tokio::time::sleep_until(settle.into()) => break,
         }
     }
     let wall = start.elapsed().as_secs_f64();
     let peak_rss_kib = nodes.peak_rss_kib();
+    let respawned = nodes.respawns();
     // The nodes first, then the recorder, so that it stores their last words.
     failed.extend(nodes.stop(|name| name != "bag_recorder", Duration::from_secs(5)).await);
     if let Some(b) = bag {
@@ -203,26 +265,35 @@ pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes:
         }
     }
     failed.dedup();
-    let score = match last_score {
-        Some(s) => s,
-        None if !failed.is_empty() => anyhow::bail!("node failure before the game reported a score: {}", failed.join("; ")),
-        None if interrupted => anyhow::bail!("stopped before the game reported a score"),
-        None => anyhow::bail!("no score was received from the plant (is sim_plant in the launch file?)"),
+    let outcomes: Vec<GameOutcome> = games.iter().filter_map(Watched::outcome).collect();
+    let Some(first) = outcomes.first().cloned() else {
+        if !failed.is_empty() {
+            anyhow::bail!("node failure before the game reported a score: {}", failed.join("; "));
+        }
+        if interrupted {
+            anyhow::bail!("stopped before the game reported a score");
+        }
+        anyhow::bail!("no score was received from the plant (is sim_plant in the launch file?)");
     };
-    let sim_time = convert::seconds(&score.header.stamp);
-    let final_robots = last_truth.map(|t| t.robots.iter().map(|r| [r.x, r.y, r.heading, f64::from(r.status)]).collect()).unwrap_or_default();
+    if outcomes.len() < games.len() {
+        let silent: Vec<&str> = games.iter().filter(|g| g.score.is_none()).map(|g| g.namespace.as_str()).collect();
+        failed.push(format!("no score from the plant in {}", silent.join(", ")));
+    }
+    let sim_time = outcomes.iter().map(|g| g.sim_time_s).fold(0.0, f64::max);
     Ok(LaunchOutcome {
-        herded: score.herded,
-        driven_distance_m: score.driven_distance,
-        lost: score.lost,
-        stalled: score.stalled,
-        collisions: score.collisions,
-        finished: score.finished,
-        sim_time_s: sim_time,
+        herded: first.herded,
+        driven_distance_m: first.driven_distance_m,
+        lost: first.lost,
+        stalled: first.stalled,
+        collisions: first.collisions,
+        finished: outcomes.iter().all(|g| g.finished),
+        sim_time_s: first.sim_time_s,
         wall_s: wall,
         times_real_time: sim_time / wall,
-        final_robots,
+        final_robots: first.final_robots.clone(),
+        games: outcomes,
         failed_nodes: failed,
+        respawned,
         peak_rss_kib,
         bag: bag.map(|b| b.display().to_string()),
         interrupted,
@@ -259,6 +330,11 @@ pub fn run(a: LaunchArgs) -> Result<()> {
             outcome.wall_s,
             outcome.times_real_time
         );
+        if outcome.games.len() > 1 {
+            for g in &outcome.games {
+                println!("  {}: herded {}  d_sum {:.1} m  lost {}  stalled {}  collisions {}  ({:.1} s of game)", g.namespace, g.herded, g.driven_distance_m, g.lost, g.stalled, g.collisions, g.sim_time_s);
+            }
+        }
         let rss: Vec<String> = outcome.peak_rss_kib.iter().map(|(n, k)| format!("{n} {:.1} MiB", *k as f64 / 1024.0)).collect();
         println!("  peak RSS: {}", rss.join(", "));
         if let Some(b) = &outcome.bag {

@@ -99,6 +99,7 @@ impl SavedLaunch {
     /// The parameters of the node running `exec`, as that node resolved them at start
     /// (files taken from the bag's copies).
     pub fn parameters<P: node_runtime::NodeParameters>(&self, bag: &Path, exec: &str) -> Result<Option<P>, SavedError> {
+        // With several node sets (namespaces), the first one's.
         let Some(n) = self.nodes.iter().find(|n| n.exec == exec) else { return Ok(None) };
         let mut args = n.ros_args.clone();
         for k in 1..args.len() {
@@ -115,7 +116,7 @@ impl SavedLaunch {
                 args[k] = r;
             }
         }
-        let spec = NodeSpec { exec: n.exec.clone(), name: n.name.clone(), namespace: n.namespace.clone(), ros_args: args };
+        let spec = NodeSpec { exec: n.exec.clone(), name: n.name.clone(), namespace: n.namespace.clone(), ros_args: args, ..NodeSpec::default() };
         super::node_parameters(&spec).map(Some).map_err(|source| SavedError::Parameters { exec: exec.to_string(), path: bag.join(SAVED_LAUNCH), source: Box::new(source) })
     }
 }

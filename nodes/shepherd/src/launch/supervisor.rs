@@ -1,11 +1,13 @@
-//! The process supervisor: starts each node as a child process, forwards its output with a
-//! name prefix, notices a node that exits on its own, reads each node's peak memory, and
-//! stops nodes cleanly (SIGINT, then SIGKILL after a grace period).
+//! The process supervisor: starts each node as a child process (with its launch-file
+//! environment), forwards its output with a name prefix, notices a node that exits on its
+//! own (and restarts it after `respawn_delay` when it is to respawn, as launch_ros does),
+//! reads each node's peak memory, and stops nodes cleanly (SIGINT, then SIGKILL after a
+//! grace period).
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::Stdio;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use tokio::io::{AsyncBufReadExt, AsyncRead, BufReader};
 
@@ -20,10 +22,35 @@ pub struct StartError {
 }
 
 struct Running {
+    /// The node's label: its name, under its namespace when it has one (`uav1/sim_plant`).
     name: String,
+    spec: NodeSpec,
     child: tokio::process::Child,
     /// Told to stop (or seen to exit): no longer watched.
     stopping: bool,
+    /// Exited, to be started again at this time (respawn).
+    restart_at: Option<Instant>,
+    /// How often it was started again.
+    respawns: u32,
+}
+
+/// A node's label: `name` in the root namespace, else `ns/name` without the leading slash.
+pub fn label(spec: &NodeSpec) -> String {
+    let ns = spec.namespace.trim_matches('/');
+    if ns.is_empty() {
+        spec.name.clone()
+    } else {
+        format!("{ns}/{}", spec.name)
+    }
+}
+
+/// A node that exited on its own: its label, the executable, and how it ended.
+#[derive(Debug)]
+pub struct Exited {
+    pub name: String,
+    pub exec: String,
+    pub namespace: String,
+    pub status: std::process::ExitStatus,
 }
 
 /// The node processes of a launch.
@@ -84,9 +111,16 @@ impl Supervisor {
     }
 
     pub fn start(&mut self, n: &NodeSpec) -> Result<(), StartError> {
+        let child = self.spawn(n)?;
+        self.children.push(Running { name: label(n), spec: n.clone(), child, stopping: false, restart_at: None, respawns: 0 });
+        Ok(())
+    }
+
+    fn spawn(&self, n: &NodeSpec) -> Result<tokio::process::Child, StartError> {
+        let name = label(n);
         let path = resolve_exec(&n.exec);
         let mut cmd = tokio::process::Command::new(&path);
-        cmd.args(&n.ros_args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).kill_on_drop(true);
+        cmd.args(n.command_line()).envs(n.env.iter().cloned()).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).kill_on_drop(true);
         // A node dies with the launcher, even when the launcher is killed outright: the
         // kernel sends it SIGTERM when the thread that started it (this one) ends.
         let launcher = std::process::id() as libc::pid_t;
@@ -101,32 +135,69 @@ impl Supervisor {
                 Ok(())
             });
         }
-        let mut child = cmd.spawn().map_err(|source| StartError { name: n.name.clone(), exec: path, source })?;
+        let mut child = cmd.spawn().map_err(|source| StartError { name: name.clone(), exec: path, source })?;
         if let Some(s) = child.stdout.take() {
-            forward(n.name.clone(), s, false, self.quiet);
+            forward(name.clone(), s, false, self.quiet);
         }
         if let Some(s) = child.stderr.take() {
-            forward(n.name.clone(), s, true, self.quiet);
+            forward(name, s, true, self.quiet);
         }
-        self.children.push(Running { name: n.name.clone(), child, stopping: false });
-        Ok(())
+        Ok(child)
     }
 
-    /// Nodes that exited on their own since the last look: "NAME exited early (STATUS)".
-    pub fn exited(&mut self) -> Vec<String> {
+    /// Nodes that exited on their own since the last look and are not to respawn; a node
+    /// that is to respawn is started again once its delay has passed.
+    pub fn exited(&mut self) -> Vec<Exited> {
         let mut out = Vec::new();
-        for r in self.children.iter_mut().filter(|r| !r.stopping) {
+        let now = Instant::now();
+        for k in 0..self.children.len() {
+            let r = &mut self.children[k];
+            if r.stopping {
+                continue;
+            }
+            if let Some(at) = r.restart_at {
+                if now >= at {
+                    r.restart_at = None;
+                    let spec = r.spec.clone();
+                    match self.spawn(&spec) {
+                        Ok(child) => {
+                            let r = &mut self.children[k];
+                            r.child = child;
+                            r.respawns += 1;
+                            eprintln!("[shepherd launch] {} respawned ({} so far)", r.name, r.respawns);
+                        }
+                        Err(e) => {
+                            eprintln!("[shepherd launch] {e}; trying again in 1 s");
+                            self.children[k].restart_at = Some(now + Duration::from_secs(1));
+                        }
+                    }
+                }
+                continue;
+            }
             if let Ok(Some(status)) = r.child.try_wait() {
-                r.stopping = true;
-                out.push(format!("{} exited early ({status})", r.name));
+                match r.spec.respawn_delay_s {
+                    Some(d) => {
+                        eprintln!("[shepherd launch] {} exited ({status}); respawning in {d} s", r.name);
+                        r.restart_at = Some(now + Duration::from_secs_f64(d));
+                    }
+                    None => {
+                        r.stopping = true;
+                        out.push(Exited { name: r.name.clone(), exec: r.spec.exec.clone(), namespace: r.spec.namespace.clone(), status });
+                    }
+                }
             }
         }
         out
     }
 
+    /// How often each node was respawned.
+    pub fn respawns(&self) -> BTreeMap<String, u32> {
+        self.children.iter().filter(|r| r.respawns > 0).map(|r| (r.name.clone(), r.respawns)).collect()
+    }
+
     /// Peak resident memory of each running node, KiB.
     pub fn peak_rss_kib(&self) -> BTreeMap<String, u64> {
-        self.children.iter().filter_map(|r| Some((r.name.clone(), r.child.id().and_then(peak_rss)?))).collect()
+        self.children.iter().filter(|r| r.restart_at.is_none()).filter_map(|r| Some((r.name.clone(), r.child.id().and_then(peak_rss)?))).collect()
     }
 
     /// Stops the nodes `which` selects: SIGINT to all of them, then waits for each up to
@@ -135,6 +206,7 @@ impl Supervisor {
         let chosen: Vec<usize> = (0..self.children.len()).filter(|&k| which(&self.children[k].name)).collect();
         for &k in &chosen {
             self.children[k].stopping = true;
+            self.children[k].restart_at = None;
             signal(&self.children[k].child, libc::SIGINT);
         }
         let mut failures = Vec::new();
