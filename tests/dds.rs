@@ -114,16 +114,21 @@ fn lockstep_dds_game_equals_in_process_game_iarc_paper_lut() {
 
 /// TX packets on the test's extra interface before and after a launched game.
 fn packets_on_extra_interface(range: &str) -> (u64, u64) {
+    packets_on_extra_interface_with(range, "")
+}
+
+/// As `packets_on_extra_interface`, with `env` (`NAME=VALUE ...`) before the launcher.
+fn packets_on_extra_interface_with(range: &str, env: &str) -> (u64, u64) {
     netns::require_unshare();
     netns::require_nodes();
-    let cache = cache(&format!("range-{range}"));
+    let cache = cache(&format!("range-{range}-{}", env.len()));
     let setup = "ip link add shv0 type veth peer name shv1\n\
                  sysctl -qw net.ipv6.conf.shv0.disable_ipv6=1 net.ipv6.conf.shv1.disable_ipv6=1 2>/dev/null || true\n\
                  ip link set shv0 multicast on up\nip link set shv1 multicast on up\n\
                  ip addr add 192.0.2.1/24 dev shv0\nip addr add 192.0.2.2/24 dev shv1\n\
                  tx() { ip -s link show shv0 | awk '/TX:/{getline; print $2}'; }";
     let script = format!(
-        "echo TX_BEFORE $(tx)\n{} launch {} --arg discovery_range:={range} --arg seed:=4 --json --no-record --timeout 300 > /dev/null\necho TX_AFTER $(tx)",
+        "echo TX_BEFORE $(tx)\n{env} {} launch {} --arg discovery_range:={range} --arg seed:=4 --json --no-record --timeout 300 > /dev/null\necho TX_AFTER $(tx)",
         netns::bin("shepherd"),
         root().join("launch_configs/sim.yaml").display()
     );
@@ -144,6 +149,15 @@ fn localhost_discovery_sends_nothing_on_other_interfaces() {
     // Control: the default range does use that interface, so the counter can see traffic.
     let (before, after) = packets_on_extra_interface("SUBNET");
     assert!(after - before > 0, "SUBNET sent nothing on the extra interface: the check would not see a leak");
+}
+
+/// Humble's `ROS_LOCALHOST_ONLY=1` (issue 10, item 10), with no discovery range given,
+/// keeps discovery on this host as LOCALHOST does.
+#[test]
+fn ros_localhost_only_keeps_discovery_on_this_host() {
+    let _serial = netns::serial();
+    let (before, after) = packets_on_extra_interface_with("", "ROS_LOCALHOST_ONLY=1");
+    assert_eq!(after - before, 0, "ROS_LOCALHOST_ONLY=1: {} packets went out on a non-loopback interface", after - before);
 }
 
 fn peer() -> String {
@@ -665,5 +679,63 @@ fn a_respawning_node_killed_mid_game_is_started_again_and_the_game_ends() {
     assert_eq!(launched["finished"], true, "{launched}");
     assert_eq!(launched["failed_nodes"].as_array().map(Vec::len), Some(0), "{}", launched["failed_nodes"]);
     assert_eq!(launched["respawned"]["lut_decider"], 1, "{}", launched["respawned"]);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Logging as rcutils (issue 10, item 10): the console line follows
+/// `RCUTILS_CONSOLE_OUTPUT_FORMAT` (and carries a wall-clock time by default), `--log-level
+/// NAME:=LEVEL` sets that logger's level, `--disable-rosout-logs` keeps a node off
+/// `/rosout`, `--disable-stdout-logs` off the console, and `/rosout` records are stamped
+/// with the system clock even in a node with `use_sim_time` (read by the Cyclone DDS peer).
+#[test]
+fn logging_follows_rcutils_format_levels_and_switches_with_wall_time_stamps() {
+    let _serial = netns::serial();
+    netns::require_unshare();
+    netns::require_nodes();
+    let dir = cache("logging");
+    let plant = |name: &str, extra: &str| {
+        format!("{} --ros-args -r __node:={name} -p lockstep:=false -p real_time_factor:=4.0 -p 'rules_set:=[arena.duration=2]' -p linger_s:=0.5 {extra}", netns::bin("sim_plant"))
+    };
+    let script = format!(
+        "rm -f r.ready\n{py} {peer} rosout --seconds 12 --ready r.ready > peer.json &\nP=$!\nfor i in $(seq 300); do [ -f r.ready ] && break; sleep 0.1; done\n\
+         {loud} 2> loud.log\n\
+         RCUTILS_CONSOLE_OUTPUT_FORMAT='<{{severity}}|{{name}}|{{time_as_nanoseconds}}> {{message}}' {fmt} 2> fmt.log\n\
+         {quiet} 2> quiet.log\n\
+         {warn} 2> warn.log\n\
+         {mute} 2> mute.log\n\
+         wait $P\ncat peer.json",
+        py = netns::python(),
+        peer = peer(),
+        loud = plant("loud", "-p use_sim_time:=true"),
+        fmt = plant("fmt", ""),
+        quiet = plant("quiet", "--disable-rosout-logs"),
+        warn = plant("warn", "--log-level warn:=warn"),
+        mute = plant("mute", "--disable-stdout-logs"),
+    );
+    let out = netns::isolated(&script, "").current_dir(&dir).output().unwrap();
+    let report = json(&out, "rosout reader");
+    let log = |f: &str| std::fs::read_to_string(dir.join(f)).unwrap_or_default();
+    let records = &report["records"];
+    // The default console line: [SEVERITY] [seconds.nanoseconds] [name]: message, wall time.
+    let line = log("loud.log").lines().find(|l| l.contains("game over at")).map(String::from).unwrap_or_default();
+    let stamp: f64 = line.split("] [").nth(1).and_then(|t| t.parse().ok()).unwrap_or(0.0);
+    assert!(line.starts_with("[INFO] [") && line.contains("] [loud]: game over at") && stamp > 1.7e9, "default console line: {line:?}\n{}", log("loud.log"));
+    assert!(line.split("] [").nth(1).is_some_and(|t| t.split_once('.').is_some_and(|(_, ns)| ns.len() == 9)), "{{time}} has nine decimals: {line}");
+    // The custom format, token by token.
+    let fmt = log("fmt.log");
+    let custom = fmt.lines().find(|l| l.contains("game over at")).unwrap_or_default();
+    let ns: i64 = custom.strip_prefix("<INFO|fmt|").and_then(|r| r.split_once('>')).and_then(|(t, _)| t.parse().ok()).unwrap_or(0);
+    assert!(ns > 1_700_000_000_000_000_000, "RCUTILS_CONSOLE_OUTPUT_FORMAT not followed: {custom:?}\n{fmt}");
+    // A per-logger level: the warn logger prints no info line.
+    assert!(!log("warn.log").contains("[INFO]"), "--log-level warn:=warn printed info:\n{}", log("warn.log"));
+    assert!(records["warn"].is_null(), "a logger at warn sent info records to /rosout: {}", records["warn"]);
+    // The switches.
+    assert!(log("mute.log").trim().is_empty(), "--disable-stdout-logs still printed:\n{}", log("mute.log"));
+    assert!(records["mute"].as_array().is_some_and(|r| !r.is_empty()), "/rosout must still carry the console-muted node: {records}");
+    assert!(records["quiet"].is_null(), "--disable-rosout-logs still published: {}", records["quiet"]);
+    assert!(log("quiet.log").contains("[quiet]: game over at"), "the console still shows a rosout-muted node");
+    // /rosout stamps: the system clock, also with use_sim_time (game time would be < 10 s).
+    let loud = records["loud"].as_array().expect("loud's records on /rosout");
+    assert!(loud.iter().all(|r| r[0].as_f64().unwrap() > 1.7e9), "use_sim_time node's /rosout stamps are not wall time: {loud:?}");
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -168,15 +168,35 @@ def observe(args):
     r.check(max_robots == 10, f"arena state never listed all 10 robots ({max_robots})")
     for n in args.nodes.split(","):
         r.check("/" + n in nodes, f"node /{n} not seen in ros_discovery_info (seen {sorted(nodes)})")
-    # /rosout carries the nodes' logs; a node with use_sim_time stamps them with /clock time.
+    # /rosout carries the nodes' logs, stamped with the system clock as rcutils does, also by
+    # a node with use_sim_time (the decider).
     decider = logs.get("lut_decider", [])
     r.check(len(decider) > 0, f"no /rosout record from lut_decider (names seen: {sorted(logs)})")
-    r.check(all(s < 1e6 for s in decider), f"/lut_decider logs are not stamped with sim time: {decider[:3]}")
+    r.check(all(s > 1e9 for s in decider), f"/lut_decider (use_sim_time) logs are not stamped with wall time: {decider[:3]}")
     plant = logs.get("sim_plant", [])
     r.check(len(plant) > 0 and all(s > 1e9 for s in plant), f"/sim_plant (wall clock) stamps: {plant[:3]}")
     r.check(static_outline >= 2, f"a late viewer got {static_outline} arena outline markers from /arena/static_markers (want the border and the green edge)")
     r.data.update(counts=counts, nodes=sorted(nodes), last_clock=last_clock, static_outline=static_outline, actions=sorted(actions), finished=finished,
                   rosout={k: len(v) for k, v in logs.items()})
+    r.finish()
+
+
+def rosout(args):
+    """Reads /rosout (transient local, as rcl publishes it) for --seconds and reports, per
+    logger name, the records' stamps (s) and messages."""
+    ct = types()
+    dp = DomainParticipant(0)
+    rd = DataReader(dp, Topic(dp, "rt/rosout", ct.get("rcl_interfaces/msg/Log")), qos=LATCHED)
+    if args.ready:
+        pathlib.Path(args.ready).write_text("ready")
+    seen = {}
+    end = time.time() + args.seconds
+    while time.time() < end:
+        for m in rd.take(N=100):
+            seen.setdefault(m.name, []).append([m.stamp.sec + m.stamp.nanosec * 1e-9, m.msg])
+        time.sleep(0.05)
+    r = Report()
+    r.data.update(records=seen)
     r.finish()
 
 
@@ -353,10 +373,13 @@ def main():
     o.add_argument("--nodes", default="sim_plant,arena_estimator,lut_decider,trajectory_planner")
     o.add_argument("--ready", help="write this file once the readers exist")
     sub.add_parser("inject")
+    ro = sub.add_parser("rosout")
+    ro.add_argument("--seconds", type=float, default=10.0)
+    ro.add_argument("--ready", help="write this file once the reader exists")
     p = sub.add_parser("params")
     p.add_argument("--node", default="arena_estimator")
     a = ap.parse_args()
-    {"observe": observe, "inject": inject, "params": params}[a.cmd](a)
+    {"observe": observe, "inject": inject, "params": params, "rosout": rosout}[a.cmd](a)
 
 
 if __name__ == "__main__":

@@ -5,7 +5,7 @@
 use crate::RuntimeError;
 
 /// What the command line said.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct RosArgs {
     /// `-p` assignments in order, values as YAML.
     pub params: Vec<(String, serde_yaml::Value)>,
@@ -20,6 +20,16 @@ pub struct RosArgs {
     pub logger_levels: Vec<(String, log::LevelFilter)>,
     /// Arguments outside `--ros-args` blocks (the program's own).
     pub other: Vec<String>,
+    /// Log to the console (`--disable-stdout-logs` turns it off).
+    pub stdout_logs: bool,
+    /// Log to `/rosout` (`--disable-rosout-logs` turns it off).
+    pub rosout_logs: bool,
+}
+
+impl Default for RosArgs {
+    fn default() -> Self {
+        RosArgs { params: Vec::new(), params_files: Vec::new(), remaps: Vec::new(), node_name: None, namespace: None, log_level: None, logger_levels: Vec::new(), other: Vec::new(), stdout_logs: true, rosout_logs: true }
+    }
 }
 
 /// An rcutils severity (`debug`, `info`, `warn`, `error`, `fatal`, any case).
@@ -84,7 +94,12 @@ impl RosArgs {
                 "-e" | "--enclave" => {
                     value(&a)?;
                 }
-                "--disable-rosout-logs" | "--enable-rosout-logs" | "--disable-stdout-logs" | "--enable-stdout-logs" | "--disable-external-lib-logs" => {}
+                "--disable-rosout-logs" => out.rosout_logs = false,
+                "--enable-rosout-logs" => out.rosout_logs = true,
+                "--disable-stdout-logs" => out.stdout_logs = false,
+                "--enable-stdout-logs" => out.stdout_logs = true,
+                // No external logging library here.
+                "--disable-external-lib-logs" | "--enable-external-lib-logs" => {}
                 other => return Err(RuntimeError::Args(format!("unknown --ros-args option '{other}'"))),
             }
         }
@@ -218,6 +233,14 @@ mod tests {
         assert!(e.contains("unknown severity 'bogus'"), "{e}");
         let e = RosArgs::parse(argv("--ros-args -r __ns:=no_slash"), "n").unwrap_err().to_string();
         assert!(e.contains("must be absolute"), "{e}");
+    }
+
+    #[test]
+    fn console_and_rosout_switches() {
+        let a = RosArgs::parse(["--ros-args", "--disable-rosout-logs", "--disable-stdout-logs"].map(String::from), "n").unwrap();
+        assert!(!a.rosout_logs && !a.stdout_logs);
+        let a = RosArgs::parse(["--ros-args", "--disable-rosout-logs", "--enable-rosout-logs"].map(String::from), "n").unwrap();
+        assert!(a.rosout_logs && a.stdout_logs, "on by default; the later switch wins");
     }
 
     #[test]

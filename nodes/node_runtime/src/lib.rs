@@ -5,6 +5,7 @@
 //! profiles, raw-sample endpoints) and the shell that makes a node executable wiring only.
 
 pub mod args;
+pub mod logging;
 pub mod param_service;
 pub mod params;
 pub mod qos;

@@ -38,11 +38,17 @@ pub enum DiscoveryRange {
 }
 
 impl DiscoveryRange {
+    /// `ROS_AUTOMATIC_DISCOVERY_RANGE`; unset, Humble's `ROS_LOCALHOST_ONLY=1` means
+    /// LOCALHOST (as rmw does for it on Iron and later).
     pub fn from_env() -> Result<DiscoveryRange, RuntimeError> {
-        match std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE") {
-            Err(_) => Ok(DiscoveryRange::Subnet),
+        match std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE").ok().filter(|v| !v.trim().is_empty()).ok_or(()) {
+            Err(()) => match std::env::var("ROS_LOCALHOST_ONLY").as_deref().map(str::trim) {
+                Ok("1") => Ok(DiscoveryRange::Localhost),
+                Ok("0") | Ok("") | Err(_) => Ok(DiscoveryRange::Subnet),
+                Ok(v) => Err(RuntimeError::Env { name: "ROS_LOCALHOST_ONLY", value: v.to_string(), why: "expected 1 or 0".into() }),
+            },
             Ok(v) => match v.trim().to_ascii_uppercase().as_str() {
-                "" | "SUBNET" | "SYSTEM_DEFAULT" => Ok(DiscoveryRange::Subnet),
+                "SUBNET" | "SYSTEM_DEFAULT" => Ok(DiscoveryRange::Subnet),
                 "LOCALHOST" => Ok(DiscoveryRange::Localhost),
                 "OFF" => Ok(DiscoveryRange::Off),
                 _ => Err(RuntimeError::Env { name: "ROS_AUTOMATIC_DISCOVERY_RANGE", value: v, why: "expected LOCALHOST, SUBNET, OFF or SYSTEM_DEFAULT".into() }),
@@ -75,7 +81,21 @@ pub fn participant() -> Result<rustdds::DomainParticipant, RuntimeError> {
         DiscoveryRange::Localhost => b.with_only_networks([Ipv4Addr::LOCALHOST]).same_host_loopback(true),
         DiscoveryRange::Off => b.with_only_networks([Ipv4Addr::LOCALHOST]).same_host_loopback(false),
     };
-    b.build().map_err(dds_error(format!("cannot create a participant on domain {domain}")))
+    let dp = b.build().map_err(dds_error(format!("cannot create a participant on domain {domain}")))?;
+    static_peers_notice();
+    Ok(dp)
+}
+
+/// `ROS_STATIC_PEERS` (Iron and later: unicast discovery of the listed hosts). RustDDS 0.15
+/// has no initial-peers setting, so the list cannot be honoured; say so once, naming it,
+/// instead of ignoring it.
+fn static_peers_notice() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    if let Ok(peers) = std::env::var("ROS_STATIC_PEERS") {
+        if !peers.trim().is_empty() {
+            ONCE.call_once(|| log::warn!("ROS_STATIC_PEERS={peers} is not supported (RustDDS 0.15 has no initial-peers setting): peers are found by multicast discovery only"));
+        }
+    }
 }
 
 /// Where game time comes from.
@@ -107,8 +127,13 @@ pub struct RosNode {
 struct NodeLogger {
     name: String,
     level: log::LevelFilter,
+    /// `RCUTILS_CONSOLE_OUTPUT_FORMAT`, or rcutils' default.
+    format: String,
+    /// `--disable-stdout-logs` turns the console off.
+    console: bool,
+    /// `--disable-rosout-logs` turns `/rosout` off.
+    rosout_on: bool,
     rosout: Mutex<Option<ros2_client::NodeLoggingHandle>>,
-    clock: Mutex<Option<Clock>>,
 }
 
 impl log::Log for NodeLogger {
@@ -126,21 +151,34 @@ impl log::Log for NodeLogger {
             return;
         }
         let msg = format!("{}", r.args());
-        eprintln!("[{}] [{}]: {}", r.level(), self.name, msg);
-        if !ours {
+        // Stamped with the system clock, on the console and on /rosout alike, as rcutils does
+        // (also in a node with use_sim_time).
+        let now = crate::logging::system_time_ns();
+        if self.console {
+            let rec = crate::logging::Record {
+                severity: crate::logging::severity(r.level()),
+                name: &self.name,
+                message: &msg,
+                function_name: r.module_path().unwrap_or(""),
+                file_name: r.file().unwrap_or(""),
+                line_number: r.line().unwrap_or(0),
+                time_ns: now,
+            };
+            eprintln!("{}", crate::logging::render(&self.format, &rec));
+        }
+        if !ours || !self.rosout_on {
             return;
         }
         use ros2_client::RosoutRaw;
-        if let (Ok(h), Ok(c)) = (self.rosout.lock(), self.clock.lock()) {
+        if let Ok(h) = self.rosout.lock() {
             if let Some(h) = h.as_ref() {
-                let ns = c.as_ref().map(|c| c.now_nanos()).unwrap_or(0);
                 let level = match r.level() {
                     log::Level::Error => ros2_client::ros2::LogLevel::Error,
                     log::Level::Warn => ros2_client::ros2::LogLevel::Warn,
                     log::Level::Info => ros2_client::ros2::LogLevel::Info,
                     _ => ros2_client::ros2::LogLevel::Debug,
                 };
-                h.rosout_raw(ros2_client::builtin_interfaces::Time::from_nanos(ns), level, &self.name, &msg, r.file().unwrap_or(""), r.module_path().unwrap_or(""), r.line().unwrap_or(0));
+                h.rosout_raw(ros2_client::builtin_interfaces::Time::from_nanos(now), level, &self.name, &msg, r.file().unwrap_or(""), r.module_path().unwrap_or(""), r.line().unwrap_or(0));
             }
         }
     }
@@ -165,12 +203,20 @@ fn logger_name(fq: &str) -> String {
 
 /// Installs the node logger as the `log` backend (once per process), unless the process
 /// has its own (`take_over` false).
-fn install_logger(fq: &str, level: log::LevelFilter, take_over: bool) -> Option<&'static NodeLogger> {
+fn install_logger(fq: &str, args: &RosArgs, take_over: bool) -> Option<&'static NodeLogger> {
     if !take_over {
         return None;
     }
     let name = logger_name(fq);
-    let logger: &'static NodeLogger = Box::leak(Box::new(NodeLogger { name, level, rosout: Mutex::new(None), clock: Mutex::new(None) }));
+    let level = args.level_of(&name);
+    let logger: &'static NodeLogger = Box::leak(Box::new(NodeLogger {
+        name,
+        level,
+        format: crate::logging::format_from_env(),
+        console: args.stdout_logs,
+        rosout_on: args.rosout_logs,
+        rosout: Mutex::new(None),
+    }));
     if LOGGER.set(logger).is_ok() {
         log::set_logger(logger).ok();
         log::set_max_level(level);
@@ -187,7 +233,7 @@ impl RosNode {
         let name = args.node_name.clone().unwrap_or_else(|| default_name.to_string());
         let namespace = args.namespace.clone().unwrap_or_else(|| "/".to_string());
         let fq = qualify(&name, &namespace);
-        let logger = install_logger(&fq, args.level_of(&logger_name(&fq)), true);
+        let logger = install_logger(&fq, &args, true);
         let params: P = resolve(&name, &fq, &args)?;
         let use_sim_time = flatten(&params).iter().any(|(k, v)| k == "use_sim_time" && v.as_bool() == Some(true));
         let node = RosNode::create(args, name, namespace, use_sim_time, logger)?;
@@ -197,7 +243,7 @@ impl RosNode {
     /// A node for a tool (no command line of its own, wall-clock time); logs go to the
     /// tool's own logger.
     pub fn plain(name: &str) -> Result<RosNode, RuntimeError> {
-        let logger = install_logger(&qualify(name, "/"), log::LevelFilter::Warn, false);
+        let logger = install_logger(&qualify(name, "/"), &RosArgs::default(), false);
         RosNode::create(RosArgs::default(), name.to_string(), "/".to_string(), false, logger)
     }
 
@@ -212,9 +258,6 @@ impl RosNode {
         if let Some(logger) = logger {
             if let Ok(mut h) = logger.rosout.lock() {
                 *h = Some(node.logging_handle());
-            }
-            if let Ok(mut c) = logger.clock.lock() {
-                *c = Some(clock.clone());
             }
         }
         Ok(RosNode { node, context, name, namespace, args, clock })
