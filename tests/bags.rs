@@ -83,6 +83,34 @@ fn recorded_game_opens_in_independent_readers_and_evaluates_to_the_launched_scor
     assert!(eval["delay_error_mean_s"].as_f64().unwrap().abs() < 2.0, "{}", eval["delay_error_mean_s"]);
 }
 
+/// Bags on one time base (issue 10, item 9): the launcher records a game on its own time, as
+/// `ros2 bag record --use-sim-time`, so log times run from 0 to the game's end, and
+/// each recorded `/clock` sample's log time is the time it carries, up to the recorder's
+/// lag. `ros2 bag play --clock`, which publishes the log time and replays the recorded
+/// clock too, then publishes one time, not two.
+#[test]
+fn a_recorded_game_has_one_time_base_log_time_is_game_time() {
+    let (launched, bag, _) = recorded_game();
+    let _serial = netns::serial();
+    let c = rosbag::read_bag(Path::new(bag)).unwrap();
+    let end = (launched["sim_time_s"].as_f64().unwrap() * 1e9) as u64;
+    let first = c.messages.iter().map(|m| m.log_time).min().unwrap();
+    let last = c.messages.iter().map(|m| m.log_time).max().unwrap();
+    assert!(first < 1_000_000_000, "log times start at game time 0, not at the wall clock: first {first} ns");
+    assert!(last.abs_diff(end) <= 1_000_000_000, "the last log time is the game's end ({end} ns): {last} ns");
+    let mut lag: Vec<i64> = c
+        .messages
+        .iter()
+        .filter(|m| m.topic == "/clock")
+        .map(|m| (m.log_time as i64 - node_runtime::raw::decode_exact::<shepherd_msgs::rosgraph_msgs::msg::Clock>(&m.data[4..]).unwrap().clock.to_nanos()).abs())
+        .collect();
+    assert!(lag.len() > 1000, "{} /clock samples recorded", lag.len());
+    lag.sort_unstable();
+    let median = lag[lag.len() / 2];
+    let p99 = lag[lag.len() * 99 / 100];
+    assert!(median <= 40_000_000 && p99 <= 1_000_000_000, "recorded /clock against its log time: median {median} ns, p99 {p99} ns");
+}
+
 #[test]
 fn replaying_the_bags_inputs_through_the_cores_reproduces_the_recorded_decisions() {
     let (_, bag, _) = recorded_game();
@@ -178,7 +206,7 @@ fn play_with_clock_drives_fresh_estimator_and_decider_to_the_recorded_decisions(
         "cd {bag}\n{est} {ea} -p use_sim_time:=true > {d}/est.txt 2>&1 &\nEST=$!\n{dec} {da} -p use_sim_time:=true > {d}/dec.txt 2>&1 &\nDEC=$!\n\
          {rec} --ros-args -p output:={out} -p 'topics:=[/decider/decision, /clock]' 2> {d}/rec.txt &\nREC=$!\n\
          for i in $(seq 600); do grep -q 'recording /decider/decision' {d}/rec.txt && break; sleep 0.1; done\n\
-         {sh} play {bag} --clock --wait-for-subscribers 2 --topics /arena/detections /drone/odom /planner/status\n\
+         {sh} play {bag} --clock --rate 40 --wait-for-subscribers 2 --topics /arena/detections /drone/odom /planner/status\n\
          sleep 2\nkill -INT $REC $EST $DEC\nwait $REC\ncat {d}/est.txt {d}/dec.txt >&2",
         bag = bag,
         d = dir.display(),
@@ -198,6 +226,9 @@ fn play_with_clock_drives_fresh_estimator_and_decider_to_the_recorded_decisions(
     // The player's /clock carries the bag's time and goes forward.
     let clocks: Vec<i64> = c.messages.iter().filter(|m| m.topic == "/clock").map(|m| node_runtime::raw::decode_exact::<shepherd_msgs::rosgraph_msgs::msg::Clock>(&m.data[4..]).unwrap().clock.to_nanos()).collect();
     assert!(clocks.len() > 50 && clocks.windows(2).all(|w| w[0] <= w[1]), "{} /clock messages", clocks.len());
+    // The bag is on game time, so the player's clock runs over the game, from 0 to its end.
+    let end = rosbag::read_bag(Path::new(bag)).unwrap().messages.iter().map(|m| m.log_time as i64).max().unwrap();
+    assert!(clocks[0] < 5_000_000_000 && (*clocks.last().unwrap() - end).abs() < 2_000_000_000, "player's clock from {} to {} ns; the game ends at {end} ns", clocks[0], clocks.last().unwrap());
     let replayed = shepherd::eval::recorded_decisions(&c);
     let recorded = decisions(Path::new(bag));
     assert!(recorded.len() > 100);
@@ -306,9 +337,10 @@ fn bag_info_lists_topics_counts_and_completeness() {
 /// `play --loop` plays the chosen span again and again until stopped.
 #[test]
 fn play_loop_plays_the_span_again() {
-    let (_, bag, _) = recorded_game();
+    let (launched, bag, _) = recorded_game();
     let _serial = netns::serial();
     let c = rosbag::read_bag(Path::new(bag)).unwrap();
+    let end = (launched["sim_time_s"].as_f64().unwrap() * 1e9) as u64;
     let first = c.messages.iter().map(|m| m.log_time).min().unwrap();
     let first_score = c.messages.iter().filter(|m| m.topic == "/sim/score").map(|m| m.log_time).min().unwrap();
     // The span starts a whole millisecond after the first score (play takes an offset in

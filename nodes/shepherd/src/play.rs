@@ -1,8 +1,9 @@
 //! `shepherd play BAG`: publishes a bag's messages on the DDS graph as they were recorded,
 //! like `ros2 bag play`: scheduled by log time (scaled by `--rate`), each topic with the QoS
 //! its writer offered, the stored bytes as they are (no decode and re-encode), and with
-//! `--clock` a `/clock` (rosgraph_msgs/Clock) carrying the bag's time so nodes with
-//! `use_sim_time` follow the recording.
+//! `--clock` a `/clock` (rosgraph_msgs/Clock, best effort as rclcpp's ClockQoS) carrying the
+//! bag's time so nodes with `use_sim_time` follow the recording; the recorded `/clock` is
+//! then left out, so only one clock is ever published.
 
 use anyhow::{anyhow, Result};
 use std::collections::BTreeMap;
@@ -111,8 +112,10 @@ pub async fn play(bag: &Path, opts: &PlayOptions) -> Result<PlayReport> {
     let clock = match opts.clock_hz {
         Some(hz) if !(hz > 0.0 && hz.is_finite()) => return Err(anyhow!("--clock rate must be a positive number of Hz (got {hz})")),
         Some(hz) => {
-            let info = TopicInfo { name: "/clock".into(), type_name: "rosgraph_msgs/msg/Clock".into(), qos: rosbag::OfferedQos { reliable: true, transient_local: false, depth: 10 } };
-            Some((writer_for(&dp, &info)?, Duration::from_secs_f64(1.0 / hz)))
+            // rclcpp's ClockQoS, as `ros2 bag play --clock` publishes it.
+            let qos = EndpointQos { reliable: false, transient_local: false, depth: Some(1), max_samples: None, max_blocking_ms: 0 };
+            let w = raw_writer(&dp, &dds_topic_name(node_runtime::CLOCK_TOPIC), &dds_type_name("rosgraph_msgs/msg/Clock").expect("a ROS type name"), &qos.policies())?;
+            Some((w, Duration::from_secs_f64(1.0 / hz)))
         }
         None => None,
     };

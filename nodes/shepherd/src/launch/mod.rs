@@ -140,15 +140,22 @@ pub struct LaunchOutcome {
     pub interrupted: bool,
 }
 
-/// The bag recorder's node: it starts first and stops last.
-fn recorder(bag: &Path) -> NodeSpec {
-    NodeSpec {
-        exec: "bag_recorder".into(),
-        name: "bag_recorder".into(),
-        namespace: "/".into(),
-        ros_args: vec!["--ros-args".into(), "-r".into(), "__node:=bag_recorder".into(), "-p".into(), format!("output:={}", bag.display())],
-        ..NodeSpec::default()
+/// The bag recorder's node: it starts first and stops last. With one game it records on
+/// that game's time (`use_sim_time`, following the plant's clock, as `ros2 bag record
+/// --use-sim-time`), so log times, stamps and the recorded clock are one time base and
+/// `ros2 bag play --clock` publishes no second, conflicting clock; several games have no
+/// one time, and their bag is on the system clock.
+fn recorder(bag: &Path, plan: &LaunchPlan) -> NodeSpec {
+    let mut ros_args = vec!["--ros-args".into(), "-r".into(), "__node:=bag_recorder".into(), "-p".into(), format!("output:={}", bag.display())];
+    let plants: Vec<&NodeSpec> = plan.nodes.iter().filter(|n| n.exec == "sim_plant").collect();
+    if let [plant] = plants.as_slice() {
+        let clock = node_runtime::RosArgs::parse(plant.ros_args.iter().cloned(), &plant.name).map(|a| a.remap(node_runtime::CLOCK_TOPIC, &plant.namespace)).unwrap_or_else(|_| node_runtime::CLOCK_TOPIC.to_string());
+        ros_args.extend(["-p".into(), "use_sim_time:=true".into()]);
+        if clock != node_runtime::CLOCK_TOPIC {
+            ros_args.extend(["-r".into(), format!("{}:={clock}", node_runtime::CLOCK_TOPIC)]);
+        }
     }
+    NodeSpec { exec: "bag_recorder".into(), name: "bag_recorder".into(), namespace: "/".into(), ros_args, ..NodeSpec::default() }
 }
 
 /// What the launcher follows of one game.
@@ -204,7 +211,7 @@ pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes:
     let start = Instant::now();
     let mut nodes = Supervisor::new(quiet_nodes);
     if let Some(b) = bag {
-        nodes.start(&recorder(b))?;
+        nodes.start(&recorder(b, plan))?;
         // Let the recorder come up before the game starts.
         tokio::time::sleep(Duration::from_millis(300)).await;
     }
