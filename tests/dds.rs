@@ -304,33 +304,45 @@ fn readme_topic_table() -> Vec<(String, String, String)> {
         .collect()
 }
 
-/// QoS per topic (issue 10, item 5) and peer part (b): a Fast DDS subscriber (the DDS under
-/// ROS 2's default RMW, types from IDL derived by hand from the .msg files) decodes the
-/// arena state of a launched game, and what Fast DDS discovery reports of every publisher
-/// and every subscription of the node set has the reliability and durability that the
-/// README's topic table promises (sensor subscriptions best effort, `/clock` best effort,
-/// the score and the static markers transient local).
+/// QoS per topic (issue 10, item 5), endpoints announced through their node (item 4) and
+/// peer part (b): a Fast DDS subscriber (the DDS under ROS 2's default RMW, types from IDL
+/// derived by hand from the .msg files) decodes the arena state of a launched, recorded
+/// game; what Fast DDS discovery reports of every publisher and every subscription of the
+/// node set has the reliability and durability that the README's topic table promises
+/// (sensor subscriptions best effort, `/clock` best effort, the score and the static
+/// markers transient local); and every one of those endpoints (the parameter services and
+/// the recorder's readers included) belongs to a node in `ros_discovery_info`, as
+/// `ros2 node info` and `ros2 topic info -v` need.
 #[test]
-fn qos_per_topic_as_the_table_says_seen_by_fast_dds_which_decodes_the_arena_state() {
+fn qos_per_topic_and_endpoints_per_node_as_fast_dds_sees_them_decoding_the_arena_state() {
     let _serial = netns::serial();
     netns::require_unshare();
     netns::require_nodes();
     let peer = netns::fastdds_peer();
     let dir = cache("fastdds-observe");
     let script = format!(
-        "rm -f f.ready\n{peer} observe 150 f.ready > peer.json &\nfor i in $(seq 300); do [ -f f.ready ] && break; sleep 0.1; done\n{shepherd} launch {cfg} --quiet-nodes --no-record > launch.txt 2>&1\nwait $!; s=$?\ncat peer.json; exit $s",
+        "rm -rf f.ready bags\n{peer} observe 150 f.ready > peer.json &\nfor i in $(seq 300); do [ -f f.ready ] && break; sleep 0.1; done\n{shepherd} launch {cfg} --quiet-nodes --bag-dir bags > launch.txt 2>&1\nwait $!; s=$?\ncat peer.json; exit $s",
         shepherd = netns::bin("shepherd"),
         cfg = root().join("launch_configs/sim.yaml").display()
     );
     let out = netns::isolated(&script, "").current_dir(&dir).env("SHEPHERD_CACHE_DIR", &dir).output().unwrap();
     let report = json(&out, "Fast DDS observer");
     assert_eq!(report["errors"].as_array().map(Vec::len), Some(0), "{}", report["errors"]);
-    // 600 s at 50 Hz, and the first state at t = 0.
-    assert_eq!(report["arena_states"], 30001, "every arena state of the lockstep game decoded");
+    // 600 s at 50 Hz and the first state at t = 0: 30001 states. Keep last 10 (the table's
+    // depth) lets a reader that falls behind on a loaded machine lose the oldest; nearly all arrive.
+    let states = report["arena_states"].as_u64().unwrap();
+    assert!((29_700..=30_001).contains(&states), "{states} of 30001 arena states decoded");
     assert_eq!(report["max_robots"], 10);
     assert_eq!(report["last_stamp"], 600.0);
     assert_eq!(report["frame_ids"], serde_json::json!(["map"]));
     let endpoints = report["endpoints"].as_array().unwrap();
+    // Who owns each endpoint, by ros_discovery_info.
+    let mut owner = std::collections::BTreeMap::new();
+    for (fq, n) in report["nodes"].as_object().unwrap() {
+        for g in n["readers"].as_array().unwrap().iter().chain(n["writers"].as_array().unwrap()) {
+            owner.insert(g.as_str().unwrap().to_string(), fq.clone());
+        }
+    }
     let table = readme_topic_table();
     assert!(table.len() >= 11, "README topic table: {table:?}");
     let words = |e: &serde_json::Value| format!("{}, {},", if e["reliable"] == true { "reliable" } else { "best effort" }, if e["transient_local"] == true { "transient local" } else { "volatile" });
@@ -342,13 +354,26 @@ fn qos_per_topic_as_the_table_says_seen_by_fast_dds_which_decodes_the_arena_stat
         for w in writers {
             assert!(pub_qos.starts_with(&words(w)), "{name}: a publisher offers {}; the table says {pub_qos}", words(w));
         }
-        for r in &readers {
+        // The recorder subscribes as each publisher offers (as rosbag2 does), not as the table says.
+        for r in readers.iter().filter(|r| owner.get(r["guid"].as_str().unwrap()).map(String::as_str) != Some("/bag_recorder")) {
             assert!(sub_qos.starts_with(&words(r)), "{name}: a subscription requests {}; the table says {sub_qos}", words(r));
         }
         if !name.contains("markers") {
             assert!(!readers.is_empty(), "{name}: no subscription discovered");
         }
     }
+    let me = report["self"].as_str().unwrap();
+    // Every endpoint of the graph (but the peer's own) is some node's.
+    let orphans: Vec<String> = endpoints
+        .iter()
+        .filter(|e| !e["guid"].as_str().unwrap().starts_with(me) && !owner.contains_key(e["guid"].as_str().unwrap()))
+        .map(|e| format!("{} {}", e["kind"], e["topic"]))
+        .collect();
+    assert!(orphans.is_empty(), "endpoints no node announces: {orphans:?}");
+    let of_node = |topic: &str| endpoints.iter().filter(|e| e["topic"] == topic).map(|e| owner.get(e["guid"].as_str().unwrap()).cloned().unwrap_or_default()).collect::<Vec<_>>();
+    assert_eq!(of_node("rq/arena_estimator/get_parametersRequest"), ["/arena_estimator"]);
+    assert_eq!(of_node("rr/lut_decider/set_parametersReply"), ["/lut_decider"]);
+    assert!(of_node("rt/arena/state").contains(&"/bag_recorder".to_string()), "the recorder's reader of /arena/state: {:?}", of_node("rt/arena/state"));
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -102,6 +102,9 @@ fn main() {
                     let reader = raw_reader(&dp, &t.topic_name, &t.type_name, &qos.policies());
                     match reader {
                         Ok(reader) => {
+                            if let Err(e) = ros.announce_endpoints(&[reader.guid()], &[]) {
+                                log::warn!("the reader of {name} is not announced in ros_discovery_info: {e}");
+                            }
                             let schema = shepherd_msgs::schema_of(&type_name).unwrap_or("");
                             if schema.is_empty() {
                                 log::warn!("no definition of {type_name} here: {name} is recorded without a schema");

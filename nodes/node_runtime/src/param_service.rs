@@ -11,7 +11,7 @@ use std::sync::{Arc, Mutex};
 
 use futures::StreamExt;
 use rustdds::dds::statusevents::{DataWriterStatus, StatusEvented};
-use rustdds::{SampleIdentity, SequenceNumber, WriteOptionsBuilder, GUID};
+use rustdds::{RTPSEntity, SampleIdentity, SequenceNumber, WriteOptionsBuilder, GUID};
 use serde::{de::DeserializeOwned, Serialize};
 use serde_json::Value;
 
@@ -327,8 +327,10 @@ async fn serve<Req: DeserializeOwned, Resp: Serialize>(ep: Endpoint, store: Arc<
     }
 }
 
-/// The six services of node `fq` over `store`; a future to spawn.
-pub fn services(dp: &rustdds::DomainParticipant, fq: &str, store: ParamStore) -> Result<impl std::future::Future<Output = ()> + Send + 'static, RuntimeError> {
+/// The six services of node `fq` over `store`: a future to spawn, and the GUIDs of the
+/// request readers and of the reply and event writers (to announce with the node).
+#[allow(clippy::type_complexity)]
+pub fn services(dp: &rustdds::DomainParticipant, fq: &str, store: ParamStore) -> Result<(impl std::future::Future<Output = ()> + Send + 'static, Vec<GUID>, Vec<GUID>), RuntimeError> {
     let store = Arc::new(Mutex::new(store));
     let get = endpoint(dp, fq, "get_parameters", "GetParameters")?;
     let set_ = endpoint(dp, fq, "set_parameters", "SetParameters")?;
@@ -339,9 +341,12 @@ pub fn services(dp: &rustdds::DomainParticipant, fq: &str, store: ParamStore) ->
     // rclcpp's ParameterEventsQoS: reliable, volatile, keep last 1000.
     let eq: rustdds::QosPolicies = (&Qos::Reliable(1000).profile()).into();
     let events = Arc::new(raw_writer(dp, "rt/parameter_events", "rcl_interfaces::msg::dds_::ParameterEvent_", &eq)?);
+    let all = [&get, &set_, &atomic, &list, &describe, &types];
+    let readers: Vec<GUID> = all.iter().map(|e| e.reader.guid()).collect();
+    let writers: Vec<GUID> = all.iter().map(|e| e.writer.guid()).chain([events.guid()]).collect();
     let (s1, s2, s3, s4, s5, s6) = (store.clone(), store.clone(), store.clone(), store.clone(), store.clone(), store.clone());
     let (e1, e2, e3, e4, e5, e6) = (events.clone(), events.clone(), events.clone(), events.clone(), events.clone(), events.clone());
-    Ok(async move {
+    let task = async move {
         // The start event (every parameter, as new).
         publish_events(&events, &store).await;
         futures::join!(
@@ -352,7 +357,8 @@ pub fn services(dp: &rustdds::DomainParticipant, fq: &str, store: ParamStore) ->
             serve(describe, s5, e5, |st, r: srv::DescribeParameters_Request| srv::DescribeParameters_Response { descriptors: r.names.iter().map(|n| st.describe(n)).collect() }),
             serve(types, s6, e6, |st, r: srv::GetParameterTypes_Request| srv::GetParameterTypes_Response { types: r.names.iter().map(|n| to_parameter_value(&st.get(n)).r#type).collect() }),
         );
-    })
+    };
+    Ok((task, readers, writers))
 }
 
 #[cfg(test)]

@@ -122,7 +122,21 @@ pub struct RosNode {
     pub namespace: String,
     pub args: RosArgs,
     pub clock: Clock,
+    /// Endpoints made outside ros2-client, announced with the node.
+    extra: Arc<Mutex<ExtraEndpoints>>,
 }
+
+/// A node's raw endpoints (parameter services, the recorder's readers, the player's
+/// writers), which ros2-client does not know of.
+#[derive(Default)]
+struct ExtraEndpoints {
+    readers: Vec<ros2_client::Gid>,
+    writers: Vec<ros2_client::Gid>,
+    announcing: bool,
+}
+
+/// How often a node with raw endpoints re-announces its full entity list.
+const ANNOUNCE_PERIOD: std::time::Duration = std::time::Duration::from_secs(1);
 
 struct NodeLogger {
     name: String,
@@ -260,7 +274,7 @@ impl RosNode {
                 *h = Some(node.logging_handle());
             }
         }
-        Ok(RosNode { node, context, name, namespace, args, clock })
+        Ok(RosNode { node, context, name, namespace, args, clock, extra: Arc::default() })
     }
 
     pub fn fq_name(&self) -> String {
@@ -307,9 +321,69 @@ impl RosNode {
         let store = crate::param_service::ParamStore::new(&self.fq_name(), params, live, move |p| {
             let _ = tx.send(p);
         });
-        let task = crate::param_service::services(&self.context.domain_participant(), &self.fq_name(), store)?;
+        let (task, readers, writers) = crate::param_service::services(&self.context.domain_participant(), &self.fq_name(), store)?;
+        self.announce_endpoints(&readers, &writers)?;
         tokio::spawn(task);
         Ok(rx)
+    }
+
+    /// Announces endpoints made outside ros2-client (raw readers and writers) as this
+    /// node's, in `ros_discovery_info`, so `ros2 node info` and `ros2 topic info -v` name
+    /// their node. ros2-client announces only its own entities and offers no way to add
+    /// others, so the node's full list (ros2-client's plus these) goes out on a writer of
+    /// this participant now and every second after: a tool that joins late may see
+    /// ros2-client's shorter announcement first, and has the full one within a second.
+    /// Spawns the announcing task (once) on the current tokio runtime.
+    pub fn announce_endpoints(&self, readers: &[rustdds::GUID], writers: &[rustdds::GUID]) -> Result<(), RuntimeError> {
+        let start = {
+            let mut e = self.extra.lock().map_err(|_| RuntimeError::Args("endpoint registry poisoned".into()))?;
+            e.readers.extend(readers.iter().map(|g| ros2_client::Gid::from(*g)));
+            e.writers.extend(writers.iter().map(|g| ros2_client::Gid::from(*g)));
+            !std::mem::replace(&mut e.announcing, true)
+        };
+        if !start {
+            return Ok(());
+        }
+        use ros2_client::builtin_topics::ros_discovery;
+        let dp = self.context.domain_participant();
+        let topic = dp
+            .create_topic(ros_discovery::TOPIC_NAME.to_string(), ros_discovery::TYPE_NAME.to_string(), &ros_discovery::QOS_PUB, rustdds::TopicKind::NoKey)
+            .map_err(dds_error("cannot create the ros_discovery_info topic"))?;
+        let writer = dp
+            .create_publisher(&ros_discovery::QOS_PUB)
+            .map_err(dds_error("cannot create a publisher for ros_discovery_info"))?
+            .create_datawriter_no_key_cdr::<ros2_client::entities_info::ParticipantEntitiesInfo>(&topic, None)
+            .map_err(dds_error("cannot create a ros_discovery_info writer"))?;
+        // As ros2-client counts its own announcing writer as each node's.
+        if let Ok(mut e) = self.extra.lock() {
+            e.writers.push(ros2_client::Gid::from(rustdds::RTPSEntity::guid(&writer)));
+        }
+        let (context, extra, fq) = (self.context.clone(), self.extra.clone(), self.fq_name());
+        tokio::spawn(async move {
+            loop {
+                let info = context.participant_entities_info();
+                let nodes = info
+                    .nodes()
+                    .iter()
+                    .cloned()
+                    .map(|mut n| {
+                        if n.fully_qualified_name() == fq {
+                            if let Ok(e) = extra.lock() {
+                                e.readers.iter().for_each(|g| n.add_reader(*g));
+                                e.writers.iter().for_each(|g| n.add_writer(*g));
+                            }
+                        }
+                        n
+                    })
+                    .collect();
+                let full = ros2_client::entities_info::ParticipantEntitiesInfo::new(info.gid(), nodes);
+                if let Err(e) = writer.write(full, None) {
+                    log::debug!("ros_discovery_info not sent: {e:?}");
+                }
+                tokio::time::sleep(ANNOUNCE_PERIOD).await;
+            }
+        });
+        Ok(())
     }
 
     /// Follows `/clock` when the node uses sim time. Returns a future to spawn.

@@ -119,6 +119,10 @@ pub async fn play(bag: &Path, opts: &PlayOptions) -> Result<PlayReport> {
         }
         None => None,
     };
+    // The writers are the player node's, in ros_discovery_info.
+    use rustdds::RTPSEntity;
+    let guids: Vec<rustdds::GUID> = writers.values().map(|w| w.guid()).chain(clock.as_ref().map(|(w, _)| w.guid())).collect();
+    ros.announce_endpoints(&[], &guids)?;
     tokio::time::sleep(Duration::from_secs_f64(opts.wait_for_subscribers_s.max(0.0))).await;
     let t0 = Instant::now();
     let mut published = 0u64;

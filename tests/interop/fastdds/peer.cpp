@@ -38,6 +38,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <map>
 #include <mutex>
 #include <iostream>
 #include <sstream>
@@ -268,9 +269,26 @@ int params(const std::string& node, const std::string& name, double value, doubl
 
 // What discovery announced about one remote endpoint.
 struct Endpoint {
-    std::string kind, topic;
+    std::string kind, topic, guid;
     bool reliable, transient_local;
 };
+
+// A GUID as 32 hex digits (prefix, then entity id): how a Gid's 16 bytes read.
+std::string hex_guid(const eprosima::fastrtps::rtps::GUID_t& g) {
+    std::ostringstream o;
+    o << std::hex;
+    for (auto b : g.guidPrefix.value) o << (b < 16 ? "0" : "") << static_cast<int>(b);
+    for (auto b : g.entityId.value) o << (b < 16 ? "0" : "") << static_cast<int>(b);
+    return o.str();
+}
+
+template <class Bytes>
+std::string hex_bytes(const Bytes& data) {
+    std::ostringstream o;
+    o << std::hex;
+    for (auto b : data) o << (b < 16 ? "0" : "") << static_cast<int>(b);
+    return o.str();
+}
 
 // Records every remote writer and reader that discovery reports.
 class Discovery : public DomainParticipantListener {
@@ -278,12 +296,12 @@ public:
     void on_publisher_discovery(DomainParticipant*, eprosima::fastrtps::rtps::WriterDiscoveryInfo&& info) override {
         if (info.status != eprosima::fastrtps::rtps::WriterDiscoveryInfo::DISCOVERED_WRITER) return;
         const auto& q = info.info.m_qos;
-        add({"writer", info.info.topicName().to_string(), q.m_reliability.kind == RELIABLE_RELIABILITY_QOS, q.m_durability.kind == TRANSIENT_LOCAL_DURABILITY_QOS});
+        add({"writer", info.info.topicName().to_string(), hex_guid(info.info.guid()), q.m_reliability.kind == RELIABLE_RELIABILITY_QOS, q.m_durability.kind == TRANSIENT_LOCAL_DURABILITY_QOS});
     }
     void on_subscriber_discovery(DomainParticipant*, eprosima::fastrtps::rtps::ReaderDiscoveryInfo&& info) override {
         if (info.status != eprosima::fastrtps::rtps::ReaderDiscoveryInfo::DISCOVERED_READER) return;
         const auto& q = info.info.m_qos;
-        add({"reader", info.info.topicName().to_string(), q.m_reliability.kind == RELIABLE_RELIABILITY_QOS, q.m_durability.kind == TRANSIENT_LOCAL_DURABILITY_QOS});
+        add({"reader", info.info.topicName().to_string(), hex_guid(info.info.guid()), q.m_reliability.kind == RELIABLE_RELIABILITY_QOS, q.m_durability.kind == TRANSIENT_LOCAL_DURABILITY_QOS});
     }
     std::vector<Endpoint> endpoints() {
         std::lock_guard<std::mutex> g(mutex_);
@@ -317,6 +335,41 @@ int observe(double seconds, const std::string& ready) {
     rq.history().kind = KEEP_LAST_HISTORY_QOS;
     rq.history().depth = 10;
     DataReader* reader = p->create_subscriber(SUBSCRIBER_QOS_DEFAULT)->create_datareader(topic, rq);
+    // ros_discovery_info as rmw reads it: reliable, transient local; the latest sample of
+    // each participant is what the graph holds.
+    namespace rdc = rmw_dds_common::msg::dds_;
+    TypeSupport info_type(new rdc::ParticipantEntitiesInfo_PubSubType());
+    info_type.register_type(p);
+    Topic* info_topic = p->create_topic("ros_discovery_info", info_type.get_type_name(), TOPIC_QOS_DEFAULT);
+    DataReaderQos iq = DATAREADER_QOS_DEFAULT;
+    iq.reliability().kind = RELIABLE_RELIABILITY_QOS;
+    iq.durability().kind = TRANSIENT_LOCAL_DURABILITY_QOS;
+    iq.history().kind = KEEP_LAST_HISTORY_QOS;
+    iq.history().depth = 100;
+    DataReader* info_reader = p->create_subscriber(SUBSCRIBER_QOS_DEFAULT)->create_datareader(info_topic, iq);
+    // participant gid -> node fq name -> (readers, writers), from its latest announcement;
+    // ros_discovery_info is keyless, so every participant's announcements are samples of one
+    // instance: keep many.
+    std::map<std::string, std::map<std::string, std::pair<std::vector<std::string>, std::vector<std::string>>>> graph;
+    auto take_infos = [&]() {
+        rdc::ParticipantEntitiesInfo_ pi;
+        SampleInfo si;
+        ReturnCode_t rc;
+        while ((rc = info_reader->take_next_sample(&pi, &si)) == ReturnCode_t::RETCODE_OK) {
+            if (!si.valid_data) continue;
+            // A node's latest announcement replaces its earlier ones; a node that leaves
+            // (the game is over) keeps its last entry, which is what the test looks at.
+            auto& nodes = graph[hex_bytes(pi.participant_gid_().data_())];
+            for (const auto& n : pi.node_entities_info_seq_()) {
+                std::string ns = n.node_namespace_().to_string();
+                std::string fq = (ns == "/" ? std::string() : ns) + "/" + n.node_name_().to_string();
+                auto& e = nodes[fq];
+                e = {};
+                for (const auto& g : n.reader_gid_seq_()) e.first.push_back(hex_bytes(g.data_()));
+                for (const auto& g : n.writer_gid_seq_()) e.second.push_back(hex_bytes(g.data_()));
+            }
+        }
+    };
     if (!ready.empty()) std::ofstream(ready) << "ready";
     long states = 0;
     size_t max_robots = 0;
@@ -329,6 +382,7 @@ int observe(double seconds, const std::string& ready) {
         reader->get_subscription_matched_status(m);
         if (m.current_count > 0) was_matched = true;
         else if (was_matched) break;  // the estimator is gone: the game is over
+        take_infos();
         if (!reader->wait_for_unread_message(eprosima::fastrtps::Duration_t(0, 100000000))) continue;
         sm::ArenaState_ s;
         SampleInfo info;
@@ -354,10 +408,24 @@ int observe(double seconds, const std::string& ready) {
     out << "], \"endpoints\": [";
     auto eps = discovery.endpoints();
     for (size_t i = 0; i < eps.size(); ++i) {
-        out << (i ? ", " : "") << "{\"kind\": " << json_string(eps[i].kind) << ", \"topic\": " << json_string(eps[i].topic)
+        out << (i ? ", " : "") << "{\"kind\": " << json_string(eps[i].kind) << ", \"topic\": " << json_string(eps[i].topic) << ", \"guid\": " << json_string(eps[i].guid)
             << ", \"reliable\": " << (eps[i].reliable ? "true" : "false") << ", \"transient_local\": " << (eps[i].transient_local ? "true" : "false") << "}";
     }
-    out << "], \"errors\": " << errors_json() << "}";
+    out << "], \"nodes\": {";
+    take_infos();
+    bool first_node = true;
+    auto list = [&](const std::vector<std::string>& v) {
+        std::string r = "[";
+        for (size_t i = 0; i < v.size(); ++i) r += (i ? ", " : "") + json_string(v[i]);
+        return r + "]";
+    };
+    for (const auto& [gid, nodes] : graph) {
+        for (const auto& [fq, e] : nodes) {
+            out << (first_node ? "" : ", ") << json_string(fq) << ": {\"participant\": " << json_string(gid) << ", \"readers\": " << list(e.first) << ", \"writers\": " << list(e.second) << "}";
+            first_node = false;
+        }
+    }
+    out << "}, \"self\": " << json_string(hex_guid(p->guid()).substr(0, 24)) << ", \"errors\": " << errors_json() << "}";
     std::cout << out.str() << std::endl;
     p->set_listener(nullptr);
     finish(p);
