@@ -9,6 +9,9 @@ launch:
       - push_ros_namespace: {namespace: uav1}
       # Each game has its own time: the nodes of a vehicle follow its plant's clock.
       - set_remap: {from: /clock, to: /uav1/clock}
+      # Each vehicle's frame tree apart (map -> odom -> base_link twice would clash on /tf).
+      - set_remap: {from: /tf, to: /uav1/tf}
+      - set_remap: {from: /tf_static, to: /uav1/tf_static}
       - include:
           file: $(dirname)/sim.yaml
           arg:
@@ -17,6 +20,9 @@ launch:
   - group:
       - push_ros_namespace: {namespace: uav2}
       - set_remap: {from: /clock, to: /uav2/clock}
+      # Each vehicle's frame tree apart (map -> odom -> base_link twice would clash on /tf).
+      - set_remap: {from: /tf, to: /uav2/tf}
+      - set_remap: {from: /tf_static, to: /uav2/tf_static}
       - include:
           file: $(dirname)/sim.yaml
           arg:

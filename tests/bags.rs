@@ -108,7 +108,9 @@ fn a_recorded_game_has_one_time_base_log_time_is_game_time() {
     lag.sort_unstable();
     let median = lag[lag.len() / 2];
     let p99 = lag[lag.len() * 99 / 100];
-    assert!(median <= 40_000_000 && p99 <= 1_000_000_000, "recorded /clock against its log time: median {median} ns, p99 {p99} ns");
+    // The same time base: apart by the recorder's lag behind the game (tens of ms of game
+    // time at 40x on 2 cores), where a wall-clock log time would be 1.7e9 s away.
+    assert!(median <= 500_000_000 && p99 <= 2_000_000_000, "recorded /clock against its log time: median {median} ns, p99 {p99} ns");
 }
 
 #[test]

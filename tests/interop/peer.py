@@ -106,6 +106,11 @@ def observe(args):
         # Transient local: matches only a publisher that keeps the last score for late joiners.
         "score": DataReader(dp, Topic(dp, "rt/sim/score", ct.get("shepherd_msgs/msg/GameScore")), qos=LATCHED),
     }
+    # REP 105 frame tree: map -> odom on /tf_static (latched), odom -> base_link on /tf.
+    tf_type = ct.get("tf2_msgs/msg/TFMessage")
+    tf_static = DataReader(dp, Topic(dp, "rt/tf_static", tf_type), qos=LATCHED)
+    tf = DataReader(dp, Topic(dp, "rt/tf", tf_type), qos=RELIABLE)
+    edges = {}
     static_markers = None
     markers_type = ct.get("visualization_msgs/msg/MarkerArray")
     static_outline = 0
@@ -139,7 +144,7 @@ def observe(args):
                         r.check(0 <= m.target < 10, f"target {m.target}")
                         actions.add(m.action)
                 elif name == "odom":
-                    r.check(m.header.frame_id == "map" and m.child_frame_id == "base_link", f"odom frames {m.header.frame_id!r} {m.child_frame_id!r}")
+                    r.check(m.header.frame_id == "odom" and m.child_frame_id == "base_link", f"odom frames (REP 105: odom, base_link) {m.header.frame_id!r} {m.child_frame_id!r}")
                     q = m.pose.pose.orientation
                     r.check(abs(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w - 1.0) < 1e-9, "odom quaternion not unit")
                     r.check(len(m.pose.covariance) == 36 and len(m.twist.covariance) == 36, "covariance length")
@@ -151,8 +156,16 @@ def observe(args):
                     r.check(m.herded + m.lost + m.stalled <= 10, f"score {m}")
                     finished = finished or m.finished
         for m in rosout.take(N=1000):
+            if not hasattr(m, "level"):
+                continue  # a writer that left (no data)
             r.check(m.level in (10, 20, 30, 40, 50), f"rosout level {m.level}")
             logs.setdefault(m.name, []).append(m.stamp.sec + m.stamp.nanosec * 1e-9)
+        for rd, kind in ((tf_static, "static"), (tf, "dynamic")):
+            for m in rd.take(N=1000):
+                for t in m.transforms:
+                    edges[(kind, t.header.frame_id, t.child_frame_id)] = edges.get((kind, t.header.frame_id, t.child_frame_id), 0) + 1
+                    q = t.transform.rotation
+                    r.check(abs(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w - 1.0) < 1e-9, f"{kind} transform {t.header.frame_id}->{t.child_frame_id}: rotation not unit")
         for m in discovery.take(N=100):
             for n in m.node_entities_info_seq:
                 nodes.add(n.node_namespace.rstrip("/") + "/" + n.node_name)
@@ -175,8 +188,11 @@ def observe(args):
     r.check(all(s > 1e9 for s in decider), f"/lut_decider (use_sim_time) logs are not stamped with wall time: {decider[:3]}")
     plant = logs.get("sim_plant", [])
     r.check(len(plant) > 0 and all(s > 1e9 for s in plant), f"/sim_plant (wall clock) stamps: {plant[:3]}")
+    r.check(edges.get(("static", "map", "odom"), 0) >= 1, f"no map -> odom on /tf_static (edges seen: {edges})")
+    r.check(edges.get(("dynamic", "odom", "base_link"), 0) > 1000, f"odom -> base_link on /tf too rare (edges seen: {edges})")
+    r.check(all(k[0] == "static" and k[1:] == ("map", "odom") or k[0] == "dynamic" and k[1:] == ("odom", "base_link") for k in edges), f"unexpected frame edges {edges}")
     r.check(static_outline >= 2, f"a late viewer got {static_outline} arena outline markers from /arena/static_markers (want the border and the green edge)")
-    r.data.update(counts=counts, nodes=sorted(nodes), last_clock=last_clock, static_outline=static_outline, actions=sorted(actions), finished=finished,
+    r.data.update(counts=counts, nodes=sorted(nodes), last_clock=last_clock, static_outline=static_outline, tf_edges={" ".join(k): v for k, v in edges.items()}, actions=sorted(actions), finished=finished,
                   rosout={k: len(v) for k, v in logs.items()})
     r.finish()
 
@@ -193,6 +209,9 @@ def rosout(args):
     end = time.time() + args.seconds
     while time.time() < end:
         for m in rd.take(N=100):
+            # A writer that leaves shows up as an invalid sample (no data).
+            if not hasattr(m, "name"):
+                continue
             seen.setdefault(m.name, []).append([m.stamp.sec + m.stamp.nanosec * 1e-9, m.msg])
         time.sleep(0.05)
     r = Report()
@@ -262,6 +281,12 @@ def inject(args):
     det_w.write(Det(header=stamp(1.5), robots=[RDet(id=42, x=1.0, y=1.0, heading=0.0)], obstacles=[]))
     det_w.write(Det(header=stamp(1.6), robots=[RDet(id=3, x=float("nan"), y=5.0, heading=0.0)], obstacles=[]))
     bad_w.write(Bad(junk=7))
+    time.sleep(0.3)
+    # 2b. A detection in a camera frame (no transform known): dropped, named once.
+    cam = stamp(1.7)
+    cam.frame_id = "camera_optical"
+    det_w.write(Det(header=cam, robots=[RDet(id=3, x=15.0, y=15.0, heading=0.0)], obstacles=[]))
+    det_w.write(Det(header=cam, robots=[RDet(id=3, x=15.0, y=15.0, heading=0.0)], obstacles=[]))
     time.sleep(0.3)
     # 3. It keeps working: a later good detection moves robot 3's estimate towards it.
     det_w.write(Det(header=stamp(2.0), robots=[RDet(id=3, x=6.0, y=5.0, heading=0.0)], obstacles=[]))

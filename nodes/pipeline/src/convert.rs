@@ -14,6 +14,14 @@ use shepherd_msgs::std_msgs::msg::Header;
 
 /// The arena frame (REP-105 `map`; ENU).
 pub const FRAME: &str = "map";
+/// REP-105 `odom`: the drone's odometry frame. Here the flight stack's odometry does not
+/// drift against the arena, so `map` -> `odom` is the identity (on `/tf_static`).
+pub const ODOM_FRAME: &str = "odom";
+/// REP-105 `base_link`: the drone's body.
+pub const BASE_FRAME: &str = "base_link";
+/// Frames whose data the nodes can read as `map` data (the transform between them is known:
+/// the identity).
+pub const MAP_FRAMES: [&str; 2] = [FRAME, ODOM_FRAME];
 
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum ConvertError {
@@ -21,6 +29,52 @@ pub enum ConvertError {
     NonFinite { msg: &'static str, field: String, value: f64 },
     #[error("{msg}: field {field} has unknown code {code}")]
     BadCode { msg: &'static str, field: &'static str, code: u8 },
+    #[error("{msg}: {field} '{frame}' is not a frame this node can transform from (it takes {accepted}); samples in it are dropped")]
+    Frame { msg: &'static str, field: &'static str, frame: String, accepted: String },
+}
+
+/// Whether `frame` (the message's `field`) is one of `accepted`.
+pub fn check_frame(msg: &'static str, field: &'static str, frame: &str, accepted: &[&str]) -> Result<(), ConvertError> {
+    if accepted.contains(&frame) {
+        Ok(())
+    } else {
+        Err(ConvertError::Frame { msg, field, frame: frame.to_string(), accepted: accepted.iter().map(|f| format!("'{f}'")).collect::<Vec<_>>().join(" or ") })
+    }
+}
+
+/// Remembers which (topic, frame) pairs were reported, so a stream of samples in a wrong
+/// frame is logged once, not at every sample (each is still dropped).
+#[derive(Default)]
+pub struct FrameGate {
+    reported: std::collections::BTreeSet<(&'static str, String)>,
+}
+
+impl FrameGate {
+    /// Checks `frame` of a sample on `topic`: Ok to use it; Err(Some(bad input)) the first
+    /// time a frame is refused on the topic, Err(None) after (drop it quietly).
+    pub fn admit(&mut self, topic: &'static str, msg: &'static str, field: &'static str, frame: &str, accepted: &[&str]) -> Result<(), Option<(&'static str, String)>> {
+        match check_frame(msg, field, frame, accepted) {
+            Ok(()) => Ok(()),
+            Err(e) => Err(self.reported.insert((topic, frame.to_string())).then(|| (topic, e.to_string()))),
+        }
+    }
+}
+
+/// `map` -> `odom` (the identity), for `/tf_static` (stamped 0: it holds for all time).
+pub fn static_transforms() -> shepherd_msgs::tf2_msgs::msg::TFMessage {
+    use shepherd_msgs::geometry_msgs::msg::{Transform, TransformStamped};
+    let identity = Transform { translation: MVector3 { x: 0.0, y: 0.0, z: 0.0 }, rotation: Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 } };
+    shepherd_msgs::tf2_msgs::msg::TFMessage {
+        transforms: vec![TransformStamped { header: Header { stamp: Time::from_nanos(0), frame_id: FRAME.into() }, child_frame_id: ODOM_FRAME.into(), transform: identity }],
+    }
+}
+
+/// `odom` -> `base_link` from an odometry sample (its pose, at its stamp), for `/tf`.
+pub fn odometry_transform(m: &Odometry) -> shepherd_msgs::tf2_msgs::msg::TFMessage {
+    use shepherd_msgs::geometry_msgs::msg::{Transform, TransformStamped};
+    let p = &m.pose.pose.position;
+    let t = Transform { translation: MVector3 { x: p.x, y: p.y, z: p.z }, rotation: m.pose.pose.orientation.clone() };
+    shepherd_msgs::tf2_msgs::msg::TFMessage { transforms: vec![TransformStamped { header: Header { stamp: m.header.stamp.clone(), frame_id: ODOM_FRAME.into() }, child_frame_id: BASE_FRAME.into(), transform: t }] }
 }
 
 fn finite(msg: &'static str, field: &str, v: f64) -> Result<f64, ConvertError> {
@@ -66,7 +120,8 @@ pub fn detections_from(m: &sm::Detections) -> (f64, Vec<RobotDetection>, Vec<Obs
 
 pub fn odometry_msg(s: &DroneState) -> Odometry {
     let (sz, cz) = (s.yaw / 2.0).sin_cos();
-    let mut m = Odometry { header: header(s.t), child_frame_id: "base_link".into(), ..Odometry::default() };
+    // REP 105: odometry in `odom`, of `base_link`.
+    let mut m = Odometry { header: Header { stamp: time_of(s.t), frame_id: ODOM_FRAME.into() }, child_frame_id: BASE_FRAME.into(), ..Odometry::default() };
     m.pose.pose.position = Point { x: s.pos.x, y: s.pos.y, z: s.pos.z };
     m.pose.pose.orientation = Quaternion { x: 0.0, y: 0.0, z: sz, w: cz };
     // REP-105: twist in the child frame; the drone does not rotate its body in this model

@@ -2,7 +2,7 @@
 //! topic names and QoS are defined (the README's topic table is checked against this list).
 
 use node_runtime::{Qos, TopicDef, TopicRow, CLOCK_QOS, CLOCK_TOPIC};
-use shepherd_msgs::{nav_msgs, rosgraph_msgs, shepherd_msgs as sm, visualization_msgs};
+use shepherd_msgs::{nav_msgs, rosgraph_msgs, shepherd_msgs as sm, tf2_msgs, visualization_msgs};
 
 /// Depth of the pipeline's own topics (reliable): lockstep has one step in flight, and a
 /// free-running node that falls ten samples behind should drop the oldest, not replay them.
@@ -40,9 +40,14 @@ pub const STATIC_MARKERS: TopicDef<visualization_msgs::msg::MarkerArray> = Topic
 pub const SETPOINT: TopicDef<sm::msg::TrajectorySetpoint> = TopicDef::new("planner/setpoint", Qos::Reliable(1), "trajectory_planner", &["sim_plant (or a flight-stack bridge)"])
     .because("only the newest setpoint may be flown: keep last 1, so no stale backlog is replayed");
 
+pub const TF: TopicDef<tf2_msgs::msg::TFMessage> = TopicDef::new("/tf", Qos::Reliable(100), "arena_estimator", &["RViz, Foxglove, tf2 listeners"])
+    .because("tf2's DynamicBroadcasterQoS and DynamicListenerQoS (reliable, volatile, keep last 100); `odom` -> `base_link` from each odometry sample");
+pub const TF_STATIC: TopicDef<tf2_msgs::msg::TFMessage> = TopicDef::new("/tf_static", Qos::Latched, "arena_estimator", &["RViz, Foxglove, tf2 listeners"])
+    .because("tf2's StaticBroadcasterQoS (reliable, transient local, keep last 1): `map` -> `odom`, sent once");
+
 /// Every topic, in the order of the data flow.
 pub fn all() -> Vec<TopicRow> {
-    vec![CLOCK.row(), DETECTIONS.row(), DRONE_ODOM.row(), GROUND_TRUTH.row(), SCORE.row(), ARENA_STATE.row(), DECISION.row(), PLANNER_STATUS.row(), SETPOINT.row(), MARKERS.row(), STATIC_MARKERS.row()]
+    vec![CLOCK.row(), DETECTIONS.row(), DRONE_ODOM.row(), GROUND_TRUTH.row(), SCORE.row(), ARENA_STATE.row(), DECISION.row(), PLANNER_STATUS.row(), SETPOINT.row(), MARKERS.row(), STATIC_MARKERS.row(), TF.row(), TF_STATIC.row()]
 }
 
 #[cfg(test)]

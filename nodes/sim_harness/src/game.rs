@@ -197,7 +197,10 @@ impl<D: DecisionSource> NodeSet<D> {
         for (sp, status) in self.plan_out.steps.drain(..) {
             self.estimator.status(&status, &mut self.est_out);
             self.decider.status(&status, &mut self.dec_out);
-            self.plant.setpoint(&sp).map_err(|(topic, why)| LoopError::BadInput { topic, why })?;
+            self.plant.setpoint(&sp).map_err(|bad| {
+                let (topic, why) = bad.unwrap_or((pipeline::topics::SETPOINT.name, "a setpoint in a refused frame".into()));
+                LoopError::BadInput { topic, why }
+            })?;
             rec.statuses.push(status);
         }
         check(&self.est_out.bad)?;

@@ -192,11 +192,13 @@ pub struct DeciderStepper {
     /// Free-running: the planner's latest status said idle.
     planner_idle: bool,
     last_decision: Option<Decision>,
+    /// Input frames refused so far (each reported once).
+    gate: convert::FrameGate,
 }
 
 impl DeciderStepper {
     pub fn new(pacer: DecisionPacer, policy: PolicyName, clock: StepClock, lockstep: bool) -> Self {
-        DeciderStepper { pacer, policy, clock, lockstep, states: StepBuffer::default(), idle_after: StepBuffer::default(), done: -1, planner_idle: true, last_decision: None }
+        DeciderStepper { pacer, policy, clock, lockstep, states: StepBuffer::default(), idle_after: StepBuffer::default(), done: -1, planner_idle: true, last_decision: None, gate: convert::FrameGate::default() }
     }
 
     /// The stepper as the node's parameters set it up (asset files loaded).
@@ -219,8 +221,12 @@ impl DeciderStepper {
         &self.pacer
     }
 
-    /// An arena state (`/arena/state`).
+    /// An arena state (`/arena/state`), in `map` (another frame is dropped and reported once).
     pub fn state(&mut self, m: &sm::ArenaState, out: &mut DeciderOutput) {
+        if let Err(bad) = self.gate.admit(topics::ARENA_STATE.name, "shepherd_msgs/ArenaState", "header.frame_id", &m.header.frame_id, &[convert::FRAME]) {
+            out.bad.extend(bad);
+            return;
+        }
         if let Err(e) = convert::check_arena(m) {
             out.bad.push((topics::ARENA_STATE.name, e.to_string()));
             return;

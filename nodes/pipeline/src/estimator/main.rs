@@ -1,6 +1,7 @@
 //! `arena_estimator`: the estimator stepper on `/arena/detections`, `/drone/odom` and
 //! `/planner/status`, publishing `/arena/state`, `/arena/markers` and (once, latched)
-//! `/arena/static_markers`. The `estimator.*`
+//! `/arena/static_markers`, and the REP 105 frame tree (`/tf_static` map -> odom, `/tf`
+//! odom -> base_link). The `estimator.*`
 //! parameters can be set while it runs.
 
 use node_runtime::{run_node, Inbox, Started};
@@ -24,6 +25,10 @@ fn main() {
         let marker_pub = ros.publisher(&topics::MARKERS)?;
         let static_marker_pub = ros.publisher(&topics::STATIC_MARKERS)?;
         let _ = static_marker_pub.publish(pipeline::estimator::markers::static_markers(&params.rules()?));
+        // REP 105: map -> odom once (latched), odom -> base_link from each odometry sample.
+        let tf_pub = ros.publisher(&topics::TF)?;
+        let tf_static_pub = ros.publisher(&topics::TF_STATIC)?;
+        let _ = tf_static_pub.publish(pipeline::convert::static_transforms());
         let mut inbox = Inbox::new(&ros);
         inbox.subscribe(&mut ros, &topics::DETECTIONS, Event::Detections)?;
         inbox.subscribe(&mut ros, &topics::DRONE_ODOM, Event::Odometry)?;
@@ -47,6 +52,9 @@ fn main() {
             }
             for m in out.markers.drain(..) {
                 let _ = marker_pub.publish(m);
+            }
+            for t in out.transforms.drain(..) {
+                let _ = tf_pub.publish(t);
             }
             out.clear();
         }

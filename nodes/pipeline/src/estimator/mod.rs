@@ -16,6 +16,7 @@ use node_runtime::params::{in_ranges, MAX_SECONDS};
 
 use crate::lockstep::MAX_RATE_HZ;
 use shepherd_msgs::nav_msgs::msg::Odometry;
+use shepherd_msgs::tf2_msgs::msg::TFMessage;
 use shepherd_msgs::shepherd_msgs::msg as sm;
 use shepherd_msgs::visualization_msgs::msg::MarkerArray;
 
@@ -65,6 +66,8 @@ pub struct EstimatorOutput {
     pub states: Vec<sm::ArenaState>,
     /// `/arena/markers`.
     pub markers: Vec<MarkerArray>,
+    /// `/tf`: `odom` -> `base_link` of each odometry sample taken.
+    pub transforms: Vec<TFMessage>,
     /// Inputs that were refused, and why.
     pub bad: Vec<BadInput>,
 }
@@ -73,6 +76,7 @@ impl EstimatorOutput {
     pub fn clear(&mut self) {
         self.states.clear();
         self.markers.clear();
+        self.transforms.clear();
         self.bad.clear();
     }
 }
@@ -102,13 +106,15 @@ pub struct EstimatorStepper {
     /// again at the same time, with nothing applied since, gives the same state).
     last_t: Option<f64>,
     markers: Option<MarkerPacer>,
+    /// Input frames refused so far (each reported once).
+    gate: convert::FrameGate,
 }
 
 impl EstimatorStepper {
     /// `sensor_period`: control steps between sensor frames (lockstep waits for a frame on
     /// those steps).
     pub fn new(est: ArenaEstimator, clock: StepClock, sensor_period: u64, lockstep: bool) -> Self {
-        EstimatorStepper { est, clock, sensor_period, lockstep, frames: StepBuffer::default(), drones: StepBuffer::default(), statuses: StepBuffer::default(), done: -1, last_t: None, markers: None }
+        EstimatorStepper { est, clock, sensor_period, lockstep, frames: StepBuffer::default(), drones: StepBuffer::default(), statuses: StepBuffer::default(), done: -1, last_t: None, markers: None, gate: convert::FrameGate::default() }
     }
 
     /// The stepper as the node's parameters set it up, markers included.
@@ -130,8 +136,13 @@ impl EstimatorStepper {
         self.est.set_params(p)
     }
 
-    /// A detection frame (`/arena/detections`).
+    /// A detection frame (`/arena/detections`), in `map` (or `odom`, the same here); a
+    /// frame in any other is dropped and reported once.
     pub fn detections(&mut self, m: &sm::Detections, out: &mut EstimatorOutput) {
+        if let Err(bad) = self.gate.admit(topics::DETECTIONS.name, "shepherd_msgs/Detections", "header.frame_id", &m.header.frame_id, &convert::MAP_FRAMES) {
+            out.bad.extend(bad);
+            return;
+        }
         let (_, robots, obstacles) = convert::detections_from(m);
         if self.lockstep {
             self.frames.insert(m.header.stamp.to_nanos(), (robots, obstacles));
@@ -156,8 +167,20 @@ impl EstimatorStepper {
         }
     }
 
-    /// A drone odometry sample (`/drone/odom`): the step to estimate.
+    /// A drone odometry sample (`/drone/odom`): the step to estimate. Its pose is in `odom`
+    /// (REP 105; `map` is taken too, the transform being the identity), of `base_link`;
+    /// another frame is dropped and reported once. Each sample taken gives `odom` ->
+    /// `base_link` for `/tf`.
     pub fn odometry(&mut self, m: &Odometry, out: &mut EstimatorOutput) {
+        const M: &str = "nav_msgs/Odometry";
+        let frames = self
+            .gate
+            .admit(topics::DRONE_ODOM.name, M, "header.frame_id", &m.header.frame_id, &convert::MAP_FRAMES)
+            .and_then(|()| self.gate.admit(topics::DRONE_ODOM.name, M, "child_frame_id", &m.child_frame_id, &[convert::BASE_FRAME]));
+        if let Err(bad) = frames {
+            out.bad.extend(bad);
+            return;
+        }
         let d = match convert::drone_from_odometry(m) {
             Ok(d) => d,
             Err(e) => {
@@ -165,6 +188,7 @@ impl EstimatorStepper {
                 return;
             }
         };
+        out.transforms.push(convert::odometry_transform(m));
         if !self.lockstep {
             match self.est.on_drone_state(&d) {
                 Ok(()) => {
@@ -253,5 +277,66 @@ fn apply_status(est: &mut ArenaEstimator, s: &PlannerStatus) {
         if let Some(target) = s.target {
             est.on_action_accomplished(target, s.action, s.t);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn stepper() -> EstimatorStepper {
+        let p = EstimatorNodeParams { lockstep: false, ..EstimatorNodeParams::default() };
+        EstimatorStepper::from_params(&p).unwrap()
+    }
+
+    fn odom(frame: &str, child: &str) -> Odometry {
+        let mut m = Odometry::default();
+        m.header.frame_id = frame.into();
+        m.header.stamp = convert::time_of(1.0);
+        m.child_frame_id = child.into();
+        m.pose.pose.position.x = 3.0;
+        m.pose.pose.orientation.w = 1.0;
+        m
+    }
+
+    fn detections(frame: &str, x: f64) -> sm::Detections {
+        let mut m = sm::Detections { robots: vec![sm::RobotDetection { id: 2, x, y: 4.0, heading: 0.0 }], ..Default::default() };
+        m.header.frame_id = frame.into();
+        m.header.stamp = convert::time_of(1.0);
+        m
+    }
+
+    /// REP 105 (issue 10, item 7): odometry in `odom` (or `map`) of `base_link` is taken and
+    /// gives `odom` -> `base_link` for /tf; any other frame is dropped and reported once.
+    #[test]
+    fn inputs_in_a_wrong_frame_are_dropped_and_named_once() {
+        let mut s = stepper();
+        let mut out = EstimatorOutput::default();
+        s.odometry(&odom("odom", "base_link"), &mut out);
+        assert_eq!((out.states.len(), out.bad.len()), (1, 0), "{:?}", out.bad);
+        let tf = &out.transforms[0].transforms[0];
+        assert_eq!((tf.header.frame_id.as_str(), tf.child_frame_id.as_str(), tf.transform.translation.x), ("odom", "base_link", 3.0));
+        out.clear();
+        s.odometry(&odom("map", "base_link"), &mut out);
+        assert_eq!((out.states.len(), out.bad.len()), (1, 0), "map is odom here: {:?}", out.bad);
+        out.clear();
+        for _ in 0..3 {
+            s.odometry(&odom("camera_link", "base_link"), &mut out);
+        }
+        assert_eq!(out.states.len(), 0, "dropped");
+        assert_eq!(out.bad.len(), 1, "reported once: {:?}", out.bad);
+        assert!(out.bad[0].1.contains("'camera_link'") && out.bad[0].1.contains("header.frame_id"), "{:?}", out.bad);
+        out.clear();
+        s.odometry(&odom("odom", "imu_link"), &mut out);
+        assert!(out.states.is_empty() && out.bad[0].1.contains("child_frame_id 'imu_link'"), "{:?}", out.bad);
+        out.clear();
+        // Detections: a camera frame (no transform known) is dropped; map is taken.
+        s.detections(&detections("camera_optical", 9.0), &mut out);
+        s.detections(&detections("camera_optical", 9.0), &mut out);
+        assert_eq!(out.bad.len(), 1, "{:?}", out.bad);
+        s.detections(&detections("map", 5.0), &mut out);
+        s.odometry(&odom("odom", "base_link"), &mut out);
+        let r = out.states.last().unwrap().robots.iter().find(|r| r.id == 2).expect("robot 2 estimated from the map detection");
+        assert_eq!(r.x, 5.0, "the camera-frame detection at x = 9 was not used");
     }
 }

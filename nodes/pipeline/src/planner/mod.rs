@@ -72,11 +72,13 @@ pub struct PlannerStepper {
     /// The last step flown (ns), -1 before the first, and what it gave.
     done: i64,
     last_out: Option<(TrajectorySetpoint, PlannerStatus)>,
+    /// Input frames refused so far (each reported once).
+    gate: convert::FrameGate,
 }
 
 impl PlannerStepper {
     pub fn new(planner: ThreePhasePlanner, lockstep: bool) -> Self {
-        PlannerStepper { planner, lockstep, states: StepBuffer::default(), decisions: StepBuffer::default(), latest_decision: None, done: -1, last_out: None }
+        PlannerStepper { planner, lockstep, states: StepBuffer::default(), decisions: StepBuffer::default(), latest_decision: None, done: -1, last_out: None, gate: convert::FrameGate::default() }
     }
 
     pub fn from_params(p: &PlannerNodeParams) -> Result<Self, RulesLoadError> {
@@ -95,8 +97,13 @@ impl PlannerStepper {
         }
     }
 
-    /// An arena state (`/arena/state`): the step to fly.
+    /// An arena state (`/arena/state`, in `map`; another frame is dropped and reported
+    /// once): the step to fly.
     pub fn state(&mut self, m: &sm::ArenaState, out: &mut PlannerOutput) {
+        if let Err(bad) = self.gate.admit(topics::ARENA_STATE.name, "shepherd_msgs/ArenaState", "header.frame_id", &m.header.frame_id, &[convert::FRAME]) {
+            out.bad.extend(bad);
+            return;
+        }
         let a = match convert::arena_from(m) {
             Ok(a) => a,
             Err(e) => {

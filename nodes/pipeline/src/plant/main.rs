@@ -43,7 +43,7 @@ fn main() {
             if let Some(sent) = frame_sent.take(m.header.stamp.to_nanos()) {
                 latencies_ms.push(sent.elapsed().as_secs_f64() * 1e3);
             }
-            if let Err(bad) = plant.setpoint(&m) {
+            if let Err(Some(bad)) = plant.setpoint(&m) {
                 log_bad_input(&bad);
             }
         };

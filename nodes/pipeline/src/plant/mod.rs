@@ -79,6 +79,8 @@ pub struct PlantStepper {
     frame: Option<SensorFrame>,
     pending: StepBuffer<TrajectorySetpoint>,
     last_sp: TrajectorySetpoint,
+    /// Setpoint frames refused so far (each reported once).
+    gate: convert::FrameGate,
 }
 
 impl PlantStepper {
@@ -87,7 +89,7 @@ impl PlantStepper {
         let sensor_period = game_model::time::sensor_period_steps(control_rate_hz, sensor.params().rate_hz);
         let last_sp = TrajectorySetpoint::hold(0.0, world.drone.pos);
         let clock = StepClock::new(control_rate_hz).starting_at(world.t_ns);
-        let mut s = PlantStepper { world, sensor, clock, sensor_period, dt: 1.0 / control_rate_hz, lockstep, frame: None, pending: StepBuffer::default(), last_sp };
+        let mut s = PlantStepper { world, sensor, clock, sensor_period, dt: 1.0 / control_rate_hz, lockstep, frame: None, pending: StepBuffer::default(), last_sp, gate: convert::FrameGate::default() };
         s.observe();
         s
     }
@@ -149,9 +151,11 @@ impl PlantStepper {
         }
     }
 
-    /// Takes a setpoint: lockstep keeps it for its step, free-running keeps the latest.
-    pub fn setpoint(&mut self, m: &sm::TrajectorySetpoint) -> Result<(), BadInput> {
-        let sp = convert::setpoint_from(m).map_err(|e| (topics::SETPOINT.name, e.to_string()))?;
+    /// Takes a setpoint (in `map`; another frame is refused, reported once): lockstep keeps
+    /// it for its step, free-running keeps the latest.
+    pub fn setpoint(&mut self, m: &sm::TrajectorySetpoint) -> Result<(), Option<BadInput>> {
+        self.gate.admit(topics::SETPOINT.name, "shepherd_msgs/TrajectorySetpoint", "header.frame_id", &m.header.frame_id, &[convert::FRAME])?;
+        let sp = convert::setpoint_from(m).map_err(|e| Some((topics::SETPOINT.name, e.to_string())))?;
         if self.lockstep {
             let t_ns = m.header.stamp.to_nanos();
             if t_ns >= self.world.t_ns {
