@@ -769,3 +769,44 @@ fn logging_follows_rcutils_format_levels_and_switches_with_wall_time_stamps() {
     assert!(loud.iter().all(|r| r[0].as_f64().unwrap() > 1.7e9), "use_sim_time node's /rosout stamps are not wall time: {loud:?}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Two hosts joined by a link that carries no multicast: a veth pair between this test's
+/// namespace (host A, 10.9.0.1, the estimator, started with `node_env`) and a second one
+/// (host B, 10.9.0.2, the Cyclone DDS parameter client with multicast off and no peer list:
+/// it listens on its unicast discovery port and learns only of who announces to it).
+fn across_a_unicast_only_link(node_env: &str) -> std::process::Output {
+    let dir = cache("static-peers");
+    let uri = "<CycloneDDS><Domain Id=\"any\"><General><AllowMulticast>false</AllowMulticast><Interfaces><NetworkInterface name=\"vb\"/></Interfaces></General><Discovery><ParticipantIndex>auto</ParticipantIndex></Discovery></Domain></CycloneDDS>";
+    std::fs::write(dir.join("cyclone.xml"), uri).unwrap();
+    let _ = std::fs::remove_file(dir.join("go"));
+    let script = format!(
+        "ip link add va type veth peer name vb\n\
+         unshare --net sh -c 'while [ ! -f go ]; do sleep 0.05; done; ip link set lo up; ip addr add 10.9.0.2/24 dev vb; ip link set vb multicast off up; CYCLONEDDS_URI=file://$PWD/cyclone.xml {py} {peer} params > peer.json 2> peer.err' &\n\
+         B=$!\nsleep 0.3\nip link set vb netns $B\n\
+         ip addr add 10.9.0.1/24 dev va\nip link set va multicast off up\n\
+         {env} {est} --ros-args -p lockstep:=false 2> est.log &\n\
+         touch go\ns=0; wait $B || s=$?\ncat peer.json; exit $s",
+        py = netns::python(),
+        peer = peer(),
+        env = node_env,
+        est = netns::bin("arena_estimator"),
+    );
+    netns::isolated(&script, "").current_dir(&dir).output().unwrap()
+}
+
+/// `ROS_STATIC_PEERS` (issue 10, item 10): with no multicast between the hosts, a node
+/// given the other host in ROS_STATIC_PEERS is found by it and answers its parameter
+/// calls; without it (the control) the peer never finds the node.
+#[test]
+fn ros_static_peers_discover_across_a_link_without_multicast() {
+    let _serial = netns::serial();
+    netns::require_unshare();
+    netns::require_nodes();
+    let with = across_a_unicast_only_link("ROS_STATIC_PEERS=10.9.0.2");
+    let report = json(&with, "Cyclone peer across a unicast-only link, with ROS_STATIC_PEERS");
+    assert_eq!(report["errors"].as_array().map(Vec::len), Some(0), "{report}");
+    assert_eq!(report["after"], 0.55, "{report}");
+    let without = across_a_unicast_only_link("");
+    let text = String::from_utf8_lossy(&without.stdout);
+    assert!(!without.status.success() && text.contains("never matched"), "without static peers the node was found anyway (the link is not unicast-only?):\n{text}");
+}

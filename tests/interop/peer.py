@@ -370,7 +370,9 @@ def params(args):
         return False
 
     r = Report()
-    r.check(wait_matched(get_w, get_r, set_w, set_r, ev_r), "the node's parameter services or /parameter_events never matched")
+    if not wait_matched(get_w, get_r, set_w, set_r, ev_r):
+        r.check(False, "the node's parameter services or /parameter_events never matched")
+        r.finish()
     v = get("estimator.position_gain")
     r.check(v is not None and v.type == 3 and v.double_value == 0.4, f"get estimator.position_gain: {v}")
     ok = put("estimator.position_gain", 0.55)

@@ -12,6 +12,7 @@ pub mod qos;
 pub mod raw;
 pub mod ros;
 pub mod shell;
+pub mod static_peers;
 pub mod topic;
 
 pub use args::RosArgs;

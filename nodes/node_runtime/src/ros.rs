@@ -81,21 +81,22 @@ pub fn participant() -> Result<rustdds::DomainParticipant, RuntimeError> {
         DiscoveryRange::Localhost => b.with_only_networks([Ipv4Addr::LOCALHOST]).same_host_loopback(true),
         DiscoveryRange::Off => b.with_only_networks([Ipv4Addr::LOCALHOST]).same_host_loopback(false),
     };
+    // Parse the static peers before anything starts: a bad entry is an error naming it.
+    let peers = match std::env::var("ROS_STATIC_PEERS") {
+        Ok(text) => crate::static_peers::parse(&text)?,
+        Err(_) => Vec::new(),
+    };
     let dp = b.build().map_err(dds_error(format!("cannot create a participant on domain {domain}")))?;
-    static_peers_notice();
-    Ok(dp)
-}
-
-/// `ROS_STATIC_PEERS` (Iron and later: unicast discovery of the listed hosts). RustDDS 0.15
-/// has no initial-peers setting, so the list cannot be honoured; say so once, naming it,
-/// instead of ignoring it.
-fn static_peers_notice() {
-    static ONCE: std::sync::Once = std::sync::Once::new();
-    if let Ok(peers) = std::env::var("ROS_STATIC_PEERS") {
-        if !peers.trim().is_empty() {
-            ONCE.call_once(|| log::warn!("ROS_STATIC_PEERS={peers} is not supported (RustDDS 0.15 has no initial-peers setting): peers are found by multicast discovery only"));
+    if !peers.is_empty() {
+        if range == DiscoveryRange::Off {
+            log::warn!("ROS_STATIC_PEERS is set but ROS_AUTOMATIC_DISCOVERY_RANGE is OFF: the peers are still announced to");
         }
+        let g = rustdds::RTPSEntity::guid(&dp).to_bytes();
+        let mut prefix = [0u8; 12];
+        prefix.copy_from_slice(&g[..12]);
+        crate::static_peers::start(domain, prefix, peers)?;
     }
+    Ok(dp)
 }
 
 /// Where game time comes from.
