@@ -58,6 +58,11 @@ impl FrameGate {
             Err(e) => Err(self.reported.insert((topic, frame.to_string())).then(|| (topic, e.to_string()))),
         }
     }
+
+    /// `admit` for an arena state on `/arena/state`, which is in `map`.
+    pub fn admit_arena_state(&mut self, m: &sm::ArenaState) -> Result<(), Option<(&'static str, String)>> {
+        self.admit(crate::topics::ARENA_STATE.name, "shepherd_msgs/ArenaState", "header.frame_id", &m.header.frame_id, &[FRAME])
+    }
 }
 
 /// `map` -> `odom` (the identity), for `/tf_static` (stamped 0: it holds for all time).
@@ -334,6 +339,21 @@ pub fn setpoint_from(m: &sm::TrajectorySetpoint) -> Result<TrajectorySetpoint, C
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The decider's and the planner's arena-state check: `map` only; another frame is
+    /// refused, reported the first time, and quietly after.
+    #[test]
+    fn arena_states_outside_map_are_refused_and_reported_once() {
+        let mut gate = FrameGate::default();
+        let mut m = sm::ArenaState { header: header(1.0), ..Default::default() };
+        assert_eq!(gate.admit_arena_state(&m), Ok(()));
+        m.header.frame_id = "odom".into();
+        let first = gate.admit_arena_state(&m).unwrap_err().expect("reported the first time");
+        assert!(first.0.ends_with("arena/state") && first.1.contains("'odom'") && first.1.contains("'map'"), "{first:?}");
+        assert_eq!(gate.admit_arena_state(&m), Err(None), "refused, not reported again");
+        m.header.frame_id = String::new();
+        assert!(matches!(gate.admit_arena_state(&m), Err(Some(_))), "an empty frame is another frame, reported once");
+    }
 
     #[test]
     fn setpoint_nan_means_not_controlled_and_infinity_is_refused() {

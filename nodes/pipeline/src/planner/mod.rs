@@ -100,7 +100,7 @@ impl PlannerStepper {
     /// An arena state (`/arena/state`, in `map`; another frame is dropped and reported
     /// once): the step to fly.
     pub fn state(&mut self, m: &sm::ArenaState, out: &mut PlannerOutput) {
-        if let Err(bad) = self.gate.admit(topics::ARENA_STATE.name, "shepherd_msgs/ArenaState", "header.frame_id", &m.header.frame_id, &[convert::FRAME]) {
+        if let Err(bad) = self.gate.admit_arena_state(m) {
             out.bad.extend(bad);
             return;
         }
