@@ -361,3 +361,34 @@ fn play_loop_plays_the_span_again() {
     assert!(played >= 5 * one_pass, "played {played}, one pass is {one_pass}: {err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The player's writers are announced by its node (issue 10, item 4): a Fast DDS peer that
+/// watches a replay finds the writers of `/arena/state` and `/sim/score` under
+/// `/shepherd_play` in `ros_discovery_info`, as `ros2 topic info -v` would show them.
+#[test]
+fn the_players_writers_are_announced_by_its_node() {
+    let (_, bag, _) = recorded_game();
+    let _serial = netns::serial();
+    let peer = netns::fastdds_peer();
+    let dir = scratch("play-announce");
+    let script = format!(
+        "{peer} observe 60 f.ready > peer.json &\nP=$!\nfor i in $(seq 300); do [ -f f.ready ] && break; sleep 0.1; done\n\
+         {sh} play {bag} --rate 100 --duration 100 --wait-for-subscribers 2 --topics /arena/state /sim/score 2> play.txt\n\
+         wait $P || true\ncat peer.json",
+        sh = netns::bin("shepherd"),
+    );
+    let out = netns::isolated(&script, "").current_dir(&dir).output().unwrap();
+    let report = json(&out, "Fast DDS observer of a replay");
+    assert!(report["arena_states"].as_u64().unwrap() > 1000, "{}", report["arena_states"]);
+    let owner: std::collections::BTreeMap<String, String> = report["nodes"]
+        .as_object()
+        .unwrap()
+        .iter()
+        .flat_map(|(fq, n)| n["writers"].as_array().unwrap().iter().map(move |g| (g.as_str().unwrap().to_string(), fq.clone())))
+        .collect();
+    for topic in ["rt/arena/state", "rt/sim/score"] {
+        let owners: Vec<&str> = report["endpoints"].as_array().unwrap().iter().filter(|e| e["kind"] == "writer" && e["topic"] == topic).map(|e| owner.get(e["guid"].as_str().unwrap()).map_or("(none)", String::as_str)).collect();
+        assert_eq!(owners, ["/shepherd_play"], "writers of {topic}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
