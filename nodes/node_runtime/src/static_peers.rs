@@ -69,7 +69,15 @@ pub fn start(domain: u16, prefix: [u8; 12], peers: Vec<Ipv4Addr>) -> Result<(), 
         .spawn(move || {
             let mut buf = vec![0u8; 65536];
             loop {
-                let Ok((n, _)) = rx.recv_from(&mut buf) else { continue };
+                let n = match rx.recv_from(&mut buf) {
+                    Ok((n, _)) => n,
+                    Err(e) => {
+                        // Not a busy loop if the socket keeps failing.
+                        log::debug!("ROS_STATIC_PEERS: receive failed: {e}");
+                        std::thread::sleep(std::time::Duration::from_millis(100));
+                        continue;
+                    }
+                };
                 if from_participant(&buf[..n], &prefix) {
                     for t in &targets {
                         let _ = tx.send_to(&buf[..n], t);
