@@ -94,6 +94,17 @@ std::string json_number(double v, bool ok) {
     return o.str();
 }
 
+// A keep-last endpoint QoS (DataReaderQos or DataWriterQos) with the given reliability and
+// durability.
+template <class Q>
+Q keep_last(Q q, bool reliable, bool transient_local, int depth) {
+    q.reliability().kind = reliable ? RELIABLE_RELIABILITY_QOS : BEST_EFFORT_RELIABILITY_QOS;
+    q.durability().kind = transient_local ? TRANSIENT_LOCAL_DURABILITY_QOS : VOLATILE_DURABILITY_QOS;
+    q.history().kind = KEEP_LAST_HISTORY_QOS;
+    q.history().depth = depth;
+    return q;
+}
+
 // One service's client endpoints, as rmw_fastrtps creates them for a client.
 template <class ReqT, class RespT>
 class ServiceClient {
@@ -104,16 +115,8 @@ public:
         resp_type.register_type(p);
         req_topic_ = p->create_topic("rq/" + base + "/" + service + "Request", req_type.get_type_name(), TOPIC_QOS_DEFAULT);
         resp_topic_ = p->create_topic("rr/" + base + "/" + service + "Reply", resp_type.get_type_name(), TOPIC_QOS_DEFAULT);
-        DataWriterQos wq = DATAWRITER_QOS_DEFAULT;
-        wq.reliability().kind = RELIABLE_RELIABILITY_QOS;
-        wq.durability().kind = VOLATILE_DURABILITY_QOS;
-        wq.history().kind = KEEP_LAST_HISTORY_QOS;
-        wq.history().depth = 10;
-        DataReaderQos rq = DATAREADER_QOS_DEFAULT;
-        rq.reliability().kind = RELIABLE_RELIABILITY_QOS;
-        rq.durability().kind = VOLATILE_DURABILITY_QOS;
-        rq.history().kind = KEEP_LAST_HISTORY_QOS;
-        rq.history().depth = 10;
+        DataWriterQos wq = keep_last(DATAWRITER_QOS_DEFAULT, true, false, 10);
+        DataReaderQos rq = keep_last(DATAREADER_QOS_DEFAULT, true, false, 10);
         // rmw_fastrtps creates the reply reader before the request writer.
         reader_ = p->create_subscriber(SUBSCRIBER_QOS_DEFAULT)->create_datareader(resp_topic_, rq);
         writer_ = p->create_publisher(PUBLISHER_QOS_DEFAULT)->create_datawriter(req_topic_, wq);
@@ -329,11 +332,7 @@ int observe(double seconds, const std::string& ready) {
     TypeSupport type(new sm::ArenaState_PubSubType());
     type.register_type(p);
     Topic* topic = p->create_topic("rt/arena/state", type.get_type_name(), TOPIC_QOS_DEFAULT);
-    DataReaderQos rq = DATAREADER_QOS_DEFAULT;
-    rq.reliability().kind = RELIABLE_RELIABILITY_QOS;
-    rq.durability().kind = VOLATILE_DURABILITY_QOS;
-    rq.history().kind = KEEP_LAST_HISTORY_QOS;
-    rq.history().depth = 10;
+    DataReaderQos rq = keep_last(DATAREADER_QOS_DEFAULT, true, false, 10);
     DataReader* reader = p->create_subscriber(SUBSCRIBER_QOS_DEFAULT)->create_datareader(topic, rq);
     // ros_discovery_info as rmw reads it: reliable, transient local; the latest sample of
     // each participant is what the graph holds.
@@ -341,11 +340,7 @@ int observe(double seconds, const std::string& ready) {
     TypeSupport info_type(new rdc::ParticipantEntitiesInfo_PubSubType());
     info_type.register_type(p);
     Topic* info_topic = p->create_topic("ros_discovery_info", info_type.get_type_name(), TOPIC_QOS_DEFAULT);
-    DataReaderQos iq = DATAREADER_QOS_DEFAULT;
-    iq.reliability().kind = RELIABLE_RELIABILITY_QOS;
-    iq.durability().kind = TRANSIENT_LOCAL_DURABILITY_QOS;
-    iq.history().kind = KEEP_LAST_HISTORY_QOS;
-    iq.history().depth = 100;
+    DataReaderQos iq = keep_last(DATAREADER_QOS_DEFAULT, true, true, 100);
     DataReader* info_reader = p->create_subscriber(SUBSCRIBER_QOS_DEFAULT)->create_datareader(info_topic, iq);
     // participant gid -> node fq name -> (readers, writers), from its latest announcement;
     // ros_discovery_info is keyless, so every participant's announcements are samples of one
@@ -440,11 +435,7 @@ int clock(double start_s, double seconds, double rate_hz) {
     type.register_type(p);
     Topic* topic = p->create_topic("rt/clock", type.get_type_name(), TOPIC_QOS_DEFAULT);
     // rclcpp's ClockQoS.
-    DataWriterQos wq = DATAWRITER_QOS_DEFAULT;
-    wq.reliability().kind = BEST_EFFORT_RELIABILITY_QOS;
-    wq.durability().kind = VOLATILE_DURABILITY_QOS;
-    wq.history().kind = KEEP_LAST_HISTORY_QOS;
-    wq.history().depth = 1;
+    DataWriterQos wq = keep_last(DATAWRITER_QOS_DEFAULT, false, false, 1);
     DataWriter* writer = p->create_publisher(PUBLISHER_QOS_DEFAULT)->create_datawriter(topic, wq);
     // Wait (up to 20 s) for a subscriber, as `ros2 bag play` would be started beside the nodes.
     auto limit = std::chrono::steady_clock::now() + std::chrono::seconds(20);
