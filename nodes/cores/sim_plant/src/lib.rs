@@ -1,10 +1,12 @@
 //! Simulated plant core: the game world stepped at the control rate, with contacts from
 //! geometry, scoring, and the detection sensor model. No DDS, no files, no wall clock.
 
+pub mod autopilot;
 pub mod drone;
 pub mod sensor;
 pub mod world;
 
+pub use autopilot::{Autopilot, AutopilotParams, Command as AutopilotCommand, Mode as AutopilotMode, Refusal, Stack};
 pub use drone::Drone;
 pub use sensor::{Sensor, SensorFrame, SensorParams};
 pub use world::{GameEvent, GameEventKind, Score, World};

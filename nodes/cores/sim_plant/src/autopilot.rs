@@ -1,0 +1,454 @@
+//! A flight stack's behaviour around the simulated drone, so the bridges run end to end
+//! here: arming rules, modes (hold, take-off, land, offboard/guided), the land detector,
+//! and the loss of the external setpoint stream. Two rule sets, from the stacks' docs:
+//!
+//! PX4 (v1.15/1.16), <https://docs.px4.io/main/en/flight_modes/offboard.html>: the vehicle
+//! must be receiving `OffboardControlMode` at more than 2 Hz before it arms in or switches
+//! to offboard; losing that stream for `COM_OF_LOSS_T` (default 1 s) starts the offboard-loss
+//! failsafe, whose action `COM_OBL_RC_ACT` we configure to Hold (with no RC, PX4 cannot go to
+//! Position mode). <https://docs.px4.io/main/en/advanced_config/land_detector.html>: landing
+//! is detected after the vehicle stays on the ground for the trigger time, and
+//! `COM_DISARM_LAND` (default 2 s; negative disables it) disarms it after touchdown; we run
+//! with it disabled, so the head-block touchdowns of the game keep the vehicle armed, and
+//! offboard setpoints above the ground lift it off again. `COM_DISARM_PRFLT` (default 10 s)
+//! disarms a vehicle armed on the ground that does not take off.
+//! <https://docs.px4.io/v1.16/en/flight_modes_mc/takeoff.html>: Takeoff climbs to
+//! `MIS_TAKEOFF_ALT` (default 2.5 m) above the current altitude when `VEHICLE_CMD_NAV_TAKEOFF`
+//! gives no altitude (param7 NaN; a finite one is AMSL, navigator/takeoff.cpp), then holds
+//! (Hold mode);
+//! <https://docs.px4.io/main/en/flight_modes_mc/land.html>: Land descends at
+//! `MPC_LAND_SPEED` (default 0.7 m/s) and disarms on touchdown after `COM_DISARM_LAND`.
+//!
+//! ArduPilot Copter, <https://ardupilot.org/copter/docs/ac2_guidedmode.html> and
+//! <https://ardupilot.org/dev/docs/copter-commands-in-guided-mode.html>: in GUIDED the vehicle
+//! arms, takes off with `MAV_CMD_NAV_TAKEOFF` (position targets do not lift a landed
+//! vehicle: a landed vehicle stays at ground idle), then follows
+//! `SET_POSITION_TARGET_LOCAL_NED`; a velocity target not renewed for `GUID_TIMEOUT`
+//! (default 3 s) is zeroed, so the vehicle stops where it is, staying in GUIDED (position
+//! targets do not time out; ArduCopter mode_guided.cpp).
+//! <https://ardupilot.org/copter/docs/arming_the_motors.html>: `DISARM_DELAY` (default 10 s,
+//! 0 disables) disarms a landed vehicle; we run with it at 0 for the head-block touchdowns,
+//! and take off again with `MAV_CMD_NAV_TAKEOFF` after each.
+//! <https://ardupilot.org/copter/docs/land-mode.html>: LAND descends at `LAND_SPEED`
+//! (default 0.5 m/s) and disarms on touchdown.
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use game_model::TrajectorySetpoint;
+
+use crate::Drone;
+
+/// Which stack's rules.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Stack {
+    Px4,
+    Ardupilot,
+}
+
+/// The parameters of the emulated stack that the game depends on, named as the stack names
+/// them.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AutopilotParams {
+    /// PX4: the offboard stream rate needed to arm in or switch to offboard, Hz (docs: "> 2 Hz").
+    pub offboard_min_rate_hz: f64,
+    /// PX4 COM_OF_LOSS_T / ArduPilot GUID_TIMEOUT: the external stream's loss time, s.
+    pub stream_loss_s: f64,
+    /// PX4 COM_DISARM_LAND / ArduPilot DISARM_DELAY: disarm this long after touchdown, s;
+    /// negative (PX4) or zero (ArduPilot): never.
+    pub disarm_land_s: f64,
+    /// PX4 COM_DISARM_PRFLT: disarm when armed on the ground this long without taking off, s.
+    pub disarm_preflight_s: f64,
+    /// Land detector trigger time: on the ground, not climbing, this long, s.
+    pub land_trigger_s: f64,
+    /// PX4 MIS_TAKEOFF_ALT: take-off altitude when the command gives none, m.
+    pub takeoff_alt: f64,
+    /// PX4 MPC_LAND_SPEED / ArduPilot LAND_SPEED, m/s.
+    pub land_speed: f64,
+    /// Take-off and hold climb/position accuracy: within this the climb is done, m.
+    pub acceptance: f64,
+}
+
+impl Default for AutopilotParams {
+    fn default() -> Self {
+        AutopilotParams::for_stack(Stack::Px4)
+    }
+}
+
+impl AutopilotParams {
+    /// The documented defaults, but for the land-disarm time, which the game needs disabled.
+    pub fn for_stack(stack: Stack) -> AutopilotParams {
+        match stack {
+            Stack::Px4 => AutopilotParams { offboard_min_rate_hz: 2.0, stream_loss_s: 1.0, disarm_land_s: -1.0, disarm_preflight_s: 10.0, land_trigger_s: 1.0, takeoff_alt: 2.5, land_speed: 0.7, acceptance: 0.1 },
+            Stack::Ardupilot => AutopilotParams { offboard_min_rate_hz: 0.0, stream_loss_s: 3.0, disarm_land_s: 0.0, disarm_preflight_s: 10.0, land_trigger_s: 1.0, takeoff_alt: 2.5, land_speed: 0.5, acceptance: 0.1 },
+        }
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        let checks = [
+            ("offboard_min_rate_hz", self.offboard_min_rate_hz, 0.0, 100.0),
+            ("stream_loss_s", self.stream_loss_s, 0.05, 60.0),
+            ("disarm_land_s", self.disarm_land_s, -1.0, 600.0),
+            ("disarm_preflight_s", self.disarm_preflight_s, 0.0, 600.0),
+            ("land_trigger_s", self.land_trigger_s, 0.0, 10.0),
+            ("takeoff_alt", self.takeoff_alt, 0.2, 100.0),
+            ("land_speed", self.land_speed, 0.05, 5.0),
+            ("acceptance", self.acceptance, 0.01, 2.0),
+        ];
+        for (name, v, lo, hi) in checks {
+            if !(lo..=hi).contains(&v) {
+                return Err(format!("autopilot.{name} = {v} is outside [{lo}, {hi}]"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The stack's flight mode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Mode {
+    /// On the ground, not flying anything (PX4: Position mode with no RC; ArduPilot: STABILIZE).
+    Idle,
+    /// PX4 Hold (AUTO_LOITER), ArduPilot LOITER.
+    Hold,
+    /// PX4 AUTO_TAKEOFF. (ArduPilot takes off inside GUIDED.)
+    Takeoff,
+    Land,
+    /// PX4 Offboard, ArduPilot GUIDED.
+    Offboard,
+}
+
+/// A command as the stack receives it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Command {
+    Arm,
+    Disarm,
+    /// Take off to this altitude above the ground (None: the stack's default).
+    Takeoff(Option<f64>),
+    SetMode(Mode),
+}
+
+/// Why a command was refused (the stack's ack says "denied" or "temporarily rejected").
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum Refusal {
+    #[error("offboard needs the OffboardControlMode stream above {0} Hz first")]
+    NoOffboardStream(f64),
+    #[error("refused while disarmed")]
+    Disarmed,
+    #[error("refused while flying")]
+    InAir,
+    #[error("take-off needs the guided mode (ArduPilot) or a disarmed-to-armed vehicle on the ground")]
+    NotOnGround,
+}
+
+/// The emulated flight stack.
+#[derive(Clone, Debug)]
+pub struct Autopilot {
+    stack: Stack,
+    params: AutopilotParams,
+    pub armed: bool,
+    pub mode: Mode,
+    /// The land detector's output.
+    pub landed: bool,
+    /// Times of the recent stream heartbeats (PX4 OffboardControlMode; ArduPilot: targets).
+    beats: Vec<f64>,
+    last_target: Option<TrajectorySetpoint>,
+    last_target_t: f64,
+    armed_at: f64,
+    on_ground_since: Option<f64>,
+    /// Where hold, take-off and land fly to.
+    anchor: Vector3<f64>,
+    /// ArduPilot: the GUIDED target timed out: holding where it was.
+    stream_lost: bool,
+    /// Set on a failsafe, for the status report.
+    pub failsafe: bool,
+}
+
+impl Autopilot {
+    pub fn new(stack: Stack, params: AutopilotParams, drone: &Drone) -> Autopilot {
+        Autopilot {
+            stack,
+            params,
+            armed: false,
+            mode: Mode::Idle,
+            landed: true,
+            beats: Vec::new(),
+            last_target: None,
+            last_target_t: f64::NEG_INFINITY,
+            armed_at: 0.0,
+            on_ground_since: Some(0.0),
+            anchor: drone.pos,
+            stream_lost: false,
+            failsafe: false,
+        }
+    }
+
+    pub fn stack(&self) -> Stack {
+        self.stack
+    }
+
+    /// The stream rate over the last second, Hz.
+    fn stream_rate(&self, t: f64) -> f64 {
+        self.beats.iter().filter(|&&b| t - b <= 1.0).count() as f64
+    }
+
+    /// PX4: an `OffboardControlMode` received at t.
+    pub fn heartbeat(&mut self, t: f64) {
+        self.beats.retain(|&b| t - b <= 1.0);
+        self.beats.push(t);
+    }
+
+    /// An external setpoint (PX4 TrajectorySetpoint, ArduPilot position target), in the world frame.
+    pub fn target(&mut self, t: f64, sp: TrajectorySetpoint) {
+        self.last_target = Some(sp);
+        self.last_target_t = t;
+        self.stream_lost = false;
+    }
+
+    /// A command at t; Ok when the stack accepts it.
+    pub fn command(&mut self, t: f64, cmd: Command, drone: &Drone) -> Result<(), Refusal> {
+        let streaming = self.stream_rate(t) > self.params.offboard_min_rate_hz;
+        match cmd {
+            Command::Arm => {
+                if self.stack == Stack::Px4 && self.mode == Mode::Offboard && !streaming {
+                    return Err(Refusal::NoOffboardStream(self.params.offboard_min_rate_hz));
+                }
+                if !self.armed {
+                    self.armed = true;
+                    self.armed_at = t;
+                }
+            }
+            Command::Disarm => {
+                if self.armed && !self.landed {
+                    return Err(Refusal::InAir);
+                }
+                self.armed = false;
+                self.mode = Mode::Idle;
+            }
+            Command::Takeoff(alt) => {
+                if !self.armed {
+                    return Err(Refusal::Disarmed);
+                }
+                let alt = alt.filter(|a| a.is_finite() && *a > 0.0).unwrap_or(self.params.takeoff_alt);
+                match self.stack {
+                    Stack::Px4 => self.mode = Mode::Takeoff,
+                    Stack::Ardupilot if self.mode != Mode::Offboard => return Err(Refusal::NotOnGround),
+                    Stack::Ardupilot => self.last_target = None,
+                }
+                self.anchor = Vector3::new(drone.pos.x, drone.pos.y, alt);
+                self.landed = false;
+                self.on_ground_since = None;
+            }
+            Command::SetMode(Mode::Offboard) => {
+                if self.stack == Stack::Px4 && !streaming {
+                    return Err(Refusal::NoOffboardStream(self.params.offboard_min_rate_hz));
+                }
+                self.mode = Mode::Offboard;
+                self.failsafe = false;
+            }
+            Command::SetMode(m) => {
+                if !self.armed && m != Mode::Idle {
+                    return Err(Refusal::Disarmed);
+                }
+                self.anchor = match m {
+                    Mode::Land => Vector3::new(drone.pos.x, drone.pos.y, 0.0),
+                    _ => drone.pos,
+                };
+                self.mode = m;
+            }
+        }
+        Ok(())
+    }
+
+    /// What the drone flies this step (in the world frame).
+    pub fn control(&self, t: f64, drone: &Drone) -> TrajectorySetpoint {
+        let down = |xy: Vector3<f64>, speed: f64| TrajectorySetpoint { t, position: [Some(xy.x), Some(xy.y), None], velocity: [None, None, Some(-speed)], yaw: None };
+        if !self.armed {
+            return down(drone.pos, 0.5);
+        }
+        match self.mode {
+            Mode::Idle => down(drone.pos, 0.5),
+            Mode::Hold | Mode::Takeoff => TrajectorySetpoint::hold(t, self.anchor),
+            Mode::Land => down(self.anchor, self.params.land_speed),
+            Mode::Offboard => match &self.last_target {
+                // ArduPilot: a landed vehicle in GUIDED stays down until a take-off command,
+                // and a timed-out target becomes a stop where the vehicle was.
+                _ if self.stack == Stack::Ardupilot && self.landed => down(drone.pos, 0.5),
+                _ if self.stream_lost => TrajectorySetpoint::hold(t, self.anchor),
+                Some(sp) => TrajectorySetpoint { t, ..sp.clone() },
+                None => TrajectorySetpoint::hold(t, self.anchor),
+            },
+        }
+    }
+
+    /// After the world stepped to t: the land detector, mode completion, auto-disarm and
+    /// the stream-loss failsafe.
+    pub fn update(&mut self, t: f64, drone: &Drone) {
+        let on_ground = drone.pos.z <= 0.02 && drone.vel.z.abs() < 0.1;
+        let climbing = match self.mode {
+            Mode::Takeoff => true,
+            Mode::Offboard if !(self.stack == Stack::Ardupilot && self.landed) => self.last_target.as_ref().is_some_and(|sp| sp.position[2].is_some_and(|z| z > 0.05) || sp.velocity[2].is_some_and(|v| v > 0.0)),
+            _ => false,
+        };
+        if on_ground && !climbing {
+            let since = *self.on_ground_since.get_or_insert(t);
+            if t - since >= self.params.land_trigger_s {
+                self.landed = true;
+            }
+        } else {
+            self.on_ground_since = None;
+            if !on_ground {
+                self.landed = false;
+            }
+        }
+        if self.mode == Mode::Takeoff && (drone.pos.z - self.anchor.z).abs() <= self.params.acceptance {
+            self.mode = Mode::Hold;
+        }
+        if self.armed && self.landed {
+            let since = self.on_ground_since.unwrap_or(t);
+            let land_disarm = if self.mode == Mode::Land { 0.0f64.max(self.params.disarm_land_s) } else { self.params.disarm_land_s };
+            let enabled = match self.stack {
+                Stack::Px4 => land_disarm >= 0.0,
+                Stack::Ardupilot => self.mode == Mode::Land || land_disarm > 0.0,
+            };
+            let never_flew = self.mode != Mode::Land && t - self.armed_at >= self.params.disarm_preflight_s && since <= self.armed_at + 1e-9;
+            if (enabled && t - since >= land_disarm) || never_flew {
+                self.armed = false;
+                self.mode = Mode::Idle;
+            }
+        }
+        if self.mode == Mode::Offboard && self.armed && !self.stream_lost {
+            let last = match self.stack {
+                Stack::Px4 => self.beats.last().copied().unwrap_or(f64::NEG_INFINITY),
+                // GUID_TIMEOUT applies to velocity targets only.
+                Stack::Ardupilot if self.last_target.as_ref().is_some_and(|sp| sp.velocity.iter().any(Option::is_some)) => self.last_target_t,
+                Stack::Ardupilot => f64::INFINITY,
+            };
+            if t - last > self.params.stream_loss_s {
+                self.failsafe = true;
+                self.anchor = drone.pos;
+                match self.stack {
+                    Stack::Px4 => self.mode = Mode::Hold,
+                    Stack::Ardupilot => self.stream_lost = true,
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use game_model::Rules;
+    use nalgebra::Vector2;
+
+    /// Flies the drone under the autopilot for `secs` at 50 Hz, calling `each(t, ap)` first.
+    fn run(ap: &mut Autopilot, d: &mut Drone, t0: f64, secs: f64, mut each: impl FnMut(f64, &mut Autopilot)) -> f64 {
+        let rules = Rules::paper().drone;
+        let mut t = t0;
+        for _ in 0..(secs * 50.0).round() as usize {
+            each(t, ap);
+            let sp = ap.control(t, d);
+            d.step(&rules, &sp, 0.02, 0.0);
+            t += 0.02;
+            ap.update(t, d);
+        }
+        t
+    }
+
+    #[test]
+    fn px4_refuses_offboard_without_the_stream_and_fails_safe_when_it_stops() {
+        let mut d = Drone::landed_at(Vector2::new(1.0, 1.0));
+        let mut ap = Autopilot::new(Stack::Px4, AutopilotParams::for_stack(Stack::Px4), &d);
+        assert_eq!(ap.command(0.0, Command::SetMode(Mode::Offboard), &d), Err(Refusal::NoOffboardStream(2.0)));
+        let t = run(&mut ap, &mut d, 0.0, 1.0, |t, ap| ap.heartbeat(t));
+        ap.command(t, Command::Arm, &d).unwrap();
+        ap.command(t, Command::Takeoff(Some(1.5)), &d).unwrap();
+        let t = run(&mut ap, &mut d, t, 8.0, |t, ap| ap.heartbeat(t));
+        assert_eq!(ap.mode, Mode::Hold, "take-off ends in Hold");
+        assert!((d.pos.z - 1.5).abs() < 0.15, "z {}", d.pos.z);
+        ap.command(t, Command::SetMode(Mode::Offboard), &d).unwrap();
+        let target = TrajectorySetpoint::hold(t, Vector3::new(3.0, 1.0, 1.5));
+        let t = run(&mut ap, &mut d, t, 5.0, |t, ap| {
+            ap.heartbeat(t);
+            ap.target(t, target.clone());
+        });
+        assert!((d.pos.x - 3.0).abs() < 0.1, "offboard flew to x {}", d.pos.x);
+        // The stream stops: after COM_OF_LOSS_T (1 s), and not before, Hold.
+        let stop = t;
+        let mut left = None;
+        run(&mut ap, &mut d, t, 2.0, |t, ap| {
+            if ap.mode != Mode::Offboard && left.is_none() {
+                left = Some(t - stop);
+            }
+        });
+        let left = left.expect("stayed in offboard");
+        assert!((0.99..1.1).contains(&left), "left offboard {left} s after the stream stopped");
+        assert_eq!(ap.mode, Mode::Hold);
+        assert!(ap.failsafe);
+    }
+
+    #[test]
+    fn touchdown_keeps_px4_armed_and_land_mode_disarms() {
+        let mut d = Drone::landed_at(Vector2::new(1.0, 1.0));
+        let mut ap = Autopilot::new(Stack::Px4, AutopilotParams::for_stack(Stack::Px4), &d);
+        let t = run(&mut ap, &mut d, 0.0, 1.0, |t, ap| ap.heartbeat(t));
+        ap.command(t, Command::SetMode(Mode::Offboard), &d).unwrap();
+        ap.command(t, Command::Arm, &d).unwrap();
+        let up = TrajectorySetpoint::hold(t, Vector3::new(1.0, 1.0, 1.0));
+        let t = run(&mut ap, &mut d, t, 4.0, |t, ap| {
+            ap.heartbeat(t);
+            ap.target(t, up.clone());
+        });
+        assert!(d.pos.z > 0.9 && !ap.landed);
+        let touch = TrajectorySetpoint { t, position: [Some(1.0), Some(1.0), None], velocity: [None, None, Some(-0.5)], yaw: None };
+        let t = run(&mut ap, &mut d, t, 6.0, |t, ap| {
+            ap.heartbeat(t);
+            ap.target(t, touch.clone());
+        });
+        assert!(ap.landed && ap.armed, "landed {} armed {}", ap.landed, ap.armed);
+        let t = run(&mut ap, &mut d, t, 4.0, |t, ap| {
+            ap.heartbeat(t);
+            ap.target(t, up.clone());
+        });
+        assert!(d.pos.z > 0.9, "took off again from a touchdown: z {}", d.pos.z);
+        ap.command(t, Command::SetMode(Mode::Land), &d).unwrap();
+        run(&mut ap, &mut d, t, 6.0, |t, ap| ap.heartbeat(t));
+        assert!(!ap.armed, "Land mode disarms on touchdown");
+    }
+
+    #[test]
+    fn ardupilot_needs_guided_and_a_takeoff_command_and_stops_when_targets_stop() {
+        let mut d = Drone::landed_at(Vector2::new(1.0, 1.0));
+        let mut ap = Autopilot::new(Stack::Ardupilot, AutopilotParams::for_stack(Stack::Ardupilot), &d);
+        assert_eq!(ap.command(0.0, Command::SetMode(Mode::Hold), &d), Err(Refusal::Disarmed));
+        ap.command(0.0, Command::Arm, &d).unwrap();
+        assert_eq!(ap.command(0.0, Command::Takeoff(Some(1.5)), &d), Err(Refusal::NotOnGround));
+        ap.command(0.0, Command::SetMode(Mode::Offboard), &d).unwrap();
+        let target = TrajectorySetpoint { velocity: [Some(0.0); 3], ..TrajectorySetpoint::hold(0.0, Vector3::new(3.0, 1.0, 1.5)) };
+        let t = run(&mut ap, &mut d, 0.0, 2.0, |t, ap| ap.target(t, target.clone()));
+        assert!(d.pos.z < 0.05, "a position target lifted a landed GUIDED vehicle");
+        ap.command(t, Command::Takeoff(Some(1.5)), &d).unwrap();
+        let t = run(&mut ap, &mut d, t, 6.0, |t, ap| ap.target(t, target.clone()));
+        assert!((d.pos - Vector3::new(3.0, 1.0, 1.5)).norm() < 0.15, "at {:?}", d.pos);
+        let stop = d.pos;
+        run(&mut ap, &mut d, t, 5.0, |_, _| {});
+        assert_eq!(ap.mode, Mode::Offboard, "GUID_TIMEOUT stops the vehicle in GUIDED");
+        assert!(ap.failsafe && (d.pos - stop).norm() < 0.3);
+    }
+
+    #[test]
+    fn an_armed_vehicle_that_never_takes_off_disarms_and_one_in_the_air_refuses_disarm() {
+        let mut d = Drone::landed_at(Vector2::new(1.0, 1.0));
+        let mut ap = Autopilot::new(Stack::Px4, AutopilotParams::for_stack(Stack::Px4), &d);
+        ap.command(0.0, Command::Arm, &d).unwrap();
+        run(&mut ap, &mut d, 0.0, 11.0, |_, _| {});
+        assert!(!ap.armed, "COM_DISARM_PRFLT");
+        ap.command(11.0, Command::Arm, &d).unwrap();
+        ap.command(11.0, Command::Takeoff(None), &d).unwrap();
+        let t = run(&mut ap, &mut d, 11.0, 3.0, |_, _| {});
+        assert_eq!(ap.command(t, Command::Disarm, &d), Err(Refusal::InAir));
+    }
+}
