@@ -1,7 +1,7 @@
 //! Between the cores' values and the messages. Outgoing is total; incoming checks what came
 //! from outside the process (finite numbers, known enum codes) and names the bad field.
 
-use nalgebra::{Vector2, Vector3};
+use nalgebra::{Quaternion as NQuaternion, UnitQuaternion, Vector2, Vector3};
 
 use game_model::interfaces::{ActionOutcome, ArenaEstimate, Decision, DroneState, FlightPhase, ObstacleDetection, ObstacleEstimate, PlannerStatus, RobotDetection, RobotEstimate, TrajectorySetpoint};
 use game_model::time::{from_nanos, to_nanos};
@@ -27,6 +27,8 @@ pub const MAP_FRAMES: [&str; 2] = [FRAME, ODOM_FRAME];
 pub enum ConvertError {
     #[error("{msg}: field {field} is not finite ({value})")]
     NonFinite { msg: &'static str, field: String, value: f64 },
+    #[error("{msg}: {field} is not a unit quaternion (norm {norm})")]
+    NotUnit { msg: &'static str, field: &'static str, norm: f64 },
     #[error("{msg}: field {field} has unknown code {code}")]
     BadCode { msg: &'static str, field: &'static str, code: u8 },
     #[error("{msg}: {field} '{frame}' is not a frame this node can transform from (it takes {accepted}); samples in it are dropped")]
@@ -136,17 +138,25 @@ pub fn odometry_msg(s: &DroneState) -> Odometry {
     m
 }
 
+/// The drone's state from odometry with any attitude: yaw is the heading of the body's x
+/// axis, and the twist (REP 105: in the child frame) is rotated into the world by the full
+/// quaternion, so a rolled or pitched body (a real flight stack's) reads right.
 pub fn drone_from_odometry(m: &Odometry) -> Result<DroneState, ConvertError> {
     const M: &str = "nav_msgs/Odometry";
     let p = &m.pose.pose.position;
     let q = &m.pose.pose.orientation;
     let v = &m.twist.twist.linear;
-    for (f, x) in [("pose.position.x", p.x), ("pose.position.y", p.y), ("pose.position.z", p.z), ("twist.linear.x", v.x), ("twist.linear.y", v.y), ("twist.linear.z", v.z), ("pose.orientation.z", q.z), ("pose.orientation.w", q.w)] {
+    for (f, x) in [("pose.position.x", p.x), ("pose.position.y", p.y), ("pose.position.z", p.z), ("twist.linear.x", v.x), ("twist.linear.y", v.y), ("twist.linear.z", v.z), ("pose.orientation.x", q.x), ("pose.orientation.y", q.y), ("pose.orientation.z", q.z), ("pose.orientation.w", q.w)] {
         finite(M, f, x)?;
     }
-    let yaw = 2.0 * q.z.atan2(q.w);
-    let (sy, cy) = yaw.sin_cos();
-    Ok(DroneState { t: seconds(&m.header.stamp), pos: Vector3::new(p.x, p.y, p.z), vel: Vector3::new(cy * v.x - sy * v.y, sy * v.x + cy * v.y, v.z), yaw })
+    let norm = (q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w).sqrt();
+    if !(0.5..=1.5).contains(&norm) {
+        return Err(ConvertError::NotUnit { msg: M, field: "pose.orientation", norm });
+    }
+    let att = UnitQuaternion::from_quaternion(NQuaternion::new(q.w, q.x, q.y, q.z));
+    let nose = att * Vector3::x();
+    let vel = att * Vector3::new(v.x, v.y, v.z);
+    Ok(DroneState { t: seconds(&m.header.stamp), pos: Vector3::new(p.x, p.y, p.z), vel, yaw: nose.y.atan2(nose.x) })
 }
 
 /// The world-frame velocity carried in an estimator's or plant's arena state (no rotation
@@ -364,6 +374,28 @@ mod tests {
         let mut bad = m.clone();
         bad.velocity[2] = f64::INFINITY;
         assert!(setpoint_from(&bad).unwrap_err().to_string().contains("velocity[2]"));
+    }
+
+    /// Worked by hand: upside down (roll 180 deg, q = x) the nose still points along x (yaw
+    /// 0) and a body-left velocity is world -y; pitched 30 deg nose up at yaw 90 deg, a
+    /// forward velocity of 1 m/s is (0, cos 30, sin 30) in the world.
+    #[test]
+    fn odometry_with_roll_and_pitch_uses_the_full_attitude() {
+        let mut m = odometry_msg(&DroneState { t: 1.0, pos: Vector3::new(1.0, 2.0, 1.0), vel: Vector3::zeros(), yaw: 0.0 });
+        m.pose.pose.orientation = Quaternion { x: 1.0, y: 0.0, z: 0.0, w: 0.0 };
+        m.twist.twist.linear = MVector3 { x: 0.0, y: 1.0, z: 0.0 };
+        let s = drone_from_odometry(&m).unwrap();
+        assert!(s.yaw.abs() < 1e-12 && (s.vel - Vector3::new(0.0, -1.0, 0.0)).norm() < 1e-12, "{s:?}");
+        let (h, p) = (std::f64::consts::FRAC_PI_4, (-15f64).to_radians());
+        // Rz(90) * Ry(-30), multiplied out by hand.
+        m.pose.pose.orientation = Quaternion { w: h.cos() * p.cos(), x: -h.sin() * p.sin(), y: h.cos() * p.sin(), z: h.sin() * p.cos() };
+        m.twist.twist.linear = MVector3 { x: 1.0, y: 0.0, z: 0.0 };
+        let s = drone_from_odometry(&m).unwrap();
+        let c30 = 30f64.to_radians();
+        assert!((s.yaw - std::f64::consts::FRAC_PI_2).abs() < 1e-12, "{s:?}");
+        assert!((s.vel - Vector3::new(0.0, c30.cos(), c30.sin())).norm() < 1e-12, "{s:?}");
+        m.pose.pose.orientation = Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 0.0 };
+        assert!(drone_from_odometry(&m).unwrap_err().to_string().contains("not a unit quaternion"));
     }
 
     #[test]

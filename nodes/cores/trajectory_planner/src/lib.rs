@@ -68,6 +68,10 @@ pub struct PlannerParams {
     pub grace: f64,
     /// Cruise and track may take this long past the due time before the action fails, s.
     pub max_flight_time: f64,
+    /// Head-block touchdown: the setpoint is the floor (z = 0, never below it) with this
+    /// descent speed fed forward, m/s, so the drone lands and presses on the floor as a flight
+    /// stack's land detector expects (touch-and-go: it stays armed and climbs off after).
+    pub touchdown_speed: f64,
     /// Wait so that the action happens at the decided time (closed loop); off when
     /// measuring the fastest possible delay (delay fit).
     pub hold: bool,
@@ -77,6 +81,7 @@ impl Default for PlannerParams {
     fn default() -> Self {
         PlannerParams {
             control_rate_hz: 50.0,
+            touchdown_speed: 0.3,
             cruise_altitude: 1.6,
             track_altitude: 1.0,
             cruise_speed: 3.0,
@@ -118,6 +123,7 @@ impl PlannerParams {
             ("grace", self.grace),
             ("safety_radius", self.safety_radius),
             ("max_flight_time", self.max_flight_time),
+            ("touchdown_speed", self.touchdown_speed),
         ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -199,6 +205,14 @@ fn cap(v: Vector2<f64>, max: f64) -> Vector2<f64> {
     } else {
         v
     }
+}
+
+/// A head-block touchdown: the floor as the altitude setpoint, with a descent fed forward.
+fn touchdown(sp: TrajectorySetpoint, speed: f64) -> TrajectorySetpoint {
+    let mut sp = sp;
+    sp.position[2] = Some(0.0);
+    sp.velocity[2] = Some(-speed);
+    sp
 }
 
 fn setpoint(t: f64, xy_pos: Option<Vector2<f64>>, xy_vel: Vector2<f64>, z: f64) -> TrajectorySetpoint {
@@ -454,7 +468,6 @@ impl ThreePhasePlanner {
                 let e = l - p;
                 let v = cap(a.pid.update(&pp.pid, e, dt), pp.track_speed);
                 // Descend once over the landing point.
-                let z = if e.norm() < 0.15 { -0.2 } else { pp.track_altitude.min(drone.pos.z) };
                 let landed = drone.pos.z <= self.rules.drone.head_block_max_altitude * 0.5;
                 let d_robot = (est.pos - p).norm();
                 // The robot's bumper met the drone: the estimator sees it reversing.
@@ -465,7 +478,13 @@ impl ThreePhasePlanner {
                 if now > t_contact + pp.grace {
                     return (hold_sp, ActionOutcome::Timeout);
                 }
-                let sp = if landed { setpoint(now, Some(l), Vector2::zeros(), -0.2) } else { setpoint(now, None, v, z) };
+                let sp = if landed {
+                    touchdown(setpoint(now, Some(l), Vector2::zeros(), 0.0), pp.touchdown_speed)
+                } else if e.norm() < 0.15 {
+                    touchdown(setpoint(now, None, v, 0.0), pp.touchdown_speed)
+                } else {
+                    setpoint(now, None, v, pp.track_altitude.min(drone.pos.z))
+                };
                 (sp, ActionOutcome::InProgress)
             }
             _ => {
@@ -524,6 +543,8 @@ mod tests {
             est.on_drone_state(&world.drone.state(t)).unwrap();
             let arena = est.estimate(t);
             let (sp, status) = planner.tick(t, &arena.drone, &arena);
+            // Touch-and-go: a flight stack is never asked below the floor.
+            assert!(sp.position[2].is_none_or(|z| z >= 0.0), "setpoint below the floor: {sp:?}");
             if std::env::var("TRACE").is_ok() && ((t * 50.0).round() as i64) % 10 == 0 {
                 eprintln!("t {t:.2} phase {:?} drone {:.2?} robot {:.2?} h {:.2} sp {:?}", status.phase, world.drone.pos.as_slice(), r.pos.as_slice(), r.heading(), sp);
             }
