@@ -9,6 +9,11 @@ launch:
   # Weights from `shepherd dqn train`, for --arg policy:=dqn.
   - arg: {name: dqn_file, default: ""}
   - arg: {name: lockstep, default: "true"}
+  # What the plant speaks: direct (/planner/setpoint in, /drone/odom out), px4 or mavlink
+  # (a flight stack's side, for a bridge: sim_px4.yaml, sim_mavlink.yaml).
+  - arg: {name: interface, default: direct}
+  # A parameter file for the plant's flight-stack side (arena pose, the stack's parameters).
+  - arg: {name: plant_params, default: $(dirname)/params/common.yaml}
   - arg: {name: real_time_factor, default: "1.0"}
   # Simulations stay on this host (LOCALHOST, SUBNET or OFF).
   - arg: {name: discovery_range, default: LOCALHOST}
@@ -45,9 +50,11 @@ launch:
       name: sim_plant
       param:
         - {from: $(dirname)/params/common.yaml}
+        - {from: $(var plant_params)}
         - {name: use_sim_time, value: false}
         - {name: preset, value: $(var preset)}
         - {name: rules_file, value: $(var rules_file)}
         - {name: seed, value: $(var seed)}
         - {name: lockstep, value: $(var lockstep)}
         - {name: real_time_factor, value: $(var real_time_factor)}
+        - {name: interface, value: $(var interface)}

@@ -13,6 +13,8 @@ pub enum Qos {
     SensorData(usize),
     /// Reliable, TransientLocal, KeepLast(1): the latest state for late joiners.
     Latched,
+    /// BestEffort, TransientLocal, KeepLast(depth): how PX4's uXRCE-DDS client publishes.
+    BestEffortLatched(usize),
 }
 
 impl Qos {
@@ -22,6 +24,7 @@ impl Qos {
             Qos::Reliable(depth) => QosProfile::subscription_default().reliability(reliable).durability(Durability::Volatile).history(History::KeepLast { depth }),
             Qos::SensorData(depth) => QosProfile::subscription_default().reliability_best_effort().durability(Durability::Volatile).history(History::KeepLast { depth }),
             Qos::Latched => QosProfile::subscription_default().reliability(reliable).durability(Durability::TransientLocal).history(History::KeepLast { depth: 1 }),
+            Qos::BestEffortLatched(depth) => QosProfile::subscription_default().reliability_best_effort().durability(Durability::TransientLocal).history(History::KeepLast { depth }),
         }
     }
 
@@ -31,6 +34,7 @@ impl Qos {
             Qos::Reliable(d) => format!("reliable, volatile, keep last {d}"),
             Qos::SensorData(d) => format!("best effort, volatile, keep last {d}"),
             Qos::Latched => "reliable, transient local, keep last 1".into(),
+            Qos::BestEffortLatched(d) => format!("best effort, transient local, keep last {d}"),
         }
     }
 }

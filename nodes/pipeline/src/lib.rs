@@ -11,12 +11,15 @@
 //! Beside them: the topic table, the core <-> message conversions, and the lockstep
 //! bookkeeping they share. The cores themselves (`nodes/cores/*`) know nothing of messages.
 
+pub mod bridge;
 pub mod convert;
 pub mod decider;
 pub mod estimator;
 pub mod lockstep;
 pub mod planner;
 pub mod plant;
+pub mod px4;
+pub mod px4_bridge;
 pub mod rules;
 pub mod topics;
 

@@ -2,7 +2,7 @@
 //! topic names and QoS are defined (the README's topic table is checked against this list).
 
 use node_runtime::{Qos, TopicDef, TopicRow, CLOCK_QOS, CLOCK_TOPIC};
-use shepherd_msgs::{nav_msgs, rosgraph_msgs, shepherd_msgs as sm, tf2_msgs, visualization_msgs};
+use shepherd_msgs::{nav_msgs, px4_msgs, rosgraph_msgs, shepherd_msgs as sm, tf2_msgs, visualization_msgs};
 
 /// Depth of the pipeline's own topics (reliable): lockstep has one step in flight, and a
 /// free-running node that falls ten samples behind should drop the oldest, not replay them.
@@ -45,9 +45,39 @@ pub const TF: TopicDef<tf2_msgs::msg::TFMessage> = TopicDef::new("/tf", Qos::Rel
 pub const TF_STATIC: TopicDef<tf2_msgs::msg::TFMessage> = TopicDef::new("/tf_static", Qos::Latched, "arena_estimator", &["RViz, Foxglove, tf2 listeners"])
     .because("tf2's StaticBroadcasterQoS (reliable, transient local, keep last 1): `map` -> `odom`, sent once");
 
+pub const SUPERVISOR_STATUS: TopicDef<sm::msg::SupervisorStatus> = TopicDef::new("supervisor/status", Qos::Latched, "px4_bridge, mavlink_bridge", &["shepherd launch", "ros2 topic echo", "bags"])
+    .because("sent on each transition and at 1 Hz; a late joiner gets the current flight state at once");
+
+// PX4 over uXRCE-DDS (https://docs.px4.io/main/en/middleware/uxrce_dds.html, "PX4 ROS 2 QoS
+// Settings"): relative names, so a PX4 namespace (`/px4_1/fmu/...`) is the node's.
+const FMU_IN: &str = "PX4's client reads /fmu/in best effort, volatile: a reliable keep-last-1 writer matches it and never queues a stale setpoint";
+const FMU_OUT: &str = "as PX4 publishes /fmu/out (best effort, transient local); read best effort, keep last 5, as PX4's ROS 2 guide does";
+pub const FMU_OFFBOARD_MODE: TopicDef<px4_msgs::msg::OffboardControlMode> = TopicDef::new("fmu/in/offboard_control_mode", Qos::Reliable(1), "px4_bridge", &["PX4 (sim_plant interface:=px4)"])
+    .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
+    .because(FMU_IN);
+pub const FMU_TRAJECTORY_SETPOINT: TopicDef<px4_msgs::msg::TrajectorySetpoint> = TopicDef::new("fmu/in/trajectory_setpoint", Qos::Reliable(1), "px4_bridge", &["PX4 (sim_plant interface:=px4)"])
+    .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
+    .because(FMU_IN);
+pub const FMU_VEHICLE_COMMAND: TopicDef<px4_msgs::msg::VehicleCommand> = TopicDef::new("fmu/in/vehicle_command", Qos::Reliable(DATA_DEPTH), "px4_bridge", &["PX4 (sim_plant interface:=px4)"])
+    .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
+    .because("PX4's client reads it best effort; the supervisor repeats a command until the vehicle's status shows it done");
+pub const FMU_VEHICLE_ODOMETRY: TopicDef<px4_msgs::msg::VehicleOdometry> = TopicDef::new("fmu/out/vehicle_odometry", Qos::BestEffortLatched(1), "PX4 (sim_plant interface:=px4)", &["px4_bridge"])
+    .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
+    .because(FMU_OUT);
+pub const FMU_VEHICLE_STATUS: TopicDef<px4_msgs::msg::VehicleStatus> = TopicDef::new("fmu/out/vehicle_status_v1", Qos::BestEffortLatched(1), "PX4 1.16 (sim_plant interface:=px4)", &["px4_bridge"])
+    .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
+    .because(FMU_OUT);
+/// PX4 1.15's name of the status topic (unversioned).
+pub const FMU_VEHICLE_STATUS_V0: TopicDef<px4_msgs::msg::VehicleStatus> = TopicDef::new("fmu/out/vehicle_status", Qos::BestEffortLatched(1), "PX4 1.15", &["px4_bridge (px4_version:=1.15)"])
+    .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
+    .because(FMU_OUT);
+pub const FMU_COMMAND_ACK: TopicDef<px4_msgs::msg::VehicleCommandAck> = TopicDef::new("fmu/out/vehicle_command_ack", Qos::BestEffortLatched(1), "PX4 (sim_plant interface:=px4)", &["px4_bridge"])
+    .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
+    .because(FMU_OUT);
+
 /// Every topic, in the order of the data flow.
 pub fn all() -> Vec<TopicRow> {
-    vec![CLOCK.row(), DETECTIONS.row(), DRONE_ODOM.row(), GROUND_TRUTH.row(), SCORE.row(), ARENA_STATE.row(), DECISION.row(), PLANNER_STATUS.row(), SETPOINT.row(), MARKERS.row(), STATIC_MARKERS.row(), TF.row(), TF_STATIC.row()]
+    vec![CLOCK.row(), DETECTIONS.row(), DRONE_ODOM.row(), GROUND_TRUTH.row(), SCORE.row(), ARENA_STATE.row(), DECISION.row(), PLANNER_STATUS.row(), SETPOINT.row(), MARKERS.row(), STATIC_MARKERS.row(), TF.row(), TF_STATIC.row(), SUPERVISOR_STATUS.row(), FMU_OFFBOARD_MODE.row(), FMU_TRAJECTORY_SETPOINT.row(), FMU_VEHICLE_COMMAND.row(), FMU_VEHICLE_ODOMETRY.row(), FMU_VEHICLE_STATUS.row(), FMU_VEHICLE_STATUS_V0.row(), FMU_COMMAND_ACK.row()]
 }
 
 #[cfg(test)]

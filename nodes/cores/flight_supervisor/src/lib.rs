@@ -6,4 +6,4 @@ pub mod frames;
 pub mod supervisor;
 
 pub use frames::ArenaPose;
-pub use supervisor::{FlightState, Reason, StackCommand, Supervisor, SupervisorParams, Transition, VehicleMode, VehicleView};
+pub use supervisor::{FlightState, GameLimits, Inputs, Outputs, Reason, StackCommand, Supervisor, SupervisorParams, Transition, VehicleMode, VehicleView};

@@ -22,8 +22,9 @@ use serde::{Deserialize, Serialize};
 pub struct SupervisorParams {
     /// Take-off altitude above the arena floor, m (the planner's cruise altitude).
     pub takeoff_altitude: f64,
-    /// The game's length from the switch into it, s (game end: land).
-    pub game_duration_s: f64,
+    /// Land this long before the game's end (its clock starts when the vehicle is first
+    /// heard), so the vehicle is down when the game stops, s.
+    pub land_margin_s: f64,
     /// A vehicle state older than this is a lost link, s.
     pub vehicle_timeout_s: f64,
     /// An arena estimate older than this in the game is a failsafe, s.
@@ -34,8 +35,6 @@ pub struct SupervisorParams {
     pub hold_s: f64,
     /// The geofence: the arena square grown by this margin, m.
     pub geofence_margin: f64,
-    /// Arena side, m (the fence is [-margin, size + margin] on x and y).
-    pub arena_size: f64,
     /// Above this altitude over the floor: failsafe, m.
     pub ceiling: f64,
     /// Below this battery fraction (0..1): failsafe.
@@ -53,13 +52,12 @@ impl Default for SupervisorParams {
     fn default() -> Self {
         SupervisorParams {
             takeoff_altitude: 1.5,
-            game_duration_s: 600.0,
+            land_margin_s: 5.0,
             vehicle_timeout_s: 1.0,
             estimate_timeout_s: 1.0,
             setpoint_timeout_s: 1.0,
             hold_s: 3.0,
             geofence_margin: 1.5,
-            arena_size: 20.0,
             ceiling: 3.5,
             battery_low: 0.2,
             command_retry_s: 0.5,
@@ -73,13 +71,12 @@ impl SupervisorParams {
     pub fn validate(&self) -> Result<(), String> {
         let checks = [
             ("takeoff_altitude", self.takeoff_altitude, 0.2, 50.0),
-            ("game_duration_s", self.game_duration_s, 1.0, 1e5),
+            ("land_margin_s", self.land_margin_s, 0.0, 600.0),
             ("vehicle_timeout_s", self.vehicle_timeout_s, 0.05, 60.0),
             ("estimate_timeout_s", self.estimate_timeout_s, 0.05, 60.0),
             ("setpoint_timeout_s", self.setpoint_timeout_s, 0.05, 60.0),
             ("hold_s", self.hold_s, 0.0, 600.0),
             ("geofence_margin", self.geofence_margin, 0.0, 100.0),
-            ("arena_size", self.arena_size, 1.0, 1000.0),
             ("ceiling", self.ceiling, 0.5, 500.0),
             ("battery_low", self.battery_low, 0.0, 1.0),
             ("command_retry_s", self.command_retry_s, 0.01, 60.0),
@@ -246,24 +243,35 @@ pub struct Outputs {
     pub transitions: Vec<Transition>,
 }
 
+/// What the game's rules fix for the supervisor.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GameLimits {
+    /// Arena side, m: the fence is [-margin, size + margin] on x and y.
+    pub arena_size: f64,
+    /// Game length, s.
+    pub duration: f64,
+}
+
 /// The vehicle supervisor.
 #[derive(Clone, Debug)]
 pub struct Supervisor {
     params: SupervisorParams,
+    limits: GameLimits,
+    /// When the vehicle was first heard: the game clock's start.
+    clock_start: Option<f64>,
     state: FlightState,
     reason: Reason,
     since: f64,
     /// When a command of the current state was last sent.
     sent: Option<f64>,
-    game_started: Option<f64>,
     /// Where to hold in the start-up states and failsafes (set on entry).
     hold_at: Option<Vector3<f64>>,
-    land_requested: bool,
+    land_requested: Option<Reason>,
 }
 
 impl Supervisor {
-    pub fn new(params: SupervisorParams) -> Supervisor {
-        Supervisor { params, state: FlightState::Preflight, reason: Reason::Sequence, since: 0.0, sent: None, game_started: None, hold_at: None, land_requested: false }
+    pub fn new(params: SupervisorParams, limits: GameLimits) -> Supervisor {
+        Supervisor { params, limits, clock_start: None, state: FlightState::Preflight, reason: Reason::Sequence, since: 0.0, sent: None, hold_at: None, land_requested: None }
     }
 
     pub fn state(&self) -> FlightState {
@@ -284,9 +292,10 @@ impl Supervisor {
         &self.params
     }
 
-    /// Asks for a landing (taken at the next tick).
-    pub fn request_land(&mut self) {
-        self.land_requested = true;
+    /// Asks for a landing (taken at the next tick): `GameOver` from the referee's signal,
+    /// `Commanded` from an operator.
+    pub fn request_land(&mut self, reason: Reason) {
+        self.land_requested.get_or_insert(reason);
     }
 
     fn enter(&mut self, t: f64, to: FlightState, reason: Reason, out: &mut Outputs) {
@@ -314,7 +323,7 @@ impl Supervisor {
             return Some(Reason::OffboardLost);
         }
         if let Some((_, pos)) = inp.position {
-            let fence = -p.geofence_margin..=p.arena_size + p.geofence_margin;
+            let fence = -p.geofence_margin..=self.limits.arena_size + p.geofence_margin;
             if !fence.contains(&pos.x) || !fence.contains(&pos.y) {
                 return Some(Reason::Geofence);
             }
@@ -339,9 +348,13 @@ impl Supervisor {
         let mut out = Outputs::default();
         let p = self.params.clone();
         let link = inp.vehicle.filter(|v| t - v.heard <= p.vehicle_timeout_s);
+        if link.is_some() && self.clock_start.is_none() {
+            self.clock_start = Some(t);
+        }
+        let game_over = self.clock_start.is_some_and(|s| t - s >= self.limits.duration - p.land_margin_s);
         let here = inp.position.map(|(_, pos)| pos);
-        // Streamed in every state but the game (a stack in offboard needs a setpoint; the
-        // others ignore it): hold where the vehicle is, or where the state began.
+        // Streamed in every state but the game: hold where the vehicle is, or where the
+        // state began.
         let hold = |at: Option<Vector3<f64>>| at.or(here).map(|pos| TrajectorySetpoint::hold(t, pos));
         if let Some(v) = link {
             let airborne_states = [FlightState::TakingOff, FlightState::Offboarding, FlightState::Game, FlightState::Hold, FlightState::Landing];
@@ -349,10 +362,10 @@ impl Supervisor {
                 self.enter(t, FlightState::Done, Reason::Disarmed, &mut out);
             }
         }
-        if self.land_requested && ![FlightState::Landing, FlightState::Disarming, FlightState::Done].contains(&self.state) {
-            self.land_requested = false;
+        if let Some(reason) = self.land_requested.filter(|_| ![FlightState::Landing, FlightState::Disarming, FlightState::Done].contains(&self.state)) {
+            self.land_requested = None;
             let to = if self.state == FlightState::Preflight || link.is_some_and(|v| !v.armed) { FlightState::Done } else { FlightState::Landing };
-            self.enter(t, to, Reason::Commanded, &mut out);
+            self.enter(t, to, reason, &mut out);
         }
         let timed_out = t - self.since > p.step_timeout_s;
         match self.state {
@@ -406,7 +419,6 @@ impl Supervisor {
                 }
             }
             FlightState::Game => {
-                let started = *self.game_started.get_or_insert(self.since);
                 let fs = match link {
                     Some(v) => self.failsafe(t, v, inp),
                     None => Some(Reason::OffboardLost),
@@ -414,7 +426,7 @@ impl Supervisor {
                 if let Some(reason) = fs {
                     self.hold_at = here;
                     self.enter(t, FlightState::Hold, reason, &mut out);
-                } else if t - started >= p.game_duration_s {
+                } else if game_over {
                     self.enter(t, FlightState::Landing, Reason::GameOver, &mut out);
                 } else {
                     out.setpoint = inp.setpoint.map(|(_, sp)| TrajectorySetpoint { t, ..sp.clone() });
@@ -446,7 +458,9 @@ impl Supervisor {
             }
             FlightState::Done => {}
         }
-        if out.setpoint.is_none() && !matches!(self.state, FlightState::Done | FlightState::Preflight) {
+        // Outside the game the stream holds still (a stack flies it only in offboard, and a
+        // lockstep plant steps on it).
+        if out.setpoint.is_none() {
             out.setpoint = hold(self.hold_at);
         }
         out
@@ -456,6 +470,8 @@ impl Supervisor {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    const LIMITS: GameLimits = GameLimits { arena_size: 20.0, duration: 600.0 };
 
     /// A vehicle that does what it is told at once (the bridges' plants are tested apart).
     struct Obedient {
@@ -520,21 +536,20 @@ mod tests {
 
     #[test]
     fn px4_order_flies_the_game_then_lands_and_disarms_at_game_end() {
-        let params = SupervisorParams { game_duration_s: 5.0, ..SupervisorParams::default() };
-        let mut s = Supervisor::new(params);
+        let params = SupervisorParams { land_margin_s: 1.0, ..SupervisorParams::default() };
+        let mut s = Supervisor::new(params, GameLimits { duration: 6.0, ..LIMITS });
         let mut veh = Obedient::new();
         let (tr, _) = fly(&mut s, &mut veh, 0.0, 10.0, |_| true, 0.0);
         use FlightState::*;
         assert_eq!(states(&tr), vec![(Arming, Reason::Sequence), (TakingOff, Reason::Sequence), (Offboarding, Reason::Sequence), (Game, Reason::Sequence), (Landing, Reason::GameOver), (Disarming, Reason::GameOver), (Done, Reason::GameOver)]);
         assert!(!veh.v.armed, "left armed");
-        let game = tr.iter().find(|t| t.to == Game).unwrap().t;
         let over = tr.iter().find(|t| t.to == Landing).unwrap().t;
-        assert!((over - game - 5.0).abs() < 0.11, "game lasted {}", over - game);
+        assert!((over - 5.0).abs() < 0.11, "landing began at {over}, 1 s before the 6 s game's end");
     }
 
     #[test]
     fn guided_order_switches_mode_before_arming() {
-        let mut s = Supervisor::new(SupervisorParams { guided_takeoff: true, ..SupervisorParams::default() });
+        let mut s = Supervisor::new(SupervisorParams { guided_takeoff: true, ..SupervisorParams::default() }, LIMITS);
         let mut veh = Obedient { guided: true, ..Obedient::new() };
         let (tr, _) = fly(&mut s, &mut veh, 0.0, 2.0, |_| true, 0.0);
         use FlightState::*;
@@ -543,7 +558,7 @@ mod tests {
 
     #[test]
     fn a_stale_estimate_holds_then_lands_after_hold_s() {
-        let mut s = Supervisor::new(SupervisorParams::default());
+        let mut s = Supervisor::new(SupervisorParams::default(), LIMITS);
         let mut veh = Obedient::new();
         let (_, last) = fly(&mut s, &mut veh, 0.0, 5.0, |_| true, 0.0);
         assert_eq!(s.state(), FlightState::Game);
@@ -560,7 +575,7 @@ mod tests {
     #[test]
     fn leaving_the_fence_or_offboard_is_a_failsafe() {
         for (name, breach) in [("geofence", 0), ("ceiling", 1), ("offboard", 2), ("battery", 3)] {
-            let mut s = Supervisor::new(SupervisorParams::default());
+            let mut s = Supervisor::new(SupervisorParams::default(), LIMITS);
             let mut veh = Obedient::new();
             let (_, last) = fly(&mut s, &mut veh, 0.0, 5.0, |_| true, 0.0);
             match breach {
@@ -577,7 +592,7 @@ mod tests {
 
     #[test]
     fn a_vehicle_that_never_arms_is_given_up_and_a_land_request_lands() {
-        let mut s = Supervisor::new(SupervisorParams::default());
+        let mut s = Supervisor::new(SupervisorParams::default(), LIMITS);
         let v = VehicleView { heard: 0.0, armed: false, mode: VehicleMode::Other, landed: true, battery: None };
         let pos = Some((0.0, Vector3::new(1.0, 1.0, 0.0)));
         let mut arms = 0;
@@ -592,10 +607,10 @@ mod tests {
         assert_eq!(s.reason(), Reason::StepTimeout);
         assert!((29..=31).contains(&arms), "arm retried {arms} times in 15 s at 0.5 s");
 
-        let mut s = Supervisor::new(SupervisorParams::default());
+        let mut s = Supervisor::new(SupervisorParams::default(), LIMITS);
         let mut veh = Obedient::new();
         let (_, last) = fly(&mut s, &mut veh, 0.0, 5.0, |_| true, 0.0);
-        s.request_land();
+        s.request_land(Reason::Commanded);
         let (tr, _) = fly(&mut s, &mut veh, 5.0, 6.0, |_| true, last);
         assert_eq!(states(&tr)[0], (FlightState::Landing, Reason::Commanded));
         assert!(!veh.v.armed);

@@ -8,16 +8,17 @@
 //! failsafe, whose action `COM_OBL_RC_ACT` we configure to Hold (with no RC, PX4 cannot go to
 //! Position mode). <https://docs.px4.io/main/en/advanced_config/land_detector.html>: landing
 //! is detected after the vehicle stays on the ground for the trigger time, and
-//! `COM_DISARM_LAND` (default 2 s; negative disables it) disarms it after touchdown; we run
-//! with it disabled, so the head-block touchdowns of the game keep the vehicle armed, and
-//! offboard setpoints above the ground lift it off again. `COM_DISARM_PRFLT` (default 10 s)
+//! `COM_DISARM_LAND` (default 2 s; zero or negative disables it, in every mode) disarms it
+//! after touchdown; we run with it disabled, so the head-block touchdowns of the game keep
+//! the vehicle armed, offboard setpoints above the ground lift it off again, and after the
+//! final landing the supervisor disarms it. `COM_DISARM_PRFLT` (default 10 s)
 //! disarms a vehicle armed on the ground that does not take off.
 //! <https://docs.px4.io/v1.16/en/flight_modes_mc/takeoff.html>: Takeoff climbs to
 //! `MIS_TAKEOFF_ALT` (default 2.5 m) above the current altitude when `VEHICLE_CMD_NAV_TAKEOFF`
 //! gives no altitude (param7 NaN; a finite one is AMSL, navigator/takeoff.cpp), then holds
 //! (Hold mode);
 //! <https://docs.px4.io/main/en/flight_modes_mc/land.html>: Land descends at
-//! `MPC_LAND_SPEED` (default 0.7 m/s) and disarms on touchdown after `COM_DISARM_LAND`.
+//! `MPC_LAND_SPEED` (default 0.7 m/s).
 //!
 //! ArduPilot Copter, <https://ardupilot.org/copter/docs/ac2_guidedmode.html> and
 //! <https://ardupilot.org/dev/docs/copter-commands-in-guided-mode.html>: in GUIDED the vehicle
@@ -141,6 +142,8 @@ pub enum Refusal {
     InAir,
     #[error("take-off needs the guided mode (ArduPilot) or a disarmed-to-armed vehicle on the ground")]
     NotOnGround,
+    #[error("command {0} is not supported")]
+    Unsupported(u32),
 }
 
 /// The emulated flight stack.
@@ -308,13 +311,16 @@ impl Autopilot {
         }
         if self.armed && self.landed {
             let since = self.on_ground_since.unwrap_or(t);
-            let land_disarm = if self.mode == Mode::Land { 0.0f64.max(self.params.disarm_land_s) } else { self.params.disarm_land_s };
-            let enabled = match self.stack {
-                Stack::Px4 => land_disarm >= 0.0,
-                Stack::Ardupilot => self.mode == Mode::Land || land_disarm > 0.0,
+            // PX4: COM_DISARM_LAND <= 0 disables the disarm on landing in every mode, Land
+            // included (the supervisor disarms). ArduPilot: LAND always disarms on
+            // touchdown; elsewhere DISARM_DELAY > 0 does.
+            let delay = match self.stack {
+                Stack::Px4 => (self.params.disarm_land_s > 0.0).then_some(self.params.disarm_land_s),
+                Stack::Ardupilot if self.mode == Mode::Land => Some(0.0),
+                Stack::Ardupilot => (self.params.disarm_land_s > 0.0).then_some(self.params.disarm_land_s),
             };
             let never_flew = self.mode != Mode::Land && t - self.armed_at >= self.params.disarm_preflight_s && since <= self.armed_at + 1e-9;
-            if (enabled && t - since >= land_disarm) || never_flew {
+            if delay.is_some_and(|d| t - since >= d) || never_flew {
                 self.armed = false;
                 self.mode = Mode::Idle;
             }
@@ -391,7 +397,7 @@ mod tests {
     }
 
     #[test]
-    fn touchdown_keeps_px4_armed_and_land_mode_disarms() {
+    fn touchdown_keeps_px4_armed_and_land_mode_lands_for_the_supervisor_to_disarm() {
         let mut d = Drone::landed_at(Vector2::new(1.0, 1.0));
         let mut ap = Autopilot::new(Stack::Px4, AutopilotParams::for_stack(Stack::Px4), &d);
         let t = run(&mut ap, &mut d, 0.0, 1.0, |t, ap| ap.heartbeat(t));
@@ -415,8 +421,10 @@ mod tests {
         });
         assert!(d.pos.z > 0.9, "took off again from a touchdown: z {}", d.pos.z);
         ap.command(t, Command::SetMode(Mode::Land), &d).unwrap();
-        run(&mut ap, &mut d, t, 6.0, |t, ap| ap.heartbeat(t));
-        assert!(!ap.armed, "Land mode disarms on touchdown");
+        let t = run(&mut ap, &mut d, t, 6.0, |t, ap| ap.heartbeat(t));
+        assert!(ap.landed && ap.armed, "COM_DISARM_LAND < 0: Land mode lands and stays armed");
+        ap.command(t, Command::Disarm, &d).unwrap();
+        assert!(!ap.armed);
     }
 
     #[test]

@@ -212,6 +212,16 @@ impl World {
         &self.events[first_event..]
     }
 
+    /// After the game: only the drone flies on (a flight stack lands and disarms it); the
+    /// robots, the score and the events stay as the game left them.
+    pub fn fly_after_game(&mut self, setpoint: &TrajectorySetpoint, dt: f64) {
+        self.t_ns += game_model::time::to_nanos(dt);
+        let t1 = game_model::time::from_nanos(self.t_ns);
+        let floor = self.floor_under_drone();
+        self.drone.step(&self.rules.drone, setpoint, t1 - self.t, floor);
+        self.t = t1;
+    }
+
     /// Applies `action` to robot `robot` directly, as the paper's ideal execution does
     /// (Alg. 1: the action takes effect at once on the true state, no flight); records the
     /// touch event. Returns whether the robot took it (an unknown or inactive robot does not).

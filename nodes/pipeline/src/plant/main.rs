@@ -7,29 +7,69 @@
 
 use std::time::{Duration, Instant};
 
-use node_runtime::{run_node, Inbox, Next, Started};
-use pipeline::plant::{PlantParams, PlantStepper};
+use node_runtime::{run_node, Inbox, Next, Qos, Started};
+use pipeline::plant::{PlantInterface, PlantParams, PlantStepper};
+use pipeline::px4::Px4Version;
 use pipeline::{log_bad_input, topics, StepBuffer};
+use shepherd_msgs::px4_msgs::msg as px4;
 use shepherd_msgs::shepherd_msgs::msg::TrajectorySetpoint;
+
+enum Input {
+    Setpoint(TrajectorySetpoint),
+    Px4Setpoint(px4::TrajectorySetpoint),
+    Px4Offboard(px4::OffboardControlMode),
+    Px4Command(px4::VehicleCommand),
+}
 
 fn main() {
     run_node("sim_plant", &[], |Started { mut ros, params: p, .. }: Started<PlantParams>| async move {
         let mut plant = PlantStepper::from_params(&p)?;
         let clock_pub = ros.publisher(&topics::CLOCK)?;
         let det_pub = ros.publisher(&topics::DETECTIONS)?;
-        let odom_pub = ros.publisher(&topics::DRONE_ODOM)?;
         let truth_pub = ros.publisher(&topics::GROUND_TRUTH)?;
         let score_pub = ros.publisher(&topics::SCORE)?;
-        let mut inbox: Inbox<TrajectorySetpoint> = Inbox::new(&ros);
-        inbox.subscribe(&mut ros, &topics::SETPOINT, |m| m)?;
-        let publish = |plant: &PlantStepper| {
+        let mut inbox: Inbox<Input> = Inbox::new(&ros);
+        // The vehicle's side: our own (direct), or a flight stack's wire.
+        let odom_pub = match p.interface {
+            PlantInterface::Direct => {
+                inbox.subscribe(&mut ros, &topics::SETPOINT, Input::Setpoint)?;
+                Some(ros.publisher(&topics::DRONE_ODOM)?)
+            }
+            _ => None,
+        };
+        let px4_pubs = match p.interface {
+            PlantInterface::Px4 => {
+                // PX4 reads /fmu/in best effort; lockstep (a simulation feature) must not
+                // lose a step's setpoint, so it reads them reliably.
+                let sub = |q: Qos| if p.lockstep { Qos::Reliable(topics::DATA_DEPTH) } else { q };
+                inbox.subscribe(&mut ros, &topics::FMU_TRAJECTORY_SETPOINT.subscribed(sub(topics::FMU_TRAJECTORY_SETPOINT.sub_qos)), Input::Px4Setpoint)?;
+                inbox.subscribe(&mut ros, &topics::FMU_OFFBOARD_MODE.subscribed(sub(topics::FMU_OFFBOARD_MODE.sub_qos)), Input::Px4Offboard)?;
+                inbox.subscribe(&mut ros, &topics::FMU_VEHICLE_COMMAND, Input::Px4Command)?;
+                let status = match p.px4_version {
+                    Px4Version::V1_16 => ros.publisher(&topics::FMU_VEHICLE_STATUS)?,
+                    Px4Version::V1_15 => ros.publisher(&topics::FMU_VEHICLE_STATUS_V0)?,
+                };
+                Some((ros.publisher(&topics::FMU_VEHICLE_ODOMETRY)?, status, ros.publisher(&topics::FMU_COMMAND_ACK)?))
+            }
+            _ => None,
+        };
+        let publish = |plant: &mut PlantStepper| {
             let _ = clock_pub.publish(plant.clock());
             let _ = truth_pub.publish(plant.truth());
             let _ = score_pub.publish(plant.score());
             if let Some(d) = plant.detections() {
                 let _ = det_pub.publish(d);
             }
-            let _ = odom_pub.publish(plant.odometry());
+            if let Some(odom_pub) = &odom_pub {
+                let _ = odom_pub.publish(plant.odometry());
+            }
+            if let (Some((odom, status, ack)), Some((o, st))) = (&px4_pubs, plant.px4_outputs()) {
+                for a in plant.px4_acks() {
+                    let _ = ack.publish(a);
+                }
+                let _ = status.publish(st);
+                let _ = odom.publish(o);
+            }
         };
         let rules = &plant.world().rules;
         log::info!("{} rules, seed {}, {}", rules.preset, p.seed, if p.lockstep { "lockstep".to_string() } else { format!("free-running at {}x", p.real_time_factor) });
@@ -39,16 +79,33 @@ fn main() {
         // Wall time each sensor frame went out, to measure detection-to-setpoint latency.
         let mut frame_sent: StepBuffer<Instant> = StepBuffer::default();
         let mut latencies_ms: Vec<f64> = Vec::new();
-        let mut take = |plant: &mut PlantStepper, m: TrajectorySetpoint, frame_sent: &mut StepBuffer<Instant>| {
-            if let Some(sent) = frame_sent.take(m.header.stamp.to_nanos()) {
+        let mut take = |plant: &mut PlantStepper, input: Input, frame_sent: &mut StepBuffer<Instant>| {
+            let stamp = match &input {
+                Input::Setpoint(m) => m.header.stamp.to_nanos(),
+                Input::Px4Setpoint(m) => pipeline::px4::micros_to_nanos(m.timestamp),
+                _ => i64::MIN,
+            };
+            if let Some(sent) = frame_sent.take(stamp) {
                 latencies_ms.push(sent.elapsed().as_secs_f64() * 1e3);
             }
-            if let Err(Some(bad)) = plant.setpoint(&m) {
+            let bad = match input {
+                Input::Setpoint(m) => plant.setpoint(&m).err().flatten(),
+                Input::Px4Setpoint(m) => plant.px4_setpoint(&m).err(),
+                Input::Px4Offboard(m) => {
+                    plant.px4_offboard(&m);
+                    None
+                }
+                Input::Px4Command(m) => {
+                    plant.px4_command(&m);
+                    None
+                }
+            };
+            if let Some(bad) = bad {
                 log_bad_input(&bad);
             }
         };
         loop {
-            publish(&plant);
+            publish(&mut plant);
             if plant.detections().is_some() {
                 frame_sent.insert(plant.t_ns(), Instant::now());
             }
@@ -66,7 +123,7 @@ fn main() {
                     match inbox.next_until(Some(resend_at.into())).await {
                         Next::Input(m) => take(&mut plant, m, &mut frame_sent),
                         Next::Timeout => {
-                            publish(&plant);
+                            publish(&mut plant);
                             resend_at = Instant::now() + Duration::from_secs_f64(p.resend_s);
                         }
                         Next::Shutdown => return Ok(()),

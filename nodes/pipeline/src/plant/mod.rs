@@ -5,7 +5,12 @@
 //! setpoint stamped t_k is in. Free-running: it advances on its own schedule (kept by the
 //! executable) with the latest setpoint.
 
+pub mod flight_stack;
+
+use flight_supervisor::ArenaPose;
 use game_model::{PresetName, TrajectorySetpoint};
+use shepherd_msgs::px4_msgs::msg as px4;
+use sim_plant::{AutopilotParams, Stack};
 use node_runtime::node_parameters;
 use node_runtime::params::{in_ranges, MAX_SECONDS};
 use shepherd_msgs::nav_msgs::msg::Odometry;
@@ -15,6 +20,7 @@ use sim_plant::{GameEvent, Sensor, SensorFrame, SensorParams, World};
 
 use crate::convert;
 use crate::lockstep::{BadInput, StepBuffer, StepClock, MAX_RATE_HZ};
+pub use flight_stack::{Asker, FlightStack, PlantInterface};
 use crate::rules::{GameRules, RulesLoadError};
 use crate::topics;
 
@@ -43,6 +49,25 @@ node_parameters! {
         pub resend_s: f64 = 0.5,
         /// Lockstep: after this long without the step's setpoint, warn and hold the last one, s.
         pub setpoint_timeout_s: f64 = 10.0,
+        /// direct (follow /planner/setpoint, publish /drone/odom), px4 (PX4's side of
+        /// /fmu/in and /fmu/out, for px4_bridge) or mavlink (an ArduPilot's side of MAVLink,
+        /// for mavlink_bridge).
+        pub interface: PlantInterface = PlantInterface::Direct,
+        /// Where the arena's map frame lies in the emulated stack's local NED frame.
+        pub arena_pose: ArenaPose = ArenaPose::default(),
+        /// The emulated PX4's parameters (interface px4).
+        pub px4: AutopilotParams = AutopilotParams::for_stack(Stack::Px4),
+        /// The emulated ArduPilot's parameters (interface mavlink).
+        pub ardupilot: AutopilotParams = AutopilotParams::for_stack(Stack::Ardupilot),
+        /// Interface px4: the PX4 release emulated (its topic names): 1.16 or 1.15.
+        pub px4_version: crate::px4::Px4Version = crate::px4::Px4Version::V1_16,
+        /// AMSL altitude of the arena floor, m (a finite take-off altitude is AMSL).
+        pub home_amsl: f64 = 0.0,
+        /// Interface px4/mavlink: MAVLink address of the bridge (udpout:HOST:PORT).
+        pub mavlink_url: String = "udpout:127.0.0.1:14550".into(),
+        /// Interface px4/mavlink: after the game, fly on until the vehicle is disarmed, at
+        /// most this long (game time), s.
+        pub after_game_s: f64 = 60.0,
         /// After game over, keep announcing the final score and ground truth this long
         /// (wall time, s), then exit cleanly: the score is latched, so a tool that joins
         /// later still reads it while the plant runs.
@@ -63,7 +88,12 @@ impl node_runtime::NodeParameters for PlantParams {
             ("resend_s", self.resend_s, 1e-3, MAX_SECONDS),
             ("setpoint_timeout_s", self.setpoint_timeout_s, 1e-3, MAX_SECONDS),
             ("linger_s", self.linger_s, 0.0, MAX_SECONDS),
-        ])
+            ("after_game_s", self.after_game_s, 0.0, MAX_SECONDS),
+            ("home_amsl", self.home_amsl, -1000.0, 10000.0),
+        ])?;
+        self.arena_pose.validate()?;
+        self.px4.validate()?;
+        self.ardupilot.validate()
     }
 }
 
@@ -81,6 +111,10 @@ pub struct PlantStepper {
     last_sp: TrajectorySetpoint,
     /// Setpoint frames refused so far (each reported once).
     gate: convert::FrameGate,
+    /// Interface px4 or mavlink: the emulated flight stack.
+    stack: Option<FlightStack>,
+    home_amsl: f64,
+    after_game_s: f64,
 }
 
 impl PlantStepper {
@@ -89,14 +123,77 @@ impl PlantStepper {
         let sensor_period = game_model::time::sensor_period_steps(control_rate_hz, sensor.params().rate_hz);
         let last_sp = TrajectorySetpoint::hold(0.0, world.drone.pos);
         let clock = StepClock::new(control_rate_hz).starting_at(world.t_ns);
-        let mut s = PlantStepper { world, sensor, clock, sensor_period, dt: 1.0 / control_rate_hz, lockstep, frame: None, pending: StepBuffer::default(), last_sp, gate: convert::FrameGate::default() };
+        let mut s = PlantStepper { world, sensor, clock, sensor_period, dt: 1.0 / control_rate_hz, lockstep, frame: None, pending: StepBuffer::default(), last_sp, gate: convert::FrameGate::default(), stack: None, home_amsl: 0.0, after_game_s: 0.0 };
         s.observe();
         s
     }
 
     /// A new game as the node's parameters set it up.
     pub fn from_params(p: &PlantParams) -> Result<Self, RulesLoadError> {
-        Ok(PlantStepper::new(World::new(p.rules()?, p.seed), Sensor::new(p.sensor.clone(), p.seed), p.control_rate_hz, p.lockstep))
+        let mut s = PlantStepper::new(World::new(p.rules()?, p.seed), Sensor::new(p.sensor.clone(), p.seed), p.control_rate_hz, p.lockstep);
+        let stack = match p.interface {
+            PlantInterface::Direct => None,
+            PlantInterface::Px4 => Some((Stack::Px4, p.px4.clone())),
+            PlantInterface::Mavlink => Some((Stack::Ardupilot, p.ardupilot.clone())),
+        };
+        s.stack = stack.map(|(st, ap)| FlightStack::new(st, ap, p.arena_pose.clone(), &s.world, p.lockstep));
+        s.home_amsl = p.home_amsl;
+        s.after_game_s = p.after_game_s;
+        Ok(s)
+    }
+
+    /// The emulated flight stack (interface px4 or mavlink).
+    pub fn flight_stack(&mut self) -> Option<&mut FlightStack> {
+        self.stack.as_mut()
+    }
+
+    /// PX4's `/fmu/in/trajectory_setpoint`.
+    pub fn px4_setpoint(&mut self, m: &px4::TrajectorySetpoint) -> Result<(), BadInput> {
+        let Some(st) = self.stack.as_mut() else { return Ok(()) };
+        let sp = crate::px4::setpoint_from(&st.pose, m).map_err(|e| (topics::FMU_TRAJECTORY_SETPOINT.name, e.to_string()))?;
+        st.target(crate::px4::micros_to_nanos(m.timestamp), sp, &self.world);
+        Ok(())
+    }
+
+    /// PX4's `/fmu/in/offboard_control_mode`.
+    pub fn px4_offboard(&mut self, m: &px4::OffboardControlMode) {
+        if let Some(st) = self.stack.as_mut() {
+            st.heartbeat(crate::px4::micros_to_nanos(m.timestamp), &self.world);
+        }
+    }
+
+    /// PX4's `/fmu/in/vehicle_command`; the answer comes out of `px4_acks`.
+    pub fn px4_command(&mut self, m: &px4::VehicleCommand) {
+        let home = self.home_amsl;
+        let Some(st) = self.stack.as_mut() else { return };
+        match crate::px4::command_from(m, home) {
+            Ok(cmd) => st.command(crate::px4::micros_to_nanos(m.timestamp), cmd, Asker::Px4(m.clone()), &self.world),
+            Err(_) => st.refuse(Asker::Px4(m.clone()), sim_plant::Refusal::Unsupported(m.command)),
+        }
+    }
+
+    /// PX4's `/fmu/out/vehicle_command_ack`s for the commands answered since the last call.
+    pub fn px4_acks(&mut self) -> Vec<px4::VehicleCommandAck> {
+        let t = self.world.t;
+        let Some(st) = self.stack.as_mut() else { return Vec::new() };
+        st.answers()
+            .into_iter()
+            .filter_map(|(asker, r)| match asker {
+                Asker::Px4(m) => {
+                    if let Err(why) = &r {
+                        log::warn!("emulated PX4 refused command {}: {why}", m.command);
+                    }
+                    Some(crate::px4::command_ack(t, &m, crate::px4::ack_result(&r)))
+                }
+                Asker::Mavlink { .. } => None,
+            })
+            .collect()
+    }
+
+    /// PX4's `/fmu/out/vehicle_odometry` and `/fmu/out/vehicle_status` of the current step.
+    pub fn px4_outputs(&self) -> Option<(px4::VehicleOdometry, px4::VehicleStatus)> {
+        let st = self.stack.as_ref()?;
+        Some((crate::px4::vehicle_odometry(&st.pose, &self.world.drone.state(self.world.t)), crate::px4::vehicle_status(self.world.t, &st.autopilot)))
     }
 
     fn observe(&mut self) {
@@ -113,8 +210,11 @@ impl PlantStepper {
         self.world.t_ns
     }
 
+    /// The game is over and, with a flight stack, its vehicle disarmed (or `after_game_s`
+    /// has passed).
     pub fn finished(&self) -> bool {
-        self.world.finished()
+        let w = &self.world;
+        w.finished() && self.stack.as_ref().is_none_or(|st| !st.autopilot.armed || w.t >= w.rules.arena.duration + self.after_game_s)
     }
 
     /// `/drone/odom` of the current step.
@@ -169,13 +269,22 @@ impl PlantStepper {
 
     /// Lockstep: whether the setpoint of the current step is in.
     pub fn has_setpoint(&self) -> bool {
-        self.pending.contains(self.world.t_ns)
+        match &self.stack {
+            Some(st) => st.has_step(self.world.t_ns),
+            None => self.pending.contains(self.world.t_ns),
+        }
     }
 
     /// Advances the world one control step (lockstep: with the current step's setpoint,
     /// or the last one when it never came) and draws the next step's sensor frame.
     /// Returns what happened during the step.
     pub fn advance(&mut self) -> &[GameEvent] {
+        if let Some(st) = self.stack.as_mut() {
+            let n = self.world.events().len();
+            st.fly(&mut self.world, self.dt);
+            self.observe();
+            return &self.world.events()[n..];
+        }
         if let Some(sp) = self.pending.take(self.world.t_ns) {
             self.last_sp = sp;
         }

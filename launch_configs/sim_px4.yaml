@@ -1,0 +1,22 @@
+# The full node set through PX4's interface: the plant plays PX4 (uXRCE-DDS topics, NED,
+# offboard rules, land detector, failsafes) and px4_bridge is the node set's side; the
+# estimator, decider and planner are the same nodes as in sim.yaml. Lockstep by default.
+#   target/release/shepherd launch launch_configs/sim_px4.yaml [--arg seed:=7] [--arg lockstep:=false]
+# On a real vehicle: drop the plant, run px4_bridge beside the uXRCE-DDS agent, set
+# arena_pose in params/px4.yaml, and set PX4's COM_DISARM_LAND to -1 (head blocks touch down
+# armed) and MIS_TAKEOFF_ALT to the cruise altitude.
+launch:
+  - arg: {name: lockstep, default: "true"}
+  - include:
+      file: $(dirname)/sim.yaml
+      arg:
+        - {name: interface, value: px4}
+        - {name: plant_params, value: $(dirname)/params/px4.yaml}
+        - {name: lockstep, value: $(var lockstep)}
+  - node:
+      exec: px4_bridge
+      name: px4_bridge
+      param:
+        - {from: $(dirname)/params/common.yaml}
+        - {from: $(dirname)/params/px4.yaml}
+        - {name: lockstep, value: $(var lockstep)}

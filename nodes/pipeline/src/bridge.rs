@@ -1,0 +1,213 @@
+//! What both flight-stack bridges (`px4_bridge`, `mavlink_bridge`) do the same way: keep
+//! the supervisor's inputs (the vehicle's status and position, the estimate's and the
+//! planner's freshness, the referee's game-over), tick the supervisor, and report its state
+//! on `/supervisor/status`. Each bridge adds only its wire: message layouts and frames.
+//!
+//! Lockstep: a tick runs on each planner setpoint, at its stamp, and sees the vehicle
+//! status and the arena estimate as they were before that stamp (one step back: those
+//! have certainly arrived, so the run is the same every time). Free-running: ticks run on
+//! the bridge's timer, at its clock, with what has arrived.
+
+use flight_supervisor::{FlightState, GameLimits, Inputs, Outputs, Reason, Supervisor, SupervisorParams, VehicleView};
+use game_model::{DroneState, TrajectorySetpoint};
+use nalgebra::Vector3;
+use shepherd_msgs::shepherd_msgs::msg as sm;
+
+use crate::convert;
+use crate::lockstep::BadInput;
+use crate::topics;
+
+/// A value known from a stamp on, with the one before it (for "as before t").
+#[derive(Clone, Debug)]
+struct Latest<T> {
+    last: Option<(f64, T)>,
+    before: Option<(f64, T)>,
+}
+
+impl<T> Default for Latest<T> {
+    fn default() -> Self {
+        Latest { last: None, before: None }
+    }
+}
+
+impl<T: Clone> Latest<T> {
+    fn put(&mut self, t: f64, v: T) {
+        match &self.last {
+            Some((lt, _)) if *lt == t => self.last = Some((t, v)),
+            Some((lt, _)) if *lt > t => {}
+            _ => self.before = std::mem::replace(&mut self.last, Some((t, v))),
+        }
+    }
+
+    /// The newest value stamped strictly before `t`.
+    fn before(&self, t: f64) -> Option<&(f64, T)> {
+        [&self.last, &self.before].into_iter().flatten().find(|(s, _)| *s < t)
+    }
+
+    fn newest(&self) -> Option<&(f64, T)> {
+        self.last.as_ref()
+    }
+}
+
+/// The supervisor with its inputs.
+pub struct VehicleLink {
+    sup: Supervisor,
+    lockstep: bool,
+    /// Below this height, slower than 0.2 m/s vertically, for a second: on the ground (for
+    /// stacks whose status does not say it, as their land detectors judge it), m.
+    landed_height: f64,
+    low_since: Option<f64>,
+    vehicle: Latest<VehicleView>,
+    /// The stack's own landed flag, when its status carries one.
+    stack_landed: Option<bool>,
+    drone: Option<DroneState>,
+    estimate: Latest<()>,
+    setpoint: Option<(f64, TrajectorySetpoint)>,
+    last_status_t: f64,
+    previous: FlightState,
+    gate: convert::FrameGate,
+}
+
+impl VehicleLink {
+    pub fn new(params: SupervisorParams, limits: GameLimits, lockstep: bool, landed_height: f64) -> VehicleLink {
+        VehicleLink {
+            sup: Supervisor::new(params, limits),
+            lockstep,
+            landed_height,
+            low_since: None,
+            vehicle: Latest::default(),
+            stack_landed: None,
+            drone: None,
+            estimate: Latest::default(),
+            setpoint: None,
+            last_status_t: f64::NEG_INFINITY,
+            previous: FlightState::Preflight,
+            gate: convert::FrameGate::default(),
+        }
+    }
+
+    pub fn supervisor(&self) -> &Supervisor {
+        &self.sup
+    }
+
+    pub fn lockstep(&self) -> bool {
+        self.lockstep
+    }
+
+    fn landed(&self) -> bool {
+        self.stack_landed.unwrap_or_else(|| self.drone.as_ref().zip(self.low_since).is_some_and(|(d, s)| d.t - s >= 1.0))
+    }
+
+    /// The vehicle's status, heard at `t` (lockstep: its stamp; free-running: arrival).
+    pub fn vehicle(&mut self, t: f64, mut v: VehicleView, stack_landed: Option<bool>) {
+        self.stack_landed = stack_landed;
+        v.heard = t;
+        self.vehicle.put(t, v);
+    }
+
+    /// The vehicle's state in `map` (from its odometry).
+    pub fn drone(&mut self, s: DroneState) {
+        let low = s.pos.z < self.landed_height && s.vel.z.abs() < 0.2;
+        self.low_since = if low { self.low_since.or(Some(s.t)) } else { None };
+        self.drone = Some(s);
+    }
+
+    /// An arena estimate stamped `stamp`, received at `now`.
+    pub fn estimate(&mut self, m: &sm::ArenaState, now: f64) -> Result<(), Option<BadInput>> {
+        self.gate.admit_arena_state(m)?;
+        let t = if self.lockstep { convert::seconds(&m.header.stamp) } else { now };
+        self.estimate.put(t, ());
+        Ok(())
+    }
+
+    /// The referee says the game is over (`/sim/score` finished): land.
+    pub fn game_over(&mut self) {
+        self.sup.request_land(Reason::GameOver);
+    }
+
+    /// An operator's land request.
+    pub fn land(&mut self) {
+        self.sup.request_land(Reason::Commanded);
+    }
+
+    /// A planner setpoint; in lockstep, the tick of its step (at its stamp).
+    pub fn planner_setpoint(&mut self, m: &sm::TrajectorySetpoint, now: f64) -> Result<Option<Outputs>, Option<BadInput>> {
+        self.gate.admit(topics::SETPOINT.name, "shepherd_msgs/TrajectorySetpoint", "header.frame_id", &m.header.frame_id, &[convert::FRAME])?;
+        let sp = convert::setpoint_from(m).map_err(|e| Some((topics::SETPOINT.name, e.to_string())))?;
+        if self.lockstep {
+            let t = sp.t;
+            self.setpoint = Some((t, sp));
+            Ok(Some(self.tick(t)))
+        } else {
+            self.setpoint = Some((now, sp));
+            Ok(None)
+        }
+    }
+
+    /// One supervisor tick at `t`.
+    pub fn tick(&mut self, t: f64) -> Outputs {
+        let landed = self.landed();
+        let (vehicle, estimate) = if self.lockstep { (self.vehicle.before(t), self.estimate.before(t)) } else { (self.vehicle.newest(), self.estimate.newest()) };
+        let vehicle = vehicle.map(|(_, v)| VehicleView { landed, ..v.clone() });
+        let inp = Inputs {
+            vehicle: vehicle.as_ref(),
+            position: self.drone.as_ref().map(|d| (d.t, d.pos)),
+            estimate: estimate.map(|(s, _)| *s),
+            setpoint: self.setpoint.as_ref().map(|(s, sp)| (*s, sp)),
+        };
+        let out = self.sup.tick(t, &inp);
+        for tr in &out.transitions {
+            let log = if matches!(tr.reason, Reason::Sequence | Reason::GameOver) { log::Level::Info } else { log::Level::Warn };
+            log::log!(log, "supervisor: {} -> {} ({}) at t = {:.2} s", tr.from.name(), tr.to.name(), tr.reason.name(), tr.t);
+            self.previous = tr.from;
+        }
+        out
+    }
+
+    /// `/supervisor/status` when due: on a transition, and once a second.
+    pub fn status_due(&mut self, t: f64, out: &Outputs) -> Option<sm::SupervisorStatus> {
+        if out.transitions.is_empty() && t - self.last_status_t < 1.0 {
+            return None;
+        }
+        self.last_status_t = t;
+        Some(self.status(t))
+    }
+
+    pub fn status(&self, t: f64) -> sm::SupervisorStatus {
+        let v = self.vehicle.newest().map(|(_, v)| v);
+        let link = v.is_some_and(|v| t - v.heard <= self.sup.params().vehicle_timeout_s);
+        sm::SupervisorStatus {
+            header: convert::header(t),
+            state: self.sup.state().name().into(),
+            reason: self.sup.reason().name().into(),
+            previous_state: self.previous.name().into(),
+            state_since: convert::time_of(self.sup.since()),
+            link,
+            armed: v.is_some_and(|v| v.armed),
+            vehicle_mode: v.map_or("other".into(), |v| format!("{:?}", v.mode).to_lowercase()),
+            landed: self.landed(),
+        }
+    }
+
+    /// Where the vehicle is, in `map`, if known.
+    pub fn position(&self) -> Option<Vector3<f64>> {
+        self.drone.as_ref().map(|d| d.pos)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn latest_before_is_strictly_older() {
+        let mut l = Latest::default();
+        l.put(1.0, 'a');
+        l.put(2.0, 'b');
+        assert_eq!(l.before(2.0), Some(&(1.0, 'a')));
+        assert_eq!(l.before(2.5), Some(&(2.0, 'b')));
+        assert_eq!(l.before(1.0), None);
+        l.put(1.5, 'x');
+        assert_eq!(l.newest(), Some(&(2.0, 'b')), "an older sample does not replace a newer one");
+    }
+}

@@ -1,0 +1,124 @@
+//! `px4_bridge`: the node set's side of PX4 over uXRCE-DDS (see `pipeline::px4_bridge`).
+//! What needs a clock lives here: the free-running supervisor ticks and offboard stream at
+//! `offboard_rate_hz`, and a land request at Ctrl-C while flying.
+
+use std::time::Duration;
+
+use node_runtime::{run_node, Inbox, Next, Started};
+use pipeline::px4_bridge::{Px4Bridge, Px4BridgeParams, Px4Out};
+use pipeline::px4::Px4Version;
+use pipeline::{log_bad_input, topics};
+use shepherd_msgs::px4_msgs::msg as px4;
+use shepherd_msgs::shepherd_msgs::msg as sm;
+
+enum Input {
+    Setpoint(sm::TrajectorySetpoint),
+    State(sm::ArenaState),
+    Score(sm::GameScore),
+    Odometry(px4::VehicleOdometry),
+    Status(px4::VehicleStatus),
+    Ack(px4::VehicleCommandAck),
+}
+
+fn main() {
+    run_node("px4_bridge", &[], |Started { mut ros, params: p, .. }: Started<Px4BridgeParams>| async move {
+        let mut bridge = Px4Bridge::from_params(&p)?;
+        let sp_pub = ros.publisher(&topics::FMU_TRAJECTORY_SETPOINT)?;
+        let ocm_pub = ros.publisher(&topics::FMU_OFFBOARD_MODE)?;
+        let cmd_pub = ros.publisher(&topics::FMU_VEHICLE_COMMAND)?;
+        let odom_pub = ros.publisher(&topics::DRONE_ODOM)?;
+        let status_pub = ros.publisher(&topics::SUPERVISOR_STATUS)?;
+        let tf_static = ros.publisher(&topics::TF_STATIC)?;
+        let _ = tf_static.publish(bridge.static_transform(&p.ned_frame));
+        let mut inbox: Inbox<Input> = Inbox::new(&ros);
+        inbox.subscribe(&mut ros, &topics::SETPOINT, Input::Setpoint)?;
+        inbox.subscribe(&mut ros, &topics::ARENA_STATE, Input::State)?;
+        inbox.subscribe(&mut ros, &topics::SCORE, Input::Score)?;
+        inbox.subscribe(&mut ros, &topics::FMU_VEHICLE_ODOMETRY, Input::Odometry)?;
+        match p.px4_version {
+            Px4Version::V1_16 => inbox.subscribe(&mut ros, &topics::FMU_VEHICLE_STATUS, Input::Status)?,
+            Px4Version::V1_15 => inbox.subscribe(&mut ros, &topics::FMU_VEHICLE_STATUS_V0, Input::Status)?,
+        }
+        inbox.subscribe(&mut ros, &topics::FMU_COMMAND_ACK, Input::Ack)?;
+        let clock = ros.clock.clone();
+        let now = move || clock.now_nanos() as f64 * 1e-9;
+        log::info!("PX4 {:?} bridge, {}; arena origin at NED {:?}, x axis heading {:.1} deg", p.px4_version, if p.lockstep { "lockstep" } else { "free-running" }, p.arena_pose.origin_ned, p.arena_pose.x_heading.to_degrees());
+        let send = |o: Px4Out| {
+            for c in o.commands {
+                let _ = cmd_pub.publish(c);
+            }
+            if let Some(sp) = o.setpoint {
+                let _ = sp_pub.publish(sp);
+            }
+            if let Some(m) = o.offboard_mode {
+                let _ = ocm_pub.publish(m);
+            }
+        };
+        let period = Duration::from_secs_f64(1.0 / p.offboard_rate_hz);
+        let mut next_tick = tokio::time::Instant::now() + period;
+        let mut game_over = false;
+        loop {
+            match inbox.next_until(Some(next_tick)).await {
+                Next::Input(Input::Setpoint(m)) => match bridge.link.planner_setpoint(&m, now()) {
+                    Ok(Some(out)) => {
+                        let t = convert_t(&m);
+                        if let Some(s) = bridge.link.status_due(t, &out) {
+                            let _ = status_pub.publish(s);
+                        }
+                        send(bridge.wire(t, &out));
+                    }
+                    Ok(None) => {}
+                    Err(Some(bad)) => log_bad_input(&bad),
+                    Err(None) => {}
+                },
+                Next::Input(Input::State(m)) => {
+                    if let Err(Some(bad)) = bridge.link.estimate(&m, now()) {
+                        log_bad_input(&bad);
+                    }
+                }
+                Next::Input(Input::Score(m)) => {
+                    if m.finished && !game_over {
+                        game_over = true;
+                        log::info!("the game is over: landing");
+                        bridge.link.game_over();
+                    }
+                }
+                Next::Input(Input::Odometry(m)) => match bridge.odometry(&m) {
+                    Ok(o) => {
+                        let _ = odom_pub.publish(o);
+                    }
+                    Err(bad) => log_bad_input(&bad),
+                },
+                Next::Input(Input::Status(m)) => bridge.status(&m, now()),
+                Next::Input(Input::Ack(a)) => {
+                    if a.result != px4::VehicleCommandAck::VEHICLE_CMD_RESULT_ACCEPTED && a.result != px4::VehicleCommandAck::VEHICLE_CMD_RESULT_IN_PROGRESS {
+                        log::warn!("PX4 refused command {} (result {})", a.command, a.result);
+                    }
+                }
+                Next::Timeout => {
+                    next_tick += period;
+                    if !p.lockstep {
+                        let t = now();
+                        let out = bridge.link.tick(t);
+                        if let Some(s) = bridge.link.status_due(t, &out) {
+                            let _ = status_pub.publish(s);
+                        }
+                        send(bridge.wire(t, &out));
+                    } else if let Some(s) = bridge.link.status_due(now(), &Default::default()) {
+                        let _ = status_pub.publish(s);
+                    }
+                }
+                Next::Shutdown => break,
+            }
+        }
+        let state = bridge.link.supervisor().state();
+        if !matches!(state, flight_supervisor::FlightState::Preflight | flight_supervisor::FlightState::Done) {
+            log::warn!("shut down while {}: the vehicle is left to PX4's offboard-loss failsafe", state.name());
+        }
+        Ok::<(), anyhow::Error>(())
+    });
+}
+
+fn convert_t(m: &sm::TrajectorySetpoint) -> f64 {
+    pipeline::convert::seconds(&m.header.stamp)
+}
