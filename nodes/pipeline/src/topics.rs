@@ -20,7 +20,7 @@ pub const CLOCK: TopicDef<rosgraph_msgs::msg::Clock> = TopicDef::new(CLOCK_TOPIC
 pub const DETECTIONS: TopicDef<sm::msg::Detections> = TopicDef::new("arena/detections", Qos::Reliable(SENSOR_PUB_DEPTH), "sim_plant", &["arena_estimator"])
     .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
     .because(SENSOR);
-pub const DRONE_ODOM: TopicDef<nav_msgs::msg::Odometry> = TopicDef::new("drone/odom", Qos::Reliable(SENSOR_PUB_DEPTH), "sim_plant", &["arena_estimator"])
+pub const DRONE_ODOM: TopicDef<nav_msgs::msg::Odometry> = TopicDef::new("drone/odom", Qos::Reliable(SENSOR_PUB_DEPTH), "sim_plant, px4_bridge or mavlink_bridge", &["arena_estimator"])
     .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
     .because(SENSOR);
 pub const GROUND_TRUTH: TopicDef<sm::msg::ArenaState> = TopicDef::new("sim/ground_truth", Qos::Reliable(DATA_DEPTH), "sim_plant", &["shepherd launch"])
@@ -42,8 +42,8 @@ pub const SETPOINT: TopicDef<sm::msg::TrajectorySetpoint> = TopicDef::new("plann
 
 pub const TF: TopicDef<tf2_msgs::msg::TFMessage> = TopicDef::new("/tf", Qos::Reliable(100), "arena_estimator", &["RViz, Foxglove, tf2 listeners"])
     .because("tf2's DynamicBroadcasterQoS and DynamicListenerQoS (reliable, volatile, keep last 100); `odom` -> `base_link` from each odometry sample");
-pub const TF_STATIC: TopicDef<tf2_msgs::msg::TFMessage> = TopicDef::new("/tf_static", Qos::Latched, "arena_estimator", &["RViz, Foxglove, tf2 listeners"])
-    .because("tf2's StaticBroadcasterQoS (reliable, transient local, keep last 1): `map` -> `odom`, sent once");
+pub const TF_STATIC: TopicDef<tf2_msgs::msg::TFMessage> = TopicDef::new("/tf_static", Qos::Latched, "arena_estimator, px4_bridge, mavlink_bridge", &["RViz, Foxglove, tf2 listeners"])
+    .because("tf2's StaticBroadcasterQoS (reliable, transient local, keep last 1): `map` -> `odom` and `map` -> the flight stack's local NED frame, sent once");
 
 pub const SUPERVISOR_STATUS: TopicDef<sm::msg::SupervisorStatus> = TopicDef::new("supervisor/status", Qos::Latched, "px4_bridge, mavlink_bridge", &["shepherd launch", "ros2 topic echo", "bags"])
     .because("sent on each transition and at 1 Hz; a late joiner gets the current flight state at once");
