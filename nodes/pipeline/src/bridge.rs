@@ -193,6 +193,26 @@ impl VehicleLink {
     pub fn position(&self) -> Option<Vector3<f64>> {
         self.drone.as_ref().map(|d| d.pos)
     }
+
+    /// The vehicle's last state, if known.
+    pub fn drone_state(&self) -> Option<&DroneState> {
+        self.drone.as_ref()
+    }
+}
+
+/// `map` -> the flight stack's local NED frame, for `/tf_static`.
+pub fn ned_static_transform(pose: &flight_supervisor::ArenaPose, ned_frame: &str) -> shepherd_msgs::tf2_msgs::msg::TFMessage {
+    use shepherd_msgs::geometry_msgs::msg::{Quaternion, Transform, TransformStamped, Vector3 as MVector3};
+    let (o, q) = pose.ned_frame_in_map();
+    let c = q.coords;
+    let transform = Transform { translation: MVector3 { x: o.x, y: o.y, z: o.z }, rotation: Quaternion { x: c.x, y: c.y, z: c.z, w: c.w } };
+    let header = shepherd_msgs::std_msgs::msg::Header { stamp: convert::time_of(0.0), frame_id: convert::FRAME.into() };
+    shepherd_msgs::tf2_msgs::msg::TFMessage { transforms: vec![TransformStamped { header, child_frame_id: ned_frame.into(), transform }] }
+}
+
+/// `sp` restamped at `t` (the tick it goes out in).
+pub fn stamped(sp: &TrajectorySetpoint, t: f64) -> TrajectorySetpoint {
+    TrajectorySetpoint { t, ..sp.clone() }
 }
 
 #[cfg(test)]

@@ -16,6 +16,8 @@ pub mod convert;
 pub mod decider;
 pub mod estimator;
 pub mod lockstep;
+pub mod mavlink;
+pub mod mavlink_bridge;
 pub mod planner;
 pub mod plant;
 pub mod px4;

@@ -131,68 +131,95 @@ pub fn vehicle_command(t: f64, cmd: StackCommand) -> px4::VehicleCommand {
 }
 
 /// `/drone/odom` (REP 105: `odom` -> `base_link`, ENU and FLU, twist in the body) from PX4's
-/// `vehicle_odometry` (NED or FRD world, FRD body, w-first quaternion), stamped with its
-/// sample time.
+/// `vehicle_odometry` (NED world, FRD body, w-first quaternion), stamped with its sample time.
 pub fn odometry_from(pose: &ArenaPose, m: &px4::VehicleOdometry) -> Result<Odometry, ConvertError> {
     const M: &str = "px4_msgs/VehicleOdometry";
-    let bad = |field: &str, value: f64| ConvertError::NonFinite { msg: M, field: field.into(), value };
     if m.pose_frame != px4::VehicleOdometry::POSE_FRAME_NED {
         return Err(ConvertError::BadCode { msg: M, field: "pose_frame (only NED: an FRD world has no known heading)", code: m.pose_frame });
     }
-    for (i, x) in m.position.iter().enumerate() {
-        if !x.is_finite() {
-            return Err(bad(&format!("position[{i}]"), f64::from(*x)));
-        }
-    }
-    for (i, x) in m.velocity.iter().chain(&m.q).enumerate() {
-        if !x.is_finite() {
-            let field = if i < 3 { format!("velocity[{i}]") } else { format!("q[{}]", i - 3) };
-            return Err(bad(&field, f64::from(*x)));
-        }
-    }
-    let q = NQuaternion::new(f64::from(m.q[0]), f64::from(m.q[1]), f64::from(m.q[2]), f64::from(m.q[3]));
-    let norm = q.norm();
-    if !(0.5..=1.5).contains(&norm) {
-        return Err(ConvertError::NotUnit { msg: M, field: "q", norm });
-    }
-    let att = pose.convert_attitude(&UnitQuaternion::from_quaternion(q));
-    let body_vel = match m.velocity_frame {
-        px4::VehicleOdometry::VELOCITY_FRAME_NED => att.inverse() * pose.rotate(&f64s(&m.velocity)),
-        px4::VehicleOdometry::VELOCITY_FRAME_BODY_FRD => ArenaPose::convert_body(&f64s(&m.velocity)),
+    let body_velocity = match m.velocity_frame {
+        px4::VehicleOdometry::VELOCITY_FRAME_NED => false,
+        px4::VehicleOdometry::VELOCITY_FRAME_BODY_FRD => true,
         code => return Err(ConvertError::BadCode { msg: M, field: "velocity_frame (NED or BODY_FRD)", code }),
     };
-    let rates = if m.angular_velocity.iter().all(|x| x.is_finite()) { ArenaPose::convert_body(&f64s(&m.angular_velocity)) } else { Vector3::zeros() };
-    let p = pose.map_of(&f64s(&m.position));
     let stamp = if m.timestamp_sample > 0 { m.timestamp_sample } else { m.timestamp };
-    let mut o = Odometry { header: Header { stamp: shepherd_msgs::builtin_interfaces::msg::Time::from_nanos(stamp as i64 * 1000), frame_id: ODOM_FRAME.into() }, child_frame_id: BASE_FRAME.into(), ..Odometry::default() };
-    o.pose.pose.position = Point { x: p.x, y: p.y, z: p.z };
-    let c = att.coords;
-    o.pose.pose.orientation = Quaternion { x: c.x, y: c.y, z: c.z, w: c.w };
-    o.twist.twist.linear = MVector3 { x: body_vel.x, y: body_vel.y, z: body_vel.z };
-    o.twist.twist.angular = MVector3 { x: rates.x, y: rates.y, z: rates.z };
-    // Diagonal variances through the frame rotation: var_map_i = sum_j R_ij^2 var_j.
-    let rot_var = |v: &[f32; 3], r: &dyn Fn(&Vector3<f64>) -> Vector3<f64>| -> [f64; 3] {
-        let mut out = [0.0; 3];
-        for (j, var) in v.iter().enumerate() {
-            let var = if var.is_finite() { f64::from(*var) } else { 0.0 };
-            let mut e = Vector3::zeros();
-            e[j] = 1.0;
-            let col = r(&e);
-            for (i, o) in out.iter_mut().enumerate() {
-                *o += col[i] * col[i] * var;
+    let variances = Some([m.position_variance, m.orientation_variance, m.velocity_variance]);
+    NedOdometry { msg: M, stamp_ns: micros_to_nanos(stamp), position: m.position, q: m.q, velocity: m.velocity, body_velocity, rates: m.angular_velocity, variances }.to_odometry(pose)
+}
+
+/// Odometry as a flight stack gives it: NED world, FRD body, w-first quaternion.
+pub struct NedOdometry {
+    /// The message it came in, for errors.
+    pub msg: &'static str,
+    pub stamp_ns: i64,
+    pub position: [f32; 3],
+    pub q: [f32; 4],
+    pub velocity: [f32; 3],
+    /// The velocity is in the FRD body (else in NED).
+    pub body_velocity: bool,
+    /// FRD body rates (NaN: unknown).
+    pub rates: [f32; 3],
+    /// Position (NED), orientation and velocity variances, diagonal.
+    pub variances: Option<[[f32; 3]; 3]>,
+}
+
+impl NedOdometry {
+    /// `/drone/odom`: REP 105 `odom` -> `base_link`, ENU/FLU, twist in the body.
+    pub fn to_odometry(&self, pose: &ArenaPose) -> Result<Odometry, ConvertError> {
+        let m = self.msg;
+        let bad = |field: String, value: f32| ConvertError::NonFinite { msg: m, field, value: f64::from(value) };
+        for (i, x) in self.position.iter().enumerate() {
+            if !x.is_finite() {
+                return Err(bad(format!("position[{i}]"), *x));
             }
         }
-        out
-    };
-    let pv = rot_var(&m.position_variance, &|e| pose.rotate(e));
-    let ov = rot_var(&m.orientation_variance, &|e| ArenaPose::convert_body(e));
-    let vv = rot_var(&m.velocity_variance, &|e| ArenaPose::convert_body(e));
-    for i in 0..3 {
-        o.pose.covariance[i * 7] = pv[i];
-        o.pose.covariance[(i + 3) * 7] = ov[i];
-        o.twist.covariance[i * 7] = vv[i];
+        for (i, x) in self.velocity.iter().enumerate() {
+            if !x.is_finite() {
+                return Err(bad(format!("velocity[{i}]"), *x));
+            }
+        }
+        for (i, x) in self.q.iter().enumerate() {
+            if !x.is_finite() {
+                return Err(bad(format!("q[{i}]"), *x));
+            }
+        }
+        let q = NQuaternion::new(f64::from(self.q[0]), f64::from(self.q[1]), f64::from(self.q[2]), f64::from(self.q[3]));
+        let norm = q.norm();
+        if !(0.5..=1.5).contains(&norm) {
+            return Err(ConvertError::NotUnit { msg: m, field: "q", norm });
+        }
+        let att = pose.convert_attitude(&UnitQuaternion::from_quaternion(q));
+        let body_vel = if self.body_velocity { ArenaPose::convert_body(&f64s(&self.velocity)) } else { att.inverse() * pose.rotate(&f64s(&self.velocity)) };
+        let rates = if self.rates.iter().all(|x| x.is_finite()) { ArenaPose::convert_body(&f64s(&self.rates)) } else { Vector3::zeros() };
+        let p = pose.map_of(&f64s(&self.position));
+        let mut o = Odometry { header: Header { stamp: shepherd_msgs::builtin_interfaces::msg::Time::from_nanos(self.stamp_ns), frame_id: ODOM_FRAME.into() }, child_frame_id: BASE_FRAME.into(), ..Odometry::default() };
+        o.pose.pose.position = Point { x: p.x, y: p.y, z: p.z };
+        let c = att.coords;
+        o.pose.pose.orientation = Quaternion { x: c.x, y: c.y, z: c.z, w: c.w };
+        o.twist.twist.linear = MVector3 { x: body_vel.x, y: body_vel.y, z: body_vel.z };
+        o.twist.twist.angular = MVector3 { x: rates.x, y: rates.y, z: rates.z };
+        if let Some([pv, ov, vv]) = &self.variances {
+            // Diagonal variances through the frame rotation: var_out_i = sum_j R_ij^2 var_j.
+            let rot_var = |v: &[f32; 3], r: &dyn Fn(&Vector3<f64>) -> Vector3<f64>| -> [f64; 3] {
+                let mut out = [0.0; 3];
+                for (j, var) in v.iter().enumerate() {
+                    let var = if var.is_finite() { f64::from(*var) } else { 0.0 };
+                    let col = r(&Vector3::from_fn(|i, _| if i == j { 1.0 } else { 0.0 }));
+                    for (i, o) in out.iter_mut().enumerate() {
+                        *o += col[i] * col[i] * var;
+                    }
+                }
+                out
+            };
+            let (pv, ov, vv) = (rot_var(pv, &|e| pose.rotate(e)), rot_var(ov, &ArenaPose::convert_body), rot_var(vv, &ArenaPose::convert_body));
+            for i in 0..3 {
+                o.pose.covariance[i * 7] = pv[i];
+                o.pose.covariance[(i + 3) * 7] = ov[i];
+                o.twist.covariance[i * 7] = vv[i];
+            }
+        }
+        Ok(o)
     }
-    Ok(o)
 }
 
 /// The supervisor's view of PX4 from `vehicle_status` (received at `heard`); landed comes

@@ -357,9 +357,14 @@ impl Supervisor {
         // state began.
         let hold = |at: Option<Vector3<f64>>| at.or(here).map(|pos| TrajectorySetpoint::hold(t, pos));
         if let Some(v) = link {
-            let airborne_states = [FlightState::TakingOff, FlightState::Offboarding, FlightState::Game, FlightState::Hold, FlightState::Landing];
+            let airborne_states = [FlightState::TakingOff, FlightState::Offboarding, FlightState::Game, FlightState::Hold];
             if !v.armed && airborne_states.contains(&self.state) && t - self.since > p.command_retry_s {
                 self.enter(t, FlightState::Done, Reason::Disarmed, &mut out);
+            }
+            // A stack that disarms itself on touchdown (ArduPilot LAND) ends the landing.
+            if !v.armed && self.state == FlightState::Landing && v.landed {
+                let reason = self.reason;
+                self.enter(t, FlightState::Done, reason, &mut out);
             }
         }
         if let Some(reason) = self.land_requested.filter(|_| ![FlightState::Landing, FlightState::Disarming, FlightState::Done].contains(&self.state)) {
@@ -391,6 +396,9 @@ impl Supervisor {
             FlightState::Arming => {
                 if link.is_some_and(|v| v.armed) {
                     self.enter(t, FlightState::TakingOff, Reason::Sequence, &mut out);
+                    // The stream asks for the take-off's altitude above where it began (a
+                    // stack taking off in its guided mode flies it).
+                    self.hold_at = here.map(|h| Vector3::new(h.x, h.y, p.takeoff_altitude));
                 } else if timed_out {
                     self.enter(t, FlightState::Done, Reason::StepTimeout, &mut out);
                 } else {

@@ -34,8 +34,8 @@ pub enum PlantInterface {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Asker {
     Px4(px4::VehicleCommand),
-    /// MAVLink: the command id and the asking system and component.
-    Mavlink { command: u16, system: u8, component: u8 },
+    /// MAVLink: the command and the asking system and component.
+    Mavlink { command: mavlink::dialects::common::MavCmd, system: u8, component: u8 },
 }
 
 /// The emulated flight stack around the world's drone.

@@ -19,6 +19,7 @@ enum Input {
     Px4Setpoint(px4::TrajectorySetpoint),
     Px4Offboard(px4::OffboardControlMode),
     Px4Command(px4::VehicleCommand),
+    Mavlink(pipeline::mavlink::MavHeader, pipeline::mavlink::MavMessage),
 }
 
 fn main() {
@@ -53,7 +54,17 @@ fn main() {
             }
             _ => None,
         };
-        let publish = |plant: &mut PlantStepper| {
+        // The autopilot's side of MAVLink: ArduPilot's heartbeat goes out at 1 Hz of game time.
+        let mut mav = match p.interface {
+            PlantInterface::Mavlink => {
+                let (link, rx) = pipeline::mavlink::Link::open(&p.mavlink_url, 1, 1).map_err(|e| anyhow::anyhow!("cannot open the MAVLink link {}: {e}", p.mavlink_url))?;
+                inbox.add(futures::stream::unfold(rx, |mut rx| async move { rx.recv().await.map(|(h, m)| (Input::Mavlink(h, m), rx)) }));
+                Some(link)
+            }
+            _ => None,
+        };
+        let beat_every = (p.control_rate_hz.round() as u64).max(1);
+        let publish = |plant: &mut PlantStepper, mav: &mut Option<pipeline::mavlink::Link>, step: u64| {
             let _ = clock_pub.publish(plant.clock());
             let _ = truth_pub.publish(plant.truth());
             let _ = score_pub.publish(plant.score());
@@ -70,6 +81,11 @@ fn main() {
                 let _ = status.publish(st);
                 let _ = odom.publish(o);
             }
+            if let Some(link) = mav.as_mut() {
+                for m in plant.mavlink_acks().into_iter().chain(plant.mavlink_outputs(step.is_multiple_of(beat_every))) {
+                    link.send(&m);
+                }
+            }
         };
         let rules = &plant.world().rules;
         log::info!("{} rules, seed {}, {}", rules.preset, p.seed, if p.lockstep { "lockstep".to_string() } else { format!("free-running at {}x", p.real_time_factor) });
@@ -83,6 +99,7 @@ fn main() {
             let stamp = match &input {
                 Input::Setpoint(m) => m.header.stamp.to_nanos(),
                 Input::Px4Setpoint(m) => pipeline::px4::micros_to_nanos(m.timestamp),
+                Input::Mavlink(_, pipeline::mavlink::MavMessage::SET_POSITION_TARGET_LOCAL_NED(m)) => i64::from(m.time_boot_ms) * 1_000_000,
                 _ => i64::MIN,
             };
             if let Some(sent) = frame_sent.take(stamp) {
@@ -99,13 +116,22 @@ fn main() {
                     plant.px4_command(&m);
                     None
                 }
+                Input::Mavlink(h, pipeline::mavlink::MavMessage::SET_POSITION_TARGET_LOCAL_NED(m)) => {
+                    let _ = h;
+                    plant.mavlink_target(&m).err()
+                }
+                Input::Mavlink(h, pipeline::mavlink::MavMessage::COMMAND_LONG(m)) => {
+                    plant.mavlink_command(&m, h.system_id as u8, h.component_id);
+                    None
+                }
+                Input::Mavlink(..) => None,
             };
             if let Some(bad) = bad {
                 log_bad_input(&bad);
             }
         };
         loop {
-            publish(&mut plant);
+            publish(&mut plant, &mut mav, step);
             if plant.detections().is_some() {
                 frame_sent.insert(plant.t_ns(), Instant::now());
             }
@@ -123,7 +149,7 @@ fn main() {
                     match inbox.next_until(Some(resend_at.into())).await {
                         Next::Input(m) => take(&mut plant, m, &mut frame_sent),
                         Next::Timeout => {
-                            publish(&mut plant);
+                            publish(&mut plant, &mut mav, step);
                             resend_at = Instant::now() + Duration::from_secs_f64(p.resend_s);
                         }
                         Next::Shutdown => return Ok(()),

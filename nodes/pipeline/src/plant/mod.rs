@@ -115,6 +115,8 @@ pub struct PlantStepper {
     stack: Option<FlightStack>,
     home_amsl: f64,
     after_game_s: f64,
+    /// MAVLink: the newest position target's time, ns (commands are dated by it).
+    last_target_ns: i64,
 }
 
 impl PlantStepper {
@@ -123,7 +125,7 @@ impl PlantStepper {
         let sensor_period = game_model::time::sensor_period_steps(control_rate_hz, sensor.params().rate_hz);
         let last_sp = TrajectorySetpoint::hold(0.0, world.drone.pos);
         let clock = StepClock::new(control_rate_hz).starting_at(world.t_ns);
-        let mut s = PlantStepper { world, sensor, clock, sensor_period, dt: 1.0 / control_rate_hz, lockstep, frame: None, pending: StepBuffer::default(), last_sp, gate: convert::FrameGate::default(), stack: None, home_amsl: 0.0, after_game_s: 0.0 };
+        let mut s = PlantStepper { world, sensor, clock, sensor_period, dt: 1.0 / control_rate_hz, lockstep, frame: None, pending: StepBuffer::default(), last_sp, gate: convert::FrameGate::default(), stack: None, home_amsl: 0.0, after_game_s: 0.0, last_target_ns: -1 };
         s.observe();
         s
     }
@@ -188,6 +190,60 @@ impl PlantStepper {
                 Asker::Mavlink { .. } => None,
             })
             .collect()
+    }
+
+    /// MAVLink `SET_POSITION_TARGET_LOCAL_NED` (a target ArduPilot would not take is
+    /// refused, named, and the vehicle keeps its last one).
+    pub fn mavlink_target(&mut self, m: &crate::mavlink::MavTarget) -> Result<(), BadInput> {
+        let Some(st) = self.stack.as_mut() else { return Ok(()) };
+        let sp = crate::mavlink::target_from(&st.pose, m).map_err(|e| ("mavlink SET_POSITION_TARGET_LOCAL_NED", e))?;
+        let stamp = i64::from(m.time_boot_ms) * 1_000_000;
+        self.last_target_ns = self.last_target_ns.max(stamp);
+        st.target(stamp, sp, &self.world);
+        Ok(())
+    }
+
+    /// MAVLink `COMMAND_LONG` from `system`/`component`; answered by `mavlink_acks`. It
+    /// carries no time: lockstep dates it by the last target, which the bridge sent before it.
+    pub fn mavlink_command(&mut self, m: &crate::mavlink::MavCommand, system: u8, component: u8) {
+        let stamp = self.last_target_ns;
+        let Some(st) = self.stack.as_mut() else { return };
+        let asker = Asker::Mavlink { command: m.command, system, component };
+        match crate::mavlink::command_from(m) {
+            Ok(cmd) => st.command(stamp, cmd, asker, &self.world),
+            Err(_) => st.refuse(asker, sim_plant::Refusal::Unsupported(m.command as u32)),
+        }
+    }
+
+    /// MAVLink `COMMAND_ACK`s for the commands answered since the last call.
+    pub fn mavlink_acks(&mut self) -> Vec<crate::mavlink::MavMessage> {
+        let Some(st) = self.stack.as_mut() else { return Vec::new() };
+        st.answers()
+            .into_iter()
+            .filter_map(|(asker, r)| match asker {
+                Asker::Mavlink { command: cmd, .. } => {
+                    if let Err(why) = &r {
+                        log::warn!("emulated ArduPilot refused {cmd:?}: {why}");
+                    }
+                    Some(crate::mavlink::MavMessage::COMMAND_ACK(crate::mavlink::ack(cmd, &r)))
+                }
+                Asker::Px4(_) => None,
+            })
+            .collect()
+    }
+
+    /// What the autopilot sends at this step: `LOCAL_POSITION_NED` and `ATTITUDE_QUATERNION`,
+    /// and, with `heartbeat`, `HEARTBEAT` and `EXTENDED_SYS_STATE` (ArduPilot: 1 Hz).
+    pub fn mavlink_outputs(&self, heartbeat: bool) -> Vec<crate::mavlink::MavMessage> {
+        use crate::mavlink::MavMessage as M;
+        let Some(st) = self.stack.as_ref() else { return Vec::new() };
+        let (lp, att) = crate::mavlink::vehicle_state(&st.pose, &self.world.drone.state(self.world.t));
+        let mut out = vec![M::LOCAL_POSITION_NED(lp), M::ATTITUDE_QUATERNION(att)];
+        if heartbeat {
+            out.push(M::HEARTBEAT(crate::mavlink::heartbeat(&st.autopilot)));
+            out.push(M::EXTENDED_SYS_STATE(crate::mavlink::extended_sys_state(&st.autopilot)));
+        }
+        out
     }
 
     /// PX4's `/fmu/out/vehicle_odometry` and `/fmu/out/vehicle_status` of the current step.

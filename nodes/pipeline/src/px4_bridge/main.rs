@@ -29,7 +29,7 @@ fn main() {
         let odom_pub = ros.publisher(&topics::DRONE_ODOM)?;
         let status_pub = ros.publisher(&topics::SUPERVISOR_STATUS)?;
         let tf_static = ros.publisher(&topics::TF_STATIC)?;
-        let _ = tf_static.publish(bridge.static_transform(&p.ned_frame));
+        let _ = tf_static.publish(pipeline::bridge::ned_static_transform(&p.arena_pose, &p.ned_frame));
         let mut inbox: Inbox<Input> = Inbox::new(&ros);
         inbox.subscribe(&mut ros, &topics::SETPOINT, Input::Setpoint)?;
         inbox.subscribe(&mut ros, &topics::ARENA_STATE, Input::State)?;

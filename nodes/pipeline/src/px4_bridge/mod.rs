@@ -10,11 +10,8 @@ use flight_supervisor::{ArenaPose, GameLimits, Outputs, StackCommand, Supervisor
 use game_model::PresetName;
 use node_runtime::node_parameters;
 use node_runtime::params::{in_ranges, MAX_SECONDS};
-use shepherd_msgs::geometry_msgs::msg::{Quaternion, Transform, TransformStamped, Vector3 as MVector3};
 use shepherd_msgs::nav_msgs::msg::Odometry;
 use shepherd_msgs::px4_msgs::msg as px4;
-use shepherd_msgs::std_msgs::msg::Header;
-use shepherd_msgs::tf2_msgs::msg::TFMessage;
 
 use crate::bridge::VehicleLink;
 use crate::lockstep::BadInput;
@@ -105,13 +102,5 @@ impl Px4Bridge {
         }
         let offboard_mode = Some(conv::offboard_control_mode(t, self.last_setpoint.as_ref()));
         Px4Out { commands, setpoint, offboard_mode }
-    }
-
-    /// `map` -> PX4's local NED frame, for `/tf_static`.
-    pub fn static_transform(&self, ned_frame: &str) -> TFMessage {
-        let (o, q) = self.pose.ned_frame_in_map();
-        let c = q.coords;
-        let transform = Transform { translation: MVector3 { x: o.x, y: o.y, z: o.z }, rotation: Quaternion { x: c.x, y: c.y, z: c.z, w: c.w } };
-        TFMessage { transforms: vec![TransformStamped { header: Header { stamp: convert::time_of(0.0), frame_id: convert::FRAME.into() }, child_frame_id: ned_frame.into(), transform }] }
     }
 }

@@ -1,0 +1,376 @@
+//! MAVLink (common dialect) to an ArduPilot Copter (or PX4 over MAVLink): the conversions
+//! between the node set's messages and MAVLink's, for both sides of the link:
+//! `mavlink_bridge` (ours, the companion computer) and `sim_plant`'s MAVLink interface (the
+//! autopilot's).
+//!
+//! ArduPilot's rules (<https://ardupilot.org/dev/docs/copter-commands-in-guided-mode.html>):
+//! `SET_POSITION_TARGET_LOCAL_NED` in `MAV_FRAME_LOCAL_NED`, its `type_mask` bits set for
+//! the fields to ignore; position, velocity and acceleration each given for all three axes
+//! or not at all, at least one of them given, no force. Modes by `MAV_CMD_DO_SET_MODE`
+//! (param1 = 1, custom mode enabled; param2 = the Copter mode number), arming by
+//! `MAV_CMD_COMPONENT_ARM_DISARM`, take-off by `MAV_CMD_NAV_TAKEOFF` (param7: altitude
+//! above home, m) (<https://ardupilot.org/dev/docs/mavlink-get-set-flightmode.html>).
+
+use flight_supervisor::{ArenaPose, StackCommand, VehicleMode, VehicleView};
+use game_model::{DroneState, TrajectorySetpoint};
+use mavlink::dialects::common::{
+    MavAutopilot, MavCmd, MavFrame, MavLandedState, MavModeFlag, MavResult, MavState, MavType, PositionTargetTypemask, ATTITUDE_QUATERNION_DATA, COMMAND_ACK_DATA, COMMAND_LONG_DATA, EXTENDED_SYS_STATE_DATA, HEARTBEAT_DATA, LOCAL_POSITION_NED_DATA,
+    ODOMETRY_DATA, SET_POSITION_TARGET_LOCAL_NED_DATA,
+};
+use nalgebra::{UnitQuaternion, Vector3};
+use shepherd_msgs::nav_msgs::msg::Odometry;
+use sim_plant::{Autopilot, AutopilotCommand, AutopilotMode, Refusal};
+
+use crate::convert::ConvertError;
+use crate::px4::NedOdometry;
+
+/// ArduCopter's flight mode numbers (`custom_mode`, ArduCopter mode.h).
+pub mod copter_mode {
+    pub const STABILIZE: u32 = 0;
+    pub const GUIDED: u32 = 4;
+    pub const LOITER: u32 = 5;
+    pub const LAND: u32 = 9;
+}
+
+/// ArduPilot's force-arm/disarm magic value for param2 (mavlink-arming-and-disarming).
+pub const FORCE_MAGIC: f32 = 21196.0;
+
+fn f32s(v: &Vector3<f64>) -> [f32; 3] {
+    [v.x as f32, v.y as f32, v.z as f32]
+}
+
+/// Game seconds as `time_boot_ms` (the autopilot's boot is the game's start).
+pub fn boot_ms(t: f64) -> u32 {
+    (t * 1e3).round().clamp(0.0, f64::from(u32::MAX)) as u32
+}
+
+/// The position target ArduPilot accepts for a `map` setpoint. Position and velocity must
+/// each be whole: a setpoint that holds only the altitude (the planner's tracking: xy
+/// velocity, z position) becomes a velocity target whose vertical part closes the altitude
+/// error with `gain` (1/s) from the vehicle's last known state.
+pub fn position_target(pose: &ArenaPose, sp: &TrajectorySetpoint, now: Option<&DroneState>, gain: f64) -> SET_POSITION_TARGET_LOCAL_NED_DATA {
+    let whole = |v: &[Option<f64>; 3]| v.iter().all(Option::is_some);
+    let vec = |v: &[Option<f64>; 3]| Vector3::new(v[0].unwrap_or(0.0), v[1].unwrap_or(0.0), v[2].unwrap_or(0.0));
+    let mut velocity = sp.velocity;
+    for i in 0..3 {
+        if velocity[i].is_none() {
+            if let (Some(p), Some(s)) = (sp.position[i], now) {
+                velocity[i] = Some(gain * (p - s.pos[i]));
+            } else if !whole(&sp.position) {
+                velocity[i] = Some(0.0);
+            }
+        }
+    }
+    let use_pos = whole(&sp.position);
+    let use_vel = whole(&velocity) && (!use_pos || sp.velocity.iter().any(Option::is_some));
+    let mut mask = PositionTargetTypemask::POSITION_TARGET_TYPEMASK_AX_IGNORE | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_AY_IGNORE | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_AZ_IGNORE | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE;
+    let p = if use_pos { f32s(&pose.ned_of(&vec(&sp.position))) } else { [f32::NAN; 3] };
+    let v = if use_vel { f32s(&pose.rotate(&vec(&velocity))) } else { [f32::NAN; 3] };
+    if !use_pos {
+        mask |= PositionTargetTypemask::POSITION_TARGET_TYPEMASK_X_IGNORE | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_Y_IGNORE | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_Z_IGNORE;
+    }
+    if !use_vel {
+        mask |= PositionTargetTypemask::POSITION_TARGET_TYPEMASK_VX_IGNORE | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_VY_IGNORE | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_VZ_IGNORE;
+    }
+    let yaw = sp.yaw.map(|y| pose.convert_yaw(y) as f32);
+    if yaw.is_none() {
+        mask |= PositionTargetTypemask::POSITION_TARGET_TYPEMASK_YAW_IGNORE;
+    }
+    SET_POSITION_TARGET_LOCAL_NED_DATA {
+        time_boot_ms: boot_ms(sp.t),
+        x: p[0],
+        y: p[1],
+        z: p[2],
+        vx: v[0],
+        vy: v[1],
+        vz: v[2],
+        afx: f32::NAN,
+        afy: f32::NAN,
+        afz: f32::NAN,
+        yaw: yaw.unwrap_or(f32::NAN),
+        yaw_rate: f32::NAN,
+        type_mask: mask,
+        target_system: 1,
+        target_component: 1,
+        coordinate_frame: MavFrame::MAV_FRAME_LOCAL_NED,
+    }
+}
+
+/// `COMMAND_LONG` for a supervisor command, to ArduPilot (system 1, component 1).
+pub fn command_long(cmd: StackCommand) -> COMMAND_LONG_DATA {
+    let mode = |m: u32| (MavCmd::MAV_CMD_DO_SET_MODE, [1.0, m as f32, 0.0]);
+    let (command, p, p7) = match cmd {
+        StackCommand::Arm => (MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, [1.0, 0.0, 0.0], 0.0),
+        StackCommand::Disarm => (MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, [0.0, 0.0, 0.0], 0.0),
+        StackCommand::Takeoff(alt) => (MavCmd::MAV_CMD_NAV_TAKEOFF, [0.0, 0.0, 0.0], alt as f32),
+        StackCommand::Offboard => (mode(copter_mode::GUIDED).0, mode(copter_mode::GUIDED).1, 0.0),
+        StackCommand::Hold => (mode(copter_mode::LOITER).0, mode(copter_mode::LOITER).1, 0.0),
+        StackCommand::Land => (mode(copter_mode::LAND).0, mode(copter_mode::LAND).1, 0.0),
+    };
+    COMMAND_LONG_DATA { param1: p[0], param2: p[1], param3: p[2], param4: 0.0, param5: 0.0, param6: 0.0, param7: p7, command, target_system: 1, target_component: 1, confirmation: 0 }
+}
+
+/// The supervisor's view from the autopilot's heartbeat (heard at `heard`).
+pub fn view_from(hb: &HEARTBEAT_DATA, heard: f64) -> VehicleView {
+    let custom = hb.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED);
+    let mode = match (custom, hb.custom_mode) {
+        (true, copter_mode::GUIDED) => VehicleMode::Offboard,
+        (true, copter_mode::LOITER) => VehicleMode::Hold,
+        (true, copter_mode::LAND) => VehicleMode::Land,
+        _ => VehicleMode::Other,
+    };
+    VehicleView { heard, armed: hb.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED), mode, landed: false, battery: None }
+}
+
+/// Landed, from `EXTENDED_SYS_STATE` (None when the autopilot does not know).
+pub fn landed_from(m: &EXTENDED_SYS_STATE_DATA) -> Option<bool> {
+    match m.landed_state {
+        MavLandedState::MAV_LANDED_STATE_ON_GROUND => Some(true),
+        MavLandedState::MAV_LANDED_STATE_UNDEFINED => None,
+        _ => Some(false),
+    }
+}
+
+/// `/drone/odom` from `LOCAL_POSITION_NED` and the latest `ATTITUDE_QUATERNION` (w first,
+/// FRD body in NED).
+pub fn odometry_from_local(pose: &ArenaPose, lp: &LOCAL_POSITION_NED_DATA, att: &ATTITUDE_QUATERNION_DATA) -> Result<Odometry, ConvertError> {
+    NedOdometry {
+        msg: "mavlink LOCAL_POSITION_NED + ATTITUDE_QUATERNION",
+        stamp_ns: i64::from(lp.time_boot_ms) * 1_000_000,
+        position: [lp.x, lp.y, lp.z],
+        q: [att.q1, att.q2, att.q3, att.q4],
+        velocity: [lp.vx, lp.vy, lp.vz],
+        body_velocity: false,
+        rates: [att.rollspeed, att.pitchspeed, att.yawspeed],
+        variances: None,
+    }
+    .to_odometry(pose)
+}
+
+/// `/drone/odom` from MAVLink `ODOMETRY` (local NED pose, FRD-body velocity).
+pub fn odometry_from_odometry(pose: &ArenaPose, m: &ODOMETRY_DATA) -> Result<Odometry, ConvertError> {
+    const M: &str = "mavlink ODOMETRY";
+    if m.frame_id != MavFrame::MAV_FRAME_LOCAL_NED {
+        return Err(ConvertError::BadCode { msg: M, field: "frame_id (only MAV_FRAME_LOCAL_NED)", code: m.frame_id as u8 });
+    }
+    let body_velocity = match m.child_frame_id {
+        MavFrame::MAV_FRAME_BODY_FRD => true,
+        MavFrame::MAV_FRAME_LOCAL_NED => false,
+        other => return Err(ConvertError::BadCode { msg: M, field: "child_frame_id (MAV_FRAME_BODY_FRD or MAV_FRAME_LOCAL_NED)", code: other as u8 }),
+    };
+    NedOdometry { msg: M, stamp_ns: i64::try_from(m.time_usec).unwrap_or(0).saturating_mul(1000), position: [m.x, m.y, m.z], q: m.q, velocity: [m.vx, m.vy, m.vz], body_velocity, rates: [m.rollspeed, m.pitchspeed, m.yawspeed], variances: None }.to_odometry(pose)
+}
+
+// --- The autopilot's side (the ArduPilot-like plant) ---
+
+/// Why a position target was not taken (ArduPilot ignores it, or stops the vehicle).
+pub fn target_from(pose: &ArenaPose, m: &SET_POSITION_TARGET_LOCAL_NED_DATA) -> Result<TrajectorySetpoint, String> {
+    use PositionTargetTypemask as T;
+    if m.coordinate_frame != MavFrame::MAV_FRAME_LOCAL_NED {
+        return Err(format!("coordinate_frame {:?} is not MAV_FRAME_LOCAL_NED", m.coordinate_frame));
+    }
+    let group = |bits: [T; 3], what: &str| -> Result<bool, String> {
+        let ignored = bits.iter().filter(|b| m.type_mask.contains(**b)).count();
+        match ignored {
+            0 => Ok(true),
+            3 => Ok(false),
+            _ => Err(format!("type_mask {:#06x} gives {what} for some axes only", m.type_mask.bits())),
+        }
+    };
+    let pos = group([T::POSITION_TARGET_TYPEMASK_X_IGNORE, T::POSITION_TARGET_TYPEMASK_Y_IGNORE, T::POSITION_TARGET_TYPEMASK_Z_IGNORE], "position")?;
+    let vel = group([T::POSITION_TARGET_TYPEMASK_VX_IGNORE, T::POSITION_TARGET_TYPEMASK_VY_IGNORE, T::POSITION_TARGET_TYPEMASK_VZ_IGNORE], "velocity")?;
+    if m.type_mask.contains(T::POSITION_TARGET_TYPEMASK_FORCE_SET) {
+        return Err("force targets are not supported".into());
+    }
+    if !pos && !vel {
+        return Err(format!("type_mask {:#06x} gives neither position nor velocity", m.type_mask.bits()));
+    }
+    let finite = |v: [f32; 3], what: &str| -> Result<Vector3<f64>, String> {
+        if v.iter().all(|x| x.is_finite()) {
+            Ok(Vector3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2])))
+        } else {
+            Err(format!("{what} {v:?} is not finite"))
+        }
+    };
+    let p = if pos { Some(pose.map_of(&finite([m.x, m.y, m.z], "position")?)) } else { None };
+    let v = if vel { Some(pose.rotate(&finite([m.vx, m.vy, m.vz], "velocity")?)) } else { None };
+    let yaw = (!m.type_mask.contains(T::POSITION_TARGET_TYPEMASK_YAW_IGNORE) && m.yaw.is_finite()).then(|| pose.convert_yaw(f64::from(m.yaw)));
+    Ok(TrajectorySetpoint { t: f64::from(m.time_boot_ms) * 1e-3, position: p.map_or([None; 3], |p| [Some(p.x), Some(p.y), Some(p.z)]), velocity: v.map_or([None; 3], |v| [Some(v.x), Some(v.y), Some(v.z)]), yaw })
+}
+
+/// A `COMMAND_LONG` as the autopilot takes it, or the result that refuses it.
+pub fn command_from(m: &COMMAND_LONG_DATA) -> Result<AutopilotCommand, MavResult> {
+    match m.command {
+        MavCmd::MAV_CMD_COMPONENT_ARM_DISARM => Ok(if m.param1 >= 0.5 { AutopilotCommand::Arm } else { AutopilotCommand::Disarm }),
+        MavCmd::MAV_CMD_NAV_TAKEOFF => Ok(AutopilotCommand::Takeoff(Some(f64::from(m.param7)))),
+        MavCmd::MAV_CMD_NAV_LAND => Ok(AutopilotCommand::SetMode(AutopilotMode::Land)),
+        MavCmd::MAV_CMD_DO_SET_MODE if m.param1 as u32 & 1 == 1 => match m.param2 as u32 {
+            copter_mode::GUIDED => Ok(AutopilotCommand::SetMode(AutopilotMode::Offboard)),
+            copter_mode::LOITER => Ok(AutopilotCommand::SetMode(AutopilotMode::Hold)),
+            copter_mode::LAND => Ok(AutopilotCommand::SetMode(AutopilotMode::Land)),
+            copter_mode::STABILIZE => Ok(AutopilotCommand::SetMode(AutopilotMode::Idle)),
+            _ => Err(MavResult::MAV_RESULT_UNSUPPORTED),
+        },
+        _ => Err(MavResult::MAV_RESULT_UNSUPPORTED),
+    }
+}
+
+pub fn ack(command: MavCmd, r: &Result<(), Refusal>) -> COMMAND_ACK_DATA {
+    let result = match r {
+        Ok(()) => MavResult::MAV_RESULT_ACCEPTED,
+        Err(Refusal::Unsupported(_)) => MavResult::MAV_RESULT_UNSUPPORTED,
+        Err(Refusal::NoOffboardStream(_)) => MavResult::MAV_RESULT_TEMPORARILY_REJECTED,
+        Err(_) => MavResult::MAV_RESULT_DENIED,
+    };
+    COMMAND_ACK_DATA { command, result }
+}
+
+/// The autopilot's `HEARTBEAT`: a quadrotor, ArduPilot, its Copter mode, armed or not.
+pub fn heartbeat(ap: &Autopilot) -> HEARTBEAT_DATA {
+    let custom_mode = match ap.mode {
+        AutopilotMode::Idle | AutopilotMode::Takeoff => copter_mode::STABILIZE,
+        AutopilotMode::Hold => copter_mode::LOITER,
+        AutopilotMode::Land => copter_mode::LAND,
+        AutopilotMode::Offboard => copter_mode::GUIDED,
+    };
+    let mut base_mode = MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED;
+    if ap.armed {
+        base_mode |= MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED;
+    }
+    let system_status = if ap.armed { MavState::MAV_STATE_ACTIVE } else { MavState::MAV_STATE_STANDBY };
+    HEARTBEAT_DATA { custom_mode, mavtype: MavType::MAV_TYPE_QUADROTOR, autopilot: MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA, base_mode, system_status, mavlink_version: 3 }
+}
+
+pub fn extended_sys_state(ap: &Autopilot) -> EXTENDED_SYS_STATE_DATA {
+    let landed_state = if ap.landed { MavLandedState::MAV_LANDED_STATE_ON_GROUND } else { MavLandedState::MAV_LANDED_STATE_IN_AIR };
+    EXTENDED_SYS_STATE_DATA { landed_state, ..Default::default() }
+}
+
+/// `LOCAL_POSITION_NED` and `ATTITUDE_QUATERNION` of the simulated drone.
+pub fn vehicle_state(pose: &ArenaPose, s: &DroneState) -> (LOCAL_POSITION_NED_DATA, ATTITUDE_QUATERNION_DATA) {
+    let p = f32s(&pose.ned_of(&s.pos));
+    let v = f32s(&pose.rotate(&s.vel));
+    let q = pose.convert_attitude(&UnitQuaternion::from_euler_angles(0.0, 0.0, s.yaw)).coords;
+    let t = boot_ms(s.t);
+    (
+        LOCAL_POSITION_NED_DATA { time_boot_ms: t, x: p[0], y: p[1], z: p[2], vx: v[0], vy: v[1], vz: v[2] },
+        ATTITUDE_QUATERNION_DATA { time_boot_ms: t, q1: q.w as f32, q2: q.x as f32, q3: q.y as f32, q4: q.z as f32, rollspeed: 0.0, pitchspeed: 0.0, yawspeed: 0.0, ..Default::default() },
+    )
+}
+
+/// A MAVLink connection (`udpin:`/`udpout:` address) whose messages arrive on a channel: a
+/// reader thread blocks on the socket so the node's async loop does not. A message that does
+/// not parse (bad CRC, unknown id) is logged and skipped; the link goes on.
+pub struct Link {
+    conn: std::sync::Arc<mavlink::Connection<MavMessage>>,
+    header: MavHeader,
+}
+
+pub use mavlink::dialects::common::MavMessage;
+pub use mavlink::dialects::common::{COMMAND_LONG_DATA as MavCommand, SET_POSITION_TARGET_LOCAL_NED_DATA as MavTarget};
+pub use mavlink::MavHeader;
+
+impl Link {
+    /// Whether `url` is a MAVLink address this link can open (udpin:, udpout:, tcpin:,
+    /// tcpout:, serial:), with the reason when not.
+    pub fn check_url(url: &str) -> Result<(), String> {
+        mavlink::ConnectionAddress::parse_address(url).map(|_| ()).map_err(|e| format!("mavlink_url '{url}' is not a MAVLink address (udpin:HOST:PORT, udpout:HOST:PORT, ...): {e}"))
+    }
+
+    /// Opens `url` as system `system_id`, component `component_id`; returns the link and the
+    /// stream of what it receives.
+    pub fn open(url: &str, system_id: u8, component_id: u8) -> std::io::Result<(Link, tokio::sync::mpsc::UnboundedReceiver<(MavHeader, MavMessage)>)> {
+        let mut conn = mavlink::connect::<MavMessage>(url)?;
+        mavlink::MavConnection::set_protocol_version(&mut conn, mavlink::MavlinkVersion::V2);
+        mavlink::MavConnection::set_allow_recv_any_version(&mut conn, true);
+        let conn = std::sync::Arc::new(conn);
+        let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
+        let reader = conn.clone();
+        let url = url.to_string();
+        std::thread::Builder::new().name("mavlink-rx".into()).spawn(move || {
+            let mut bad = 0u64;
+            loop {
+                match mavlink::MavConnection::recv(&*reader) {
+                    Ok(m) => {
+                        if tx.send(m).is_err() {
+                            return;
+                        }
+                    }
+                    Err(mavlink::error::MessageReadError::Io(e)) if e.kind() == std::io::ErrorKind::WouldBlock || e.kind() == std::io::ErrorKind::TimedOut => {}
+                    Err(mavlink::error::MessageReadError::Io(e)) => {
+                        log::error!("MAVLink link {url}: {e}; retrying");
+                        std::thread::sleep(std::time::Duration::from_millis(200));
+                    }
+                    Err(e) => {
+                        bad += 1;
+                        if bad.is_power_of_two() {
+                            log::warn!("MAVLink link {url}: skipped a message that does not parse ({e}); {bad} so far");
+                        }
+                    }
+                }
+            }
+        })?;
+        Ok((Link { conn, header: MavHeader { system_id: u32::from(system_id), component_id, sequence: 0 } }, rx))
+    }
+
+    /// Sends `m` (a send error is logged: UDP to a peer not yet there is not fatal).
+    pub fn send(&mut self, m: &MavMessage) {
+        self.header.sequence = self.header.sequence.wrapping_add(1);
+        if let Err(e) = mavlink::MavConnection::send(&*self.conn, &self.header, m) {
+            log::debug!("MAVLink send failed: {e}");
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use PositionTargetTypemask as T;
+
+    /// The planner's tracking setpoint (xy velocity, z position) becomes a whole velocity
+    /// target: ArduPilot takes no partial groups. Worked by hand with the default pose (map
+    /// = ENU): vx_map 1 -> east 1 (vy_ned), vy_map 2 -> north 2 (vx_ned); z error 0.5 m at
+    /// gain 1.5 -> climb 0.75 m/s (vz_ned -0.75).
+    #[test]
+    fn mixed_setpoints_become_whole_velocity_targets() {
+        let pose = ArenaPose::default();
+        let sp = TrajectorySetpoint { t: 1.24, position: [None, None, Some(1.5)], velocity: [Some(1.0), Some(2.0), None], yaw: None };
+        let now = DroneState { t: 1.22, pos: Vector3::new(3.0, 3.0, 1.0), vel: Vector3::zeros(), yaw: 0.0 };
+        let m = position_target(&pose, &sp, Some(&now), 1.5);
+        assert_eq!(m.time_boot_ms, 1240);
+        assert_eq!(m.type_mask.bits(), 1 | 2 | 4 | 64 | 128 | 256 | 1024 | 2048, "position, accel, yaw and yaw rate ignored: {:#06x}", m.type_mask.bits());
+        assert_eq!((m.vx, m.vy, m.vz), (2.0, 1.0, -0.75));
+        let back = target_from(&pose, &m).unwrap();
+        assert!(back.position.iter().all(Option::is_none));
+        assert!((back.velocity[2].unwrap() - 0.75).abs() < 1e-6);
+        // A whole position target (hold): position only, mask 3576 as ArduPilot documents it.
+        let hold = TrajectorySetpoint::hold(2.0, Vector3::new(4.0, 5.0, 1.5));
+        let m = position_target(&pose, &hold, Some(&now), 1.5);
+        assert_eq!(m.type_mask.bits(), 3576);
+        assert_eq!((m.x, m.y, m.z), (5.0, 4.0, -1.5));
+    }
+
+    #[test]
+    fn the_autopilot_refuses_partial_groups_and_other_frames() {
+        let pose = ArenaPose::default();
+        let mut m = position_target(&pose, &TrajectorySetpoint::hold(2.0, Vector3::new(4.0, 5.0, 1.5)), None, 1.5);
+        m.type_mask |= T::POSITION_TARGET_TYPEMASK_Z_IGNORE;
+        assert!(target_from(&pose, &m).unwrap_err().contains("some axes only"));
+        m.type_mask.remove(T::POSITION_TARGET_TYPEMASK_Z_IGNORE);
+        m.coordinate_frame = MavFrame::MAV_FRAME_GLOBAL;
+        assert!(target_from(&pose, &m).is_err());
+    }
+
+    #[test]
+    fn commands_map_to_copter_modes() {
+        let c = command_long(StackCommand::Offboard);
+        assert_eq!((c.command, c.param1, c.param2), (MavCmd::MAV_CMD_DO_SET_MODE, 1.0, 4.0));
+        assert_eq!(command_from(&c), Ok(AutopilotCommand::SetMode(AutopilotMode::Offboard)));
+        let t = command_long(StackCommand::Takeoff(1.6));
+        assert_eq!(command_from(&t), Ok(AutopilotCommand::Takeoff(Some(1.6f32 as f64))));
+        assert_eq!(command_from(&command_long(StackCommand::Land)), Ok(AutopilotCommand::SetMode(AutopilotMode::Land)));
+        let hb = HEARTBEAT_DATA { custom_mode: copter_mode::LOITER, base_mode: MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED, ..Default::default() };
+        let v = view_from(&hb, 3.0);
+        assert!(v.armed && v.mode == VehicleMode::Hold);
+    }
+}

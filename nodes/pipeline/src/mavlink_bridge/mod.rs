@@ -1,0 +1,175 @@
+//! The `mavlink_bridge` node: the node set's side of an ArduPilot Copter (or any autopilot
+//! taking ArduPilot's GUIDED-mode MAVLink) over UDP. `/planner/setpoint` becomes
+//! `SET_POSITION_TARGET_LOCAL_NED` (local NED, its type mask from the fields the setpoint
+//! leaves free, whole groups as ArduPilot takes them); `LOCAL_POSITION_NED` with
+//! `ATTITUDE_QUATERNION`, or `ODOMETRY`, becomes `/drone/odom`; `HEARTBEAT` and
+//! `EXTENDED_SYS_STATE` feed the vehicle supervisor, whose commands go out as `COMMAND_LONG`
+//! (GUIDED, arm, take-off, LOITER, LAND, disarm). It sends its own heartbeat at 1 Hz, as a
+//! companion computer.
+//!
+//! Touch-and-go on ArduPilot: a head block lands the vehicle in GUIDED (DISARM_DELAY = 0
+//! keeps it armed); a landed GUIDED vehicle ignores position targets, so when the planner
+//! asks to climb again the bridge sends `MAV_CMD_NAV_TAKEOFF` to the setpoint's altitude.
+
+use flight_supervisor::{ArenaPose, FlightState, GameLimits, Outputs, StackCommand, SupervisorParams};
+use game_model::PresetName;
+use mavlink::dialects::common::{ATTITUDE_QUATERNION_DATA, EXTENDED_SYS_STATE_DATA, HEARTBEAT_DATA, LOCAL_POSITION_NED_DATA, ODOMETRY_DATA};
+use node_runtime::node_parameters;
+use node_runtime::params::in_ranges;
+use shepherd_msgs::nav_msgs::msg::Odometry;
+
+use crate::bridge::VehicleLink;
+use crate::lockstep::BadInput;
+use crate::mavlink::{self as conv, MavMessage};
+use crate::rules::{GameRules, RulesLoadError};
+use crate::convert;
+
+node_parameters! {
+    /// Parameters of the mavlink_bridge node.
+    pub struct MavlinkBridgeParams {
+        /// Follow /clock (game time in simulation).
+        pub use_sim_time: bool = false,
+        /// Rule preset: paper or iarc (the arena's size and the game's length).
+        pub preset: PresetName = PresetName::Paper,
+        /// Rules file (YAML or JSON) applied over the preset; empty: none.
+        pub rules_file: String = String::new(),
+        /// Single rule overrides KEY=VALUE, applied after rules_file.
+        pub rules_set: Vec<String> = Vec::new(),
+        /// Tick the supervisor on each planner setpoint, at its stamp, in step with the plant.
+        pub lockstep: bool = false,
+        /// Where to talk to the autopilot: udpin:ADDR:PORT (listen; the autopilot sends to
+        /// it, as ArduPilot SITL's --out does) or udpout:ADDR:PORT.
+        pub mavlink_url: String = "udpin:127.0.0.1:14550".into(),
+        /// Our MAVLink system and component ids (191: MAV_COMP_ID_ONBOARD_COMPUTER).
+        pub system_id: u8 = 1,
+        pub component_id: u8 = 191,
+        /// Where the arena's map frame lies in the autopilot's local NED frame.
+        pub arena_pose: ArenaPose = ArenaPose::default(),
+        /// TF name of the autopilot's local NED frame (child of map on /tf_static).
+        pub ned_frame: String = "mavlink_local_ned".into(),
+        /// Free-running: supervisor ticks and targets, Hz.
+        pub rate_hz: f64 = 20.0,
+        /// Gain closing an altitude error into a climb rate when a target must be all
+        /// velocity, 1/s.
+        pub altitude_gain: f64 = 1.5,
+        /// Below this height over the floor and slow: landed (when no EXTENDED_SYS_STATE), m.
+        pub landed_height: f64 = 0.1,
+        /// The vehicle supervisor (ArduPilot order: GUIDED, arm, take off).
+        pub supervisor: SupervisorParams = SupervisorParams { guided_takeoff: true, vehicle_timeout_s: 3.0, ..SupervisorParams::default() },
+    }
+}
+
+crate::rules::game_rules!(MavlinkBridgeParams);
+
+impl node_runtime::NodeParameters for MavlinkBridgeParams {
+    fn validate(&self) -> Result<(), String> {
+        in_ranges(&[("rate_hz", self.rate_hz, 1.0, 1000.0), ("altitude_gain", self.altitude_gain, 0.01, 20.0), ("landed_height", self.landed_height, 0.0, 1.0)])?;
+        crate::mavlink::Link::check_url(&self.mavlink_url)?;
+        self.arena_pose.validate()?;
+        self.supervisor.validate()
+    }
+}
+
+/// The bridge: the vehicle link and MAVLink's wire.
+pub struct MavlinkBridge {
+    pub link: VehicleLink,
+    pose: ArenaPose,
+    gain: f64,
+    attitude: Option<ATTITUDE_QUATERNION_DATA>,
+    /// The newest `LOCAL_POSITION_NED` time, s: heartbeats carry no stamp, so lockstep
+    /// dates them by it.
+    last_local_t: f64,
+    landed: Option<bool>,
+    /// When a re-take-off was last sent, s.
+    retakeoff_sent: f64,
+}
+
+impl MavlinkBridge {
+    pub fn from_params(p: &MavlinkBridgeParams) -> Result<MavlinkBridge, RulesLoadError> {
+        let rules = p.rules()?;
+        let limits = GameLimits { arena_size: rules.arena.size, duration: rules.arena.duration };
+        Ok(MavlinkBridge { link: VehicleLink::new(p.supervisor.clone(), limits, p.lockstep, p.landed_height), pose: p.arena_pose.clone(), gain: p.altitude_gain, attitude: None, last_local_t: 0.0, landed: None, retakeoff_sent: f64::NEG_INFINITY })
+    }
+
+    pub fn pose(&self) -> &ArenaPose {
+        &self.pose
+    }
+
+    /// A message from the autopilot, received at `now`; `/drone/odom` when it gives one.
+    pub fn receive(&mut self, m: &MavMessage, now: f64) -> Result<Option<Odometry>, BadInput> {
+        const WIRE: &str = "mavlink";
+        let odom = match m {
+            MavMessage::ATTITUDE_QUATERNION(a) => {
+                self.attitude = Some(a.clone());
+                None
+            }
+            MavMessage::LOCAL_POSITION_NED(lp) => self.local_position(lp)?,
+            MavMessage::ODOMETRY(o) => Some(self.odometry(o)?),
+            MavMessage::HEARTBEAT(hb) => {
+                self.heartbeat(hb, now);
+                None
+            }
+            MavMessage::EXTENDED_SYS_STATE(e) => {
+                self.sys_state(e);
+                None
+            }
+            MavMessage::COMMAND_ACK(a) if a.result != mavlink::dialects::common::MavResult::MAV_RESULT_ACCEPTED => {
+                log::warn!("the autopilot refused {:?}: {:?}", a.command, a.result);
+                None
+            }
+            _ => None,
+        };
+        if let Some(o) = &odom {
+            let s = convert::drone_from_odometry(o).map_err(|e| (WIRE, e.to_string()))?;
+            self.link.drone(s);
+        }
+        Ok(odom)
+    }
+
+    fn local_position(&mut self, lp: &LOCAL_POSITION_NED_DATA) -> Result<Option<Odometry>, BadInput> {
+        self.last_local_t = f64::from(lp.time_boot_ms) * 1e-3;
+        let Some(att) = &self.attitude else { return Ok(None) };
+        conv::odometry_from_local(&self.pose, lp, att).map(Some).map_err(|e| ("mavlink LOCAL_POSITION_NED", e.to_string()))
+    }
+
+    fn odometry(&mut self, o: &ODOMETRY_DATA) -> Result<Odometry, BadInput> {
+        conv::odometry_from_odometry(&self.pose, o).map_err(|e| ("mavlink ODOMETRY", e.to_string()))
+    }
+
+    fn heartbeat(&mut self, hb: &HEARTBEAT_DATA, now: f64) {
+        // A GCS's or another companion's heartbeat is not the vehicle's.
+        if hb.autopilot == mavlink::dialects::common::MavAutopilot::MAV_AUTOPILOT_INVALID {
+            return;
+        }
+        let t = if self.link.lockstep() { self.last_local_t } else { now };
+        self.link.vehicle(t, conv::view_from(hb, t), self.landed);
+    }
+
+    fn sys_state(&mut self, e: &EXTENDED_SYS_STATE_DATA) {
+        self.landed = conv::landed_from(e);
+    }
+
+    /// The wire form of a supervisor tick at `t`: the position target (every tick) and the
+    /// commands, with a take-off again when a touched-down vehicle is asked to climb.
+    pub fn wire(&mut self, t: f64, out: &Outputs) -> Vec<MavMessage> {
+        let mut msgs: Vec<MavMessage> = out.commands.iter().map(|c| MavMessage::COMMAND_LONG(conv::command_long(*c))).collect();
+        if let Some(sp) = &out.setpoint {
+            let climb = sp.position[2].is_some_and(|z| z > 0.3) || sp.velocity[2].is_some_and(|v| v > 0.05);
+            let retry = self.link.supervisor().params().command_retry_s;
+            if self.link.supervisor().state() == FlightState::Game && self.landed == Some(true) && climb && t - self.retakeoff_sent >= retry {
+                let alt = sp.position[2].unwrap_or(self.link.supervisor().params().takeoff_altitude);
+                msgs.push(MavMessage::COMMAND_LONG(conv::command_long(StackCommand::Takeoff(alt))));
+                self.retakeoff_sent = t;
+            }
+            let drone = self.link.drone_state();
+            msgs.push(MavMessage::SET_POSITION_TARGET_LOCAL_NED(conv::position_target(&self.pose, &crate::bridge::stamped(sp, t), drone, self.gain)));
+        }
+        msgs
+    }
+
+    /// Our own heartbeat (an onboard controller, not an autopilot).
+    pub fn own_heartbeat() -> MavMessage {
+        use mavlink::dialects::common::{MavAutopilot, MavModeFlag, MavState, MavType};
+        MavMessage::HEARTBEAT(HEARTBEAT_DATA { custom_mode: 0, mavtype: MavType::MAV_TYPE_ONBOARD_CONTROLLER, autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID, base_mode: MavModeFlag::empty(), system_status: MavState::MAV_STATE_ACTIVE, mavlink_version: 3 })
+    }
+}
