@@ -7,9 +7,13 @@
 # touch down armed).
 launch:
   - arg: {name: lockstep, default: "true"}
+  - arg: {name: preset, default: paper}
+  - arg: {name: rules_file, default: ""}
   - include:
       file: $(dirname)/sim.yaml
       arg:
+        - {name: preset, value: $(var preset)}
+        - {name: rules_file, value: $(var rules_file)}
         - {name: interface, value: mavlink}
         - {name: plant_params, value: $(dirname)/params/mavlink.yaml}
         - {name: lockstep, value: $(var lockstep)}
@@ -19,4 +23,6 @@ launch:
       param:
         - {from: $(dirname)/params/common.yaml}
         - {from: $(dirname)/params/mavlink.yaml}
+        - {name: preset, value: $(var preset)}
+        - {name: rules_file, value: $(var rules_file)}
         - {name: lockstep, value: $(var lockstep)}

@@ -7,9 +7,13 @@
 # armed) and MIS_TAKEOFF_ALT to the cruise altitude.
 launch:
   - arg: {name: lockstep, default: "true"}
+  - arg: {name: preset, default: paper}
+  - arg: {name: rules_file, default: ""}
   - include:
       file: $(dirname)/sim.yaml
       arg:
+        - {name: preset, value: $(var preset)}
+        - {name: rules_file, value: $(var rules_file)}
         - {name: interface, value: px4}
         - {name: plant_params, value: $(dirname)/params/px4.yaml}
         - {name: lockstep, value: $(var lockstep)}
@@ -19,4 +23,6 @@ launch:
       param:
         - {from: $(dirname)/params/common.yaml}
         - {from: $(dirname)/params/px4.yaml}
+        - {name: preset, value: $(var preset)}
+        - {name: rules_file, value: $(var rules_file)}
         - {name: lockstep, value: $(var lockstep)}

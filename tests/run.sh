@@ -6,9 +6,9 @@
 # they start can reach the network or outlive its test.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-if ! .venv/bin/python -c 'import cyclonedds, rosbags, mcap, mcap_ros2' 2>/dev/null; then
+if ! .venv/bin/python -c 'import cyclonedds, rosbags, mcap, mcap_ros2, pymavlink' 2>/dev/null; then
   echo "tests/run.sh: creating .venv with the interop peers (tests/interop/requirements.txt)" >&2
-  python3 -m venv .venv
+  [ -x .venv/bin/pip ] || python3 -m venv .venv
   .venv/bin/pip install --quiet --upgrade pip
   .venv/bin/pip install --quiet -r tests/interop/requirements.txt
 fi
@@ -25,7 +25,7 @@ export SHEPHERD_PYTHON="$PWD/.venv/bin/python"
 cargo build --release --workspace
 status=0
 cargo test --release --workspace "$@" || status=$?
-bins="$PWD/target/(release/(sim_plant|arena_estimator|lut_decider|trajectory_planner|bag_recorder|shepherd)|fastdds/fastdds_peer)( |$)"
+bins="$PWD/target/(release/(sim_plant|arena_estimator|lut_decider|trajectory_planner|bag_recorder|px4_bridge|mavlink_bridge|shepherd)|fastdds/fastdds_peer)( |$)"
 if left=$(pgrep -a -f "$bins"); then
   echo "tests/run.sh: the tests left processes running:" >&2
   echo "$left" >&2

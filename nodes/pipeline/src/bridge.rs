@@ -130,18 +130,14 @@ impl VehicleLink {
         self.sup.request_land(Reason::Commanded);
     }
 
-    /// A planner setpoint; in lockstep, the tick of its step (at its stamp).
-    pub fn planner_setpoint(&mut self, m: &sm::TrajectorySetpoint, now: f64) -> Result<Option<Outputs>, Option<BadInput>> {
+    /// A planner setpoint, and the tick that forwards it at once: in lockstep the tick of
+    /// its step (at its stamp), free-running at `now`. Returns the tick's time and outputs.
+    pub fn planner_setpoint(&mut self, m: &sm::TrajectorySetpoint, now: f64) -> Result<(f64, Outputs), Option<BadInput>> {
         self.gate.admit(topics::SETPOINT.name, "shepherd_msgs/TrajectorySetpoint", "header.frame_id", &m.header.frame_id, &[convert::FRAME])?;
         let sp = convert::setpoint_from(m).map_err(|e| Some((topics::SETPOINT.name, e.to_string())))?;
-        if self.lockstep {
-            let t = sp.t;
-            self.setpoint = Some((t, sp));
-            Ok(Some(self.tick(t)))
-        } else {
-            self.setpoint = Some((now, sp));
-            Ok(None)
-        }
+        let t = if self.lockstep { sp.t } else { now };
+        self.setpoint = Some((t, sp));
+        Ok((t, self.tick(t)))
     }
 
     /// One supervisor tick at `t`.

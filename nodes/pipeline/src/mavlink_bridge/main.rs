@@ -41,8 +41,7 @@ fn main() {
             let deadline = next_tick.min(next_beat);
             match inbox.next_until(Some(deadline)).await {
                 Next::Input(Input::Setpoint(m)) => match bridge.link.planner_setpoint(&m, now()) {
-                    Ok(Some(out)) => {
-                        let t = pipeline::convert::seconds(&m.header.stamp);
+                    Ok((t, out)) => {
                         if let Some(s) = bridge.link.status_due(t, &out) {
                             let _ = status_pub.publish(s);
                         }
@@ -50,7 +49,7 @@ fn main() {
                             link.send(&msg);
                         }
                     }
-                    Ok(None) | Err(None) => {}
+                    Err(None) => {}
                     Err(Some(bad)) => log_bad_input(&bad),
                 },
                 Next::Input(Input::State(m)) => {

@@ -171,6 +171,11 @@ fn main() {
             frame_sent.drop_through(plant.t_ns() - 1_000_000_000);
         }
         log::info!("game over at t = {:.2} s: {:?}", plant.world().t, plant.world().score());
+        match plant.vehicle_armed() {
+            Some(false) => log::info!("the flight stack's vehicle is disarmed, at z = {:.2} m", plant.world().drone.pos.z),
+            Some(true) => log::warn!("the flight stack's vehicle is still armed, at z = {:.2} m (after_game_s ran out)", plant.world().drone.pos.z),
+            None => {}
+        }
         if !latencies_ms.is_empty() {
             latencies_ms.sort_by(f64::total_cmp);
             let q = |f: f64| latencies_ms[((latencies_ms.len() - 1) as f64 * f).round() as usize];

@@ -144,6 +144,11 @@ impl PlantStepper {
         Ok(s)
     }
 
+    /// Interface px4/mavlink: whether the emulated stack's vehicle is armed.
+    pub fn vehicle_armed(&self) -> Option<bool> {
+        self.stack.as_ref().map(|st| st.autopilot.armed)
+    }
+
     /// The emulated flight stack (interface px4 or mavlink).
     pub fn flight_stack(&mut self) -> Option<&mut FlightStack> {
         self.stack.as_mut()

@@ -60,14 +60,12 @@ fn main() {
         loop {
             match inbox.next_until(Some(next_tick)).await {
                 Next::Input(Input::Setpoint(m)) => match bridge.link.planner_setpoint(&m, now()) {
-                    Ok(Some(out)) => {
-                        let t = convert_t(&m);
+                    Ok((t, out)) => {
                         if let Some(s) = bridge.link.status_due(t, &out) {
                             let _ = status_pub.publish(s);
                         }
                         send(bridge.wire(t, &out));
                     }
-                    Ok(None) => {}
                     Err(Some(bad)) => log_bad_input(&bad),
                     Err(None) => {}
                 },
@@ -117,8 +115,4 @@ fn main() {
         }
         Ok::<(), anyhow::Error>(())
     });
-}
-
-fn convert_t(m: &sm::TrajectorySetpoint) -> f64 {
-    pipeline::convert::seconds(&m.header.stamp)
 }

@@ -53,8 +53,9 @@ pub fn provide_assets(plan: &mut LaunchPlan, quiet: bool) -> Result<()> {
     Ok(())
 }
 
-/// The game nodes, which all take `preset`, `rules_file` and `rules_set`.
-const GAME_NODES: [&str; 4] = ["sim_plant", "arena_estimator", "lut_decider", "trajectory_planner"];
+/// The game nodes, which all take `preset`, `rules_file` and `rules_set` (the bridges for
+/// the arena's size and the game's length).
+const GAME_NODES: [&str; 6] = ["sim_plant", "arena_estimator", "lut_decider", "trajectory_planner", "px4_bridge", "mavlink_bridge"];
 
 /// Gives every game node of the plan the rules file and single rules of `--rules` and
 /// `--set` (after what the launch file gives them, so they win).
@@ -84,6 +85,8 @@ pub fn check_rules(plan: &LaunchPlan) -> Result<()> {
             "sim_plant" => node_parameters::<pipeline::plant::PlantParams>(n)?.rules(),
             "arena_estimator" => node_parameters::<pipeline::estimator::EstimatorNodeParams>(n)?.rules(),
             "lut_decider" => node_parameters::<DeciderParams>(n)?.rules(),
+            "px4_bridge" => node_parameters::<pipeline::px4_bridge::Px4BridgeParams>(n)?.rules(),
+            "mavlink_bridge" => node_parameters::<pipeline::mavlink_bridge::MavlinkBridgeParams>(n)?.rules(),
             _ => node_parameters::<pipeline::planner::PlannerNodeParams>(n)?.rules(),
         }
         .with_context(|| format!("node '{}'", n.name))?;

@@ -1,0 +1,426 @@
+"""Independent peers playing the flight stack's side against a free-running bridge, and the
+node set's side (planner setpoints, arena states) around it:
+
+  flight_peers.py px4       Cyclone DDS with px4_msgs types built from msgs/upstream/px4_msgs
+                            by rosbags' parser, against px4_bridge
+  flight_peers.py mavlink   pymavlink as the autopilot (UDP), Cyclone DDS for the ROS side,
+                            against mavlink_bridge
+
+Each plays a vehicle that does what it is told (arming, take-off, mode switches, landing),
+checks what the bridge sends by numbers worked out by hand, then stops the planner's
+setpoints: the bridge's supervisor must hold, land and disarm the vehicle. It also measures
+the setpoint-to-wire latency (planner setpoint written -> the bridge's setpoint read) and
+the spacing of the bridge's stream. Prints one JSON report; exits 1 if a check failed."""
+
+import argparse
+import json
+import math
+import statistics
+import sys
+import time
+
+from cyclonedds.core import Policy, Qos
+from cyclonedds.domain import DomainParticipant
+from cyclonedds.pub import DataWriter
+from cyclonedds.sub import DataReader
+from cyclonedds.topic import Topic
+from cyclonedds.util import duration
+
+import msgtypes
+
+RELIABLE = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(100), Policy.Durability.Volatile)
+LATCHED = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(1), Policy.Durability.TransientLocal)
+# What PX4's uXRCE-DDS client reads /fmu/in with, and publishes /fmu/out with.
+PX4_IN = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(50), Policy.Durability.Volatile)
+PX4_OUT = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(1), Policy.Durability.TransientLocal)
+SENSOR = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(50), Policy.Durability.Volatile)
+
+CRUISE = 1.6
+
+
+class Report:
+    def __init__(self):
+        self.errors = []
+        self.data = {}
+
+    def check(self, ok, what):
+        if not ok and len(self.errors) < 50:
+            self.errors.append(what)
+        return ok
+
+
+def zero(ct, ros_name, **fields):
+    """An instance of a ROS type with every field zero / empty, then `fields`."""
+    cls = ct.get(ros_name)
+    _consts, defs = ct.defs[ros_name]
+    from rosbags.interfaces import Nodetype
+    values = {}
+    for name, (kind, detail) in defs:
+        if name in fields:
+            continue
+        if kind == Nodetype.BASE:
+            values[name] = {"string": "", "bool": False, "float32": 0.0, "float64": 0.0}.get(detail[0], 0)
+        elif kind == Nodetype.NAME:
+            values[name] = zero(ct, detail)
+        elif kind == Nodetype.ARRAY:
+            inner, n = detail
+            values[name] = [zero_base(ct, inner) for _ in range(n)]
+        else:
+            values[name] = []
+    values.update(fields)
+    return cls(**values)
+
+
+def zero_base(ct, node):
+    from rosbags.interfaces import Nodetype
+    kind, detail = node
+    if kind == Nodetype.BASE:
+        return {"bool": False, "float32": 0.0, "float64": 0.0}.get(detail[0], 0)
+    return zero(ct, detail)
+
+
+def stamp(ct, t, frame="map"):
+    sec = int(math.floor(t))
+    return zero(ct, "std_msgs/msg/Header", stamp=zero(ct, "builtin_interfaces/msg/Time", sec=sec, nanosec=int(round((t - sec) * 1e9))), frame_id=frame)
+
+
+def wait_matched(*entities, timeout=20.0):
+    end = time.time() + timeout
+    while time.time() < end:
+        if all(len(e.get_matched_subscriptions() if isinstance(e, DataWriter) else e.get_matched_publications()) > 0 for e in entities):
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def quantiles(xs):
+    if not xs:
+        return None
+    xs = sorted(xs)
+    q = lambda f: xs[min(len(xs) - 1, int(round((len(xs) - 1) * f)))]
+    return {"n": len(xs), "p50": q(0.5), "p99": q(0.99), "max": xs[-1]}
+
+
+class RosSide:
+    """The node set's side of the bridge: planner setpoints and arena states in, odometry
+    and the supervisor's status out."""
+
+    def __init__(self, dp, ct):
+        self.ct = ct
+        self.sp_w = DataWriter(dp, Topic(dp, "rt/planner/setpoint", ct.get("shepherd_msgs/msg/TrajectorySetpoint")), qos=RELIABLE)
+        self.state_w = DataWriter(dp, Topic(dp, "rt/arena/state", ct.get("shepherd_msgs/msg/ArenaState")), qos=RELIABLE)
+        self.odom_r = DataReader(dp, Topic(dp, "rt/drone/odom", ct.get("nav_msgs/msg/Odometry")), qos=SENSOR)
+        self.status_r = DataReader(dp, Topic(dp, "rt/supervisor/status", ct.get("shepherd_msgs/msg/SupervisorStatus")), qos=LATCHED)
+        self.statuses = []
+
+    def endpoints(self):
+        return [self.sp_w, self.state_w, self.odom_r, self.status_r]
+
+    def setpoint(self, t, x, y, z, vel=None):
+        nan = float("nan")
+        v = vel if vel is not None else [nan, nan, nan]
+        pos = [x, y, z] if vel is None else [nan, nan, z]
+        self.sp_w.write(self.ct.get("shepherd_msgs/msg/TrajectorySetpoint")(header=stamp(self.ct, t), position=pos, velocity=v, yaw=nan))
+
+    def state(self, t):
+        self.state_w.write(zero(self.ct, "shepherd_msgs/msg/ArenaState", header=stamp(self.ct, t)))
+
+    def poll_status(self):
+        for s in self.status_r.take(N=100):
+            self.statuses.append((s.state, s.reason))
+        return self.statuses[-1] if self.statuses else None
+
+
+class Vehicle:
+    """A vehicle that does what it is told: arms, climbs, switches mode, lands."""
+
+    def __init__(self):
+        self.armed = False
+        self.mode = "idle"
+        self.z = 0.0
+        self.takeoff_alt = CRUISE
+
+    def step(self, dt):
+        if self.mode == "takeoff":
+            self.z = min(self.takeoff_alt, self.z + 1.0 * dt)
+            if self.z >= self.takeoff_alt:
+                self.mode = "hold"
+        elif self.mode == "land":
+            self.z = max(0.0, self.z - 0.7 * dt)
+
+    @property
+    def landed(self):
+        return self.z <= 0.01
+
+
+def px4(args):
+    ct = msgtypes.CycloneTypes(msgtypes.typestore()[1])
+    dp = DomainParticipant(0)
+    ros = RosSide(dp, ct)
+    ocm_r = DataReader(dp, Topic(dp, "rt/fmu/in/offboard_control_mode", ct.get("px4_msgs/msg/OffboardControlMode")), qos=PX4_IN)
+    sp_r = DataReader(dp, Topic(dp, "rt/fmu/in/trajectory_setpoint", ct.get("px4_msgs/msg/TrajectorySetpoint")), qos=PX4_IN)
+    cmd_r = DataReader(dp, Topic(dp, "rt/fmu/in/vehicle_command", ct.get("px4_msgs/msg/VehicleCommand")), qos=PX4_IN)
+    odom_w = DataWriter(dp, Topic(dp, "rt/fmu/out/vehicle_odometry", ct.get("px4_msgs/msg/VehicleOdometry")), qos=PX4_OUT)
+    status_w = DataWriter(dp, Topic(dp, "rt/fmu/out/vehicle_status_v1", ct.get("px4_msgs/msg/VehicleStatus")), qos=PX4_OUT)
+    r = Report()
+    r.check(wait_matched(ocm_r, sp_r, cmd_r, odom_w, status_w, *ros.endpoints()), "the bridge's endpoints never matched ours")
+    veh = Vehicle()
+    nav = {"idle": 2, "hold": 4, "takeoff": 17, "land": 18, "offboard": 14}
+    ocm_times, commands, sps = [], [], []
+    sent = {}  # planner setpoint id -> time written
+    latencies = []
+    t0 = time.time()
+    k = 0
+    phase = "flying"
+    game_since = None
+    stop_at = None
+    odometry_checked = False
+    odom_sample = None
+    while time.time() - t0 < args.seconds:
+        now = time.time()
+        t = now - t0
+        dt = 0.02
+        for m in ocm_r.take(N=100):
+            ocm_times.append(time.time())
+        for c in cmd_r.take(N=100):
+            commands.append([c.command, c.param1, c.param2, c.param3])
+            if c.command == 400:
+                if c.param1 >= 0.5:
+                    veh.armed = True
+                elif veh.landed:
+                    veh.armed = False
+            elif c.command == 22 and veh.armed:
+                r.check(math.isnan(c.param7), f"take-off param7 {c.param7}: must be NaN (PX4 then climbs MIS_TAKEOFF_ALT)")
+                veh.mode = "takeoff"
+            elif c.command == 176 and c.param2 == 6:
+                # PX4 switches to offboard only with the stream above 2 Hz in the last second.
+                recent = [x for x in ocm_times if now - x <= 1.0]
+                if len(recent) > 2:
+                    veh.mode = "offboard"
+            elif c.command == 176 and c.param2 == 4 and c.param3 == 3:
+                veh.mode = "hold"
+            elif c.command == 21:
+                veh.mode = "land"
+        for s in sp_r.take(N=100):
+            sps.append(s)
+            key = round(s.position[1], 3)  # NED y = map x (default pose): the setpoint's id
+            if key in sent and veh.mode == "offboard" and abs(s.position[0] - 5.0) < 1e-4:
+                # The bridge's write time (source timestamp) against ours: its processing
+                # and the input's delivery, without this loop's polling.
+                latencies.append((s.sample_info.source_timestamp - sent.pop(key)) * 1e-6)
+        veh.step(dt)
+        # PX4's side: odometry (NED) and status at 50 Hz; heading north, level.
+        us = int(t * 1e6)
+        odom_w.write(zero(ct, "px4_msgs/msg/VehicleOdometry", timestamp=us, timestamp_sample=us, pose_frame=1, position=[8.0, 2.0, -veh.z], q=[1.0, 0.0, 0.0, 0.0], velocity_frame=1, velocity=[0.0, 0.0, 0.0], angular_velocity=[0.0, 0.0, 0.0]))
+        status_w.write(zero(ct, "px4_msgs/msg/VehicleStatus", timestamp=us, arming_state=2 if veh.armed else 1, nav_state=nav[veh.mode], nav_state_user_intention=nav[veh.mode], pre_flight_checks_pass=True))
+        st = ros.poll_status()
+        if st and st[0] == "game" and game_since is None:
+            game_since = t
+        # The estimator stays up; only the planner stops (a setpoint failsafe, not an estimate one).
+        ros.state(t)
+        if phase == "flying":
+            k += 1
+            x = 0.001 * (k % 5000)
+            # A hold setpoint 5 m north of the arena origin (map y = north), at cruise height.
+            sent[round(x, 3)] = time.time_ns()
+            ros.setpoint(t, x, 5.0, CRUISE)
+            if game_since is not None and t - game_since > 2.0:
+                phase = "stopped"
+                stop_at = t
+        # The odometry check, once: heading east, moving north at 1 m/s, 1.5 m up, at NED (3, 4).
+        if game_since is not None and not odometry_checked:
+            odom_w.write(zero(ct, "px4_msgs/msg/VehicleOdometry", timestamp=us + 1, timestamp_sample=us + 1, pose_frame=1, position=[3.0, 4.0, -1.5], q=[math.cos(math.pi / 4), 0.0, 0.0, math.sin(math.pi / 4)], velocity_frame=1, velocity=[1.0, 0.0, 0.0], angular_velocity=[0.0, 0.0, 0.0]))
+            end = time.time() + 2.0
+            while time.time() < end and odom_sample is None:
+                for o in ros.odom_r.take(N=200):
+                    if abs(o.pose.pose.position.x - 4.0) < 1e-5:
+                        odom_sample = o
+                time.sleep(0.005)
+            odometry_checked = True
+        if phase == "stopped" and st and st[0] == "done":
+            break
+        time.sleep(max(0.0, dt - (time.time() - now)))
+    # What the bridge streamed.
+    gaps = [b - a for a, b in zip(ocm_times, ocm_times[1:])]
+    window = [x for x in ocm_times if ocm_times and ocm_times[-1] - 2.0 <= x]
+    rate = (len(window) - 1) / (window[-1] - window[0]) if len(window) > 2 else 0.0
+    r.check(rate >= 10.0, f"offboard_control_mode at {rate:.1f} Hz over the last 2 s: PX4 needs >= 10 Hz from this bridge")
+    r.check(len(ocm_times) > 0 and ocm_times[0] - t0 < 3.0, "the offboard stream did not start before the mode switch")
+    in_game = [s for s in sps if abs(s.position[0] - 5.0) < 1e-4]
+    r.check(len(in_game) > 10, f"no trajectory setpoint 5 m north (NED x = +5) of the arena origin: saw {len(sps)} setpoints, last {sps[-1].position if sps else None}")
+    if in_game:
+        s = in_game[-1]
+        r.check(abs(s.position[2] + CRUISE) < 1e-5, f"NED z {s.position[2]}: 1.6 m up is d = -1.6")
+        r.check(all(math.isnan(v) for v in list(s.velocity) + list(s.acceleration) + list(s.jerk)) and math.isnan(s.yaw), f"unused fields must be NaN: {s}")
+        r.check(s.timestamp > 0, "timestamp in microseconds")
+    names = [c[0] for c in commands]
+    r.check(400 in names and 22 in names and [176, 6.0] in [[c[0], c[2]] for c in commands], f"commands seen: {sorted(set(names))}")
+    r.check(odom_sample is not None, "the odometry sample never came out on /drone/odom")
+    if odom_sample is not None:
+        p, q, v = odom_sample.pose.pose.position, odom_sample.pose.pose.orientation, odom_sample.twist.twist.linear
+        r.check(abs(p.x - 4.0) < 1e-5 and abs(p.y - 3.0) < 1e-5 and abs(p.z - 1.5) < 1e-5, f"NED (3, 4, -1.5) is ENU (4, 3, 1.5): got {p}")
+        r.check(abs(abs(q.w) - 1.0) < 1e-5, f"heading east is ENU yaw 0 (identity quaternion): got {q}")
+        r.check(abs(v.x) < 1e-5 and abs(v.y - 1.0) < 1e-5 and abs(v.z) < 1e-5, f"moving north while facing east is body-left 1 m/s: got {v}")
+        r.check(odom_sample.header.frame_id == "odom" and odom_sample.child_frame_id == "base_link", "REP 105 frames")
+    reasons = [s for s in ros.statuses if s[0] in ("hold", "landing", "done")]
+    r.check(("hold", "setpoint_stale") in ros.statuses, f"setpoints stopped: the supervisor must hold (setpoint_stale); saw {ros.statuses}")
+    r.check(any(s[0] == "done" for s in reasons), f"the supervisor must land and disarm after the hold; saw {ros.statuses}")
+    r.check(not veh.armed, "the vehicle was left armed")
+    r.check([c for c in commands if c[0] == 176 and c[2] == 4 and c[3] == 3] != [], "no Hold (AUTO_LOITER) command after the setpoints stopped")
+    r.data.update(states=ros.statuses, ocm_rate_hz=rate, commands=sorted(set(names)), latency_ms=quantiles(latencies), stream_gap_ms=quantiles([g * 1e3 for g in gaps]))
+    return r
+
+
+def mavlink(args):
+    from pymavlink import mavutil
+    ct = msgtypes.CycloneTypes(msgtypes.typestore()[1])
+    dp = DomainParticipant(0)
+    ros = RosSide(dp, ct)
+    r = Report()
+    r.check(wait_matched(*ros.endpoints()), "the bridge's DDS endpoints never matched ours")
+    mav = mavutil.mavlink_connection(f"udpout:127.0.0.1:{args.port}", source_system=1, source_component=1, dialect="common")
+    m = mav.mav
+    GUIDED, LOITER, LAND, STABILIZE = 4, 5, 9, 0
+    veh = Vehicle()
+    mode = STABILIZE
+    beats, targets, commands = [], [], []
+    sent, latencies = {}, []
+    t0 = time.time()
+    last_beat = -1.0
+    k = 0
+    phase = "flying"
+    game_since = None
+    odom_sample = None
+    odometry_checked = False
+    while time.time() - t0 < args.seconds:
+        now = time.time()
+        t = now - t0
+        dt = 0.02
+        while True:
+            left = now + dt - time.time()
+            msg = mav.recv_match(blocking=True, timeout=left) if left > 0.0005 else mav.recv_match(blocking=False)
+            if msg is None:
+                if time.time() >= now + dt:
+                    break
+                continue
+            kind = msg.get_type()
+            if kind == "HEARTBEAT":
+                beats.append((time.time(), msg.type, msg.autopilot))
+            elif kind == "SET_POSITION_TARGET_LOCAL_NED":
+                targets.append(msg)
+                key = round(msg.y, 3)
+                if key in sent and mode == GUIDED and not veh.landed:
+                    latencies.append((time.time() - sent.pop(key)) * 1e3)
+            elif kind == "COMMAND_LONG":
+                commands.append([msg.command, msg.param1, msg.param2, msg.param7])
+                result = 0
+                if msg.command == 400:
+                    if msg.param1 >= 0.5:
+                        veh.armed = True
+                    elif veh.landed:
+                        veh.armed = False
+                    else:
+                        result = 4
+                elif msg.command == 176:
+                    mode = int(msg.param2)
+                    if mode == LAND:
+                        veh.mode = "land"
+                    elif mode == LOITER:
+                        veh.mode = "hold"
+                elif msg.command == 22:
+                    if mode == GUIDED and veh.armed:
+                        veh.takeoff_alt = msg.param7
+                        veh.mode = "takeoff"
+                    else:
+                        result = 4
+                m.command_ack_send(msg.command, result)
+        veh.step(dt)
+        if mode == LAND and veh.landed and veh.armed:
+            veh.armed = False  # ArduPilot LAND disarms on touchdown
+        ms = int(t * 1e3)
+        m.local_position_ned_send(ms, 8.0, 2.0, -veh.z, 0.0, 0.0, 0.0)
+        m.attitude_quaternion_send(ms, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        if t - last_beat >= 1.0:
+            last_beat = t
+            base = 1 | 16 | (128 if veh.armed else 0)
+            m.heartbeat_send(mavutil.mavlink.MAV_TYPE_QUADROTOR, mavutil.mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, base, mode, 4 if veh.armed else 3)
+            m.extended_sys_state_send(0, 1 if veh.landed else 2)
+        st = ros.poll_status()
+        if st and st[0] == "game" and game_since is None:
+            game_since = t
+        ros.state(t)
+        if phase == "flying":
+            k += 1
+            x = 0.001 * (k % 5000)
+            if game_since is not None and t - game_since > 1.0:
+                # Tracking: xy velocity 0.5 m/s east (map x), altitude held at 1.6 m.
+                ros.setpoint(t, 0.0, 0.0, CRUISE, vel=[0.5, 0.0, float("nan")])
+            else:
+                ros.setpoint(t, x, 5.0, CRUISE)
+                sent[round(x, 3)] = time.time()
+            if game_since is not None and t - game_since > 3.0:
+                phase = "stopped"
+        if game_since is not None and not odometry_checked:
+            # Heading east, moving north at 1 m/s, at NED (3, 4, -1.5).
+            m.attitude_quaternion_send(ms + 1, math.cos(math.pi / 4), 0.0, 0.0, math.sin(math.pi / 4), 0.0, 0.0, 0.0)
+            m.local_position_ned_send(ms + 1, 3.0, 4.0, -1.5, 1.0, 0.0, 0.0)
+            end = time.time() + 2.0
+            while time.time() < end and odom_sample is None:
+                for o in ros.odom_r.take(N=200):
+                    if abs(o.pose.pose.position.x - 4.0) < 1e-5:
+                        odom_sample = o
+                time.sleep(0.005)
+            odometry_checked = True
+        if phase == "stopped" and st and st[0] == "done":
+            break
+    ours = [b for b in beats if b[2] == mavutil.mavlink.MAV_AUTOPILOT_INVALID]
+    gaps = [b[0] - a[0] for a, b in zip(ours, ours[1:])]
+    r.check(len(ours) >= 3 and all(b[1] == mavutil.mavlink.MAV_TYPE_ONBOARD_CONTROLLER for b in ours), f"the bridge's heartbeats: {len(ours)}")
+    r.check(gaps and max(gaps) < 1.5, f"heartbeat gaps up to {max(gaps) if gaps else None} s (1 Hz expected)")
+    hold = [x for x in targets if abs(x.x - 5.0) < 1e-4]
+    r.check(len(hold) > 5, f"no position target 5 m north (x = +5 NED): {len(targets)} targets")
+    if hold:
+        h = hold[-1]
+        r.check(h.type_mask == 3576 and h.coordinate_frame == 1, f"hold: position-only mask 3576 in MAV_FRAME_LOCAL_NED, got {h.type_mask} frame {h.coordinate_frame}")
+        r.check(abs(h.z + CRUISE) < 1e-5, f"1.6 m up is z = -1.6: {h.z}")
+    track = [x for x in targets if x.type_mask == 3527]
+    r.check(len(track) > 5, f"tracking setpoints must go as whole-velocity targets (mask 3527): masks seen {sorted(set(x.type_mask for x in targets))}")
+    if track:
+        tr = track[-1]
+        r.check(abs(tr.vy - 0.5) < 1e-5 and abs(tr.vx) < 1e-5, f"0.5 m/s east is vy = 0.5: got vx {tr.vx} vy {tr.vy}")
+        r.check(abs(tr.vz - 1.5 * (-(CRUISE - veh.z))) < 0.05 or abs(tr.vz) < 1.0, f"vz closes the altitude error: {tr.vz}")
+    names = [c[0] for c in commands]
+    r.check([176, 4.0] in [[c[0], c[2]] for c in commands] and 400 in names and 22 in names, f"GUIDED, arm and take-off expected: {commands[:6]}")
+    takeoff = [c for c in commands if c[0] == 22]
+    r.check(bool(takeoff) and abs(takeoff[0][3] - CRUISE) < 1e-5, f"take-off param7 = cruise altitude: {takeoff[:1]}")
+    r.check(odom_sample is not None, "LOCAL_POSITION_NED never came out on /drone/odom")
+    if odom_sample is not None:
+        p, q, v = odom_sample.pose.pose.position, odom_sample.pose.pose.orientation, odom_sample.twist.twist.linear
+        r.check(abs(p.x - 4.0) < 1e-5 and abs(p.y - 3.0) < 1e-5 and abs(p.z - 1.5) < 1e-5, f"NED (3, 4, -1.5) is ENU (4, 3, 1.5): got {p}")
+        r.check(abs(abs(q.w) - 1.0) < 1e-5, f"heading east is ENU yaw 0: got {q}")
+        r.check(abs(v.x) < 1e-5 and abs(v.y - 1.0) < 1e-5, f"moving north facing east is body-left 1 m/s: got {v}")
+    r.check(("hold", "setpoint_stale") in ros.statuses, f"setpoints stopped: hold expected; saw {ros.statuses}")
+    r.check(any(s[0] == "done" for s in ros.statuses), f"landed and disarmed expected; saw {ros.statuses}")
+    r.check([176, float(LOITER)] in [[c[0], c[2]] for c in commands], "no LOITER command after the setpoints stopped")
+    r.check(not veh.armed, "the vehicle was left armed")
+    r.data.update(states=ros.statuses, commands=sorted(set(names)), latency_ms=quantiles(latencies), heartbeat_gap_ms=quantiles([g * 1e3 for g in gaps]))
+    return r
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    a = sub.add_parser("px4")
+    a.add_argument("--seconds", type=float, default=40.0)
+    b = sub.add_parser("mavlink")
+    b.add_argument("--seconds", type=float, default=40.0)
+    b.add_argument("--port", type=int, default=14550)
+    args = ap.parse_args()
+    r = px4(args) if args.cmd == "px4" else mavlink(args)
+    r.data["errors"] = r.errors
+    print(json.dumps(r.data))
+    sys.exit(1 if r.errors else 0)
+
+
+if __name__ == "__main__":
+    main()
