@@ -407,16 +407,39 @@ def mavlink(args):
     return r
 
 
+def push(args):
+    """Plays a planner gone wrong: a setpoint at (x, y, z) in map, at 50 Hz."""
+    ct = msgtypes.CycloneTypes(msgtypes.typestore()[1])
+    dp = DomainParticipant(0)
+    w = DataWriter(dp, Topic(dp, "rt/planner/setpoint", ct.get("shepherd_msgs/msg/TrajectorySetpoint")), qos=RELIABLE)
+    r = Report()
+    r.check(wait_matched(w), "no bridge took our setpoints")
+    nan = float("nan")
+    end = time.time() + args.seconds
+    n = 0
+    while time.time() < end:
+        w.write(ct.get("shepherd_msgs/msg/TrajectorySetpoint")(header=stamp(ct, 0.0), position=[args.x, args.y, args.z], velocity=[nan, nan, nan], yaw=nan))
+        n += 1
+        time.sleep(0.02)
+    r.data["written"] = n
+    return r
+
+
 def main():
     ap = argparse.ArgumentParser()
     sub = ap.add_subparsers(dest="cmd", required=True)
+    c = sub.add_parser("push")
+    c.add_argument("--x", type=float, required=True)
+    c.add_argument("--y", type=float, required=True)
+    c.add_argument("--z", type=float, default=CRUISE)
+    c.add_argument("--seconds", type=float, default=10.0)
     a = sub.add_parser("px4")
     a.add_argument("--seconds", type=float, default=40.0)
     b = sub.add_parser("mavlink")
     b.add_argument("--seconds", type=float, default=40.0)
     b.add_argument("--port", type=int, default=14550)
     args = ap.parse_args()
-    r = px4(args) if args.cmd == "px4" else mavlink(args)
+    r = {"px4": px4, "mavlink": mavlink, "push": push}[args.cmd](args)
     r.data["errors"] = r.errors
     print(json.dumps(r.data))
     sys.exit(1 if r.errors else 0)

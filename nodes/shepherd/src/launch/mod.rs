@@ -192,7 +192,7 @@ impl Watched {
 /// Runs the plan until every game ends, Ctrl-C, or `timeout`; records the games into `bag`
 /// when given. Each sim_plant of the plan is a game, watched through the score and ground
 /// truth in its namespace.
-pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes: bool, bag: Option<&Path>) -> Result<LaunchOutcome> {
+pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes: bool, keep_going: bool, bag: Option<&Path>) -> Result<LaunchOutcome> {
     let mut namespaces: Vec<String> = plan.nodes.iter().filter(|n| n.exec == "sim_plant").map(|n| n.namespace.clone()).collect();
     if namespaces.is_empty() {
         if timeout.is_none() {
@@ -222,6 +222,13 @@ pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes:
         nodes.start(n)?;
     }
     let mut scores = futures::stream::select_all(score_subs.iter().enumerate().map(|(k, s)| s.async_stream().map(move |m| (k, m)).boxed()));
+    // With a flight-stack bridge, the game's end is not the flight's: the supervisor lands
+    // and disarms the vehicle, and each plant exits once its vehicle is disarmed. Wait for
+    // the plants (at most `FLIGHT_END`) before stopping the nodes.
+    const FLIGHT_END: Duration = Duration::from_secs(60);
+    let bridged = plan.nodes.iter().any(|n| ["px4_bridge", "mavlink_bridge"].contains(&n.exec.as_str()));
+    let mut plants_left = plan.nodes.iter().filter(|n| n.exec == "sim_plant").count();
+    let mut games_over: Option<Instant> = None;
     let mut truths = futures::stream::select_all(truth_subs.iter().enumerate().map(|(k, s)| s.async_stream().map(move |m| (k, m)).boxed()));
     let mut failed = Vec::new();
     let mut interrupted = false;
@@ -235,18 +242,27 @@ pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes:
             _ = sigterm.recv() => { interrupted = true; break; }
             m = scores.next() => if let Some((k, Ok((m, _)))) = m {
                 games[k].score = Some(m);
-                if games.iter().all(Watched::done) { break; }
+                if games.iter().all(Watched::done) {
+                    if !bridged || plants_left == 0 { break; }
+                    games_over.get_or_insert_with(Instant::now);
+                }
             },
             m = truths.next() => if let Some((k, Ok((m, _)))) = m { games[k].truth = Some(m); },
             _ = poll.tick() => {
                 for e in nodes.exited() {
                     // A plant ends by itself once its game is over: that is no failure.
                     let game_over = e.exec == "sim_plant" && e.status.success() && games.iter().any(|g| g.namespace == e.namespace && g.done());
-                    if !game_over {
+                    if game_over {
+                        plants_left = plants_left.saturating_sub(1);
+                    }
+                    if !game_over && keep_going {
+                        eprintln!("[shepherd launch] {} exited early ({}); the others go on (--keep-going)", e.name, e.status);
+                    } else if !game_over {
                         failed.push(format!("{} exited early ({})", e.name, e.status));
                     }
                 }
                 if !failed.is_empty() { break; }
+                if games_over.is_some_and(|t| plants_left == 0 || t.elapsed() > FLIGHT_END) { break; }
                 if deadline.is_some_and(|d| Instant::now() > d) {
                     failed.push("timeout: the game did not end in time".into());
                     break;
@@ -324,7 +340,7 @@ pub fn run(a: LaunchArgs) -> Result<()> {
     });
     let timeout = a.timeout.map(Duration::from_secs_f64);
     let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
-    let outcome = rt.block_on(run_plan(&plan, timeout, a.quiet_nodes || a.json, bag.as_deref()))?;
+    let outcome = rt.block_on(run_plan(&plan, timeout, a.quiet_nodes || a.json, a.keep_going, bag.as_deref()))?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&outcome)?);
     } else {

@@ -1,0 +1,149 @@
+//! The flight-stack bridges against independent implementations of the stacks' sides
+//! (issue 11): a Cyclone DDS PX4 with px4_msgs built from the vendored .msg files, and a
+//! pymavlink ArduPilot; and the supervisor's failsafes in full node sets through the
+//! PX4-like plant (free-running, a short game), read back from the recorded bag by the
+//! Python MCAP reader. Every run must end with the vehicle disarmed.
+
+mod netns;
+
+use std::path::PathBuf;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("shepherd-flight-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn peers() -> String {
+    root().join("tests/interop/flight_peers.py").display().to_string()
+}
+
+fn report(out: &std::process::Output, what: &str) -> serde_json::Value {
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = text.lines().rev().find(|l| l.starts_with('{')).unwrap_or_else(|| panic!("{what} printed no report:\n{text}\n{}", String::from_utf8_lossy(&out.stderr)));
+    serde_json::from_str(line).unwrap_or_else(|e| panic!("{what}: {e}: {line}"))
+}
+
+fn require_bridges() {
+    netns::require_unshare();
+    netns::require_nodes();
+    for b in ["px4_bridge", "mavlink_bridge"] {
+        assert!(std::path::Path::new(&netns::bin(b)).exists(), "{} is missing: run ./tests/run.sh", netns::bin(b));
+    }
+}
+
+/// Runs `peer_args` of flight_peers.py against `bridge` (free-running, wall clock).
+fn against_peer(bridge: &str, peer_args: &str) -> serde_json::Value {
+    let _serial = netns::serial();
+    require_bridges();
+    let d = dir(bridge);
+    let script = format!(
+        "{bridge} --ros-args -p supervisor.hold_s:=1.0 -p supervisor.takeoff_altitude:=1.6 2> bridge.log &\n{py} {peers} {peer_args} > peer.json; s=$?\nkill -INT $!; wait\ncat peer.json; exit $s",
+        bridge = netns::bin(bridge),
+        py = netns::python(),
+        peers = peers(),
+    );
+    let out = netns::isolated(&script, "").current_dir(&d).env("PYTHONPATH", root().join("tests/interop")).output().unwrap();
+    let r = report(&out, bridge);
+    let log = std::fs::read_to_string(d.join("bridge.log")).unwrap_or_default();
+    assert_eq!(r["errors"].as_array().map(Vec::len), Some(0), "{r}\nbridge log:\n{log}");
+    std::fs::remove_dir_all(&d).ok();
+    r
+}
+
+#[test]
+fn px4_bridge_against_a_cyclone_dds_px4() {
+    let r = against_peer("px4_bridge", "px4 --seconds 40");
+    assert!(r["ocm_rate_hz"].as_f64().unwrap() >= 10.0, "{r}");
+    let states: Vec<&str> = r["states"].as_array().unwrap().iter().map(|s| s[0].as_str().unwrap()).collect();
+    for s in ["arming", "taking_off", "offboarding", "game", "hold", "landing", "disarming", "done"] {
+        assert!(states.contains(&s), "the supervisor never reported {s}: {states:?}");
+    }
+}
+
+#[test]
+fn mavlink_bridge_against_a_pymavlink_ardupilot() {
+    let r = against_peer("mavlink_bridge", "mavlink --seconds 40");
+    let states: Vec<&str> = r["states"].as_array().unwrap().iter().map(|s| s[0].as_str().unwrap()).collect();
+    for s in ["guided", "arming", "taking_off", "game", "hold", "landing", "done"] {
+        assert!(states.contains(&s), "the supervisor never reported {s}: {states:?}");
+    }
+}
+
+/// A free-running game through sim_px4.yaml (40 s of game at 2x), recorded; `during` runs
+/// in the namespace once the supervisor reports the game. Returns the bag's flight report
+/// and the launch log.
+fn px4_game_with(name: &str, during: &str) -> (serde_json::Value, String) {
+    let _serial = netns::serial();
+    require_bridges();
+    let d = dir(name);
+    let script = format!(
+        "{shepherd} launch {cfg} --arg lockstep:=false --arg real_time_factor:=2 --set arena.duration=40 --keep-going --bag-dir bags > launch.log 2>&1 &\nL=$!\nfor i in $(seq 900); do grep -q 'offboarding -> game' launch.log && break; sleep 0.1; done\n{during}\nwait $L\n{py} {bagpy} bags/*/ > bag.json",
+        shepherd = netns::bin("shepherd"),
+        cfg = root().join("launch_configs/sim_px4.yaml").display(),
+        py = netns::python(),
+        bagpy = root().join("tests/interop/flight_bag.py").display(),
+    );
+    let out = netns::isolated(&script, "").current_dir(&d).env("PYTHONPATH", root().join("tests/interop")).env("SHEPHERD_CACHE_DIR", d.join("cache")).output().unwrap();
+    let log = std::fs::read_to_string(d.join("launch.log")).unwrap_or_default();
+    assert!(out.status.success(), "{name}: {}\n{log}", String::from_utf8_lossy(&out.stderr));
+    let bag: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("bag.json")).unwrap()).unwrap_or_else(|e| panic!("{name}: bag report: {e}\n{log}"));
+    std::fs::remove_dir_all(&d).ok();
+    (bag, log)
+}
+
+fn transition<'a>(bag: &'a serde_json::Value, state: &str) -> &'a serde_json::Value {
+    bag["transitions"].as_array().unwrap().iter().find(|t| t["state"] == state).unwrap_or_else(|| panic!("no transition to {state}: {bag}"))
+}
+
+fn ends_disarmed_on_the_ground(bag: &serde_json::Value, log: &str) {
+    let last = bag["px4"].as_array().unwrap().last().unwrap();
+    assert_eq!(last["armed"], false, "PX4's last status says armed: {bag}");
+    assert!(bag["last_odom_z"].as_f64().unwrap() < 0.05, "not on the ground: {bag}");
+    assert!(log.contains("the flight stack's vehicle is disarmed"), "{log}");
+}
+
+#[test]
+fn estimator_killed_mid_game_holds_then_lands_and_disarms() {
+    let (bag, log) = px4_game_with("estimator", "sleep 4\npkill -INT -f '^[^ ]*/arena_estimator '");
+    let hold = transition(&bag, "hold");
+    assert_eq!(hold["reason"], "estimate_stale", "{bag}");
+    // The supervisor's defaults: estimate_timeout_s 1, hold_s 3.
+    let last = bag["last_estimate"].as_f64().unwrap();
+    let t_hold = hold["t"].as_f64().unwrap();
+    assert!((1.0..1.5).contains(&(t_hold - last)), "hold {:.2} s after the last estimate (timeout 1 s): {bag}", t_hold - last);
+    let t_land = transition(&bag, "landing")["t"].as_f64().unwrap();
+    assert!((t_land - t_hold - 3.0).abs() < 0.15, "landing {:.2} s after the hold (hold_s 3): {bag}", t_land - t_hold);
+    // PX4 was put in Hold (AUTO_LOITER, 4), then Land (AUTO_LAND, 18).
+    let navs: Vec<u64> = bag["px4"].as_array().unwrap().iter().map(|p| p["nav_state"].as_u64().unwrap()).collect();
+    assert!(navs.windows(2).any(|w| w == [4, 18]), "PX4 modes {navs:?}");
+    assert_eq!(transition(&bag, "done")["reason"], "estimate_stale");
+    ends_disarmed_on_the_ground(&bag, &log);
+}
+
+#[test]
+fn a_stalled_bridge_makes_px4_leave_offboard_and_the_supervisor_reports_it() {
+    // The bridge stops for 1.5 s of wall time (3 s of game): no offboard stream reaches PX4.
+    let (bag, log) = px4_game_with("stall", "sleep 3\npkill -STOP -f '^[^ ]*/px4_bridge '\nsleep 1.5\npkill -CONT -f '^[^ ]*/px4_bridge '");
+    let px4 = bag["px4"].as_array().unwrap();
+    let left = px4.iter().find(|p| p["nav_state"] == 4 && p["failsafe"] == true).unwrap_or_else(|| panic!("PX4 never left offboard for Hold on its own: {bag}"));
+    let hold = transition(&bag, "hold");
+    assert_eq!(hold["reason"], "offboard_lost", "{bag}");
+    assert!(hold["t"].as_f64().unwrap() >= left["t"].as_f64().unwrap() - 0.05, "{bag}");
+    ends_disarmed_on_the_ground(&bag, &log);
+}
+
+#[test]
+fn a_setpoint_out_of_the_arena_breaks_the_geofence_and_holds() {
+    // The planner dies; a bad one sends the vehicle 6 m past the arena's east edge.
+    let during = format!("sleep 3\npkill -INT -f '^[^ ]*/trajectory_planner '\n{} {} push --x 26 --y 10 --seconds 12", netns::python(), peers());
+    let (bag, log) = px4_game_with("geofence", &during);
+    let hold = transition(&bag, "hold");
+    assert_eq!(hold["reason"], "geofence", "{bag}");
+    assert_eq!(transition(&bag, "landing")["reason"], "geofence");
+    ends_disarmed_on_the_ground(&bag, &log);
+}
