@@ -9,13 +9,15 @@ launch:
   - arg: {name: lockstep, default: "true"}
   - arg: {name: preset, default: paper}
   - arg: {name: rules_file, default: ""}
+  # The plant's flight-stack parameters (a copy with fault injection, for instance).
+  - arg: {name: plant_params, default: $(dirname)/params/px4.yaml}
   - include:
       file: $(dirname)/sim.yaml
       arg:
         - {name: preset, value: $(var preset)}
         - {name: rules_file, value: $(var rules_file)}
         - {name: interface, value: px4}
-        - {name: plant_params, value: $(dirname)/params/px4.yaml}
+        - {name: plant_params, value: $(var plant_params)}
         - {name: lockstep, value: $(var lockstep)}
   - node:
       exec: px4_bridge

@@ -77,12 +77,15 @@ fn mavlink_bridge_against_a_pymavlink_ardupilot() {
 /// A free-running game through sim_px4.yaml (40 s of game at 2x), recorded; `during` runs
 /// in the namespace once the supervisor reports the game. Returns the bag's flight report
 /// and the launch log.
-fn px4_game_with(name: &str, during: &str) -> (serde_json::Value, String) {
+fn px4_game_with(name: &str, plant_faults: &str, during: &str) -> (serde_json::Value, String) {
     let _serial = netns::serial();
     require_bridges();
     let d = dir(name);
+    // The plant's flight-stack parameters, with the faults to inject.
+    let px4 = std::fs::read_to_string(root().join("launch_configs/params/px4.yaml")).unwrap();
+    std::fs::write(d.join("plant.yaml"), format!("{px4}\nsim_plant:\n  ros__parameters:\n{plant_faults}")).unwrap();
     let script = format!(
-        "{shepherd} launch {cfg} --arg lockstep:=false --arg real_time_factor:=2 --set arena.duration=40 --keep-going --bag-dir bags > launch.log 2>&1 &\nL=$!\nfor i in $(seq 900); do grep -q 'offboarding -> game' launch.log && break; sleep 0.1; done\n{during}\nwait $L\n{py} {bagpy} bags/*/ > bag.json",
+        "{shepherd} launch {cfg} --arg lockstep:=false --arg real_time_factor:=2 --arg plant_params:=plant.yaml --set arena.duration=40 --keep-going --bag-dir bags > launch.log 2>&1 &\nL=$!\nfor i in $(seq 900); do grep -q 'offboarding -> game' launch.log && break; sleep 0.1; done\n{during}\nwait $L\n{py} {bagpy} bags/*/ > bag.json",
         shepherd = netns::bin("shepherd"),
         cfg = root().join("launch_configs/sim_px4.yaml").display(),
         py = netns::python(),
@@ -109,7 +112,7 @@ fn ends_disarmed_on_the_ground(bag: &serde_json::Value, log: &str) {
 
 #[test]
 fn estimator_killed_mid_game_holds_then_lands_and_disarms() {
-    let (bag, log) = px4_game_with("estimator", "sleep 4\npkill -INT -f '^[^ ]*/arena_estimator '");
+    let (bag, log) = px4_game_with("estimator", "", "sleep 4\npkill -INT -f '^[^ ]*/arena_estimator '");
     let hold = transition(&bag, "hold");
     assert_eq!(hold["reason"], "estimate_stale", "{bag}");
     // The supervisor's defaults: estimate_timeout_s 1, hold_s 3.
@@ -118,30 +121,39 @@ fn estimator_killed_mid_game_holds_then_lands_and_disarms() {
     assert!((1.0..1.5).contains(&(t_hold - last)), "hold {:.2} s after the last estimate (timeout 1 s): {bag}", t_hold - last);
     let t_land = transition(&bag, "landing")["t"].as_f64().unwrap();
     assert!((t_land - t_hold - 3.0).abs() < 0.15, "landing {:.2} s after the hold (hold_s 3): {bag}", t_land - t_hold);
-    // PX4 was put in Hold (AUTO_LOITER, 4), then Land (AUTO_LAND, 18).
+    // PX4 was put in Hold (AUTO_LOITER, 4), then Land (AUTO_LAND, 18), unless the vehicle
+    // was on the ground already (a head-block touchdown): then it is disarmed where it is.
     let navs: Vec<u64> = bag["px4"].as_array().unwrap().iter().map(|p| p["nav_state"].as_u64().unwrap()).collect();
-    assert!(navs.windows(2).any(|w| w == [4, 18]), "PX4 modes {navs:?}");
+    let on_ground = transition(&bag, "landing")["landed"] == true;
+    assert!(navs.windows(2).any(|w| w == [14, 4]), "PX4 modes {navs:?}: no Hold from offboard");
+    assert!(on_ground || navs.windows(2).any(|w| w == [4, 18]), "PX4 modes {navs:?}: no Land after the Hold");
     assert_eq!(transition(&bag, "done")["reason"], "estimate_stale");
     ends_disarmed_on_the_ground(&bag, &log);
 }
 
 #[test]
-fn a_stalled_bridge_makes_px4_leave_offboard_and_the_supervisor_reports_it() {
-    // The bridge stops for 1.5 s of wall time (3 s of game): no offboard stream reaches PX4.
-    let (bag, log) = px4_game_with("stall", "sleep 3\npkill -STOP -f '^[^ ]*/px4_bridge '\nsleep 1.5\npkill -CONT -f '^[^ ]*/px4_bridge '");
+fn when_the_setpoints_stop_reaching_px4_it_leaves_offboard_and_the_supervisor_reports_it() {
+    // PX4's input link is down from t = 8 s for 3 s: no offboard stream, no setpoint, no
+    // command reaches it. (A stopped bridge process would do, but RustDDS's event loop dies
+    // on the EINTR that SIGSTOP/SIGCONT leaves, so the plant injects the fault instead.)
+    let (bag, log) = px4_game_with("link", "    link_down_at_s: 8.0\n    link_down_s: 3.0\n", "");
     let px4 = bag["px4"].as_array().unwrap();
     let left = px4.iter().find(|p| p["nav_state"] == 4 && p["failsafe"] == true).unwrap_or_else(|| panic!("PX4 never left offboard for Hold on its own: {bag}"));
+    // COM_OF_LOSS_T = 1 s after the last heartbeat (just before 8 s).
+    let t_left = left["t"].as_f64().unwrap();
+    assert!((8.9..9.2).contains(&t_left), "PX4 left offboard at {t_left} s (link down at 8 s, COM_OF_LOSS_T 1 s): {bag}");
     let hold = transition(&bag, "hold");
     assert_eq!(hold["reason"], "offboard_lost", "{bag}");
-    assert!(hold["t"].as_f64().unwrap() >= left["t"].as_f64().unwrap() - 0.05, "{bag}");
+    assert!(hold["t"].as_f64().unwrap() >= t_left - 0.05, "{bag}");
     ends_disarmed_on_the_ground(&bag, &log);
 }
 
 #[test]
 fn a_setpoint_out_of_the_arena_breaks_the_geofence_and_holds() {
     // The planner dies; a bad one sends the vehicle 6 m past the arena's east edge.
-    let during = format!("sleep 3\npkill -INT -f '^[^ ]*/trajectory_planner '\n{} {} push --x 26 --y 10 --seconds 12", netns::python(), peers());
-    let (bag, log) = px4_game_with("geofence", &during);
+    // (It starts before the planner is stopped, so the setpoints never go stale.)
+    let during = format!("{} {} push --x 26 --y 10 --seconds 14 > push.json &\nsleep 3\npkill -INT -f '^[^ ]*/trajectory_planner '\nwait $!", netns::python(), peers());
+    let (bag, log) = px4_game_with("geofence", "", &during);
     let hold = transition(&bag, "hold");
     assert_eq!(hold["reason"], "geofence", "{bag}");
     assert_eq!(transition(&bag, "landing")["reason"], "geofence");

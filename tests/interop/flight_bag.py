@@ -26,7 +26,7 @@ def main():
             if topic == "/supervisor/status":
                 key = (m.state, m.reason)
                 if key != last_state:
-                    out["transitions"].append({"t": secs(m.header.stamp), "state": m.state, "reason": m.reason, "armed": m.armed, "mode": m.vehicle_mode})
+                    out["transitions"].append({"t": secs(m.header.stamp), "state": m.state, "reason": m.reason, "armed": m.armed, "mode": m.vehicle_mode, "landed": m.landed})
                     last_state = key
             elif topic == "/arena/state":
                 out["last_estimate"] = max(out["last_estimate"] or 0.0, secs(m.header.stamp))

@@ -174,6 +174,10 @@ pub fn params_from_yaml(text: &str, fq_name: &str) -> Result<Vec<FileParam>, Str
             continue;
         }
         let params = v.get("ros__parameters").ok_or_else(|| format!("entry '{key}' has no 'ros__parameters'"))?;
+        // `ros__parameters:` with nothing under it sets nothing (as rcl_yaml_param_parser).
+        if params.is_null() {
+            continue;
+        }
         let mut flat = Vec::new();
         flatten("", params, &mut flat).map_err(|e| format!("under '{key}': {e}"))?;
         let wildcard = key.starts_with("/**");
@@ -259,6 +263,7 @@ mod tests {
         assert_eq!(names, vec!["use_sim_time", "policy", "rollout.samples"]);
         assert!(p[0].wildcard && !p[1].wildcard);
         assert!(params_from_yaml("lut_decider: {}", "/lut_decider").unwrap_err().contains("no 'ros__parameters'"));
+        assert!(params_from_yaml("lut_decider:\n  ros__parameters:\n", "/lut_decider").unwrap().is_empty(), "an empty ros__parameters sets nothing");
         assert!(params_from_yaml("[1, 2", "/x").unwrap_err().contains("not YAML"));
     }
 }

@@ -68,6 +68,11 @@ node_parameters! {
         /// Interface px4/mavlink: after the game, fly on until the vehicle is disarmed, at
         /// most this long (game time), s.
         pub after_game_s: f64 = 60.0,
+        /// Fault injection (free-running): the flight stack's input link (PX4's /fmu/in, or
+        /// what the MAVLink bridge sends) is down from this game time, s; negative: never.
+        pub link_down_at_s: f64 = -1.0,
+        /// How long the link stays down, s.
+        pub link_down_s: f64 = 0.0,
         /// After game over, keep announcing the final score and ground truth this long
         /// (wall time, s), then exit cleanly: the score is latched, so a tool that joins
         /// later still reads it while the plant runs.
@@ -91,6 +96,10 @@ impl node_runtime::NodeParameters for PlantParams {
             ("after_game_s", self.after_game_s, 0.0, MAX_SECONDS),
             ("home_amsl", self.home_amsl, -1000.0, 10000.0),
         ])?;
+        in_ranges(&[("link_down_s", self.link_down_s, 0.0, MAX_SECONDS)])?;
+        if self.link_down_at_s >= 0.0 && self.lockstep {
+            return Err("link_down_at_s (fault injection) needs lockstep:=false: a lockstep plant steps on the link's setpoints".into());
+        }
         self.arena_pose.validate()?;
         self.px4.validate()?;
         self.ardupilot.validate()
@@ -117,6 +126,9 @@ pub struct PlantStepper {
     after_game_s: f64,
     /// MAVLink: the newest position target's time, ns (commands are dated by it).
     last_target_ns: i64,
+    /// Fault injection: the flight stack's input link is down in [start, end), game s.
+    link_down: Option<(f64, f64)>,
+    link_was_down: bool,
 }
 
 impl PlantStepper {
@@ -125,7 +137,7 @@ impl PlantStepper {
         let sensor_period = game_model::time::sensor_period_steps(control_rate_hz, sensor.params().rate_hz);
         let last_sp = TrajectorySetpoint::hold(0.0, world.drone.pos);
         let clock = StepClock::new(control_rate_hz).starting_at(world.t_ns);
-        let mut s = PlantStepper { world, sensor, clock, sensor_period, dt: 1.0 / control_rate_hz, lockstep, frame: None, pending: StepBuffer::default(), last_sp, gate: convert::FrameGate::default(), stack: None, home_amsl: 0.0, after_game_s: 0.0, last_target_ns: -1 };
+        let mut s = PlantStepper { world, sensor, clock, sensor_period, dt: 1.0 / control_rate_hz, lockstep, frame: None, pending: StepBuffer::default(), last_sp, gate: convert::FrameGate::default(), stack: None, home_amsl: 0.0, after_game_s: 0.0, last_target_ns: -1, link_down: None, link_was_down: false };
         s.observe();
         s
     }
@@ -140,6 +152,7 @@ impl PlantStepper {
         };
         s.stack = stack.map(|(st, ap)| FlightStack::new(st, ap, p.arena_pose.clone(), &s.world, p.lockstep));
         s.home_amsl = p.home_amsl;
+        s.link_down = (p.link_down_at_s >= 0.0).then_some((p.link_down_at_s, p.link_down_at_s + p.link_down_s));
         s.after_game_s = p.after_game_s;
         Ok(s)
     }
@@ -154,8 +167,26 @@ impl PlantStepper {
         self.stack.as_mut()
     }
 
+    /// Fault injection: whether the flight stack's input link is down now (what arrives is lost).
+    fn link_is_down(&mut self) -> bool {
+        let t = self.world.t;
+        let down = self.link_down.is_some_and(|(a, b)| (a..b).contains(&t));
+        if down != self.link_was_down {
+            self.link_was_down = down;
+            if down {
+                log::warn!("fault injection: the flight stack's input link is down at t = {t:.2} s");
+            } else {
+                log::warn!("fault injection: the flight stack's input link is back at t = {t:.2} s");
+            }
+        }
+        down
+    }
+
     /// PX4's `/fmu/in/trajectory_setpoint`.
     pub fn px4_setpoint(&mut self, m: &px4::TrajectorySetpoint) -> Result<(), BadInput> {
+        if self.link_is_down() {
+            return Ok(());
+        }
         let Some(st) = self.stack.as_mut() else { return Ok(()) };
         let sp = crate::px4::setpoint_from(&st.pose, m).map_err(|e| (topics::FMU_TRAJECTORY_SETPOINT.name, e.to_string()))?;
         st.target(crate::px4::micros_to_nanos(m.timestamp), sp, &self.world);
@@ -164,6 +195,9 @@ impl PlantStepper {
 
     /// PX4's `/fmu/in/offboard_control_mode`.
     pub fn px4_offboard(&mut self, m: &px4::OffboardControlMode) {
+        if self.link_is_down() {
+            return;
+        }
         if let Some(st) = self.stack.as_mut() {
             st.heartbeat(crate::px4::micros_to_nanos(m.timestamp), &self.world);
         }
@@ -171,6 +205,9 @@ impl PlantStepper {
 
     /// PX4's `/fmu/in/vehicle_command`; the answer comes out of `px4_acks`.
     pub fn px4_command(&mut self, m: &px4::VehicleCommand) {
+        if self.link_is_down() {
+            return;
+        }
         let home = self.home_amsl;
         let Some(st) = self.stack.as_mut() else { return };
         match crate::px4::command_from(m, home) {
@@ -200,6 +237,9 @@ impl PlantStepper {
     /// MAVLink `SET_POSITION_TARGET_LOCAL_NED` (a target ArduPilot would not take is
     /// refused, named, and the vehicle keeps its last one).
     pub fn mavlink_target(&mut self, m: &crate::mavlink::MavTarget) -> Result<(), BadInput> {
+        if self.link_is_down() {
+            return Ok(());
+        }
         let Some(st) = self.stack.as_mut() else { return Ok(()) };
         let sp = crate::mavlink::target_from(&st.pose, m).map_err(|e| ("mavlink SET_POSITION_TARGET_LOCAL_NED", e))?;
         let stamp = i64::from(m.time_boot_ms) * 1_000_000;
@@ -211,6 +251,9 @@ impl PlantStepper {
     /// MAVLink `COMMAND_LONG` from `system`/`component`; answered by `mavlink_acks`. It
     /// carries no time: lockstep dates it by the last target, which the bridge sent before it.
     pub fn mavlink_command(&mut self, m: &crate::mavlink::MavCommand, system: u8, component: u8) {
+        if self.link_is_down() {
+            return;
+        }
         let stamp = self.last_target_ns;
         let Some(st) = self.stack.as_mut() else { return };
         let asker = Asker::Mavlink { command: m.command, system, component };
