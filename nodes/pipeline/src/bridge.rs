@@ -160,6 +160,14 @@ impl VehicleLink {
         out
     }
 
+    /// Lockstep, once the steps have stopped (the plant ends its game and stops stepping
+    /// while the vehicle lands): a tick just after the newest vehicle status, so the
+    /// supervisor still sees the disarm it asked for. None before any status.
+    pub fn idle_tick(&mut self) -> Option<(f64, Outputs)> {
+        let t = self.vehicle.newest()?.0 + 1e-3;
+        Some((t, self.tick(t)))
+    }
+
     /// `/supervisor/status` when due: on a transition, and once a second.
     pub fn status_due(&mut self, t: f64, out: &Outputs) -> Option<sm::SupervisorStatus> {
         if out.transitions.is_empty() && t - self.last_status_t < 1.0 {

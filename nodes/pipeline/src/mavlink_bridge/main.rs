@@ -37,10 +37,11 @@ fn main() {
         let mut next_tick = tokio::time::Instant::now() + period;
         let mut next_beat = tokio::time::Instant::now();
         let mut game_over = false;
+        let mut last_setpoint = std::time::Instant::now();
         loop {
             let deadline = next_tick.min(next_beat);
             match inbox.next_until(Some(deadline)).await {
-                Next::Input(Input::Setpoint(m)) => match bridge.link.planner_setpoint(&m, now()) {
+                Next::Input(Input::Setpoint(m)) => match bridge.link.planner_setpoint(&m, now()).inspect(|_| last_setpoint = std::time::Instant::now()) {
                     Ok((t, out)) => {
                         if let Some(s) = bridge.link.status_due(t, &out) {
                             let _ = status_pub.publish(s);
@@ -88,8 +89,16 @@ fn main() {
                             for msg in bridge.wire(t, &out) {
                                 link.send(&msg);
                             }
-                        } else if let Some(s) = bridge.link.status_due(t, &Default::default()) {
-                            let _ = status_pub.publish(s);
+                        } else if game_over && last_setpoint.elapsed() > Duration::from_secs(1) {
+                            // Lockstep with the steps stopped (the game is over): follow the vehicle.
+                            if let Some((t, out)) = bridge.link.idle_tick() {
+                                if let Some(s) = bridge.link.status_due(t, &out) {
+                                    let _ = status_pub.publish(s);
+                                }
+                                for msg in bridge.wire(t, &out) {
+                                    link.send(&msg);
+                                }
+                            }
                         }
                     }
                 }

@@ -57,9 +57,10 @@ fn main() {
         let period = Duration::from_secs_f64(1.0 / p.offboard_rate_hz);
         let mut next_tick = tokio::time::Instant::now() + period;
         let mut game_over = false;
+        let mut last_setpoint = std::time::Instant::now();
         loop {
             match inbox.next_until(Some(next_tick)).await {
-                Next::Input(Input::Setpoint(m)) => match bridge.link.planner_setpoint(&m, now()) {
+                Next::Input(Input::Setpoint(m)) => match bridge.link.planner_setpoint(&m, now()).inspect(|_| last_setpoint = std::time::Instant::now()) {
                     Ok((t, out)) => {
                         if let Some(s) = bridge.link.status_due(t, &out) {
                             let _ = status_pub.publish(s);
@@ -102,8 +103,14 @@ fn main() {
                             let _ = status_pub.publish(s);
                         }
                         send(bridge.wire(t, &out));
-                    } else if let Some(s) = bridge.link.status_due(now(), &Default::default()) {
-                        let _ = status_pub.publish(s);
+                    } else if game_over && last_setpoint.elapsed() > Duration::from_secs(1) {
+                        // Lockstep with the steps stopped (the game is over): follow the vehicle.
+                        if let Some((t, out)) = bridge.link.idle_tick() {
+                            if let Some(s) = bridge.link.status_due(t, &out) {
+                                let _ = status_pub.publish(s);
+                            }
+                            send(bridge.wire(t, &out));
+                        }
                     }
                 }
                 Next::Shutdown => break,
