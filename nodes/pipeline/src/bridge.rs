@@ -105,6 +105,11 @@ impl VehicleLink {
         self.vehicle.put(t, v);
     }
 
+    /// The stack's own landed flag, when it reports one apart from its status.
+    pub fn stack_landed(&mut self, landed: Option<bool>) {
+        self.stack_landed = landed;
+    }
+
     /// The vehicle's state in `map` (from its odometry).
     pub fn drone(&mut self, s: DroneState) {
         let low = s.pos.z < self.landed_height && s.vel.z.abs() < 0.2;

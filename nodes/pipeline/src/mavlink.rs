@@ -47,18 +47,19 @@ pub fn boot_ms(t: f64) -> u32 {
 /// The position target ArduPilot accepts for a `map` setpoint. Position and velocity must
 /// each be whole: a setpoint that holds only the altitude (the planner's tracking: xy
 /// velocity, z position) becomes a velocity target whose vertical part closes the altitude
-/// error with `gain` (1/s) from the vehicle's last known state.
+/// error with `gain` (1/s) from the vehicle's last known state, on top of any velocity the
+/// setpoint feeds forward on that axis (as a position controller would).
 pub fn position_target(pose: &ArenaPose, sp: &TrajectorySetpoint, now: Option<&DroneState>, gain: f64) -> SET_POSITION_TARGET_LOCAL_NED_DATA {
     let whole = |v: &[Option<f64>; 3]| v.iter().all(Option::is_some);
     let vec = |v: &[Option<f64>; 3]| Vector3::new(v[0].unwrap_or(0.0), v[1].unwrap_or(0.0), v[2].unwrap_or(0.0));
     let mut velocity = sp.velocity;
-    for i in 0..3 {
-        if velocity[i].is_none() {
-            if let (Some(p), Some(s)) = (sp.position[i], now) {
-                velocity[i] = Some(gain * (p - s.pos[i]));
-            } else if !whole(&sp.position) {
-                velocity[i] = Some(0.0);
-            }
+    if !whole(&sp.position) {
+        for i in 0..3 {
+            let feedback = match (sp.position[i], now) {
+                (Some(p), Some(s)) => gain * (p - s.pos[i]),
+                _ => 0.0,
+            };
+            velocity[i] = Some(velocity[i].unwrap_or(0.0) + feedback);
         }
     }
     let use_pos = whole(&sp.position);

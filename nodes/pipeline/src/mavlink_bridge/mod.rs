@@ -147,6 +147,7 @@ impl MavlinkBridge {
 
     fn sys_state(&mut self, e: &EXTENDED_SYS_STATE_DATA) {
         self.landed = conv::landed_from(e);
+        self.link.stack_landed(self.landed);
     }
 
     /// The wire form of a supervisor tick at `t`: the position target (every tick) and the

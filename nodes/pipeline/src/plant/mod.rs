@@ -280,16 +280,16 @@ impl PlantStepper {
             .collect()
     }
 
-    /// What the autopilot sends at this step: `LOCAL_POSITION_NED` and `ATTITUDE_QUATERNION`,
-    /// and, with `heartbeat`, `HEARTBEAT` and `EXTENDED_SYS_STATE` (ArduPilot: 1 Hz).
+    /// What the autopilot sends at this step: `LOCAL_POSITION_NED`, `ATTITUDE_QUATERNION` and
+    /// `EXTENDED_SYS_STATE` (ArduPilot's streams, at the control rate: SRn_POSITION,
+    /// SRn_EXTRA1 and SRn_EXT_STAT set to it), and, with `heartbeat`, `HEARTBEAT` (1 Hz).
     pub fn mavlink_outputs(&self, heartbeat: bool) -> Vec<crate::mavlink::MavMessage> {
         use crate::mavlink::MavMessage as M;
         let Some(st) = self.stack.as_ref() else { return Vec::new() };
         let (lp, att) = crate::mavlink::vehicle_state(&st.pose, &self.world.drone.state(self.world.t));
-        let mut out = vec![M::LOCAL_POSITION_NED(lp), M::ATTITUDE_QUATERNION(att)];
+        let mut out = vec![M::LOCAL_POSITION_NED(lp), M::ATTITUDE_QUATERNION(att), M::EXTENDED_SYS_STATE(crate::mavlink::extended_sys_state(&st.autopilot))];
         if heartbeat {
             out.push(M::HEARTBEAT(crate::mavlink::heartbeat(&st.autopilot)));
-            out.push(M::EXTENDED_SYS_STATE(crate::mavlink::extended_sys_state(&st.autopilot)));
         }
         out
     }
