@@ -1,7 +1,7 @@
 //! The layering, as the workspace's dependency graph shows it (`cargo metadata` for who
 //! depends on whom, `cargo tree -p PACKAGE -e normal` for what each package links):
 //!
-//! - the cores (`nodes/cores/*`) import no DDS, no async runtime and no bag storage;
+//! - the cores (`nodes/cores/*`) import no DDS, no MAVLink, no async runtime and no bag storage;
 //! - `node_runtime` is generic ROS plumbing: no game crate;
 //! - the pipeline (steppers and node executables) depends on the cores, `node_runtime`
 //!   and `shepherd_msgs` only among this workspace's crates, and neither it nor the
@@ -67,14 +67,14 @@ impl Graph {
     }
 }
 
-const CORES: [&str; 5] = ["game_model", "sim_plant", "arena_estimator", "lut_decider", "trajectory_planner"];
+const CORES: [&str; 6] = ["game_model", "sim_plant", "arena_estimator", "lut_decider", "trajectory_planner", "flight_supervisor"];
 
 #[test]
 fn cores_import_no_dds_runtime_or_storage() {
     let g = graph();
     for core in CORES {
         let all = g.closure(core);
-        for banned in ["ros2-client", "rustdds", "tokio", "mcap", "shepherd_msgs", "node_runtime", "pipeline"] {
+        for banned in ["ros2-client", "rustdds", "tokio", "mcap", "mavlink", "shepherd_msgs", "node_runtime", "pipeline"] {
             assert!(!all.contains(banned), "core {core} links {banned}");
         }
         for d in g.workspace_deps(core) {

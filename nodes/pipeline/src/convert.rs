@@ -394,6 +394,12 @@ mod tests {
         let c30 = 30f64.to_radians();
         assert!((s.yaw - std::f64::consts::FRAC_PI_2).abs() < 1e-12, "{s:?}");
         assert!((s.vel - Vector3::new(0.0, c30.cos(), c30.sin())).norm() < 1e-12, "{s:?}");
+        // Upside down, nose along +y (Rz(90) * Rx(180) = (w 0, x cos 45, y sin 45, z 0)):
+        // yaw 90 deg, which no formula in qz and qw alone can see.
+        let c45 = std::f64::consts::FRAC_PI_4.cos();
+        m.pose.pose.orientation = Quaternion { w: 0.0, x: c45, y: c45, z: 0.0 };
+        let s = drone_from_odometry(&m).unwrap();
+        assert!((s.yaw - std::f64::consts::FRAC_PI_2).abs() < 1e-12, "{s:?}");
         m.pose.pose.orientation = Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 0.0 };
         assert!(drone_from_odometry(&m).unwrap_err().to_string().contains("not a unit quaternion"));
     }
