@@ -1,9 +1,13 @@
-"""Checks msgs/upstream/ against an independent copy of the standard interfaces: rosbags'
-built-in ROS 2 Jazzy typestore. For every upstream .msg file, the fields (names, types,
-array kinds) and constants must equal rosbags' definition. Prints JSON {"checked": n,
-"errors": [...]}; exits 1 on a difference."""
+"""Checks msgs/upstream/ against independent copies: the standard interfaces against
+rosbags' built-in ROS 2 Jazzy typestore (for every .msg file, the fields: names, types,
+array kinds, and the constants must equal rosbags' definition); px4_msgs, which rosbags does
+not carry, against the git blob ids of the PX4/px4_msgs commit they were copied from
+(px4_msgs/UPSTREAM.json: each vendored file, hashed as git hashes a blob, must be that
+blob, byte for byte). Prints JSON {"checked": n, "errors": [...]}; exits 1 on a difference."""
 
+import hashlib
 import json
+import pathlib
 import sys
 
 from rosbags.typesys import Stores, get_typestore
@@ -24,10 +28,18 @@ def main():
     _store, ours = msgtypes.typestore()
     jazzy = get_typestore(Stores.ROS2_JAZZY)
     errors, n = [], 0
+    upstream_px4 = json.loads((msgtypes.MSGS / "upstream/px4_msgs/UPSTREAM.json").read_text())
     for name, path in msgtypes.msg_files():
         if name.startswith("shepherd_msgs/"):
             continue
         n += 1
+        if name.startswith("px4_msgs/"):
+            data = pathlib.Path(path).read_bytes()
+            blob = hashlib.sha1(b"blob %d\0" % len(data) + data).hexdigest()
+            want = upstream_px4["blobs"].get(pathlib.Path(path).name)
+            if blob != want:
+                errors.append(f"{name}: git blob {blob} is not {upstream_px4['repository']}@{upstream_px4['commit'][:8]}'s {want}")
+            continue
         theirs = jazzy.fielddefs.get(name)
         if theirs is None:
             errors.append(f"{name}: not in rosbags' Jazzy store")
