@@ -38,11 +38,15 @@ fn require_bridges() {
 
 /// Runs `peer_args` of flight_peers.py against `bridge` (free-running, wall clock).
 fn against_peer(bridge: &str, peer_args: &str) -> serde_json::Value {
+    against_peer_with(bridge, "", peer_args)
+}
+
+fn against_peer_with(bridge: &str, bridge_args: &str, peer_args: &str) -> serde_json::Value {
     let _serial = netns::serial();
     require_bridges();
-    let d = dir(bridge);
+    let d = dir(&format!("{bridge}-{}", bridge_args.len()));
     let script = format!(
-        "{bridge} --ros-args -p supervisor.hold_s:=1.0 -p supervisor.takeoff_altitude:=1.6 2> bridge.log &\n{py} {peers} {peer_args} > peer.json; s=$?\nkill -INT $!; wait\ncat peer.json; exit $s",
+        "{bridge} --ros-args -p supervisor.hold_s:=1.0 -p supervisor.takeoff_altitude:=1.6 {bridge_args} 2> bridge.log &\n{py} {peers} {peer_args} > peer.json; s=$?\nkill -INT $!; wait\ncat peer.json; exit $s",
         bridge = netns::bin(bridge),
         py = netns::python(),
         peers = peers(),
@@ -63,6 +67,15 @@ fn px4_bridge_against_a_cyclone_dds_px4() {
     for s in ["arming", "taking_off", "offboarding", "game", "hold", "landing", "disarming", "done"] {
         assert!(states.contains(&s), "the supervisor never reported {s}: {states:?}");
     }
+}
+
+/// PX4 1.15 publishes the unversioned `vehicle_status`; with `px4_version:=1.15` the bridge
+/// reads it (and flies the same sequence).
+#[test]
+fn px4_bridge_reads_px4_1_15s_unversioned_status() {
+    let r = against_peer_with("px4_bridge", "-p px4_version:=1.15", "px4 --seconds 40 --status-topic vehicle_status");
+    let states: Vec<&str> = r["states"].as_array().unwrap().iter().map(|s| s[0].as_str().unwrap()).collect();
+    assert!(states.contains(&"game") && states.contains(&"done"), "{states:?}");
 }
 
 #[test]
@@ -145,6 +158,19 @@ fn when_the_setpoints_stop_reaching_px4_it_leaves_offboard_and_the_supervisor_re
     let hold = transition(&bag, "hold");
     assert_eq!(hold["reason"], "offboard_lost", "{bag}");
     assert!(hold["t"].as_f64().unwrap() >= t_left - 0.05, "{bag}");
+    ends_disarmed_on_the_ground(&bag, &log);
+}
+
+#[test]
+fn a_low_battery_holds_then_lands() {
+    // A battery at 25 % that empties in 100 s armed: under battery_low (20 %) 5 s after arming.
+    let (bag, log) = px4_game_with("battery", "    px4:\n      battery_start: 0.25\n      endurance_s: 100.0\n", "");
+    let hold = transition(&bag, "hold");
+    assert_eq!(hold["reason"], "battery_low", "{bag}");
+    let armed = transition(&bag, "taking_off")["t"].as_f64().unwrap();
+    let t = hold["t"].as_f64().unwrap();
+    assert!((4.9..5.6).contains(&(t - armed)), "hold {:.2} s after arming (5 s to 20 %): {bag}", t - armed);
+    assert_eq!(transition(&bag, "landing")["reason"], "battery_low");
     ends_disarmed_on_the_ground(&bag, &log);
 }
 

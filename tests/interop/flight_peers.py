@@ -161,7 +161,7 @@ def px4(args):
     sp_r = DataReader(dp, Topic(dp, "rt/fmu/in/trajectory_setpoint", ct.get("px4_msgs/msg/TrajectorySetpoint")), qos=PX4_IN)
     cmd_r = DataReader(dp, Topic(dp, "rt/fmu/in/vehicle_command", ct.get("px4_msgs/msg/VehicleCommand")), qos=PX4_IN)
     odom_w = DataWriter(dp, Topic(dp, "rt/fmu/out/vehicle_odometry", ct.get("px4_msgs/msg/VehicleOdometry")), qos=PX4_OUT)
-    status_w = DataWriter(dp, Topic(dp, "rt/fmu/out/vehicle_status_v1", ct.get("px4_msgs/msg/VehicleStatus")), qos=PX4_OUT)
+    status_w = DataWriter(dp, Topic(dp, f"rt/fmu/out/{args.status_topic}", ct.get("px4_msgs/msg/VehicleStatus")), qos=PX4_OUT)
     r = Report()
     r.check(wait_matched(ocm_r, sp_r, cmd_r, odom_w, status_w, *ros.endpoints()), "the bridge's endpoints never matched ours")
     veh = Vehicle()
@@ -291,6 +291,7 @@ def mavlink(args):
     phase = "flying"
     game_since = None
     odom_sample = None
+    odometry_msg = None
     odometry_checked = False
     while time.time() - t0 < args.seconds:
         now = time.time()
@@ -364,11 +365,15 @@ def mavlink(args):
             # Heading east, moving north at 1 m/s, at NED (3, 4, -1.5).
             m.attitude_quaternion_send(ms + 1, math.cos(math.pi / 4), 0.0, 0.0, math.sin(math.pi / 4), 0.0, 0.0, 0.0)
             m.local_position_ned_send(ms + 1, 3.0, 4.0, -1.5, 1.0, 0.0, 0.0)
+            # ODOMETRY (local NED pose, FRD-body velocity): heading north, 1 m/s forward, at NED (6, 7, -2).
+            m.odometry_send((ms + 2) * 1000, 1, 12, 6.0, 7.0, -2.0, [1.0, 0.0, 0.0, 0.0], 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, [float("nan")] + [0.0] * 20, [float("nan")] + [0.0] * 20)
             end = time.time() + 2.0
-            while time.time() < end and odom_sample is None:
+            while time.time() < end and (odom_sample is None or odometry_msg is None):
                 for o in ros.odom_r.take(N=200):
                     if abs(o.pose.pose.position.x - 4.0) < 1e-5:
                         odom_sample = o
+                    if abs(o.pose.pose.position.x - 7.0) < 1e-5:
+                        odometry_msg = o
                 time.sleep(0.005)
             odometry_checked = True
         if phase == "stopped" and st and st[0] == "done":
@@ -399,6 +404,12 @@ def mavlink(args):
         r.check(abs(p.x - 4.0) < 1e-5 and abs(p.y - 3.0) < 1e-5 and abs(p.z - 1.5) < 1e-5, f"NED (3, 4, -1.5) is ENU (4, 3, 1.5): got {p}")
         r.check(abs(abs(q.w) - 1.0) < 1e-5, f"heading east is ENU yaw 0: got {q}")
         r.check(abs(v.x) < 1e-5 and abs(v.y - 1.0) < 1e-5, f"moving north facing east is body-left 1 m/s: got {v}")
+    r.check(odometry_msg is not None, "ODOMETRY never came out on /drone/odom")
+    if odometry_msg is not None:
+        p, q, v = odometry_msg.pose.pose.position, odometry_msg.pose.pose.orientation, odometry_msg.twist.twist.linear
+        r.check(abs(p.x - 7.0) < 1e-5 and abs(p.y - 6.0) < 1e-5 and abs(p.z - 2.0) < 1e-5, f"ODOMETRY NED (6, 7, -2) is ENU (7, 6, 2): got {p}")
+        r.check(abs(abs(q.w) - math.cos(math.pi / 4)) < 1e-5 and abs(abs(q.z) - math.sin(math.pi / 4)) < 1e-5, f"heading north is ENU yaw 90 deg: got {q}")
+        r.check(abs(v.x - 1.0) < 1e-5 and abs(v.y) < 1e-5 and abs(v.z) < 1e-5, f"FRD forward 1 m/s is FLU forward 1 m/s: got {v}")
     r.check(("hold", "setpoint_stale") in ros.statuses, f"setpoints stopped: hold expected; saw {ros.statuses}")
     r.check(any(s[0] == "done" for s in ros.statuses), f"landed and disarmed expected; saw {ros.statuses}")
     r.check([176, float(LOITER)] in [[c[0], c[2]] for c in commands], "no LOITER command after the setpoints stopped")
@@ -435,6 +446,7 @@ def main():
     c.add_argument("--seconds", type=float, default=10.0)
     a = sub.add_parser("px4")
     a.add_argument("--seconds", type=float, default=40.0)
+    a.add_argument("--status-topic", default="vehicle_status_v1", help="PX4 1.16: vehicle_status_v1; 1.15: vehicle_status")
     b = sub.add_parser("mavlink")
     b.add_argument("--seconds", type=float, default=40.0)
     b.add_argument("--port", type=int, default=14550)

@@ -60,6 +60,8 @@ pub struct VehicleLink {
     vehicle: Latest<VehicleView>,
     /// The stack's own landed flag, when its status carries one.
     stack_landed: Option<bool>,
+    /// The battery's charge left, 0..1, when the stack reports it.
+    battery: Option<f64>,
     drone: Option<DroneState>,
     estimate: Latest<()>,
     setpoint: Option<(f64, TrajectorySetpoint)>,
@@ -77,6 +79,7 @@ impl VehicleLink {
             low_since: None,
             vehicle: Latest::default(),
             stack_landed: None,
+            battery: None,
             drone: None,
             estimate: Latest::default(),
             setpoint: None,
@@ -103,6 +106,11 @@ impl VehicleLink {
         self.stack_landed = stack_landed;
         v.heard = t;
         self.vehicle.put(t, v);
+    }
+
+    /// The battery's charge left, 0..1 (None: unknown).
+    pub fn battery(&mut self, remaining: Option<f64>) {
+        self.battery = remaining;
     }
 
     /// The stack's own landed flag, when it reports one apart from its status.
@@ -149,7 +157,7 @@ impl VehicleLink {
     pub fn tick(&mut self, t: f64) -> Outputs {
         let landed = self.landed();
         let (vehicle, estimate) = if self.lockstep { (self.vehicle.before(t), self.estimate.before(t)) } else { (self.vehicle.newest(), self.estimate.newest()) };
-        let vehicle = vehicle.map(|(_, v)| VehicleView { landed, ..v.clone() });
+        let vehicle = vehicle.map(|(_, v)| VehicleView { landed, battery: self.battery, ..v.clone() });
         let inp = Inputs {
             vehicle: vehicle.as_ref(),
             position: self.drone.as_ref().map(|d| (d.t, d.pos)),

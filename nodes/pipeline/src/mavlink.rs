@@ -15,7 +15,7 @@ use flight_supervisor::{ArenaPose, StackCommand, VehicleMode, VehicleView};
 use game_model::{DroneState, TrajectorySetpoint};
 use mavlink::dialects::common::{
     MavAutopilot, MavCmd, MavFrame, MavLandedState, MavModeFlag, MavResult, MavState, MavType, PositionTargetTypemask, ATTITUDE_QUATERNION_DATA, COMMAND_ACK_DATA, COMMAND_LONG_DATA, EXTENDED_SYS_STATE_DATA, HEARTBEAT_DATA, LOCAL_POSITION_NED_DATA,
-    ODOMETRY_DATA, SET_POSITION_TARGET_LOCAL_NED_DATA,
+    ODOMETRY_DATA, SET_POSITION_TARGET_LOCAL_NED_DATA, SYS_STATUS_DATA,
 };
 use nalgebra::{UnitQuaternion, Vector3};
 use shepherd_msgs::nav_msgs::msg::Odometry;
@@ -121,6 +121,16 @@ pub fn view_from(hb: &HEARTBEAT_DATA, heard: f64) -> VehicleView {
         _ => VehicleMode::Other,
     };
     VehicleView { heard, armed: hb.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED), mode, landed: false, battery: None }
+}
+
+/// The charge left from `SYS_STATUS` (None when unknown: -1).
+pub fn battery_from(m: &SYS_STATUS_DATA) -> Option<f64> {
+    (0..=100).contains(&m.battery_remaining).then(|| f64::from(m.battery_remaining) / 100.0)
+}
+
+/// The autopilot's `SYS_STATUS` (its battery; the rest zero).
+pub fn sys_status(ap: &Autopilot) -> SYS_STATUS_DATA {
+    SYS_STATUS_DATA { battery_remaining: (ap.battery() * 100.0).round() as i8, voltage_battery: u16::MAX, current_battery: -1, ..Default::default() }
 }
 
 /// Landed, from `EXTENDED_SYS_STATE` (None when the autopilot does not know).

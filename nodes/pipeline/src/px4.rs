@@ -27,13 +27,34 @@ pub const AUTO_LOITER: f32 = 3.0;
 pub const AUTO_LAND: f32 = 6.0;
 
 /// Which PX4 release is on the other side: it decides the topic names (1.16 versions
-/// `vehicle_status` as `vehicle_status_v1`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+/// `vehicle_status` as `vehicle_status_v1`). Written `1.15` or `1.16` (a parameter given
+/// as `-p px4_version:=1.16` arrives as a number, and is taken as well).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub enum Px4Version {
     #[serde(rename = "1.15")]
     V1_15,
     #[serde(rename = "1.16")]
     V1_16,
+}
+
+impl<'de> Deserialize<'de> for Px4Version {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Written {
+            Text(String),
+            Number(f64),
+        }
+        let text = match Written::deserialize(d)? {
+            Written::Text(t) => t,
+            Written::Number(n) => format!("{n}"),
+        };
+        match text.as_str() {
+            "1.15" => Ok(Px4Version::V1_15),
+            "1.16" => Ok(Px4Version::V1_16),
+            other => Err(serde::de::Error::custom(format!("px4_version '{other}' is not a PX4 release this bridge serves (1.15 or 1.16)"))),
+        }
+    }
 }
 
 /// Game seconds as PX4 microseconds (0 for times before the epoch).
@@ -235,7 +256,17 @@ pub fn view_from(m: &px4::VehicleStatus, heard: f64, landed: bool) -> VehicleVie
     VehicleView { heard, armed: m.arming_state == px4::VehicleStatus::ARMING_STATE_ARMED, mode, landed, battery: None }
 }
 
+/// The charge left from PX4's `battery_status` (None when PX4 does not know it: -1).
+pub fn battery_from(m: &px4::BatteryStatus) -> Option<f64> {
+    (m.connected && m.remaining.is_finite() && (0.0..=1.0).contains(&m.remaining)).then_some(f64::from(m.remaining))
+}
+
 // --- PX4's side (the PX4-like plant) ---
+
+/// PX4's `battery_status` of the emulated autopilot.
+pub fn battery_status(t: f64, ap: &Autopilot) -> px4::BatteryStatus {
+    px4::BatteryStatus { timestamp: micros(t), connected: true, remaining: ap.battery() as f32, time_remaining_s: f32::NAN, temperature: f32::NAN, id: 1, ..Default::default() }
+}
 
 /// A `map` setpoint from PX4's trajectory setpoint (NaN: not controlled; an infinite field
 /// is refused).
@@ -372,6 +403,13 @@ mod tests {
         let mut nan = m;
         nan.q[0] = f32::NAN;
         assert!(odometry_from(&pose, &nan).unwrap_err().to_string().contains("q[0]"));
+    }
+
+    #[test]
+    fn px4_version_reads_as_text_or_number_and_names_a_bad_one() {
+        assert_eq!(serde_json::from_str::<Px4Version>("\"1.15\"").unwrap(), Px4Version::V1_15);
+        assert_eq!(serde_json::from_str::<Px4Version>("1.16").unwrap(), Px4Version::V1_16);
+        assert!(serde_json::from_str::<Px4Version>("1.14").unwrap_err().to_string().contains("1.15 or 1.16"));
     }
 
     #[test]

@@ -70,6 +70,11 @@ pub struct AutopilotParams {
     pub land_speed: f64,
     /// Take-off and hold climb/position accuracy: within this the climb is done, m.
     pub acceptance: f64,
+    /// The battery at power-on, 0..1 (PX4 battery_status.remaining, MAVLink
+    /// SYS_STATUS.battery_remaining / 100).
+    pub battery_start: f64,
+    /// Armed time that empties a full battery, s (a linear model: the game's loads are alike).
+    pub endurance_s: f64,
 }
 
 impl Default for AutopilotParams {
@@ -82,8 +87,8 @@ impl AutopilotParams {
     /// The documented defaults, but for the land-disarm time, which the game needs disabled.
     pub fn for_stack(stack: Stack) -> AutopilotParams {
         match stack {
-            Stack::Px4 => AutopilotParams { offboard_min_rate_hz: 2.0, stream_loss_s: 1.0, disarm_land_s: -1.0, disarm_preflight_s: 10.0, land_trigger_s: 1.0, takeoff_alt: 2.5, land_speed: 0.7, acceptance: 0.1 },
-            Stack::Ardupilot => AutopilotParams { offboard_min_rate_hz: 0.0, stream_loss_s: 3.0, disarm_land_s: 0.0, disarm_preflight_s: 10.0, land_trigger_s: 1.0, takeoff_alt: 2.5, land_speed: 0.5, acceptance: 0.1 },
+            Stack::Px4 => AutopilotParams { offboard_min_rate_hz: 2.0, stream_loss_s: 1.0, disarm_land_s: -1.0, disarm_preflight_s: 10.0, land_trigger_s: 1.0, takeoff_alt: 2.5, land_speed: 0.7, acceptance: 0.1, battery_start: 1.0, endurance_s: 1200.0 },
+            Stack::Ardupilot => AutopilotParams { offboard_min_rate_hz: 0.0, stream_loss_s: 3.0, disarm_land_s: 0.0, disarm_preflight_s: 10.0, land_trigger_s: 1.0, takeoff_alt: 2.5, land_speed: 0.5, acceptance: 0.1, battery_start: 1.0, endurance_s: 1200.0 },
         }
     }
 
@@ -97,6 +102,8 @@ impl AutopilotParams {
             ("takeoff_alt", self.takeoff_alt, 0.2, 100.0),
             ("land_speed", self.land_speed, 0.05, 5.0),
             ("acceptance", self.acceptance, 0.01, 2.0),
+            ("battery_start", self.battery_start, 0.0, 1.0),
+            ("endurance_s", self.endurance_s, 1.0, 1e6),
         ];
         for (name, v, lo, hi) in checks {
             if !(lo..=hi).contains(&v) {
@@ -167,6 +174,9 @@ pub struct Autopilot {
     stream_lost: bool,
     /// Set on a failsafe, for the status report.
     pub failsafe: bool,
+    /// Armed time so far, s (drains the battery).
+    armed_s: f64,
+    last_update: f64,
 }
 
 impl Autopilot {
@@ -185,7 +195,14 @@ impl Autopilot {
             anchor: drone.pos,
             stream_lost: false,
             failsafe: false,
+            armed_s: 0.0,
+            last_update: 0.0,
         }
+    }
+
+    /// The battery's charge left, 0..1.
+    pub fn battery(&self) -> f64 {
+        (self.params.battery_start - self.armed_s / self.params.endurance_s).max(0.0)
     }
 
     pub fn stack(&self) -> Stack {
@@ -289,6 +306,10 @@ impl Autopilot {
     /// After the world stepped to t: the land detector, mode completion, auto-disarm and
     /// the stream-loss failsafe.
     pub fn update(&mut self, t: f64, drone: &Drone) {
+        if self.armed {
+            self.armed_s += (t - self.last_update).max(0.0);
+        }
+        self.last_update = t;
         let on_ground = drone.pos.z <= 0.02 && drone.vel.z.abs() < 0.1;
         let climbing = match self.mode {
             Mode::Takeoff => true,

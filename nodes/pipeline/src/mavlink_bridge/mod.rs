@@ -113,6 +113,10 @@ impl MavlinkBridge {
                 self.sys_state(e);
                 None
             }
+            MavMessage::SYS_STATUS(st) => {
+                self.link.battery(conv::battery_from(st));
+                None
+            }
             MavMessage::COMMAND_ACK(a) if a.result != mavlink::dialects::common::MavResult::MAV_RESULT_ACCEPTED => {
                 log::warn!("the autopilot refused {:?}: {:?}", a.command, a.result);
                 None

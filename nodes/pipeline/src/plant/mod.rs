@@ -282,7 +282,8 @@ impl PlantStepper {
 
     /// What the autopilot sends at this step: `LOCAL_POSITION_NED`, `ATTITUDE_QUATERNION` and
     /// `EXTENDED_SYS_STATE` (ArduPilot's streams, at the control rate: SRn_POSITION,
-    /// SRn_EXTRA1 and SRn_EXT_STAT set to it), and, with `heartbeat`, `HEARTBEAT` (1 Hz).
+    /// SRn_EXTRA1 and SRn_EXT_STAT set to it), and, with `heartbeat`, `HEARTBEAT` and
+    /// `SYS_STATUS` (1 Hz).
     pub fn mavlink_outputs(&self, heartbeat: bool) -> Vec<crate::mavlink::MavMessage> {
         use crate::mavlink::MavMessage as M;
         let Some(st) = self.stack.as_ref() else { return Vec::new() };
@@ -290,14 +291,17 @@ impl PlantStepper {
         let mut out = vec![M::LOCAL_POSITION_NED(lp), M::ATTITUDE_QUATERNION(att), M::EXTENDED_SYS_STATE(crate::mavlink::extended_sys_state(&st.autopilot))];
         if heartbeat {
             out.push(M::HEARTBEAT(crate::mavlink::heartbeat(&st.autopilot)));
+            out.push(M::SYS_STATUS(crate::mavlink::sys_status(&st.autopilot)));
         }
         out
     }
 
-    /// PX4's `/fmu/out/vehicle_odometry` and `/fmu/out/vehicle_status` of the current step.
-    pub fn px4_outputs(&self) -> Option<(px4::VehicleOdometry, px4::VehicleStatus)> {
+    /// PX4's `/fmu/out/vehicle_odometry`, `/fmu/out/vehicle_status` and
+    /// `/fmu/out/battery_status` of the current step.
+    pub fn px4_outputs(&self) -> Option<(px4::VehicleOdometry, px4::VehicleStatus, px4::BatteryStatus)> {
         let st = self.stack.as_ref()?;
-        Some((crate::px4::vehicle_odometry(&st.pose, &self.world.drone.state(self.world.t)), crate::px4::vehicle_status(self.world.t, &st.autopilot)))
+        let t = self.world.t;
+        Some((crate::px4::vehicle_odometry(&st.pose, &self.world.drone.state(t)), crate::px4::vehicle_status(t, &st.autopilot), crate::px4::battery_status(t, &st.autopilot)))
     }
 
     fn observe(&mut self) {

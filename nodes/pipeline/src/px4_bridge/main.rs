@@ -18,6 +18,7 @@ enum Input {
     Odometry(px4::VehicleOdometry),
     Status(px4::VehicleStatus),
     Ack(px4::VehicleCommandAck),
+    Battery(px4::BatteryStatus),
 }
 
 fn main() {
@@ -40,6 +41,9 @@ fn main() {
             Px4Version::V1_15 => inbox.subscribe(&mut ros, &topics::FMU_VEHICLE_STATUS_V0, Input::Status)?,
         }
         inbox.subscribe(&mut ros, &topics::FMU_COMMAND_ACK, Input::Ack)?;
+        if p.px4_version == Px4Version::V1_16 {
+            inbox.subscribe(&mut ros, &topics::FMU_BATTERY_STATUS, Input::Battery)?;
+        }
         let clock = ros.clock.clone();
         let now = move || clock.now_nanos() as f64 * 1e-9;
         log::info!("PX4 {:?} bridge, {}; arena origin at NED {:?}, x axis heading {:.1} deg", p.px4_version, if p.lockstep { "lockstep" } else { "free-running" }, p.arena_pose.origin_ned, p.arena_pose.x_heading.to_degrees());
@@ -89,6 +93,7 @@ fn main() {
                     Err(bad) => log_bad_input(&bad),
                 },
                 Next::Input(Input::Status(m)) => bridge.status(&m, now()),
+                Next::Input(Input::Battery(m)) => bridge.link.battery(pipeline::px4::battery_from(&m)),
                 Next::Input(Input::Ack(a)) => {
                     if a.result != px4::VehicleCommandAck::VEHICLE_CMD_RESULT_ACCEPTED && a.result != px4::VehicleCommandAck::VEHICLE_CMD_RESULT_IN_PROGRESS {
                         log::warn!("PX4 refused command {} (result {})", a.command, a.result);
