@@ -69,11 +69,11 @@ fn px4_bridge_against_a_cyclone_dds_px4() {
     }
 }
 
-/// PX4 1.15 publishes the unversioned `vehicle_status`; with `px4_version:=1.15` the bridge
+/// PX4 1.15 publishes the unversioned `vehicle_status`; with `px4_version:=v1.15` the bridge
 /// reads it (and flies the same sequence).
 #[test]
 fn px4_bridge_reads_px4_1_15s_unversioned_status() {
-    let r = against_peer_with("px4_bridge", "-p px4_version:=1.15", "px4 --seconds 40 --status-topic vehicle_status");
+    let r = against_peer_with("px4_bridge", "-p px4_version:=v1.15", "px4 --seconds 40 --status-topic vehicle_status");
     let states: Vec<&str> = r["states"].as_array().unwrap().iter().map(|s| s[0].as_str().unwrap()).collect();
     assert!(states.contains(&"game") && states.contains(&"done"), "{states:?}");
 }

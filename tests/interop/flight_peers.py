@@ -15,6 +15,7 @@ the spacing of the bridge's stream. Prints one JSON report; exits 1 if a check f
 import argparse
 import json
 import math
+import os
 import statistics
 import sys
 import time
@@ -272,6 +273,7 @@ def px4(args):
 
 
 def mavlink(args):
+    os.environ["MAVLINK20"] = "1"  # MAVLink 2 (ODOMETRY, id 331, has no MAVLink 1 form)
     from pymavlink import mavutil
     ct = msgtypes.CycloneTypes(msgtypes.typestore()[1])
     dp = DomainParticipant(0)

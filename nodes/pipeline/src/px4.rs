@@ -27,34 +27,14 @@ pub const AUTO_LOITER: f32 = 3.0;
 pub const AUTO_LAND: f32 = 6.0;
 
 /// Which PX4 release is on the other side: it decides the topic names (1.16 versions
-/// `vehicle_status` as `vehicle_status_v1`). Written `1.15` or `1.16` (a parameter given
-/// as `-p px4_version:=1.16` arrives as a number, and is taken as well).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+/// `vehicle_status` as `vehicle_status_v1`). Written `v1.15` or `v1.16` (a string, so that
+/// `-p px4_version:=v1.16` needs no quoting).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Px4Version {
-    #[serde(rename = "1.15")]
+    #[serde(rename = "v1.15")]
     V1_15,
-    #[serde(rename = "1.16")]
+    #[serde(rename = "v1.16")]
     V1_16,
-}
-
-impl<'de> Deserialize<'de> for Px4Version {
-    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        #[derive(Deserialize)]
-        #[serde(untagged)]
-        enum Written {
-            Text(String),
-            Number(f64),
-        }
-        let text = match Written::deserialize(d)? {
-            Written::Text(t) => t,
-            Written::Number(n) => format!("{n}"),
-        };
-        match text.as_str() {
-            "1.15" => Ok(Px4Version::V1_15),
-            "1.16" => Ok(Px4Version::V1_16),
-            other => Err(serde::de::Error::custom(format!("px4_version '{other}' is not a PX4 release this bridge serves (1.15 or 1.16)"))),
-        }
-    }
 }
 
 /// Game seconds as PX4 microseconds (0 for times before the epoch).
@@ -403,13 +383,6 @@ mod tests {
         let mut nan = m;
         nan.q[0] = f32::NAN;
         assert!(odometry_from(&pose, &nan).unwrap_err().to_string().contains("q[0]"));
-    }
-
-    #[test]
-    fn px4_version_reads_as_text_or_number_and_names_a_bad_one() {
-        assert_eq!(serde_json::from_str::<Px4Version>("\"1.15\"").unwrap(), Px4Version::V1_15);
-        assert_eq!(serde_json::from_str::<Px4Version>("1.16").unwrap(), Px4Version::V1_16);
-        assert!(serde_json::from_str::<Px4Version>("1.14").unwrap_err().to_string().contains("1.15 or 1.16"));
     }
 
     #[test]

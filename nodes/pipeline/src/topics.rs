@@ -68,10 +68,10 @@ pub const FMU_VEHICLE_STATUS: TopicDef<px4_msgs::msg::VehicleStatus> = TopicDef:
     .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
     .because(FMU_OUT);
 /// PX4 1.15's name of the status topic (unversioned).
-pub const FMU_VEHICLE_STATUS_V0: TopicDef<px4_msgs::msg::VehicleStatus> = TopicDef::new("fmu/out/vehicle_status", Qos::BestEffortLatched(1), "PX4 1.15", &["px4_bridge (px4_version:=1.15)"])
+pub const FMU_VEHICLE_STATUS_V0: TopicDef<px4_msgs::msg::VehicleStatus> = TopicDef::new("fmu/out/vehicle_status", Qos::BestEffortLatched(1), "PX4 1.15", &["px4_bridge (px4_version:=v1.15)"])
     .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
     .because(FMU_OUT);
-/// PX4 1.16's layout (1.15's differs under the same type name: not read with px4_version:=1.15).
+/// PX4 1.16's layout (1.15's differs under the same type name: not read with px4_version:=v1.15).
 pub const FMU_BATTERY_STATUS: TopicDef<px4_msgs::msg::BatteryStatus> = TopicDef::new("fmu/out/battery_status", Qos::BestEffortLatched(1), "PX4 1.16 (sim_plant interface:=px4)", &["px4_bridge"])
     .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
     .because(FMU_OUT);

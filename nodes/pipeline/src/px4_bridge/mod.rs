@@ -32,7 +32,7 @@ node_parameters! {
         pub rules_set: Vec<String> = Vec::new(),
         /// Tick the supervisor on each planner setpoint, at its stamp, in step with the plant.
         pub lockstep: bool = false,
-        /// PX4 release on the other side: 1.16 (vehicle_status_v1) or 1.15 (vehicle_status).
+        /// PX4 release on the other side: v1.16 (vehicle_status_v1) or v1.15 (vehicle_status).
         pub px4_version: Px4Version = Px4Version::V1_16,
         /// Where the arena's map frame lies in PX4's local NED frame.
         pub arena_pose: ArenaPose = ArenaPose::default(),
