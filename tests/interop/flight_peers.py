@@ -182,7 +182,8 @@ def px4(args):
         t = now - t0
         dt = 0.02
         for m in ocm_r.take(N=100):
-            ocm_times.append(time.time())
+            # When the bridge wrote it (its DDS source timestamp): the stream's own spacing.
+            ocm_times.append(m.sample_info.source_timestamp * 1e-9)
         for c in cmd_r.take(N=100):
             commands.append([c.command, c.param1, c.param2, c.param3])
             if c.command == 400:

@@ -72,37 +72,37 @@ fn main() {
                     Ok(None) => {}
                     Err(bad) => log_bad_input(&bad),
                 },
-                Next::Timeout => {
-                    let wall = tokio::time::Instant::now();
-                    if wall >= next_beat {
-                        next_beat += Duration::from_secs(1);
-                        link.send(&MavlinkBridge::own_heartbeat());
+                Next::Timeout => {}
+                Next::Shutdown => break,
+            }
+            // The stream's and the heartbeat's clocks, whatever woke the loop.
+            let wall = tokio::time::Instant::now();
+            if wall >= next_beat {
+                next_beat += Duration::from_secs(1);
+                link.send(&MavlinkBridge::own_heartbeat());
+            }
+            if wall >= next_tick {
+                next_tick += period;
+                let t = now();
+                if !p.lockstep {
+                    let out = bridge.link.tick(t);
+                    if let Some(s) = bridge.link.status_due(t, &out) {
+                        let _ = status_pub.publish(s);
                     }
-                    if wall >= next_tick {
-                        next_tick += period;
-                        let t = now();
-                        if !p.lockstep {
-                            let out = bridge.link.tick(t);
-                            if let Some(s) = bridge.link.status_due(t, &out) {
-                                let _ = status_pub.publish(s);
-                            }
-                            for msg in bridge.wire(t, &out) {
-                                link.send(&msg);
-                            }
-                        } else if game_over && last_setpoint.elapsed() > Duration::from_secs(1) {
-                            // Lockstep with the steps stopped (the game is over): follow the vehicle.
-                            if let Some((t, out)) = bridge.link.idle_tick() {
-                                if let Some(s) = bridge.link.status_due(t, &out) {
-                                    let _ = status_pub.publish(s);
-                                }
-                                for msg in bridge.wire(t, &out) {
-                                    link.send(&msg);
-                                }
-                            }
+                    for msg in bridge.wire(t, &out) {
+                        link.send(&msg);
+                    }
+                } else if game_over && last_setpoint.elapsed() > Duration::from_secs(1) {
+                    // Lockstep with the steps stopped (the game is over): follow the vehicle.
+                    if let Some((t, out)) = bridge.link.idle_tick() {
+                        if let Some(s) = bridge.link.status_due(t, &out) {
+                            let _ = status_pub.publish(s);
+                        }
+                        for msg in bridge.wire(t, &out) {
+                            link.send(&msg);
                         }
                     }
                 }
-                Next::Shutdown => break,
             }
         }
         Ok::<(), anyhow::Error>(())

@@ -99,26 +99,28 @@ fn main() {
                         log::warn!("PX4 refused command {} (result {})", a.command, a.result);
                     }
                 }
-                Next::Timeout => {
-                    next_tick += period;
-                    if !p.lockstep {
-                        let t = now();
-                        let out = bridge.link.tick(t);
+                Next::Timeout => {}
+                Next::Shutdown => break,
+            }
+            // The stream's clock, whatever woke the loop (a steady input must not delay it).
+            if tokio::time::Instant::now() >= next_tick {
+                next_tick += period;
+                if !p.lockstep {
+                    let t = now();
+                    let out = bridge.link.tick(t);
+                    if let Some(s) = bridge.link.status_due(t, &out) {
+                        let _ = status_pub.publish(s);
+                    }
+                    send(bridge.wire(t, &out));
+                } else if game_over && last_setpoint.elapsed() > Duration::from_secs(1) {
+                    // Lockstep with the steps stopped (the game is over): follow the vehicle.
+                    if let Some((t, out)) = bridge.link.idle_tick() {
                         if let Some(s) = bridge.link.status_due(t, &out) {
                             let _ = status_pub.publish(s);
                         }
                         send(bridge.wire(t, &out));
-                    } else if game_over && last_setpoint.elapsed() > Duration::from_secs(1) {
-                        // Lockstep with the steps stopped (the game is over): follow the vehicle.
-                        if let Some((t, out)) = bridge.link.idle_tick() {
-                            if let Some(s) = bridge.link.status_due(t, &out) {
-                                let _ = status_pub.publish(s);
-                            }
-                            send(bridge.wire(t, &out));
-                        }
                     }
                 }
-                Next::Shutdown => break,
             }
         }
         let state = bridge.link.supervisor().state();
