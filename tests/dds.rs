@@ -292,7 +292,8 @@ fn a_fast_dds_client_as_rmw_fastrtps_gets_and_sets_parameters() {
 
 /// The README's topic table: (fully qualified name in the root namespace, publisher QoS,
 /// subscription QoS) as its text states them.
-fn readme_topic_table() -> Vec<(String, String, String)> {
+/// The README topic table's rows: (name, publisher QoS, subscription QoS, publisher).
+fn readme_topic_table() -> Vec<(String, String, String, String)> {
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
     readme
         .lines()
@@ -300,10 +301,15 @@ fn readme_topic_table() -> Vec<(String, String, String)> {
             let cells: Vec<&str> = l.trim().trim_matches('|').split('|').map(str::trim).collect();
             (l.starts_with("| `") && cells.len() == 7 && cells[1].contains("/msg/")).then(|| {
                 let name = cells[0].trim_matches('`');
-                (format!("/{}", name.trim_start_matches('/')), cells[2].to_string(), cells[3].to_string())
+                (format!("/{}", name.trim_start_matches('/')), cells[2].to_string(), cells[3].to_string(), cells[4].to_string())
             })
         })
         .collect()
+}
+
+/// The flight-stack topics: published by PX4 (or the plant playing it) or only by a bridge.
+fn flight_stack_topic(name: &str) -> bool {
+    name.starts_with("/fmu/") || name.starts_with("/supervisor/")
 }
 
 /// QoS per topic (issue 10, item 5), endpoints announced through their node (item 4) and
@@ -347,10 +353,11 @@ fn qos_per_topic_and_endpoints_per_node_as_fast_dds_sees_them_decoding_the_arena
             owner.insert(g.as_str().unwrap().to_string(), fq.clone());
         }
     }
-    let table = readme_topic_table();
+    // The direct plant's game: the flight-stack topics have their own test below.
+    let table: Vec<_> = readme_topic_table().into_iter().filter(|t| !flight_stack_topic(&t.0)).collect();
     assert!(table.len() >= 11, "README topic table: {table:?}");
     let words = |e: &serde_json::Value| format!("{}, {},", if e["reliable"] == true { "reliable" } else { "best effort" }, if e["transient_local"] == true { "transient local" } else { "volatile" });
-    for (name, pub_qos, sub_qos) in &table {
+    for (name, pub_qos, sub_qos, _) in &table {
         let dds = format!("rt{name}");
         let of = |kind: &str| endpoints.iter().filter(|e| e["kind"] == kind && e["topic"] == dds.as_str()).collect::<Vec<_>>();
         let (writers, readers) = (of("writer"), of("reader"));
@@ -380,6 +387,59 @@ fn qos_per_topic_and_endpoints_per_node_as_fast_dds_sees_them_decoding_the_arena
     assert_eq!(of_node("rr/lut_decider/set_parametersReply"), ["/lut_decider"]);
     assert!(of_node("rt/arena/state").contains(&"/bag_recorder".to_string()), "the recorder's reader of /arena/state: {:?}", of_node("rt/arena/state"));
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// QoS of the flight-stack topics (issue 11): Fast DDS discovery of a free-running game
+/// through `sim_px4.yaml` (free-running: in lockstep the plant reads `/fmu/in` reliably, so as
+/// not to lose a step) sees PX4's side publish `/fmu/out/*` best effort + transient local and
+/// `px4_bridge` read it best effort; the bridge's `/fmu/in/*` writers reliable (which a
+/// best-effort PX4 reader matches) and the PX4 side's readers best effort;
+/// `/supervisor/status` latched; every endpoint announced by its node.
+#[test]
+fn flight_stack_topics_have_the_qos_of_the_table_as_fast_dds_sees_them() {
+    let _serial = netns::serial();
+    netns::require_unshare();
+    netns::require_nodes();
+    let peer = netns::fastdds_peer();
+    let dir = cache("fastdds-px4");
+    let script = format!(
+        "rm -rf f.ready\n{peer} observe 150 f.ready > peer.json &\nfor i in $(seq 300); do [ -f f.ready ] && break; sleep 0.1; done\n{shepherd} launch {cfg} --arg lockstep:=false --arg real_time_factor:=4 --set arena.duration=40 --quiet-nodes --no-record > launch.txt 2>&1\nwait $!; s=$?\ncat peer.json; exit $s",
+        shepherd = netns::bin("shepherd"),
+        cfg = root().join("launch_configs/sim_px4.yaml").display()
+    );
+    let out = netns::isolated(&script, "").current_dir(&dir).env("SHEPHERD_CACHE_DIR", &dir).output().unwrap();
+    let report = json(&out, "Fast DDS observer");
+    assert_eq!(report["errors"].as_array().map(Vec::len), Some(0), "{}", report["errors"]);
+    let endpoints = report["endpoints"].as_array().unwrap();
+    let mut owner = std::collections::BTreeMap::new();
+    for (fq, n) in report["nodes"].as_object().unwrap() {
+        for g in n["readers"].as_array().unwrap().iter().chain(n["writers"].as_array().unwrap()) {
+            owner.insert(g.as_str().unwrap().to_string(), fq.clone());
+        }
+    }
+    let words = |e: &serde_json::Value| format!("{}, {},", if e["reliable"] == true { "reliable" } else { "best effort" }, if e["transient_local"] == true { "transient local" } else { "volatile" });
+    // PX4 1.16's names only (the unversioned vehicle_status is 1.15's).
+    let table: Vec<_> = readme_topic_table().into_iter().filter(|t| flight_stack_topic(&t.0) && t.0 != "/fmu/out/vehicle_status").collect();
+    assert!(table.len() >= 7, "README flight-stack rows: {table:?}");
+    for (name, pub_qos, sub_qos, _) in &table {
+        let dds = format!("rt{name}");
+        let of = |kind: &str| endpoints.iter().filter(|e| e["kind"] == kind && e["topic"] == dds.as_str()).collect::<Vec<_>>();
+        let (writers, readers) = (of("writer"), of("reader"));
+        assert!(!writers.is_empty(), "{name}: no publisher discovered");
+        assert!(!readers.is_empty() || name.starts_with("/supervisor/"), "{name}: no subscription discovered");
+        for e in writers.iter().chain(&readers) {
+            let want = if e["kind"] == "writer" { pub_qos } else { sub_qos };
+            assert!(want.starts_with(&words(e)), "{name}: a {} has {}; the table says {want}", e["kind"], words(e));
+            assert!(owner.contains_key(e["guid"].as_str().unwrap()), "{name}: a {} no node announces", e["kind"]);
+        }
+    }
+    let px4 = of_topic_owners(endpoints, &owner, "rt/fmu/in/trajectory_setpoint");
+    assert!(px4.contains(&"/px4_bridge".to_string()) && px4.contains(&"/sim_plant".to_string()), "{px4:?}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+fn of_topic_owners(endpoints: &[serde_json::Value], owner: &std::collections::BTreeMap<String, String>, topic: &str) -> Vec<String> {
+    endpoints.iter().filter(|e| e["topic"] == topic).map(|e| owner.get(e["guid"].as_str().unwrap()).cloned().unwrap_or_default()).collect()
 }
 
 /// `/clock` best effort (issue 10, item 2) and peer part (c): a Fast DDS publisher sends

@@ -33,6 +33,7 @@
 //     RATE_HZ for SECONDS, and prints {"published": N, "first_s": .., "last_s": .., "errors": []}.
 // Exit status 0 when every step worked, 1 otherwise. ROS_DOMAIN_ID picks the domain.
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -352,16 +353,19 @@ int observe(double seconds, const std::string& ready) {
         ReturnCode_t rc;
         while ((rc = info_reader->take_next_sample(&pi, &si)) == ReturnCode_t::RETCODE_OK) {
             if (!si.valid_data) continue;
-            // A node's latest announcement replaces its earlier ones; a node that leaves
-            // (the game is over) keeps its last entry, which is what the test looks at.
+            // Every endpoint a node has announced during the run is its own: a node that
+            // tears down re-announces as it drops its endpoints one by one, and the graph
+            // seen while it ran is what the test looks at, so announcements add up.
             auto& nodes = graph[hex_bytes(pi.participant_gid_().data_())];
+            auto add = [](std::vector<std::string>& v, const std::string& g) {
+                if (std::find(v.begin(), v.end(), g) == v.end()) v.push_back(g);
+            };
             for (const auto& n : pi.node_entities_info_seq_()) {
                 std::string ns = n.node_namespace_().to_string();
                 std::string fq = (ns == "/" ? std::string() : ns) + "/" + n.node_name_().to_string();
                 auto& e = nodes[fq];
-                e = {};
-                for (const auto& g : n.reader_gid_seq_()) e.first.push_back(hex_bytes(g.data_()));
-                for (const auto& g : n.writer_gid_seq_()) e.second.push_back(hex_bytes(g.data_()));
+                for (const auto& g : n.reader_gid_seq_()) add(e.first, hex_bytes(g.data_()));
+                for (const auto& g : n.writer_gid_seq_()) add(e.second, hex_bytes(g.data_()));
             }
         }
     };
