@@ -161,6 +161,18 @@ fn when_the_setpoints_stop_reaching_px4_it_leaves_offboard_and_the_supervisor_re
     ends_disarmed_on_the_ground(&bag, &log);
 }
 
+/// An operator lands the vehicle mid-game with `ros2 param set /px4_bridge land true`
+/// (here `shepherd param set`, which speaks the same services).
+#[test]
+fn an_operator_lands_the_vehicle_with_the_land_parameter() {
+    let during = format!("sleep 3\n{} param set /px4_bridge land true > param.txt 2>&1", netns::bin("shepherd"));
+    let (bag, log) = px4_game_with("land", "", &during);
+    let landing = transition(&bag, "landing");
+    assert_eq!(landing["reason"], "commanded", "{bag}");
+    assert!(log.contains("land requested (parameter land)"), "{log}");
+    ends_disarmed_on_the_ground(&bag, &log);
+}
+
 #[test]
 fn a_low_battery_holds_then_lands() {
     // A battery at 25 % that empties in 100 s armed: under battery_low (20 %) 5 s after arming.

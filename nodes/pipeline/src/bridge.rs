@@ -10,7 +10,6 @@
 
 use flight_supervisor::{FlightState, GameLimits, Inputs, Outputs, Reason, Supervisor, SupervisorParams, VehicleView};
 use game_model::{DroneState, TrajectorySetpoint};
-use nalgebra::Vector3;
 use shepherd_msgs::shepherd_msgs::msg as sm;
 
 use crate::convert;
@@ -138,7 +137,7 @@ impl VehicleLink {
         self.sup.request_land(Reason::GameOver);
     }
 
-    /// An operator's land request.
+    /// An operator's land request (the bridges' live `land` parameter).
     pub fn land(&mut self) {
         self.sup.request_land(Reason::Commanded);
     }
@@ -204,11 +203,6 @@ impl VehicleLink {
             vehicle_mode: v.map_or("other".into(), |v| format!("{:?}", v.mode).to_lowercase()),
             landed: self.landed(),
         }
-    }
-
-    /// Where the vehicle is, in `map`, if known.
-    pub fn position(&self) -> Option<Vector3<f64>> {
-        self.drone.as_ref().map(|d| d.pos)
     }
 
     /// The vehicle's last state, if known.

@@ -205,10 +205,6 @@ impl Autopilot {
         (self.params.battery_start - self.armed_s / self.params.endurance_s).max(0.0)
     }
 
-    pub fn stack(&self) -> Stack {
-        self.stack
-    }
-
     /// The stream rate over the last second, Hz.
     fn stream_rate(&self, t: f64) -> f64 {
         self.beats.iter().filter(|&&b| t - b <= 1.0).count() as f64

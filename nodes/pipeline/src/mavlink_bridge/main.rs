@@ -12,13 +12,14 @@ use shepherd_msgs::shepherd_msgs::msg as sm;
 
 enum Input {
     Setpoint(sm::TrajectorySetpoint),
+    Params(Box<MavlinkBridgeParams>),
     State(sm::ArenaState),
     Score(sm::GameScore),
     Mavlink(MavMessage),
 }
 
 fn main() {
-    run_node("mavlink_bridge", &[], |Started { mut ros, params: p, .. }: Started<MavlinkBridgeParams>| async move {
+    run_node("mavlink_bridge", &["land"], |Started { mut ros, params: p, param_changes }: Started<MavlinkBridgeParams>| async move {
         let mut bridge = MavlinkBridge::from_params(&p)?;
         let (mut link, rx) = Link::open(&p.mavlink_url, p.system_id, p.component_id).map_err(|e| anyhow::anyhow!("cannot open the MAVLink link {}: {e}", p.mavlink_url))?;
         let odom_pub = ros.publisher(&topics::DRONE_ODOM)?;
@@ -29,6 +30,7 @@ fn main() {
         inbox.subscribe(&mut ros, &topics::SETPOINT, Input::Setpoint)?;
         inbox.subscribe(&mut ros, &topics::ARENA_STATE, Input::State)?;
         inbox.subscribe(&mut ros, &topics::SCORE, Input::Score)?;
+        inbox.add_param_changes(param_changes, |p| Input::Params(Box::new(p)));
         inbox.add(futures::stream::unfold(rx, |mut rx| async move { rx.recv().await.map(|(_, m)| (Input::Mavlink(m), rx)) }));
         let clock = ros.clock.clone();
         let now = move || clock.now_nanos() as f64 * 1e-9;
@@ -56,6 +58,12 @@ fn main() {
                 Next::Input(Input::State(m)) => {
                     if let Err(Some(bad)) = bridge.link.estimate(&m, now()) {
                         log_bad_input(&bad);
+                    }
+                }
+                Next::Input(Input::Params(q)) => {
+                    if q.land {
+                        log::warn!("land requested (parameter land)");
+                        bridge.link.land();
                     }
                 }
                 Next::Input(Input::Score(m)) => {

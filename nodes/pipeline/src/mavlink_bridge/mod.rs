@@ -54,6 +54,9 @@ node_parameters! {
         pub altitude_gain: f64 = 1.5,
         /// Below this height over the floor and slow: landed (when no EXTENDED_SYS_STATE), m.
         pub landed_height: f64 = 0.1,
+        /// Set true while running to land the vehicle now (and disarm it on the ground), e.g.
+        /// `ros2 param set /mavlink_bridge land true`.
+        pub land: bool = false,
         /// The vehicle supervisor (ArduPilot order: GUIDED, arm, take off).
         pub supervisor: SupervisorParams = SupervisorParams { guided_takeoff: true, vehicle_timeout_s: 3.0, ..SupervisorParams::default() },
     }

@@ -162,11 +162,6 @@ impl PlantStepper {
         self.stack.as_ref().map(|st| st.autopilot.armed)
     }
 
-    /// The emulated flight stack (interface px4 or mavlink).
-    pub fn flight_stack(&mut self) -> Option<&mut FlightStack> {
-        self.stack.as_mut()
-    }
-
     /// Fault injection: whether the flight stack's input link is down now (what arrives is lost).
     fn link_is_down(&mut self) -> bool {
         let t = self.world.t;

@@ -13,6 +13,7 @@ use shepherd_msgs::shepherd_msgs::msg as sm;
 
 enum Input {
     Setpoint(sm::TrajectorySetpoint),
+    Params(Box<Px4BridgeParams>),
     State(sm::ArenaState),
     Score(sm::GameScore),
     Odometry(px4::VehicleOdometry),
@@ -22,7 +23,7 @@ enum Input {
 }
 
 fn main() {
-    run_node("px4_bridge", &[], |Started { mut ros, params: p, .. }: Started<Px4BridgeParams>| async move {
+    run_node("px4_bridge", &["land"], |Started { mut ros, params: p, param_changes }: Started<Px4BridgeParams>| async move {
         let mut bridge = Px4Bridge::from_params(&p)?;
         let sp_pub = ros.publisher(&topics::FMU_TRAJECTORY_SETPOINT)?;
         let ocm_pub = ros.publisher(&topics::FMU_OFFBOARD_MODE)?;
@@ -35,6 +36,7 @@ fn main() {
         inbox.subscribe(&mut ros, &topics::SETPOINT, Input::Setpoint)?;
         inbox.subscribe(&mut ros, &topics::ARENA_STATE, Input::State)?;
         inbox.subscribe(&mut ros, &topics::SCORE, Input::Score)?;
+        inbox.add_param_changes(param_changes, |p| Input::Params(Box::new(p)));
         inbox.subscribe(&mut ros, &topics::FMU_VEHICLE_ODOMETRY, Input::Odometry)?;
         match p.px4_version {
             Px4Version::V1_16 => inbox.subscribe(&mut ros, &topics::FMU_VEHICLE_STATUS, Input::Status)?,
@@ -77,6 +79,12 @@ fn main() {
                 Next::Input(Input::State(m)) => {
                     if let Err(Some(bad)) = bridge.link.estimate(&m, now()) {
                         log_bad_input(&bad);
+                    }
+                }
+                Next::Input(Input::Params(q)) => {
+                    if q.land {
+                        log::warn!("land requested (parameter land)");
+                        bridge.link.land();
                     }
                 }
                 Next::Input(Input::Score(m)) => {

@@ -42,6 +42,9 @@ node_parameters! {
         pub offboard_rate_hz: f64 = 20.0,
         /// Below this height over the floor and slow: landed, m.
         pub landed_height: f64 = 0.1,
+        /// Set true while running to land the vehicle now (and disarm it on the ground), e.g.
+        /// `ros2 param set /px4_bridge land true`.
+        pub land: bool = false,
         /// The vehicle supervisor.
         pub supervisor: SupervisorParams = SupervisorParams::default(),
     }
