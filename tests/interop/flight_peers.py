@@ -16,7 +16,6 @@ import argparse
 import json
 import math
 import os
-import statistics
 import sys
 import time
 
@@ -28,6 +27,7 @@ from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 
 import msgtypes
+from peer import Report, wait_matched
 
 RELIABLE = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(100), Policy.Durability.Volatile)
 LATCHED = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(1), Policy.Durability.TransientLocal)
@@ -37,17 +37,6 @@ PX4_OUT = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(1), Policy.
 SENSOR = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(50), Policy.Durability.Volatile)
 
 CRUISE = 1.6
-
-
-class Report:
-    def __init__(self):
-        self.errors = []
-        self.data = {}
-
-    def check(self, ok, what):
-        if not ok and len(self.errors) < 50:
-            self.errors.append(what)
-        return ok
 
 
 def zero(ct, ros_name, **fields):
@@ -83,15 +72,6 @@ def zero_base(ct, node):
 def stamp(ct, t, frame="map"):
     sec = int(math.floor(t))
     return zero(ct, "std_msgs/msg/Header", stamp=zero(ct, "builtin_interfaces/msg/Time", sec=sec, nanosec=int(round((t - sec) * 1e9))), frame_id=frame)
-
-
-def wait_matched(*entities, timeout=20.0):
-    end = time.time() + timeout
-    while time.time() < end:
-        if all(len(e.get_matched_subscriptions() if isinstance(e, DataWriter) else e.get_matched_publications()) > 0 for e in entities):
-            return True
-        time.sleep(0.05)
-    return False
 
 
 def quantiles(xs):
