@@ -329,12 +329,14 @@ fn qos_per_topic_and_endpoints_per_node_as_fast_dds_sees_them_decoding_the_arena
     let peer = netns::fastdds_peer();
     let dir = cache("fastdds-observe");
     let script = format!(
-        "rm -rf f.ready bags\n{peer} observe 150 f.ready > peer.json &\nfor i in $(seq 300); do [ -f f.ready ] && break; sleep 0.1; done\n{shepherd} launch {cfg} --quiet-nodes --bag-dir bags > launch.txt 2>&1\nwait $!; s=$?\ncat peer.json; exit $s",
+        "rm -rf f.ready g.ready bags\n{peer} observe 150 f.ready > peer.json &\nfor i in $(seq 300); do [ -f f.ready ] && break; sleep 0.1; done\n{shepherd} launch {cfg} --quiet-nodes --bag-dir bags > launch.txt 2>&1 &\nL=$!\n{late}\nwait $L; s=$?\nwait\ncat peer.json; exit $s",
         shepherd = netns::bin("shepherd"),
-        cfg = root().join("launch_configs/sim.yaml").display()
+        cfg = root().join("launch_configs/sim.yaml").display(),
+        late = late_observer(&peer),
     );
     let out = netns::isolated(&script, "").current_dir(&dir).env("SHEPHERD_CACHE_DIR", &dir).output().unwrap();
     let report = json(&out, "Fast DDS observer");
+    let graph = graph_report(&dir);
     assert_eq!(report["errors"].as_array().map(Vec::len), Some(0), "{}", report["errors"]);
     // 600 s at 50 Hz and the first state at t = 0: 30001 states. The writer keeps the last
     // 10 (the table's depth), so a reader whose acknowledgements lag further on a loaded
@@ -345,14 +347,8 @@ fn qos_per_topic_and_endpoints_per_node_as_fast_dds_sees_them_decoding_the_arena
     assert_eq!(report["max_robots"], 10);
     assert_eq!(report["last_stamp"], 600.0);
     assert_eq!(report["frame_ids"], serde_json::json!(["map"]));
-    let endpoints = report["endpoints"].as_array().unwrap();
-    // Who owns each endpoint, by ros_discovery_info.
-    let mut owner = std::collections::BTreeMap::new();
-    for (fq, n) in report["nodes"].as_object().unwrap() {
-        for g in n["readers"].as_array().unwrap().iter().chain(n["writers"].as_array().unwrap()) {
-            owner.insert(g.as_str().unwrap().to_string(), fq.clone());
-        }
-    }
+    let endpoints = graph["endpoints"].as_array().unwrap();
+    let owner = owners(&graph);
     // The direct plant's game: the flight-stack topics have their own test below.
     let table: Vec<_> = readme_topic_table().into_iter().filter(|t| !flight_stack_topic(&t.0)).collect();
     assert!(table.len() >= 11, "README topic table: {table:?}");
@@ -374,7 +370,7 @@ fn qos_per_topic_and_endpoints_per_node_as_fast_dds_sees_them_decoding_the_arena
             assert!(!readers.is_empty(), "{name}: no subscription discovered");
         }
     }
-    let me = report["self"].as_str().unwrap();
+    let me = graph["self"].as_str().unwrap();
     // Every endpoint of the graph (but the peer's own) is some node's.
     let orphans: Vec<String> = endpoints
         .iter()
@@ -403,20 +399,17 @@ fn flight_stack_topics_have_the_qos_of_the_table_as_fast_dds_sees_them() {
     let peer = netns::fastdds_peer();
     let dir = cache("fastdds-px4");
     let script = format!(
-        "rm -rf f.ready\n{peer} observe 150 f.ready > peer.json &\nfor i in $(seq 300); do [ -f f.ready ] && break; sleep 0.1; done\n{shepherd} launch {cfg} --arg lockstep:=false --arg real_time_factor:=4 --set arena.duration=40 --quiet-nodes --no-record > launch.txt 2>&1\nwait $!; s=$?\ncat peer.json; exit $s",
+        "rm -rf g.ready\n{shepherd} launch {cfg} --arg lockstep:=false --arg real_time_factor:=4 --set arena.duration=40 --quiet-nodes --no-record > launch.txt 2>&1 &\nL=$!\n{late}\nwait $L; s=$?\nwait\nexit $s",
         shepherd = netns::bin("shepherd"),
-        cfg = root().join("launch_configs/sim_px4.yaml").display()
+        cfg = root().join("launch_configs/sim_px4.yaml").display(),
+        late = late_observer(&peer),
     );
     let out = netns::isolated(&script, "").current_dir(&dir).env("SHEPHERD_CACHE_DIR", &dir).output().unwrap();
-    let report = json(&out, "Fast DDS observer");
+    assert!(out.status.success(), "launch failed: {}", String::from_utf8_lossy(&out.stderr));
+    let report = graph_report(&dir);
     assert_eq!(report["errors"].as_array().map(Vec::len), Some(0), "{}", report["errors"]);
     let endpoints = report["endpoints"].as_array().unwrap();
-    let mut owner = std::collections::BTreeMap::new();
-    for (fq, n) in report["nodes"].as_object().unwrap() {
-        for g in n["readers"].as_array().unwrap().iter().chain(n["writers"].as_array().unwrap()) {
-            owner.insert(g.as_str().unwrap().to_string(), fq.clone());
-        }
-    }
+    let owner = owners(&report);
     let words = |e: &serde_json::Value| format!("{}, {},", if e["reliable"] == true { "reliable" } else { "best effort" }, if e["transient_local"] == true { "transient local" } else { "volatile" });
     // PX4 1.16's names only (the unversioned vehicle_status is 1.15's).
     let table: Vec<_> = readme_topic_table().into_iter().filter(|t| flight_stack_topic(&t.0) && t.0 != "/fmu/out/vehicle_status").collect();
@@ -436,6 +429,37 @@ fn flight_stack_topics_have_the_qos_of_the_table_as_fast_dds_sees_them() {
     let px4 = of_topic_owners(endpoints, &owner, "rt/fmu/in/trajectory_setpoint");
     assert!(px4.contains(&"/px4_bridge".to_string()) && px4.contains(&"/sim_plant".to_string()), "{px4:?}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Shell lines that start a second Fast DDS observer once the launched nodes are up (a
+/// tool run beside a running node set, as `ros2 node info` is), writing `graph.json` when
+/// the estimator has left. Discovery is read from it, not from an observer that was there
+/// before the nodes: RustDDS pushes the endpoint announcements (SEDP) a participant made at
+/// start-up to every reader it has just matched, and a Fast DDS participant still taking in
+/// several new participants at once drops those of a participant it has not yet taken in
+/// (it keeps them as received and so never takes their repair), so an observer that sees a
+/// node set start may never learn of a node's first endpoints (seen in 1 run in 3 of the
+/// flight-stack game: docs/dds-discovery.md). A late joiner gets them from each writer's
+/// history on request.
+fn late_observer(peer: &str) -> String {
+    format!("sleep 3\n{peer} observe 150 g.ready > graph.json")
+}
+
+/// The late observer's report.
+fn graph_report(dir: &std::path::Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("graph.json")).unwrap_or_default();
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("the late Fast DDS observer wrote no report ({e}): {text}"))
+}
+
+/// Who owns each endpoint GUID, by the `ros_discovery_info` an observer took in.
+fn owners(report: &serde_json::Value) -> std::collections::BTreeMap<String, String> {
+    let mut owner = std::collections::BTreeMap::new();
+    for (fq, n) in report["nodes"].as_object().unwrap() {
+        for g in n["readers"].as_array().unwrap().iter().chain(n["writers"].as_array().unwrap()) {
+            owner.insert(g.as_str().unwrap().to_string(), fq.clone());
+        }
+    }
+    owner
 }
 
 fn of_topic_owners(endpoints: &[serde_json::Value], owner: &std::collections::BTreeMap<String, String>, topic: &str) -> Vec<String> {

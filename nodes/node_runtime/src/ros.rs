@@ -125,6 +125,8 @@ pub struct RosNode {
     pub clock: Clock,
     /// Endpoints made outside ros2-client, announced with the node.
     extra: Arc<Mutex<ExtraEndpoints>>,
+    /// Wakes the announcing task when the node's endpoints change.
+    changed: Arc<tokio::sync::Notify>,
 }
 
 /// A node's raw endpoints (parameter services, the recorder's readers, the player's
@@ -275,7 +277,7 @@ impl RosNode {
                 *h = Some(node.logging_handle());
             }
         }
-        Ok(RosNode { node, context, name, namespace, args, clock, extra: Arc::default() })
+        Ok(RosNode { node, context, name, namespace, args, clock, extra: Arc::default(), changed: Arc::default() })
     }
 
     pub fn fq_name(&self) -> String {
@@ -298,20 +300,26 @@ impl RosNode {
     /// A publisher with the QoS the topic offers.
     pub fn publisher<M: RosMessage>(&mut self, def: &TopicDef<M>) -> Result<Publisher<M>, RuntimeError> {
         let t = self.topic(def, def.qos)?;
-        self.node.create_publisher::<M>(&t, Some(def.qos.profile())).map_err(dds_error(format!("cannot publish {}", def.name)))
+        let p = self.node.create_publisher::<M>(&t, Some(def.qos.profile())).map_err(dds_error(format!("cannot publish {}", def.name)))?;
+        self.changed.notify_one();
+        Ok(p)
     }
 
     /// A subscription with the QoS the topic's subscriptions request.
     pub fn subscription<M: RosMessage + 'static>(&mut self, def: &TopicDef<M>) -> Result<Subscription<M>, RuntimeError> {
         let t = self.topic(def, def.sub_qos)?;
-        self.node.create_subscription::<M>(&t, Some(def.sub_qos.profile())).map_err(dds_error(format!("cannot subscribe {}", def.name)))
+        let s = self.node.create_subscription::<M>(&t, Some(def.sub_qos.profile())).map_err(dds_error(format!("cannot subscribe {}", def.name)))?;
+        self.changed.notify_one();
+        Ok(s)
     }
 
     /// A subscription to `def` resolved in `namespace` instead of the node's own (a tool
     /// that watches several node sets).
     pub fn subscription_in<M: RosMessage + 'static>(&mut self, def: &TopicDef<M>, namespace: &str) -> Result<Subscription<M>, RuntimeError> {
         let t = self.topic_in(def, def.sub_qos, namespace)?;
-        self.node.create_subscription::<M>(&t, Some(def.sub_qos.profile())).map_err(dds_error(format!("cannot subscribe {}", def.resolved(namespace))))
+        let s = self.node.create_subscription::<M>(&t, Some(def.sub_qos.profile())).map_err(dds_error(format!("cannot subscribe {}", def.resolved(namespace))))?;
+        self.changed.notify_one();
+        Ok(s)
     }
 
     /// Serves the ROS 2 parameter services over `params`: names in `live` may be set while
@@ -332,9 +340,10 @@ impl RosNode {
     /// node's, in `ros_discovery_info`, so `ros2 node info` and `ros2 topic info -v` name
     /// their node. ros2-client announces only its own entities and offers no way to add
     /// others, so the node's full list (ros2-client's plus these) goes out on a writer of
-    /// this participant now and every second after: a tool that joins late may see
-    /// ros2-client's shorter announcement first, and has the full one within a second.
-    /// Spawns the announcing task (once) on the current tokio runtime.
+    /// this participant now, again at once after every change of the node's endpoints
+    /// (ros2-client's shorter announcement of a new endpoint is followed by the full one),
+    /// and every second after. Spawns the announcing task (once) on the current tokio
+    /// runtime.
     pub fn announce_endpoints(&self, readers: &[rustdds::GUID], writers: &[rustdds::GUID]) -> Result<(), RuntimeError> {
         let start = {
             let mut e = self.extra.lock().map_err(|_| RuntimeError::Args("endpoint registry poisoned".into()))?;
@@ -342,6 +351,7 @@ impl RosNode {
             e.writers.extend(writers.iter().map(|g| ros2_client::Gid::from(*g)));
             !std::mem::replace(&mut e.announcing, true)
         };
+        self.changed.notify_one();
         if !start {
             return Ok(());
         }
@@ -359,7 +369,7 @@ impl RosNode {
         if let Ok(mut e) = self.extra.lock() {
             e.writers.push(ros2_client::Gid::from(rustdds::RTPSEntity::guid(&writer)));
         }
-        let (context, extra, fq) = (self.context.clone(), self.extra.clone(), self.fq_name());
+        let (context, extra, fq, changed) = (self.context.clone(), self.extra.clone(), self.fq_name(), self.changed.clone());
         tokio::spawn(async move {
             loop {
                 let info = context.participant_entities_info();
@@ -381,7 +391,10 @@ impl RosNode {
                 if let Err(e) = writer.write(full, None) {
                     log::debug!("ros_discovery_info not sent: {e:?}");
                 }
-                tokio::time::sleep(ANNOUNCE_PERIOD).await;
+                tokio::select! {
+                    _ = tokio::time::sleep(ANNOUNCE_PERIOD) => {}
+                    _ = changed.notified() => {}
+                }
             }
         });
         Ok(())
