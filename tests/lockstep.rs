@@ -17,7 +17,7 @@ const STEPS: usize = 1500;
 
 fn setup() -> (LoopConfig, PolicySpec) {
     let cfg = LoopConfig::new(PresetName::Paper.rules());
-    let predictor = ActionDelayPredictor { cruise_intercept_s: 1.0, cruise_s_per_m: 0.35, track_s: 0.8, approach_head_s: 2.2, approach_top_s: 1.4 };
+    let predictor = ActionDelayPredictor { cruise_intercept_s: 1.0, cruise_s_per_m: 0.35, track_s: 0.8, approach_head_s: 2.2, approach_top_s: 1.4, detour_clearance_m: 0.0, detour_s_per_m: 0.0 };
     (cfg, PolicySpec::Rollout { predictor, params: RolloutParams::default() })
 }
 

@@ -19,4 +19,6 @@ builtin_interfaces/Time due_stamp
 float64 cruise_duration  # [s] of the current or last action
 float64 track_duration  # [s]
 float64 approach_duration  # [s]
+# Of the track time, how long the drone held near the target for the due time (eq. 25).
+float64 hold_duration  # [s]
 uint8 outcome

@@ -10,7 +10,11 @@ float64 heading  # [rad] yaw, counter-clockwise from +x, in [0, 2 pi)
 # Turning in place, and the signed rotation still to go (rad, counter-clockwise positive).
 bool turning
 float64 turn_remaining  # [rad]
-# Seconds since the last global reversal trigger (the LUT's t axis).
+# Seconds since the robot's last timer reversal started (the LUT's t axis): the global
+# phase under one schedule for all robots (paper eq. 1), each robot's own as the estimator
+# infers it under the firmware's per-robot clocks.
 float64 time_in_period  # [s]
+# Standard deviation of time_in_period (0: known exactly, as under the global schedule).
+float64 time_in_period_sigma  # [s]
 uint8 status
 builtin_interfaces/Time last_seen

@@ -71,6 +71,7 @@ def check_arena(r, m, last):
         r.check(all(finite(v) for v in (s.x, s.y, s.heading, s.turn_remaining, s.time_in_period)), f"non-finite robot field {s}")
         r.check(0.0 <= s.heading < 2 * math.pi + 1e-9, f"heading {s.heading}")
         r.check(0.0 <= s.time_in_period < 20.0, f"time_in_period {s.time_in_period}")
+        r.check(finite(s.time_in_period_sigma) and s.time_in_period_sigma >= 0.0, f"time_in_period_sigma {s.time_in_period_sigma}")
         r.check(s.status in (0, 1, 2, 3), f"status {s.status}")
         r.check(isinstance(s.turning, bool), f"turning {s.turning!r}")
         r.check(-0.5 <= s.x <= 20.5 and -0.5 <= s.y <= 20.5, f"robot outside arena {s.x}, {s.y}")

@@ -175,6 +175,7 @@ pub fn arena_msg(a: &ArenaEstimate) -> sm::ArenaState {
                 turning: r.turning,
                 turn_remaining: r.turn_remaining,
                 time_in_period: r.time_in_period,
+                time_in_period_sigma: r.time_in_period_sigma,
                 status: r.status.code(),
                 last_seen: time_of(r.last_seen),
             })
@@ -193,10 +194,10 @@ pub fn check_arena(m: &sm::ArenaState) -> Result<(), ConvertError> {
     // Fast path: a NaN or an infinity anywhere makes the sum non-finite (an overflow to
     // infinity only sends a good state down the slow path, which finds nothing).
     let (p, v) = (&m.drone_position, &m.drone_velocity);
-    let sum = m.robots.iter().map(|r| r.x + r.y + r.heading + r.turn_remaining + r.time_in_period).sum::<f64>() + m.obstacles.iter().map(|o| o.x + o.y + o.vx + o.vy).sum::<f64>() + p.x + p.y + p.z + v.x + v.y + v.z;
+    let sum = m.robots.iter().map(|r| r.x + r.y + r.heading + r.turn_remaining + r.time_in_period + r.time_in_period_sigma).sum::<f64>() + m.obstacles.iter().map(|o| o.x + o.y + o.vx + o.vy).sum::<f64>() + p.x + p.y + p.z + v.x + v.y + v.z;
     if !sum.is_finite() {
         for (i, r) in m.robots.iter().enumerate() {
-            for (f, x) in [("x", r.x), ("y", r.y), ("heading", r.heading), ("turn_remaining", r.turn_remaining), ("time_in_period", r.time_in_period)] {
+            for (f, x) in [("x", r.x), ("y", r.y), ("heading", r.heading), ("turn_remaining", r.turn_remaining), ("time_in_period", r.time_in_period), ("time_in_period_sigma", r.time_in_period_sigma)] {
                 finite_at(M, || format!("robots[{i}].{f}"), x)?;
             }
         }
@@ -220,24 +221,27 @@ pub fn arena_from(m: &sm::ArenaState) -> Result<ArenaEstimate, ConvertError> {
     Ok(arena_of_checked(m))
 }
 
+/// A robot of an arena state that [`check_arena`] accepted, as the cores take it.
+pub fn robot_of_checked(r: &sm::RobotState) -> RobotEstimate {
+    RobotEstimate {
+        id: u32::from(r.id),
+        pos: Vector2::new(r.x, r.y),
+        heading: r.heading,
+        turning: r.turning,
+        turn_remaining: r.turn_remaining,
+        time_in_period: r.time_in_period,
+        // A negative spread is no spread.
+        time_in_period_sigma: r.time_in_period_sigma.max(0.0),
+        // Checked: every code is known.
+        status: RobotStatus::from_code(r.status).unwrap_or(RobotStatus::Active),
+        last_seen: seconds(&r.last_seen),
+    }
+}
+
 /// An arena state that [`check_arena`] accepted, as the cores take it.
 pub fn arena_of_checked(m: &sm::ArenaState) -> ArenaEstimate {
     let t = seconds(&m.header.stamp);
-    let robots = m
-        .robots
-        .iter()
-        .map(|r| RobotEstimate {
-            id: u32::from(r.id),
-            pos: Vector2::new(r.x, r.y),
-            heading: r.heading,
-            turning: r.turning,
-            turn_remaining: r.turn_remaining,
-            time_in_period: r.time_in_period,
-            // Checked: every code is known.
-            status: RobotStatus::from_code(r.status).unwrap_or(RobotStatus::Active),
-            last_seen: seconds(&r.last_seen),
-        })
-        .collect();
+    let robots = m.robots.iter().map(robot_of_checked).collect();
     let obstacles = m.obstacles.iter().map(|o| ObstacleEstimate { id: u32::from(o.id), pos: Vector2::new(o.x, o.y), vel: Vector2::new(o.vx, o.vy) }).collect();
     let (p, v) = (&m.drone_position, &m.drone_velocity);
     let drone = DroneState { t, pos: Vector3::new(p.x, p.y, p.z), vel: Vector3::new(v.x, v.y, v.z), yaw: if m.drone_yaw.is_finite() { m.drone_yaw } else { 0.0 } };
@@ -280,6 +284,7 @@ pub fn status_msg(s: &PlannerStatus) -> sm::PlannerStatus {
         cruise_duration: s.phase_durations[0],
         track_duration: s.phase_durations[1],
         approach_duration: s.phase_durations[2],
+        hold_duration: s.hold_duration,
         outcome: s.outcome as u8,
     }
 }
@@ -311,6 +316,7 @@ pub fn status_from(m: &sm::PlannerStatus) -> Result<PlannerStatus, ConvertError>
         decision_t: seconds(&m.decision_stamp),
         due_time: seconds(&m.due_stamp),
         phase_durations: [m.cruise_duration, m.track_duration, m.approach_duration],
+        hold_duration: if m.hold_duration.is_finite() { m.hold_duration } else { 0.0 },
         outcome,
     })
 }
@@ -443,7 +449,7 @@ mod tests {
     fn arena_state_round_trips_exactly() {
         let a = ArenaEstimate {
             t: 12.34,
-            robots: vec![RobotEstimate { id: 3, pos: Vector2::new(1.1, 2.2), heading: 0.3, turning: true, turn_remaining: -0.7, time_in_period: 12.34, status: RobotStatus::Active, last_seen: 12.3 }],
+            robots: vec![RobotEstimate { id: 3, pos: Vector2::new(1.1, 2.2), heading: 0.3, turning: true, turn_remaining: -0.7, time_in_period: 12.34, time_in_period_sigma: 0.25, status: RobotStatus::Active, last_seen: 12.3 }],
             obstacles: vec![ObstacleEstimate { id: 1, pos: Vector2::new(5.0, 6.0), vel: Vector2::new(0.1, 0.2) }],
             drone: DroneState { t: 12.34, pos: Vector3::new(1.0, 2.0, 3.0), vel: Vector3::new(0.1, 0.2, 0.3), yaw: 0.0 },
         };

@@ -144,6 +144,12 @@ pub enum ReproCommand {
     /// When in the reversal period paper-lut's head touches take effect (Sec. VII-B's
     /// "double U-turn").
     Uturn(ReproOpts),
+    /// The closed loop against ideal execution under the iarc rules (issue 17): the four
+    /// changes (the estimator taking the drone's actions at once, each robot's own reversal
+    /// phase, the head block's contact test, the predictor's obstacle feature) each added to
+    /// the loop before them and each removed from the loop after, the predictor's plain
+    /// quantiles, and the fits' coverage.
+    Gap(ReproOpts),
     /// Every policy under the iarc rules before and after the firmware v2.2 fixes.
     Iarc {
         #[command(flatten)]
@@ -359,10 +365,28 @@ impl RulesArgs {
     }
 }
 
+/// One node parameter of an in-process game, e.g. `--tune estimator.apply_actions=false`
+/// (repeatable, applied in order): the groups `sensor`, `estimator` and `planner` are the
+/// nodes' own parameter groups, and `wait_s` the decider's.
+#[derive(Args, Clone, Default)]
+pub struct TuneArgs {
+    #[arg(long = "tune", value_name = "KEY=VALUE")]
+    pub tune: Vec<String>,
+}
+
+impl TuneArgs {
+    /// The game's configuration for `rules`, with these settings.
+    pub fn config(&self, rules: game_model::Rules) -> Result<sim_harness::LoopConfig, sim_harness::tune::TuneError> {
+        sim_harness::tune::tune(&sim_harness::LoopConfig::new(rules), &self.tune)
+    }
+}
+
 #[derive(Args, Clone)]
 pub struct Common {
     #[command(flatten)]
     pub rules: RulesArgs,
+    #[command(flatten)]
+    pub tune: TuneArgs,
     /// Action-delay predictor file from `shepherd delay fit`; without it, the predictor is
     /// fitted once and cached.
     #[arg(long, value_name = "FILE")]
@@ -487,11 +511,25 @@ pub enum DelayCommand {
 pub struct DelayFitArgs {
     #[command(flatten)]
     pub rules: RulesArgs,
+    #[command(flatten)]
+    pub tune: TuneArgs,
     /// Flights for the fit, and as many fresh ones to check it.
     #[arg(long, default_value_t = sim_harness::assets::DEFAULT_FIT_FLIGHTS, value_parser = count(10, 100_000))]
     pub flights: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Fraction of the fitting flights the prediction must cover (eq. 25: the prediction
+    /// must not be shorter than the real delay).
+    #[arg(long, default_value_t = 0.97, value_parser = number_in(0.01, 1.0, "the flights"))]
+    pub quantile: f64,
+    /// Fit no detour term: one quantile of every flight lifts every prediction, clear path
+    /// or not (the predictor before the obstacle feature).
+    #[arg(long)]
+    pub no_obstacle_feature: bool,
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
+    /// Also write the fresh flights (distance, action, phases, delay, geometry, clearance)
+    /// as JSON, for analysis.
+    #[arg(long, value_name = "FILE")]
+    pub flights_out: Option<PathBuf>,
 }

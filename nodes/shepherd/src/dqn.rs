@@ -5,7 +5,7 @@ use anyhow::{Context, Result};
 use std::time::Instant;
 
 use sim_harness::dqn_train::{self, TrainParams};
-use sim_harness::{assets, plot, LoopConfig};
+use sim_harness::{assets, plot};
 
 use crate::cli::DqnTrainArgs;
 use crate::ui::progress;
@@ -15,7 +15,7 @@ pub fn train(a: DqnTrainArgs, quiet: bool) -> Result<()> {
     // one thread makes the run reproducible bit for bit. Set before any thread starts.
     // SAFETY: no other thread exists yet in this process (the command runs on main).
     unsafe { std::env::set_var("RAYON_NUM_THREADS", a.threads.to_string()) };
-    let cfg = LoopConfig::new(a.common.rules.rules()?);
+    let cfg = a.common.tune.config(a.common.rules.rules()?)?;
     let predictor = assets::predictor_for(&cfg, a.common.delay.as_deref())?;
     let p = TrainParams { steps: a.steps, hidden: a.layers.iter().map(|&l| l as usize).collect(), gamma: a.gamma, learning_rate: a.lr, eval_every: a.eval_every, seed: a.seed, ..TrainParams::default() };
     let pb = progress(quiet, a.steps, "training steps");

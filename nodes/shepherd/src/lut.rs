@@ -6,13 +6,13 @@ use std::time::Instant;
 use lut_decider::{Lut, LutAxes};
 use pipeline::decider::PolicySpec;
 use sim_harness::plot::{self, SweepRow};
-use sim_harness::{assets, batch, LoopConfig};
+use sim_harness::{assets, batch};
 
 use crate::cli::{LutBuildArgs, LutSweepArgs};
 use crate::ui::progress;
 
 pub fn build(a: LutBuildArgs, quiet: bool) -> Result<()> {
-    let cfg = LoopConfig::new(a.common.rules.rules()?);
+    let cfg = a.common.tune.config(a.common.rules.rules()?)?;
     let predictor = assets::predictor_for(&cfg, a.common.delay.as_deref())?;
     let pb = progress(quiet, LutAxes::table_i(&cfg.rules).state_cells() as u64, "LUT cells");
     let start = Instant::now();
@@ -35,7 +35,7 @@ pub fn build(a: LutBuildArgs, quiet: bool) -> Result<()> {
 
 pub fn sweep(a: LutSweepArgs, quiet: bool) -> Result<()> {
     anyhow::ensure!(a.to >= a.from, "need --from <= --to");
-    let cfg = LoopConfig::new(a.common.rules.rules()?).with_execution(a.execution);
+    let cfg = a.common.tune.config(a.common.rules.rules()?)?.with_execution(a.execution);
     let predictor = assets::predictor_for(&cfg, a.common.delay.as_deref())?;
     let ms: Vec<usize> = (a.from..=a.to).step_by(a.step).collect();
     let pb = progress(quiet, ms.len() as u64, "M values");

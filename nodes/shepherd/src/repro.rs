@@ -7,6 +7,8 @@
 //!   the defaults.
 //! - `iarc`: every policy under the iarc preset before the firmware v2.2 fixes (the rules
 //!   file `docs/rules/iarc-before-v2.2.yaml`) and after (the preset).
+//! - `gap`: the closed loop against ideal execution under the iarc preset (issue 17): each
+//!   change added to the loop before and removed from the loop after, on the same seeds.
 
 use anyhow::{Context, Result};
 use serde::Serialize;
@@ -16,6 +18,7 @@ use game_model::{PresetName, Rules};
 use lut_decider::{PolicyName, RolloutParams, Sampling, TurningRobot};
 use pipeline::decider::PolicySpec;
 use sim_harness::batch::{self, Summary};
+use sim_harness::delay_fit::FitOptions;
 use sim_harness::{assets, Execution, LoopConfig};
 
 use crate::cli::{ReproCommand, ReproOpts};
@@ -267,6 +270,169 @@ fn uturn(r: &Runner, out: &Path) -> Result<()> {
     Ok(())
 }
 
+/// One configuration of the closed-loop study: node parameters (`--tune`), how the
+/// predictor is fitted, the policy and the execution.
+struct GapCase {
+    label: &'static str,
+    tune: Vec<&'static str>,
+    fit: FitOptions,
+    policy: PolicyName,
+    execution: Execution,
+}
+
+/// A measured configuration of the closed-loop study, with its predictor's fit and the
+/// per-seed herded counts (for paired differences).
+#[derive(Serialize)]
+struct GapRow {
+    label: String,
+    tune: Vec<String>,
+    fit: FitOptions,
+    policy: PolicyName,
+    execution: Execution,
+    predictor: game_model::ActionDelayPredictor,
+    coverage_fresh: f64,
+    coverage_fresh_clear: f64,
+    coverage_fresh_obstructed: f64,
+    flights_fresh: usize,
+    flights_fresh_clear: usize,
+    summary: Summary,
+    herded: Vec<u32>,
+    /// The commands that measure this row alone.
+    commands: [String; 2],
+}
+
+/// The estimator, the clock, the head-block test and the predictor as they were before issue 17.
+const BEFORE: [&str; 3] = ["estimator.apply_actions=false", "estimator.own_clocks=false", "planner.head_contact=any_turn"];
+
+fn gap_cases() -> Vec<GapCase> {
+    let plain = |quantile| FitOptions { quantile, obstacle_feature: false };
+    let feature = FitOptions::default();
+    let case = |label, tune: &[&'static str], fit, policy, execution| GapCase { label, tune: tune.to_vec(), fit, policy, execution };
+    let (rollout, closed, ideal) = (PolicyName::Rollout, Execution::ClosedLoop, Execution::Ideal);
+    let without = |k: usize| BEFORE.iter().enumerate().filter(|(j, _)| *j != k).map(|(_, s)| *s).collect::<Vec<_>>();
+    vec![
+        case("before: the loop before issue 17", &BEFORE, plain(0.97), rollout, closed),
+        case("before + actions at once", &without(0), plain(0.97), rollout, closed),
+        case("before + own reversal phases", &without(1), plain(0.97), rollout, closed),
+        case("before + the head block's contact test", &without(2), plain(0.97), rollout, closed),
+        case("before + the predictor's obstacle feature", &BEFORE, feature, rollout, closed),
+        case("after: all four", &[], feature, rollout, closed),
+        case("after - actions at once", &BEFORE[..1], feature, rollout, closed),
+        case("after - own reversal phases", &BEFORE[1..2], feature, rollout, closed),
+        case("after - the head block's contact test", &BEFORE[2..], feature, rollout, closed),
+        case("after - the obstacle feature (plain 97 %)", &[], plain(0.97), rollout, closed),
+        case("after, predictor a plain 90 % quantile", &[], plain(0.9), rollout, closed),
+        case("after, predictor a plain 80 % quantile", &[], plain(0.8), rollout, closed),
+        case("after, predictor a plain 50 % quantile", &[], plain(0.5), rollout, closed),
+        case("before, ideal execution", &BEFORE, plain(0.97), rollout, ideal),
+        case("after, ideal execution", &[], feature, rollout, ideal),
+        case("paper-lut before", &BEFORE, plain(0.97), PolicyName::PaperLut, closed),
+        case("paper-lut after", &[], feature, PolicyName::PaperLut, closed),
+        case("paper-lut before, ideal execution", &BEFORE, plain(0.97), PolicyName::PaperLut, ideal),
+        case("paper-lut after, ideal execution", &[], feature, PolicyName::PaperLut, ideal),
+    ]
+}
+
+/// Mean and 95 % interval of the per-seed difference `b - a`.
+fn paired(a: &[u32], b: &[u32]) -> (f64, f64) {
+    batch::mean_ci95(&a.iter().zip(b).map(|(x, y)| f64::from(*y) - f64::from(*x)).collect::<Vec<_>>())
+}
+
+/// The closed loop against ideal execution under the iarc rules: issue 17's changes one at
+/// a time, both ways, on the same seeds.
+fn gap(r: &Runner, out: &Path) -> Result<()> {
+    let rules = PresetName::Iarc.rules();
+    let cases = gap_cases();
+    let pb = progress(r.quiet, cases.len() as u64, "configurations");
+    let mut rows: Vec<GapRow> = Vec::new();
+    for c in &cases {
+        let tune: Vec<String> = c.tune.iter().map(|s| s.to_string()).collect();
+        let cfg = sim_harness::tune::tune(&LoopConfig::new(rules.clone()), &tune)?.with_execution(c.execution);
+        let (file, report) = assets::fit_predictor_with(&cfg, assets::DEFAULT_FIT_FLIGHTS, 1, c.fit);
+        let spec = match c.policy {
+            PolicyName::PaperLut => PolicySpec::PaperLut(assets::lut_for(&cfg.rules, &file.predictor, r.samples, 1, Sampling::Common, None, &|_| {})?, TurningRobot::default()),
+            _ => PolicySpec::Rollout { predictor: file.predictor.clone(), params: RolloutParams::default() },
+        };
+        let eps = batch::run_batch(&cfg, &spec, &r.seeds(), &|| {})?;
+        let summary = batch::summarize(&eps);
+        let flags: String = tune.iter().map(|t| format!(" --tune {t}")).collect();
+        let fit_flags = if c.fit.obstacle_feature { String::new() } else { format!(" --no-obstacle-feature --quantile {}", c.fit.quantile) };
+        let commands = [
+            format!("shepherd delay fit --preset iarc{flags}{fit_flags} --out delay.json"),
+            format!("shepherd sim --preset iarc --policy {} --execution {} --episodes {} --seed {} --delay delay.json{flags}{}", c.policy, c.execution, r.episodes, r.seed, if c.policy == PolicyName::PaperLut { format!(" --samples {}", r.samples) } else { String::new() }),
+        ];
+        if !r.quiet {
+            eprintln!("{:<48} herded {:.2} +- {:.2}  lost {:.2}  held {:.0} s", c.label, summary.herded_mean, summary.herded_ci95, summary.lost_mean, summary.hold_s_mean);
+        }
+        rows.push(GapRow {
+            label: c.label.into(),
+            tune,
+            fit: c.fit,
+            policy: c.policy,
+            execution: c.execution,
+            predictor: file.predictor,
+            coverage_fresh: report.coverage_fresh,
+            coverage_fresh_clear: report.coverage_fresh_clear,
+            coverage_fresh_obstructed: report.coverage_fresh_obstructed,
+            flights_fresh: report.flights_fresh,
+            flights_fresh_clear: report.flights_fresh_clear,
+            herded: eps.iter().map(|e| e.result.score.herded).collect(),
+            summary,
+            commands,
+        });
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    let find = |label: &str| rows.iter().find(|x| x.label == label).expect("a case of gap_cases");
+    let (before, after) = (find(cases[0].label), find(cases[5].label));
+    let mut md = format!(
+        "
+**iarc preset, {} policy rows as labelled** (seeds {}..{}, mean ± 95 % CI; the differences paired by seed; held: time the drone waited near its target for the due time, per game; delays per accomplished action; coverage of the predictor's fresh fit flights, overall (clear path / obstructed); at the decisions: the target's heading after its pending turns, its turning state and its time in period, estimate against truth):
+
+| configuration | herded | vs before | vs after | lost | collisions | held s | delay predicted / flown s | false head blocks | coverage (clear / obstructed) | heading err rad | turning wrong | phase err s |
+|---|---|---|---|---|---|---|---|---|---|---|---|---|
+",
+        "rollout and paper-lut",
+        r.seed,
+        r.seed + r.episodes as u64 - 1
+    );
+    for row in &rows {
+        let s = &row.summary;
+        let d = |x: &GapRow| {
+            let (m, h) = paired(&x.herded, &row.herded);
+            if std::ptr::eq(x, row) || x.policy != row.policy || x.execution != row.execution { "".to_string() } else { format!("{m:+.2} ± {h:.2}") }
+        };
+        let est = if row.execution == Execution::Ideal { "true state | | ".to_string() } else { format!("{:.3} | {:.1} % | {:.2}", s.estimate.heading_error_mean, 100.0 * s.estimate.turning_mismatch, s.estimate.time_in_period_error_mean) };
+        md.push_str(&format!(
+            "| {} | {:.2} ± {:.2} | {} | {} | {:.2} | {} | {:.0} ± {:.0} | {:.2} / {:.2} | {:.2} | {:.1} % ({:.1} / {:.1}) | {est} |
+",
+            row.label,
+            s.herded_mean,
+            s.herded_ci95,
+            d(before),
+            d(after),
+            s.lost_mean,
+            s.collisions_total,
+            s.hold_s_mean,
+            s.hold_s_ci95,
+            s.predicted_delay_mean_s,
+            s.flown_delay_mean_s,
+            s.false_head_reports_mean,
+            100.0 * row.coverage_fresh,
+            100.0 * row.coverage_fresh_clear,
+            100.0 * row.coverage_fresh_obstructed,
+        ));
+    }
+    md.push_str("
+Each row's two commands (its predictor's fit, then its games) are in `closed-loop.json`.
+");
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    assets::write_json(&out.join("closed-loop.json"), &rows)?;
+    assets::write_atomic(&out.join("closed-loop.md"), md.as_bytes())?;
+    println!("{md}");
+    Ok(())
+}
+
 pub fn run(c: ReproCommand, quiet: bool) -> Result<()> {
     let runner = |o: &ReproOpts| (Runner { episodes: o.episodes, seed: o.seed, samples: o.samples, quiet, dqn: o.dqn.clone() }, o.out.clone());
     match c {
@@ -277,6 +443,10 @@ pub fn run(c: ReproCommand, quiet: bool) -> Result<()> {
         ReproCommand::Uturn(o) => {
             let (r, out) = runner(&o);
             uturn(&r, &out)
+        }
+        ReproCommand::Gap(o) => {
+            let (r, out) = runner(&o);
+            gap(&r, &out)
         }
         ReproCommand::Iarc { opts, before, dqn_before } => {
             let (mut r, out): (Runner, PathBuf) = runner(&opts);

@@ -28,6 +28,10 @@ pub struct EpisodeReport {
     pub head_actions: u32,
     pub top_actions: u32,
     pub failed_actions: u32,
+    /// False reports, holds and delays of the game's actions.
+    pub action_stats: sim_harness::actions::ActionStats,
+    /// The decider's estimates of its targets against the truth.
+    pub estimate_stats: sim_harness::game::EstimateStats,
     pub sim_time_s: f64,
     /// Final true state of every robot: x, y, heading, status code.
     pub final_robots: Vec<[f64; 4]>,
@@ -73,6 +77,8 @@ impl From<&TimedEpisode> for EpisodeReport {
             head_actions: r.head_actions,
             top_actions: r.top_actions,
             failed_actions: r.failed,
+            action_stats: r.action_stats,
+            estimate_stats: r.estimate_stats,
             sim_time_s: r.sim_time,
             final_robots: r.final_robots.clone(),
         }
@@ -138,7 +144,7 @@ pub fn run(a: SimArgs, quiet: bool) -> Result<()> {
     if let Some(dir) = &a.plot {
         std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("cannot create the picture directory {}: {e}", dir.display()))?;
     }
-    let cfg = LoopConfig::new(a.common.rules.rules()?).with_execution(a.execution);
+    let cfg = a.common.tune.config(a.common.rules.rules()?)?.with_execution(a.execution);
     let spec = policy_spec(&a, &cfg, quiet || a.json)?;
     let seeds: Vec<u64> = (0..a.episodes as u64).map(|k| a.seed.wrapping_add(k)).collect();
     let pb = progress(quiet || a.json, seeds.len() as u64, "episodes");
@@ -192,7 +198,7 @@ fn report(a: &SimArgs, cfg: &LoopConfig, spec: &PolicySpec, seeds: &[u64], eps: 
     }
     print_table(eps);
     println!(
-        "\n{} rules, policy {}, {} execution: {} episode(s)\n  herded n_sum  mean {:.2} ± {:.2} (95 % CI)  min {}  max {}\n  driven d_sum  mean {:.1} ± {:.1} m (ideal 100 m)\n  lost {:.2}  stalled {:.2} per episode;  obstacle collisions {}\n  wall {:.2} s on {} threads;  one episode {:.3} s = {:.0}x real time",
+        "\n{} rules, policy {}, {} execution: {} episode(s)\n  herded n_sum  mean {:.2} ± {:.2} (95 % CI)  min {}  max {}\n  driven d_sum  mean {:.1} ± {:.1} m (ideal 100 m)\n  lost {:.2}  stalled {:.2} per episode;  obstacle collisions {}\n  per game: held {:.1} s for due times, false reports {:.2} head / {:.2} top;  per action: predicted {:.2} s, flown {:.2} s\n  wall {:.2} s on {} threads;  one episode {:.3} s = {:.0}x real time",
         cfg.rules.describe(),
         spec.name(),
         cfg.execution,
@@ -206,6 +212,11 @@ fn report(a: &SimArgs, cfg: &LoopConfig, spec: &PolicySpec, seeds: &[u64], eps: 
         summary.lost_mean,
         summary.stalled_mean,
         summary.collisions_total,
+        summary.hold_s_mean,
+        summary.false_head_reports_mean,
+        summary.false_top_reports_mean,
+        summary.predicted_delay_mean_s,
+        summary.flown_delay_mean_s,
         wall,
         rayon::current_num_threads(),
         timing.wall_s_per_episode,

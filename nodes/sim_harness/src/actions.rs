@@ -20,6 +20,8 @@ pub struct ActionRecord {
     pub end_t: f64,
     /// Cruise, track, approach durations, s.
     pub phase_durations: [f64; 3],
+    /// Of the track time, the hold for the due time, s.
+    pub hold_s: f64,
 }
 
 impl ActionRecord {
@@ -39,6 +41,46 @@ pub struct ActionCounts {
     pub top: u32,
 }
 
+/// What a game's actions cost in time and how truly they were reported.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct ActionStats {
+    /// Head blocks reported accomplished with no head touch of that robot in the plant
+    /// between the decision and the report.
+    pub false_head_reports: u32,
+    /// The same for top touches.
+    pub false_top_reports: u32,
+    /// Time the drone held near its target for the due time (eq. 25), s, over the game.
+    pub hold_s: f64,
+    /// Sums over the accomplished actions of the predicted delay and of the delay flown
+    /// (decision to the planner's report), s.
+    pub predicted_delay_s: f64,
+    pub flown_delay_s: f64,
+}
+
+impl ActionStats {
+    /// The stats of `records`, checked against the true contacts `contact(robot, action,
+    /// from, to)` says happened (the plant's events).
+    pub fn of(records: &[ActionRecord], contact: impl Fn(u32, Action, f64, f64) -> bool) -> ActionStats {
+        let mut st = ActionStats::default();
+        for r in records.iter().filter(|r| r.ended()) {
+            st.hold_s += r.hold_s;
+            if r.outcome != ActionOutcome::Accomplished {
+                continue;
+            }
+            st.predicted_delay_s += r.decision.predicted_delay;
+            st.flown_delay_s += r.end_t - r.decision.t;
+            let Some(target) = r.decision.target else { continue };
+            if !contact(target, r.decision.action, r.decision.t, r.end_t) {
+                match r.decision.action {
+                    Action::Head => st.false_head_reports += 1,
+                    _ => st.false_top_reports += 1,
+                }
+            }
+        }
+        st
+    }
+}
+
 /// Decisions with a target, in order, matched to their outcomes by decision stamp.
 #[derive(Default)]
 pub struct ActionLog {
@@ -56,7 +98,7 @@ impl ActionLog {
         }
         let Ok(decision) = convert::decision_from(m) else { return };
         self.open.insert(stamp, self.records.len());
-        self.records.push(ActionRecord { decision, outcome: ActionOutcome::InProgress, end_t: decision.t, phase_durations: [0.0; 3] });
+        self.records.push(ActionRecord { decision, outcome: ActionOutcome::InProgress, end_t: decision.t, phase_durations: [0.0; 3], hold_s: 0.0 });
     }
 
     /// A planner status message: closes the action it reports the outcome of.
@@ -70,6 +112,7 @@ impl ActionLog {
         r.outcome = s.outcome;
         r.end_t = s.t;
         r.phase_durations = s.phase_durations;
+        r.hold_s = s.hold_duration;
     }
 
     pub fn records(&self) -> Vec<ActionRecord> {

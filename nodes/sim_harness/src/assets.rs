@@ -9,13 +9,11 @@ use lut_decider::{Lut, LutError, PolicyName, Sampling};
 use pipeline::decider::assets::{self, AssetError, PredictorFile, PREDICTOR_FORMAT};
 use pipeline::decider::DeciderParams;
 
-use crate::delay_fit::{self, FitReport};
+use crate::delay_fit::{self, FitOptions, FitReport};
 use crate::game::LoopConfig;
 
 /// Flights per side (fit and fresh) of the default delay fit.
 pub const DEFAULT_FIT_FLIGHTS: usize = 400;
-/// Coverage quantile of the fit.
-pub const FIT_QUANTILE: f64 = 0.97;
 
 #[derive(Debug, thiserror::Error)]
 pub enum BuildError {
@@ -68,16 +66,25 @@ pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<(), Bui
     write_atomic(path, serde_json::to_string_pretty(value).expect("plain data serialises").as_bytes())
 }
 
-/// Fits the predictor for `cfg` and wraps it as a predictor file.
+/// Fits the predictor for `cfg` (the default fit) and wraps it as a predictor file.
 pub fn fit_predictor(cfg: &LoopConfig, flights: usize, seed: u64) -> (PredictorFile, FitReport) {
-    let report = delay_fit::fit(cfg, flights, seed, FIT_QUANTILE);
+    fit_predictor_with(cfg, flights, seed, FitOptions::default())
+}
+
+/// Fits the predictor for `cfg` as `options` say and wraps it as a predictor file.
+pub fn fit_predictor_with(cfg: &LoopConfig, flights: usize, seed: u64, options: FitOptions) -> (PredictorFile, FitReport) {
+    let report = delay_fit::fit(cfg, flights, seed, options);
     let file = PredictorFile {
         format: PREDICTOR_FORMAT.into(),
         preset: cfg.rules.preset,
         rules_fingerprint: cfg.rules.fingerprint(),
         predictor: report.predictor.clone(),
+        quantile: options.quantile,
+        obstacle_feature: options.obstacle_feature,
         coverage_fit: report.coverage_fit,
         coverage_fresh: report.coverage_fresh,
+        coverage_fresh_clear: report.coverage_fresh_clear,
+        coverage_fresh_obstructed: report.coverage_fresh_obstructed,
         flights,
         seed,
     };

@@ -61,6 +61,18 @@ pub struct Summary {
     pub lost_mean: f64,
     pub stalled_mean: f64,
     pub collisions_total: u32,
+    /// Head blocks and top touches reported accomplished without a true contact, per game.
+    pub false_head_reports_mean: f64,
+    pub false_top_reports_mean: f64,
+    /// Time held for due times per game, s, with its 95 % interval.
+    pub hold_s_mean: f64,
+    pub hold_s_ci95: f64,
+    /// Per accomplished action: predicted and flown delay, s.
+    pub predicted_delay_mean_s: f64,
+    pub flown_delay_mean_s: f64,
+    /// Over every decision on a robot: what the decider believed of it against the truth
+    /// (`EstimateStats`, weighted by decisions).
+    pub estimate: crate::game::EstimateStats,
 }
 
 /// Wall-clock figures of a batch (vary run to run).
@@ -108,6 +120,8 @@ pub fn summarize(eps: &[TimedEpisode]) -> Summary {
     let herded: Vec<u32> = eps.iter().map(|e| e.result.score.herded).collect();
     let (herded_mean, herded_ci95) = mean_ci95(&herded.iter().map(|&h| f64::from(h)).collect::<Vec<_>>());
     let (driven_distance_mean_m, driven_distance_ci95_m) = mean_ci95(&eps.iter().map(|e| e.result.score.driven_distance).collect::<Vec<_>>());
+    let (hold_s_mean, hold_s_ci95) = mean_ci95(&eps.iter().map(|e| e.result.action_stats.hold_s).collect::<Vec<_>>());
+    let accomplished = (eps.iter().map(|e| e.result.accomplished).sum::<u32>()).max(1) as f64;
     Summary {
         episodes: eps.len(),
         herded_mean,
@@ -119,6 +133,13 @@ pub fn summarize(eps: &[TimedEpisode]) -> Summary {
         lost_mean: eps.iter().map(|e| f64::from(e.result.score.lost)).sum::<f64>() / n,
         stalled_mean: eps.iter().map(|e| f64::from(e.result.score.stalled)).sum::<f64>() / n,
         collisions_total: eps.iter().map(|e| e.result.score.collisions).sum(),
+        false_head_reports_mean: eps.iter().map(|e| f64::from(e.result.action_stats.false_head_reports)).sum::<f64>() / n,
+        false_top_reports_mean: eps.iter().map(|e| f64::from(e.result.action_stats.false_top_reports)).sum::<f64>() / n,
+        hold_s_mean,
+        hold_s_ci95,
+        predicted_delay_mean_s: eps.iter().map(|e| e.result.action_stats.predicted_delay_s).sum::<f64>() / accomplished,
+        flown_delay_mean_s: eps.iter().map(|e| e.result.action_stats.flown_delay_s).sum::<f64>() / accomplished,
+        estimate: crate::game::EstimateStats::pooled(eps.iter().map(|e| &e.result.estimate_stats)),
     }
 }
 

@@ -16,7 +16,7 @@ use shepherd_msgs::shepherd_msgs::msg as sm;
 use sim_plant::{GameEvent, Score, Sensor, SensorParams, World};
 use trajectory_planner::{PlannerParams, ThreePhasePlanner};
 
-use crate::actions::{ActionLog, ActionRecord};
+use crate::actions::{ActionLog, ActionRecord, ActionStats};
 
 /// How an in-process game carries its decisions out.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -147,6 +147,37 @@ pub struct StepRecord {
     pub decisions: Vec<sm::Decision>,
     pub statuses: Vec<sm::PlannerStatus>,
     pub events: Vec<GameEvent>,
+    /// For each decision on a robot: what the decider believed of it against the truth.
+    pub checks: Vec<DecisionCheck>,
+}
+
+/// The estimate a decision was made on, against the truth at that step, for its target.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct DecisionCheck {
+    /// Heading as it will be once every pending rotation is done, estimate minus truth, rad.
+    pub heading_after_turn_error: f64,
+    /// The estimate said turning and the robot was not, or the other way round.
+    pub turning_mismatch: bool,
+    /// Time in period, estimate minus truth (wrapped to half a period), and the estimate's
+    /// standard deviation, s.
+    pub time_in_period_error: f64,
+    pub time_in_period_sigma: f64,
+}
+
+impl DecisionCheck {
+    fn of(rules: &Rules, est: &game_model::RobotEstimate, truth: &game_model::GroundRobot, t: f64) -> DecisionCheck {
+        let rr = &rules.robots;
+        let pending = |turns: f64, heading: f64| game_model::wrap_2pi(heading + turns);
+        let truth_turns: f64 = truth.turns.rotations().iter().map(|r| r.remaining * r.direction * rr.turn_rate()).sum();
+        let period = rr.reversal_interval;
+        let dtau = (est.time_in_period - truth.time_in_period(rr, t) + 0.5 * period).rem_euclid(period) - 0.5 * period;
+        DecisionCheck {
+            heading_after_turn_error: game_model::wrap_pi(pending(est.turn_remaining, est.heading) - pending(truth_turns, truth.heading())),
+            turning_mismatch: est.turning != truth.is_turning(),
+            time_in_period_error: dtau,
+            time_in_period_sigma: est.time_in_period_sigma,
+        }
+    }
 }
 
 /// The node set's steppers, wired in memory.
@@ -174,6 +205,7 @@ impl<D: DecisionSource> NodeSet<D> {
         rec.decisions.clear();
         rec.statuses.clear();
         rec.events.clear();
+        rec.checks.clear();
         self.est_out.clear();
         if let Some(d) = self.plant.detections() {
             self.estimator.detections(&d, &mut self.est_out);
@@ -187,6 +219,10 @@ impl<D: DecisionSource> NodeSet<D> {
             check(&self.dec_out.bad)?;
             for d in &self.dec_out.decisions {
                 self.planner.decision(d, &mut self.plan_out);
+                let world = self.plant.world();
+                if let (true, Some(est), Some(truth)) = (d.has_target, s.robots.iter().find(|r| r.id == d.target), world.robots.get(usize::from(d.target))) {
+                    rec.checks.push(DecisionCheck::of(&world.rules, &pipeline::convert::robot_of_checked(est), truth, world.t));
+                }
             }
             rec.decisions.append(&mut self.dec_out.decisions);
             self.planner.state(s, &mut self.plan_out);
@@ -213,6 +249,74 @@ impl<D: DecisionSource> NodeSet<D> {
     }
 }
 
+/// How long after the planner's report of an accomplished action the plant's contact may
+/// come, s: the estimator reads a contact off the drone's odometry and its own estimate of
+/// the robot, which may lead the plant's by a control step or two.
+pub const CONTACT_AFTER_REPORT_S: f64 = 0.1;
+
+/// Whether the plant's `events` hold a contact of `action` on `robot` from `from` to
+/// `CONTACT_AFTER_REPORT_S` after `to`.
+pub fn true_contact(events: &[GameEvent], robot: u32, action: game_model::Action, from: f64, to: f64) -> bool {
+    use sim_plant::GameEventKind as K;
+    events.iter().any(|e| {
+        (from..=to + CONTACT_AFTER_REPORT_S).contains(&e.t)
+            && match (e.kind, action) {
+                (K::HeadTouch { robot: r }, game_model::Action::Head) | (K::TopTouch { robot: r }, game_model::Action::Top) => r as u32 == robot,
+                _ => false,
+            }
+    })
+}
+
+/// The estimates decisions were made on, against the truth, over a game.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct EstimateStats {
+    /// Decisions on a robot.
+    pub decisions: u32,
+    /// Mean |error| of the target's heading after its pending turns, rad.
+    pub heading_error_mean: f64,
+    /// Fraction of decisions whose target's turning state was wrong.
+    pub turning_mismatch: f64,
+    /// Mean |error| of the target's time in period, s, and the fraction within two of the
+    /// estimate's standard deviations (0.5 s when it claims none).
+    pub time_in_period_error_mean: f64,
+    pub time_in_period_within_2_sigma: f64,
+}
+
+impl EstimateStats {
+    /// The stats of several games' decisions together.
+    pub fn pooled<'a>(games: impl Iterator<Item = &'a EstimateStats>) -> EstimateStats {
+        let mut sum = EstimateStats::default();
+        for g in games {
+            let w = f64::from(g.decisions);
+            sum.decisions += g.decisions;
+            sum.heading_error_mean += w * g.heading_error_mean;
+            sum.turning_mismatch += w * g.turning_mismatch;
+            sum.time_in_period_error_mean += w * g.time_in_period_error_mean;
+            sum.time_in_period_within_2_sigma += w * g.time_in_period_within_2_sigma;
+        }
+        let n = f64::from(sum.decisions.max(1));
+        EstimateStats {
+            decisions: sum.decisions,
+            heading_error_mean: sum.heading_error_mean / n,
+            turning_mismatch: sum.turning_mismatch / n,
+            time_in_period_error_mean: sum.time_in_period_error_mean / n,
+            time_in_period_within_2_sigma: sum.time_in_period_within_2_sigma / n,
+        }
+    }
+
+    pub fn of(checks: &[DecisionCheck]) -> EstimateStats {
+        let n = checks.len().max(1) as f64;
+        let mean = |f: &dyn Fn(&DecisionCheck) -> f64| checks.iter().map(f).sum::<f64>() / n;
+        EstimateStats {
+            decisions: checks.len() as u32,
+            heading_error_mean: mean(&|c| c.heading_after_turn_error.abs()),
+            turning_mismatch: mean(&|c| f64::from(u8::from(c.turning_mismatch))),
+            time_in_period_error_mean: mean(&|c| c.time_in_period_error.abs()),
+            time_in_period_within_2_sigma: mean(&|c| f64::from(u8::from(c.time_in_period_error.abs() <= 2.0 * c.time_in_period_sigma.max(0.25)))),
+        }
+    }
+}
+
 /// Outcome of one episode.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct EpisodeResult {
@@ -226,6 +330,10 @@ pub struct EpisodeResult {
     pub failed: u32,
     pub head_actions: u32,
     pub top_actions: u32,
+    /// Reports checked against the true contacts, holds and delays.
+    pub action_stats: ActionStats,
+    /// What the decider believed of its targets against the truth.
+    pub estimate_stats: EstimateStats,
     /// Final true state of every robot: x, y, heading, status code.
     pub final_robots: Vec<[f64; 4]>,
 }
@@ -264,8 +372,10 @@ fn run_closed_loop(cfg: &LoopConfig, seed: u64, spec: &PolicySpec, mut trace: Op
     }
     let mut step: u64 = 0;
     let mut rec = StepRecord::default();
+    let mut checks = Vec::new();
     while !set.plant.finished() {
         set.step(&mut rec)?;
+        checks.extend_from_slice(&rec.checks);
         for d in &rec.decisions {
             log.decision(d);
         }
@@ -287,6 +397,7 @@ fn run_closed_loop(cfg: &LoopConfig, seed: u64, spec: &PolicySpec, mut trace: Op
     let world = set.plant.world();
     let records = log.records();
     let counts = ActionLog::counts(&records);
+    let action_stats = ActionStats::of(&records, |robot, action, from, to| true_contact(world.events(), robot, action, from, to));
     if let Some(tr) = trace {
         tr.events = world.events().to_vec();
         tr.actions = records;
@@ -300,6 +411,8 @@ fn run_closed_loop(cfg: &LoopConfig, seed: u64, spec: &PolicySpec, mut trace: Op
         failed: counts.failed,
         head_actions: counts.head,
         top_actions: counts.top,
+        action_stats,
+        estimate_stats: EstimateStats::of(&checks),
         final_robots: world.robots.iter().map(|r| [r.pos.x, r.pos.y, r.heading(), f64::from(r.status.code())]).collect(),
     })
 }

@@ -12,8 +12,8 @@ use game_model::{Action, RobotStatus, TrajectorySetpoint};
 use pipeline::decider::PolicySpec;
 use sim_plant::World;
 
-use crate::actions::ActionRecord;
-use crate::game::{EpisodeResult, LoopConfig, Trace};
+use crate::actions::{ActionRecord, ActionStats};
+use crate::game::{EpisodeResult, EstimateStats, LoopConfig, Trace};
 
 /// A game in ideal execution, one decision at a time.
 pub struct IdealGame {
@@ -92,7 +92,7 @@ impl IdealGame {
         }
         let took = self.world.robots.get(i).is_some_and(|r| r.status == RobotStatus::Active) && self.world.act(i, d.action);
         let outcome = if took { ActionOutcome::Accomplished } else { ActionOutcome::TargetGone };
-        self.records.push(ActionRecord { decision: *d, outcome, end_t: self.world.t, phase_durations: [0.0; 3] });
+        self.records.push(ActionRecord { decision: *d, outcome, end_t: self.world.t, phase_durations: [0.0; 3], hold_s: 0.0 });
         if let Some(r) = self.world.robots.get(i) {
             self.drone = r.pos;
         }
@@ -124,6 +124,8 @@ impl IdealGame {
             failed,
             head_actions: head,
             top_actions: top,
+            estimate_stats: EstimateStats::default(),
+            action_stats: ActionStats::of(&self.records, |robot, action, from, to| crate::game::true_contact(world.events(), robot, action, from, to)),
             final_robots: world.robots.iter().map(|r| [r.pos.x, r.pos.y, r.heading(), f64::from(r.status.code())]).collect(),
         }
     }

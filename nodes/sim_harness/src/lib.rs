@@ -11,5 +11,6 @@ pub mod dqn_train;
 pub mod game;
 pub mod ideal;
 pub mod plot;
+pub mod tune;
 
 pub use game::{run_episode, EpisodeResult, Execution, LoopConfig, LoopError, NodeSet, Trace};

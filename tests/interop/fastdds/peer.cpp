@@ -395,7 +395,7 @@ int observe(double seconds, const std::string& ready) {
             max_robots = std::max(max_robots, s.robots_().size());
             for (const auto& r : s.robots_()) {
                 bool ok = r.id_() < 10 && finite(r.x_()) && finite(r.y_()) && finite(r.heading_()) && r.heading_() >= 0.0 && r.heading_() < 6.2832 &&
-                          r.time_in_period_() >= 0.0 && r.time_in_period_() < 20.0 && r.status_() <= 3 && r.x_() > -0.5 && r.x_() < 20.5 && r.y_() > -0.5 && r.y_() < 20.5;
+                          r.time_in_period_() >= 0.0 && r.time_in_period_() < 20.0 && finite(r.time_in_period_sigma_()) && r.time_in_period_sigma_() >= 0.0 && r.status_() <= 3 && r.x_() > -0.5 && r.x_() < 20.5 && r.y_() > -0.5 && r.y_() < 20.5;
                 if (!ok && errors.size() < 20) errors.push_back("robot " + std::to_string(r.id_()) + " decoded out of range");
             }
             if (!(finite(s.drone_position_().x_()) && finite(s.drone_yaw_())) && errors.size() < 20) errors.push_back("drone fields not finite");

@@ -1,17 +1,28 @@
 //! Arena state estimator core. From noisy detections of the ground robots and obstacle
 //! robots and the drone's odometry it keeps, per robot, position, heading, whether it is
 //! turning and how much is left, time in period, and status (in arena / herded / lost /
-//! stalled), predicting between detections with the known motion model (paper eq. 7, with
-//! the global reversal timer of eq. 1). Decider and planner see only this output.
+//! stalled), predicting between detections with the known motion model (paper eq. 7).
+//!
+//! The drone's own actions enter the model at once: a contact the drone's odometry makes
+//! with the robot's estimate (eqs. 5-6, the plant's geometry) or one the planner reports
+//! starts that action's turn as the rules in force say, and the detections then confirm or
+//! contradict it. Under the firmware's per-robot clocks each robot's reversal phase is
+//! tracked: predicted by its model (which waits out noise bursts and top touches as the
+//! firmware does), corrected by the reversals the detections show, and published with its
+//! standard deviation.
 
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
+use game_model::contact::{contact_zones, ContactLatch};
 use game_model::interfaces::{ArenaEstimate, DroneState, ObstacleDetection, ObstacleEstimate, RobotDetection, RobotEstimate};
-use game_model::{obstacle, wrap_pi, Action, GroundRobot, RobotStatus, Rules};
+use game_model::robot::TurnKind;
+use game_model::rules::{GroundRobotRules, Timers};
+use game_model::{apply_action, obstacle, wrap_pi, Action, GroundRobot, RobotStatus, Rules};
 
 /// Estimator parameters (the node's ROS parameters).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct EstimatorParams {
     /// Weight of a position measurement against the prediction (0..1].
     pub position_gain: f64,
@@ -25,8 +36,36 @@ pub struct EstimatorParams {
     pub missing_timeout: f64,
     /// Weight of an obstacle position measurement (0..1].
     pub obstacle_gain: f64,
-    /// How long a planner's report of an accomplished action informs turn inference, s.
+    /// The robot's model takes the drone's actions at once: a contact the drone's odometry
+    /// makes with its estimate, or one the planner reports. Off, a report only tells how
+    /// large a turn the detections later show is (the estimator before issue 17).
+    pub apply_actions: bool,
+    /// Under the firmware's per-robot clocks, track each robot's reversal phase from the
+    /// reversals it is seen to make. Off, every robot is read on the global schedule.
+    pub own_clocks: bool,
+    /// How long an action the model took explains a turn the detections show (its size), s.
     pub action_hint_window: f64,
+    /// A planner's report of an action this soon after the model took the same action from
+    /// the drone's odometry is that contact, not another, s.
+    pub report_window: f64,
+    /// The drone's odometry makes a contact with a robot's estimate (eqs. 5-6) only this
+    /// far inside the pad or R1, m: about twice the estimate's position error, so that the
+    /// model does not take a contact before the robot makes it.
+    pub contact_margin: f64,
+    /// Firmware clocks: standard deviation of a robot's reversal phase at its first
+    /// sighting, s (the robots are switched on together at t = 0).
+    pub phase_sigma_initial: f64,
+    /// Standard deviation of a reversal's start read off the detections, s.
+    pub phase_sigma_observed: f64,
+    /// Growth of the phase variance between reversals, s^2 per s (waits the model did not
+    /// see: bumps, contacts it missed).
+    pub phase_process_noise: f64,
+    /// A reversal the detections show farther than this (and 3 sigma) from the one the
+    /// robot's clock expects is a bumper's, which leaves the clock alone, s.
+    pub phase_gate: f64,
+    /// A predicted reversal the detections contradict is late: the model makes it no
+    /// sooner than this much later, so that the detections show when it begins, s.
+    pub reversal_retry: f64,
 }
 
 impl Default for EstimatorParams {
@@ -38,7 +77,16 @@ impl Default for EstimatorParams {
             turn_rate_fraction: 0.5,
             missing_timeout: 1.0,
             obstacle_gain: 0.5,
+            apply_actions: true,
+            own_clocks: true,
             action_hint_window: 3.0,
+            report_window: 1.0,
+            contact_margin: 0.05,
+            phase_sigma_initial: 0.05,
+            phase_sigma_observed: 0.05,
+            phase_process_noise: 1e-4,
+            phase_gate: 1.0,
+            reversal_retry: 2.0,
         }
     }
 }
@@ -56,10 +104,19 @@ impl EstimatorParams {
             ("turn_rate_fraction", self.turn_rate_fraction),
             ("missing_timeout", self.missing_timeout),
             ("action_hint_window", self.action_hint_window),
+            ("report_window", self.report_window),
+            ("phase_sigma_observed", self.phase_sigma_observed),
+            ("phase_gate", self.phase_gate),
+            ("reversal_retry", self.reversal_retry),
         ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
                 return Err(EstimatorError::BadParameter { name: name.into(), value: v, why: "must be a positive number" });
+            }
+        }
+        for (name, v) in [("phase_sigma_initial", self.phase_sigma_initial), ("phase_process_noise", self.phase_process_noise), ("contact_margin", self.contact_margin)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(EstimatorError::BadParameter { name: name.into(), value: v, why: "must be a number >= 0" });
             }
         }
         Ok(())
@@ -85,7 +142,18 @@ struct Track {
     last_seen: f64,
     last_measurement: Option<(f64, f64)>,
     heading_before_turn: f64,
-    hint: Option<(f64, Action)>,
+    /// The last action the model took (from the drone's odometry or a planner's report),
+    /// when, and whether the odometry showed it.
+    applied: Option<(f64, Action, bool)>,
+    /// The contact areas the robot's estimate is in with the drone.
+    latch: ContactLatch,
+    /// Firmware clocks: start of the timer reversal the model last made itself (a
+    /// prediction the detections have not yet confirmed or contradicted).
+    predicted_reversal: Option<f64>,
+    /// Variance of the robot's reversal phase, s^2 (firmware clocks).
+    phase_var: f64,
+    /// Detections in a row that show no rotation while the model turns.
+    still: u32,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -110,10 +178,84 @@ fn finite(what: &'static str, v: f64) -> Result<(), EstimatorError> {
     }
 }
 
+/// Whether each robot's reversal phase is tracked: under the firmware's per-robot clocks,
+/// unless the parameters read every robot on the global schedule.
+fn own_clocks(rr: &GroundRobotRules, params: &EstimatorParams) -> bool {
+    rr.timers == Timers::PerRobot && params.own_clocks
+}
+
+impl Track {
+    /// Predicts the model forward to `t` (no-op for a time already passed), keeping the
+    /// reversal clock's bookkeeping: a timer reversal the model makes is a prediction to be
+    /// confirmed, one that ran its course uncontradicted is confirmed, and the phase
+    /// variance grows.
+    fn advance(&mut self, rules: &Rules, params: &EstimatorParams, t: f64) {
+        let rr = &rules.robots;
+        let Some(model) = self.model.as_mut() else { return };
+        if t <= self.t_model {
+            return;
+        }
+        let next = model.next_reversal();
+        model.advance(rr, self.t_model, t);
+        if own_clocks(rr, params) {
+            self.phase_var += params.phase_process_noise * (t - self.t_model);
+            if model.next_reversal() != next {
+                self.predicted_reversal = Some(model.next_reversal() - rr.reversal_interval);
+            }
+            if let Some(start) = self.predicted_reversal {
+                if !model.is_turning() && t > start + rr.reversal_duration {
+                    // The predicted reversal came and went with the detections agreeing (within
+                    // the heading gate): its start is known to the time the gate spans.
+                    let sigma = params.heading_gate / rr.turn_rate() / 3f64.sqrt();
+                    self.phase_var = self.phase_var.min(sigma * sigma);
+                    self.predicted_reversal = None;
+                }
+            }
+        }
+        self.t_model = t;
+        model.check_exit_past(rules.arena.size, rules.arena.removal_margin, rr.exit_rule);
+    }
+
+    /// The model takes `action` at `t` as the rules say (a rule may make the robot ignore it).
+    fn apply(&mut self, rules: &Rules, params: &EstimatorParams, action: Action, t: f64, from_odometry: bool) {
+        let rr = &rules.robots;
+        let Some(model) = self.model.as_mut() else { return };
+        if !params.apply_actions {
+            self.applied = Some((t, action, from_odometry));
+            return;
+        }
+        if model.status != RobotStatus::Active || !apply_action(model, rr, action) {
+            return;
+        }
+        self.applied = Some((t, action, from_odometry));
+        self.heading_before_turn = model.heading();
+        if own_clocks(rr, params) && action == Action::Top {
+            // A top touch holds back a due reversal by up to its own length.
+            let d = 0.5 * params.report_window.min(rr.top_touch_duration());
+            self.phase_var += d * d;
+        }
+    }
+
+    /// A timer reversal, or a bumper's, that the detections show began at `start`: if the
+    /// robot's clock expects one near then, it is the timer's and sets the clock.
+    fn observe_reversal(&mut self, rr: &GroundRobotRules, params: &EstimatorParams, start: f64, t: f64) {
+        let Some(model) = self.model.as_mut() else { return };
+        let next = if model.reversal_waiting() { t } else { model.next_reversal() };
+        let expected = [self.predicted_reversal.unwrap_or(next - rr.reversal_interval), next];
+        let error = expected.iter().map(|e| start - e).fold(f64::INFINITY, |a, b| if b.abs() < a.abs() { b } else { a });
+        if error.abs() <= params.phase_gate.max(3.0 * self.phase_var.sqrt()) {
+            model.set_time_in_period(rr, t, (t - start).clamp(0.0, rr.reversal_interval));
+            self.phase_var = params.phase_sigma_observed * params.phase_sigma_observed;
+            self.predicted_reversal = None;
+        }
+    }
+}
+
 impl ArenaEstimator {
     pub fn new(rules: Rules, params: EstimatorParams) -> ArenaEstimator {
         let n = rules.robots.count;
-        let tracks = vec![Track { model: None, t_model: 0.0, last_seen: 0.0, last_measurement: None, heading_before_turn: 0.0, hint: None }; n];
+        let track = Track { model: None, t_model: 0.0, last_seen: 0.0, last_measurement: None, heading_before_turn: 0.0, applied: None, latch: ContactLatch::default(), predicted_reversal: None, phase_var: 0.0, still: 0 };
+        let tracks = vec![track; n];
         let obstacles = vec![None; rules.obstacles.count];
         let start = rules.drone.start;
         let drone = DroneState { t: 0.0, pos: Vector3::new(start[0], start[1], 0.0), vel: Vector3::zeros(), yaw: 0.0 };
@@ -142,27 +284,25 @@ impl ArenaEstimator {
         let params = &self.params;
         let track = self.tracks.get_mut(d.id as usize).ok_or(EstimatorError::UnknownRobot { id: d.id, count })?;
         let rr = &rules.robots;
-        let model = match track.model.as_mut() {
-            None => {
-                let mut m = GroundRobot::natural(d.id as usize, d.pos, d.heading, d.t, rr, game_model::rng::stream(0, game_model::rng::Stream::Scenario, 0)).noise_free();
-                m.status = RobotStatus::Active;
-                track.model = Some(m);
-                track.t_model = d.t;
-                track.last_seen = d.t;
-                track.last_measurement = Some((d.t, d.heading));
-                track.heading_before_turn = d.heading;
-                return Ok(());
-            }
-            Some(m) => m,
-        };
+        if track.model.is_none() {
+            let mut m = GroundRobot::natural(d.id as usize, d.pos, d.heading, d.t, rr, game_model::rng::stream(0, game_model::rng::Stream::Scenario, 0)).noise_free();
+            m.status = RobotStatus::Active;
+            track.model = Some(m);
+            track.t_model = d.t;
+            track.last_seen = d.t;
+            track.last_measurement = Some((d.t, d.heading));
+            track.heading_before_turn = d.heading;
+            track.phase_var = if own_clocks(rr, params) { params.phase_sigma_initial * params.phase_sigma_initial } else { 0.0 };
+            return Ok(());
+        }
         if d.t < track.t_model {
             // Older than what we already know: prediction cannot run backwards; keep only
             // the sighting.
             track.last_seen = track.last_seen.max(d.t);
             return Ok(());
         }
-        model.advance(rr, track.t_model, d.t);
-        track.t_model = d.t;
+        track.advance(rules, params, d.t);
+        let model = track.model.as_mut().expect("checked above");
         // Seen again: whatever the prediction said about leaving, it is in the arena.
         if model.status != RobotStatus::Stalled {
             model.status = RobotStatus::Active;
@@ -175,20 +315,40 @@ impl ArenaEstimator {
         };
         let k_p = params.position_gain;
         model.pos += (d.pos - model.pos) * k_p;
-        if innovation.abs() <= params.heading_gate {
+        // A turn the model makes that the detections do not show for this many frames in a
+        // row did not happen (a contact that was not made, a reversal not yet begun): with
+        // the heading blended, the innovation alone may stay under the gate.
+        const STILL_FRAMES: u32 = 3;
+        let rotating = rate.abs() > params.turn_rate_fraction * rr.turn_rate();
+        track.still = if model.is_turning() && !rotating { track.still + 1 } else { 0 };
+        if innovation.abs() <= params.heading_gate && track.still < STILL_FRAMES {
             model.set_heading(h_pred + params.heading_gain * innovation);
         } else {
-            // The model missed a turn (an action, a bump) or a turn ended early.
+            // The model missed a turn (an action, a bump, the timer), a turn ended early, or a
+            // turn it predicted did not come.
+            let was_turning = model.is_turning();
             model.set_heading(d.heading);
             model.turns.clear();
-            if rate.abs() > params.turn_rate_fraction * rr.turn_rate() {
-                let recent_top = matches!(track.hint, Some((t, Action::Top)) if d.t - t <= params.action_hint_window);
-                let total = if recent_top { rr.top_touch_angle } else { std::f64::consts::PI };
+            track.still = 0;
+            let action = track.applied.filter(|(t, _, _)| d.t - t <= params.action_hint_window).map(|(_, a, _)| a);
+            if rotating {
+                let (total, kind) = if action == Some(Action::Top) { (rr.top_touch_angle, TurnKind::TopTouch) } else { (std::f64::consts::PI, TurnKind::Reversal) };
                 let rotated = wrap_pi(d.heading - track.heading_before_turn).abs();
                 let left = (total - rotated).max(0.0);
-                model.turns.push(left / rr.turn_rate(), rate.signum());
+                model.turns.push_kind(left / rr.turn_rate(), rate.signum(), kind);
+                if action.is_none() && own_clocks(rr, params) {
+                    // No action of ours explains it: the timer's reversal, or a bumper's.
+                    track.observe_reversal(rr, params, d.t - rotated / rr.turn_rate(), d.t);
+                }
+            } else if own_clocks(rr, params) && was_turning && track.predicted_reversal.is_some() {
+                // The reversal the robot's clock predicted has not begun: the clock is early.
+                let model = track.model.as_mut().expect("checked above");
+                model.set_time_in_period(rr, d.t, rr.reversal_interval - params.reversal_retry);
+                track.predicted_reversal = None;
+                track.phase_var = track.phase_var.max(params.reversal_retry * params.reversal_retry);
             }
         }
+        let model = track.model.as_mut().expect("checked above");
         if !model.is_turning() {
             track.heading_before_turn = model.heading();
         }
@@ -217,37 +377,57 @@ impl ArenaEstimator {
         Ok(())
     }
 
+    /// The drone's odometry. Where it meets a robot's estimate as the plant's contacts do
+    /// (eqs. 5-6, once per entry), the robot's model takes that action at once.
     pub fn on_drone_state(&mut self, s: &DroneState) -> Result<(), EstimatorError> {
         finite("odometry time", s.t)?;
         for v in s.pos.iter().chain(s.vel.iter()) {
             finite("odometry", *v)?;
         }
         self.drone = *s;
+        let (rules, params) = (&self.rules, &self.params);
+        for track in &mut self.tracks {
+            track.advance(rules, params, s.t);
+            let Some(model) = track.model.as_ref().filter(|m| m.status == RobotStatus::Active && params.apply_actions) else {
+                track.latch.clear();
+                continue;
+            };
+            let zones = contact_zones(rules, &s.pos, model.pos, model.heading(), params.contact_margin);
+            for action in track.latch.enter(zones) {
+                track.apply(rules, params, action, s.t, true);
+            }
+        }
         Ok(())
     }
 
-    /// The planner reported an accomplished action: it tells how large the turn to expect is.
+    /// The planner reported an accomplished action: unless the drone's odometry already
+    /// showed that contact, the target's model takes the action now.
     pub fn on_action_accomplished(&mut self, target: u32, action: Action, t: f64) {
-        if let Some(track) = self.tracks.get_mut(target as usize) {
-            track.hint = Some((t, action));
+        let (rules, params) = (&self.rules, &self.params);
+        let Some(track) = self.tracks.get_mut(target as usize) else { return };
+        if !t.is_finite() || action == Action::None {
+            return;
         }
+        if let Some((ta, a, true)) = track.applied {
+            if a == action && (t - ta).abs() <= params.report_window {
+                return;
+            }
+        }
+        track.advance(rules, params, t);
+        track.apply(rules, params, action, t.max(track.t_model), false);
     }
 
     /// The estimate at game time `t` (predicted forward from the last detections).
     pub fn estimate(&mut self, t: f64) -> ArenaEstimate {
-        let rules = &self.rules;
+        let (rules, params) = (&self.rules, &self.params);
         let rr = &rules.robots;
-        let timeout = self.params.missing_timeout;
+        let timeout = params.missing_timeout;
         let mut robots = Vec::with_capacity(self.tracks.len());
         for (id, track) in self.tracks.iter_mut().enumerate() {
+            track.advance(rules, params, t);
             let Some(model) = track.model.as_mut() else {
                 continue;
             };
-            if t > track.t_model {
-                model.advance(rr, track.t_model, t);
-                track.t_model = t;
-                model.check_exit_past(rules.arena.size, rules.arena.removal_margin, rr.exit_rule);
-            }
             if model.status.in_arena() && t - track.last_seen > timeout {
                 // Unseen: it left. By the edge it was closest to.
                 let p = model.pos;
@@ -263,7 +443,8 @@ impl ArenaEstimator {
                 heading: model.heading(),
                 turning: model.is_turning(),
                 turn_remaining,
-                time_in_period: rules.time_in_period(t),
+                time_in_period: if own_clocks(rr, params) { model.time_in_period(rr, t) } else { rules.time_in_period(t) },
+                time_in_period_sigma: track.phase_var.sqrt(),
                 status: model.status,
                 last_seen: track.last_seen,
             });
@@ -330,6 +511,164 @@ mod tests {
         // Three reversals and one head touch: a turn's start or end may be seen a few
         // detections late, never more.
         assert!(turning_mismatch <= 12, "{turning_mismatch} detections with the wrong turning state");
+    }
+
+    /// The drone parked far from every robot (no contact from the odometry).
+    fn far_drone(t: f64) -> DroneState {
+        DroneState { t, pos: Vector3::new(1.0, 1.0, 1.6), vel: Vector3::zeros(), yaw: 0.0 }
+    }
+
+    /// Rules with the heading noise off (the truth drives exactly as the model predicts).
+    fn quiet(mut rules: Rules) -> Rules {
+        rules.robots.noise_max_heading_change = 0.0;
+        rules
+    }
+
+    /// A robot driving east from (5, 10) at t = 0, tracked with exact detections at 10 Hz up
+    /// to `until`; the truth takes `actions` (time, action) and the planner reports each at
+    /// once. Returns the estimator and the truth at `until`.
+    fn tracked(rules: &Rules, until: f64, actions: &[(f64, Action)]) -> (ArenaEstimator, GroundRobot) {
+        let rr = &rules.robots;
+        let mut truth = GroundRobot::natural(0, Vector2::new(5.0, 10.0), 0.0, 0.0, rr, stream(5, Stream::GroundRobot, 0));
+        let mut est = ArenaEstimator::new(rules.clone(), EstimatorParams::default());
+        let mut t = 0.0;
+        let mut pending = actions.to_vec();
+        est.on_robot_detection(&det(0, 0.0, &truth)).unwrap();
+        while t < until - 1e-9 {
+            let next = (t + 0.1).min(until);
+            let act = pending.iter().position(|(ta, _)| *ta <= next + 1e-9);
+            let stop = act.map_or(next, |k| pending[k].0);
+            truth.advance(rr, t, stop);
+            t = stop;
+            if let Some(k) = act {
+                let (_, a) = pending.remove(k);
+                game_model::apply_action(&mut truth, rr, a);
+                est.on_drone_state(&far_drone(t)).unwrap();
+                est.on_action_accomplished(0, a, t);
+                continue;
+            }
+            est.on_robot_detection(&det(0, t, &truth)).unwrap();
+            est.on_drone_state(&far_drone(t)).unwrap();
+        }
+        (est, truth)
+    }
+
+    /// The estimate's rotation still to go after `actions`, read right after the last report.
+    fn turn_after(rules: &Rules, until: f64, actions: &[(f64, Action)]) -> f64 {
+        let (mut est, _) = tracked(rules, until, actions);
+        est.estimate(until).robot(0).unwrap().turn_remaining
+    }
+
+    /// Item 1 of issue 17, hand-worked per rule variant: a reported action starts its turn in
+    /// the robot's model at once, as the rules in force say.
+    #[test]
+    fn a_reported_action_turns_the_model_at_once_as_the_rules_say() {
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-6;
+        // Paper: every turn counter-clockwise with the reversal (+1), triggers stack (eq. 8).
+        let paper = quiet(Rules::paper());
+        assert!(close(turn_after(&paper, 5.0, &[(5.0, Action::Head)]), PI), "head block: +pi");
+        assert!(close(turn_after(&paper, 5.0, &[(5.0, Action::Top)]), PI / 4.0), "top touch: +pi/4");
+        // The timer reversed at t = 20 (2.456 s); 1 s in, 1.456 s of it is left: that much
+        // of pi, and a top touch stacks pi/4 on it.
+        let rest = PI * (2.456 - 1.0) / 2.456;
+        assert!(close(turn_after(&paper, 21.0, &[]), rest), "the timer's reversal alone: {}", turn_after(&paper, 21.0, &[]));
+        assert!(close(turn_after(&paper, 21.0, &[(21.0, Action::Top)]), rest + PI / 4.0));
+        // Firmware: clockwise (-1); a top touch interrupts a turn, the bumper is ignored while
+        // reversing and reverses a top touch. The first reversal waits out the burst of
+        // 20 - 20.85 s: at 21.35 s it is 0.5 of 2.15 s in.
+        let iarc = quiet(Rules::iarc());
+        assert!(close(turn_after(&iarc, 5.0, &[(5.0, Action::Head)]), -PI), "head block: -pi");
+        assert!(close(turn_after(&iarc, 5.0, &[(5.0, Action::Top)]), -PI / 4.0), "top touch: -pi/4");
+        let rest = -PI * (2.15 - 0.5) / 2.15;
+        assert!(close(turn_after(&iarc, 21.35, &[]), rest), "the timer's reversal alone: {}", turn_after(&iarc, 21.35, &[]));
+        assert!(close(turn_after(&iarc, 21.35, &[(21.35, Action::Top)]), -PI / 4.0), "a top touch interrupts the reversal");
+        assert!(close(turn_after(&iarc, 21.35, &[(21.35, Action::Head)]), rest), "the bumper is ignored while reversing");
+        assert!(close(turn_after(&iarc, 5.3, &[(5.0, Action::Top), (5.3, Action::Head)]), -PI), "the bumper reverses a top touch");
+        // The prose's reading: pi/4 to a random side.
+        let mut random = paper.clone();
+        random.robots.top_touch_turn = game_model::rules::TopTouchTurn::RandomSide;
+        assert!(close(turn_after(&random, 5.0, &[(5.0, Action::Top)]).abs(), PI / 4.0));
+        // A trigger ignored while turning.
+        let mut ignore = paper.clone();
+        ignore.robots.head_touch_during_turn = game_model::rules::TriggerDuringTurn::Ignore;
+        assert!(close(turn_after(&ignore, 5.3, &[(5.0, Action::Top), (5.3, Action::Head)]), PI / 4.0 * (1.0 - 0.3 / (2.456 / 4.0))));
+        // Off, the report only sizes a turn the detections show later (the estimator before).
+        let (mut est, _) = tracked(&paper, 5.0, &[]);
+        est.set_params(EstimatorParams { apply_actions: false, ..EstimatorParams::default() }).unwrap();
+        est.on_action_accomplished(0, Action::Head, 5.0);
+        assert!(!est.estimate(5.0).robot(0).unwrap().turning);
+    }
+
+    /// A contact the drone's odometry shows turns the model at once, and the planner's
+    /// report of it a step later is the same contact, not another (which the paper's
+    /// stacking rule would add); a report the detections contradict is undone.
+    #[test]
+    fn a_contact_is_taken_once_and_detections_confirm_or_contradict_it() {
+        let rules = quiet(Rules::paper());
+        let (mut est, truth) = tracked(&rules, 5.0, &[]);
+        // The robot, reversed at t = 0, drives west: the drone lands with its centre 0.35 m
+        // ahead of the estimate, inside R1 - margin (0.42 - 0.05).
+        let r = est.estimate(5.0).robots[0];
+        assert!(wrap_pi(r.heading - PI).abs() < 1e-6, "{r:?}");
+        let landed = DroneState { t: 5.02, pos: Vector3::new(r.pos.x - 0.35, r.pos.y, 0.0), vel: Vector3::zeros(), yaw: 0.0 };
+        est.on_drone_state(&landed).unwrap();
+        let e = est.estimate(5.02);
+        assert!(e.robot(0).unwrap().turning && (e.robot(0).unwrap().turn_remaining - PI).abs() < 1e-6, "{:?}", e.robot(0));
+        est.on_action_accomplished(0, Action::Head, 5.04);
+        assert!((est.estimate(5.04).robot(0).unwrap().turn_remaining - (PI - 0.02 * rules.robots.turn_rate())).abs() < 1e-6, "not stacked twice");
+        // A report of a block the robot did not take: the truth drives on; within half a
+        // second of detections the estimate drives on too.
+        let mut truth = truth;
+        let mut est2 = tracked(&rules, 5.0, &[]).0;
+        est2.on_action_accomplished(0, Action::Head, 5.0);
+        assert!(est2.estimate(5.0).robot(0).unwrap().turning);
+        let mut t = 5.0;
+        for _ in 0..5 {
+            truth.advance(&rules.robots, t, t + 0.1);
+            t += 0.1;
+            est2.on_robot_detection(&det(0, t, &truth)).unwrap();
+        }
+        let r = est2.estimate(t).robot(0).unwrap().clone();
+        assert!(!r.turning && wrap_pi(r.heading - truth.heading()).abs() < 0.05, "contradicted: {r:?}");
+    }
+
+    /// Item 4 of issue 17: under the firmware's per-robot clocks, a robot whose reversal comes
+    /// 1.15 s after the one its clock predicts (its own clock started 2 s late, and the
+    /// estimator's model waits out the burst of 20 - 20.85 s) is seen reversing at 22.0 s:
+    /// the estimate's clock follows, with a small spread, and predicts its next reversal.
+    #[test]
+    fn each_robots_reversal_phase_is_inferred_from_the_reversals_it_makes() {
+        let rules = quiet(Rules::iarc());
+        let rr = &rules.robots;
+        let mut truth = GroundRobot::natural(0, Vector2::new(5.0, 10.0), 0.0, 0.0, rr, stream(5, Stream::GroundRobot, 0));
+        truth.set_time_in_period(rr, 0.0, -2.0);
+        let mut est = ArenaEstimator::new(rules.clone(), EstimatorParams::default());
+        let mut t = 0.0;
+        est.on_robot_detection(&det(0, t, &truth)).unwrap();
+        let e0 = est.estimate(0.0);
+        assert!((e0.robots[0].time_in_period - 0.0).abs() < 1e-9 && (e0.robots[0].time_in_period_sigma - 0.05).abs() < 1e-9, "prior: the robots start together");
+        let mut disagree = 0;
+        while t < 45.0 - 1e-9 {
+            truth.advance(rr, t, t + 0.1);
+            t += 0.1;
+            est.on_robot_detection(&det(0, t, &truth)).unwrap();
+            let r = est.estimate(t).robots[0];
+            if t > 25.0 && r.turning != truth.is_turning() {
+                disagree += 1;
+            }
+        }
+        let r = est.estimate(t).robots[0];
+        let true_tau = truth.time_in_period(rr, t);
+        assert!((r.time_in_period - true_tau).abs() < 0.2, "estimate {} s into the period, truth {true_tau} s", r.time_in_period);
+        assert!(r.time_in_period_sigma < 0.2, "sigma {}", r.time_in_period_sigma);
+        // The next reversal (42.0 s) came as the estimate's clock said: at most a detection
+        // or two apart at its start and end.
+        assert!(disagree <= 4, "{disagree} detections with the wrong turning state after 25 s");
+        // The global schedule (paper, eq. 1) is known: t mod Delta, no spread.
+        let paper = quiet(Rules::paper());
+        let (mut est, _) = tracked(&paper, 33.0, &[]);
+        let r = est.estimate(33.0).robots[0];
+        assert!((r.time_in_period - 13.0).abs() < 1e-9 && r.time_in_period_sigma == 0.0);
     }
 
     #[test]

@@ -92,8 +92,11 @@ pub struct RobotEstimate {
     pub turning: bool,
     /// Signed rotation still to go, rad (positive counter-clockwise).
     pub turn_remaining: f64,
-    /// Time since the last reversal trigger, s (the LUT's t).
+    /// Time since the robot's last timer reversal started, s (the LUT's t): eq. 1's global
+    /// phase, or the robot's own (firmware clocks) as the estimator infers it.
     pub time_in_period: f64,
+    /// Standard deviation of `time_in_period`, s (0: known, as under eq. 1's global timer).
+    pub time_in_period_sigma: f64,
     pub status: RobotStatus,
     /// Game time of the last detection, s.
     pub last_seen: f64,
@@ -110,6 +113,7 @@ impl RobotEstimate {
     pub fn to_model_with_noise(&self, rules: &Rules, t: f64, rng: crate::rng::SimRng) -> GroundRobot {
         let r = &rules.robots;
         let mut m = GroundRobot::natural(self.id as usize, self.pos, self.heading, t, r, rng);
+        m.set_time_in_period(r, t, self.time_in_period);
         m.turns = TurnStack::default();
         if self.turn_remaining != 0.0 {
             m.turns.push(self.turn_remaining.abs() / r.turn_rate(), self.turn_remaining.signum());
@@ -201,6 +205,9 @@ pub struct PlannerStatus {
     pub due_time: f64,
     /// Time spent in cruise, track and approach so far, s.
     pub phase_durations: [f64; 3],
+    /// Of the track time, how long the drone held near the target for the action's due
+    /// time (eq. 25), s.
+    pub hold_duration: f64,
     /// `InProgress` while flying; set once when the action ends.
     pub outcome: ActionOutcome,
 }

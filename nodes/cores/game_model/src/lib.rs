@@ -4,6 +4,7 @@
 //! periodic mean state and reward (eqs. 10-17), the action-delay predictor (eqs. 24-25),
 //! and the values the cores exchange. Pure: no I/O, no wall clock; randomness is seeded.
 
+pub mod contact;
 pub mod delay;
 pub mod time;
 pub mod interfaces;

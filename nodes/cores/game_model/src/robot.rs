@@ -302,6 +302,37 @@ impl GroundRobot {
     pub fn next_reversal(&self) -> f64 {
         self.next_reversal
     }
+
+    /// Time since the robot's last timer reversal started, s, in [0, Delta): the LUT's t
+    /// axis for this robot. With the global schedule (eq. 1) it is t mod Delta; on the
+    /// robot's own clock (firmware) it comes from its own next reversal, and a reversal that
+    /// is due but waits (for a noise burst or a top touch to end) reads as just before Delta.
+    pub fn time_in_period(&self, rules: &GroundRobotRules, t: f64) -> f64 {
+        let period = rules.reversal_interval;
+        match rules.timers {
+            Timers::Global => t.rem_euclid(period),
+            Timers::PerRobot => {
+                let left = if self.reversal_due { 0.0 } else { self.next_reversal - t };
+                (period - left).clamp(0.0, period * (1.0 - f64::EPSILON))
+            }
+        }
+    }
+
+    /// Sets the robot's own reversal clock so that at game time `t` it is `time_in_period`
+    /// into its period: its next timer reversal comes `Delta - time_in_period` later. Global
+    /// timers keep eq. 1's schedule, the same for every robot.
+    pub fn set_time_in_period(&mut self, rules: &GroundRobotRules, t: f64, time_in_period: f64) {
+        if rules.timers == Timers::PerRobot {
+            self.next_reversal = t + (rules.reversal_interval - time_in_period).max(0.0);
+            self.reversal_due = false;
+        }
+    }
+
+    /// Whether the timer's reversal is due and waits for a noise burst or a top touch to end
+    /// (firmware clocks).
+    pub fn reversal_waiting(&self) -> bool {
+        self.reversal_due
+    }
     /// Turning in place after a top touch right now.
     pub fn top_touching(&self) -> bool {
         self.turns.front().is_some_and(|r| r.kind == TurnKind::TopTouch)

@@ -166,9 +166,16 @@ impl GroundRobotRules {
     /// period, 0 otherwise.
     pub fn timer_reversal_left(&self, t: f64) -> f64 {
         let periods = (t / self.reversal_interval).floor();
-        let tau = t - periods * self.reversal_interval;
-        if (periods >= 1.0 || self.reversal_at_start) && tau < self.reversal_duration {
-            self.reversal_duration - tau
+        self.reversal_left(t, t - periods * self.reversal_interval)
+    }
+
+    /// As `timer_reversal_left`, for a robot `time_in_period` into its own period at game
+    /// time `t` (firmware clocks): a reversal began `time_in_period` ago, unless that is the
+    /// power-on and the timer does not fire at t = 0.
+    pub fn reversal_left(&self, t: f64, time_in_period: f64) -> f64 {
+        let reversed = t - time_in_period >= 0.5 * self.reversal_interval;
+        if (reversed || self.reversal_at_start) && time_in_period < self.reversal_duration {
+            self.reversal_duration - time_in_period
         } else {
             0.0
         }

@@ -280,8 +280,8 @@ impl Policy for DqnPolicy {
         let k = greedy(&q, &valid_actions(arena, n));
         match action_of(k, n) {
             Some((target, action)) => {
-                let d = arena.robot(target).map(|r| (r.pos - horizontal(&arena.drone.pos)).norm()).unwrap_or(0.0);
-                Decision { t: arena.t, target: Some(target), action, predicted_delay: self.meta.predictor.predict(d, action), expected_reward: f64::from(q[k]) }
+                let delay = arena.robot(target).map_or(self.meta.predictor.predict(0.0, action), |r| self.meta.predictor.predict_in(&self.rules, arena, r, action));
+                Decision { t: arena.t, target: Some(target), action, predicted_delay: delay, expected_reward: f64::from(q[k]) }
             }
             None => Decision { expected_reward: f64::from(q[k]), ..Decision::wait(arena.t) },
         }
@@ -296,7 +296,7 @@ mod tests {
     use nalgebra::{Vector2, Vector3};
 
     fn predictor() -> ActionDelayPredictor {
-        ActionDelayPredictor { cruise_intercept_s: 1.0, cruise_s_per_m: 0.4, track_s: 1.5, approach_head_s: 2.5, approach_top_s: 2.0 }
+        ActionDelayPredictor { cruise_intercept_s: 1.0, cruise_s_per_m: 0.4, track_s: 1.5, approach_head_s: 2.5, approach_top_s: 2.0, detour_clearance_m: 0.0, detour_s_per_m: 0.0 }
     }
 
     fn meta(rules: &Rules, hidden: &[usize]) -> DqnMeta {
@@ -305,7 +305,7 @@ mod tests {
 
     fn arena(rules: &Rules) -> ArenaEstimate {
         let robots = (0..rules.robots.count as u32)
-            .map(|i| RobotEstimate { id: i, pos: Vector2::new(1.0 + i as f64, 2.0 * i as f64), heading: 0.5 * i as f64, turning: false, turn_remaining: 0.0, time_in_period: 0.0, status: if i == 3 { RobotStatus::Herded } else { RobotStatus::Active }, last_seen: 0.0 })
+            .map(|i| RobotEstimate { id: i, pos: Vector2::new(1.0 + i as f64, 2.0 * i as f64), heading: 0.5 * i as f64, turning: false, turn_remaining: 0.0, time_in_period: 0.0, time_in_period_sigma: 0.0, status: if i == 3 { RobotStatus::Herded } else { RobotStatus::Active }, last_seen: 0.0 })
             .collect();
         ArenaEstimate { t: 25.0, robots, obstacles: vec![], drone: DroneState { t: 25.0, pos: Vector3::new(4.0, 6.0, 1.0), vel: Vector3::zeros(), yaw: 0.0 } }
     }

@@ -292,7 +292,7 @@ mod tests {
     use super::*;
 
     fn predictor() -> ActionDelayPredictor {
-        ActionDelayPredictor { cruise_intercept_s: 1.0, cruise_s_per_m: 0.4, track_s: 1.5, approach_head_s: 2.5, approach_top_s: 2.0 }
+        ActionDelayPredictor { cruise_intercept_s: 1.0, cruise_s_per_m: 0.4, track_s: 1.5, approach_head_s: 2.5, approach_top_s: 2.0, detour_clearance_m: 0.0, detour_s_per_m: 0.0 }
     }
 
     #[test]
@@ -348,7 +348,7 @@ mod tests {
         // (15 < t mod T < 20), a double U-turn with the timer's reversal. With a zero
         // action delay the decision time is the touch time.
         let rules = Rules::paper();
-        let zero = ActionDelayPredictor { cruise_intercept_s: 0.0, cruise_s_per_m: 0.0, track_s: 0.0, approach_head_s: 0.0, approach_top_s: 0.0 };
+        let zero = ActionDelayPredictor { cruise_intercept_s: 0.0, cruise_s_per_m: 0.0, track_s: 0.0, approach_head_s: 0.0, approach_top_s: 0.0, detour_clearance_m: 0.0, detour_s_per_m: 0.0 };
         let lut = Lut::build(&rules, &zero, 200, 3, &|_| {}).unwrap();
         let south = 270f64.to_radians();
         let row: Vec<f64> = (0..10).map(|k| lut.value(0.5, south, 2.0 * k as f64 + 1.0, Action::Head)).collect();

@@ -94,10 +94,11 @@ impl TurningRobot {
     }
 }
 
-/// The rotation a robot in its natural state still has to do at game time `t`: the rest
-/// of the timer's reversal early in a period (signed, rad; 0 otherwise).
-pub fn natural_turn_remaining(rules: &game_model::rules::GroundRobotRules, t: f64) -> f64 {
-    rules.timer_reversal_left(t) * rules.turn_rate() * rules.reversal_direction
+/// The rotation a robot in its natural state, `time_in_period` into its period at game
+/// time `t`, still has to do: the rest of the timer's reversal early in a period (signed,
+/// rad; 0 otherwise).
+pub fn natural_turn_remaining(rules: &game_model::rules::GroundRobotRules, t: f64, time_in_period: f64) -> f64 {
+    rules.reversal_left(t, time_in_period) * rules.turn_rate() * rules.reversal_direction
 }
 
 impl fmt::Display for TurningRobot {
@@ -118,17 +119,17 @@ impl FromStr for TurningRobot {
 pub struct PaperLutPolicy {
     lut: Lut,
     turning: TurningRobot,
-    /// The ground robots' rules (the `natural` reading needs the timer's).
-    robots: Option<game_model::rules::GroundRobotRules>,
+    /// The rules (the `natural` reading needs the timer's, the delay the obstacle robots').
+    rules: Option<Rules>,
 }
 
 impl PaperLutPolicy {
     pub fn new(lut: Lut) -> PaperLutPolicy {
-        PaperLutPolicy { lut, turning: TurningRobot::Current, robots: None }
+        PaperLutPolicy { lut, turning: TurningRobot::Current, rules: None }
     }
     /// The policy reading a turning robot's state as `turning` says, for `rules`.
     pub fn with_turning(lut: Lut, turning: TurningRobot, rules: &Rules) -> PaperLutPolicy {
-        PaperLutPolicy { lut, turning, robots: Some(rules.robots.clone()) }
+        PaperLutPolicy { lut, turning, rules: Some(rules.clone()) }
     }
     pub fn lut(&self) -> &Lut {
         &self.lut
@@ -148,7 +149,7 @@ impl Policy for PaperLutPolicy {
                 TurningRobot::Excluded if r.turning => continue,
                 TurningRobot::AfterTurn => game_model::wrap_2pi(r.heading + r.turn_remaining),
                 TurningRobot::Natural if r.turning => {
-                    let natural = self.robots.as_ref().map_or(0.0, |rr| natural_turn_remaining(rr, arena.t));
+                    let natural = self.rules.as_ref().map_or(0.0, |rules| natural_turn_remaining(&rules.robots, arena.t, r.time_in_period));
                     // The timer's reversal is part of what is pending when there is that much
                     // left the same way; the rest came from actions.
                     let action_part = if natural != 0.0 && r.turn_remaining * natural > 0.0 && r.turn_remaining.abs() >= natural.abs() - 1e-6 { r.turn_remaining - natural } else { r.turn_remaining };
@@ -164,7 +165,10 @@ impl Policy for PaperLutPolicy {
                         t: arena.t,
                         target: (action != Action::None).then_some(r.id),
                         action,
-                        predicted_delay: self.lut.predictor().predict(d, action),
+                        predicted_delay: match &self.rules {
+                            Some(rules) => self.lut.predictor().predict_in(rules, arena, r, action),
+                            None => self.lut.predictor().predict(d, action),
+                        },
                         expected_reward: v,
                     };
                 }
@@ -282,13 +286,13 @@ impl RolloutPolicy {
     }
 
     /// Mean gains in effective y of (head, top) over doing nothing, for one robot.
-    fn gains(&self, arena: &ArenaEstimate, r: &RobotEstimate, d: f64) -> [Option<(f64, f64)>; 2] {
+    fn gains(&self, arena: &ArenaEstimate, r: &RobotEstimate) -> [Option<(f64, f64)>; 2] {
         let rr = &self.rules.robots;
         let window = self.params.window_periods * rr.reversal_interval;
         let t = arena.t;
         let mut out = [None, None];
         for (slot, action) in [Action::Head, Action::Top].into_iter().enumerate() {
-            let delay = self.predictor.predict(d, action);
+            let delay = self.predictor.predict_in(&self.rules, arena, r, action);
             let t_a = t + delay;
             // Where the contact will be (noise-free prediction).
             let mut m = r.to_model(&self.rules, t);
@@ -336,8 +340,8 @@ impl Policy for RolloutPolicy {
         self.decisions += 1;
         let mut best = Decision::wait(arena.t);
         let mut best_rate = 0.0;
-        for (r, d) in candidates(arena) {
-            for (action, g) in [Action::Head, Action::Top].into_iter().zip(self.gains(arena, r, d)) {
+        for (r, _) in candidates(arena) {
+            for (action, g) in [Action::Head, Action::Top].into_iter().zip(self.gains(arena, r)) {
                 let Some((gain, delay)) = g else { continue };
                 if gain < self.params.min_gain {
                     continue;
@@ -360,12 +364,12 @@ mod tests {
     use nalgebra::Vector3;
 
     fn predictor() -> ActionDelayPredictor {
-        ActionDelayPredictor { cruise_intercept_s: 1.0, cruise_s_per_m: 0.35, track_s: 0.8, approach_head_s: 2.2, approach_top_s: 1.4 }
+        ActionDelayPredictor { cruise_intercept_s: 1.0, cruise_s_per_m: 0.35, track_s: 0.8, approach_head_s: 2.2, approach_top_s: 1.4, detour_clearance_m: 0.0, detour_s_per_m: 0.0 }
     }
 
     /// The arena at game time `t` with one robot at (x, y) heading `heading`.
     fn arena(rules: &Rules, t: f64, x: f64, y: f64, heading: f64, obstacles: Vec<ObstacleEstimate>) -> ArenaEstimate {
-        let robot = RobotEstimate { id: 0, pos: Vector2::new(x, y), heading, turning: false, turn_remaining: 0.0, time_in_period: rules.time_in_period(t), status: RobotStatus::Active, last_seen: t };
+        let robot = RobotEstimate { id: 0, pos: Vector2::new(x, y), heading, turning: false, turn_remaining: 0.0, time_in_period: rules.time_in_period(t), time_in_period_sigma: 0.0, status: RobotStatus::Active, last_seen: t };
         ArenaEstimate { t, robots: vec![robot], obstacles, drone: DroneState { t, pos: Vector3::new(x, y + 3.0, 1.6), vel: Vector3::zeros(), yaw: 0.0 } }
     }
 
@@ -437,7 +441,7 @@ mod tests {
         // timer's reversal is left for the table: read at its current heading.
         let mut b = arena(&rules, 20.0 + rules.robots.reversal_duration - 0.5 * rules.robots.reversal_duration / 2.0, 10.0, 6.0, 0.0, vec![]);
         b.robots[0].turning = true;
-        b.robots[0].turn_remaining = natural_turn_remaining(&rules.robots, b.t);
+        b.robots[0].turn_remaining = natural_turn_remaining(&rules.robots, b.t, b.robots[0].time_in_period);
         assert!((b.robots[0].turn_remaining - std::f64::consts::FRAC_PI_4).abs() < 1e-9, "{}", b.robots[0].turn_remaining);
         assert_eq!(decide(TurningRobot::Natural, &b).action, Action::Head, "the timer's reversal is not counted twice");
         // ...plus a quarter turn from a top touch: that part is counted.

@@ -1,15 +1,15 @@
 //! The game world: ground robots, obstacle robots and the drone, stepped together.
-//! Contacts come from geometry only: a top touch when the drone comes down on a robot's
-//! top pad (eq. 6), a head touch when a robot's front meets the drone standing on the
-//! ground (eq. 5); each fires once per entry into its area.
+//! Contacts come from geometry only (`game_model::contact`: eqs. 5-6, once per entry into
+//! an area).
 
 use nalgebra::Vector2;
 use serde::Serialize;
-use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, TAU};
+use std::f64::consts::TAU;
 
 use game_model::interfaces::horizontal;
 use game_model::rng::{stream, Stream};
-use game_model::{wrap_pi, GroundRobot, ObstacleRobot, RobotStatus, Rules, TrajectorySetpoint};
+use game_model::contact::{contact_zones, ContactLatch};
+use game_model::{GroundRobot, ObstacleRobot, RobotStatus, Rules, TrajectorySetpoint};
 
 use crate::drone::Drone;
 
@@ -33,12 +33,6 @@ pub struct GameEvent {
     pub t: f64,
     #[serde(flatten)]
     pub kind: GameEventKind,
-}
-
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-struct ContactLatch {
-    top: bool,
-    head: bool,
 }
 
 /// The game's score so far.
@@ -146,7 +140,8 @@ impl World {
                     heading: r.heading(),
                     turning: r.is_turning(),
                     turn_remaining: r.turns.rotations().iter().map(|x| x.remaining * x.direction * rr.turn_rate()).sum(),
-                    time_in_period: self.rules.time_in_period(self.t),
+                    time_in_period: r.time_in_period(rr, self.t),
+                    time_in_period_sigma: 0.0,
                     status: r.status,
                     last_seen: self.t,
                 })
@@ -328,33 +323,19 @@ impl World {
 
     fn drone_contacts(&mut self) {
         let rr = &self.rules.robots;
-        let dr = &self.rules.drone;
-        let head_radius = self.rules.head_touch_radius();
-        let d3 = self.drone.pos;
-        let dp = horizontal(&d3);
         for i in 0..self.robots.len() {
             let robot = &self.robots[i];
             if robot.status != RobotStatus::Active {
-                self.latches[i] = ContactLatch::default();
+                self.latches[i].clear();
                 continue;
             }
-            let rel = dp - robot.pos;
-            let d = rel.norm();
-            // eq. 6: within the top pad, down on the plate.
-            let in_top = d < rr.top_pad_radius && d3.z <= rr.height + dr.top_touch_tolerance;
-            // eq. 5: drone standing on the ground at R1, within pi/4 of the robot's heading.
-            let bearing = wrap_pi(rel.y.atan2(rel.x) - robot.heading());
-            let in_head = !in_top && d3.z <= dr.head_block_max_altitude && d <= head_radius && bearing.abs() < FRAC_PI_4;
-            let latch = self.latches[i];
-            if in_top && !latch.top && self.robots[i].top_touch(rr) {
-                self.events.push(GameEvent { t: self.t, kind: GameEventKind::TopTouch { robot: i } });
+            let zones = contact_zones(&self.rules, &self.drone.pos, robot.pos, robot.heading(), 0.0);
+            for action in self.latches[i].enter(zones) {
+                if game_model::apply_action(&mut self.robots[i], rr, action) {
+                    let kind = if action == game_model::Action::Top { GameEventKind::TopTouch { robot: i } } else { GameEventKind::HeadTouch { robot: i } };
+                    self.events.push(GameEvent { t: self.t, kind });
+                }
             }
-            if in_head && !latch.head && self.robots[i].head_touch(rr) {
-                self.events.push(GameEvent { t: self.t, kind: GameEventKind::HeadTouch { robot: i } });
-            }
-            // The head area is left only once the robot no longer faces the drone closely.
-            let near_head = d <= head_radius + 0.05 && bearing.abs() < FRAC_PI_2 && d3.z <= dr.head_block_max_altitude + 0.05;
-            self.latches[i] = ContactLatch { top: in_top, head: in_head || (latch.head && near_head) };
         }
     }
 
@@ -376,7 +357,8 @@ impl World {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use game_model::{ObstacleRobot, PresetName};
+    use game_model::{wrap_pi, ObstacleRobot, PresetName};
+    use std::f64::consts::FRAC_PI_2;
     use nalgebra::Vector3;
 
     fn hover(t: f64, p: Vector3<f64>) -> TrajectorySetpoint {

@@ -17,7 +17,7 @@
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
-use game_model::interfaces::{horizontal, ActionOutcome, ArenaEstimate, Decision, DroneState, FlightPhase, PlannerStatus, TrajectorySetpoint};
+use game_model::interfaces::{horizontal, ActionOutcome, ArenaEstimate, Decision, DroneState, FlightPhase, PlannerStatus, RobotEstimate, TrajectorySetpoint};
 use game_model::{obstacle, Action, GroundRobot, RobotStatus, Rules};
 
 /// PID gains on the horizontal tracking error.
@@ -28,6 +28,19 @@ pub struct PidGains {
     pub kd: f64,
     /// Bound on the integral term's contribution, m/s.
     pub integral_limit: f64,
+}
+
+/// How the landed drone tells that a head block is made.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HeadContact {
+    /// The robot, at the drone and facing it, starts a reversal that is not its timer's:
+    /// the contact it was sent to make.
+    #[default]
+    Reversal,
+    /// The robot is turning, or closer than R1 (the planner before issue 17: a timer
+    /// reversal or a bump nearby passes for the block).
+    AnyTurn,
 }
 
 /// Planner parameters (the node's ROS parameters).
@@ -52,6 +65,11 @@ pub struct PlannerParams {
     pub top_alignment: f64,
     /// Time from the start of a head-block approach to the robot's arrival, s.
     pub head_lead: f64,
+    /// How the landed drone tells that its head block is made.
+    pub head_contact: HeadContact,
+    /// A head block is made when the robot starts a reversal with its front this close to
+    /// R1 from the landed drone (eq. 5), m.
+    pub head_contact_tolerance: f64,
     /// Time from the start of a top-touch approach to the touch, s.
     pub top_lead: f64,
     pub pid: PidGains,
@@ -92,6 +110,8 @@ impl Default for PlannerParams {
             top_contact_radius: 0.12,
             top_alignment: 0.08,
             head_lead: 2.0,
+            head_contact: HeadContact::Reversal,
+            head_contact_tolerance: 0.15,
             top_lead: 1.2,
             pid: PidGains { kp: 1.6, ki: 0.3, kd: 0.05, integral_limit: 0.3 },
             obstacle_influence: 2.0,
@@ -119,6 +139,7 @@ impl PlannerParams {
             ("eta", self.eta),
             ("top_contact_radius", self.top_contact_radius),
             ("head_lead", self.head_lead),
+            ("head_contact_tolerance", self.head_contact_tolerance),
             ("top_lead", self.top_lead),
             ("grace", self.grace),
             ("safety_radius", self.safety_radius),
@@ -189,6 +210,14 @@ struct ActiveAction {
     pid: Pid,
     /// Fixed landing point of a head-block approach and the time the robot gets there.
     landing: Option<(Vector2<f64>, f64)>,
+    /// When the drone first came within eta of its reference while holding for the due
+    /// time (eq. 25): the hold it then flew is the time from here to the approach.
+    hold_started: Option<f64>,
+    /// Time spent holding, s.
+    hold: f64,
+    /// The target's rotation still to go (|rad|) at the previous step of a landed head
+    /// block: the contact shows as a reversal pushed while the robot is at the drone.
+    turn_before: Option<f64>,
 }
 
 /// The planner.
@@ -264,6 +293,9 @@ impl ThreePhasePlanner {
             durations: [0.0; 3],
             pid: Pid::default(),
             landing: None,
+            hold_started: None,
+            hold: 0.0,
+            turn_before: None,
         });
         Ok(())
     }
@@ -341,6 +373,25 @@ impl ThreePhasePlanner {
         cap(v, pp.cruise_speed)
     }
 
+    /// Whether the landed drone has made the head block it was sent for: the robot, at the
+    /// drone (its front within R1 of it, plus `head_contact_tolerance`) and facing it, has
+    /// just started a reversal, in the block's time window, and the reversal is not the
+    /// timer's (which begins at the start of the robot's period).
+    fn head_contact(&self, now: f64, p: Vector2<f64>, est: &RobotEstimate, a: &ActiveAction, t_contact: f64) -> bool {
+        let pp = &self.params;
+        let rr = &self.rules.robots;
+        let Some(before) = a.turn_before else { return false };
+        let rel = p - est.pos;
+        let at_drone = rel.norm() <= self.rules.head_touch_radius() + pp.head_contact_tolerance;
+        // Facing it when the reversal began: the heading before the turn now under way.
+        let heading_before = est.heading + est.turn_remaining - est.turn_remaining.signum() * std::f64::consts::PI;
+        let facing = game_model::wrap_pi(rel.y.atan2(rel.x) - heading_before).abs() < std::f64::consts::FRAC_PI_2;
+        let pushed = est.turn_remaining.abs() - before;
+        let reversal = pushed >= 0.5 * std::f64::consts::PI;
+        let timer = est.time_in_period < pp.dt() * 2.0 + 1e-9 && est.time_in_period < rr.reversal_duration && pushed < 1.5 * std::f64::consts::PI;
+        at_drone && facing && reversal && !timer && now >= t_contact - pp.head_lead
+    }
+
     fn nearest_obstacle(&self, arena: &ArenaEstimate, p: Vector2<f64>) -> f64 {
         arena.obstacles.iter().map(|o| (o.pos - p).norm()).fold(f64::INFINITY, f64::min)
     }
@@ -361,6 +412,7 @@ impl ThreePhasePlanner {
                 decision_t: a.decision.t,
                 due_time: a.decision.due_time(),
                 phase_durations: a.durations,
+                hold_duration: a.hold,
                 outcome,
             },
             None => PlannerStatus {
@@ -371,6 +423,7 @@ impl ThreePhasePlanner {
                 decision_t: now,
                 due_time: now,
                 phase_durations: [0.0; 3],
+                hold_duration: 0.0,
                 outcome: ActionOutcome::InProgress,
             },
         }
@@ -445,6 +498,12 @@ impl ThreePhasePlanner {
             let ff = (r_next - r_now) / 0.1;
             let e = r_now - p;
             let time_to_go = due - now;
+            if e.norm() <= pp.eta && pp.hold {
+                a.hold_started.get_or_insert(now);
+            }
+            if let Some(h) = a.hold_started {
+                a.hold = now - h;
+            }
             if e.norm() <= pp.eta && (!pp.hold || time_to_go <= lead) {
                 Self::enter(a, FlightPhase::Approach, now);
                 if a.decision.action == Action::Head {
@@ -469,12 +528,14 @@ impl ThreePhasePlanner {
                 let v = cap(a.pid.update(&pp.pid, e, dt), pp.track_speed);
                 // Descend once over the landing point.
                 let landed = drone.pos.z <= self.rules.drone.head_block_max_altitude * 0.5;
-                let d_robot = (est.pos - p).norm();
-                // The robot's bumper met the drone: the estimator sees it reversing.
-                let arrived = landed && (est.turning || d_robot < self.rules.head_touch_radius() - 0.05);
-                if arrived && now >= t_contact - pp.head_lead {
+                let made = match pp.head_contact {
+                    HeadContact::Reversal => self.head_contact(now, p, est, a, t_contact),
+                    HeadContact::AnyTurn => (est.turning || (est.pos - p).norm() < self.rules.head_touch_radius() - 0.05) && now >= t_contact - pp.head_lead,
+                };
+                if landed && made {
                     return (hold_sp, ActionOutcome::Accomplished);
                 }
+                a.turn_before = landed.then_some(est.turn_remaining.abs());
                 if now > t_contact + pp.grace {
                     return (hold_sp, ActionOutcome::Timeout);
                 }
@@ -540,6 +601,7 @@ mod tests {
             let det = RobotDetection { id: 0, t, pos: r.pos, heading: r.heading() };
             est.on_robot_detection(&det).unwrap();
             est.turning = r.is_turning();
+            est.turn_remaining = r.turns.rotations().iter().map(|x| x.remaining * x.direction * rules.robots.turn_rate()).sum();
             est.on_drone_state(&world.drone.state(t)).unwrap();
             let arena = est.estimate(t);
             let (sp, status) = planner.tick(t, &arena.drone, &arena);
@@ -569,10 +631,11 @@ mod tests {
             det: Option<RobotDetection>,
             drone: Option<DroneState>,
             pub turning: bool,
+            pub turn_remaining: f64,
         }
         impl Est {
             pub fn new(rules: Rules) -> Est {
-                Est { rules, det: None, drone: None, turning: false }
+                Est { rules, det: None, drone: None, turning: false, turn_remaining: 0.0 }
             }
             pub fn on_robot_detection(&mut self, d: &RobotDetection) -> Result<(), ()> {
                 self.det = Some(*d);
@@ -591,8 +654,9 @@ mod tests {
                         pos: d.pos,
                         heading: d.heading,
                         turning: self.turning,
-                        turn_remaining: 0.0,
+                        turn_remaining: self.turn_remaining,
                         time_in_period: self.rules.time_in_period(t),
+                        time_in_period_sigma: 0.0,
                         status: RobotStatus::Active,
                         last_seen: t,
                     }],
@@ -673,6 +737,39 @@ mod tests {
             assert_eq!(world.score().collisions, 0, "flight {k} hit an obstacle robot");
         }
         assert!(closest > or.body_radius + rules.drone.radius + 0.2, "came within {closest} m of an obstacle robot's pole");
+    }
+
+    /// Item 3 of issue 17: the landed drone takes for its head block only a reversal the
+    /// robot starts at the drone and facing it, and not the timer's; "turning" alone (the
+    /// rule before) also takes a reversal far away or the timer's.
+    #[test]
+    fn a_head_block_is_only_the_reversal_the_drone_was_sent_to_make() {
+        let rules = Rules::iarc();
+        let r1 = rules.head_touch_radius();
+        let planner = ThreePhasePlanner::new(rules.clone(), PlannerParams::default());
+        let d = Decision { t: 30.0, target: Some(0), action: Action::Head, predicted_delay: 5.0, expected_reward: 1.0 };
+        let mut a = ActiveAction { decision: d, target: 0, phase: FlightPhase::Approach, phase_started: 33.0, durations: [0.0; 3], pid: Pid::default(), landing: None, hold_started: None, hold: 0.0, turn_before: Some(0.0) };
+        let drone = Vector2::new(10.0, 10.0);
+        // The robot came from the west, heading east; its front met the drone at R1 and it has
+        // started its reversal (clockwise: -pi to go), 8 s into its period.
+        let base = RobotEstimate { id: 0, pos: Vector2::new(10.0 - r1, 10.0), heading: 0.0, turning: true, turn_remaining: -std::f64::consts::PI, time_in_period: 8.0, time_in_period_sigma: 0.1, status: RobotStatus::Active, last_seen: 35.0 };
+        let made = |e: &RobotEstimate, a: &ActiveAction| planner.head_contact(35.0, drone, e, a, 35.0);
+        assert!(made(&base, &a), "the block");
+        // 1 m short of the drone: a reversal, but not at the drone.
+        assert!(!made(&RobotEstimate { pos: Vector2::new(9.0 - r1, 10.0), ..base }, &a));
+        // The drone behind the robot (it heads west, away from it).
+        assert!(!made(&RobotEstimate { heading: std::f64::consts::PI, ..base }, &a), "facing away");
+        // The timer fired this very step (its period starts with the reversal).
+        assert!(!made(&RobotEstimate { time_in_period: 0.01, ..base }, &a), "the timer's reversal");
+        // Already reversing the step before (nothing new was pushed).
+        a.turn_before = Some(std::f64::consts::PI);
+        assert!(!made(&base, &a), "no new reversal");
+        a.turn_before = Some(0.0);
+        // Mid-way through its reversal the heading is turned, but the reversal began facing
+        // the drone: the heading before the turn is what counts.
+        let mid = RobotEstimate { heading: -1.0, turn_remaining: -(std::f64::consts::PI - 1.0), ..base };
+        a.turn_before = Some(0.0);
+        assert!(made(&mid, &a), "the block, seen a little late");
     }
 
     #[test]

@@ -8,7 +8,9 @@ use game_model::{ActionDelayPredictor, PresetName, Rules};
 use lut_decider::{Lut, LutError};
 use serde::{Deserialize, Serialize};
 
-pub const PREDICTOR_FORMAT: &str = "shepherd-delay-predictor-v1";
+/// v2 carries the detour term (the path's clearance from the obstacle robots as a feature
+/// of the fit); a v1 reader refuses it, and this one refuses v1 files (made without it).
+pub const PREDICTOR_FORMAT: &str = "shepherd-delay-predictor-v2";
 
 /// A predictor file: the predictor and how it was obtained.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -17,8 +19,14 @@ pub struct PredictorFile {
     pub preset: PresetName,
     pub rules_fingerprint: String,
     pub predictor: ActionDelayPredictor,
+    /// The fraction of fitting flights the fit covers, and whether it fitted the detour term.
+    pub quantile: f64,
+    pub obstacle_feature: bool,
     pub coverage_fit: f64,
     pub coverage_fresh: f64,
+    /// Coverage of the fresh flights whose path the predictor reads as clear, and of the others.
+    pub coverage_fresh_clear: f64,
+    pub coverage_fresh_obstructed: f64,
     pub flights: usize,
     pub seed: u64,
 }
@@ -30,7 +38,7 @@ pub enum AssetError {
     Read { what: &'static str, path: PathBuf, source: std::io::Error },
     #[error("{path} is not a predictor file: {source}")]
     NotAPredictor { path: PathBuf, source: serde_json::Error },
-    #[error("{path} has format '{found}', expected '{PREDICTOR_FORMAT}'")]
+    #[error("{path} has format '{found}', expected '{PREDICTOR_FORMAT}' (an older shepherd made it: refit with `shepherd delay fit`)")]
     PredictorFormat { path: PathBuf, found: String },
     #[error("{path} was fitted for the '{file_preset}' rules (fingerprint {file_fp}), not the '{preset}' rules in use ({fp}); refit with `shepherd delay fit --preset {preset}`")]
     PredictorRules { path: PathBuf, file_preset: PresetName, file_fp: String, preset: PresetName, fp: String },
@@ -54,10 +62,17 @@ impl PredictorFile {
     /// Reads a predictor file and checks that it was fitted for `rules`.
     pub fn load(path: &Path, rules: &Rules) -> Result<PredictorFile, AssetError> {
         let p = || path.to_path_buf();
-        let f: PredictorFile = serde_json::from_str(&read("predictor", path)?).map_err(|source| AssetError::NotAPredictor { path: p(), source })?;
-        if f.format != PREDICTOR_FORMAT {
-            return Err(AssetError::PredictorFormat { path: p(), found: f.format });
+        let text = read("predictor", path)?;
+        // The format first: an older file lacks fields, and that is the error to name.
+        #[derive(Deserialize)]
+        struct Format {
+            format: String,
         }
+        let format = serde_json::from_str::<Format>(&text).map_err(|source| AssetError::NotAPredictor { path: p(), source })?.format;
+        if format != PREDICTOR_FORMAT {
+            return Err(AssetError::PredictorFormat { path: p(), found: format });
+        }
+        let f: PredictorFile = serde_json::from_str(&text).map_err(|source| AssetError::NotAPredictor { path: p(), source })?;
         if f.rules_fingerprint != rules.fingerprint() {
             return Err(AssetError::PredictorRules { path: p(), file_preset: f.preset, file_fp: f.rules_fingerprint, preset: rules.preset, fp: rules.fingerprint() });
         }
@@ -80,4 +95,50 @@ pub fn load_lut(path: &Path, rules: &Rules) -> Result<Lut, AssetError> {
 pub fn load_dqn(path: &Path, rules: &Rules) -> Result<(lut_decider::QNet, lut_decider::DqnMeta), AssetError> {
     let bytes = std::fs::read(path).map_err(|source| AssetError::Read { what: "DQN weights", path: path.to_path_buf(), source })?;
     lut_decider::QNet::from_safetensors(&bytes, rules).map_err(|source| AssetError::Dqn { path: path.to_path_buf(), source })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn file(rules: &Rules) -> PredictorFile {
+        let predictor = ActionDelayPredictor { cruise_intercept_s: 0.6, cruise_s_per_m: 0.35, track_s: 0.84, approach_head_s: 2.2, approach_top_s: 1.3, detour_clearance_m: 2.5, detour_s_per_m: 5.4 };
+        PredictorFile {
+            format: PREDICTOR_FORMAT.into(),
+            preset: rules.preset,
+            rules_fingerprint: rules.fingerprint(),
+            predictor,
+            quantile: 0.97,
+            obstacle_feature: true,
+            coverage_fit: 0.97,
+            coverage_fresh: 0.968,
+            coverage_fresh_clear: 0.975,
+            coverage_fresh_obstructed: 0.96,
+            flights: 400,
+            seed: 1,
+        }
+    }
+
+    /// The detour term travels in the file; a file in the format before it (v1, no detour
+    /// term) is refused with the format named, as a v1 reader refuses a v2 file.
+    #[test]
+    fn the_predictor_file_carries_the_detour_and_refuses_the_older_format() {
+        let rules = Rules::iarc();
+        let dir = std::env::temp_dir().join(format!("shepherd-assets-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("delay.json");
+        std::fs::write(&path, serde_json::to_string(&file(&rules)).unwrap()).unwrap();
+        let back = PredictorFile::load(&path, &rules).unwrap();
+        assert_eq!((back.predictor.detour_clearance_m, back.predictor.detour_s_per_m), (2.5, 5.4));
+        let v1 = format!(
+            r#"{{"format": "shepherd-delay-predictor-v1", "preset": "iarc", "rules_fingerprint": "{}", "predictor": {{"cruise_intercept_s": 7.85, "cruise_s_per_m": 0.35, "track_s": 0.84, "approach_head_s": 2.24, "approach_top_s": 1.34}}, "coverage_fit": 0.97, "coverage_fresh": 0.98, "flights": 400, "seed": 1}}"#,
+            rules.fingerprint()
+        );
+        std::fs::write(&path, v1).unwrap();
+        let e = PredictorFile::load(&path, &rules).unwrap_err().to_string();
+        assert!(e.contains("shepherd-delay-predictor-v1") && e.contains("refit"), "{e}");
+        std::fs::write(&path, "{\"format\": 3}").unwrap();
+        assert!(PredictorFile::load(&path, &rules).unwrap_err().to_string().contains("not a predictor file"));
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }
