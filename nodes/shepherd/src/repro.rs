@@ -383,34 +383,34 @@ fn gap(r: &Runner, out: &Path) -> Result<()> {
         pb.inc(1);
     }
     pb.finish_and_clear();
-    let find = |label: &str| rows.iter().find(|x| x.label == label).expect("a case of gap_cases");
-    let (before, after) = (find(cases[0].label), find(cases[5].label));
+    // Each row is compared, seed by seed, with the loop before and the loop after of its own
+    // policy and execution.
+    let same = |x: &GapRow, row: &GapRow| x.policy == row.policy && x.execution == row.execution;
+    let before_of = |row: &GapRow| rows.iter().find(|x| same(x, row) && x.tune.len() == BEFORE.len() && !x.fit.obstacle_feature);
+    let after_of = |row: &GapRow| rows.iter().find(|x| same(x, row) && x.tune.is_empty() && x.fit == FitOptions::default());
     let mut md = format!(
-        "
-**iarc preset, {} policy rows as labelled** (seeds {}..{}, mean ± 95 % CI; the differences paired by seed; held: time the drone waited near its target for the due time, per game; delays per accomplished action; coverage of the predictor's fresh fit flights, overall (clear path / obstructed); at the decisions: the target's heading after its pending turns, its turning state and its time in period, estimate against truth):
-
-| configuration | herded | vs before | vs after | lost | collisions | held s | delay predicted / flown s | false head blocks | coverage (clear / obstructed) | heading err rad | turning wrong | phase err s |
-|---|---|---|---|---|---|---|---|---|---|---|---|---|
-",
-        "rollout and paper-lut",
+        "\n**iarc preset, rollout policy unless the row says paper-lut, closed loop unless it says ideal** (seeds {}..{}, mean ± 95 % CI; vs before / vs after: herded minus that of the loop before issue 17 / after it, same policy and execution, paired by seed; held: time the drone waited near its target for the due time, per game; delays per accomplished action; coverage: of the predictor's fresh fit flights, overall (clear path / obstructed, as its detour term reads them); at the decisions: the target's heading after its pending turns, its turning state and its time in period, estimate against truth):\n\n| configuration | herded | vs before | vs after | lost | collisions | held s | delay predicted / flown s | false head blocks | coverage (clear / obstructed) | heading err rad | turning wrong | phase err s |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         r.seed,
         r.seed + r.episodes as u64 - 1
     );
     for row in &rows {
         let s = &row.summary;
-        let d = |x: &GapRow| {
-            let (m, h) = paired(&x.herded, &row.herded);
-            if std::ptr::eq(x, row) || x.policy != row.policy || x.execution != row.execution { "".to_string() } else { format!("{m:+.2} ± {h:.2}") }
+        let d = |x: Option<&GapRow>| match x {
+            Some(x) if !std::ptr::eq(x, row) => {
+                let (m, h) = paired(&x.herded, &row.herded);
+                format!("{m:+.2} ± {h:.2}")
+            }
+            _ => String::new(),
         };
-        let est = if row.execution == Execution::Ideal { "true state | | ".to_string() } else { format!("{:.3} | {:.1} % | {:.2}", s.estimate.heading_error_mean, 100.0 * s.estimate.turning_mismatch, s.estimate.time_in_period_error_mean) };
+        let est = if row.execution == Execution::Ideal { "(true state) | | ".to_string() } else { format!("{:.3} | {:.1} % | {:.2}", s.estimate.heading_error_mean, 100.0 * s.estimate.turning_mismatch, s.estimate.time_in_period_error_mean) };
+        let obstructed = if row.flights_fresh > row.flights_fresh_clear { format!("{:.1}", 100.0 * row.coverage_fresh_obstructed) } else { "none".to_string() };
         md.push_str(&format!(
-            "| {} | {:.2} ± {:.2} | {} | {} | {:.2} | {} | {:.0} ± {:.0} | {:.2} / {:.2} | {:.2} | {:.1} % ({:.1} / {:.1}) | {est} |
-",
+            "| {} | {:.2} ± {:.2} | {} | {} | {:.2} | {} | {:.0} ± {:.0} | {:.2} / {:.2} | {:.2} | {:.1} % ({:.1} / {obstructed}) | {est} |\n",
             row.label,
             s.herded_mean,
             s.herded_ci95,
-            d(before),
-            d(after),
+            d(before_of(row)),
+            d(after_of(row)),
             s.lost_mean,
             s.collisions_total,
             s.hold_s_mean,
@@ -420,12 +420,9 @@ fn gap(r: &Runner, out: &Path) -> Result<()> {
             s.false_head_reports_mean,
             100.0 * row.coverage_fresh,
             100.0 * row.coverage_fresh_clear,
-            100.0 * row.coverage_fresh_obstructed,
         ));
     }
-    md.push_str("
-Each row's two commands (its predictor's fit, then its games) are in `closed-loop.json`.
-");
+    md.push_str("\nEach row's two commands (its predictor's fit, then its games) are in `closed-loop.json`.\n");
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     assets::write_json(&out.join("closed-loop.json"), &rows)?;
     assets::write_atomic(&out.join("closed-loop.md"), md.as_bytes())?;

@@ -23,15 +23,8 @@ pub enum TuneError {
 
 /// The settings of `group` (dotted), for an error message.
 fn members(tree: &Value, group: &str) -> String {
-    let mut cur = tree;
-    for part in group.split('.').filter(|p| !p.is_empty()) {
-        match cur.get(part) {
-            Some(c) => cur = c,
-            None => return String::new(),
-        }
-    }
-    match cur {
-        Value::Object(m) => format!(" (the settings under '{group}' are: {})", m.keys().cloned().collect::<Vec<_>>().join(", ")),
+    match game_model::rules_layers::group_members(tree, group) {
+        Ok(Some(names)) => format!(" (the settings under '{group}' are: {})", names.join(", ")),
         _ => String::new(),
     }
 }
@@ -41,6 +34,7 @@ fn members(tree: &Value, group: &str) -> String {
 /// as the nodes check their parameters.
 pub fn tune(cfg: &LoopConfig, sets: &[String]) -> Result<LoopConfig, TuneError> {
     let mut tree = serde_json::to_value(cfg).expect("a loop configuration serialises");
+    let given = tree.clone();
     for kv in sets {
         let (key, raw) = kv.split_once('=').ok_or_else(|| TuneError::NotKeyValue(kv.clone()))?;
         let key = key.trim();
@@ -52,13 +46,12 @@ pub fn tune(cfg: &LoopConfig, sets: &[String]) -> Result<LoopConfig, TuneError> 
         let mut cur = &mut tree;
         let mut walked = String::new();
         for part in key.split('.') {
-            let hint = members(&serde_json::to_value(cfg).expect("serialises"), &walked);
-            cur = cur.get_mut(part).ok_or_else(|| unknown(hint))?;
+            cur = cur.get_mut(part).ok_or_else(|| unknown(members(&given, &walked)))?;
             walked = if walked.is_empty() { part.to_string() } else { format!("{walked}.{part}") };
         }
         let bad = |why: String| TuneError::BadValue { key: key.to_string(), value: raw.to_string(), why };
         if cur.is_object() {
-            return Err(bad(format!("it is a group{}; set its members", members(&tree, key))));
+            return Err(bad(format!("it is a group{}; set its members", members(&given, key))));
         }
         let value: Value = serde_yaml::from_str(raw).map_err(|e| bad(e.to_string()))?;
         *cur = value;

@@ -184,6 +184,12 @@ fn own_clocks(rr: &GroundRobotRules, params: &EstimatorParams) -> bool {
     rr.timers == Timers::PerRobot && params.own_clocks
 }
 
+/// How far a turn's start may be off before the detections show it (its heading inside the
+/// gate), as a standard deviation (uniform over that span), s.
+fn unseen_sigma(rr: &GroundRobotRules, params: &EstimatorParams) -> f64 {
+    params.heading_gate / rr.turn_rate() / 3f64.sqrt()
+}
+
 impl Track {
     /// Predicts the model forward to `t` (no-op for a time already passed), keeping the
     /// reversal clock's bookkeeping: a timer reversal the model makes is a prediction to be
@@ -206,8 +212,7 @@ impl Track {
                 if !model.is_turning() && t > start + rr.reversal_duration {
                     // The predicted reversal came and went with the detections agreeing (within
                     // the heading gate): its start is known to the time the gate spans.
-                    let sigma = params.heading_gate / rr.turn_rate() / 3f64.sqrt();
-                    self.phase_var = self.phase_var.min(sigma * sigma);
+                    self.phase_var = self.phase_var.min(unseen_sigma(rr, params).powi(2));
                     self.predicted_reversal = None;
                 }
             }
@@ -230,9 +235,9 @@ impl Track {
         self.applied = Some((t, action, from_odometry));
         self.heading_before_turn = model.heading();
         if own_clocks(rr, params) && action == Action::Top {
-            // A top touch holds back a due reversal by up to its own length.
-            let d = 0.5 * params.report_window.min(rr.top_touch_duration());
-            self.phase_var += d * d;
+            // A due reversal waits for a top touch to end, and the touch may have begun a
+            // little before or after the model took it: the phase spreads by as much.
+            self.phase_var += unseen_sigma(rr, params).powi(2);
         }
     }
 

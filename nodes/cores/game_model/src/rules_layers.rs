@@ -34,23 +34,27 @@ fn show(v: &Value) -> String {
     }
 }
 
+/// What the dotted `group` of a settings tree is: the names of its members (`Some`), a
+/// single setting (`None`), or nothing there at all (`Err`). For error messages that list
+/// what could have been meant, here and for other settings trees (the harness's `--tune`).
+pub fn group_members(tree: &Value, group: &str) -> Result<Option<Vec<String>>, ()> {
+    let mut cur = tree;
+    for part in group.split('.').filter(|p| !p.is_empty()) {
+        cur = cur.get(part).ok_or(())?;
+    }
+    Ok(cur.as_object().map(|m| m.keys().cloned().collect()))
+}
+
 /// The members of the group that `key`'s parent names, for an error message.
 fn hint(tree: &Value, key: &str) -> String {
     let parent = key.rsplit_once('.').map(|(p, _)| p).unwrap_or("");
-    let mut cur = tree;
-    for part in parent.split('.').filter(|p| !p.is_empty()) {
-        match cur.get(part) {
-            Some(c) => cur = c,
-            None => return String::new(),
-        }
-    }
-    match cur {
-        Value::Object(m) => {
-            let names: Vec<&str> = m.keys().map(String::as_str).collect();
+    match group_members(tree, parent) {
+        Ok(Some(names)) => {
             let place = if parent.is_empty() { "the top level".to_string() } else { format!("'{parent}'") };
             format!(" (the rules under {place} are: {})", names.join(", "))
         }
-        _ => format!(" ('{parent}' is a single rule, not a group)"),
+        Ok(None) => format!(" ('{parent}' is a single rule, not a group)"),
+        Err(()) => String::new(),
     }
 }
 
