@@ -370,11 +370,11 @@ fn qos_per_topic_and_endpoints_per_node_as_fast_dds_sees_them_decoding_the_arena
             assert!(!readers.is_empty(), "{name}: no subscription discovered");
         }
     }
-    let me = graph["self"].as_str().unwrap();
-    // Every endpoint of the graph (but the peer's own) is some node's.
+    let observers = [graph["self"].as_str().unwrap(), report["self"].as_str().unwrap()];
+    // Every endpoint of the graph (but the observers' own) is some node's.
     let orphans: Vec<String> = endpoints
         .iter()
-        .filter(|e| !e["guid"].as_str().unwrap().starts_with(me) && !owner.contains_key(e["guid"].as_str().unwrap()))
+        .filter(|e| !observers.iter().any(|me| e["guid"].as_str().unwrap().starts_with(me)) && !owner.contains_key(e["guid"].as_str().unwrap()))
         .map(|e| format!("{} {}", e["kind"], e["topic"]))
         .collect();
     assert!(orphans.is_empty(), "endpoints no node announces: {orphans:?}");
@@ -442,7 +442,7 @@ fn flight_stack_topics_have_the_qos_of_the_table_as_fast_dds_sees_them() {
 /// flight-stack game: docs/dds-discovery.md). A late joiner gets them from each writer's
 /// history on request.
 fn late_observer(peer: &str) -> String {
-    format!("sleep 3\n{peer} observe 150 g.ready > graph.json")
+    format!("sleep 3\n{peer} observe 150 g.ready graph > graph.json")
 }
 
 /// The late observer's report.

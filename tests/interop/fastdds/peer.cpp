@@ -19,7 +19,9 @@
 //     VALUE, gets it again, then tries BAD_VALUE, and prints one JSON object:
 //     {"first": .., "set_ok": .., "after": .., "bad_ok": .., "bad_reason": "..",
 //      "unmatched_replies": N, "errors": [..]}
-//   fastdds_peer observe SECONDS READY_FILE
+//   fastdds_peer observe SECONDS READY_FILE [graph]
+//     (with graph: discovery only, the arena-state reader best effort and never read, so a
+//     second observer beside the first costs the graph next to nothing)
 //     subscribes to rt/arena/state as rclcpp's default QoS does (reliable, volatile, keep
 //     last 10), decodes each sample (types from shepherd_msgs.idl), and records the topic,
 //     reliability and durability of every writer and reader that discovery announces;
@@ -323,7 +325,7 @@ private:
 
 bool finite(double v) { return std::isfinite(v); }
 
-int observe(double seconds, const std::string& ready) {
+int observe(double seconds, const std::string& ready, bool graph_only) {
     namespace sm = shepherd_msgs::msg::dds_;
     Discovery discovery;
     DomainParticipant* p = participant(&discovery);
@@ -333,7 +335,9 @@ int observe(double seconds, const std::string& ready) {
     TypeSupport type(new sm::ArenaState_PubSubType());
     type.register_type(p);
     Topic* topic = p->create_topic("rt/arena/state", type.get_type_name(), TOPIC_QOS_DEFAULT);
-    DataReaderQos rq = keep_last(DATAREADER_QOS_DEFAULT, true, false, 10);
+    // graph: only discovery is read; the arena-state reader (best effort, keep last 1) only
+    // tells when the estimator has gone, and costs the graph next to nothing.
+    DataReaderQos rq = graph_only ? keep_last(DATAREADER_QOS_DEFAULT, false, false, 1) : keep_last(DATAREADER_QOS_DEFAULT, true, false, 10);
     DataReader* reader = p->create_subscriber(SUBSCRIBER_QOS_DEFAULT)->create_datareader(topic, rq);
     // ros_discovery_info as rmw reads it: reliable, transient local; the latest sample of
     // each participant is what the graph holds.
@@ -382,6 +386,10 @@ int observe(double seconds, const std::string& ready) {
         if (m.current_count > 0) was_matched = true;
         else if (was_matched) break;  // the estimator is gone: the game is over
         take_infos();
+        if (graph_only) {
+            std::this_thread::sleep_for(std::chrono::milliseconds(100));
+            continue;
+        }
         if (!reader->wait_for_unread_message(eprosima::fastrtps::Duration_t(0, 100000000))) continue;
         sm::ArenaState_ s;
         SampleInfo info;
@@ -481,8 +489,8 @@ int main(int argc, char** argv) {
         double bad = std::strtod(a[4].c_str(), &end);
         return params(a[1], a[2], value, bad);
     }
-    if (a.size() == 3 && a[0] == "observe") return observe(std::strtod(a[1].c_str(), nullptr), a[2]);
+    if ((a.size() == 3 || (a.size() == 4 && a[3] == "graph")) && a[0] == "observe") return observe(std::strtod(a[1].c_str(), nullptr), a[2], a.size() == 4);
     if (a.size() == 4 && a[0] == "clock") return clock(std::strtod(a[1].c_str(), nullptr), std::strtod(a[2].c_str(), nullptr), std::strtod(a[3].c_str(), nullptr));
-    std::cerr << "usage: fastdds_peer params NODE NAME VALUE BAD_VALUE | observe SECONDS READY_FILE | clock START_S SECONDS RATE_HZ" << std::endl;
+    std::cerr << "usage: fastdds_peer params NODE NAME VALUE BAD_VALUE | observe SECONDS READY_FILE [graph] | clock START_S SECONDS RATE_HZ" << std::endl;
     return 2;
 }

@@ -14,7 +14,7 @@
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
-use game_model::contact::{contact_zones, ContactLatch};
+use game_model::contact::{contact_zones, within_reach, ContactLatch};
 use game_model::interfaces::{ArenaEstimate, DroneState, ObstacleDetection, ObstacleEstimate, RobotDetection, RobotEstimate};
 use game_model::robot::TurnKind;
 use game_model::rules::{GroundRobotRules, Timers};
@@ -391,9 +391,10 @@ impl ArenaEstimator {
         }
         self.drone = *s;
         let (rules, params) = (&self.rules, &self.params);
+        let reach = params.apply_actions && within_reach(rules, s.pos.z);
         for track in &mut self.tracks {
             track.advance(rules, params, s.t);
-            let Some(model) = track.model.as_ref().filter(|m| m.status == RobotStatus::Active && params.apply_actions) else {
+            let Some(model) = track.model.as_ref().filter(|m| m.status == RobotStatus::Active && reach) else {
                 track.latch.clear();
                 continue;
             };

@@ -39,6 +39,12 @@ pub fn contact_zones(rules: &Rules, drone: &Vector3<f64>, robot_pos: Vector2<f64
     ContactZones { top, head, near_head }
 }
 
+/// Whether the drone at height `z` can be in any contact area (so that the areas of every
+/// robot need no looking at when it is not: they are all left).
+pub fn within_reach(rules: &Rules, z: f64) -> bool {
+    z <= (rules.robots.height + rules.drone.top_touch_tolerance).max(rules.drone.head_block_max_altitude + 0.05)
+}
+
 /// Whether a robot is inside each area already, so that a contact fires once per entry.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ContactLatch {
@@ -85,6 +91,25 @@ mod tests {
         assert!(!contact_zones(&rules, &landed, Vector2::new(10.0, 10.0), 0.0, 0.02).head);
         assert!(contact_zones(&rules, &landed, Vector2::new(10.02, 10.0), 0.0, 0.02).head);
         assert!(!contact_zones(&rules, &Vector3::new(landed.x, landed.y, 0.5), Vector2::new(10.0, 10.0), 0.0, 0.0).head);
+    }
+
+    #[test]
+    fn out_of_reach_means_every_area_is_left() {
+        for rules in [Rules::paper(), Rules::iarc()] {
+            let mut z = 0.0;
+            while z < 0.6 {
+                if !within_reach(&rules, z) {
+                    for (dx, h) in [(0.0, 0.0), (0.3, 0.0), (0.42, 0.1), (0.1, 3.0)] {
+                        let zones = contact_zones(&rules, &Vector3::new(10.0 + dx, 10.0, z), Vector2::new(10.0, 10.0), h, 0.0);
+                        let mut latch = ContactLatch { top: true, head: true };
+                        assert_eq!(latch.enter(zones).count(), 0);
+                        assert_eq!(latch, ContactLatch::default(), "z {z}: the areas are left");
+                    }
+                }
+                z += 0.01;
+            }
+            assert!(within_reach(&rules, rules.robots.height) && !within_reach(&rules, 0.5));
+        }
     }
 
     #[test]

@@ -8,7 +8,7 @@ use std::f64::consts::TAU;
 
 use game_model::interfaces::horizontal;
 use game_model::rng::{stream, Stream};
-use game_model::contact::{contact_zones, ContactLatch};
+use game_model::contact::{contact_zones, within_reach, ContactLatch};
 use game_model::{GroundRobot, ObstacleRobot, RobotStatus, Rules, TrajectorySetpoint};
 
 use crate::drone::Drone;
@@ -323,9 +323,10 @@ impl World {
 
     fn drone_contacts(&mut self) {
         let rr = &self.rules.robots;
+        let reach = within_reach(&self.rules, self.drone.pos.z);
         for i in 0..self.robots.len() {
             let robot = &self.robots[i];
-            if robot.status != RobotStatus::Active {
+            if robot.status != RobotStatus::Active || !reach {
                 self.latches[i].clear();
                 continue;
             }
