@@ -329,7 +329,7 @@ fn qos_per_topic_and_endpoints_per_node_as_fast_dds_sees_them_decoding_the_arena
     let peer = netns::fastdds_peer();
     let dir = cache("fastdds-observe");
     let script = format!(
-        "rm -rf f.ready g.ready bags\n{peer} observe 150 f.ready > peer.json &\nfor i in $(seq 300); do [ -f f.ready ] && break; sleep 0.1; done\n{shepherd} launch {cfg} --quiet-nodes --bag-dir bags > launch.txt 2>&1 &\nL=$!\n{late}\nwait $L; s=$?\nwait\ncat peer.json; exit $s",
+        "rm -rf f.ready g.ready bags\n{peer} observe 150 f.ready > peer.json &\nfor i in $(seq 300); do [ -f f.ready ] && break; sleep 0.1; done\n{shepherd} launch {cfg} --json --bag-dir bags > launch.json 2> launch.txt &\nL=$!\n{late}\nwait $L; s=$?\nwait\ncat peer.json; exit $s",
         shepherd = netns::bin("shepherd"),
         cfg = root().join("launch_configs/sim.yaml").display(),
         late = late_observer(&peer),
@@ -338,16 +338,27 @@ fn qos_per_topic_and_endpoints_per_node_as_fast_dds_sees_them_decoding_the_arena
     let report = json(&out, "Fast DDS observer");
     let graph = graph_report(&dir);
     assert_eq!(report["errors"].as_array().map(Vec::len), Some(0), "{}", report["errors"]);
-    // 600 s at 50 Hz and the first state at t = 0: 30001 states. The writer keeps the last
-    // 10 (the table's depth), so a reader whose acknowledgements lag further on a loaded
-    // 2-core machine (the recorder and the whole node set beside it) loses the oldest:
-    // about 1 % in the test suite; nearly all arrive, in order.
+    // The game ends at 600 s or once every robot is out (the plant's score, read by the
+    // launcher: another node than the estimator); at 50 Hz from t = 0 that is
+    // end / 0.02 + 1 states. The writer keeps the last 10 (the table's depth), so a reader
+    // whose acknowledgements lag further on a loaded 2-core machine (the recorder and the
+    // whole node set beside it) loses the oldest: about 1 % in the test suite; nearly all
+    // arrive, in order, up to the game's last one. A step the lockstep plant re-sends (an
+    // input it waited for was late) publishes that state again: the peer counts each game
+    // time once.
+    let launch: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("launch.json")).unwrap()).unwrap();
+    let end = launch["sim_time_s"].as_f64().unwrap();
+    assert!(end > 60.0 && end <= 600.0 + 1e-9, "game end {end} s: {launch}");
+    let sent = (end / 0.02).round() as u64 + 1;
     let states = report["arena_states"].as_u64().unwrap();
-    assert!((28_500..=30_001).contains(&states), "{states} of 30001 arena states decoded");
+    assert!(states * 100 >= sent * 95 && states <= sent, "{states} of {sent} arena states decoded (and {} a lockstep re-send repeated; first stamp {}, largest gap {} s after {} s)", report["repeated_states"], report["first_stamp"], report["max_gap"], report["max_gap_at"]);
     assert_eq!(report["max_robots"], 10);
-    assert_eq!(report["last_stamp"], 600.0);
+    assert!((report["last_stamp"].as_f64().unwrap() - end).abs() < 1e-6, "last state at {} s, game over at {end} s", report["last_stamp"]);
     assert_eq!(report["frame_ids"], serde_json::json!(["map"]));
-    let endpoints = graph["endpoints"].as_array().unwrap();
+    // The two observers' own endpoints are not the node set's.
+    let observers = [graph["self"].as_str().unwrap(), report["self"].as_str().unwrap()];
+    let all_endpoints = graph["endpoints"].as_array().unwrap();
+    let endpoints: Vec<serde_json::Value> = all_endpoints.iter().filter(|e| !observers.iter().any(|me| e["guid"].as_str().unwrap().starts_with(me))).cloned().collect();
     let owner = owners(&graph);
     // The direct plant's game: the flight-stack topics have their own test below.
     let table: Vec<_> = readme_topic_table().into_iter().filter(|t| !flight_stack_topic(&t.0)).collect();
@@ -370,11 +381,10 @@ fn qos_per_topic_and_endpoints_per_node_as_fast_dds_sees_them_decoding_the_arena
             assert!(!readers.is_empty(), "{name}: no subscription discovered");
         }
     }
-    let observers = [graph["self"].as_str().unwrap(), report["self"].as_str().unwrap()];
     // Every endpoint of the graph (but the observers' own) is some node's.
     let orphans: Vec<String> = endpoints
         .iter()
-        .filter(|e| !observers.iter().any(|me| e["guid"].as_str().unwrap().starts_with(me)) && !owner.contains_key(e["guid"].as_str().unwrap()))
+        .filter(|e| !owner.contains_key(e["guid"].as_str().unwrap()))
         .map(|e| format!("{} {}", e["kind"], e["topic"]))
         .collect();
     assert!(orphans.is_empty(), "endpoints no node announces: {orphans:?}");

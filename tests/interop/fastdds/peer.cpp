@@ -26,7 +26,8 @@
 //     last 10), decodes each sample (types from shepherd_msgs.idl), and records the topic,
 //     reliability and durability of every writer and reader that discovery announces;
 //     writes READY_FILE once its reader exists, stops after SECONDS or once the writers of
-//     the arena state are gone, and prints {"arena_states": N, "max_robots": .., "frame_ids":
+//     the arena state are gone, and prints {"arena_states": N (distinct stamps),
+//     "repeated_states": N (a stamp again, as a lockstep re-send publishes it), "max_robots": .., "frame_ids":
 //     [..], "last_stamp": .., "endpoints": [{"kind", "topic", "reliable",
 //     "transient_local"}, ..], "errors": [..]}.
 //   fastdds_peer clock START_S SECONDS RATE_HZ
@@ -374,9 +375,9 @@ int observe(double seconds, const std::string& ready, bool graph_only) {
         }
     };
     if (!ready.empty()) std::ofstream(ready) << "ready";
-    long states = 0;
+    long states = 0, repeated = 0;
     size_t max_robots = 0;
-    double last_stamp = -1.0;
+    double last_stamp = -1.0, first_stamp = -1.0, max_gap = 0.0, max_gap_at = -1.0;
     std::vector<std::string> frames;
     bool was_matched = false;
     auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(static_cast<long>(seconds * 1000));
@@ -395,9 +396,14 @@ int observe(double seconds, const std::string& ready, bool graph_only) {
         SampleInfo info;
         while (reader->take_next_sample(&s, &info) == ReturnCode_t::RETCODE_OK) {
             if (!info.valid_data) continue;
-            states++;
             double stamp = s.header_().stamp_().sec_() + s.header_().stamp_().nanosec_() * 1e-9;
             if (stamp < last_stamp && errors.size() < 20) errors.push_back("arena state stamp went back");
+            // A lockstep plant that re-sends a step gets that step's state again: count
+            // each game time once.
+            if (stamp == last_stamp) repeated++;
+            else states++;
+            if (first_stamp < 0.0) first_stamp = stamp;
+            else if (stamp - last_stamp > max_gap) { max_gap = stamp - last_stamp; max_gap_at = last_stamp; }
             last_stamp = stamp;
             if (frames.empty() || frames.back() != s.header_().frame_id_()) frames.push_back(s.header_().frame_id_());
             max_robots = std::max(max_robots, s.robots_().size());
@@ -410,7 +416,7 @@ int observe(double seconds, const std::string& ready, bool graph_only) {
         }
     }
     std::ostringstream out;
-    out << "{\"arena_states\": " << states << ", \"max_robots\": " << max_robots << ", \"last_stamp\": " << json_number(last_stamp, true) << ", \"frame_ids\": [";
+    out << "{\"arena_states\": " << states << ", \"repeated_states\": " << repeated << ", \"max_robots\": " << max_robots << ", \"first_stamp\": " << json_number(first_stamp, true) << ", \"max_gap\": " << json_number(max_gap, true) << ", \"max_gap_at\": " << json_number(max_gap_at, true) << ", \"last_stamp\": " << json_number(last_stamp, true) << ", \"frame_ids\": [";
     for (size_t i = 0; i < frames.size() && i < 10; ++i) out << (i ? ", " : "") << json_string(frames[i]);
     out << "], \"endpoints\": [";
     auto eps = discovery.endpoints();
