@@ -370,6 +370,8 @@ impl RulesArgs {
 /// nodes' own parameter groups, and `wait_s` the decider's.
 #[derive(Args, Clone, Default)]
 pub struct TuneArgs {
+    /// One node parameter of the in-process game, e.g. `estimator.apply_actions=false`
+    /// (repeatable, in order): the groups `sensor`, `estimator`, `planner` and `wait_s`
     #[arg(long = "tune", value_name = "KEY=VALUE")]
     pub tune: Vec<String>,
 }
