@@ -162,6 +162,28 @@ M = [
  ("estimator yaw from z and w only", "nodes/pipeline/src/convert.rs",
   "yaw: nose.y.atan2(nose.x) })", "yaw: 2.0 * q.z.atan2(q.w) })",
   ["cargo", "test", "--release", "-p", "pipeline", "--lib", "roll_and_pitch"]),
+ # Issue 17: the closed loop under the firmware's rules.
+ ("odometry contacts not applied", "nodes/cores/arena_estimator/src/lib.rs",
+  "                track.apply(rules, params, action, s.t, true);", "                let _ = action;",
+  ["cargo", "test", "--release", "-p", "arena_estimator", "a_contact_is_taken_once"]),
+ ("a report stacked on the odometry's contact", "nodes/cores/arena_estimator/src/lib.rs",
+  "            if a == action && (t - ta).abs() <= params.report_window {", "            if false {",
+  ["cargo", "test", "--release", "-p", "arena_estimator", "a_contact_is_taken_once"]),
+ ("an observed reversal does not set the robot's clock", "nodes/cores/arena_estimator/src/lib.rs",
+  "            model.set_time_in_period(rr, t, (t - start).clamp(0.0, rr.reversal_interval));", "",
+  ["cargo", "test", "--release", "-p", "arena_estimator", "reversal_phase_is_inferred"]),
+ ("a head block by a robot facing away", "nodes/cores/trajectory_planner/src/lib.rs",
+  "        at_drone && facing && reversal && !timer && now >= t_contact - pp.head_lead", "        at_drone && reversal && !timer && now >= t_contact - pp.head_lead",
+  ["cargo", "test", "--release", "-p", "trajectory_planner", "a_head_block_is_only"]),
+ ("the timer's reversal taken for a head block", "nodes/cores/trajectory_planner/src/lib.rs",
+  "        at_drone && facing && reversal && !timer && now >= t_contact - pp.head_lead", "        at_drone && facing && reversal && now >= t_contact - pp.head_lead",
+  ["cargo", "test", "--release", "-p", "trajectory_planner", "a_head_block_is_only"]),
+ ("the detour term left out of a prediction", "nodes/cores/game_model/src/delay.rs",
+  "        base + self.detour_s(self.path_clearance(rules, drone, target, t, obstacles, action))", "        base",
+  ["cargo", "test", "--release", "-p", "game_model", "blocked_one_longer"]),
+ ("a predictor file of the older format read", "nodes/pipeline/src/decider/assets.rs",
+  "        if format != PREDICTOR_FORMAT {", "        if format != PREDICTOR_FORMAT && !format.ends_with(\"-v1\") {",
+  ["cargo", "test", "--release", "-p", "pipeline", "--lib", "refuses_the_older_format"]),
 ]
 only = sys.argv[1:]
 # A stopped run still restores the file it broke (the `finally` below).
