@@ -184,6 +184,19 @@ M = [
  ("a predictor file of the older format read", "nodes/pipeline/src/decider/assets.rs",
   "        if format != PREDICTOR_FORMAT {", "        if format != PREDICTOR_FORMAT && !format.ends_with(\"-v1\") {",
   ["cargo", "test", "--release", "-p", "pipeline", "--lib", "refuses_the_older_format"]),
+ # Issue 23, item 0: mutations the suite used to let through.
+ ("the geofence ignores y", "nodes/cores/flight_supervisor/src/supervisor.rs",
+  "            if !fence.contains(&pos.x) || !fence.contains(&pos.y) {", "            if !fence.contains(&pos.x) {",
+  ["cargo", "test", "--release", "-p", "flight_supervisor", "--lib", "geofence_holds"]),
+ ("robots.count above 255 accepted", "nodes/cores/game_model/src/rules.rs",
+  "        if r.count == 0 || r.count > 255 {", "        if r.count == 0 || r.count > 1000 {",
+  ["cargo", "test", "--release", "-p", "game_model", "--lib", "robot_count"]),
+ ("describe_parameters read_only inverted", "nodes/node_runtime/src/param_service.rs",
+  "read_only: !self.is_live(name),", "read_only: self.is_live(name),",
+  ["cargo", "test", "--release", "-p", "node_runtime", "--lib", "describe_says"]),
+ ("the DQN may target stalled or lost robots", "nodes/cores/lut_decider/src/dqn.rs",
+  "        if i < n && r.status == RobotStatus::Active {", "        if i < n && r.status != RobotStatus::Herded {",
+  ["cargo", "test", "--release", "-p", "lut_decider", "--lib", "only_robots_in_play"]),
 ]
 only = sys.argv[1:]
 # A stopped run still restores the file it broke (the `finally` below).

@@ -415,6 +415,20 @@ mod tests {
         assert_eq!(store.take_events()[0].changed_parameters[0].value.double_value, 0.25);
     }
 
+    /// rcl_interfaces/msg/ParameterDescriptor: `read_only` true means the parameter cannot
+    /// be set while the node runs (`ros2 param describe` prints "Read only: true"). A live
+    /// one describes as settable, the others as read-only, each with its doc text and type.
+    #[test]
+    fn describe_says_which_parameters_can_be_set_while_running() {
+        let store = ParamStore::new("/ns/node", &EventParams::default(), &["gain"], |_| {});
+        let gain = store.describe("gain");
+        assert!(!gain.read_only, "{gain:?}");
+        assert_eq!((gain.description.as_str(), gain.r#type), ("A live gain.", ParameterType::PARAMETER_DOUBLE));
+        let rate = store.describe("rate_hz");
+        assert!(rate.read_only, "{rate:?}");
+        assert_eq!(rate.description, "A read-only rate.");
+    }
+
     #[test]
     fn both_request_formats_are_recognised() {
         let req = srv::GetParameters_Request { names: vec!["use_sim_time".into(), "estimator.position_gain".into()] };

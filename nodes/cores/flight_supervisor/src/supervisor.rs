@@ -598,6 +598,24 @@ mod tests {
         }
     }
 
+    /// The fence is the 20 m arena grown by `geofence_margin` (1.5 m) on x and on y:
+    /// [-1.5, 21.5] m each way. Past it on any of the four sides is a failsafe; inside the
+    /// margin on both axes is not.
+    #[test]
+    fn the_geofence_holds_on_every_side_of_the_arena() {
+        assert_eq!((SupervisorParams::default().geofence_margin, LIMITS.arena_size), (1.5, 20.0));
+        for (x, y, out) in [(21.6, 10.0, true), (-1.6, 10.0, true), (10.0, 21.6, true), (10.0, -1.6, true), (21.4, -1.4, false), (-1.4, 21.4, false)] {
+            let mut s = Supervisor::new(SupervisorParams::default(), LIMITS);
+            let mut veh = Obedient::new();
+            let (_, last) = fly(&mut s, &mut veh, 0.0, 5.0, |_| true, 0.0);
+            veh.pos.x = x;
+            veh.pos.y = y;
+            let (tr, _) = fly(&mut s, &mut veh, 5.0, 5.3, |_| true, last);
+            let held = states(&tr).first() == Some(&(FlightState::Hold, Reason::Geofence));
+            assert_eq!(held, out, "drone at ({x}, {y}): {:?}", states(&tr));
+        }
+    }
+
     #[test]
     fn a_vehicle_that_never_arms_is_given_up_and_a_land_request_lands() {
         let mut s = Supervisor::new(SupervisorParams::default(), LIMITS);

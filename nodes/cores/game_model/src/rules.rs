@@ -456,6 +456,21 @@ mod tests {
         assert!(e.contains("robots.noise_duration"), "{e}");
     }
 
+    /// The score counts robots in `uint8 herded` / `lost` / `stalled` (msgs/msg/GameScore.msg)
+    /// and each id travels as `uint8 id`: at most 255 robots, so that all of them herded
+    /// still fits; one more, or none, is refused by name.
+    #[test]
+    fn robot_count_fits_the_messages_uint8_id() {
+        let mut r = Rules::paper();
+        r.robots.count = 255;
+        r.validate().unwrap();
+        for n in [0, 256, 1000] {
+            r.robots.count = n;
+            let e = r.validate().unwrap_err().to_string();
+            assert!(e.contains("robots.count") && e.contains(&n.to_string()), "{n}: {e}");
+        }
+    }
+
     #[test]
     fn unknown_preset_is_an_error() {
         assert!("mars".parse::<PresetName>().is_err());

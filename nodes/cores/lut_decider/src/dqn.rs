@@ -328,6 +328,24 @@ mod tests {
         assert_eq!(action_of(20, 10), None);
     }
 
+    /// A robot herded, lost through another edge or stalled for good is out of play: no
+    /// action on it is valid, whatever its status, and "wait" always is.
+    #[test]
+    fn only_robots_in_play_can_be_targeted() {
+        let rules = Rules::paper();
+        let mut a = arena(&rules);
+        let out = [(3, RobotStatus::Herded), (4, RobotStatus::Lost), (5, RobotStatus::Stalled)];
+        for (i, st) in out {
+            a.robots[i].status = st;
+        }
+        let valid = valid_actions(&a, 10);
+        for i in 0..10 {
+            let in_play = !out.iter().any(|(j, _)| *j == i);
+            assert_eq!((valid[2 * i], valid[2 * i + 1]), (in_play, in_play), "robot {i}");
+        }
+        assert!(valid[20]);
+    }
+
     #[test]
     fn weights_round_trip_and_other_rules_or_damage_are_refused() {
         let rules = Rules::paper();
