@@ -197,6 +197,15 @@ M = [
  ("the DQN may target stalled or lost robots", "nodes/cores/lut_decider/src/dqn.rs",
   "        if i < n && r.status == RobotStatus::Active {", "        if i < n && r.status != RobotStatus::Herded {",
   ["cargo", "test", "--release", "-p", "lut_decider", "--lib", "only_robots_in_play"]),
+ ("PX4 battery remaining not range-checked", "nodes/pipeline/src/px4.rs",
+  "(m.connected && m.remaining.is_finite() && (0.0..=1.0).contains(&m.remaining))", "(m.connected && m.remaining.is_finite())",
+  ["cargo", "test", "--release", "-p", "pipeline", "--lib", "battery_charge"]),
+ ("LOCAL_POSITION_NED.time_boot_ms read as microseconds", "nodes/pipeline/src/mavlink.rs",
+  "        stamp_ns: i64::from(lp.time_boot_ms) * 1_000_000,", "        stamp_ns: i64::from(lp.time_boot_ms) * 1_000,",
+  ["cargo", "test", "--release", "-p", "pipeline", "--lib", "local_position_time"]),
+ ("the odom -> base_link rotation inverted", "nodes/pipeline/src/convert.rs",
+  "rotation: m.pose.pose.orientation.clone() };", "rotation: { let q = &m.pose.pose.orientation; Quaternion { x: -q.x, y: -q.y, z: -q.z, w: q.w } } };",
+  ["cargo", "test", "--release", "-p", "pipeline", "--lib", "the_odom_to_base_link"]),
 ]
 only = sys.argv[1:]
 # A stopped run still restores the file it broke (the `finally` below).

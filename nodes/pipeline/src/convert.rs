@@ -371,6 +371,27 @@ mod tests {
         assert!(matches!(gate.admit_arena_state(&m), Err(Some(_))), "an empty frame is another frame, reported once");
     }
 
+    /// REP 105 and tf2: the transform `odom` -> `base_link` is the pose of base_link in
+    /// odom, so it maps a point of the body into odom. The drone at (1, 2, 3) yawed 90 deg
+    /// (nose to +y): its nose, 1 m along the body's x, is at (1, 3, 3) in odom.
+    #[test]
+    fn the_odom_to_base_link_transform_is_the_bodys_pose_in_odom() {
+        let h = std::f64::consts::FRAC_PI_4;
+        let mut m = Odometry::default();
+        m.header.stamp = Time { sec: 7, nanosec: 250_000_000 };
+        m.pose.pose.position = Point { x: 1.0, y: 2.0, z: 3.0 };
+        m.pose.pose.orientation = Quaternion { x: 0.0, y: 0.0, z: h.sin(), w: h.cos() };
+        let tf = odometry_transform(&m);
+        let t = &tf.transforms[0];
+        assert_eq!((t.header.frame_id.as_str(), t.child_frame_id.as_str()), (ODOM_FRAME, BASE_FRAME));
+        assert_eq!((t.header.stamp.sec, t.header.stamp.nanosec), (7, 250_000_000));
+        let r = &t.transform.rotation;
+        let q = UnitQuaternion::from_quaternion(NQuaternion::new(r.w, r.x, r.y, r.z));
+        let tr = &t.transform.translation;
+        let nose = q * Vector3::new(1.0, 0.0, 0.0) + Vector3::new(tr.x, tr.y, tr.z);
+        assert!((nose - Vector3::new(1.0, 3.0, 3.0)).norm() < 1e-9, "{nose:?}");
+    }
+
     #[test]
     fn setpoint_nan_means_not_controlled_and_infinity_is_refused() {
         let s = TrajectorySetpoint { t: 1.25, position: [Some(1.0), None, Some(1.5)], velocity: [None, Some(-0.5), None], yaw: None };

@@ -361,6 +361,18 @@ mod tests {
         assert_eq!((m.x, m.y, m.z), (5.0, 4.0, -1.5));
     }
 
+    /// MAVLink common.xml: LOCAL_POSITION_NED.time_boot_ms is milliseconds since the
+    /// autopilot booted; 1500 is 1.5 s, and the odometry carries that stamp.
+    #[test]
+    fn local_position_time_is_milliseconds_since_boot() {
+        let lp = LOCAL_POSITION_NED_DATA { time_boot_ms: 1500, x: 1.0, y: 2.0, z: -1.0, ..Default::default() };
+        let att = ATTITUDE_QUATERNION_DATA { time_boot_ms: 1500, q1: 1.0, ..Default::default() };
+        let o = odometry_from_local(&ArenaPose::default(), &lp, &att).unwrap();
+        assert_eq!((o.header.stamp.sec, o.header.stamp.nanosec), (1, 500_000_000));
+        let p = &o.pose.pose.position;
+        assert!((p.x - 2.0).abs() < 1e-9 && (p.y - 1.0).abs() < 1e-9 && (p.z - 1.0).abs() < 1e-9, "NED (1 N, 2 E, 1 up) is ENU (2, 1, 1): {p:?}");
+    }
+
     #[test]
     fn the_autopilot_refuses_partial_groups_and_other_frames() {
         let pose = ArenaPose::default();

@@ -362,6 +362,21 @@ mod tests {
         assert!(setpoint_from(&pose, &inf).unwrap_err().to_string().contains("velocity[1]"));
     }
 
+    /// PX4's battery_status.msg: `remaining` is the charge left from 0 to 1, and -1 when PX4
+    /// does not know it; a battery not connected has none. Only a known charge of a
+    /// connected battery is the vehicle's.
+    #[test]
+    fn battery_charge_is_read_only_when_px4_knows_it() {
+        let b = |connected, remaining| px4::BatteryStatus { connected, remaining, ..Default::default() };
+        for ok in [0.0f32, 0.5, 1.0] {
+            assert_eq!(battery_from(&b(true, ok)), Some(f64::from(ok)));
+        }
+        for bad in [-1.0f32, -0.01, 1.01, 1.5, f32::NAN, f32::INFINITY] {
+            assert_eq!(battery_from(&b(true, bad)), None, "remaining {bad}");
+        }
+        assert_eq!(battery_from(&b(false, 0.5)), None, "not connected");
+    }
+
     #[test]
     fn odometry_goes_to_enu_flu_with_body_twist() {
         let pose = ArenaPose::default();
