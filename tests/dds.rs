@@ -438,6 +438,15 @@ fn flight_stack_topics_have_the_qos_of_the_table_as_fast_dds_sees_them() {
     }
     let px4 = of_topic_owners(endpoints, &owner, "rt/fmu/in/trajectory_setpoint");
     assert!(px4.contains(&"/px4_bridge".to_string()) && px4.contains(&"/sim_plant".to_string()), "{px4:?}");
+    // Every /tf_static writer, the bridge's too, is latched as tf2's StaticBroadcasterQoS
+    // (reliable, transient local): a tf2 listener that joins later still gets map -> odom and
+    // map -> the stack's local NED frame, each sent once.
+    let statics: Vec<_> = endpoints.iter().filter(|e| e["kind"] == "writer" && e["topic"] == "rt/tf_static").collect();
+    let static_owners = of_topic_owners(&statics.iter().map(|e| (*e).clone()).collect::<Vec<_>>(), &owner, "rt/tf_static");
+    assert!(static_owners.contains(&"/px4_bridge".to_string()) && static_owners.contains(&"/arena_estimator".to_string()), "{static_owners:?}");
+    for w in &statics {
+        assert!(w["reliable"] == true && w["transient_local"] == true, "a /tf_static writer of {:?} is {}", owner.get(w["guid"].as_str().unwrap()), words(w));
+    }
     std::fs::remove_dir_all(&dir).ok();
 }
 
