@@ -450,6 +450,61 @@ fn flight_stack_topics_have_the_qos_of_the_table_as_fast_dds_sees_them() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// A 90 s game through `config` as its launch file defaults (lockstep), its launch log and
+/// (with `observe`) a late Fast DDS observer's graph report.
+fn lockstep_bridge_game(config: &str, name: &str, observe: bool) -> (serde_json::Value, String, Option<serde_json::Value>) {
+    let peer = netns::fastdds_peer();
+    let dir = cache(name);
+    let script = format!(
+        "rm -rf g.ready\n{shepherd} launch {cfg} --arg seed:=4 --set arena.duration=90 --json --no-record > launch.json 2> launch.log &\nL=$!\n{late}\nwait $L; s=$?\nwait\nexit $s",
+        shepherd = netns::bin("shepherd"),
+        cfg = root().join("launch_configs").join(config).display(),
+        late = if observe { late_observer(&peer) } else { String::new() },
+    );
+    let out = netns::isolated(&script, "").current_dir(&dir).env("SHEPHERD_CACHE_DIR", &dir).output().unwrap();
+    let log = std::fs::read_to_string(dir.join("launch.log")).unwrap_or_default();
+    assert!(out.status.success(), "{config}: launch failed: {}\n{log}", String::from_utf8_lossy(&out.stderr));
+    let launched: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("launch.json")).unwrap()).unwrap_or_else(|e| panic!("{config}: no launch report ({e})\n{log}"));
+    let graph = observe.then(|| graph_report(&dir));
+    std::fs::remove_dir_all(&dir).ok();
+    (launched, log, graph)
+}
+
+/// Issue 23 item 0: both flight-stack launch files default to lockstep, and lockstep's
+/// contract is that a seed plays one game: through each bridge (and the plant's emulated
+/// autopilot on the other side of its wire) two launches of the same seed end bit for bit
+/// alike (free-running, they would not), the drone having flown the game, with no node
+/// warning (a supervisor failsafe, a refused command, bad input). The MAVLink graph's
+/// `/tf_static` writers, the bridge's too, are latched (reliable, transient local: tf2's
+/// StaticBroadcasterQoS), as a late Fast DDS observer sees them.
+#[test]
+fn both_bridges_in_lockstep_play_a_seed_the_same_game_twice() {
+    let _serial = netns::serial();
+    netns::require_unshare();
+    netns::require_nodes();
+    for (config, bridge) in [("sim_px4.yaml", "px4_bridge"), ("sim_mavlink.yaml", "mavlink_bridge")] {
+        let (a, log, graph) = lockstep_bridge_game(config, &format!("lockstep-{bridge}-a"), bridge == "mavlink_bridge");
+        let (b, _, _) = lockstep_bridge_game(config, &format!("lockstep-{bridge}-b"), false);
+        assert!(!log.contains("[WARN]") && !log.contains("[ERROR]"), "{config}: the nodes warned:\n{log}");
+        assert_eq!(a["finished"], true, "{a}");
+        assert!(a["driven_distance_m"].as_f64().unwrap() > 10.0, "{config}: the drone hardly flew: {a}");
+        assert_eq!(a["failed_nodes"].as_array().unwrap().len(), 0, "{a}");
+        assert_eq!(a["herded"], b["herded"], "{config}: herded");
+        assert_eq!(a["driven_distance_m"].as_f64().unwrap().to_bits(), b["driven_distance_m"].as_f64().unwrap().to_bits(), "{config}: d_sum bit for bit");
+        assert_eq!(bits(&a["final_robots"]), bits(&b["final_robots"]), "{config}: final robot states bit for bit");
+        if let Some(report) = graph {
+            let endpoints = report["endpoints"].as_array().unwrap();
+            let owner = owners(&report);
+            let statics: Vec<_> = endpoints.iter().filter(|e| e["kind"] == "writer" && e["topic"] == "rt/tf_static").cloned().collect();
+            let static_owners = of_topic_owners(&statics, &owner, "rt/tf_static");
+            assert!(static_owners.contains(&"/mavlink_bridge".to_string()) && static_owners.contains(&"/arena_estimator".to_string()), "{static_owners:?}");
+            for w in &statics {
+                assert!(w["reliable"] == true && w["transient_local"] == true, "a /tf_static writer of {:?} is not latched: {w}", owner.get(w["guid"].as_str().unwrap()));
+            }
+        }
+    }
+}
+
 /// Shell lines that start a second Fast DDS observer once the launched nodes are up (a
 /// tool run beside a running node set, as `ros2 node info` is), writing `graph.json` when
 /// the estimator has left. Discovery is read from it, not from an observer that was there

@@ -241,4 +241,49 @@ mod tests {
         l.put(1.5, 'x');
         assert_eq!(l.newest(), Some(&(2.0, 'b')), "an older sample does not replace a newer one");
     }
+
+    /// The supervisor's transitions of a short lockstep start: the vehicle on the ground,
+    /// disarmed at step 0, armed from step 1 on (the plant arms it on the arm command of
+    /// step 1's tick); the estimate and the status of step k arrive after setpoint k went out
+    /// (the plant steps on it). With `resend`, the planner re-sends setpoint 1 after the
+    /// plant's step-1 status is in, as a lockstep node re-sends a step nobody answered.
+    fn lockstep_start(resend: bool) -> Vec<(f64, FlightState)> {
+        let dt = 0.02;
+        let mut link = VehicleLink::new(SupervisorParams::default(), GameLimits { arena_size: 20.0, duration: 600.0 }, true, 0.1);
+        let view = |armed| VehicleView { heard: 0.0, armed, mode: flight_supervisor::VehicleMode::Other, landed: !armed, battery: Some(0.9) };
+        let setpoint = |t: f64| convert::setpoint_msg(&TrajectorySetpoint::hold(t, nalgebra::Vector3::new(1.0, 1.0, 0.0)));
+        let step = |link: &mut VehicleLink, k: usize| {
+            let t = k as f64 * dt;
+            link.drone(DroneState { t, pos: nalgebra::Vector3::new(1.0, 1.0, 0.0), vel: nalgebra::Vector3::zeros(), yaw: 0.0 });
+            link.vehicle(t, view(k >= 1), None);
+            link.estimate(&sm::ArenaState { header: convert::header(t), ..Default::default() }, 99.0).unwrap();
+        };
+        let mut transitions = Vec::new();
+        let mut tick = |link: &mut VehicleLink, k: usize| {
+            let (_, out) = link.planner_setpoint(&setpoint(k as f64 * dt), 99.0).unwrap();
+            transitions.extend(out.transitions.iter().map(|tr| (tr.t, tr.to)));
+        };
+        step(&mut link, 0);
+        tick(&mut link, 1);
+        step(&mut link, 1);
+        if resend {
+            tick(&mut link, 1);
+        }
+        tick(&mut link, 2);
+        step(&mut link, 2);
+        transitions
+    }
+
+    /// Lockstep: a tick sees the status and estimate from before its step, so a re-sent
+    /// setpoint ticks as its first sending did even when its step's status is in by then:
+    /// the game does not depend on whether a re-send happened. Worked by hand: the tick of
+    /// step 1 sees step 0's fresh estimate and disarmed vehicle (preflight -> arming); the
+    /// vehicle is armed from step 1, which the tick of step 2 is the first to see
+    /// (arming -> taking_off at t = 0.04 s).
+    #[test]
+    fn a_re_sent_lockstep_setpoint_ticks_on_the_inputs_from_before_its_step() {
+        let want = vec![(0.02, FlightState::Arming), (0.04, FlightState::TakingOff)];
+        assert_eq!(lockstep_start(false), want);
+        assert_eq!(lockstep_start(true), want, "a re-sent setpoint saw its own step's status");
+    }
 }
