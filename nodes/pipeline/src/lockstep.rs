@@ -52,6 +52,113 @@ impl<T> StepBuffer<T> {
     }
 }
 
+/// How a step's driving sample (the one that carries the step: the estimator's odometry,
+/// the decider's and the planner's arena state) stands against what the join has run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Arrival {
+    /// A step not run yet, seen for the first time.
+    New,
+    /// A step not run yet, seen again (re-sent while it waits): the newer sample replaces it.
+    Again,
+    /// The last step run, re-sent: something downstream may have lost its answer.
+    Answered,
+    /// A step before the last one run: nothing to do.
+    Stale,
+}
+
+/// The lockstep join every stepper runs: a step's driving sample is buffered by its stamp
+/// until the stepper says that step's other inputs are in (`next_ready`), steps run in stamp
+/// order and each once (a later step waits for an earlier one), and a re-sent sample is
+/// classified so the stepper can answer it again. The other inputs live in the stepper's own
+/// [`StepBuffer`]s: which of them a step needs (a frame on sensor steps, the planner's report
+/// of the step before, a decision when the planner is idle) is the stepper's rule, given to
+/// `next_ready` as a predicate.
+pub struct StepJoin<D> {
+    pending: StepBuffer<D>,
+    /// The last step run (ns), -1 before the first.
+    done: i64,
+}
+
+impl<D> Default for StepJoin<D> {
+    fn default() -> Self {
+        StepJoin { pending: StepBuffer::default(), done: -1 }
+    }
+}
+
+impl<D> StepJoin<D> {
+    /// How the driving sample of step `t_ns` stands, without taking it.
+    pub fn classify(&self, t_ns: i64) -> Arrival {
+        if t_ns > self.done {
+            if self.pending.contains(t_ns) {
+                Arrival::Again
+            } else {
+                Arrival::New
+            }
+        } else if t_ns == self.done {
+            Arrival::Answered
+        } else {
+            Arrival::Stale
+        }
+    }
+
+    /// Buffers the driving sample of step `t_ns` if that step has not run, and says how it
+    /// stood.
+    pub fn offer(&mut self, t_ns: i64, d: D) -> Arrival {
+        let a = self.classify(t_ns);
+        if matches!(a, Arrival::New | Arrival::Again) {
+            self.pending.insert(t_ns, d);
+        }
+        a
+    }
+
+    /// The earliest waiting step, taken out and marked run, if `ready` says its other inputs
+    /// are in; None if nothing waits or the earliest is not ready (the later ones wait for it).
+    pub fn next_ready(&mut self, ready: impl FnOnce(i64) -> bool) -> Option<(i64, D)> {
+        let t_ns = self.pending.first_after(self.done)?;
+        if !ready(t_ns) {
+            return None;
+        }
+        let d = self.pending.take(t_ns).expect("first_after returned a present stamp");
+        self.run(t_ns);
+        Some((t_ns, d))
+    }
+
+    /// Marks step `t_ns` run without buffering its sample (the stepper ran it as it came:
+    /// nothing earlier was waiting and its inputs were in). Only for a step after the last run.
+    pub fn run_unbuffered(&mut self, t_ns: i64) {
+        debug_assert!(t_ns > self.done && self.pending.first_after(self.done).is_none_or(|k| k >= t_ns));
+        self.run(t_ns);
+    }
+
+    /// Whether the sample of step `t_ns` is in (the plant's side: the step it is on).
+    pub fn has(&self, t_ns: i64) -> bool {
+        self.pending.contains(t_ns)
+    }
+
+    /// Runs step `t_ns` now, with its sample if it came (the plant's side: the plant owns
+    /// the step clock and steps on with the last setpoint when one never comes).
+    pub fn take_step(&mut self, t_ns: i64) -> Option<D> {
+        let d = self.pending.take(t_ns);
+        self.run(t_ns);
+        d
+    }
+
+    fn run(&mut self, t_ns: i64) {
+        self.done = t_ns;
+        self.pending.drop_through(t_ns);
+    }
+
+    /// The last step run (ns), -1 before the first.
+    pub fn done(&self) -> i64 {
+        self.done
+    }
+
+    /// Whether no step waits.
+    pub fn is_idle(&self) -> bool {
+        self.pending.is_empty()
+    }
+}
+
 /// Where the control steps of a game fall: step k is stamped `start_ns + k * dt_ns`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct StepClock {
@@ -112,6 +219,91 @@ mod tests {
         assert_eq!((b.len(), b.first_after(-1)), (1, Some(40)));
         b.drop_through(100);
         assert!(b.is_empty());
+    }
+
+    /// Runs every ready step of `j` (ready: its stamp is in `inputs`), returning what ran.
+    fn drain(j: &mut StepJoin<char>, inputs: &[i64]) -> Vec<(i64, char)> {
+        std::iter::from_fn(|| j.next_ready(|t| inputs.contains(&t))).collect()
+    }
+
+    #[test]
+    fn the_join_runs_steps_in_stamp_order_whatever_the_arrival_order() {
+        let mut j = StepJoin::default();
+        for (t, c) in [(30, 'c'), (10, 'a'), (20, 'b')] {
+            assert_eq!(j.offer(t, c), Arrival::New);
+        }
+        assert_eq!(drain(&mut j, &[10, 20, 30]), vec![(10, 'a'), (20, 'b'), (30, 'c')]);
+        assert!(j.is_idle());
+        assert_eq!(j.done(), 30);
+    }
+
+    #[test]
+    fn a_step_waits_for_its_inputs_and_the_later_steps_wait_for_it() {
+        let mut j = StepJoin::default();
+        j.offer(10, 'a');
+        j.offer(20, 'b');
+        assert_eq!(drain(&mut j, &[20]), vec![], "step 20 is ready but step 10 is not: nothing runs");
+        assert_eq!(j.done(), -1);
+        assert_eq!(drain(&mut j, &[10, 20]), vec![(10, 'a'), (20, 'b')]);
+    }
+
+    #[test]
+    fn a_duplicate_of_a_waiting_step_replaces_it_and_runs_once() {
+        let mut j = StepJoin::default();
+        assert_eq!(j.offer(10, 'a'), Arrival::New);
+        assert_eq!(j.offer(10, 'A'), Arrival::Again);
+        assert_eq!(drain(&mut j, &[10]), vec![(10, 'A')]);
+        assert_eq!(drain(&mut j, &[10]), vec![]);
+    }
+
+    #[test]
+    fn a_re_sent_step_after_it_ran_is_answered_or_stale_and_never_runs_again() {
+        let mut j = StepJoin::default();
+        j.offer(10, 'a');
+        j.offer(20, 'b');
+        drain(&mut j, &[10, 20]);
+        assert_eq!(j.offer(20, 'x'), Arrival::Answered, "the last step run, re-sent");
+        assert_eq!(j.offer(10, 'y'), Arrival::Stale);
+        assert!(j.is_idle(), "neither is buffered");
+        assert_eq!(drain(&mut j, &[10, 20]), vec![]);
+    }
+
+    #[test]
+    fn a_missing_step_is_skipped_once_a_later_one_is_complete() {
+        // Lockstep steps are never lost for good (the plant re-sends until answered), but
+        // a stepper that never gets step 20's sample must not stall on step 30.
+        let mut j = StepJoin::default();
+        j.offer(10, 'a');
+        j.offer(30, 'c');
+        assert_eq!(drain(&mut j, &[10, 30]), vec![(10, 'a'), (30, 'c')]);
+        assert_eq!(j.offer(20, 'b'), Arrival::Stale, "arriving after step 30 ran");
+    }
+
+    #[test]
+    fn a_late_joiner_starts_at_the_first_step_it_sees() {
+        let mut j = StepJoin::default();
+        assert_eq!(j.offer(5_000, 'k'), Arrival::New);
+        assert_eq!(drain(&mut j, &[5_000]), vec![(5_000, 'k')]);
+        assert_eq!(j.offer(5_020, 'l'), Arrival::New);
+        assert_eq!(drain(&mut j, &[5_020]), vec![(5_020, 'l')]);
+    }
+
+    #[test]
+    fn a_step_run_as_it_came_counts_as_run() {
+        let mut j: StepJoin<char> = StepJoin::default();
+        j.run_unbuffered(10);
+        assert_eq!((j.done(), j.classify(10), j.classify(20)), (10, Arrival::Answered, Arrival::New));
+    }
+
+    #[test]
+    fn the_plant_side_steps_on_with_or_without_its_sample() {
+        let mut j = StepJoin::default();
+        j.offer(20, 'b');
+        assert!(!j.has(0) && j.has(20));
+        assert_eq!(j.take_step(0), None, "step 0's setpoint never came");
+        assert_eq!(j.take_step(20), Some('b'));
+        assert_eq!(j.offer(20, 'x'), Arrival::Answered, "a setpoint for a step flown is not kept");
+        assert!(!j.has(20));
     }
 
     #[test]

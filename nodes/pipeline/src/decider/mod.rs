@@ -19,7 +19,7 @@ use node_runtime::params::{in_ranges, MAX_SECONDS};
 use shepherd_msgs::shepherd_msgs::msg as sm;
 
 use crate::convert;
-use crate::lockstep::{BadInput, StepBuffer, StepClock, MAX_RATE_HZ};
+use crate::lockstep::{Arrival, BadInput, StepBuffer, StepClock, StepJoin, MAX_RATE_HZ};
 use crate::rules::GameRules;
 use crate::topics;
 use assets::AssetError;
@@ -184,11 +184,9 @@ pub struct DeciderStepper {
     lockstep: bool,
     /// Arena states waiting for the planner's status of the step before (converted only
     /// when a decision is made on them).
-    states: StepBuffer<sm::ArenaState>,
+    join: StepJoin<sm::ArenaState>,
     /// Whether the planner was idle after each step (from its status).
     idle_after: StepBuffer<bool>,
-    /// The last step decided on (ns), -1 before the first.
-    done: i64,
     /// Free-running: the planner's latest status said idle.
     planner_idle: bool,
     last_decision: Option<Decision>,
@@ -198,7 +196,7 @@ pub struct DeciderStepper {
 
 impl DeciderStepper {
     pub fn new(pacer: DecisionPacer, policy: PolicyName, clock: StepClock, lockstep: bool) -> Self {
-        DeciderStepper { pacer, policy, clock, lockstep, states: StepBuffer::default(), idle_after: StepBuffer::default(), done: -1, planner_idle: true, last_decision: None, gate: convert::FrameGate::default() }
+        DeciderStepper { pacer, policy, clock, lockstep, join: StepJoin::default(), idle_after: StepBuffer::default(), planner_idle: true, last_decision: None, gate: convert::FrameGate::default() }
     }
 
     /// The stepper as the node's parameters set it up (asset files loaded).
@@ -242,17 +240,27 @@ impl DeciderStepper {
             return;
         }
         let t_ns = m.header.stamp.to_nanos();
-        if t_ns <= self.done {
-            // The plant re-sent the step last decided on: the decision may have been lost.
-            if let Some(d) = self.last_decision.filter(|d| t_ns == self.done && game_model::time::to_nanos(d.t) == self.done) {
-                out.decisions.push(convert::decision_msg(&d, self.policy.as_str()));
+        match self.join.classify(t_ns) {
+            Arrival::Answered => {
+                // The plant re-sent the step last decided on: the decision may have been lost.
+                if let Some(d) = self.last_decision.filter(|d| game_model::time::to_nanos(d.t) == t_ns) {
+                    out.decisions.push(convert::decision_msg(&d, self.policy.as_str()));
+                }
+                return;
             }
-            return;
+            Arrival::Stale => return,
+            Arrival::New | Arrival::Again => {}
         }
-        match self.idle_at(t_ns) {
-            // Nothing earlier is waiting and the planner's state is known: decide now.
-            Some(idle) if self.states.is_empty() => self.step(t_ns, idle, m, out),
-            _ => self.states.insert(t_ns, m.clone()),
+        match idle_at(self.clock, &self.idle_after, t_ns) {
+            // Nothing earlier is waiting and the planner's state is known: decide now
+            // (without copying the state into the join).
+            Some(idle) if self.join.is_idle() => {
+                self.join.run_unbuffered(t_ns);
+                self.step(t_ns, idle, m, out);
+            }
+            _ => {
+                self.join.offer(t_ns, m.clone());
+            }
         }
         self.ready(out);
     }
@@ -269,37 +277,43 @@ impl DeciderStepper {
         }
     }
 
-    /// Whether the planner is idle at the step stamped `t_ns`, if known yet.
-    fn idle_at(&self, t_ns: i64) -> Option<bool> {
-        if self.clock.is_first(t_ns) {
-            Some(true)
-        } else {
-            self.idle_after.get(self.clock.prev(t_ns)).copied()
-        }
-    }
-
     /// Decides on every buffered step whose inputs are complete, in order.
     fn ready(&mut self, out: &mut DeciderOutput) {
-        while let Some(t_ns) = self.states.first_after(self.done) {
-            let Some(idle) = self.idle_at(t_ns) else { break };
-            let m = self.states.take(t_ns).expect("first_after returned a present stamp");
-            self.step(t_ns, idle, &m, out);
+        loop {
+            let (clock, idle_after) = (self.clock, &self.idle_after);
+            let mut idle = None;
+            let Some((t_ns, m)) = self.join.next_ready(|t| {
+                idle = idle_at(clock, idle_after, t);
+                idle.is_some()
+            }) else {
+                break;
+            };
+            self.step(t_ns, idle.expect("ready only with the planner's state known"), &m, out);
         }
     }
 
-    /// Step `t_ns`, its inputs complete: a decision only where the planner is idle.
+    /// Step `t_ns` (run by the join), its inputs complete: a decision only where the
+    /// planner is idle.
     fn step(&mut self, t_ns: i64, idle: bool, m: &sm::ArenaState, out: &mut DeciderOutput) {
         if idle {
             let d = self.pacer.decide_at(convert::seconds(&m.header.stamp), || convert::arena_of_checked(m));
             self.publish(d, out);
         }
-        self.done = t_ns;
-        self.states.drop_through(t_ns);
         self.idle_after.drop_through(self.clock.prev(t_ns));
     }
 
     fn publish(&mut self, d: Decision, out: &mut DeciderOutput) {
         self.last_decision = Some(d);
         out.decisions.push(convert::decision_msg(&d, self.policy.as_str()));
+    }
+}
+
+/// Whether the planner is idle at the step stamped `t_ns` (from its report of the step
+/// before; idle at the first step), if known yet.
+fn idle_at(clock: StepClock, idle_after: &StepBuffer<bool>, t_ns: i64) -> Option<bool> {
+    if clock.is_first(t_ns) {
+        Some(true)
+    } else {
+        idle_after.get(clock.prev(t_ns)).copied()
     }
 }

@@ -21,7 +21,7 @@ use shepherd_msgs::shepherd_msgs::msg as sm;
 use shepherd_msgs::visualization_msgs::msg::MarkerArray;
 
 use crate::convert;
-use crate::lockstep::{BadInput, StepBuffer, StepClock};
+use crate::lockstep::{Arrival, BadInput, StepBuffer, StepClock, StepJoin};
 use crate::rules::{GameRules, RulesLoadError};
 use crate::topics;
 
@@ -98,10 +98,10 @@ pub struct EstimatorStepper {
     sensor_period: u64,
     lockstep: bool,
     frames: StepBuffer<Frame>,
-    drones: StepBuffer<DroneState>,
+    /// Steps by their odometry (which carries the step), waiting for the step's frame and
+    /// the planner's report of the step before.
+    join: StepJoin<DroneState>,
     statuses: StepBuffer<PlannerStatus>,
-    /// The last step estimated (ns), -1 before the first.
-    done: i64,
     /// Game time of the latest state published: a re-sent step gets it again (estimating
     /// again at the same time, with nothing applied since, gives the same state).
     last_t: Option<f64>,
@@ -114,7 +114,7 @@ impl EstimatorStepper {
     /// `sensor_period`: control steps between sensor frames (lockstep waits for a frame on
     /// those steps).
     pub fn new(est: ArenaEstimator, clock: StepClock, sensor_period: u64, lockstep: bool) -> Self {
-        EstimatorStepper { est, clock, sensor_period, lockstep, frames: StepBuffer::default(), drones: StepBuffer::default(), statuses: StepBuffer::default(), done: -1, last_t: None, markers: None, gate: convert::FrameGate::default() }
+        EstimatorStepper { est, clock, sensor_period, lockstep, frames: StepBuffer::default(), join: StepJoin::default(), statuses: StepBuffer::default(), last_t: None, markers: None, gate: convert::FrameGate::default() }
     }
 
     /// The stepper as the node's parameters set it up, markers included.
@@ -202,10 +202,7 @@ impl EstimatorStepper {
         let t_ns = m.header.stamp.to_nanos();
         // The plant re-sent a step (its odometry came again): something it waits for was
         // lost downstream.
-        let resend = t_ns <= self.done || self.drones.contains(t_ns);
-        if t_ns > self.done {
-            self.drones.insert(t_ns, d);
-        }
+        let resend = self.join.offer(t_ns, d) != Arrival::New;
         let before = out.states.len();
         self.ready(out);
         // Send the latest state again so the chain can answer (identical, so harmless if
@@ -220,27 +217,27 @@ impl EstimatorStepper {
 
     /// Estimates every step whose inputs are complete, in order.
     fn ready(&mut self, out: &mut EstimatorOutput) {
-        while let Some(t_ns) = self.drones.first_after(self.done) {
-            let needs_frame = self.clock.index(t_ns).is_multiple_of(self.sensor_period);
-            let prev = self.clock.prev(t_ns);
-            let status_ready = self.clock.is_first(t_ns) || self.statuses.contains(prev);
-            if (needs_frame && !self.frames.contains(t_ns)) || !status_ready {
-                break;
-            }
+        let (clock, sensor_period) = (self.clock, self.sensor_period);
+        loop {
+            let (frames, statuses) = (&self.frames, &self.statuses);
+            let ready = |t_ns: i64| {
+                let needs_frame = clock.index(t_ns).is_multiple_of(sensor_period);
+                let status_ready = clock.is_first(t_ns) || statuses.contains(clock.prev(t_ns));
+                (!needs_frame || frames.contains(t_ns)) && status_ready
+            };
+            let Some((t_ns, d)) = self.join.next_ready(ready) else { break };
+            let prev = clock.prev(t_ns);
             if let Some(s) = self.statuses.take(prev) {
                 apply_status(&mut self.est, &s);
             }
             if let Some(f) = self.frames.take(t_ns) {
                 apply_frame(&mut self.est, &f, &mut out.bad);
             }
-            let d = self.drones.take(t_ns).expect("first_after returned a present stamp");
             if let Err(e) = self.est.on_drone_state(&d) {
                 out.bad.push((topics::DRONE_ODOM.name, e.to_string()));
             }
             let e = self.est.estimate(d.t);
             self.publish(convert::arena_msg(&e), out);
-            self.done = t_ns;
-            self.drones.drop_through(t_ns);
             self.frames.drop_through(t_ns);
             self.statuses.drop_through(prev);
         }

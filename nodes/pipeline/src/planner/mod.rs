@@ -13,7 +13,7 @@ use shepherd_msgs::shepherd_msgs::msg as sm;
 use trajectory_planner::{PlannerParams, ThreePhasePlanner};
 
 use crate::convert;
-use crate::lockstep::{BadInput, StepBuffer};
+use crate::lockstep::{Arrival, StepJoin, BadInput, StepBuffer};
 use crate::rules::{GameRules, RulesLoadError};
 use crate::topics;
 
@@ -65,12 +65,12 @@ impl PlannerOutput {
 pub struct PlannerStepper {
     planner: ThreePhasePlanner,
     lockstep: bool,
-    states: StepBuffer<ArenaEstimate>,
+    /// Steps by their arena state, waiting (while the planner is idle) for the step's decision.
+    join: StepJoin<ArenaEstimate>,
     decisions: StepBuffer<Decision>,
     /// Free-running: the decider's latest decision, not yet flown.
     latest_decision: Option<Decision>,
-    /// The last step flown (ns), -1 before the first, and what it gave.
-    done: i64,
+    /// What the last step flown gave.
     last_out: Option<(TrajectorySetpoint, PlannerStatus)>,
     /// Input frames refused so far (each reported once).
     gate: convert::FrameGate,
@@ -78,7 +78,7 @@ pub struct PlannerStepper {
 
 impl PlannerStepper {
     pub fn new(planner: ThreePhasePlanner, lockstep: bool) -> Self {
-        PlannerStepper { planner, lockstep, states: StepBuffer::default(), decisions: StepBuffer::default(), latest_decision: None, done: -1, last_out: None, gate: convert::FrameGate::default() }
+        PlannerStepper { planner, lockstep, join: StepJoin::default(), decisions: StepBuffer::default(), latest_decision: None, last_out: None, gate: convert::FrameGate::default() }
     }
 
     pub fn from_params(p: &PlannerNodeParams) -> Result<Self, RulesLoadError> {
@@ -118,40 +118,38 @@ impl PlannerStepper {
             return;
         }
         let t_ns = m.header.stamp.to_nanos();
-        if t_ns > self.done {
-            let resent = self.states.contains(t_ns);
-            self.states.insert(t_ns, a);
-            self.ready(out);
-            if let (true, true, Some(last)) = (resent, self.done < t_ns, &self.last_out) {
-                // Re-sent while this step waits for its decision: the decider may lack the
-                // status of the step before (lost, or the decider was restarted); send the
-                // last step's messages again (the plant ignores the stale setpoint).
-                out.steps.push(messages(last));
+        match self.join.offer(t_ns, a) {
+            Arrival::New => self.ready(out),
+            Arrival::Again => {
+                self.ready(out);
+                if let (true, Some(last)) = (self.join.done() < t_ns, &self.last_out) {
+                    // Re-sent while this step waits for its decision: the decider may lack
+                    // the status of the step before (lost, or the decider was restarted);
+                    // send the last step's messages again (the plant ignores the stale
+                    // setpoint).
+                    out.steps.push(messages(last));
+                }
             }
-        } else if let (true, Some(last)) = (t_ns == self.done, &self.last_out) {
-            // The plant re-sent this step: the setpoint or the status may have been lost;
-            // send them again (identical).
-            out.steps.push(messages(last));
+            Arrival::Answered => {
+                if let Some(last) = &self.last_out {
+                    // The plant re-sent this step: the setpoint or the status may have been
+                    // lost; send them again (identical).
+                    out.steps.push(messages(last));
+                }
+            }
+            Arrival::Stale => {}
         }
     }
 
     /// Flies every step whose inputs are complete, in order.
     fn ready(&mut self, out: &mut PlannerOutput) {
-        while let Some(t_ns) = self.states.first_after(self.done) {
-            let d = if self.planner.is_idle() {
-                match self.decisions.take(t_ns) {
-                    Some(d) => Some(d),
-                    None => break,
-                }
-            } else {
-                None
-            };
-            let a = self.states.take(t_ns).expect("first_after returned a present stamp");
+        loop {
+            let (idle, decisions) = (self.planner.is_idle(), &self.decisions);
+            let Some((t_ns, a)) = self.join.next_ready(|t| !idle || decisions.contains(t)) else { break };
+            let d = if idle { self.decisions.take(t_ns) } else { None };
             let flown = self.fly(&a, d, &mut out.bad);
             out.steps.push(messages(&flown));
             self.last_out = Some(flown);
-            self.done = t_ns;
-            self.states.drop_through(t_ns);
             self.decisions.drop_through(t_ns);
         }
     }

@@ -16,7 +16,7 @@ use sim_plant::{Autopilot, AutopilotCommand, AutopilotParams, Refusal, Stack, Wo
 
 use shepherd_msgs::px4_msgs::msg as px4;
 
-use crate::lockstep::StepBuffer;
+use crate::lockstep::StepJoin;
 
 /// What the plant speaks to the node set.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -43,8 +43,9 @@ pub struct FlightStack {
     pub autopilot: Autopilot,
     pub pose: ArenaPose,
     lockstep: bool,
-    targets: StepBuffer<TrajectorySetpoint>,
-    beats: StepBuffer<()>,
+    /// The wire's setpoints and (PX4) offboard heartbeats by the step they are for.
+    targets: StepJoin<TrajectorySetpoint>,
+    beats: StepJoin<()>,
     /// PX4 needs a heartbeat with each lockstep setpoint; MAVLink's target is its own.
     heartbeat_token: bool,
     commands: Vec<(i64, AutopilotCommand, Asker)>,
@@ -57,8 +58,8 @@ impl FlightStack {
             autopilot: Autopilot::new(stack, params, &world.drone),
             pose,
             lockstep,
-            targets: StepBuffer::default(),
-            beats: StepBuffer::default(),
+            targets: StepJoin::default(),
+            beats: StepJoin::default(),
             heartbeat_token: stack == Stack::Px4,
             commands: Vec::new(),
             answers: Vec::new(),
@@ -68,9 +69,7 @@ impl FlightStack {
     /// A setpoint from the wire, stamped `stamp_ns` (in the world frame already).
     pub fn target(&mut self, stamp_ns: i64, sp: TrajectorySetpoint, world: &World) {
         if self.lockstep {
-            if stamp_ns >= world.t_ns {
-                self.targets.insert(stamp_ns, sp);
-            }
+            self.targets.offer(stamp_ns, sp);
         } else {
             self.autopilot.target(world.t, sp);
         }
@@ -79,9 +78,7 @@ impl FlightStack {
     /// PX4's offboard heartbeat, stamped `stamp_ns`.
     pub fn heartbeat(&mut self, stamp_ns: i64, world: &World) {
         if self.lockstep {
-            if stamp_ns >= world.t_ns {
-                self.beats.insert(stamp_ns, ());
-            }
+            self.beats.offer(stamp_ns, ());
         } else {
             self.autopilot.heartbeat(world.t);
         }
@@ -104,7 +101,7 @@ impl FlightStack {
 
     /// Lockstep: whether the wire's setpoint for the step at `t_ns` is in.
     pub fn has_step(&self, t_ns: i64) -> bool {
-        self.targets.contains(t_ns) && (!self.heartbeat_token || self.beats.contains(t_ns))
+        self.targets.has(t_ns) && (!self.heartbeat_token || self.beats.has(t_ns))
     }
 
     /// The answers to the commands applied so far.
@@ -125,14 +122,12 @@ impl FlightStack {
                 let r = self.autopilot.command(world.t, cmd, &world.drone);
                 self.answers.push((asker, r));
             }
-            if self.beats.take(t_ns).is_some() {
+            if self.beats.take_step(t_ns).is_some() {
                 self.autopilot.heartbeat(world.t);
             }
-            if let Some(sp) = self.targets.take(t_ns) {
+            if let Some(sp) = self.targets.take_step(t_ns) {
                 self.autopilot.target(world.t, sp);
             }
-            self.targets.drop_through(t_ns);
-            self.beats.drop_through(t_ns);
         }
         let sp = self.autopilot.control(world.t, &world.drone);
         if world.finished() {

@@ -19,7 +19,7 @@ use shepherd_msgs::shepherd_msgs::msg as sm;
 use sim_plant::{GameEvent, Sensor, SensorFrame, SensorParams, World};
 
 use crate::convert;
-use crate::lockstep::{BadInput, StepBuffer, StepClock, MAX_RATE_HZ};
+use crate::lockstep::{BadInput, StepClock, StepJoin, MAX_RATE_HZ};
 pub use flight_stack::{Asker, FlightStack, PlantInterface};
 use crate::rules::{GameRules, RulesLoadError};
 use crate::topics;
@@ -116,7 +116,8 @@ pub struct PlantStepper {
     lockstep: bool,
     /// The sensor frame of the current step, if it is a sensor step (drawn once).
     frame: Option<SensorFrame>,
-    pending: StepBuffer<TrajectorySetpoint>,
+    /// Lockstep: the setpoints by the step they are for.
+    pending: StepJoin<TrajectorySetpoint>,
     last_sp: TrajectorySetpoint,
     /// Setpoint frames refused so far (each reported once).
     gate: convert::FrameGate,
@@ -137,7 +138,7 @@ impl PlantStepper {
         let sensor_period = game_model::time::sensor_period_steps(control_rate_hz, sensor.params().rate_hz);
         let last_sp = TrajectorySetpoint::hold(0.0, world.drone.pos);
         let clock = StepClock::new(control_rate_hz).starting_at(world.t_ns);
-        let mut s = PlantStepper { world, sensor, clock, sensor_period, dt: 1.0 / control_rate_hz, lockstep, frame: None, pending: StepBuffer::default(), last_sp, gate: convert::FrameGate::default(), stack: None, home_amsl: 0.0, after_game_s: 0.0, last_target_ns: -1, link_down: None, link_was_down: false };
+        let mut s = PlantStepper { world, sensor, clock, sensor_period, dt: 1.0 / control_rate_hz, lockstep, frame: None, pending: StepJoin::default(), last_sp, gate: convert::FrameGate::default(), stack: None, home_amsl: 0.0, after_game_s: 0.0, last_target_ns: -1, link_down: None, link_was_down: false };
         s.observe();
         s
     }
@@ -360,10 +361,7 @@ impl PlantStepper {
         self.gate.admit(topics::SETPOINT.name, "shepherd_msgs/TrajectorySetpoint", "header.frame_id", &m.header.frame_id, &[convert::FRAME])?;
         let sp = convert::setpoint_from(m).map_err(|e| Some((topics::SETPOINT.name, e.to_string())))?;
         if self.lockstep {
-            let t_ns = m.header.stamp.to_nanos();
-            if t_ns >= self.world.t_ns {
-                self.pending.insert(t_ns, sp);
-            }
+            self.pending.offer(m.header.stamp.to_nanos(), sp);
         } else {
             self.last_sp = sp;
         }
@@ -374,7 +372,7 @@ impl PlantStepper {
     pub fn has_setpoint(&self) -> bool {
         match &self.stack {
             Some(st) => st.has_step(self.world.t_ns),
-            None => self.pending.contains(self.world.t_ns),
+            None => self.pending.has(self.world.t_ns),
         }
     }
 
@@ -388,10 +386,9 @@ impl PlantStepper {
             self.observe();
             return &self.world.events()[n..];
         }
-        if let Some(sp) = self.pending.take(self.world.t_ns) {
+        if let Some(sp) = self.pending.take_step(self.world.t_ns) {
             self.last_sp = sp;
         }
-        self.pending.drop_through(self.world.t_ns);
         let n = self.world.events().len();
         self.world.step(&self.last_sp, self.dt);
         self.observe();
