@@ -6,6 +6,7 @@
 //! - the pipeline (steppers and node executables) depends on the cores, `node_runtime`
 //!   and `shepherd_msgs` only among this workspace's crates, and neither it nor the
 //!   recorder node links the CLI, the harness, plotters, indicatif or clap's derive macros;
+//! - the launcher (launch files and the process supervisor) is generic: no game crate, no DDS;
 //! - the CLI (`shepherd`) and the node packages are leaves: nothing depends on them.
 
 use std::collections::{BTreeMap, BTreeSet};
@@ -115,4 +116,13 @@ fn the_cli_and_the_node_packages_are_leaves() {
     }
     // The harness is a tool library: only the CLI uses it.
     assert_eq!(g.dependents("sim_harness"), vec!["shepherd".to_string()]);
+}
+
+#[test]
+fn the_launcher_is_generic_and_links_no_dds() {
+    let g = graph();
+    let all = g.closure("launcher");
+    for banned in CORES.iter().copied().chain(["pipeline", "node_runtime", "shepherd_msgs", "rosbag", "sim_harness", "shepherd", "ros2-client", "rustdds", "mcap"]) {
+        assert!(!all.contains(banned), "the launcher links {banned}");
+    }
 }

@@ -4,9 +4,8 @@
 //! `/sim/ground_truth`, stops every node cleanly at the end of the game or on Ctrl-C, and
 //! reports the score, the speed and each node's peak memory.
 
-pub mod plan;
 pub mod saved;
-pub mod supervisor;
+pub use launcher::{plan, supervisor};
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -23,7 +22,7 @@ use shepherd_msgs::shepherd_msgs::msg as sm;
 
 use crate::cli::LaunchArgs;
 pub use plan::{LaunchError, LaunchPlan, NodeSpec};
-use supervisor::Supervisor;
+use launcher::ProcessSupervisor;
 
 /// The parameters a node started as `spec` resolves (its `--ros-args` and parameter files,
 /// as the node itself reads them).
@@ -212,7 +211,7 @@ pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes:
     }
     let mut games: Vec<Watched> = namespaces.iter().map(|ns| Watched { namespace: ns.clone(), score: None, truth: None }).collect();
     let start = Instant::now();
-    let mut nodes = Supervisor::new(quiet_nodes);
+    let mut nodes = ProcessSupervisor::new(quiet_nodes);
     if let Some(b) = bag {
         nodes.start(&recorder(b, plan))?;
         // Let the recorder come up before the game starts.

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use tokio::io::{AsyncBufReadExt, AsyncRead, BufReader};
 
-use super::plan::NodeSpec;
+use crate::plan::NodeSpec;
 
 #[derive(Debug, thiserror::Error)]
 #[error("cannot start node '{name}' ({}): {source}", exec.display())]
@@ -54,7 +54,7 @@ pub struct Exited {
 }
 
 /// The node processes of a launch.
-pub struct Supervisor {
+pub struct ProcessSupervisor {
     children: Vec<Running>,
     /// Forward only warnings and errors.
     quiet: bool,
@@ -105,9 +105,9 @@ fn peak_rss(pid: u32) -> Option<u64> {
     status.lines().find_map(|l| l.strip_prefix("VmHWM:")).and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
 }
 
-impl Supervisor {
-    pub fn new(quiet: bool) -> Supervisor {
-        Supervisor { children: Vec::new(), quiet }
+impl ProcessSupervisor {
+    pub fn new(quiet: bool) -> ProcessSupervisor {
+        ProcessSupervisor { children: Vec::new(), quiet }
     }
 
     pub fn start(&mut self, n: &NodeSpec) -> Result<(), StartError> {

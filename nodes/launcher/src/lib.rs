@@ -1,0 +1,11 @@
+//! Launching a ROS 2 node set from YAML launch files, as `ros2 launch` does: `plan` expands
+//! a launch file into the nodes to start (launch_ros's semantics), `supervisor` runs them as
+//! child processes (output forwarding, respawn, peak memory, clean stop). Generic:
+//! nothing here knows the game; the `shepherd launch` command adds the game's side (assets,
+//! score, outcome).
+
+pub mod plan;
+pub mod supervisor;
+
+pub use plan::{LaunchError, LaunchPlan, NodeSpec};
+pub use supervisor::ProcessSupervisor;
