@@ -112,6 +112,31 @@ fn lockstep_dds_game_equals_in_process_game_iarc_paper_lut() {
     std::fs::remove_dir_all(&cache).ok();
 }
 
+/// Issue 23 item 1: a node executable given `--help` prints its parameters (with their
+/// descriptions) and exits 0 without starting as a node, which would run until stopped
+/// (hence the time limit); an option outside `--ros-args` is an error naming it, with the
+/// same listing, exit 2. Each node's listing names the parameters every game node has
+/// (`use_sim_time`, as rclcpp declares it, and `lockstep`) and one of its own groups.
+#[test]
+fn a_node_given_help_lists_its_parameters_and_never_starts() {
+    netns::require_unshare();
+    netns::require_nodes();
+    for (node, own) in [("sim_plant", "sensor.*"), ("arena_estimator", "estimator.*"), ("lut_decider", "policy = "), ("trajectory_planner", "planner.*"), ("px4_bridge", "supervisor.*"), ("mavlink_bridge", "supervisor.*")] {
+        let out = netns::isolated(&format!("exec timeout 20 {} --help", netns::bin(node)), "").output().unwrap();
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert_eq!(out.status.code(), Some(0), "{node} --help: {}\n{text}{}", out.status, String::from_utf8_lossy(&out.stderr));
+        assert!(text.starts_with(&format!("Usage: {node} [--ros-args")), "{node}: {text}");
+        for want in ["use_sim_time = false", "lockstep = ", own] {
+            assert!(text.contains(want), "{node} --help lacks '{want}':\n{text}");
+        }
+        assert!(text.lines().filter(|l| l.starts_with("      ") && l.trim().len() > 12).count() >= 5, "{node}: no descriptions:\n{text}");
+        let bad = netns::isolated(&format!("exec timeout 20 {} --frobnicate --ros-args -p lockstep:=false", netns::bin(node)), "").output().unwrap();
+        let err = String::from_utf8_lossy(&bad.stderr);
+        assert_eq!(bad.status.code(), Some(2), "{node} --frobnicate: {}\n{err}", bad.status);
+        assert!(err.contains("unknown option '--frobnicate'") && err.contains("use_sim_time = false"), "{node}: {err}");
+    }
+}
+
 /// TX packets on the test's extra interface before and after a launched game.
 fn packets_on_extra_interface(range: &str) -> (u64, u64) {
     packets_on_extra_interface_with(range, "")
@@ -290,11 +315,11 @@ fn a_fast_dds_client_as_rmw_fastrtps_gets_and_sets_parameters() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// The README's topic table: (fully qualified name in the root namespace, publisher QoS,
+/// The topic table of docs/nodes.md: (fully qualified name in the root namespace, publisher QoS,
 /// subscription QoS) as its text states them.
-/// The README topic table's rows: (name, publisher QoS, subscription QoS, publisher).
-fn readme_topic_table() -> Vec<(String, String, String, String)> {
-    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+/// The topic table's rows (docs/nodes.md): (name, publisher QoS, subscription QoS, publisher).
+fn documented_topic_table() -> Vec<(String, String, String, String)> {
+    let readme = std::fs::read_to_string(root().join("docs/nodes.md")).unwrap();
     readme
         .lines()
         .filter_map(|l| {
@@ -316,7 +341,7 @@ fn flight_stack_topic(name: &str) -> bool {
 /// peer part (b): a Fast DDS subscriber (the DDS under ROS 2's default RMW, types from IDL
 /// derived by hand from the .msg files) decodes the arena state of a launched, recorded
 /// game; what Fast DDS discovery reports of every publisher and every subscription of the
-/// node set has the reliability and durability that the README's topic table promises
+/// node set has the reliability and durability that docs/nodes.md's topic table promises
 /// (sensor subscriptions best effort, `/clock` best effort, the score and the static
 /// markers transient local); and every one of those endpoints (the parameter services and
 /// the recorder's readers included) belongs to a node in `ros_discovery_info`, as
@@ -361,8 +386,8 @@ fn qos_per_topic_and_endpoints_per_node_as_fast_dds_sees_them_decoding_the_arena
     let endpoints: Vec<serde_json::Value> = all_endpoints.iter().filter(|e| !observers.iter().any(|me| e["guid"].as_str().unwrap().starts_with(me))).cloned().collect();
     let owner = owners(&graph);
     // The direct plant's game: the flight-stack topics have their own test below.
-    let table: Vec<_> = readme_topic_table().into_iter().filter(|t| !flight_stack_topic(&t.0)).collect();
-    assert!(table.len() >= 11, "README topic table: {table:?}");
+    let table: Vec<_> = documented_topic_table().into_iter().filter(|t| !flight_stack_topic(&t.0)).collect();
+    assert!(table.len() >= 11, "docs/nodes.md topic table: {table:?}");
     let words = |e: &serde_json::Value| format!("{}, {},", if e["reliable"] == true { "reliable" } else { "best effort" }, if e["transient_local"] == true { "transient local" } else { "volatile" });
     for (name, pub_qos, sub_qos, _) in &table {
         let dds = format!("rt{name}");
@@ -422,8 +447,8 @@ fn flight_stack_topics_have_the_qos_of_the_table_as_fast_dds_sees_them() {
     let owner = owners(&report);
     let words = |e: &serde_json::Value| format!("{}, {},", if e["reliable"] == true { "reliable" } else { "best effort" }, if e["transient_local"] == true { "transient local" } else { "volatile" });
     // PX4 1.16's names only (the unversioned vehicle_status is 1.15's).
-    let table: Vec<_> = readme_topic_table().into_iter().filter(|t| flight_stack_topic(&t.0) && t.0 != "/fmu/out/vehicle_status").collect();
-    assert!(table.len() >= 7, "README flight-stack rows: {table:?}");
+    let table: Vec<_> = documented_topic_table().into_iter().filter(|t| flight_stack_topic(&t.0) && t.0 != "/fmu/out/vehicle_status").collect();
+    assert!(table.len() >= 7, "docs/nodes.md flight-stack rows: {table:?}");
     for (name, pub_qos, sub_qos, _) in &table {
         let dds = format!("rt{name}");
         let of = |kind: &str| endpoints.iter().filter(|e| e["kind"] == kind && e["topic"] == dds.as_str()).collect::<Vec<_>>();

@@ -21,6 +21,10 @@ if ! dpkg -s $fastdds_pkgs >/dev/null 2>&1; then
     || { $sudo apt-get update -q >/dev/null && $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -q $fastdds_pkgs >/dev/null; }
 fi
 tests/interop/fastdds/build.sh target/fastdds >/dev/null
+# Every crate `cargo metadata` resolves for this host (tests/layering.rs reads it offline),
+# some of which a build alone never downloads. Without a network (a re-run in a namespace)
+# the registry cache from an earlier run has to do.
+cargo fetch --quiet || echo "tests/run.sh: cargo fetch failed (no network?); using the local registry cache" >&2
 export SHEPHERD_PYTHON="$PWD/.venv/bin/python"
 cargo build --release --workspace
 status=0

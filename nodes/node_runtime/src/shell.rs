@@ -10,7 +10,8 @@ use futures::stream::{SelectAll, Stream, StreamExt};
 use shepherd_msgs::RosMessage;
 use tokio::sync::watch;
 
-use crate::params::NodeParameters;
+use crate::args::RosArgs;
+use crate::params::{flatten, NodeParameters};
 use crate::ros::RosNode;
 use crate::topic::TopicDef;
 use crate::RuntimeError;
@@ -34,6 +35,19 @@ where
     Fut: Future<Output = Result<(), E>>,
     E: From<RuntimeError> + AsRef<dyn std::error::Error + Send + Sync + 'static>,
 {
+    // `--help`, or anything outside `--ros-args` (a node takes no options of its own): the
+    // parameters and how to set them, before anything joins the network.
+    let argv: Vec<String> = std::env::args().skip(1).collect();
+    let outside = RosArgs::parse(argv, default_name).map(|a| a.other).unwrap_or_default();
+    if let Some(first) = outside.first() {
+        let help = usage::<P>(default_name, live);
+        if first == "--help" || first == "-h" {
+            print!("{help}");
+            std::process::exit(0);
+        }
+        eprint!("[ERROR] [{default_name}]: unknown option '{first}' (a node takes its settings as parameters, after --ros-args)\n\n{help}");
+        std::process::exit(2);
+    }
     let rt = match tokio::runtime::Builder::new_current_thread().enable_all().build() {
         Ok(rt) => rt,
         Err(e) => {
@@ -56,6 +70,32 @@ where
     }
     // Let the last samples (and the node's leave announcement) go out.
     std::thread::sleep(std::time::Duration::from_millis(100));
+}
+
+/// A node executable's `--help`: how to run it, and each parameter (dotted names for the
+/// fields of a group) with its default and its description; `live` ones can be set while
+/// it runs.
+pub fn usage<P: NodeParameters>(node: &str, live: &[&str]) -> String {
+    let mut s = format!(
+        "Usage: {node} [--ros-args [-p NAME:=VALUE]... [--params-file FILE]... [-r FROM:=TO]... [--log-level [NAME:=]LEVEL]]\n\n\
+         A ROS 2 node; it takes its settings as parameters (ros2 param, launch files). Parameters,\n\
+         with their defaults ('live': may be set while it runs, e.g. ros2 param set):\n"
+    );
+    let defaults = flatten(&P::default());
+    for (name, doc) in P::descriptions() {
+        let mine: Vec<_> = defaults.iter().filter(|(k, _)| k == name || k.starts_with(&format!("{name}."))).collect();
+        let tag = if live.contains(&name) { " (live)" } else { "" };
+        match mine.as_slice() {
+            [(k, v)] if k == name => s.push_str(&format!("\n  {name} = {v}{tag}\n      {doc}\n")),
+            _ => {
+                s.push_str(&format!("\n  {name}.*{tag}\n      {doc}\n"));
+                for (k, v) in mine {
+                    s.push_str(&format!("      {k} = {v}\n"));
+                }
+            }
+        }
+    }
+    s
 }
 
 /// What waiting on an inbox gave.

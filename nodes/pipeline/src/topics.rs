@@ -1,5 +1,5 @@
 //! Every topic of the node set, with its type, QoS, publisher and subscribers: the one place
-//! topic names and QoS are defined (the README's topic table is checked against this list).
+//! topic names and QoS are defined (docs/nodes.md's topic table is checked against this list).
 
 use node_runtime::{Qos, TopicDef, TopicRow, CLOCK_QOS, CLOCK_TOPIC};
 use shepherd_msgs::{nav_msgs, px4_msgs, rosgraph_msgs, shepherd_msgs as sm, tf2_msgs, visualization_msgs};
@@ -87,13 +87,13 @@ pub fn all() -> Vec<TopicRow> {
 #[cfg(test)]
 mod tests {
     #[test]
-    fn readme_topic_table_matches_the_code() {
-        let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../README.md")).expect("README.md");
+    fn the_documented_topic_table_matches_the_code() {
+        let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/nodes.md")).expect("docs/nodes.md");
         let missing: Vec<String> = super::all()
             .iter()
             .map(|t| format!("| `{}` | `{}` | {} | {} | {} | {} | {} |", t.name, t.type_name, t.qos, t.sub_qos, t.publisher, t.subscribers.join(", "), t.why))
             .filter(|row| !readme.contains(row.as_str()))
             .collect();
-        assert!(missing.is_empty(), "README.md lacks or misstates the rows:\n{}", missing.join("\n"));
+        assert!(missing.is_empty(), "docs/nodes.md lacks or misstates the rows:\n{}", missing.join("\n"));
     }
 }
