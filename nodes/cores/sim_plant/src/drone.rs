@@ -8,6 +8,62 @@ use nalgebra::{Vector2, Vector3};
 use game_model::rules::DroneRules;
 use game_model::{DroneState, TrajectorySetpoint};
 
+/// A vehicle model: how the drone's body moves under a setpoint. The world keeps the body
+/// (`Drone`: position, velocity, yaw, what contacts, collisions and the sensor see) and
+/// hands it to its model each step; a model with more state of its own (a rigid-body
+/// quadrotor's attitude, rates and rotor speeds) keeps it inside itself. Adding one is
+/// adding a type here (and its name to [`VehicleModelName`]): the world does not change.
+pub trait VehicleModel: Send + Sync + std::fmt::Debug {
+    /// The model's name, as the plant's `vehicle_model` parameter spells it.
+    fn name(&self) -> &'static str;
+    /// Advances `body` by `dt` following `sp`. `floor` is the height of what is below the
+    /// drone (ground, or a robot's top plate).
+    fn step(&mut self, body: &mut Drone, rules: &DroneRules, sp: &TrajectorySetpoint, dt: f64, floor: f64);
+    fn boxed_clone(&self) -> Box<dyn VehicleModel>;
+}
+
+impl Clone for Box<dyn VehicleModel> {
+    fn clone(&self) -> Self {
+        self.boxed_clone()
+    }
+}
+
+/// The vehicle models there are.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum VehicleModelName {
+    /// [`PointVehicle`]: a setpoint-following point with speed and acceleration limits.
+    #[default]
+    Point,
+}
+
+impl VehicleModelName {
+    pub fn instantiate(self) -> Box<dyn VehicleModel> {
+        match self {
+            VehicleModelName::Point => Box::new(PointVehicle),
+        }
+    }
+}
+
+/// The point vehicle (the paper's simulation and the default): the body follows position /
+/// velocity setpoints through a position loop, with speed and acceleration limits and a
+/// first-order velocity response ([`Drone::step`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct PointVehicle;
+
+impl VehicleModel for PointVehicle {
+    fn name(&self) -> &'static str {
+        "point"
+    }
+    fn step(&mut self, body: &mut Drone, rules: &DroneRules, sp: &TrajectorySetpoint, dt: f64, floor: f64) {
+        body.step(rules, sp, dt, floor);
+    }
+    fn boxed_clone(&self) -> Box<dyn VehicleModel> {
+        Box::new(*self)
+    }
+}
+
+/// The drone's body as the world sees it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Drone {
     pub pos: Vector3<f64>,

@@ -11,7 +11,7 @@ use game_model::rng::{stream, Stream};
 use game_model::contact::{contact_zones, within_reach, ContactLatch};
 use game_model::{GroundRobot, ObstacleRobot, RobotStatus, Rules, TrajectorySetpoint};
 
-use crate::drone::Drone;
+use crate::drone::{Drone, PointVehicle, VehicleModel};
 
 /// Something that happened in the game.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -59,6 +59,8 @@ pub struct World {
     pub start_y: Vec<f64>,
     pub obstacles: Vec<ObstacleRobot>,
     pub drone: Drone,
+    /// How the drone's body moves (the point vehicle unless `with_vehicle` says otherwise).
+    vehicle: Box<dyn VehicleModel>,
     latches: Vec<ContactLatch>,
     obstacle_latch: Vec<bool>,
     collisions: u32,
@@ -97,9 +99,21 @@ impl World {
             start_y,
             obstacles,
             drone,
+            vehicle: Box::new(PointVehicle),
             collisions: 0,
             events: Vec::new(),
         }
+    }
+
+    /// The same world with the drone moved by `vehicle`.
+    pub fn with_vehicle(mut self, vehicle: Box<dyn VehicleModel>) -> World {
+        self.vehicle = vehicle;
+        self
+    }
+
+    /// The vehicle model's name.
+    pub fn vehicle(&self) -> &'static str {
+        self.vehicle.name()
     }
 
     /// Every event so far.
@@ -177,7 +191,7 @@ impl World {
         let t1 = game_model::time::from_nanos(self.t_ns);
         let dt = t1 - t0;
         let floor = self.floor_under_drone();
-        self.drone.step(&self.rules.drone, setpoint, dt, floor);
+        self.vehicle.step(&mut self.drone, &self.rules.drone, setpoint, dt, floor);
 
         self.step_obstacles(dt);
         for robot in &mut self.robots {
@@ -213,7 +227,7 @@ impl World {
         self.t_ns += game_model::time::to_nanos(dt);
         let t1 = game_model::time::from_nanos(self.t_ns);
         let floor = self.floor_under_drone();
-        self.drone.step(&self.rules.drone, setpoint, t1 - self.t, floor);
+        self.vehicle.step(&mut self.drone, &self.rules.drone, setpoint, t1 - self.t, floor);
         self.t = t1;
     }
 
@@ -441,6 +455,48 @@ mod tests {
         assert_eq!(s.herded, 1);
         assert!((s.driven_distance - 4.0).abs() < 1e-9);
         assert!(w.t < 5.0 + 4.0 / 0.33 + 0.1, "ends when no robot can move");
+    }
+
+    /// A vehicle model the world has never seen: it puts the drone wherever the setpoint
+    /// says, at once. The world must fly the drone through it (and judge contacts on where
+    /// it put the body), as it will a rigid-body quadrotor.
+    #[derive(Clone, Debug)]
+    struct Teleport {
+        steps: u32,
+    }
+
+    impl VehicleModel for Teleport {
+        fn name(&self) -> &'static str {
+            "teleport"
+        }
+        fn step(&mut self, body: &mut Drone, _: &game_model::rules::DroneRules, sp: &TrajectorySetpoint, _: f64, floor: f64) {
+            self.steps += 1;
+            let [x, y, z] = sp.position.map(|c| c.unwrap_or(0.0));
+            body.pos = Vector3::new(x, y, z.max(floor));
+            body.vel = Vector3::zeros();
+        }
+        fn boxed_clone(&self) -> Box<dyn VehicleModel> {
+            Box::new(self.clone())
+        }
+    }
+
+    #[test]
+    fn the_world_moves_the_drone_through_its_vehicle_model() {
+        let rules = PresetName::Paper.rules();
+        let w = World::new(rules.clone(), 1);
+        assert_eq!(w.vehicle(), "point");
+        let target = w.robots[0].pos;
+        let mut w = w.with_vehicle(Box::new(Teleport { steps: 0 }));
+        assert_eq!(w.vehicle(), "teleport");
+        // One step to a point above robot 0's top plate at touching height: a point
+        // vehicle (at most 3 m/s from the ground) could not be there; the teleport is.
+        let sp = TrajectorySetpoint::hold(0.0, Vector3::new(target.x, target.y, rules.robots.height + 0.01));
+        let events = w.step(&sp, 0.02).to_vec();
+        assert!((w.drone.pos.xy() - target).norm() < 0.1 && w.drone.pos.z > rules.robots.height, "{:?}", w.drone.pos);
+        assert!(events.iter().any(|e| matches!(e.kind, GameEventKind::TopTouch { robot: 0 })), "the world judged contacts on the model's body: {events:?}");
+        let mut copy = w.clone();
+        copy.fly_after_game(&sp, 0.02);
+        assert_eq!(copy.vehicle(), "teleport", "a cloned world keeps its model");
     }
 
     #[test]

@@ -10,7 +10,7 @@ pub mod flight_stack;
 use flight_supervisor::ArenaPose;
 use game_model::{PresetName, TrajectorySetpoint};
 use shepherd_msgs::px4_msgs::msg as px4;
-use sim_plant::{AutopilotParams, Stack};
+use sim_plant::{VehicleModelName, AutopilotParams, Stack};
 use node_runtime::node_parameters;
 use node_runtime::params::{in_ranges, MAX_SECONDS};
 use shepherd_msgs::nav_msgs::msg::Odometry;
@@ -45,6 +45,9 @@ node_parameters! {
         pub control_rate_hz: f64 = 50.0,
         /// Detection sensor model.
         pub sensor: SensorParams = SensorParams::default(),
+        /// How the drone moves: point (a setpoint-following point vehicle with speed and
+        /// acceleration limits; sim_plant::VehicleModel is the seam for others).
+        pub vehicle_model: VehicleModelName = VehicleModelName::Point,
         /// Lockstep: re-send a step not answered within this, s (wall clock).
         pub resend_s: f64 = 0.5,
         /// Lockstep: after this long without the step's setpoint, warn and hold the last one, s.
@@ -145,7 +148,8 @@ impl PlantStepper {
 
     /// A new game as the node's parameters set it up.
     pub fn from_params(p: &PlantParams) -> Result<Self, RulesLoadError> {
-        let mut s = PlantStepper::new(World::new(p.rules()?, p.seed), Sensor::new(p.sensor.clone(), p.seed), p.control_rate_hz, p.lockstep);
+        let world = World::new(p.rules()?, p.seed).with_vehicle(p.vehicle_model.instantiate());
+        let mut s = PlantStepper::new(world, Sensor::new(p.sensor.clone(), p.seed), p.control_rate_hz, p.lockstep);
         let stack = match p.interface {
             PlantInterface::Direct => None,
             PlantInterface::Px4 => Some((Stack::Px4, p.px4.clone())),
