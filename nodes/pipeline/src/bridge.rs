@@ -211,6 +211,121 @@ impl VehicleLink {
     }
 }
 
+/// A flight stack's wire as the bridge loop sees it: the supervisor's link, and the wire
+/// form of a tick (what the bridge sends the stack).
+pub trait Wire {
+    type Out;
+    fn link(&mut self) -> &mut VehicleLink;
+    fn wire(&mut self, t: f64, out: &Outputs) -> Self::Out;
+}
+
+/// What the node set tells a bridge, whatever its wire.
+pub enum LinkInput {
+    Setpoint(sm::TrajectorySetpoint),
+    State(sm::ArenaState),
+    Score(sm::GameScore),
+    /// The live `land` parameter was set.
+    Land,
+}
+
+/// Subscribes a bridge's inbox to what the node set tells it (`/planner/setpoint`,
+/// `/arena/state`, `/sim/score`) and to its `land` parameter, each as `wrap(LinkInput)`.
+pub fn subscribe_link<E: 'static, P: LandParameter>(inbox: &mut node_runtime::Inbox<E>, ros: &mut node_runtime::RosNode, changes: tokio::sync::watch::Receiver<P>, wrap: fn(LinkInput) -> E) -> Result<(), node_runtime::RuntimeError> {
+    inbox.subscribe(ros, &topics::SETPOINT, move |m| wrap(LinkInput::Setpoint(m)))?;
+    inbox.subscribe(ros, &topics::ARENA_STATE, move |m| wrap(LinkInput::State(m)))?;
+    inbox.subscribe(ros, &topics::SCORE, move |m| wrap(LinkInput::Score(m)))?;
+    inbox.add(futures::stream::unfold(changes, move |mut rx| async move {
+        loop {
+            rx.changed().await.ok()?;
+            if rx.borrow_and_update().land() {
+                return Some((wrap(LinkInput::Land), rx));
+            }
+        }
+    }));
+    Ok(())
+}
+
+/// A bridge's parameters: whether `land` is set.
+pub trait LandParameter: Send + Sync + 'static {
+    fn land(&self) -> bool;
+}
+
+/// A supervisor tick to send: its `/supervisor/status` when due, and its wire form.
+pub struct Tick<O> {
+    pub status: Option<sm::SupervisorStatus>,
+    pub wire: O,
+}
+
+/// The node-set side of both bridge loops: keeps what the clock side needs to know.
+pub struct BridgeLoop {
+    lockstep: bool,
+    game_over: bool,
+    /// When the last planner setpoint came (wall clock): lockstep follows the vehicle on
+    /// the bridge's own clock once the steps have stopped after the game.
+    last_setpoint: std::time::Instant,
+}
+
+impl BridgeLoop {
+    pub fn new(lockstep: bool) -> BridgeLoop {
+        BridgeLoop { lockstep, game_over: false, last_setpoint: std::time::Instant::now() }
+    }
+
+    /// One input from the node set, heard at `now` (the node's clock); a setpoint ticks.
+    pub fn input<W: Wire>(&mut self, w: &mut W, input: LinkInput, now: f64) -> Option<Tick<W::Out>> {
+        match input {
+            LinkInput::Setpoint(m) => match w.link().planner_setpoint(&m, now) {
+                Ok((t, out)) => {
+                    self.last_setpoint = std::time::Instant::now();
+                    Some(Self::tick_of(w, t, &out))
+                }
+                Err(Some(bad)) => {
+                    crate::log_bad_input(&bad);
+                    None
+                }
+                Err(None) => None,
+            },
+            LinkInput::State(m) => {
+                if let Err(Some(bad)) = w.link().estimate(&m, now) {
+                    crate::log_bad_input(&bad);
+                }
+                None
+            }
+            LinkInput::Land => {
+                log::warn!("land requested (parameter land)");
+                w.link().land();
+                None
+            }
+            LinkInput::Score(m) => {
+                if m.finished && !self.game_over {
+                    self.game_over = true;
+                    log::info!("the game is over: landing");
+                    w.link().game_over();
+                }
+                None
+            }
+        }
+    }
+
+    /// The bridge's clock ticked at `now`: free-running, a supervisor tick; lockstep, one
+    /// only once the steps have stopped after the game (to follow the vehicle down).
+    pub fn clock<W: Wire>(&mut self, w: &mut W, now: f64) -> Option<Tick<W::Out>> {
+        if !self.lockstep {
+            let out = w.link().tick(now);
+            Some(Self::tick_of(w, now, &out))
+        } else if self.game_over && self.last_setpoint.elapsed() > std::time::Duration::from_secs(1) {
+            let (t, out) = w.link().idle_tick()?;
+            Some(Self::tick_of(w, t, &out))
+        } else {
+            None
+        }
+    }
+
+    fn tick_of<W: Wire>(w: &mut W, t: f64, out: &Outputs) -> Tick<W::Out> {
+        let status = w.link().status_due(t, out);
+        Tick { status, wire: w.wire(t, out) }
+    }
+}
+
 /// `map` -> the flight stack's local NED frame, for `/tf_static`.
 pub fn ned_static_transform(pose: &flight_supervisor::ArenaPose, ned_frame: &str) -> shepherd_msgs::tf2_msgs::msg::TFMessage {
     use shepherd_msgs::geometry_msgs::msg::{Quaternion, Transform, TransformStamped, Vector3 as MVector3};

@@ -181,3 +181,19 @@ impl MavlinkBridge {
         MavMessage::HEARTBEAT(HEARTBEAT_DATA { custom_mode: 0, mavtype: MavType::MAV_TYPE_ONBOARD_CONTROLLER, autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID, base_mode: MavModeFlag::empty(), system_status: MavState::MAV_STATE_ACTIVE, mavlink_version: 3 })
     }
 }
+
+impl crate::bridge::Wire for MavlinkBridge {
+    type Out = Vec<MavMessage>;
+    fn link(&mut self) -> &mut VehicleLink {
+        &mut self.link
+    }
+    fn wire(&mut self, t: f64, out: &Outputs) -> Vec<MavMessage> {
+        MavlinkBridge::wire(self, t, out)
+    }
+}
+
+impl crate::bridge::LandParameter for MavlinkBridgeParams {
+    fn land(&self) -> bool {
+        self.land
+    }
+}

@@ -7,15 +7,12 @@ use std::time::Duration;
 use node_runtime::{run_node, Inbox, Next, Started};
 use pipeline::px4_bridge::{Px4Bridge, Px4BridgeParams, Px4Out};
 use pipeline::px4::Px4Version;
+use pipeline::bridge::{subscribe_link, BridgeLoop, LinkInput, Tick};
 use pipeline::{log_bad_input, topics};
 use shepherd_msgs::px4_msgs::msg as px4;
-use shepherd_msgs::shepherd_msgs::msg as sm;
 
 enum Input {
-    Setpoint(sm::TrajectorySetpoint),
-    Params(Box<Px4BridgeParams>),
-    State(sm::ArenaState),
-    Score(sm::GameScore),
+    Link(LinkInput),
     Odometry(px4::VehicleOdometry),
     Status(px4::VehicleStatus),
     Ack(px4::VehicleCommandAck),
@@ -33,10 +30,7 @@ fn main() {
         let tf_static = ros.publisher(&topics::TF_STATIC)?;
         let _ = tf_static.publish(pipeline::bridge::ned_static_transform(&p.arena_pose, &p.ned_frame));
         let mut inbox: Inbox<Input> = Inbox::new(&ros);
-        inbox.subscribe(&mut ros, &topics::SETPOINT, Input::Setpoint)?;
-        inbox.subscribe(&mut ros, &topics::ARENA_STATE, Input::State)?;
-        inbox.subscribe(&mut ros, &topics::SCORE, Input::Score)?;
-        inbox.add_param_changes(param_changes, |p| Input::Params(Box::new(p)));
+        subscribe_link(&mut inbox, &mut ros, param_changes, Input::Link)?;
         inbox.subscribe(&mut ros, &topics::FMU_VEHICLE_ODOMETRY, Input::Odometry)?;
         match p.px4_version {
             Px4Version::V1_16 => inbox.subscribe(&mut ros, &topics::FMU_VEHICLE_STATUS, Input::Status)?,
@@ -49,7 +43,11 @@ fn main() {
         let clock = ros.clock.clone();
         let now = move || clock.now_nanos() as f64 * 1e-9;
         log::info!("PX4 {:?} bridge, {}; arena origin at NED {:?}, x axis heading {:.1} deg", p.px4_version, if p.lockstep { "lockstep" } else { "free-running" }, p.arena_pose.origin_ned, p.arena_pose.x_heading.to_degrees());
-        let send = |o: Px4Out| {
+        let send = |tick: Tick<Px4Out>| {
+            if let Some(s) = tick.status {
+                let _ = status_pub.publish(s);
+            }
+            let o = tick.wire;
             for c in o.commands {
                 let _ = cmd_pub.publish(c);
             }
@@ -62,36 +60,12 @@ fn main() {
         };
         let period = Duration::from_secs_f64(1.0 / p.offboard_rate_hz);
         let mut next_tick = tokio::time::Instant::now() + period;
-        let mut game_over = false;
-        let mut last_setpoint = std::time::Instant::now();
+        let mut node_side = BridgeLoop::new(p.lockstep);
         loop {
             match inbox.next_until(Some(next_tick)).await {
-                Next::Input(Input::Setpoint(m)) => match bridge.link.planner_setpoint(&m, now()).inspect(|_| last_setpoint = std::time::Instant::now()) {
-                    Ok((t, out)) => {
-                        if let Some(s) = bridge.link.status_due(t, &out) {
-                            let _ = status_pub.publish(s);
-                        }
-                        send(bridge.wire(t, &out));
-                    }
-                    Err(Some(bad)) => log_bad_input(&bad),
-                    Err(None) => {}
-                },
-                Next::Input(Input::State(m)) => {
-                    if let Err(Some(bad)) = bridge.link.estimate(&m, now()) {
-                        log_bad_input(&bad);
-                    }
-                }
-                Next::Input(Input::Params(q)) => {
-                    if q.land {
-                        log::warn!("land requested (parameter land)");
-                        bridge.link.land();
-                    }
-                }
-                Next::Input(Input::Score(m)) => {
-                    if m.finished && !game_over {
-                        game_over = true;
-                        log::info!("the game is over: landing");
-                        bridge.link.game_over();
+                Next::Input(Input::Link(i)) => {
+                    if let Some(tick) = node_side.input(&mut bridge, i, now()) {
+                        send(tick);
                     }
                 }
                 Next::Input(Input::Odometry(m)) => match bridge.odometry(&m) {
@@ -113,21 +87,8 @@ fn main() {
             // The stream's clock, whatever woke the loop (a steady input must not delay it).
             if tokio::time::Instant::now() >= next_tick {
                 next_tick += period;
-                if !p.lockstep {
-                    let t = now();
-                    let out = bridge.link.tick(t);
-                    if let Some(s) = bridge.link.status_due(t, &out) {
-                        let _ = status_pub.publish(s);
-                    }
-                    send(bridge.wire(t, &out));
-                } else if game_over && last_setpoint.elapsed() > Duration::from_secs(1) {
-                    // Lockstep with the steps stopped (the game is over): follow the vehicle.
-                    if let Some((t, out)) = bridge.link.idle_tick() {
-                        if let Some(s) = bridge.link.status_due(t, &out) {
-                            let _ = status_pub.publish(s);
-                        }
-                        send(bridge.wire(t, &out));
-                    }
+                if let Some(tick) = node_side.clock(&mut bridge, now()) {
+                    send(tick);
                 }
             }
         }

@@ -107,3 +107,19 @@ impl Px4Bridge {
         Px4Out { commands, setpoint, offboard_mode }
     }
 }
+
+impl crate::bridge::Wire for Px4Bridge {
+    type Out = Px4Out;
+    fn link(&mut self) -> &mut VehicleLink {
+        &mut self.link
+    }
+    fn wire(&mut self, t: f64, out: &Outputs) -> Px4Out {
+        Px4Bridge::wire(self, t, out)
+    }
+}
+
+impl crate::bridge::LandParameter for Px4BridgeParams {
+    fn land(&self) -> bool {
+        self.land
+    }
+}
