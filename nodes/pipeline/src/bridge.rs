@@ -224,8 +224,8 @@ pub enum LinkInput {
     Setpoint(sm::TrajectorySetpoint),
     State(sm::ArenaState),
     Score(sm::GameScore),
-    /// The live `land` parameter was set.
-    Land,
+    /// The parameters changed: whether `land` is now set.
+    Land(bool),
 }
 
 /// Subscribes a bridge's inbox to what the node set tells it (`/planner/setpoint`,
@@ -234,19 +234,12 @@ pub fn subscribe_link<E: 'static, P: LandParameter>(inbox: &mut node_runtime::In
     inbox.subscribe(ros, &topics::SETPOINT, move |m| wrap(LinkInput::Setpoint(m)))?;
     inbox.subscribe(ros, &topics::ARENA_STATE, move |m| wrap(LinkInput::State(m)))?;
     inbox.subscribe(ros, &topics::SCORE, move |m| wrap(LinkInput::Score(m)))?;
-    inbox.add(futures::stream::unfold(changes, move |mut rx| async move {
-        loop {
-            rx.changed().await.ok()?;
-            if rx.borrow_and_update().land() {
-                return Some((wrap(LinkInput::Land), rx));
-            }
-        }
-    }));
+    inbox.add_param_changes(changes, move |p| wrap(LinkInput::Land(p.land())));
     Ok(())
 }
 
 /// A bridge's parameters: whether `land` is set.
-pub trait LandParameter: Send + Sync + 'static {
+pub trait LandParameter: Clone + Send + Sync + 'static {
     fn land(&self) -> bool;
 }
 
@@ -256,7 +249,8 @@ pub struct Tick<O> {
     pub wire: O,
 }
 
-/// The node-set side of both bridge loops: keeps what the clock side needs to know.
+/// The node-set side of both bridge loops: keeps what the clock side needs to know. The
+/// wall clock is the executable's: it passes `wall` in.
 pub struct BridgeLoop {
     lockstep: bool,
     game_over: bool,
@@ -266,16 +260,17 @@ pub struct BridgeLoop {
 }
 
 impl BridgeLoop {
-    pub fn new(lockstep: bool) -> BridgeLoop {
-        BridgeLoop { lockstep, game_over: false, last_setpoint: std::time::Instant::now() }
+    pub fn new(lockstep: bool, wall: std::time::Instant) -> BridgeLoop {
+        BridgeLoop { lockstep, game_over: false, last_setpoint: wall }
     }
 
-    /// One input from the node set, heard at `now` (the node's clock); a setpoint ticks.
-    pub fn input<W: Wire>(&mut self, w: &mut W, input: LinkInput, now: f64) -> Option<Tick<W::Out>> {
+    /// One input from the node set, heard at `now` (the node's clock) and `wall`; a
+    /// setpoint ticks.
+    pub fn input<W: Wire>(&mut self, w: &mut W, input: LinkInput, now: f64, wall: std::time::Instant) -> Option<Tick<W::Out>> {
         match input {
             LinkInput::Setpoint(m) => match w.link().planner_setpoint(&m, now) {
                 Ok((t, out)) => {
-                    self.last_setpoint = std::time::Instant::now();
+                    self.last_setpoint = wall;
                     Some(Self::tick_of(w, t, &out))
                 }
                 Err(Some(bad)) => {
@@ -290,7 +285,8 @@ impl BridgeLoop {
                 }
                 None
             }
-            LinkInput::Land => {
+            LinkInput::Land(false) => None,
+            LinkInput::Land(true) => {
                 log::warn!("land requested (parameter land)");
                 w.link().land();
                 None
@@ -308,11 +304,11 @@ impl BridgeLoop {
 
     /// The bridge's clock ticked at `now`: free-running, a supervisor tick; lockstep, one
     /// only once the steps have stopped after the game (to follow the vehicle down).
-    pub fn clock<W: Wire>(&mut self, w: &mut W, now: f64) -> Option<Tick<W::Out>> {
+    pub fn clock<W: Wire>(&mut self, w: &mut W, now: f64, wall: std::time::Instant) -> Option<Tick<W::Out>> {
         if !self.lockstep {
             let out = w.link().tick(now);
             Some(Self::tick_of(w, now, &out))
-        } else if self.game_over && self.last_setpoint.elapsed() > std::time::Duration::from_secs(1) {
+        } else if self.game_over && wall.duration_since(self.last_setpoint) > std::time::Duration::from_secs(1) {
             let (t, out) = w.link().idle_tick()?;
             Some(Self::tick_of(w, t, &out))
         } else {

@@ -461,16 +461,13 @@ mod tests {
     /// says, at once. The world must fly the drone through it (and judge contacts on where
     /// it put the body), as it will a rigid-body quadrotor.
     #[derive(Clone, Debug)]
-    struct Teleport {
-        steps: u32,
-    }
+    struct Teleport;
 
     impl VehicleModel for Teleport {
         fn name(&self) -> &'static str {
             "teleport"
         }
         fn step(&mut self, body: &mut Drone, _: &game_model::rules::DroneRules, sp: &TrajectorySetpoint, _: f64, floor: f64) {
-            self.steps += 1;
             let [x, y, z] = sp.position.map(|c| c.unwrap_or(0.0));
             body.pos = Vector3::new(x, y, z.max(floor));
             body.vel = Vector3::zeros();
@@ -486,7 +483,7 @@ mod tests {
         let w = World::new(rules.clone(), 1);
         assert_eq!(w.vehicle(), "point");
         let target = w.robots[0].pos;
-        let mut w = w.with_vehicle(Box::new(Teleport { steps: 0 }));
+        let mut w = w.with_vehicle(Box::new(Teleport));
         assert_eq!(w.vehicle(), "teleport");
         // One step to a point above robot 0's top plate at touching height: a point
         // vehicle (at most 3 m/s from the ground) could not be there; the teleport is.

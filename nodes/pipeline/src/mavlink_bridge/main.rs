@@ -40,12 +40,12 @@ fn main() {
                 link.send(&msg);
             }
         };
-        let mut node_side = BridgeLoop::new(p.lockstep);
+        let mut node_side = BridgeLoop::new(p.lockstep, std::time::Instant::now());
         loop {
             let deadline = next_tick.min(next_beat);
             match inbox.next_until(Some(deadline)).await {
                 Next::Input(Input::Link(i)) => {
-                    if let Some(tick) = node_side.input(&mut bridge, i, now()) {
+                    if let Some(tick) = node_side.input(&mut bridge, i, now(), std::time::Instant::now()) {
                         send(&mut link, tick);
                     }
                 }
@@ -67,7 +67,7 @@ fn main() {
             }
             if wall >= next_tick {
                 next_tick += period;
-                if let Some(tick) = node_side.clock(&mut bridge, now()) {
+                if let Some(tick) = node_side.clock(&mut bridge, now(), std::time::Instant::now()) {
                     send(&mut link, tick);
                 }
             }

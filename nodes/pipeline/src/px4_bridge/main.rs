@@ -60,11 +60,11 @@ fn main() {
         };
         let period = Duration::from_secs_f64(1.0 / p.offboard_rate_hz);
         let mut next_tick = tokio::time::Instant::now() + period;
-        let mut node_side = BridgeLoop::new(p.lockstep);
+        let mut node_side = BridgeLoop::new(p.lockstep, std::time::Instant::now());
         loop {
             match inbox.next_until(Some(next_tick)).await {
                 Next::Input(Input::Link(i)) => {
-                    if let Some(tick) = node_side.input(&mut bridge, i, now()) {
+                    if let Some(tick) = node_side.input(&mut bridge, i, now(), std::time::Instant::now()) {
                         send(tick);
                     }
                 }
@@ -87,7 +87,7 @@ fn main() {
             // The stream's clock, whatever woke the loop (a steady input must not delay it).
             if tokio::time::Instant::now() >= next_tick {
                 next_tick += period;
-                if let Some(tick) = node_side.clock(&mut bridge, now()) {
+                if let Some(tick) = node_side.clock(&mut bridge, now(), std::time::Instant::now()) {
                     send(tick);
                 }
             }
