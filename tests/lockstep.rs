@@ -88,8 +88,8 @@ fn estimator_decider_and_planner_publish_the_same_whatever_the_interleaving() {
     let mut rec = StepRecord::default();
     let (mut detections, mut odometry, mut statuses) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..STEPS {
-        detections.extend(set.plant.detections());
-        odometry.push(set.plant.odometry());
+        detections.extend(set.plant.stepper.detections());
+        odometry.push(set.plant.stepper.odometry());
         set.step(&mut rec).unwrap();
         statuses.extend(rec.statuses.iter().cloned());
     }
@@ -169,7 +169,7 @@ fn estimator_decider_and_planner_publish_the_same_whatever_the_interleaving() {
         }
         assert!(out.bad.is_empty(), "{:?}", out.bad);
         // Setpoints carry NaN (not controlled): compare their bytes.
-        out.steps.iter().map(|(sp, st)| (node_runtime::raw::encode(sp), st.clone())).collect::<Vec<_>>()
+        out.steps().map(|(sp, st)| (node_runtime::raw::encode(sp), st.clone())).collect::<Vec<_>>()
     };
     let ordered: Vec<PlanIn> = states.iter().flat_map(|s| decisions.iter().filter(|d| d.header.stamp == s.header.stamp).cloned().map(PlanIn::Decision).chain([PlanIn::State(s.clone())]).collect::<Vec<_>>()).collect();
     let steps = run_planner(&ordered);

@@ -55,6 +55,14 @@ impl<M: RosMessage> TopicDef<M> {
     }
 }
 
+impl<M> Clone for TopicDef<M> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<M> Copy for TopicDef<M> {}
+
 impl<M> TopicDef<M> {
     /// The fully qualified name in `namespace` (before remaps).
     pub fn resolved(&self, namespace: &str) -> String {

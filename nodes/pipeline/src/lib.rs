@@ -15,6 +15,7 @@ pub mod bridge;
 pub mod convert;
 pub mod decider;
 pub mod estimator;
+pub mod host;
 pub mod lockstep;
 pub mod mavlink;
 pub mod mavlink_bridge;
@@ -23,6 +24,7 @@ pub mod plant;
 pub mod px4;
 pub mod px4_bridge;
 pub mod rules;
+pub mod stepper;
 pub mod topics;
 
 pub use lockstep::{BadInput, StepBuffer, StepClock};

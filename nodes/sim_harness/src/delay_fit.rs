@@ -13,12 +13,13 @@ use game_model::interfaces::{ActionOutcome, Decision, ObstacleEstimate};
 use game_model::rng::{child, stream, Stream};
 use game_model::{Action, ActionDelayPredictor, GroundRobot, ObstacleRobot, RobotStatus, Rules};
 use pipeline::convert;
-use pipeline::decider::DeciderOutput;
+use pipeline::stepper::{Ports, Stepper};
+use pipeline::topics;
 use pipeline::plant::PlantStepper;
 use shepherd_msgs::shepherd_msgs::msg as sm;
 use sim_plant::{Drone, GameEventKind, Sensor, World};
 
-use crate::game::{DecisionSource, LoopConfig, NodeSet, StepRecord, CONTACT_AFTER_REPORT_S};
+use crate::game::{LoopConfig, NodeSet, StepRecord, CONTACT_AFTER_REPORT_S};
 
 /// The delay fit's decider: one decision at the first arena state, then "wait" whenever
 /// the planner is idle again (so that the loop runs on while the plant's contact comes).
@@ -26,16 +27,26 @@ struct OneDecision {
     target: u32,
     action: Action,
     sent: bool,
+    decisions: Vec<sm::Decision>,
+    bad: Vec<pipeline::BadInput>,
 }
 
-impl DecisionSource for OneDecision {
-    fn state(&mut self, m: &sm::ArenaState, out: &mut DeciderOutput) {
+impl OneDecision {
+    fn state(&mut self, m: &sm::ArenaState) {
         let t = convert::seconds(&m.header.stamp);
         let d = if self.sent { Decision::wait(t) } else { Decision { t, target: Some(self.target), action: self.action, predicted_delay: 0.0, expected_reward: 0.0 } };
-        out.decisions.push(convert::decision_msg(&d, "delay-fit"));
+        self.decisions.push(convert::decision_msg(&d, "delay-fit"));
         self.sent = true;
     }
-    fn status(&mut self, _: &sm::PlannerStatus, _: &mut DeciderOutput) {}
+}
+
+impl Stepper for OneDecision {
+    fn ports(p: &mut Ports<Self>) {
+        p.input(&topics::ARENA_STATE, OneDecision::state).output(&topics::DECISION, |s| &mut s.decisions);
+    }
+    fn bad(&mut self) -> &mut Vec<pipeline::BadInput> {
+        &mut self.bad
+    }
 }
 
 /// One measured flight.
@@ -147,12 +158,12 @@ pub fn measure_one(cfg: &LoopConfig, seed: u64, index: u64) -> Option<DelaySampl
     let sensor = Sensor::new(cfg.sensor.clone(), seed ^ index.rotate_left(17));
     let mut params = cfg.planner.clone();
     params.hold = false;
-    let mut set = NodeSet::new(PlantStepper::new(world, sensor, params.control_rate_hz, true), cfg.estimator(&solo, start_ns), OneDecision { target: 0, action, sent: false }, cfg.planner(&solo, params));
+    let mut set = NodeSet::new(PlantStepper::new(world, sensor, params.control_rate_hz, true), cfg.estimator(&solo, start_ns), OneDecision { target: 0, action, sent: false, decisions: Vec::new(), bad: Vec::new() }, cfg.planner(&solo, params));
     let distance = (drone_xy - robot_pos).norm();
     let mut contact: Option<f64> = None;
     let mut reported: Option<game_model::interfaces::PlannerStatus> = None;
     let mut rec = StepRecord::default();
-    while set.plant.world().t < t0 + 90.0 {
+    while set.plant.stepper.world().t < t0 + 90.0 {
         set.step(&mut rec).ok()?;
         // A step's outcome is decided before its own contacts, and the estimator may read a
         // contact off the odometry a step before the plant makes it: the contact may come
@@ -187,11 +198,11 @@ pub fn measure_one(cfg: &LoopConfig, seed: u64, index: u64) -> Option<DelaySampl
                     clearance: f64::INFINITY,
                 });
             }
-            if set.plant.world().t > status.t + CONTACT_AFTER_REPORT_S {
+            if set.plant.stepper.world().t > status.t + CONTACT_AFTER_REPORT_S {
                 return None;
             }
         }
-        if set.plant.world().robots[0].status != RobotStatus::Active {
+        if set.plant.stepper.world().robots[0].status != RobotStatus::Active {
             return None;
         }
     }

@@ -7,11 +7,12 @@ use serde::{Deserialize, Serialize};
 
 use arena_estimator::{ArenaEstimator, EstimatorParams};
 use game_model::Rules;
-use pipeline::decider::{DecisionPacer, DeciderOutput, DeciderStepper, PolicySpec};
-use pipeline::estimator::{EstimatorOutput, EstimatorStepper};
-use pipeline::planner::{PlannerOutput, PlannerStepper};
+use pipeline::decider::{DecisionPacer, DeciderStepper, PolicySpec};
+use pipeline::estimator::EstimatorStepper;
+use pipeline::planner::PlannerStepper;
 use pipeline::plant::PlantStepper;
-use pipeline::{BadInput, StepClock};
+use pipeline::stepper::{Member, Routed, Stepper, Wiring, WiringError};
+use pipeline::{topics, StepClock};
 use shepherd_msgs::shepherd_msgs::msg as sm;
 use sim_plant::{GameEvent, Score, Sensor, SensorParams, World};
 use trajectory_planner::{PlannerParams, ThreePhasePlanner};
@@ -109,22 +110,6 @@ impl LoopConfig {
     }
 }
 
-/// Whatever answers the arena states with decisions: the decider node's stepper, or a
-/// scripted source (the delay fit's one decision).
-pub trait DecisionSource {
-    fn state(&mut self, m: &sm::ArenaState, out: &mut DeciderOutput);
-    fn status(&mut self, m: &sm::PlannerStatus, out: &mut DeciderOutput);
-}
-
-impl DecisionSource for DeciderStepper {
-    fn state(&mut self, m: &sm::ArenaState, out: &mut DeciderOutput) {
-        DeciderStepper::state(self, m, out)
-    }
-    fn status(&mut self, m: &sm::PlannerStatus, out: &mut DeciderOutput) {
-        DeciderStepper::status(self, m, out)
-    }
-}
-
 /// Why an in-process game stopped early.
 #[derive(Debug, thiserror::Error)]
 pub enum LoopError {
@@ -132,13 +117,6 @@ pub enum LoopError {
     BadInput { topic: &'static str, why: String },
     #[error("lockstep stalled at t = {t:.3} s: the planner flew no step (no decision for it?)")]
     Stalled { t: f64 },
-}
-
-fn check(bad: &[BadInput]) -> Result<(), LoopError> {
-    match bad.first() {
-        Some((topic, why)) => Err(LoopError::BadInput { topic, why: why.clone() }),
-        None => Ok(()),
-    }
 }
 
 /// What one control step published (the messages the tools look at) and what happened.
@@ -180,71 +158,64 @@ impl DecisionCheck {
     }
 }
 
-/// The node set's steppers, wired in memory.
-pub struct NodeSet<D> {
-    pub plant: PlantStepper,
-    pub estimator: EstimatorStepper,
-    pub decider: D,
-    pub planner: PlannerStepper,
-    // What the steppers publish, reused from step to step.
-    est_out: EstimatorOutput,
-    dec_out: DeciderOutput,
-    plan_out: PlannerOutput,
+/// The node set's steppers, wired in memory by their port tables (`pipeline::stepper`),
+/// as the launch files wire the nodes over DDS. The plant drives: it writes step k, the
+/// wiring settles (estimator, decider, planner, and the planner's setpoint back into the
+/// plant), then the plant advances.
+pub struct NodeSet<D: Stepper> {
+    pub plant: Member<PlantStepper>,
+    pub estimator: Member<EstimatorStepper>,
+    pub decider: Member<D>,
+    pub planner: Member<PlannerStepper>,
+    wiring: Wiring,
 }
 
-impl<D: DecisionSource> NodeSet<D> {
+macro_rules! members {
+    ($s:expr) => {
+        [&mut $s.plant as &mut dyn Routed, &mut $s.estimator, &mut $s.decider, &mut $s.planner]
+    };
+}
+
+impl<D: Stepper> NodeSet<D> {
     pub fn new(plant: PlantStepper, estimator: EstimatorStepper, decider: D, planner: PlannerStepper) -> Self {
-        NodeSet { plant, estimator, decider, planner, est_out: EstimatorOutput::default(), dec_out: DeciderOutput::default(), plan_out: PlannerOutput::default() }
+        let (mut plant, mut estimator, mut decider, mut planner) = (Member::new(plant), Member::new(estimator), Member::new(decider), Member::new(planner));
+        // What the game records of each step is read off the wiring.
+        let taps = [topics::DECISION.name, topics::PLANNER_STATUS.name, topics::ARENA_STATE.name];
+        let wiring = Wiring::new(&mut [&mut plant as &mut dyn Routed, &mut estimator, &mut decider, &mut planner], &taps).expect("the node set's port tables agree on their topics' types");
+        NodeSet { plant, estimator, decider, planner, wiring }
     }
 
-    /// One control step: the plant's outputs of step k through the estimator, the decider
-    /// and the planner (in the order a DDS graph delivers them in lockstep; the steppers do
-    /// not depend on it), then the plant advanced with the planner's setpoint. `rec` is
-    /// cleared and filled with what the step published.
+    /// One control step: the plant's outputs of step k through the wiring (estimator,
+    /// decider, planner; the lockstep steppers do not depend on the order), then the plant
+    /// advanced with the planner's setpoint. `rec` is cleared and filled with what the
+    /// step published.
     pub fn step(&mut self, rec: &mut StepRecord) -> Result<(), LoopError> {
         rec.decisions.clear();
         rec.statuses.clear();
         rec.events.clear();
         rec.checks.clear();
-        self.est_out.clear();
-        if let Some(d) = self.plant.detections() {
-            self.estimator.detections(&d, &mut self.est_out);
-        }
-        self.estimator.odometry(&self.plant.odometry(), &mut self.est_out);
-        check(&self.est_out.bad)?;
-        self.plan_out.clear();
-        for s in &self.est_out.states {
-            self.dec_out.clear();
-            self.decider.state(s, &mut self.dec_out);
-            check(&self.dec_out.bad)?;
-            for d in &self.dec_out.decisions {
-                self.planner.decision(d, &mut self.plan_out);
-                let world = self.plant.world();
-                if let (true, Some(est), Some(truth)) = (d.has_target, s.robots.iter().find(|r| r.id == d.target), world.robots.get(usize::from(d.target))) {
+        self.wiring.begin(&mut members!(self));
+        self.plant.stepper.emit();
+        self.wiring.settle(&mut members!(self)).map_err(|e| match e {
+            WiringError::Refused { topic, why, .. } => LoopError::BadInput { topic, why },
+            other => LoopError::BadInput { topic: "wiring", why: other.to_string() },
+        })?;
+        let states = self.wiring.published(&topics::ARENA_STATE);
+        let world = self.plant.stepper.world();
+        for d in self.wiring.published(&topics::DECISION) {
+            let s = states.iter().find(|s| s.header.stamp == d.header.stamp);
+            if let (true, Some(s)) = (d.has_target, s) {
+                if let (Some(est), Some(truth)) = (s.robots.iter().find(|r| r.id == d.target), world.robots.get(usize::from(d.target))) {
                     rec.checks.push(DecisionCheck::of(&world.rules, &pipeline::convert::robot_of_checked(est), truth, world.t));
                 }
             }
-            rec.decisions.append(&mut self.dec_out.decisions);
-            self.planner.state(s, &mut self.plan_out);
+            rec.decisions.push(d.clone());
         }
-        check(&self.plan_out.bad)?;
-        self.est_out.clear();
-        self.dec_out.clear();
-        for (sp, status) in self.plan_out.steps.drain(..) {
-            self.estimator.status(&status, &mut self.est_out);
-            self.decider.status(&status, &mut self.dec_out);
-            self.plant.setpoint(&sp).map_err(|bad| {
-                let (topic, why) = bad.unwrap_or((pipeline::topics::SETPOINT.name, "a setpoint in a refused frame".into()));
-                LoopError::BadInput { topic, why }
-            })?;
-            rec.statuses.push(status);
+        rec.statuses.extend_from_slice(self.wiring.published(&topics::PLANNER_STATUS));
+        if !self.plant.stepper.has_setpoint() {
+            return Err(LoopError::Stalled { t: world.t });
         }
-        check(&self.est_out.bad)?;
-        check(&self.dec_out.bad)?;
-        if !self.plant.has_setpoint() {
-            return Err(LoopError::Stalled { t: self.plant.world().t });
-        }
-        rec.events.extend_from_slice(self.plant.advance());
+        rec.events.extend_from_slice(self.plant.stepper.advance());
         Ok(())
     }
 }
@@ -368,12 +339,12 @@ fn run_closed_loop(cfg: &LoopConfig, seed: u64, spec: &PolicySpec, mut trace: Op
     let trace_every = (0.5 / dt).round().max(1.0) as u64;
     if let Some(tr) = trace.as_deref_mut() {
         tr.interval = trace_every as f64 * dt;
-        tr.robots = vec![Vec::new(); set.plant.world().robots.len()];
+        tr.robots = vec![Vec::new(); set.plant.stepper.world().robots.len()];
     }
     let mut step: u64 = 0;
     let mut rec = StepRecord::default();
     let mut checks = Vec::new();
-    while !set.plant.finished() {
+    while !set.plant.stepper.finished() {
         set.step(&mut rec)?;
         checks.extend_from_slice(&rec.checks);
         for d in &rec.decisions {
@@ -385,7 +356,7 @@ fn run_closed_loop(cfg: &LoopConfig, seed: u64, spec: &PolicySpec, mut trace: Op
         step += 1;
         if let Some(tr) = trace.as_deref_mut() {
             if step.is_multiple_of(trace_every) {
-                let world = set.plant.world();
+                let world = set.plant.stepper.world();
                 for (path, r) in tr.robots.iter_mut().zip(&world.robots) {
                     path.push([r.pos.x, r.pos.y]);
                 }
@@ -394,7 +365,7 @@ fn run_closed_loop(cfg: &LoopConfig, seed: u64, spec: &PolicySpec, mut trace: Op
             }
         }
     }
-    let world = set.plant.world();
+    let world = set.plant.stepper.world();
     let records = log.records();
     let counts = ActionLog::counts(&records);
     let action_stats = ActionStats::of(&records, |robot, action, from, to| true_contact(world.events(), robot, action, from, to));
@@ -406,7 +377,7 @@ fn run_closed_loop(cfg: &LoopConfig, seed: u64, spec: &PolicySpec, mut trace: Op
         seed,
         score: world.score(),
         sim_time: world.t,
-        decisions: set.decider.pacer().policy_calls,
+        decisions: set.decider.stepper.pacer().policy_calls,
         accomplished: counts.accomplished,
         failed: counts.failed,
         head_actions: counts.head,

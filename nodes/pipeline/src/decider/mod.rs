@@ -21,6 +21,8 @@ use shepherd_msgs::shepherd_msgs::msg as sm;
 use crate::convert;
 use crate::lockstep::{Arrival, BadInput, StepBuffer, StepClock, StepJoin, MAX_RATE_HZ};
 use crate::rules::GameRules;
+use crate::host::Node;
+use crate::stepper::{with_own, Ports, Stepper};
 use crate::topics;
 use assets::AssetError;
 
@@ -192,11 +194,13 @@ pub struct DeciderStepper {
     last_decision: Option<Decision>,
     /// Input frames refused so far (each reported once).
     gate: convert::FrameGate,
+    /// What the stepper wrote as a [`Stepper`], for its host to take.
+    out: DeciderOutput,
 }
 
 impl DeciderStepper {
     pub fn new(pacer: DecisionPacer, policy: PolicyName, clock: StepClock, lockstep: bool) -> Self {
-        DeciderStepper { pacer, policy, clock, lockstep, join: StepJoin::default(), idle_after: StepBuffer::default(), planner_idle: true, last_decision: None, gate: convert::FrameGate::default() }
+        DeciderStepper { pacer, policy, clock, lockstep, join: StepJoin::default(), idle_after: StepBuffer::default(), planner_idle: true, last_decision: None, gate: convert::FrameGate::default(), out: DeciderOutput::default() }
     }
 
     /// The stepper as the node's parameters set it up (asset files loaded).
@@ -305,6 +309,27 @@ impl DeciderStepper {
     fn publish(&mut self, d: Decision, out: &mut DeciderOutput) {
         self.last_decision = Some(d);
         out.decisions.push(convert::decision_msg(&d, self.policy.as_str()));
+    }
+}
+
+impl Stepper for DeciderStepper {
+    fn ports(p: &mut Ports<Self>) {
+        p.input(&topics::ARENA_STATE, |s, m| with_own(s, |s| &mut s.out, |s, o| s.state(m, o)))
+            .input(&topics::PLANNER_STATUS, |s, m| with_own(s, |s| &mut s.out, |s, o| s.status(m, o)))
+            .output(&topics::DECISION, |s| &mut s.out.decisions);
+    }
+    fn bad(&mut self) -> &mut Vec<BadInput> {
+        &mut self.out.bad
+    }
+}
+
+impl Node for DeciderStepper {
+    type Params = DeciderParams;
+    const NAME: &'static str = "lut_decider";
+    fn from_params(p: &DeciderParams) -> anyhow::Result<Self> {
+        let s = DeciderStepper::from_params(p)?;
+        log::info!("policy {} ready", s.policy());
+        Ok(s)
     }
 }
 

@@ -23,6 +23,8 @@ use shepherd_msgs::visualization_msgs::msg::MarkerArray;
 use crate::convert;
 use crate::lockstep::{Arrival, BadInput, StepBuffer, StepClock, StepJoin};
 use crate::rules::{GameRules, RulesLoadError};
+use crate::host::Node;
+use crate::stepper::{with_own, Ports, Stepper};
 use crate::topics;
 
 node_parameters! {
@@ -70,6 +72,9 @@ pub struct EstimatorOutput {
     pub transforms: Vec<TFMessage>,
     /// Inputs that were refused, and why.
     pub bad: Vec<BadInput>,
+    /// `/arena/static_markers` and `/tf_static` (`map` -> `odom`): once, from a node's start.
+    pub static_markers: Vec<MarkerArray>,
+    pub static_transforms: Vec<TFMessage>,
 }
 
 impl EstimatorOutput {
@@ -78,6 +83,8 @@ impl EstimatorOutput {
         self.markers.clear();
         self.transforms.clear();
         self.bad.clear();
+        self.static_markers.clear();
+        self.static_transforms.clear();
     }
 }
 
@@ -108,20 +115,27 @@ pub struct EstimatorStepper {
     markers: Option<MarkerPacer>,
     /// Input frames refused so far (each reported once).
     gate: convert::FrameGate,
+    /// Build `odom` -> `base_link` for `/tf` (not when nothing reads it).
+    tf: bool,
+    /// What the stepper wrote as a [`Stepper`], for its host to take.
+    out: EstimatorOutput,
 }
 
 impl EstimatorStepper {
     /// `sensor_period`: control steps between sensor frames (lockstep waits for a frame on
     /// those steps).
     pub fn new(est: ArenaEstimator, clock: StepClock, sensor_period: u64, lockstep: bool) -> Self {
-        EstimatorStepper { est, clock, sensor_period, lockstep, frames: StepBuffer::default(), join: StepJoin::default(), statuses: StepBuffer::default(), last_t: None, markers: None, gate: convert::FrameGate::default() }
+        EstimatorStepper { est, clock, sensor_period, lockstep, frames: StepBuffer::default(), join: StepJoin::default(), statuses: StepBuffer::default(), last_t: None, markers: None, gate: convert::FrameGate::default(), tf: true, out: EstimatorOutput::default() }
     }
 
     /// The stepper as the node's parameters set it up, markers included.
     pub fn from_params(p: &EstimatorNodeParams) -> Result<Self, RulesLoadError> {
         let rules = p.rules()?;
         let sensor_period = game_model::time::sensor_period_steps(p.control_rate_hz, p.sensor_rate_hz);
-        let s = EstimatorStepper::new(ArenaEstimator::new(rules.clone(), p.estimator.clone()), StepClock::new(p.control_rate_hz), sensor_period, p.lockstep);
+        let mut s = EstimatorStepper::new(ArenaEstimator::new(rules.clone(), p.estimator.clone()), StepClock::new(p.control_rate_hz), sensor_period, p.lockstep);
+        // REP 105: map -> odom once (latched), with the arena outline.
+        s.out.static_markers.push(markers::static_markers(&rules));
+        s.out.static_transforms.push(convert::static_transforms());
         Ok(s.with_markers(rules, p.markers_period_s))
     }
 
@@ -188,7 +202,9 @@ impl EstimatorStepper {
                 return;
             }
         };
-        out.transforms.push(convert::odometry_transform(m));
+        if self.tf {
+            out.transforms.push(convert::odometry_transform(m));
+        }
         if !self.lockstep {
             match self.est.on_drone_state(&d) {
                 Ok(()) => {
@@ -253,6 +269,41 @@ impl EstimatorStepper {
         }
         self.last_t = Some(convert::seconds(&state.header.stamp));
         out.states.push(state);
+    }
+}
+
+impl Stepper for EstimatorStepper {
+    fn ports(p: &mut Ports<Self>) {
+        p.input(&topics::DETECTIONS, |s, m| with_own(s, |s| &mut s.out, |s, o| s.detections(m, o)))
+            .input(&topics::DRONE_ODOM, |s, m| with_own(s, |s| &mut s.out, |s, o| s.odometry(m, o)))
+            .input(&topics::PLANNER_STATUS, |s, m| with_own(s, |s| &mut s.out, |s, o| s.status(m, o)))
+            .output(&topics::ARENA_STATE, |s| &mut s.out.states)
+            .output(&topics::MARKERS, |s| &mut s.out.markers)
+            .output(&topics::STATIC_MARKERS, |s| &mut s.out.static_markers)
+            .output(&topics::TF, |s| &mut s.out.transforms)
+            .output(&topics::TF_STATIC, |s| &mut s.out.static_transforms);
+    }
+    fn bad(&mut self) -> &mut Vec<BadInput> {
+        &mut self.out.bad
+    }
+    fn unread(&mut self, topic: &'static str) {
+        if topic == topics::TF.name {
+            self.tf = false;
+        } else if topic == topics::MARKERS.name {
+            self.markers = None;
+        }
+    }
+}
+
+impl Node for EstimatorStepper {
+    type Params = EstimatorNodeParams;
+    const NAME: &'static str = "arena_estimator";
+    const LIVE: &'static [&'static str] = &["estimator"];
+    fn from_params(p: &EstimatorNodeParams) -> anyhow::Result<Self> {
+        Ok(EstimatorStepper::from_params(p)?)
+    }
+    fn set_params(&mut self, p: EstimatorNodeParams) -> anyhow::Result<()> {
+        Ok(EstimatorStepper::set_params(self, p.estimator)?)
     }
 }
 

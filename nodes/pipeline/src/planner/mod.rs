@@ -15,6 +15,8 @@ use trajectory_planner::{PlannerParams, ThreePhasePlanner};
 use crate::convert;
 use crate::lockstep::{Arrival, StepJoin, BadInput, StepBuffer};
 use crate::rules::{GameRules, RulesLoadError};
+use crate::host::Node;
+use crate::stepper::{with_own, Ports, Stepper};
 use crate::topics;
 
 node_parameters! {
@@ -49,15 +51,27 @@ pub type FlownStep = (sm::TrajectorySetpoint, sm::PlannerStatus);
 /// What the planner publishes in answer to its inputs (each input appends; the caller clears it).
 #[derive(Default)]
 pub struct PlannerOutput {
-    /// In step order.
-    pub steps: Vec<FlownStep>,
+    /// `/planner/setpoint` and `/planner/status`, one of each per step flown, in step order.
+    pub setpoints: Vec<sm::TrajectorySetpoint>,
+    pub statuses: Vec<sm::PlannerStatus>,
     pub bad: Vec<BadInput>,
 }
 
 impl PlannerOutput {
     pub fn clear(&mut self) {
-        self.steps.clear();
+        self.setpoints.clear();
+        self.statuses.clear();
         self.bad.clear();
+    }
+
+    fn push(&mut self, (sp, status): FlownStep) {
+        self.setpoints.push(sp);
+        self.statuses.push(status);
+    }
+
+    /// The steps flown, in order.
+    pub fn steps(&self) -> impl Iterator<Item = (&sm::TrajectorySetpoint, &sm::PlannerStatus)> {
+        self.setpoints.iter().zip(&self.statuses)
     }
 }
 
@@ -74,11 +88,13 @@ pub struct PlannerStepper {
     last_out: Option<(TrajectorySetpoint, PlannerStatus)>,
     /// Input frames refused so far (each reported once).
     gate: convert::FrameGate,
+    /// What the stepper wrote as a [`Stepper`], for its host to take.
+    out: PlannerOutput,
 }
 
 impl PlannerStepper {
     pub fn new(planner: ThreePhasePlanner, lockstep: bool) -> Self {
-        PlannerStepper { planner, lockstep, join: StepJoin::default(), decisions: StepBuffer::default(), latest_decision: None, last_out: None, gate: convert::FrameGate::default() }
+        PlannerStepper { planner, lockstep, join: StepJoin::default(), decisions: StepBuffer::default(), latest_decision: None, last_out: None, gate: convert::FrameGate::default(), out: PlannerOutput::default() }
     }
 
     pub fn from_params(p: &PlannerNodeParams) -> Result<Self, RulesLoadError> {
@@ -114,7 +130,7 @@ impl PlannerStepper {
         if !self.lockstep {
             let d = if self.planner.is_idle() { self.latest_decision.take() } else { None };
             let flown = self.fly(&a, d, &mut out.bad);
-            out.steps.push(messages(&flown));
+            out.push(messages(&flown));
             return;
         }
         let t_ns = m.header.stamp.to_nanos();
@@ -127,14 +143,14 @@ impl PlannerStepper {
                     // the status of the step before (lost, or the decider was restarted);
                     // send the last step's messages again (the plant ignores the stale
                     // setpoint).
-                    out.steps.push(messages(last));
+                    out.push(messages(last));
                 }
             }
             Arrival::Answered => {
                 if let Some(last) = &self.last_out {
                     // The plant re-sent this step: the setpoint or the status may have been
                     // lost; send them again (identical).
-                    out.steps.push(messages(last));
+                    out.push(messages(last));
                 }
             }
             Arrival::Stale => {}
@@ -148,7 +164,7 @@ impl PlannerStepper {
             let Some((t_ns, a)) = self.join.next_ready(|t| !idle || decisions.contains(t)) else { break };
             let d = if idle { self.decisions.take(t_ns) } else { None };
             let flown = self.fly(&a, d, &mut out.bad);
-            out.steps.push(messages(&flown));
+            out.push(messages(&flown));
             self.last_out = Some(flown);
             self.decisions.drop_through(t_ns);
         }
@@ -163,6 +179,26 @@ impl PlannerStepper {
             }
         }
         self.planner.tick(a.t, &a.drone, a)
+    }
+}
+
+impl Stepper for PlannerStepper {
+    fn ports(p: &mut Ports<Self>) {
+        p.input(&topics::ARENA_STATE, |s, m| with_own(s, |s| &mut s.out, |s, o| s.state(m, o)))
+            .input(&topics::DECISION, |s, m| with_own(s, |s| &mut s.out, |s, o| s.decision(m, o)))
+            .output(&topics::SETPOINT, |s| &mut s.out.setpoints)
+            .output(&topics::PLANNER_STATUS, |s| &mut s.out.statuses);
+    }
+    fn bad(&mut self) -> &mut Vec<BadInput> {
+        &mut self.out.bad
+    }
+}
+
+impl Node for PlannerStepper {
+    type Params = PlannerNodeParams;
+    const NAME: &'static str = "trajectory_planner";
+    fn from_params(p: &PlannerNodeParams) -> anyhow::Result<Self> {
+        Ok(PlannerStepper::from_params(p)?)
     }
 }
 

@@ -22,6 +22,7 @@ use crate::convert;
 use crate::lockstep::{BadInput, StepClock, StepJoin, MAX_RATE_HZ};
 pub use flight_stack::{Asker, FlightStack, PlantInterface};
 use crate::rules::{GameRules, RulesLoadError};
+use crate::stepper::{Ports, Stepper};
 use crate::topics;
 
 node_parameters! {
@@ -109,6 +110,27 @@ impl node_runtime::NodeParameters for PlantParams {
     }
 }
 
+/// What the plant writes for a step (as a [`Stepper`]: [`PlantStepper::emit`] fills it,
+/// and only with what something reads).
+#[derive(Default)]
+pub struct PlantOutput {
+    pub clock: Vec<Clock>,
+    pub detections: Vec<sm::Detections>,
+    pub odometry: Vec<Odometry>,
+    pub truth: Vec<sm::ArenaState>,
+    pub score: Vec<sm::GameScore>,
+    pub bad: Vec<BadInput>,
+}
+
+/// Which of the plant's outputs something reads.
+#[derive(Clone, Copy)]
+struct Read {
+    clock: bool,
+    odometry: bool,
+    truth: bool,
+    score: bool,
+}
+
 /// The plant core (world and sensor) in its node's sequencing.
 pub struct PlantStepper {
     world: World,
@@ -133,6 +155,8 @@ pub struct PlantStepper {
     /// Fault injection: the flight stack's input link is down in [start, end), game s.
     link_down: Option<(f64, f64)>,
     link_was_down: bool,
+    out: PlantOutput,
+    read: Read,
 }
 
 impl PlantStepper {
@@ -141,7 +165,7 @@ impl PlantStepper {
         let sensor_period = game_model::time::sensor_period_steps(control_rate_hz, sensor.params().rate_hz);
         let last_sp = TrajectorySetpoint::hold(0.0, world.drone.pos);
         let clock = StepClock::new(control_rate_hz).starting_at(world.t_ns);
-        let mut s = PlantStepper { world, sensor, clock, sensor_period, dt: 1.0 / control_rate_hz, lockstep, frame: None, pending: StepJoin::default(), last_sp, gate: convert::FrameGate::default(), stack: None, home_amsl: 0.0, after_game_s: 0.0, last_target_ns: -1, link_down: None, link_was_down: false };
+        let mut s = PlantStepper { world, sensor, clock, sensor_period, dt: 1.0 / control_rate_hz, lockstep, frame: None, pending: StepJoin::default(), last_sp, gate: convert::FrameGate::default(), stack: None, home_amsl: 0.0, after_game_s: 0.0, last_target_ns: -1, link_down: None, link_was_down: false, out: PlantOutput::default(), read: Read { clock: true, odometry: true, truth: true, score: true } };
         s.observe();
         s
     }
@@ -372,6 +396,26 @@ impl PlantStepper {
         Ok(())
     }
 
+    /// Writes the current step's outputs (those something reads; detections on sensor
+    /// steps) for the host to take.
+    pub fn emit(&mut self) {
+        if self.read.clock {
+            self.out.clock.push(self.clock());
+        }
+        if let Some(d) = self.detections() {
+            self.out.detections.push(d);
+        }
+        if self.read.odometry {
+            self.out.odometry.push(self.odometry());
+        }
+        if self.read.truth {
+            self.out.truth.push(self.truth());
+        }
+        if self.read.score {
+            self.out.score.push(self.score());
+        }
+    }
+
     /// Lockstep: whether the setpoint of the current step is in.
     pub fn has_setpoint(&self) -> bool {
         match &self.stack {
@@ -397,5 +441,36 @@ impl PlantStepper {
         self.world.step(&self.last_sp, self.dt);
         self.observe();
         &self.world.events()[n..]
+    }
+}
+
+/// The plant with a direct interface (`/planner/setpoint` in, `/drone/odom` out), as the
+/// in-process node set wires it. Its host drives the steps: [`PlantStepper::emit`], the
+/// wiring settles, then [`PlantStepper::advance`].
+impl Stepper for PlantStepper {
+    fn ports(p: &mut Ports<Self>) {
+        p.input(&topics::SETPOINT, |s, m| {
+            if let Err(Some(bad)) = s.setpoint(m) {
+                s.out.bad.push(bad);
+            }
+        })
+        .output(&topics::CLOCK, |s| &mut s.out.clock)
+        .output(&topics::DETECTIONS, |s| &mut s.out.detections)
+        .output(&topics::DRONE_ODOM, |s| &mut s.out.odometry)
+        .output(&topics::GROUND_TRUTH, |s| &mut s.out.truth)
+        .output(&topics::SCORE, |s| &mut s.out.score);
+    }
+    fn bad(&mut self) -> &mut Vec<BadInput> {
+        &mut self.out.bad
+    }
+    fn unread(&mut self, topic: &'static str) {
+        let r = &mut self.read;
+        match topic {
+            t if t == topics::CLOCK.name => r.clock = false,
+            t if t == topics::DRONE_ODOM.name => r.odometry = false,
+            t if t == topics::GROUND_TRUTH.name => r.truth = false,
+            t if t == topics::SCORE.name => r.score = false,
+            _ => {}
+        }
     }
 }
