@@ -19,6 +19,13 @@ launch:
   - arg: {name: discovery_range, default: LOCALHOST}
   - set_env: {name: ROS_AUTOMATIC_DISCOVERY_RANGE, value: $(var discovery_range)}
   - node:
+      exec: sim_sensor
+      name: sim_sensor
+      param:
+        - {from: $(dirname)/params/common.yaml}
+        - {name: seed, value: $(var seed)}
+        - {name: lockstep, value: $(var lockstep)}
+  - node:
       exec: arena_estimator
       name: arena_estimator
       param:

@@ -339,10 +339,9 @@ fn bag_info_lists_topics_counts_and_completeness() {
 /// `play --loop` plays the chosen span again and again until stopped.
 #[test]
 fn play_loop_plays_the_span_again() {
-    let (launched, bag, _) = recorded_game();
+    let (_, bag, _) = recorded_game();
     let _serial = netns::serial();
     let c = rosbag::read_bag(Path::new(bag)).unwrap();
-    let end = (launched["sim_time_s"].as_f64().unwrap() * 1e9) as u64;
     let first = c.messages.iter().map(|m| m.log_time).min().unwrap();
     let first_score = c.messages.iter().filter(|m| m.topic == "/sim/score").map(|m| m.log_time).min().unwrap();
     // The span starts a whole millisecond after the first score (play takes an offset in

@@ -121,7 +121,7 @@ fn lockstep_dds_game_equals_in_process_game_iarc_paper_lut() {
 fn a_node_given_help_lists_its_parameters_and_never_starts() {
     netns::require_unshare();
     netns::require_nodes();
-    for (node, own) in [("sim_plant", "sensor.*"), ("arena_estimator", "estimator.*"), ("lut_decider", "policy = "), ("trajectory_planner", "planner.*"), ("px4_bridge", "supervisor.*"), ("mavlink_bridge", "supervisor.*")] {
+    for (node, own) in [("sim_plant", "px4.*"), ("sim_sensor", "sensor.*"), ("arena_estimator", "estimator.*"), ("lut_decider", "policy = "), ("trajectory_planner", "planner.*"), ("px4_bridge", "supervisor.*"), ("mavlink_bridge", "supervisor.*")] {
         let out = netns::isolated(&format!("exec timeout 20 {} --help", netns::bin(node)), "").output().unwrap();
         let text = String::from_utf8_lossy(&out.stdout);
         assert_eq!(out.status.code(), Some(0), "{node} --help: {}\n{text}{}", out.status, String::from_utf8_lossy(&out.stderr));
@@ -205,7 +205,7 @@ fn cyclonedds_peer_decodes_every_topic_and_sees_the_four_nodes() {
     let out = netns::isolated(&script, "").current_dir(&cache).env("SHEPHERD_CACHE_DIR", &cache).output().unwrap();
     let report = json(&out, "cyclonedds peer");
     assert_eq!(report["errors"].as_array().unwrap().len(), 0, "{report}");
-    for n in ["/sim_plant", "/arena_estimator", "/lut_decider", "/trajectory_planner"] {
+    for n in ["/sim_plant", "/sim_sensor", "/arena_estimator", "/lut_decider", "/trajectory_planner"] {
         assert!(report["nodes"].as_array().unwrap().iter().any(|x| x == n), "{n} not in {}", report["nodes"]);
     }
     assert!(report["counts"]["arena_state"].as_u64().unwrap() > 1000);
@@ -709,15 +709,15 @@ fn launcher_cache() -> &'static PathBuf {
 }
 
 /// Shell: how many node processes run in this (PID) namespace.
-const COUNT_NODES: &str = "nodes() { for p in /proc/[0-9]*; do readlink $p/exe; done 2>/dev/null | grep -c -E '/(sim_plant|arena_estimator|lut_decider|trajectory_planner|bag_recorder)$'; }";
+const COUNT_NODES: &str = "nodes() { for p in /proc/[0-9]*; do readlink $p/exe; done 2>/dev/null | grep -c -E '/(sim_plant|sim_sensor|arena_estimator|lut_decider|trajectory_planner|bag_recorder)$'; }";
 
-/// Starts the real-time node set, waits for its four nodes, then runs `then` (with the
+/// Starts the real-time node set, waits for its five nodes, then runs `then` (with the
 /// launcher's pid in $L); prints NODES_BEFORE, then what `then` prints.
 fn with_running_launch(then: &str) -> String {
     netns::require_unshare();
     netns::require_nodes();
     let script = format!(
-        "{COUNT_NODES}\n{sh} launch {cfg} --no-record > launch.txt 2>&1 &\nL=$!\nfor i in $(seq 300); do [ \"$(nodes)\" -ge 4 ] && break; sleep 0.1; done\necho NODES_BEFORE $(nodes)\n{then}",
+        "{COUNT_NODES}\n{sh} launch {cfg} --no-record > launch.txt 2>&1 &\nL=$!\nfor i in $(seq 300); do [ \"$(nodes)\" -ge 5 ] && break; sleep 0.1; done\necho NODES_BEFORE $(nodes)\n{then}",
         sh = netns::bin("shepherd"),
         cfg = root().join("launch_configs/sim_realtime.yaml").display()
     );
@@ -738,7 +738,7 @@ fn number_after(text: &str, key: &str) -> i64 {
 fn the_nodes_die_with_a_killed_launcher() {
     let _serial = netns::serial();
     let text = with_running_launch("kill -KILL $L\nfor i in $(seq 50); do [ \"$(nodes)\" = 0 ] && break; sleep 0.1; done\necho NODES_AFTER $(nodes)");
-    assert_eq!(number_after(&text, "NODES_BEFORE"), 4, "{text}");
+    assert_eq!(number_after(&text, "NODES_BEFORE"), 5, "{text}");
     assert_eq!(number_after(&text, "NODES_AFTER"), 0, "nodes outlived their launcher:\n{text}");
 }
 
@@ -748,7 +748,7 @@ fn ctrl_c_and_sigterm_stop_every_node_and_exit_130() {
     let _serial = netns::serial();
     for sig in ["INT", "TERM"] {
         let text = with_running_launch(&format!("sleep 1\nkill -{sig} $L\nrc=0; wait $L || rc=$?\necho LAUNCH_EXIT $rc\necho NODES_AFTER $(nodes)"));
-        assert_eq!(number_after(&text, "NODES_BEFORE"), 4, "{sig}: {text}");
+        assert_eq!(number_after(&text, "NODES_BEFORE"), 5, "{sig}: {text}");
         assert_eq!(number_after(&text, "LAUNCH_EXIT"), 130, "{sig}: {text}");
         assert_eq!(number_after(&text, "NODES_AFTER"), 0, "{sig}: {text}");
         assert!(!text.contains("was killed") && !text.contains("stopped with"), "{sig}: a node did not stop cleanly:\n{text}");

@@ -3,9 +3,16 @@
 //!
 //! - the cores (`nodes/cores/*`) import no DDS, no MAVLink, no async runtime and no bag storage;
 //! - `node_runtime` is generic ROS plumbing: no game crate;
-//! - the pipeline (steppers and node executables) depends on the cores, `node_runtime`
-//!   and `shepherd_msgs` only among this workspace's crates, and neither it nor the
-//!   recorder node links the CLI, the harness, plotters, indicatif or clap's derive macros;
+//! - `node_kit` (topics, conversions, frames, the lockstep join, the Stepper seam and its
+//!   hosts) stands on `game_model`, `node_runtime` and `shepherd_msgs` only;
+//! - the flight-stack bridges (`px4_bridge`, `mavlink_bridge`, each its wire and node, and
+//!   their shared `flight_bridge` loop) link neither the simulator, nor the other cores, nor
+//!   any ML crate: a real-vehicle build of a bridge carries none of them;
+//! - the pipeline (the game nodes' steppers and executables) depends on the cores,
+//!   `node_kit`, the two wire crates (the emulated autopilots' sides share their messages and
+//!   transport), `node_runtime` and `shepherd_msgs` only among this workspace's crates, and
+//!   neither it nor the recorder node links the CLI, the harness, plotters, indicatif or
+//!   clap's derive macros;
 //! - the launcher (launch files and the process supervisor) is generic: no game crate, no DDS;
 //! - the CLI (`shepherd`) and the node packages are leaves: nothing depends on them.
 
@@ -75,7 +82,7 @@ fn cores_import_no_dds_runtime_or_storage() {
     let g = graph();
     for core in CORES {
         let all = g.closure(core);
-        for banned in ["ros2-client", "rustdds", "tokio", "mcap", "mavlink", "shepherd_msgs", "node_runtime", "pipeline"] {
+        for banned in ["ros2-client", "rustdds", "tokio", "mcap", "mavlink", "shepherd_msgs", "node_runtime", "node_kit", "pipeline"] {
             assert!(!all.contains(banned), "core {core} links {banned}");
         }
         for d in g.workspace_deps(core) {
@@ -88,18 +95,45 @@ fn cores_import_no_dds_runtime_or_storage() {
 fn node_runtime_is_generic_plumbing() {
     let g = graph();
     let all = g.closure("node_runtime");
-    for banned in CORES.iter().copied().chain(["pipeline", "rosbag", "sim_harness", "shepherd"]) {
+    for banned in CORES.iter().copied().chain(["node_kit", "pipeline", "rosbag", "sim_harness", "shepherd"]) {
         assert!(!all.contains(banned), "node_runtime links {banned}");
     }
 }
 
 #[test]
+fn node_kit_stands_on_the_game_model_and_the_runtime_only() {
+    let g = graph();
+    let expected: BTreeSet<String> = ["game_model", "node_runtime", "shepherd_msgs"].iter().map(|s| s.to_string()).collect();
+    assert_eq!(g.workspace_deps("node_kit"), expected);
+}
+
+/// Issue 23 item 5: a bridge built for a real vehicle links no simulator and no ML crate.
+#[test]
+fn the_bridges_link_neither_the_simulator_nor_an_ml_crate() {
+    let g = graph();
+    for bridge in ["flight_bridge", "px4_bridge", "mavlink_bridge"] {
+        let all = g.closure(bridge);
+        for banned in ["sim_plant", "arena_estimator", "lut_decider", "trajectory_planner", "pipeline", "sim_harness", "shepherd", "rosbag", "safetensors", "rayon"] {
+            assert!(!all.contains(banned), "{bridge} links {banned}");
+        }
+        let ml: Vec<&String> = all.iter().filter(|c| c.starts_with("candle")).collect();
+        assert!(ml.is_empty(), "{bridge} links {ml:?}");
+        let ws = g.workspace_deps(bridge);
+        let allowed: BTreeSet<String> = ["game_model", "flight_supervisor", "node_kit", "node_runtime", "shepherd_msgs", "flight_bridge"].iter().map(|s| s.to_string()).collect();
+        assert!(ws.is_subset(&allowed), "{bridge} depends on {:?}", ws.difference(&allowed).collect::<Vec<_>>());
+    }
+    // Each wire in its own crate: neither bridge links the other's.
+    assert!(!g.closure("px4_bridge").contains("mavlink") && !g.closure("px4_bridge").contains("mavlink_bridge"));
+    assert!(!g.closure("mavlink_bridge").contains("px4_bridge"));
+}
+
+#[test]
 fn node_executables_link_no_tool_crates() {
     let g = graph();
-    let expected: BTreeSet<String> = CORES.iter().map(|s| s.to_string()).chain(["node_runtime".into(), "shepherd_msgs".into()]).collect();
+    let expected: BTreeSet<String> = CORES.iter().map(|s| s.to_string()).chain(["node_runtime", "shepherd_msgs", "node_kit", "px4_bridge", "mavlink_bridge"].map(String::from)).collect();
     let pipeline_ws = g.workspace_deps("pipeline");
-    assert!(pipeline_ws.is_subset(&expected), "the pipeline depends on {:?} beyond the cores, node_runtime and shepherd_msgs", pipeline_ws.difference(&expected).collect::<Vec<_>>());
-    for package in ["pipeline", "bag_recorder"] {
+    assert!(pipeline_ws.is_subset(&expected), "the pipeline depends on {:?} beyond the cores, node_kit, the wires, node_runtime and shepherd_msgs", pipeline_ws.difference(&expected).collect::<Vec<_>>());
+    for package in ["pipeline", "bag_recorder", "px4_bridge", "mavlink_bridge"] {
         let all = g.closure(package);
         for banned in ["shepherd", "sim_harness", "plotters", "indicatif", "clap_derive", "env_logger"] {
             assert!(!all.contains(banned), "{package} (node executables) links {banned}");
@@ -122,7 +156,7 @@ fn the_cli_and_the_node_packages_are_leaves() {
 fn the_launcher_is_generic_and_links_no_dds() {
     let g = graph();
     let all = g.closure("launcher");
-    for banned in CORES.iter().copied().chain(["pipeline", "node_runtime", "shepherd_msgs", "rosbag", "sim_harness", "shepherd", "ros2-client", "rustdds", "mcap"]) {
+    for banned in CORES.iter().copied().chain(["pipeline", "node_kit", "node_runtime", "shepherd_msgs", "rosbag", "sim_harness", "shepherd", "ros2-client", "rustdds", "mcap"]) {
         assert!(!all.contains(banned), "the launcher links {banned}");
     }
 }

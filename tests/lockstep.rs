@@ -88,9 +88,9 @@ fn estimator_decider_and_planner_publish_the_same_whatever_the_interleaving() {
     let mut rec = StepRecord::default();
     let (mut detections, mut odometry, mut statuses) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..STEPS {
-        detections.extend(set.plant.stepper.detections());
-        odometry.push(set.plant.stepper.odometry());
         set.step(&mut rec).unwrap();
+        detections.extend_from_slice(set.published(&pipeline::topics::DETECTIONS));
+        odometry.extend_from_slice(set.published(&pipeline::topics::DRONE_ODOM));
         statuses.extend(rec.statuses.iter().cloned());
     }
     assert!(statuses.iter().any(|s| s.phase != sm::PlannerStatus::PHASE_IDLE), "the drone flew in the recorded game");
@@ -177,5 +177,24 @@ fn estimator_decider_and_planner_publish_the_same_whatever_the_interleaving() {
     for seed in 1..=3 {
         let mixed = interleave(vec![states.iter().cloned().map(PlanIn::State).collect(), decisions.iter().cloned().map(PlanIn::Decision).collect()], seed);
         assert_same("the planner's setpoints and reports", &once(&run_planner(&mixed), |(_, s)| s.header.stamp.to_nanos()), &steps);
+    }
+}
+
+/// Issue 23: in process the wiring carries what some stepper reads and no more. The plant
+/// writes ground truth only on sensor steps (its one reader, the sensor, draws on those
+/// alone: 50 Hz control, 10 Hz sensor, so steps 0, 5, 10, ...), one frame follows each;
+/// odometry, which the estimator steps on, goes every step.
+#[test]
+fn in_process_the_wiring_builds_only_what_is_read() {
+    let (cfg, spec) = setup();
+    assert_eq!(cfg.sensor_period(), 5, "the default rates: 50 Hz control, 10 Hz sensor");
+    let mut set = cfg.node_set(&spec, 4);
+    let mut rec = StepRecord::default();
+    for k in 0..100u64 {
+        set.step(&mut rec).unwrap();
+        let want = usize::from(k % 5 == 0);
+        assert_eq!(set.published(&pipeline::topics::GROUND_TRUTH).len(), want, "step {k}: ground truth");
+        assert_eq!(set.published(&pipeline::topics::DETECTIONS).len(), want, "step {k}: detections");
+        assert_eq!(set.published(&pipeline::topics::DRONE_ODOM).len(), 1, "step {k}: odometry");
     }
 }

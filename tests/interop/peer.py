@@ -398,7 +398,7 @@ def main():
     sub = ap.add_subparsers(dest="cmd", required=True)
     o = sub.add_parser("observe")
     o.add_argument("--seconds", type=float, default=60.0)
-    o.add_argument("--nodes", default="sim_plant,arena_estimator,lut_decider,trajectory_planner")
+    o.add_argument("--nodes", default="sim_plant,sim_sensor,arena_estimator,lut_decider,trajectory_planner")
     o.add_argument("--ready", help="write this file once the readers exist")
     sub.add_parser("inject")
     ro = sub.add_parser("rosout")

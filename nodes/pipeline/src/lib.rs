@@ -8,28 +8,43 @@
 //! - the **executable** (`main.rs`) wires the stepper to its topics through
 //!   `node_runtime`'s shell, and adds only what needs a wall clock.
 //!
-//! Beside them: the topic table, the core <-> message conversions, and the lockstep
-//! bookkeeping they share. The cores themselves (`nodes/cores/*`) know nothing of messages.
+//! What they share (the topic table, the core <-> message conversions, the lockstep join,
+//! the Stepper seam and its hosts, the rules parameters) is `node_kit`, re-exported here
+//! under the same names. The cores themselves (`nodes/cores/*`) know nothing of messages.
 
-pub mod bridge;
-pub mod convert;
 pub mod decider;
 pub mod estimator;
-pub mod host;
-pub mod lockstep;
+/// The autopilot's side of MAVLink (the ArduPilot-like plant's).
 pub mod mavlink;
-pub mod mavlink_bridge;
 pub mod planner;
 pub mod plant;
+/// PX4's side of uXRCE-DDS (the PX4-like plant's).
 pub mod px4;
-pub mod px4_bridge;
-pub mod rules;
-pub mod stepper;
-pub mod topics;
+pub mod sensor;
 
-pub use lockstep::{BadInput, StepBuffer, StepClock};
+pub use node_kit::{convert, host, lockstep, log_bad_input, rules, stepper, topics, BadInput, StepBuffer, StepClock};
 
-/// Logs a malformed or unconvertible input; the node carries on.
-pub fn log_bad_input((topic, what): &BadInput) {
-    log::error!("ignored a bad sample on {topic}: {what}");
+#[cfg(test)]
+mod tests {
+    use crate::rules::GameRules;
+
+    #[test]
+    fn every_game_node_is_built_with_the_rules_its_parameters_give() {
+        let set = vec!["robots.count=3".to_string(), "robots.reversal_duration=2.15".to_string()];
+        let plant = crate::plant::PlantStepper::from_params(&crate::plant::PlantParams { rules_set: set.clone(), ..Default::default() }).unwrap();
+        assert_eq!(plant.world().robots.len(), 3);
+        assert_eq!(plant.world().rules.robots.reversal_duration, 2.15);
+        let est = crate::estimator::EstimatorNodeParams { rules_set: set.clone(), ..Default::default() };
+        let dec = crate::decider::DeciderParams { rules_set: set.clone(), policy: lut_decider::PolicyName::Idle, ..Default::default() };
+        let plan = crate::planner::PlannerNodeParams { rules_set: set.clone(), ..Default::default() };
+        assert_eq!(est.rules().unwrap(), plant.world().rules);
+        assert_eq!(dec.rules().unwrap(), plant.world().rules);
+        assert_eq!(plan.rules().unwrap(), plant.world().rules);
+        // A bad rule fails the node's construction, naming the rule.
+        let bad = vec!["robots.count=many".to_string()];
+        let e = crate::estimator::EstimatorStepper::from_params(&crate::estimator::EstimatorNodeParams { rules_set: bad.clone(), ..Default::default() }).err().unwrap().to_string();
+        assert!(e.contains("robots.count"), "{e}");
+        assert!(crate::planner::PlannerStepper::from_params(&crate::planner::PlannerNodeParams { rules_set: bad.clone(), ..Default::default() }).is_err());
+        assert!(crate::decider::DeciderStepper::from_params(&crate::decider::DeciderParams { rules_set: bad, policy: lut_decider::PolicyName::Idle, ..Default::default() }).is_err());
+    }
 }

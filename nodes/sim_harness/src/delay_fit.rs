@@ -17,7 +17,7 @@ use pipeline::stepper::{Ports, Stepper};
 use pipeline::topics;
 use pipeline::plant::PlantStepper;
 use shepherd_msgs::shepherd_msgs::msg as sm;
-use sim_plant::{Drone, GameEventKind, Sensor, World};
+use sim_plant::{Drone, GameEventKind, World};
 
 use crate::game::{LoopConfig, NodeSet, StepRecord, CONTACT_AFTER_REPORT_S};
 
@@ -155,10 +155,10 @@ pub fn measure_one(cfg: &LoopConfig, seed: u64, index: u64) -> Option<DelaySampl
     solo.robots.count = 1;
     let world = World::from_parts(solo.clone(), t0, vec![robot], obstacles, drone);
     let start_ns = world.t_ns;
-    let sensor = Sensor::new(cfg.sensor.clone(), seed ^ index.rotate_left(17));
+    let sensor = cfg.sensor(seed ^ index.rotate_left(17), start_ns);
     let mut params = cfg.planner.clone();
     params.hold = false;
-    let mut set = NodeSet::new(PlantStepper::new(world, sensor, params.control_rate_hz, true), cfg.estimator(&solo, start_ns), OneDecision { target: 0, action, sent: false, decisions: Vec::new(), bad: Vec::new() }, cfg.planner(&solo, params));
+    let mut set = NodeSet::new(PlantStepper::new(world, params.control_rate_hz, true).with_truth_every(cfg.sensor_period()), sensor, cfg.estimator(&solo, start_ns), OneDecision { target: 0, action, sent: false, decisions: Vec::new(), bad: Vec::new() }, cfg.planner(&solo, params));
     let distance = (drone_xy - robot_pos).norm();
     let mut contact: Option<f64> = None;
     let mut reported: Option<game_model::interfaces::PlannerStatus> = None;

@@ -11,6 +11,7 @@ use pipeline::decider::{DecisionPacer, DeciderStepper, PolicySpec};
 use pipeline::estimator::EstimatorStepper;
 use pipeline::planner::PlannerStepper;
 use pipeline::plant::PlantStepper;
+use pipeline::sensor::SensorStepper;
 use pipeline::stepper::{Member, Routed, Stepper, Wiring, WiringError};
 use pipeline::{topics, StepClock};
 use shepherd_msgs::shepherd_msgs::msg as sm;
@@ -83,9 +84,16 @@ impl LoopConfig {
         game_model::time::sensor_period_steps(self.planner.control_rate_hz, self.sensor.rate_hz)
     }
 
-    /// The plant of a new game.
+    /// The plant of a new game (its ground truth written on sensor steps only: in process
+    /// only the sensor reads it).
     pub fn plant(&self, seed: u64) -> PlantStepper {
-        PlantStepper::new(World::new(self.rules.clone(), seed), Sensor::new(self.sensor.clone(), seed), self.planner.control_rate_hz, true)
+        PlantStepper::new(World::new(self.rules.clone(), seed), self.planner.control_rate_hz, true).with_truth_every(self.sensor_period())
+    }
+
+    /// The sensor of a game whose first step is stamped `start_ns`, its noise seeded with `seed`.
+    pub fn sensor(&self, seed: u64, start_ns: i64) -> SensorStepper {
+        let clock = StepClock::new(self.planner.control_rate_hz).starting_at(start_ns);
+        SensorStepper::new(Sensor::new(self.sensor.clone(), seed), clock, self.planner.control_rate_hz, true)
     }
 
     /// The estimator, for a game whose first step is stamped `start_ns`.
@@ -106,7 +114,7 @@ impl LoopConfig {
 
     /// The four steppers of a game.
     pub fn node_set(&self, spec: &PolicySpec, seed: u64) -> NodeSet<DeciderStepper> {
-        NodeSet::new(self.plant(seed), self.estimator(&self.rules, 0), self.decider(spec, seed), self.planner(&self.rules, self.planner.clone()))
+        NodeSet::new(self.plant(seed), self.sensor(seed, 0), self.estimator(&self.rules, 0), self.decider(spec, seed), self.planner(&self.rules, self.planner.clone()))
     }
 }
 
@@ -164,6 +172,7 @@ impl DecisionCheck {
 /// plant), then the plant advances.
 pub struct NodeSet<D: Stepper> {
     pub plant: Member<PlantStepper>,
+    pub sensor: Member<SensorStepper>,
     pub estimator: Member<EstimatorStepper>,
     pub decider: Member<D>,
     pub planner: Member<PlannerStepper>,
@@ -172,17 +181,22 @@ pub struct NodeSet<D: Stepper> {
 
 macro_rules! members {
     ($s:expr) => {
-        [&mut $s.plant as &mut dyn Routed, &mut $s.estimator, &mut $s.decider, &mut $s.planner]
+        [&mut $s.plant as &mut dyn Routed, &mut $s.sensor, &mut $s.estimator, &mut $s.decider, &mut $s.planner]
     };
 }
 
 impl<D: Stepper> NodeSet<D> {
-    pub fn new(plant: PlantStepper, estimator: EstimatorStepper, decider: D, planner: PlannerStepper) -> Self {
-        let (mut plant, mut estimator, mut decider, mut planner) = (Member::new(plant), Member::new(estimator), Member::new(decider), Member::new(planner));
+    pub fn new(plant: PlantStepper, sensor: SensorStepper, estimator: EstimatorStepper, decider: D, planner: PlannerStepper) -> Self {
+        let (mut plant, mut sensor, mut estimator, mut decider, mut planner) = (Member::new(plant), Member::new(sensor), Member::new(estimator), Member::new(decider), Member::new(planner));
         // What the game records of each step is read off the wiring.
         let taps = [topics::DECISION.name, topics::PLANNER_STATUS.name, topics::ARENA_STATE.name];
-        let wiring = Wiring::new(&mut [&mut plant as &mut dyn Routed, &mut estimator, &mut decider, &mut planner], &taps).expect("the node set's port tables agree on their topics' types");
-        NodeSet { plant, estimator, decider, planner, wiring }
+        let wiring = Wiring::new(&mut [&mut plant as &mut dyn Routed, &mut sensor, &mut estimator, &mut decider, &mut planner], &taps).expect("the node set's port tables agree on their topics' types");
+        NodeSet { plant, sensor, estimator, decider, planner, wiring }
+    }
+
+    /// What was written on `def` in the last step (as [`Wiring::published`]).
+    pub fn published<M: 'static>(&self, def: &pipeline::stepper::TopicDef<M>) -> &[M] {
+        self.wiring.published(def)
     }
 
     /// One control step: the plant's outputs of step k through the wiring (estimator,

@@ -83,7 +83,7 @@ mod tests {
         assert_eq!(latch.enter(zones).collect::<Vec<_>>(), vec![Action::Head]);
         assert_eq!(latch.enter(zones).count(), 0, "still in the area: no second touch");
         // Turning away (bearing past pi/2) leaves the area; facing it again re-enters.
-        latch.enter(contact_zones(&rules, &landed, Vector2::new(10.0, 10.0), 2.0, 0.0));
+        assert_eq!(latch.enter(contact_zones(&rules, &landed, Vector2::new(10.0, 10.0), 2.0, 0.0)).count(), 0);
         assert_eq!(latch.enter(zones).collect::<Vec<_>>(), vec![Action::Head]);
         // Behind the robot, or hovering: no head touch.
         assert!(!contact_zones(&rules, &landed, Vector2::new(10.0, 10.0), std::f64::consts::PI, 0.0).head);

@@ -1,14 +1,13 @@
 //! Detection sensor model: every robot still in the arena seen with Gaussian noise on
-//! position and heading (full observability; a camera with a limited view comes later).
+//! position and heading (full observability; a camera with a limited view comes later). It
+//! sees the ground truth, not the world: the `sim_sensor` node runs it on `/sim/ground_truth`.
 
 use nalgebra::Vector2;
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
 use game_model::rng::{stream, SimRng, Stream};
-use game_model::{wrap_2pi, DroneState, ObstacleDetection, RobotDetection};
-
-use crate::world::World;
+use game_model::{wrap_2pi, ArenaEstimate, DroneState, ObstacleDetection, RobotDetection};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SensorParams {
@@ -52,30 +51,27 @@ impl Sensor {
         &self.params
     }
 
-    pub fn observe(&mut self, world: &World) -> SensorFrame {
-        let t = world.t;
-        let robots = world
+    /// A frame of what `truth` (the world as it is: `World::truth`, or a ground-truth
+    /// message) shows: each robot still in the arena, and each obstacle robot, with noise.
+    pub fn observe(&mut self, truth: &ArenaEstimate) -> SensorFrame {
+        let t = truth.t;
+        let robots = truth
             .robots
             .iter()
             .filter(|r| r.status.in_arena())
             .map(|r| RobotDetection {
-                id: r.id as u32,
+                id: r.id,
                 t,
                 pos: r.pos + Vector2::new(self.pos_noise.sample(&mut self.rng), self.pos_noise.sample(&mut self.rng)),
-                heading: wrap_2pi(r.heading() + self.heading_noise.sample(&mut self.rng)),
+                heading: wrap_2pi(r.heading + self.heading_noise.sample(&mut self.rng)),
             })
             .collect();
-        let (or, ar) = (&world.rules.obstacles, &world.rules.arena);
-        let obstacles = world
+        let obstacles = truth
             .obstacles
             .iter()
-            .map(|o| ObstacleDetection {
-                id: o.id as u32,
-                t,
-                pos: o.position(or, ar) + Vector2::new(self.pos_noise.sample(&mut self.rng), self.pos_noise.sample(&mut self.rng)),
-            })
+            .map(|o| ObstacleDetection { id: o.id, t, pos: o.pos + Vector2::new(self.pos_noise.sample(&mut self.rng), self.pos_noise.sample(&mut self.rng)) })
             .collect();
-        SensorFrame { robots, obstacles, drone: world.drone.state(t) }
+        SensorFrame { robots, obstacles, drone: truth.drone }
     }
 }
 
@@ -83,6 +79,7 @@ impl Sensor {
 mod tests {
     use super::*;
     use game_model::PresetName;
+    use crate::World;
 
     /// Detections carry zero-mean Gaussian noise of the configured spread; zero spread is exact.
     #[test]
@@ -92,7 +89,7 @@ mod tests {
         let mut sensor = Sensor::new(params.clone(), 9);
         let (mut ex, mut ex2, mut eh2, mut n) = (0.0, 0.0, 0.0, 0.0);
         for _ in 0..2000 {
-            let f = sensor.observe(&world);
+            let f = sensor.observe(&world.truth());
             for (d, r) in f.robots.iter().zip(&world.robots) {
                 let e = d.pos.x - r.pos.x;
                 ex += e;
@@ -106,7 +103,7 @@ mod tests {
         assert!((sd / params.sigma_pos - 1.0).abs() < 0.05, "position spread {sd}, configured {}", params.sigma_pos);
         assert!((sdh / params.sigma_heading - 1.0).abs() < 0.05, "heading spread {sdh}, configured {}", params.sigma_heading);
         let mut exact = Sensor::new(SensorParams { sigma_pos: 0.0, sigma_heading: 0.0, ..params }, 9);
-        let f = exact.observe(&world);
+        let f = exact.observe(&world.truth());
         assert!(f.robots.iter().zip(&world.robots).all(|(d, r)| d.pos == r.pos));
         assert_eq!(f.obstacles.len(), world.obstacles.len());
     }

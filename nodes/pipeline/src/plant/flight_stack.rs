@@ -9,7 +9,7 @@
 //! whole step before the next step's setpoint, so it is in by then): the same commands act
 //! at the same steps every run. Free-running: everything acts on arrival.
 
-use flight_supervisor::ArenaPose;
+use node_kit::frames::ArenaPose;
 use game_model::TrajectorySetpoint;
 use serde::{Deserialize, Serialize};
 use sim_plant::{Autopilot, AutopilotCommand, AutopilotParams, Refusal, Stack, World};

@@ -1,5 +1,6 @@
 //! `sim_plant`: the plant stepper on `/planner/setpoint`, publishing `/clock`,
-//! `/arena/detections`, `/drone/odom`, `/sim/ground_truth` and `/sim/score`. What needs a
+//! `/drone/odom`, `/sim/ground_truth` and `/sim/score` (`sim_sensor` turns the ground
+//! truth into `/arena/detections`). What needs a
 //! wall clock lives here: in lockstep, re-sending a step not answered within `resend_s`
 //! (and holding the last setpoint after `setpoint_timeout_s`); free-running, pacing the
 //! steps at `real_time_factor`; the detection-to-setpoint latency; and, after game over,
@@ -26,7 +27,6 @@ fn main() {
     run_node("sim_plant", &[], |Started { mut ros, params: p, .. }: Started<PlantParams>| async move {
         let mut plant = PlantStepper::from_params(&p)?;
         let clock_pub = ros.publisher(&topics::CLOCK)?;
-        let det_pub = ros.publisher(&topics::DETECTIONS)?;
         let truth_pub = ros.publisher(&topics::GROUND_TRUTH)?;
         let score_pub = ros.publisher(&topics::SCORE)?;
         let mut inbox: Inbox<Input> = Inbox::new(&ros);
@@ -68,9 +68,6 @@ fn main() {
             let _ = clock_pub.publish(plant.clock());
             let _ = truth_pub.publish(plant.truth());
             let _ = score_pub.publish(plant.score());
-            if let Some(d) = plant.detections() {
-                let _ = det_pub.publish(d);
-            }
             if let Some(odom_pub) = &odom_pub {
                 let _ = odom_pub.publish(plant.odometry());
             }
@@ -95,6 +92,7 @@ fn main() {
         let mut step: u64 = 0;
         // Wall time each sensor frame went out, to measure detection-to-setpoint latency.
         let mut frame_sent: StepBuffer<Instant> = StepBuffer::default();
+        let sensor_period = game_model::time::sensor_period_steps(p.control_rate_hz, p.sensor_rate_hz);
         let mut latencies_ms: Vec<f64> = Vec::new();
         let mut take = |plant: &mut PlantStepper, input: Input, frame_sent: &mut StepBuffer<Instant>| {
             let stamp = match &input {
@@ -133,7 +131,7 @@ fn main() {
         };
         loop {
             publish(&mut plant, &mut mav, step);
-            if plant.detections().is_some() {
+            if step.is_multiple_of(sensor_period) {
                 frame_sent.insert(plant.t_ns(), Instant::now());
             }
             if plant.finished() {

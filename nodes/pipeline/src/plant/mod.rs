@@ -1,5 +1,6 @@
-//! The `sim_plant` node: the simulated game world, drone and sensor. Publishes `/clock`,
-//! detections, drone odometry, ground truth and the score; follows `/planner/setpoint`.
+//! The `sim_plant` node: the simulated game world and drone (what sees it is the
+//! `sim_sensor` node, on the ground truth). Publishes `/clock`, drone odometry, ground
+//! truth and the score; follows `/planner/setpoint`.
 //!
 //! Lockstep: the outputs of step k go out, then the plant advances once the planner's
 //! setpoint stamped t_k is in. Free-running: it advances on its own schedule (kept by the
@@ -7,7 +8,7 @@
 
 pub mod flight_stack;
 
-use flight_supervisor::ArenaPose;
+use node_kit::frames::ArenaPose;
 use game_model::{PresetName, TrajectorySetpoint};
 use shepherd_msgs::px4_msgs::msg as px4;
 use sim_plant::{VehicleModelName, AutopilotParams, Stack};
@@ -16,7 +17,7 @@ use node_runtime::params::{in_ranges, MAX_SECONDS};
 use shepherd_msgs::nav_msgs::msg::Odometry;
 use shepherd_msgs::rosgraph_msgs::msg::Clock;
 use shepherd_msgs::shepherd_msgs::msg as sm;
-use sim_plant::{GameEvent, Sensor, SensorFrame, SensorParams, World};
+use sim_plant::{GameEvent, World};
 
 use crate::convert;
 use crate::lockstep::{BadInput, StepClock, StepJoin, MAX_RATE_HZ};
@@ -36,7 +37,7 @@ node_parameters! {
         pub rules_file: String = String::new(),
         /// Single rule overrides KEY=VALUE (e.g. robots.top_touch_turn=with_reversal), applied after rules_file.
         pub rules_set: Vec<String> = Vec::new(),
-        /// Seed of the game (robots' noise, sensor noise).
+        /// Seed of the game (robots' noise; sim_sensor takes the same for its own).
         pub seed: u64 = 1,
         /// Advance only when the planner's setpoint for the step has arrived.
         pub lockstep: bool = true,
@@ -44,8 +45,9 @@ node_parameters! {
         pub real_time_factor: f64 = 1.0,
         /// Control steps per second (must match the planner's).
         pub control_rate_hz: f64 = 50.0,
-        /// Detection sensor model.
-        pub sensor: SensorParams = SensorParams::default(),
+        /// The sensor's rate (sim_sensor's sensor.rate_hz): the steps whose
+        /// detection-to-setpoint latency the plant measures.
+        pub sensor_rate_hz: f64 = 10.0,
         /// How the drone moves: point (a setpoint-following point vehicle with speed and
         /// acceleration limits; sim_plant::VehicleModel is the seam for others).
         pub vehicle_model: VehicleModelName = VehicleModelName::Point,
@@ -91,9 +93,7 @@ impl node_runtime::NodeParameters for PlantParams {
         in_ranges(&[
             ("real_time_factor", self.real_time_factor, 1e-3, 1e4),
             ("control_rate_hz", self.control_rate_hz, 1.0, MAX_RATE_HZ),
-            ("sensor.rate_hz", self.sensor.rate_hz, 0.01, self.control_rate_hz),
-            ("sensor.sigma_pos", self.sensor.sigma_pos, 0.0, 10.0),
-            ("sensor.sigma_heading", self.sensor.sigma_heading, 0.0, 10.0),
+            ("sensor_rate_hz", self.sensor_rate_hz, 0.01, self.control_rate_hz),
             ("resend_s", self.resend_s, 1e-3, MAX_SECONDS),
             ("setpoint_timeout_s", self.setpoint_timeout_s, 1e-3, MAX_SECONDS),
             ("linger_s", self.linger_s, 0.0, MAX_SECONDS),
@@ -115,7 +115,6 @@ impl node_runtime::NodeParameters for PlantParams {
 #[derive(Default)]
 pub struct PlantOutput {
     pub clock: Vec<Clock>,
-    pub detections: Vec<sm::Detections>,
     pub odometry: Vec<Odometry>,
     pub truth: Vec<sm::ArenaState>,
     pub score: Vec<sm::GameScore>,
@@ -131,16 +130,15 @@ struct Read {
     score: bool,
 }
 
-/// The plant core (world and sensor) in its node's sequencing.
+/// The plant core (the world) in its node's sequencing.
 pub struct PlantStepper {
     world: World,
-    sensor: Sensor,
     clock: StepClock,
-    sensor_period: u64,
     dt: f64,
     lockstep: bool,
-    /// The sensor frame of the current step, if it is a sensor step (drawn once).
-    frame: Option<SensorFrame>,
+    /// Ground truth is written every this many steps (1 over DDS; in process, where only
+    /// the sensor reads it, its period).
+    truth_period: u64,
     /// Lockstep: the setpoints by the step they are for.
     pending: StepJoin<TrajectorySetpoint>,
     last_sp: TrajectorySetpoint,
@@ -161,19 +159,23 @@ pub struct PlantStepper {
 
 impl PlantStepper {
     /// The game goes on from `world` as it is (its time is the first step).
-    pub fn new(world: World, sensor: Sensor, control_rate_hz: f64, lockstep: bool) -> Self {
-        let sensor_period = game_model::time::sensor_period_steps(control_rate_hz, sensor.params().rate_hz);
+    pub fn new(world: World, control_rate_hz: f64, lockstep: bool) -> Self {
         let last_sp = TrajectorySetpoint::hold(0.0, world.drone.pos);
         let clock = StepClock::new(control_rate_hz).starting_at(world.t_ns);
-        let mut s = PlantStepper { world, sensor, clock, sensor_period, dt: 1.0 / control_rate_hz, lockstep, frame: None, pending: StepJoin::default(), last_sp, gate: convert::FrameGate::default(), stack: None, home_amsl: 0.0, after_game_s: 0.0, last_target_ns: -1, link_down: None, link_was_down: false, out: PlantOutput::default(), read: Read { clock: true, odometry: true, truth: true, score: true } };
-        s.observe();
-        s
+        PlantStepper { world, clock, dt: 1.0 / control_rate_hz, lockstep, truth_period: 1, pending: StepJoin::default(), last_sp, gate: convert::FrameGate::default(), stack: None, home_amsl: 0.0, after_game_s: 0.0, last_target_ns: -1, link_down: None, link_was_down: false, out: PlantOutput::default(), read: Read { clock: true, odometry: true, truth: true, score: true } }
+    }
+
+    /// Writes the ground truth only every `period` steps (from the first): for a set in
+    /// which only the sensor reads it.
+    pub fn with_truth_every(mut self, period: u64) -> Self {
+        self.truth_period = period.max(1);
+        self
     }
 
     /// A new game as the node's parameters set it up.
     pub fn from_params(p: &PlantParams) -> Result<Self, RulesLoadError> {
         let world = World::new(p.rules()?, p.seed).with_vehicle(p.vehicle_model.instantiate());
-        let mut s = PlantStepper::new(world, Sensor::new(p.sensor.clone(), p.seed), p.control_rate_hz, p.lockstep);
+        let mut s = PlantStepper::new(world, p.control_rate_hz, p.lockstep);
         let stack = match p.interface {
             PlantInterface::Direct => None,
             PlantInterface::Px4 => Some((Stack::Px4, p.px4.clone())),
@@ -328,11 +330,6 @@ impl PlantStepper {
         Some((crate::px4::vehicle_odometry(&st.pose, &self.world.drone.state(t)), crate::px4::vehicle_status(t, &st.autopilot), crate::px4::battery_status(t, &st.autopilot)))
     }
 
-    fn observe(&mut self) {
-        let step = self.clock.index(self.world.t_ns);
-        self.frame = step.is_multiple_of(self.sensor_period).then(|| self.sensor.observe(&self.world));
-    }
-
     pub fn world(&self) -> &World {
         &self.world
     }
@@ -352,11 +349,6 @@ impl PlantStepper {
     /// `/drone/odom` of the current step.
     pub fn odometry(&self) -> Odometry {
         convert::odometry_msg(&self.world.drone.state(self.world.t))
-    }
-
-    /// `/arena/detections` of the current step, on sensor steps.
-    pub fn detections(&self) -> Option<sm::Detections> {
-        self.frame.as_ref().map(|f| convert::detections_msg(self.world.t, &f.robots, &f.obstacles))
     }
 
     /// `/clock` of the current step.
@@ -396,19 +388,15 @@ impl PlantStepper {
         Ok(())
     }
 
-    /// Writes the current step's outputs (those something reads; detections on sensor
-    /// steps) for the host to take.
+    /// Writes the current step's outputs (those something reads) for the host to take.
     pub fn emit(&mut self) {
         if self.read.clock {
             self.out.clock.push(self.clock());
         }
-        if let Some(d) = self.detections() {
-            self.out.detections.push(d);
-        }
         if self.read.odometry {
             self.out.odometry.push(self.odometry());
         }
-        if self.read.truth {
+        if self.read.truth && self.clock.index(self.world.t_ns).is_multiple_of(self.truth_period) {
             self.out.truth.push(self.truth());
         }
         if self.read.score {
@@ -425,13 +413,12 @@ impl PlantStepper {
     }
 
     /// Advances the world one control step (lockstep: with the current step's setpoint,
-    /// or the last one when it never came) and draws the next step's sensor frame.
+    /// or the last one when it never came).
     /// Returns what happened during the step.
     pub fn advance(&mut self) -> &[GameEvent] {
         if let Some(st) = self.stack.as_mut() {
             let n = self.world.events().len();
             st.fly(&mut self.world, self.dt);
-            self.observe();
             return &self.world.events()[n..];
         }
         if let Some(sp) = self.pending.take_step(self.world.t_ns) {
@@ -439,7 +426,6 @@ impl PlantStepper {
         }
         let n = self.world.events().len();
         self.world.step(&self.last_sp, self.dt);
-        self.observe();
         &self.world.events()[n..]
     }
 }
@@ -455,7 +441,6 @@ impl Stepper for PlantStepper {
             }
         })
         .output(&topics::CLOCK, |s| &mut s.out.clock)
-        .output(&topics::DETECTIONS, |s| &mut s.out.detections)
         .output(&topics::DRONE_ODOM, |s| &mut s.out.odometry)
         .output(&topics::GROUND_TRUTH, |s| &mut s.out.truth)
         .output(&topics::SCORE, |s| &mut s.out.score);

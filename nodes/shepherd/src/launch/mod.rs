@@ -84,8 +84,8 @@ pub fn check_rules(plan: &LaunchPlan) -> Result<()> {
             "sim_plant" => node_parameters::<pipeline::plant::PlantParams>(n)?.rules(),
             "arena_estimator" => node_parameters::<pipeline::estimator::EstimatorNodeParams>(n)?.rules(),
             "lut_decider" => node_parameters::<DeciderParams>(n)?.rules(),
-            "px4_bridge" => node_parameters::<pipeline::px4_bridge::Px4BridgeParams>(n)?.rules(),
-            "mavlink_bridge" => node_parameters::<pipeline::mavlink_bridge::MavlinkBridgeParams>(n)?.rules(),
+            "px4_bridge" => node_parameters::<px4_bridge::Px4BridgeParams>(n)?.rules(),
+            "mavlink_bridge" => node_parameters::<mavlink_bridge::MavlinkBridgeParams>(n)?.rules(),
             _ => node_parameters::<pipeline::planner::PlannerNodeParams>(n)?.rules(),
         }
         .with_context(|| format!("node '{}'", n.name))?;

@@ -12,16 +12,7 @@ use shepherd_msgs::nav_msgs::msg::Odometry;
 use shepherd_msgs::shepherd_msgs::msg as sm;
 use shepherd_msgs::std_msgs::msg::Header;
 
-/// The arena frame (REP-105 `map`; ENU).
-pub const FRAME: &str = "map";
-/// REP-105 `odom`: the drone's odometry frame. Here the flight stack's odometry does not
-/// drift against the arena, so `map` -> `odom` is the identity (on `/tf_static`).
-pub const ODOM_FRAME: &str = "odom";
-/// REP-105 `base_link`: the drone's body.
-pub const BASE_FRAME: &str = "base_link";
-/// Frames whose data the nodes can read as `map` data (the transform between them is known:
-/// the identity).
-pub const MAP_FRAMES: [&str; 2] = [FRAME, ODOM_FRAME];
+pub use crate::frames::{BASE_FRAME, FRAME, MAP_FRAMES, ODOM_FRAME};
 
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum ConvertError {

@@ -17,14 +17,14 @@ const SENSOR: &str = "REP 2003: a sensor driver offers SystemDefaultsQoS, its co
 
 pub const CLOCK: TopicDef<rosgraph_msgs::msg::Clock> = TopicDef::new(CLOCK_TOPIC, CLOCK_QOS, "sim_plant", &["every node with use_sim_time"])
     .because("rclcpp's ClockQoS, as `ros2 bag play --clock` and Gazebo publish it");
-pub const DETECTIONS: TopicDef<sm::msg::Detections> = TopicDef::new("arena/detections", Qos::Reliable(SENSOR_PUB_DEPTH), "sim_plant", &["arena_estimator"])
+pub const DETECTIONS: TopicDef<sm::msg::Detections> = TopicDef::new("arena/detections", Qos::Reliable(SENSOR_PUB_DEPTH), "sim_sensor", &["arena_estimator"])
     .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
     .because(SENSOR);
 pub const DRONE_ODOM: TopicDef<nav_msgs::msg::Odometry> = TopicDef::new("drone/odom", Qos::Reliable(SENSOR_PUB_DEPTH), "sim_plant, px4_bridge or mavlink_bridge", &["arena_estimator"])
     .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
     .because(SENSOR);
-pub const GROUND_TRUTH: TopicDef<sm::msg::ArenaState> = TopicDef::new("sim/ground_truth", Qos::Reliable(DATA_DEPTH), "sim_plant", &["shepherd launch"])
-    .because("the evaluator wants every sample; shallow, since only the newest matters live");
+pub const GROUND_TRUTH: TopicDef<sm::msg::ArenaState> = TopicDef::new("sim/ground_truth", Qos::Reliable(DATA_DEPTH), "sim_plant", &["sim_sensor", "shepherd launch"])
+    .because("the sensor and the evaluator want every sample; shallow, since only the newest matters live");
 pub const SCORE: TopicDef<sm::msg::GameScore> = TopicDef::new("sim/score", Qos::Latched, "sim_plant", &["shepherd launch"])
     .because("a late joiner (`ros2 topic echo`, the launcher) gets the current score at once");
 pub const ARENA_STATE: TopicDef<sm::msg::ArenaState> = TopicDef::new("arena/state", Qos::Reliable(DATA_DEPTH), "arena_estimator", &["lut_decider", "trajectory_planner"])

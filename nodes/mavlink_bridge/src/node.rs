@@ -11,18 +11,19 @@
 //! keeps it armed); a landed GUIDED vehicle ignores position targets, so when the planner
 //! asks to climb again the bridge sends `MAV_CMD_NAV_TAKEOFF` to the setpoint's altitude.
 
-use flight_supervisor::{ArenaPose, FlightState, GameLimits, Outputs, StackCommand, SupervisorParams};
+use node_kit::frames::ArenaPose;
+use flight_supervisor::{FlightState, GameLimits, Outputs, StackCommand, SupervisorParams};
 use game_model::PresetName;
 use mavlink::dialects::common::{ATTITUDE_QUATERNION_DATA, EXTENDED_SYS_STATE_DATA, HEARTBEAT_DATA, LOCAL_POSITION_NED_DATA, ODOMETRY_DATA};
 use node_runtime::node_parameters;
 use node_runtime::params::in_ranges;
 use shepherd_msgs::nav_msgs::msg::Odometry;
 
-use crate::bridge::VehicleLink;
-use crate::lockstep::BadInput;
-use crate::mavlink::{self as conv, MavMessage};
-use crate::rules::{GameRules, RulesLoadError};
-use crate::convert;
+use flight_bridge::VehicleLink;
+use node_kit::lockstep::BadInput;
+use crate::wire::{self as conv, MavMessage};
+use node_kit::rules::{GameRules, RulesLoadError};
+use node_kit::convert;
 
 node_parameters! {
     /// Parameters of the mavlink_bridge node.
@@ -62,12 +63,12 @@ node_parameters! {
     }
 }
 
-crate::rules::game_rules!(MavlinkBridgeParams);
+node_kit::game_rules!(MavlinkBridgeParams);
 
 impl node_runtime::NodeParameters for MavlinkBridgeParams {
     fn validate(&self) -> Result<(), String> {
         in_ranges(&[("rate_hz", self.rate_hz, 1.0, 1000.0), ("altitude_gain", self.altitude_gain, 0.01, 20.0), ("landed_height", self.landed_height, 0.0, 1.0)])?;
-        crate::mavlink::Link::check_url(&self.mavlink_url)?;
+        crate::wire::Link::check_url(&self.mavlink_url)?;
         self.arena_pose.validate()?;
         self.supervisor.validate()
     }
@@ -170,7 +171,7 @@ impl MavlinkBridge {
                 self.retakeoff_sent = t;
             }
             let drone = self.link.drone_state();
-            msgs.push(MavMessage::SET_POSITION_TARGET_LOCAL_NED(conv::position_target(&self.pose, &crate::bridge::stamped(sp, t), drone, self.gain)));
+            msgs.push(MavMessage::SET_POSITION_TARGET_LOCAL_NED(conv::position_target(&self.pose, &flight_bridge::stamped(sp, t), drone, self.gain)));
         }
         msgs
     }
@@ -182,7 +183,7 @@ impl MavlinkBridge {
     }
 }
 
-impl crate::bridge::Wire for MavlinkBridge {
+impl flight_bridge::Wire for MavlinkBridge {
     type Out = Vec<MavMessage>;
     fn link(&mut self) -> &mut VehicleLink {
         &mut self.link
@@ -192,7 +193,7 @@ impl crate::bridge::Wire for MavlinkBridge {
     }
 }
 
-impl crate::bridge::LandParameter for MavlinkBridgeParams {
+impl flight_bridge::LandParameter for MavlinkBridgeParams {
     fn land(&self) -> bool {
         self.land
     }

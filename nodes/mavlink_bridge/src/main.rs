@@ -5,10 +5,10 @@
 use std::time::Duration;
 
 use node_runtime::{run_node, Inbox, Next, Started};
-use pipeline::mavlink::{Link, MavMessage};
-use pipeline::mavlink_bridge::{MavlinkBridge, MavlinkBridgeParams};
-use pipeline::bridge::{subscribe_link, BridgeLoop, LinkInput, Tick};
-use pipeline::{log_bad_input, topics};
+use mavlink_bridge::wire::{Link, MavMessage};
+use mavlink_bridge::{MavlinkBridge, MavlinkBridgeParams};
+use flight_bridge::{subscribe_link, BridgeLoop, LinkInput, Tick};
+use node_kit::{log_bad_input, topics};
 
 enum Input {
     Link(LinkInput),
@@ -22,7 +22,7 @@ fn main() {
         let odom_pub = ros.publisher(&topics::DRONE_ODOM)?;
         let status_pub = ros.publisher(&topics::SUPERVISOR_STATUS)?;
         let tf_static = ros.publisher(&topics::TF_STATIC)?;
-        let _ = tf_static.publish(pipeline::bridge::ned_static_transform(bridge.pose(), &p.ned_frame));
+        let _ = tf_static.publish(flight_bridge::ned_static_transform(bridge.pose(), &p.ned_frame));
         let mut inbox: Inbox<Input> = Inbox::new(&ros);
         subscribe_link(&mut inbox, &mut ros, param_changes, Input::Link)?;
         inbox.add(futures::stream::unfold(rx, |mut rx| async move { rx.recv().await.map(|(_, m)| (Input::Mavlink(m), rx)) }));

@@ -14,7 +14,8 @@
 
 use std::any::{Any, TypeId};
 
-use node_runtime::{Inbox, RosNode, RuntimeError, TopicDef};
+pub use node_runtime::TopicDef;
+use node_runtime::{Inbox, RosNode, RuntimeError};
 use shepherd_msgs::RosMessage;
 
 use crate::lockstep::BadInput;

@@ -6,18 +6,19 @@
 //! out on `/fmu/in/vehicle_command` and whose state on `/supervisor/status`. `map` -> the
 //! local NED frame goes on `/tf_static` from the configured arena pose.
 
-use flight_supervisor::{ArenaPose, GameLimits, Outputs, StackCommand, SupervisorParams};
+use node_kit::frames::ArenaPose;
+use flight_supervisor::{GameLimits, Outputs, StackCommand, SupervisorParams};
 use game_model::PresetName;
 use node_runtime::node_parameters;
 use node_runtime::params::{in_ranges, MAX_SECONDS};
 use shepherd_msgs::nav_msgs::msg::Odometry;
 use shepherd_msgs::px4_msgs::msg as px4;
 
-use crate::bridge::VehicleLink;
-use crate::lockstep::BadInput;
-use crate::px4::{self as conv, Px4Version};
-use crate::rules::{GameRules, RulesLoadError};
-use crate::{convert, topics};
+use flight_bridge::VehicleLink;
+use node_kit::lockstep::BadInput;
+use crate::wire::{self as conv, Px4Version};
+use node_kit::rules::{GameRules, RulesLoadError};
+use node_kit::{convert, topics};
 
 node_parameters! {
     /// Parameters of the px4_bridge node.
@@ -50,7 +51,7 @@ node_parameters! {
     }
 }
 
-crate::rules::game_rules!(Px4BridgeParams);
+node_kit::game_rules!(Px4BridgeParams);
 
 impl node_runtime::NodeParameters for Px4BridgeParams {
     fn validate(&self) -> Result<(), String> {
@@ -108,7 +109,7 @@ impl Px4Bridge {
     }
 }
 
-impl crate::bridge::Wire for Px4Bridge {
+impl flight_bridge::Wire for Px4Bridge {
     type Out = Px4Out;
     fn link(&mut self) -> &mut VehicleLink {
         &mut self.link
@@ -118,7 +119,7 @@ impl crate::bridge::Wire for Px4Bridge {
     }
 }
 
-impl crate::bridge::LandParameter for Px4BridgeParams {
+impl flight_bridge::LandParameter for Px4BridgeParams {
     fn land(&self) -> bool {
         self.land
     }

@@ -38,16 +38,17 @@ pub trait GameRules {
 }
 
 /// Implements `GameRules` for parameter structs with `preset`, `rules_file` and `rules_set`.
+#[macro_export]
 macro_rules! game_rules {
     ($($t:ty),*) => {$(
         impl $crate::rules::GameRules for $t {
-            fn rule_source(&self) -> (game_model::PresetName, &str, &[String]) {
+            fn rule_source(&self) -> ($crate::game_model::PresetName, &str, &[String]) {
                 (self.preset, &self.rules_file, &self.rules_set)
             }
         }
     )*};
 }
-pub(crate) use game_rules;
+pub use crate::game_rules;
 
 #[cfg(test)]
 mod tests {
@@ -55,7 +56,7 @@ mod tests {
 
     #[test]
     fn file_and_sets_are_read_and_a_missing_file_is_named() {
-        let dir = std::env::temp_dir().join(format!("pipeline-rules-{}", std::process::id()));
+        let dir = std::env::temp_dir().join(format!("node-kit-rules-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let f = dir.join("r.yaml");
         std::fs::write(&f, "robots:\n  reversal_duration: 2.15\n").unwrap();
@@ -64,25 +65,5 @@ mod tests {
         let e = load(PresetName::Iarc, "/nonexistent/r.yaml", &[]).unwrap_err().to_string();
         assert!(e.contains("/nonexistent/r.yaml") && e.contains("rules_file"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
-    }
-
-    #[test]
-    fn every_game_node_is_built_with_the_rules_its_parameters_give() {
-        let set = vec!["robots.count=3".to_string(), "robots.reversal_duration=2.15".to_string()];
-        let plant = crate::plant::PlantStepper::from_params(&crate::plant::PlantParams { rules_set: set.clone(), ..Default::default() }).unwrap();
-        assert_eq!(plant.world().robots.len(), 3);
-        assert_eq!(plant.world().rules.robots.reversal_duration, 2.15);
-        let est = crate::estimator::EstimatorNodeParams { rules_set: set.clone(), ..Default::default() };
-        let dec = crate::decider::DeciderParams { rules_set: set.clone(), policy: lut_decider::PolicyName::Idle, ..Default::default() };
-        let plan = crate::planner::PlannerNodeParams { rules_set: set.clone(), ..Default::default() };
-        assert_eq!(est.rules().unwrap(), plant.world().rules);
-        assert_eq!(dec.rules().unwrap(), plant.world().rules);
-        assert_eq!(plan.rules().unwrap(), plant.world().rules);
-        // A bad rule fails the node's construction, naming the rule.
-        let bad = vec!["robots.count=many".to_string()];
-        let e = crate::estimator::EstimatorStepper::from_params(&crate::estimator::EstimatorNodeParams { rules_set: bad.clone(), ..Default::default() }).err().unwrap().to_string();
-        assert!(e.contains("robots.count"), "{e}");
-        assert!(crate::planner::PlannerStepper::from_params(&crate::planner::PlannerNodeParams { rules_set: bad.clone(), ..Default::default() }).is_err());
-        assert!(crate::decider::DeciderStepper::from_params(&crate::decider::DeciderParams { rules_set: bad, policy: lut_decider::PolicyName::Idle, ..Default::default() }).is_err());
     }
 }

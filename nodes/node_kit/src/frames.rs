@@ -1,4 +1,7 @@
-//! The arena's `map` frame against a flight stack's local frame.
+//! The frames of the node set, in one place: their names (REP 105 `map`, `odom`,
+//! `base_link`), the arena's `map` frame against a flight stack's local NED frame
+//! ([`ArenaPose`]), and odometry as a flight stack gives it (NED world, FRD body) turned into
+//! `/drone/odom` ([`NedOdometry`]).
 //!
 //! `map` is REP 103 ENU-like: x along the arena's first edge, y 90 deg counter-clockwise
 //! from it seen from above, z up, origin at a corner. PX4 and ArduPilot fly in a local NED
@@ -9,8 +12,24 @@
 
 use std::f64::consts::FRAC_PI_2;
 
-use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, Quaternion as NQuaternion, Rotation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
+use shepherd_msgs::geometry_msgs::msg::{Point, Quaternion, Vector3 as MVector3};
+use shepherd_msgs::nav_msgs::msg::Odometry;
+use shepherd_msgs::std_msgs::msg::Header;
+
+use crate::convert::ConvertError;
+
+/// The arena frame (REP-105 `map`; ENU).
+pub const FRAME: &str = "map";
+/// REP-105 `odom`: the drone's odometry frame. Here the flight stack's odometry does not
+/// drift against the arena, so `map` -> `odom` is the identity (on `/tf_static`).
+pub const ODOM_FRAME: &str = "odom";
+/// REP-105 `base_link`: the drone's body.
+pub const BASE_FRAME: &str = "base_link";
+/// Frames whose data the nodes can read as `map` data (the transform between them is known:
+/// the identity).
+pub const MAP_FRAMES: [&str; 2] = [FRAME, ODOM_FRAME];
 
 /// Where the arena's `map` frame lies in the flight stack's local NED frame.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -91,6 +110,85 @@ impl ArenaPose {
             return Err(format!("arena_pose must be finite, got origin_ned {:?} and x_heading {}", self.origin_ned, self.x_heading));
         }
         Ok(())
+    }
+}
+
+fn f64s(v: &[f32; 3]) -> Vector3<f64> {
+    Vector3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2]))
+}
+
+/// Odometry as a flight stack gives it: NED world, FRD body, w-first quaternion.
+pub struct NedOdometry {
+    /// The message it came in, for errors.
+    pub msg: &'static str,
+    pub stamp_ns: i64,
+    pub position: [f32; 3],
+    pub q: [f32; 4],
+    pub velocity: [f32; 3],
+    /// The velocity is in the FRD body (else in NED).
+    pub body_velocity: bool,
+    /// FRD body rates (NaN: unknown).
+    pub rates: [f32; 3],
+    /// Position (NED), orientation and velocity variances, diagonal.
+    pub variances: Option<[[f32; 3]; 3]>,
+}
+
+impl NedOdometry {
+    /// `/drone/odom`: REP 105 `odom` -> `base_link`, ENU/FLU, twist in the body.
+    pub fn to_odometry(&self, pose: &ArenaPose) -> Result<Odometry, ConvertError> {
+        let m = self.msg;
+        let bad = |field: String, value: f32| ConvertError::NonFinite { msg: m, field, value: f64::from(value) };
+        for (i, x) in self.position.iter().enumerate() {
+            if !x.is_finite() {
+                return Err(bad(format!("position[{i}]"), *x));
+            }
+        }
+        for (i, x) in self.velocity.iter().enumerate() {
+            if !x.is_finite() {
+                return Err(bad(format!("velocity[{i}]"), *x));
+            }
+        }
+        for (i, x) in self.q.iter().enumerate() {
+            if !x.is_finite() {
+                return Err(bad(format!("q[{i}]"), *x));
+            }
+        }
+        let q = NQuaternion::new(f64::from(self.q[0]), f64::from(self.q[1]), f64::from(self.q[2]), f64::from(self.q[3]));
+        let norm = q.norm();
+        if !(0.5..=1.5).contains(&norm) {
+            return Err(ConvertError::NotUnit { msg: m, field: "q", norm });
+        }
+        let att = pose.convert_attitude(&UnitQuaternion::from_quaternion(q));
+        let body_vel = if self.body_velocity { ArenaPose::convert_body(&f64s(&self.velocity)) } else { att.inverse() * pose.rotate(&f64s(&self.velocity)) };
+        let rates = if self.rates.iter().all(|x| x.is_finite()) { ArenaPose::convert_body(&f64s(&self.rates)) } else { Vector3::zeros() };
+        let p = pose.map_of(&f64s(&self.position));
+        let mut o = Odometry { header: Header { stamp: shepherd_msgs::builtin_interfaces::msg::Time::from_nanos(self.stamp_ns), frame_id: ODOM_FRAME.into() }, child_frame_id: BASE_FRAME.into(), ..Odometry::default() };
+        o.pose.pose.position = Point { x: p.x, y: p.y, z: p.z };
+        let c = att.coords;
+        o.pose.pose.orientation = Quaternion { x: c.x, y: c.y, z: c.z, w: c.w };
+        o.twist.twist.linear = MVector3 { x: body_vel.x, y: body_vel.y, z: body_vel.z };
+        o.twist.twist.angular = MVector3 { x: rates.x, y: rates.y, z: rates.z };
+        if let Some([pv, ov, vv]) = &self.variances {
+            // Diagonal variances through the frame rotation: var_out_i = sum_j R_ij^2 var_j.
+            let rot_var = |v: &[f32; 3], r: &dyn Fn(&Vector3<f64>) -> Vector3<f64>| -> [f64; 3] {
+                let mut out = [0.0; 3];
+                for (j, var) in v.iter().enumerate() {
+                    let var = if var.is_finite() { f64::from(*var) } else { 0.0 };
+                    let col = r(&Vector3::from_fn(|i, _| if i == j { 1.0 } else { 0.0 }));
+                    for (i, o) in out.iter_mut().enumerate() {
+                        *o += col[i] * col[i] * var;
+                    }
+                }
+                out
+            };
+            let (pv, ov, vv) = (rot_var(pv, &|e| pose.rotate(e)), rot_var(ov, &ArenaPose::convert_body), rot_var(vv, &ArenaPose::convert_body));
+            for i in 0..3 {
+                o.pose.covariance[i * 7] = pv[i];
+                o.pose.covariance[(i + 3) * 7] = ov[i];
+                o.twist.covariance[i * 7] = vv[i];
+            }
+        }
+        Ok(o)
     }
 }
 

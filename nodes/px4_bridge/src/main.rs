@@ -5,10 +5,10 @@
 use std::time::Duration;
 
 use node_runtime::{run_node, Inbox, Next, Started};
-use pipeline::px4_bridge::{Px4Bridge, Px4BridgeParams, Px4Out};
-use pipeline::px4::Px4Version;
-use pipeline::bridge::{subscribe_link, BridgeLoop, LinkInput, Tick};
-use pipeline::{log_bad_input, topics};
+use px4_bridge::{Px4Bridge, Px4BridgeParams, Px4Out};
+use px4_bridge::wire::Px4Version;
+use flight_bridge::{subscribe_link, BridgeLoop, LinkInput, Tick};
+use node_kit::{log_bad_input, topics};
 use shepherd_msgs::px4_msgs::msg as px4;
 
 enum Input {
@@ -28,7 +28,7 @@ fn main() {
         let odom_pub = ros.publisher(&topics::DRONE_ODOM)?;
         let status_pub = ros.publisher(&topics::SUPERVISOR_STATUS)?;
         let tf_static = ros.publisher(&topics::TF_STATIC)?;
-        let _ = tf_static.publish(pipeline::bridge::ned_static_transform(&p.arena_pose, &p.ned_frame));
+        let _ = tf_static.publish(flight_bridge::ned_static_transform(&p.arena_pose, &p.ned_frame));
         let mut inbox: Inbox<Input> = Inbox::new(&ros);
         subscribe_link(&mut inbox, &mut ros, param_changes, Input::Link)?;
         inbox.subscribe(&mut ros, &topics::FMU_VEHICLE_ODOMETRY, Input::Odometry)?;
@@ -75,7 +75,7 @@ fn main() {
                     Err(bad) => log_bad_input(&bad),
                 },
                 Next::Input(Input::Status(m)) => bridge.status(&m, now()),
-                Next::Input(Input::Battery(m)) => bridge.link.battery(pipeline::px4::battery_from(&m)),
+                Next::Input(Input::Battery(m)) => bridge.link.battery(px4_bridge::wire::battery_from(&m)),
                 Next::Input(Input::Ack(a)) => {
                     if a.result != px4::VehicleCommandAck::VEHICLE_CMD_RESULT_ACCEPTED && a.result != px4::VehicleCommandAck::VEHICLE_CMD_RESULT_IN_PROGRESS {
                         log::warn!("PX4 refused command {} (result {})", a.command, a.result);

@@ -1,7 +1,8 @@
 //! What both flight-stack bridges (`px4_bridge`, `mavlink_bridge`) do the same way: keep
 //! the supervisor's inputs (the vehicle's status and position, the estimate's and the
 //! planner's freshness, the referee's game-over), tick the supervisor, and report its state
-//! on `/supervisor/status`. Each bridge adds only its wire: message layouts and frames.
+//! on `/supervisor/status`. Each bridge adds only its wire (a crate of its own: message
+//! layouts, transport, conversions) behind the [`Wire`] trait.
 //!
 //! Lockstep: a tick runs on each planner setpoint, at its stamp, and sees the vehicle
 //! status and the arena estimate as they were before that stamp (one step back: those
@@ -12,9 +13,8 @@ use flight_supervisor::{FlightState, GameLimits, Inputs, Outputs, Reason, Superv
 use game_model::{DroneState, TrajectorySetpoint};
 use shepherd_msgs::shepherd_msgs::msg as sm;
 
-use crate::convert;
-use crate::lockstep::BadInput;
-use crate::topics;
+use node_kit::lockstep::BadInput;
+use node_kit::{convert, topics};
 
 /// A value known from a stamp on, with the one before it (for "as before t").
 #[derive(Clone, Debug)]
@@ -274,14 +274,14 @@ impl BridgeLoop {
                     Some(Self::tick_of(w, t, &out))
                 }
                 Err(Some(bad)) => {
-                    crate::log_bad_input(&bad);
+                    node_kit::log_bad_input(&bad);
                     None
                 }
                 Err(None) => None,
             },
             LinkInput::State(m) => {
                 if let Err(Some(bad)) = w.link().estimate(&m, now) {
-                    crate::log_bad_input(&bad);
+                    node_kit::log_bad_input(&bad);
                 }
                 None
             }
@@ -323,7 +323,7 @@ impl BridgeLoop {
 }
 
 /// `map` -> the flight stack's local NED frame, for `/tf_static`.
-pub fn ned_static_transform(pose: &flight_supervisor::ArenaPose, ned_frame: &str) -> shepherd_msgs::tf2_msgs::msg::TFMessage {
+pub fn ned_static_transform(pose: &node_kit::frames::ArenaPose, ned_frame: &str) -> shepherd_msgs::tf2_msgs::msg::TFMessage {
     use shepherd_msgs::geometry_msgs::msg::{Quaternion, Transform, TransformStamped, Vector3 as MVector3};
     let (o, q) = pose.ned_frame_in_map();
     let c = q.coords;

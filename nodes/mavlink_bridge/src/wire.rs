@@ -1,0 +1,250 @@
+//! The MAVLink wire (common dialect) to an ArduPilot Copter (or PX4 over MAVLink): the
+//! messages, the UDP/TCP/serial transport ([`Link`]) and the node set's side of the
+//! conversions (what `mavlink_bridge`, the companion computer, sends and reads). The
+//! autopilot's own side (the ArduPilot-like plant's) is written apart, in `sim_plant`'s node
+//! (`pipeline::mavlink`), so each side checks the other.
+//!
+//! ArduPilot's rules (<https://ardupilot.org/dev/docs/copter-commands-in-guided-mode.html>):
+//! `SET_POSITION_TARGET_LOCAL_NED` in `MAV_FRAME_LOCAL_NED`, its `type_mask` bits set for
+//! the fields to ignore; position, velocity and acceleration each given for all three axes
+//! or not at all, at least one of them given, no force. Modes by `MAV_CMD_DO_SET_MODE`
+//! (param1 = 1, custom mode enabled; param2 = the Copter mode number), arming by
+//! `MAV_CMD_COMPONENT_ARM_DISARM`, take-off by `MAV_CMD_NAV_TAKEOFF` (param7: altitude
+//! above home, m) (<https://ardupilot.org/dev/docs/mavlink-get-set-flightmode.html>).
+
+use flight_supervisor::{StackCommand, VehicleMode, VehicleView};
+use node_kit::frames::{ArenaPose, NedOdometry};
+use game_model::{DroneState, TrajectorySetpoint};
+use mavlink::dialects::common::{
+    MavCmd, MavFrame, MavLandedState, MavModeFlag, PositionTargetTypemask, ATTITUDE_QUATERNION_DATA, COMMAND_LONG_DATA, EXTENDED_SYS_STATE_DATA, HEARTBEAT_DATA, LOCAL_POSITION_NED_DATA,
+    ODOMETRY_DATA, SET_POSITION_TARGET_LOCAL_NED_DATA, SYS_STATUS_DATA,
+};
+use nalgebra::Vector3;
+use shepherd_msgs::nav_msgs::msg::Odometry;
+
+use node_kit::convert::ConvertError;
+
+/// ArduCopter's flight mode numbers (`custom_mode`, ArduCopter mode.h).
+pub mod copter_mode {
+    pub const STABILIZE: u32 = 0;
+    pub const GUIDED: u32 = 4;
+    pub const LOITER: u32 = 5;
+    pub const LAND: u32 = 9;
+}
+
+/// ArduPilot's force-arm/disarm magic value for param2 (mavlink-arming-and-disarming).
+pub const FORCE_MAGIC: f32 = 21196.0;
+
+/// A vector as MAVLink's float32 triple.
+pub fn f32s(v: &Vector3<f64>) -> [f32; 3] {
+    [v.x as f32, v.y as f32, v.z as f32]
+}
+
+/// Game seconds as `time_boot_ms` (the autopilot's boot is the game's start).
+pub fn boot_ms(t: f64) -> u32 {
+    (t * 1e3).round().clamp(0.0, f64::from(u32::MAX)) as u32
+}
+
+/// The position target ArduPilot accepts for a `map` setpoint. Position and velocity must
+/// each be whole: a setpoint that holds only the altitude (the planner's tracking: xy
+/// velocity, z position) becomes a velocity target whose vertical part closes the altitude
+/// error with `gain` (1/s) from the vehicle's last known state, on top of any velocity the
+/// setpoint feeds forward on that axis (as a position controller would).
+pub fn position_target(pose: &ArenaPose, sp: &TrajectorySetpoint, now: Option<&DroneState>, gain: f64) -> SET_POSITION_TARGET_LOCAL_NED_DATA {
+    let whole = |v: &[Option<f64>; 3]| v.iter().all(Option::is_some);
+    let vec = |v: &[Option<f64>; 3]| Vector3::new(v[0].unwrap_or(0.0), v[1].unwrap_or(0.0), v[2].unwrap_or(0.0));
+    let mut velocity = sp.velocity;
+    if !whole(&sp.position) {
+        for i in 0..3 {
+            let feedback = match (sp.position[i], now) {
+                (Some(p), Some(s)) => gain * (p - s.pos[i]),
+                _ => 0.0,
+            };
+            velocity[i] = Some(velocity[i].unwrap_or(0.0) + feedback);
+        }
+    }
+    let use_pos = whole(&sp.position);
+    let use_vel = whole(&velocity) && (!use_pos || sp.velocity.iter().any(Option::is_some));
+    let mut mask = PositionTargetTypemask::POSITION_TARGET_TYPEMASK_AX_IGNORE | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_AY_IGNORE | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_AZ_IGNORE | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE;
+    let p = if use_pos { f32s(&pose.ned_of(&vec(&sp.position))) } else { [f32::NAN; 3] };
+    let v = if use_vel { f32s(&pose.rotate(&vec(&velocity))) } else { [f32::NAN; 3] };
+    if !use_pos {
+        mask |= PositionTargetTypemask::POSITION_TARGET_TYPEMASK_X_IGNORE | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_Y_IGNORE | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_Z_IGNORE;
+    }
+    if !use_vel {
+        mask |= PositionTargetTypemask::POSITION_TARGET_TYPEMASK_VX_IGNORE | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_VY_IGNORE | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_VZ_IGNORE;
+    }
+    let yaw = sp.yaw.map(|y| pose.convert_yaw(y) as f32);
+    if yaw.is_none() {
+        mask |= PositionTargetTypemask::POSITION_TARGET_TYPEMASK_YAW_IGNORE;
+    }
+    SET_POSITION_TARGET_LOCAL_NED_DATA {
+        time_boot_ms: boot_ms(sp.t),
+        x: p[0],
+        y: p[1],
+        z: p[2],
+        vx: v[0],
+        vy: v[1],
+        vz: v[2],
+        afx: f32::NAN,
+        afy: f32::NAN,
+        afz: f32::NAN,
+        yaw: yaw.unwrap_or(f32::NAN),
+        yaw_rate: f32::NAN,
+        type_mask: mask,
+        target_system: 1,
+        target_component: 1,
+        coordinate_frame: MavFrame::MAV_FRAME_LOCAL_NED,
+    }
+}
+
+/// `COMMAND_LONG` for a supervisor command, to ArduPilot (system 1, component 1).
+pub fn command_long(cmd: StackCommand) -> COMMAND_LONG_DATA {
+    let mode = |m: u32| (MavCmd::MAV_CMD_DO_SET_MODE, [1.0, m as f32, 0.0]);
+    let (command, p, p7) = match cmd {
+        StackCommand::Arm => (MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, [1.0, 0.0, 0.0], 0.0),
+        StackCommand::Disarm => (MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, [0.0, 0.0, 0.0], 0.0),
+        StackCommand::Takeoff(alt) => (MavCmd::MAV_CMD_NAV_TAKEOFF, [0.0, 0.0, 0.0], alt as f32),
+        StackCommand::Offboard => (mode(copter_mode::GUIDED).0, mode(copter_mode::GUIDED).1, 0.0),
+        StackCommand::Hold => (mode(copter_mode::LOITER).0, mode(copter_mode::LOITER).1, 0.0),
+        StackCommand::Land => (mode(copter_mode::LAND).0, mode(copter_mode::LAND).1, 0.0),
+    };
+    COMMAND_LONG_DATA { param1: p[0], param2: p[1], param3: p[2], param4: 0.0, param5: 0.0, param6: 0.0, param7: p7, command, target_system: 1, target_component: 1, confirmation: 0 }
+}
+
+/// The supervisor's view from the autopilot's heartbeat (heard at `heard`).
+pub fn view_from(hb: &HEARTBEAT_DATA, heard: f64) -> VehicleView {
+    let custom = hb.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED);
+    let mode = match (custom, hb.custom_mode) {
+        (true, copter_mode::GUIDED) => VehicleMode::Offboard,
+        (true, copter_mode::LOITER) => VehicleMode::Hold,
+        (true, copter_mode::LAND) => VehicleMode::Land,
+        _ => VehicleMode::Other,
+    };
+    VehicleView { heard, armed: hb.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED), mode, landed: false, battery: None }
+}
+
+/// The charge left from `SYS_STATUS` (None when unknown: -1).
+pub fn battery_from(m: &SYS_STATUS_DATA) -> Option<f64> {
+    (0..=100).contains(&m.battery_remaining).then(|| f64::from(m.battery_remaining) / 100.0)
+}
+
+/// Landed, from `EXTENDED_SYS_STATE` (None when the autopilot does not know).
+pub fn landed_from(m: &EXTENDED_SYS_STATE_DATA) -> Option<bool> {
+    match m.landed_state {
+        MavLandedState::MAV_LANDED_STATE_ON_GROUND => Some(true),
+        MavLandedState::MAV_LANDED_STATE_UNDEFINED => None,
+        _ => Some(false),
+    }
+}
+
+/// `/drone/odom` from `LOCAL_POSITION_NED` and the latest `ATTITUDE_QUATERNION` (w first,
+/// FRD body in NED).
+pub fn odometry_from_local(pose: &ArenaPose, lp: &LOCAL_POSITION_NED_DATA, att: &ATTITUDE_QUATERNION_DATA) -> Result<Odometry, ConvertError> {
+    NedOdometry {
+        msg: "mavlink LOCAL_POSITION_NED + ATTITUDE_QUATERNION",
+        stamp_ns: i64::from(lp.time_boot_ms) * 1_000_000,
+        position: [lp.x, lp.y, lp.z],
+        q: [att.q1, att.q2, att.q3, att.q4],
+        velocity: [lp.vx, lp.vy, lp.vz],
+        body_velocity: false,
+        rates: [att.rollspeed, att.pitchspeed, att.yawspeed],
+        variances: None,
+    }
+    .to_odometry(pose)
+}
+
+/// `/drone/odom` from MAVLink `ODOMETRY` (local NED pose, FRD-body velocity).
+pub fn odometry_from_odometry(pose: &ArenaPose, m: &ODOMETRY_DATA) -> Result<Odometry, ConvertError> {
+    const M: &str = "mavlink ODOMETRY";
+    if m.frame_id != MavFrame::MAV_FRAME_LOCAL_NED {
+        return Err(ConvertError::BadCode { msg: M, field: "frame_id (only MAV_FRAME_LOCAL_NED)", code: m.frame_id as u8 });
+    }
+    let body_velocity = match m.child_frame_id {
+        MavFrame::MAV_FRAME_BODY_FRD => true,
+        MavFrame::MAV_FRAME_LOCAL_NED => false,
+        other => return Err(ConvertError::BadCode { msg: M, field: "child_frame_id (MAV_FRAME_BODY_FRD or MAV_FRAME_LOCAL_NED)", code: other as u8 }),
+    };
+    NedOdometry { msg: M, stamp_ns: i64::try_from(m.time_usec).unwrap_or(0).saturating_mul(1000), position: [m.x, m.y, m.z], q: m.q, velocity: [m.vx, m.vy, m.vz], body_velocity, rates: [m.rollspeed, m.pitchspeed, m.yawspeed], variances: None }.to_odometry(pose)
+}
+
+/// A MAVLink connection (`udpin:`/`udpout:` address) whose messages arrive on a channel: a
+/// reader thread blocks on the socket so the node's async loop does not. A message that does
+/// not parse (bad CRC, unknown id) is logged and skipped; the link goes on.
+pub struct Link {
+    conn: std::sync::Arc<mavlink::Connection<MavMessage>>,
+    header: MavHeader,
+}
+
+pub use mavlink::dialects::common::MavMessage;
+pub use mavlink::dialects::common::{COMMAND_LONG_DATA as MavCommand, SET_POSITION_TARGET_LOCAL_NED_DATA as MavTarget};
+pub use mavlink::MavHeader;
+
+impl Link {
+    /// Whether `url` is a MAVLink address this link can open (udpin:, udpout:, tcpin:,
+    /// tcpout:, serial:), with the reason when not.
+    pub fn check_url(url: &str) -> Result<(), String> {
+        mavlink::ConnectionAddress::parse_address(url).map(|_| ()).map_err(|e| format!("mavlink_url '{url}' is not a MAVLink address (udpin:HOST:PORT, udpout:HOST:PORT, ...): {e}"))
+    }
+
+    /// Opens `url` as system `system_id`, component `component_id`; returns the link and the
+    /// stream of what it receives.
+    pub fn open(url: &str, system_id: u8, component_id: u8) -> std::io::Result<(Link, tokio::sync::mpsc::UnboundedReceiver<(MavHeader, MavMessage)>)> {
+        let mut conn = mavlink::connect::<MavMessage>(url)?;
+        mavlink::MavConnection::set_protocol_version(&mut conn, mavlink::MavlinkVersion::V2);
+        mavlink::MavConnection::set_allow_recv_any_version(&mut conn, true);
+        let conn = std::sync::Arc::new(conn);
+        let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
+        let reader = conn.clone();
+        let url = url.to_string();
+        std::thread::Builder::new().name("mavlink-rx".into()).spawn(move || {
+            let mut bad = 0u64;
+            loop {
+                match mavlink::MavConnection::recv(&*reader) {
+                    Ok(m) => {
+                        if tx.send(m).is_err() {
+                            return;
+                        }
+                    }
+                    Err(mavlink::error::MessageReadError::Io(e)) if e.kind() == std::io::ErrorKind::WouldBlock || e.kind() == std::io::ErrorKind::TimedOut => {}
+                    Err(mavlink::error::MessageReadError::Io(e)) => {
+                        log::error!("MAVLink link {url}: {e}; retrying");
+                        std::thread::sleep(std::time::Duration::from_millis(200));
+                    }
+                    Err(e) => {
+                        bad += 1;
+                        if bad.is_power_of_two() {
+                            log::warn!("MAVLink link {url}: skipped a message that does not parse ({e}); {bad} so far");
+                        }
+                    }
+                }
+            }
+        })?;
+        Ok((Link { conn, header: MavHeader { system_id: u32::from(system_id), component_id, sequence: 0 } }, rx))
+    }
+
+    /// Sends `m` (a send error is logged: UDP to a peer not yet there is not fatal).
+    pub fn send(&mut self, m: &MavMessage) {
+        self.header.sequence = self.header.sequence.wrapping_add(1);
+        if let Err(e) = mavlink::MavConnection::send(&*self.conn, &self.header, m) {
+            log::debug!("MAVLink send failed: {e}");
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// MAVLink common.xml: LOCAL_POSITION_NED.time_boot_ms is milliseconds since the
+    /// autopilot booted; 1500 is 1.5 s, and the odometry carries that stamp.
+    #[test]
+    fn local_position_time_is_milliseconds_since_boot() {
+        let lp = LOCAL_POSITION_NED_DATA { time_boot_ms: 1500, x: 1.0, y: 2.0, z: -1.0, ..Default::default() };
+        let att = ATTITUDE_QUATERNION_DATA { time_boot_ms: 1500, q1: 1.0, ..Default::default() };
+        let o = odometry_from_local(&ArenaPose::default(), &lp, &att).unwrap();
+        assert_eq!((o.header.stamp.sec, o.header.stamp.nanosec), (1, 500_000_000));
+        let p = &o.pose.pose.position;
+        assert!((p.x - 2.0).abs() < 1e-9 && (p.y - 1.0).abs() < 1e-9 && (p.z - 1.0).abs() < 1e-9, "NED (1 N, 2 E, 1 up) is ENU (2, 1, 1): {p:?}");
+    }
+}

@@ -1,0 +1,180 @@
+//! The `sim_sensor` node: the detection sensor on `/sim/ground_truth` (the world and the
+//! drone as they are), publishing `/arena/detections` on sensor steps (every
+//! `control_rate_hz / sensor.rate_hz` control steps, counted from the first). This is the
+//! seam a camera model or a real detector takes: the plant is the world only.
+//!
+//! Lockstep: the frame of step k is drawn once, when its ground truth first comes; a
+//! re-sent step gets the same frame again (no new noise is drawn). Free-running: each
+//! ground truth of a sensor step gives a frame.
+
+use node_runtime::node_parameters;
+use node_runtime::params::in_ranges;
+use shepherd_msgs::shepherd_msgs::msg as sm;
+use sim_plant::{Sensor, SensorParams};
+
+use crate::convert;
+use crate::host::Node;
+use crate::lockstep::{BadInput, StepClock, MAX_RATE_HZ};
+use crate::stepper::{Ports, Stepper};
+use crate::topics;
+
+node_parameters! {
+    /// Parameters of the sim_sensor node.
+    pub struct SensorNodeParams {
+        /// Follow /clock for log stamps.
+        pub use_sim_time: bool = false,
+        /// Seed of the sensor's noise (the game's seed: the plant takes the same).
+        pub seed: u64 = 1,
+        /// Answer a re-sent step with the frame already drawn for it.
+        pub lockstep: bool = true,
+        /// Control steps per second (the plant's).
+        pub control_rate_hz: f64 = 50.0,
+        /// Detection rate and noise.
+        pub sensor: SensorParams = SensorParams::default(),
+    }
+}
+
+impl node_runtime::NodeParameters for SensorNodeParams {
+    fn validate(&self) -> Result<(), String> {
+        in_ranges(&[
+            ("control_rate_hz", self.control_rate_hz, 1.0, MAX_RATE_HZ),
+            ("sensor.rate_hz", self.sensor.rate_hz, 0.01, self.control_rate_hz),
+            ("sensor.sigma_pos", self.sensor.sigma_pos, 0.0, 10.0),
+            ("sensor.sigma_heading", self.sensor.sigma_heading, 0.0, 10.0),
+        ])
+    }
+}
+
+/// The sensor core in its node's sequencing.
+pub struct SensorStepper {
+    sensor: Sensor,
+    clock: StepClock,
+    period: u64,
+    lockstep: bool,
+    /// Lockstep: the newest frame drawn, by its step.
+    last: Option<sm::Detections>,
+    detections: Vec<sm::Detections>,
+    bad: Vec<BadInput>,
+    gate: convert::FrameGate,
+}
+
+impl SensorStepper {
+    /// `clock`: the game's control steps (sensor steps are counted from its start);
+    /// `control_rate_hz`, its rate.
+    pub fn new(sensor: Sensor, clock: StepClock, control_rate_hz: f64, lockstep: bool) -> Self {
+        let period = game_model::time::sensor_period_steps(control_rate_hz, sensor.params().rate_hz);
+        SensorStepper { sensor, clock, period, lockstep, last: None, detections: Vec::new(), bad: Vec::new(), gate: convert::FrameGate::default() }
+    }
+
+    pub fn from_params(p: &SensorNodeParams) -> Self {
+        SensorStepper::new(Sensor::new(p.sensor.clone(), p.seed), StepClock::new(p.control_rate_hz), p.control_rate_hz, p.lockstep)
+    }
+
+    /// A ground-truth sample (`/sim/ground_truth`, in `map`).
+    pub fn truth(&mut self, m: &sm::ArenaState) {
+        if let Err(bad) = self.gate.admit(topics::GROUND_TRUTH.name, "shepherd_msgs/ArenaState", "header.frame_id", &m.header.frame_id, &[convert::FRAME]) {
+            self.bad.extend(bad);
+            return;
+        }
+        let t_ns = m.header.stamp.to_nanos();
+        if t_ns < self.clock.start_ns || !self.clock.index(t_ns).is_multiple_of(self.period) {
+            return;
+        }
+        if self.lockstep {
+            if let Some(last) = self.last.as_ref().filter(|d| d.header.stamp.to_nanos() >= t_ns) {
+                // A re-sent step gets its frame again; an older one nothing.
+                if last.header.stamp.to_nanos() == t_ns {
+                    self.detections.push(last.clone());
+                }
+                return;
+            }
+        }
+        let truth = match convert::arena_from(m) {
+            Ok(a) => a,
+            Err(e) => {
+                self.bad.push((topics::GROUND_TRUTH.name, e.to_string()));
+                return;
+            }
+        };
+        let f = self.sensor.observe(&truth);
+        let mut d = convert::detections_msg(truth.t, &f.robots, &f.obstacles);
+        d.header.stamp = m.header.stamp.clone();
+        if self.lockstep {
+            self.last = Some(d.clone());
+        }
+        self.detections.push(d);
+    }
+}
+
+impl Stepper for SensorStepper {
+    fn ports(p: &mut Ports<Self>) {
+        p.input(&topics::GROUND_TRUTH, SensorStepper::truth).output(&topics::DETECTIONS, |s| &mut s.detections);
+    }
+    fn bad(&mut self) -> &mut Vec<BadInput> {
+        &mut self.bad
+    }
+}
+
+impl Node for SensorStepper {
+    type Params = SensorNodeParams;
+    const NAME: &'static str = "sim_sensor";
+    fn from_params(p: &SensorNodeParams) -> anyhow::Result<Self> {
+        Ok(SensorStepper::from_params(p))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use game_model::PresetName;
+    use sim_plant::World;
+
+    fn truth_at(world: &World) -> sm::ArenaState {
+        convert::arena_msg(&world.truth())
+    }
+
+    /// Frames on sensor steps only (50 Hz control, 10 Hz sensor: steps 0, 5, 10, ...), the
+    /// same noise as the core sensor drawing at those steps, and a re-sent step answered
+    /// with its frame, not a new draw.
+    #[test]
+    fn frames_come_on_sensor_steps_and_a_re_sent_step_gets_the_same_frame() {
+        let mut world = World::new(PresetName::Paper.rules(), 3);
+        let params = SensorParams::default();
+        let mut s = SensorStepper::new(Sensor::new(params.clone(), 3), StepClock::new(50.0), 50.0, true);
+        let mut reference = Sensor::new(params, 3);
+        let hold = game_model::TrajectorySetpoint::hold(0.0, world.drone.pos);
+        let mut frames = Vec::new();
+        for step in 0..12 {
+            let m = truth_at(&world);
+            s.truth(&m);
+            s.truth(&m); // re-sent
+            assert!(s.bad.is_empty(), "{:?}", s.bad);
+            if step % 5 == 0 {
+                assert_eq!(s.detections.len(), 2, "step {step}: a frame, and the same frame again");
+                assert_eq!(s.detections[0], s.detections[1]);
+                let f = reference.observe(&world.truth());
+                let want = convert::detections_msg(world.t, &f.robots, &f.obstacles);
+                assert_eq!(s.detections[0].robots, want.robots, "step {step}: the core sensor's draw at this step");
+                assert_eq!(s.detections[0].header.stamp, m.header.stamp);
+                frames.push(s.detections.remove(0));
+            } else {
+                assert!(s.detections.is_empty(), "step {step} is no sensor step");
+            }
+            s.detections.clear();
+            world.step(&hold, 0.02);
+        }
+        assert_eq!(frames.len(), 3);
+    }
+
+    #[test]
+    fn ground_truth_in_another_frame_is_refused_and_named() {
+        let world = World::new(PresetName::Paper.rules(), 3);
+        let mut s = SensorStepper::from_params(&SensorNodeParams::default());
+        let mut m = truth_at(&world);
+        m.header.frame_id = "camera".into();
+        s.truth(&m);
+        assert!(s.detections.is_empty());
+        assert_eq!(s.bad.len(), 1);
+        assert!(s.bad[0].0 == topics::GROUND_TRUTH.name && s.bad[0].1.contains("'camera'"), "{:?}", s.bad);
+    }
+}
