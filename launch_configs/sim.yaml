@@ -34,8 +34,8 @@ launch:
         - {name: rules_file, value: $(var rules_file)}
         - {name: lockstep, value: $(var lockstep)}
   - node:
-      exec: lut_decider
-      name: lut_decider
+      exec: decider
+      name: decider
       param:
         - {from: $(dirname)/params/common.yaml}
         - {name: preset, value: $(var preset)}

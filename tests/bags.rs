@@ -188,7 +188,7 @@ fn a_cut_off_bag_is_evaluated_as_far_as_it_reads_and_the_damage_is_named() {
 fn decisions(bag: &Path) -> Vec<shepherd_msgs::shepherd_msgs::msg::Decision> {
     let c = rosbag::read_bag(bag).unwrap();
     assert!(c.damage.is_empty(), "{:?}", c.damage);
-    shepherd::eval::recorded_decisions(&c)
+    sim_harness::eval::recorded_decisions(&c)
 }
 
 #[test]
@@ -214,8 +214,8 @@ fn play_with_clock_drives_fresh_estimator_and_decider_to_the_recorded_decisions(
         d = dir.display(),
         est = netns::bin("arena_estimator"),
         ea = args_of("arena_estimator"),
-        dec = netns::bin("lut_decider"),
-        da = args_of("lut_decider"),
+        dec = netns::bin("decider"),
+        da = args_of("decider"),
         rec = netns::bin("bag_recorder"),
         out = out_bag.display(),
         sh = netns::bin("shepherd"),
@@ -231,7 +231,7 @@ fn play_with_clock_drives_fresh_estimator_and_decider_to_the_recorded_decisions(
     // The bag is on game time, so the player's clock runs over the game, from 0 to its end.
     let end = rosbag::read_bag(Path::new(bag)).unwrap().messages.iter().map(|m| m.log_time as i64).max().unwrap();
     assert!(clocks[0] < 5_000_000_000 && (*clocks.last().unwrap() - end).abs() < 2_000_000_000, "player's clock from {} to {} ns; the game ends at {end} ns", clocks[0], clocks.last().unwrap());
-    let replayed = shepherd::eval::recorded_decisions(&c);
+    let replayed = sim_harness::eval::recorded_decisions(&c);
     let recorded = decisions(Path::new(bag));
     assert!(recorded.len() > 100);
     for (k, (a, b)) in recorded.iter().zip(&replayed).enumerate() {

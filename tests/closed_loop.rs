@@ -2,7 +2,7 @@
 //! planner): the node set's own steppers, wired in memory.
 
 use game_model::PresetName;
-use lut_decider::{Lut, RolloutParams};
+use policies::{Lut, RolloutParams};
 use pipeline::decider::PolicySpec;
 use sim_harness::batch as experiments;
 use sim_harness::{run_episode, LoopConfig};

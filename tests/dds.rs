@@ -121,7 +121,7 @@ fn lockstep_dds_game_equals_in_process_game_iarc_paper_lut() {
 fn a_node_given_help_lists_its_parameters_and_never_starts() {
     netns::require_unshare();
     netns::require_nodes();
-    for (node, own) in [("sim_plant", "px4.*"), ("sim_sensor", "sensor.*"), ("arena_estimator", "estimator.*"), ("lut_decider", "policy = "), ("trajectory_planner", "planner.*"), ("px4_bridge", "supervisor.*"), ("mavlink_bridge", "supervisor.*")] {
+    for (node, own) in [("sim_plant", "px4.*"), ("sim_sensor", "sensor.*"), ("arena_estimator", "estimator.*"), ("decider", "policy = "), ("trajectory_planner", "planner.*"), ("px4_bridge", "supervisor.*"), ("mavlink_bridge", "supervisor.*")] {
         let out = netns::isolated(&format!("exec timeout 20 {} --help", netns::bin(node)), "").output().unwrap();
         let text = String::from_utf8_lossy(&out.stdout);
         assert_eq!(out.status.code(), Some(0), "{node} --help: {}\n{text}{}", out.status, String::from_utf8_lossy(&out.stderr));
@@ -205,7 +205,7 @@ fn cyclonedds_peer_decodes_every_topic_and_sees_the_four_nodes() {
     let out = netns::isolated(&script, "").current_dir(&cache).env("SHEPHERD_CACHE_DIR", &cache).output().unwrap();
     let report = json(&out, "cyclonedds peer");
     assert_eq!(report["errors"].as_array().unwrap().len(), 0, "{report}");
-    for n in ["/sim_plant", "/sim_sensor", "/arena_estimator", "/lut_decider", "/trajectory_planner"] {
+    for n in ["/sim_plant", "/sim_sensor", "/arena_estimator", "/decider", "/trajectory_planner"] {
         assert!(report["nodes"].as_array().unwrap().iter().any(|x| x == n), "{n} not in {}", report["nodes"]);
     }
     assert!(report["counts"]["arena_state"].as_u64().unwrap() > 1000);
@@ -415,7 +415,7 @@ fn qos_per_topic_and_endpoints_per_node_as_fast_dds_sees_them_decoding_the_arena
     assert!(orphans.is_empty(), "endpoints no node announces: {orphans:?}");
     let of_node = |topic: &str| endpoints.iter().filter(|e| e["topic"] == topic).map(|e| owner.get(e["guid"].as_str().unwrap()).cloned().unwrap_or_default()).collect::<Vec<_>>();
     assert_eq!(of_node("rq/arena_estimator/get_parametersRequest"), ["/arena_estimator"]);
-    assert_eq!(of_node("rr/lut_decider/set_parametersReply"), ["/lut_decider"]);
+    assert_eq!(of_node("rr/decider/set_parametersReply"), ["/decider"]);
     assert!(of_node("rt/arena/state").contains(&"/bag_recorder".to_string()), "the recorder's reader of /arena/state: {:?}", of_node("rt/arena/state"));
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -637,13 +637,13 @@ fn a_node_that_starts_late_joins_the_lockstep_game_and_the_result_is_unchanged()
         script.push_str(&format!("export {k}='{v}'\n"));
     }
     for n in &file.nodes {
-        if n.exec == "lut_decider" {
+        if n.exec == "decider" {
             continue;
         }
         let args: Vec<String> = n.ros_args.iter().map(|a| format!("'{a}'")).collect();
         script.push_str(&format!("{} {} > {}.txt 2>&1 &\n", netns::bin(&n.exec), args.join(" "), cache.join(&n.exec).display()));
     }
-    let dec = file.nodes.iter().find(|n| n.exec == "lut_decider").unwrap();
+    let dec = file.nodes.iter().find(|n| n.exec == "decider").unwrap();
     // Started by hand, the decider is given its predictor file as `shepherd launch` would:
     // the one `shepherd sim` fitted into the cache above.
     let predictor = std::fs::read_dir(&cache).unwrap().filter_map(|e| e.ok()).map(|e| e.path()).find(|p| p.file_name().unwrap().to_string_lossy().starts_with("delay-")).expect("shepherd sim cached its predictor");
@@ -652,7 +652,7 @@ fn a_node_that_starts_late_joins_the_lockstep_game_and_the_result_is_unchanged()
     let plant_log = cache.join("sim_plant.txt");
     script.push_str(&format!(
         "sleep 4\n{} {} > /dev/null 2>&1 &\nfor i in $(seq 1200); do grep -q 'game over' {p} && break; sleep 0.1; done\ncat {p}",
-        netns::bin("lut_decider"),
+        netns::bin("decider"),
         args.join(" "),
         p = plant_log.display()
     ));
@@ -685,7 +685,7 @@ fn a_decider_without_its_asset_file_says_how_to_make_one() {
         (&["-p", "policy:=rollout", "-p", &format!("delay_file:={}", other.display())], &["was fitted for the 'iarc' rules", "shepherd delay fit --preset paper"]),
     ];
     for (args, needles) in cases {
-        let script = format!("exec {} --ros-args {}", netns::bin("lut_decider"), args.join(" "));
+        let script = format!("exec {} --ros-args {}", netns::bin("decider"), args.join(" "));
         let out = netns::isolated(&script, "").env("SHEPHERD_CACHE_DIR", &dir).output().unwrap();
         let err = String::from_utf8_lossy(&out.stderr).to_string();
         assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
@@ -709,7 +709,7 @@ fn launcher_cache() -> &'static PathBuf {
 }
 
 /// Shell: how many node processes run in this (PID) namespace.
-const COUNT_NODES: &str = "nodes() { for p in /proc/[0-9]*; do readlink $p/exe; done 2>/dev/null | grep -c -E '/(sim_plant|sim_sensor|arena_estimator|lut_decider|trajectory_planner|bag_recorder)$'; }";
+const COUNT_NODES: &str = "nodes() { for p in /proc/[0-9]*; do readlink $p/exe; done 2>/dev/null | grep -c -E '/(sim_plant|sim_sensor|arena_estimator|decider|trajectory_planner|bag_recorder)$'; }";
 
 /// Starts the real-time node set, waits for its five nodes, then runs `then` (with the
 /// launcher's pid in $L); prints NODES_BEFORE, then what `then` prints.
@@ -759,9 +759,9 @@ fn ctrl_c_and_sigterm_stop_every_node_and_exit_130() {
 #[test]
 fn the_launcher_exits_non_zero_naming_a_node_that_died() {
     let _serial = netns::serial();
-    let text = with_running_launch("for p in /proc/[0-9]*; do case $(readlink $p/exe) in */lut_decider) kill -KILL ${p#/proc/};; esac; done\nrc=0; wait $L || rc=$?\necho LAUNCH_EXIT $rc\necho NODES_AFTER $(nodes)");
+    let text = with_running_launch("for p in /proc/[0-9]*; do case $(readlink $p/exe) in */decider) kill -KILL ${p#/proc/};; esac; done\nrc=0; wait $L || rc=$?\necho LAUNCH_EXIT $rc\necho NODES_AFTER $(nodes)");
     assert_eq!(number_after(&text, "LAUNCH_EXIT"), 1, "{text}");
-    assert!(text.contains("lut_decider exited early"), "{text}");
+    assert!(text.contains("decider exited early"), "{text}");
     assert_eq!(number_after(&text, "NODES_AFTER"), 0, "{text}");
 }
 
@@ -842,7 +842,7 @@ fn two_vehicles_in_one_graph_each_play_their_single_vehicle_game() {
         assert_eq!(g["driven_distance_m"].as_f64().unwrap().to_bits(), e["driven_distance_m"].as_f64().unwrap().to_bits(), "{}: d_sum bit for bit", g["namespace"]);
         assert_eq!(bits(&g["final_robots"]), bits(&e["final_robots"]), "{}: final robot states bit for bit", g["namespace"]);
     }
-    for n in ["uav1/sim_plant", "uav2/lut_decider", "uav2/arena_estimator"] {
+    for n in ["uav1/sim_plant", "uav2/decider", "uav2/arena_estimator"] {
         assert!(launched["peak_rss_kib"].get(n).is_some() || n.ends_with("sim_plant"), "{n} not among the launched nodes: {}", launched["peak_rss_kib"]);
     }
     std::fs::remove_dir_all(&cache).ok();
@@ -880,18 +880,18 @@ fn a_respawning_node_killed_mid_game_is_started_again_and_the_game_ends() {
     let dir = cache("respawn");
     let sim = std::fs::read_to_string(root().join("launch_configs/sim.yaml")).unwrap();
     let params = root().join("launch_configs/params").canonicalize().unwrap();
-    let text = sim.replace("$(dirname)/params", &params.display().to_string()).replace("      name: lut_decider\n", "      name: lut_decider\n      respawn: true\n      respawn_delay: 0.5\n");
-    assert!(text.contains("respawn: true"), "sim.yaml no longer names its decider lut_decider");
+    let text = sim.replace("$(dirname)/params", &params.display().to_string()).replace("      name: decider\n", "      name: decider\n      respawn: true\n      respawn_delay: 0.5\n");
+    assert!(text.contains("respawn: true"), "sim.yaml no longer names its decider decider");
     std::fs::write(dir.join("respawn.yaml"), text).unwrap();
     let script = format!(
-        "{} launch respawn.yaml --json --no-record --timeout 300 > out.json 2> err.txt &\nL=$!\nfor i in $(seq 600); do pidof lut_decider > /dev/null && break; sleep 0.1; done\nsleep 3\nkill -9 $(pidof lut_decider)\nwait $L; s=$?\ncat out.json; exit $s",
+        "{} launch respawn.yaml --json --no-record --timeout 300 > out.json 2> err.txt &\nL=$!\nfor i in $(seq 600); do pidof decider > /dev/null && break; sleep 0.1; done\nsleep 3\nkill -9 $(pidof decider)\nwait $L; s=$?\ncat out.json; exit $s",
         netns::bin("shepherd")
     );
     let out = netns::isolated(&script, "").current_dir(&dir).env("SHEPHERD_CACHE_DIR", &dir).output().unwrap();
     let launched = json(&out, "shepherd launch with a respawning decider");
     assert_eq!(launched["finished"], true, "{launched}");
     assert_eq!(launched["failed_nodes"].as_array().map(Vec::len), Some(0), "{}", launched["failed_nodes"]);
-    assert_eq!(launched["respawned"]["lut_decider"], 1, "{}", launched["respawned"]);
+    assert_eq!(launched["respawned"]["decider"], 1, "{}", launched["respawned"]);
     std::fs::remove_dir_all(&dir).ok();
 }
 

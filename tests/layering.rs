@@ -11,10 +11,11 @@
 //! - the pipeline (the game nodes' steppers and executables) depends on the cores,
 //!   `node_kit`, the two wire crates (the emulated autopilots' sides share their messages and
 //!   transport), `node_runtime` and `shepherd_msgs` only among this workspace's crates, and
-//!   neither it nor the recorder node links the CLI, the harness, plotters, indicatif or
-//!   clap's derive macros;
+//!   neither it, the bridges nor `bag_io` (the recorder node and playback) links the CLI,
+//!   the harness, plotters, indicatif or clap's derive macros;
 //! - the launcher (launch files and the process supervisor) is generic: no game crate, no DDS;
-//! - the CLI (`shepherd`) and the node packages are leaves: nothing depends on them.
+//! - the CLI (`shepherd`) is a leaf: nothing depends on it; only the CLI uses the harness
+//!   and `bag_io`.
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -75,7 +76,7 @@ impl Graph {
     }
 }
 
-const CORES: [&str; 6] = ["game_model", "sim_plant", "arena_estimator", "lut_decider", "trajectory_planner", "flight_supervisor"];
+const CORES: [&str; 6] = ["game_model", "sim_plant", "arena_estimator", "policies", "trajectory_planner", "flight_supervisor"];
 
 #[test]
 fn cores_import_no_dds_runtime_or_storage() {
@@ -113,7 +114,7 @@ fn the_bridges_link_neither_the_simulator_nor_an_ml_crate() {
     let g = graph();
     for bridge in ["flight_bridge", "px4_bridge", "mavlink_bridge"] {
         let all = g.closure(bridge);
-        for banned in ["sim_plant", "arena_estimator", "lut_decider", "trajectory_planner", "pipeline", "sim_harness", "shepherd", "rosbag", "safetensors", "rayon"] {
+        for banned in ["sim_plant", "arena_estimator", "policies", "trajectory_planner", "pipeline", "sim_harness", "shepherd", "rosbag", "safetensors", "rayon"] {
             assert!(!all.contains(banned), "{bridge} links {banned}");
         }
         let ml: Vec<&String> = all.iter().filter(|c| c.starts_with("candle")).collect();
@@ -133,21 +134,21 @@ fn node_executables_link_no_tool_crates() {
     let expected: BTreeSet<String> = CORES.iter().map(|s| s.to_string()).chain(["node_runtime", "shepherd_msgs", "node_kit", "px4_bridge", "mavlink_bridge"].map(String::from)).collect();
     let pipeline_ws = g.workspace_deps("pipeline");
     assert!(pipeline_ws.is_subset(&expected), "the pipeline depends on {:?} beyond the cores, node_kit, the wires, node_runtime and shepherd_msgs", pipeline_ws.difference(&expected).collect::<Vec<_>>());
-    for package in ["pipeline", "bag_recorder", "px4_bridge", "mavlink_bridge"] {
+    for package in ["pipeline", "bag_io", "px4_bridge", "mavlink_bridge"] {
         let all = g.closure(package);
         for banned in ["shepherd", "sim_harness", "plotters", "indicatif", "clap_derive", "env_logger"] {
             assert!(!all.contains(banned), "{package} (node executables) links {banned}");
         }
     }
-    assert_eq!(g.workspace_deps("bag_recorder"), ["node_runtime", "rosbag", "shepherd_msgs"].iter().map(|s| s.to_string()).collect(), "the recorder node stands on the runtime and the bag crate only");
+    assert_eq!(g.workspace_deps("bag_io"), ["node_runtime", "rosbag", "shepherd_msgs"].iter().map(|s| s.to_string()).collect(), "recording and playback stand on the runtime and the bag crate only");
 }
 
 #[test]
-fn the_cli_and_the_node_packages_are_leaves() {
+fn the_cli_is_a_leaf_and_its_tool_libraries_serve_it_alone() {
     let g = graph();
-    for leaf in ["shepherd", "bag_recorder"] {
-        assert!(g.dependents(leaf).is_empty(), "{leaf} is depended on by {:?}", g.dependents(leaf));
-    }
+    assert!(g.dependents("shepherd").is_empty(), "shepherd is depended on by {:?}", g.dependents("shepherd"));
+    // Bag recording and playback are a library the CLI plays bags with.
+    assert_eq!(g.dependents("bag_io"), vec!["shepherd".to_string()]);
     // The harness is a tool library: only the CLI uses it.
     assert_eq!(g.dependents("sim_harness"), vec!["shepherd".to_string()]);
 }

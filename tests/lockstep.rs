@@ -4,7 +4,7 @@
 //! they come in the order of the game, once per step.
 
 use game_model::{ActionDelayPredictor, PresetName};
-use lut_decider::RolloutParams;
+use policies::RolloutParams;
 use pipeline::decider::{DeciderOutput, PolicySpec};
 use pipeline::estimator::EstimatorOutput;
 use pipeline::planner::PlannerOutput;

@@ -63,7 +63,7 @@ pub fn python() -> String {
 /// Fails clearly when the node executables were not built (`cargo test` alone builds only
 /// the binaries of the package under test; `tests/run.sh` builds them all).
 pub fn require_nodes() {
-    for n in ["sim_plant", "sim_sensor", "arena_estimator", "lut_decider", "trajectory_planner", "bag_recorder"] {
+    for n in ["sim_plant", "sim_sensor", "arena_estimator", "decider", "trajectory_planner", "bag_recorder"] {
         assert!(std::path::Path::new(&bin(n)).exists(), "node executable {} is missing: run ./tests/run.sh or `cargo build --release --workspace` first", bin(n));
     }
 }

@@ -29,7 +29,7 @@ export SHEPHERD_PYTHON="$PWD/.venv/bin/python"
 cargo build --release --workspace
 status=0
 cargo test --release --workspace "$@" || status=$?
-bins="$PWD/target/(release/(sim_plant|sim_sensor|arena_estimator|lut_decider|trajectory_planner|bag_recorder|px4_bridge|mavlink_bridge|shepherd)|fastdds/fastdds_peer)( |$)"
+bins="$PWD/target/(release/(sim_plant|sim_sensor|arena_estimator|decider|trajectory_planner|bag_recorder|px4_bridge|mavlink_bridge|shepherd)|fastdds/fastdds_peer)( |$)"
 if left=$(pgrep -a -f "$bins"); then
   echo "tests/run.sh: the tests left processes running:" >&2
   echo "$left" >&2

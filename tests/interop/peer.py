@@ -184,9 +184,9 @@ def observe(args):
         r.check("/" + n in nodes, f"node /{n} not seen in ros_discovery_info (seen {sorted(nodes)})")
     # /rosout carries the nodes' logs, stamped with the system clock as rcutils does, also by
     # a node with use_sim_time (the decider).
-    decider = logs.get("lut_decider", [])
-    r.check(len(decider) > 0, f"no /rosout record from lut_decider (names seen: {sorted(logs)})")
-    r.check(all(s > 1e9 for s in decider), f"/lut_decider (use_sim_time) logs are not stamped with wall time: {decider[:3]}")
+    decider = logs.get("decider", [])
+    r.check(len(decider) > 0, f"no /rosout record from decider (names seen: {sorted(logs)})")
+    r.check(all(s > 1e9 for s in decider), f"/decider (use_sim_time) logs are not stamped with wall time: {decider[:3]}")
     plant = logs.get("sim_plant", [])
     r.check(len(plant) > 0 and all(s > 1e9 for s in plant), f"/sim_plant (wall clock) stamps: {plant[:3]}")
     r.check(edges.get(("static", "map", "odom"), 0) >= 1, f"no map -> odom on /tf_static (edges seen: {edges})")
@@ -398,7 +398,7 @@ def main():
     sub = ap.add_subparsers(dest="cmd", required=True)
     o = sub.add_parser("observe")
     o.add_argument("--seconds", type=float, default=60.0)
-    o.add_argument("--nodes", default="sim_plant,sim_sensor,arena_estimator,lut_decider,trajectory_planner")
+    o.add_argument("--nodes", default="sim_plant,sim_sensor,arena_estimator,decider,trajectory_planner")
     o.add_argument("--ready", help="write this file once the readers exist")
     sub.add_parser("inject")
     ro = sub.add_parser("rosout")

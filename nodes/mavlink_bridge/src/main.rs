@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use node_runtime::{run_node, Inbox, Next, Started};
 use mavlink_bridge::wire::{Link, MavMessage};
-use mavlink_bridge::{MavlinkBridge, MavlinkBridgeParams};
+use mavlink_bridge::{MavlinkBridge, MavlinkBridgeNodeParams};
 use flight_bridge::{subscribe_link, BridgeLoop, LinkInput, Tick};
 use node_kit::{log_bad_input, topics};
 
@@ -16,7 +16,7 @@ enum Input {
 }
 
 fn main() {
-    run_node("mavlink_bridge", &["land"], |Started { mut ros, params: p, param_changes }: Started<MavlinkBridgeParams>| async move {
+    run_node("mavlink_bridge", &["land"], |Started { mut ros, params: p, param_changes }: Started<MavlinkBridgeNodeParams>| async move {
         let mut bridge = MavlinkBridge::from_params(&p)?;
         let (mut link, rx) = Link::open(&p.mavlink_url, p.system_id, p.component_id).map_err(|e| anyhow::anyhow!("cannot open the MAVLink link {}: {e}", p.mavlink_url))?;
         let odom_pub = ros.publisher(&topics::DRONE_ODOM)?;

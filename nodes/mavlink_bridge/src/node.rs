@@ -27,7 +27,7 @@ use node_kit::convert;
 
 node_parameters! {
     /// Parameters of the mavlink_bridge node.
-    pub struct MavlinkBridgeParams {
+    pub struct MavlinkBridgeNodeParams {
         /// Follow /clock (game time in simulation).
         pub use_sim_time: bool = false,
         /// Rule preset: paper or iarc (the arena's size and the game's length).
@@ -63,9 +63,9 @@ node_parameters! {
     }
 }
 
-node_kit::game_rules!(MavlinkBridgeParams);
+node_kit::game_rules!(MavlinkBridgeNodeParams);
 
-impl node_runtime::NodeParameters for MavlinkBridgeParams {
+impl node_runtime::NodeParameters for MavlinkBridgeNodeParams {
     fn validate(&self) -> Result<(), String> {
         in_ranges(&[("rate_hz", self.rate_hz, 1.0, 1000.0), ("altitude_gain", self.altitude_gain, 0.01, 20.0), ("landed_height", self.landed_height, 0.0, 1.0)])?;
         crate::wire::Link::check_url(&self.mavlink_url)?;
@@ -89,7 +89,7 @@ pub struct MavlinkBridge {
 }
 
 impl MavlinkBridge {
-    pub fn from_params(p: &MavlinkBridgeParams) -> Result<MavlinkBridge, RulesLoadError> {
+    pub fn from_params(p: &MavlinkBridgeNodeParams) -> Result<MavlinkBridge, RulesLoadError> {
         let rules = p.rules()?;
         let limits = GameLimits { arena_size: rules.arena.size, duration: rules.arena.duration };
         Ok(MavlinkBridge { link: VehicleLink::new(p.supervisor.clone(), limits, p.lockstep, p.landed_height), pose: p.arena_pose.clone(), gain: p.altitude_gain, attitude: None, last_local_t: 0.0, landed: None, retakeoff_sent: f64::NEG_INFINITY })
@@ -193,7 +193,7 @@ impl flight_bridge::Wire for MavlinkBridge {
     }
 }
 
-impl flight_bridge::LandParameter for MavlinkBridgeParams {
+impl flight_bridge::LandParameter for MavlinkBridgeNodeParams {
     fn land(&self) -> bool {
         self.land
     }

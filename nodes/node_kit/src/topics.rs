@@ -27,11 +27,11 @@ pub const GROUND_TRUTH: TopicDef<sm::msg::ArenaState> = TopicDef::new("sim/groun
     .because("the sensor and the evaluator want every sample; shallow, since only the newest matters live");
 pub const SCORE: TopicDef<sm::msg::GameScore> = TopicDef::new("sim/score", Qos::Latched, "sim_plant", &["shepherd launch"])
     .because("a late joiner (`ros2 topic echo`, the launcher) gets the current score at once");
-pub const ARENA_STATE: TopicDef<sm::msg::ArenaState> = TopicDef::new("arena/state", Qos::Reliable(DATA_DEPTH), "arena_estimator", &["lut_decider", "trajectory_planner"])
+pub const ARENA_STATE: TopicDef<sm::msg::ArenaState> = TopicDef::new("arena/state", Qos::Reliable(DATA_DEPTH), "arena_estimator", &["decider", "trajectory_planner"])
     .because("each state is an input of a lockstep step; a lost one would be re-sent, a stale backlog is dropped");
-pub const DECISION: TopicDef<sm::msg::Decision> = TopicDef::new("decider/decision", Qos::Reliable(DATA_DEPTH), "lut_decider", &["trajectory_planner"])
+pub const DECISION: TopicDef<sm::msg::Decision> = TopicDef::new("decider/decision", Qos::Reliable(DATA_DEPTH), "decider", &["trajectory_planner"])
     .because("a decision is an event the planner must not miss");
-pub const PLANNER_STATUS: TopicDef<sm::msg::PlannerStatus> = TopicDef::new("planner/status", Qos::Reliable(DATA_DEPTH), "trajectory_planner", &["lut_decider", "arena_estimator"])
+pub const PLANNER_STATUS: TopicDef<sm::msg::PlannerStatus> = TopicDef::new("planner/status", Qos::Reliable(DATA_DEPTH), "trajectory_planner", &["decider", "arena_estimator"])
     .because("phase changes and action reports are events the decider must not miss");
 pub const MARKERS: TopicDef<visualization_msgs::msg::MarkerArray> = TopicDef::new("arena/markers", Qos::Reliable(DATA_DEPTH), "arena_estimator", &["Foxglove, RViz (bags)"])
     .because("5 Hz of game time, the newest wins; not latched (RustDDS would keep 30 MiB of arrays for late joiners)");

@@ -213,7 +213,7 @@ mod tests {
 
     #[test]
     fn parses_a_typical_command_line() {
-        let a = RosArgs::parse(argv("--verbose --ros-args -p use_sim_time:=true -p planner.rho:=1.5 -p name:=hello --params-file p.yaml -r __node:=dec2 -r __ns:=/team -r /arena/state:=/est/state -r other:__node:=x -- tail"), "lut_decider").unwrap();
+        let a = RosArgs::parse(argv("--verbose --ros-args -p use_sim_time:=true -p planner.rho:=1.5 -p name:=hello --params-file p.yaml -r __node:=dec2 -r __ns:=/team -r /arena/state:=/est/state -r other:__node:=x -- tail"), "decider").unwrap();
         assert_eq!(a.other, vec!["--verbose", "tail"]);
         assert_eq!(a.params[0], ("use_sim_time".into(), serde_yaml::Value::Bool(true)));
         assert_eq!(a.params[1].1.as_f64(), Some(1.5));
@@ -257,13 +257,13 @@ mod tests {
 
     #[test]
     fn params_file_wildcards_and_nesting() {
-        let y = "/**:\n  ros__parameters:\n    use_sim_time: true\nlut_decider:\n  ros__parameters:\n    policy: rollout\n    rollout:\n      samples: 8\nother:\n  ros__parameters:\n    x: 1\n";
-        let p = params_from_yaml(y, "/lut_decider").unwrap();
+        let y = "/**:\n  ros__parameters:\n    use_sim_time: true\ndecider:\n  ros__parameters:\n    policy: rollout\n    rollout:\n      samples: 8\nother:\n  ros__parameters:\n    x: 1\n";
+        let p = params_from_yaml(y, "/decider").unwrap();
         let names: Vec<&str> = p.iter().map(|f| f.name.as_str()).collect();
         assert_eq!(names, vec!["use_sim_time", "policy", "rollout.samples"]);
         assert!(p[0].wildcard && !p[1].wildcard);
-        assert!(params_from_yaml("lut_decider: {}", "/lut_decider").unwrap_err().contains("no 'ros__parameters'"));
-        assert!(params_from_yaml("lut_decider:\n  ros__parameters:\n", "/lut_decider").unwrap().is_empty(), "an empty ros__parameters sets nothing");
+        assert!(params_from_yaml("decider: {}", "/decider").unwrap_err().contains("no 'ros__parameters'"));
+        assert!(params_from_yaml("decider:\n  ros__parameters:\n", "/decider").unwrap().is_empty(), "an empty ros__parameters sets nothing");
         assert!(params_from_yaml("[1, 2", "/x").unwrap_err().contains("not YAML"));
     }
 }

@@ -137,6 +137,16 @@ pub fn set(tree: &mut Value, node: &str, name: &str, value: Value) -> Result<(),
     Ok(())
 }
 
+/// The parameters a node started with `ros_args` as `name` in `namespace` resolves (its
+/// `--ros-args` and parameter files, as the node itself reads them; a remapped `__node` or
+/// `__ns` wins), without starting it.
+pub fn of_command_line<P: NodeParameters>(ros_args: &[String], name: &str, namespace: &str) -> Result<P, RuntimeError> {
+    let ros = RosArgs::parse(ros_args.iter().cloned(), name)?;
+    let node = ros.node_name.clone().unwrap_or_else(|| name.to_string());
+    let ns = ros.namespace.clone().unwrap_or_else(|| namespace.to_string());
+    resolve::<P>(&node, &crate::args::qualify(&node, &ns), &ros)
+}
+
 /// The node's parameters: defaults, then each `--params-file` in order, then each `-p`.
 pub fn resolve<P: NodeParameters>(node: &str, fq_name: &str, args: &RosArgs) -> Result<P, RuntimeError> {
     let mut tree = serde_json::to_value(P::default()).expect("parameters serialise");

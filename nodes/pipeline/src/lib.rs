@@ -31,11 +31,11 @@ mod tests {
     #[test]
     fn every_game_node_is_built_with_the_rules_its_parameters_give() {
         let set = vec!["robots.count=3".to_string(), "robots.reversal_duration=2.15".to_string()];
-        let plant = crate::plant::PlantStepper::from_params(&crate::plant::PlantParams { rules_set: set.clone(), ..Default::default() }).unwrap();
+        let plant = crate::plant::PlantStepper::from_params(&crate::plant::PlantNodeParams { rules_set: set.clone(), ..Default::default() }).unwrap();
         assert_eq!(plant.world().robots.len(), 3);
         assert_eq!(plant.world().rules.robots.reversal_duration, 2.15);
         let est = crate::estimator::EstimatorNodeParams { rules_set: set.clone(), ..Default::default() };
-        let dec = crate::decider::DeciderParams { rules_set: set.clone(), policy: lut_decider::PolicyName::Idle, ..Default::default() };
+        let dec = crate::decider::DeciderNodeParams { rules_set: set.clone(), policy: policies::PolicyName::Idle, ..Default::default() };
         let plan = crate::planner::PlannerNodeParams { rules_set: set.clone(), ..Default::default() };
         assert_eq!(est.rules().unwrap(), plant.world().rules);
         assert_eq!(dec.rules().unwrap(), plant.world().rules);
@@ -45,6 +45,6 @@ mod tests {
         let e = crate::estimator::EstimatorStepper::from_params(&crate::estimator::EstimatorNodeParams { rules_set: bad.clone(), ..Default::default() }).err().unwrap().to_string();
         assert!(e.contains("robots.count"), "{e}");
         assert!(crate::planner::PlannerStepper::from_params(&crate::planner::PlannerNodeParams { rules_set: bad.clone(), ..Default::default() }).is_err());
-        assert!(crate::decider::DeciderStepper::from_params(&crate::decider::DeciderParams { rules_set: bad, policy: lut_decider::PolicyName::Idle, ..Default::default() }).is_err());
+        assert!(crate::decider::DeciderStepper::from_params(&crate::decider::DeciderNodeParams { rules_set: bad, policy: policies::PolicyName::Idle, ..Default::default() }).is_err());
     }
 }

@@ -5,7 +5,7 @@
 use std::time::Duration;
 
 use node_runtime::{run_node, Inbox, Next, Started};
-use px4_bridge::{Px4Bridge, Px4BridgeParams, Px4Out};
+use px4_bridge::{Px4Bridge, Px4BridgeNodeParams, Px4Out};
 use px4_bridge::wire::Px4Version;
 use flight_bridge::{subscribe_link, BridgeLoop, LinkInput, Tick};
 use node_kit::{log_bad_input, topics};
@@ -20,7 +20,7 @@ enum Input {
 }
 
 fn main() {
-    run_node("px4_bridge", &["land"], |Started { mut ros, params: p, param_changes }: Started<Px4BridgeParams>| async move {
+    run_node("px4_bridge", &["land"], |Started { mut ros, params: p, param_changes }: Started<Px4BridgeNodeParams>| async move {
         let mut bridge = Px4Bridge::from_params(&p)?;
         let sp_pub = ros.publisher(&topics::FMU_TRAJECTORY_SETPOINT)?;
         let ocm_pub = ros.publisher(&topics::FMU_OFFBOARD_MODE)?;

@@ -22,7 +22,7 @@ use node_kit::{convert, topics};
 
 node_parameters! {
     /// Parameters of the px4_bridge node.
-    pub struct Px4BridgeParams {
+    pub struct Px4BridgeNodeParams {
         /// Follow /clock (game time in simulation).
         pub use_sim_time: bool = false,
         /// Rule preset: paper or iarc (the arena's size and the game's length).
@@ -51,9 +51,9 @@ node_parameters! {
     }
 }
 
-node_kit::game_rules!(Px4BridgeParams);
+node_kit::game_rules!(Px4BridgeNodeParams);
 
-impl node_runtime::NodeParameters for Px4BridgeParams {
+impl node_runtime::NodeParameters for Px4BridgeNodeParams {
     fn validate(&self) -> Result<(), String> {
         in_ranges(&[("offboard_rate_hz", self.offboard_rate_hz, 2.5, 1000.0), ("landed_height", self.landed_height, 0.0, 1.0), ("supervisor.hold_s", self.supervisor.hold_s, 0.0, MAX_SECONDS)])?;
         self.arena_pose.validate()?;
@@ -77,7 +77,7 @@ pub struct Px4Bridge {
 }
 
 impl Px4Bridge {
-    pub fn from_params(p: &Px4BridgeParams) -> Result<Px4Bridge, RulesLoadError> {
+    pub fn from_params(p: &Px4BridgeNodeParams) -> Result<Px4Bridge, RulesLoadError> {
         let rules = p.rules()?;
         let limits = GameLimits { arena_size: rules.arena.size, duration: rules.arena.duration };
         Ok(Px4Bridge { link: VehicleLink::new(p.supervisor.clone(), limits, p.lockstep, p.landed_height), pose: p.arena_pose.clone(), last_setpoint: None })
@@ -119,7 +119,7 @@ impl flight_bridge::Wire for Px4Bridge {
     }
 }
 
-impl flight_bridge::LandParameter for Px4BridgeParams {
+impl flight_bridge::LandParameter for Px4BridgeNodeParams {
     fn land(&self) -> bool {
         self.land
     }

@@ -5,7 +5,7 @@ use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 
 use game_model::PresetName;
-use lut_decider::{PolicyName, MAX_SAMPLES_PER_CELL};
+use policies::{PolicyName, MAX_SAMPLES_PER_CELL};
 use node_runtime::params::MAX_SECONDS;
 
 /// A number from the command line: finite and in `[lo, hi]` (NaN, infinities and out-of-range
@@ -434,13 +434,13 @@ pub struct SimArgs {
     /// cell share them) or `independent` (each table element its own, as Algorithm 2)
     /// [default: common].
     #[arg(long)]
-    pub sampling: Option<lut_decider::Sampling>,
+    pub sampling: Option<policies::Sampling>,
     /// The heading a still-turning robot is looked up at (paper-lut): `natural` (after its
     /// pending action turns, the timer's reversal left to the table, whose samples include
     /// it), `current` (mid-rotation), `after-turn` (once every pending rotation is done) or
     /// `excluded` [default: natural].
     #[arg(long)]
-    pub turning: Option<lut_decider::TurningRobot>,
+    pub turning: Option<policies::TurningRobot>,
     /// How decisions are carried out: `closed-loop` (the node set: sensor, estimator,
     /// planner, flight) or `ideal` (paper Sec. VII, Alg. 1: the action takes effect exactly
     /// after its predicted delay on the true state, and the drone is then at the target).
@@ -469,7 +469,7 @@ pub struct LutBuildArgs {
     /// `common` (the three operations of a cell share their samples) or `independent`
     /// (each table element its own, as Algorithm 2).
     #[arg(long, default_value = "common")]
-    pub sampling: lut_decider::Sampling,
+    pub sampling: policies::Sampling,
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
 }
@@ -489,10 +489,10 @@ pub struct LutSweepArgs {
     pub episodes: usize,
     /// `common` or `independent` (each table element sampled on its own, as Algorithm 2).
     #[arg(long, default_value = "common")]
-    pub sampling: lut_decider::Sampling,
+    pub sampling: policies::Sampling,
     /// The heading a still-turning robot is looked up at: natural, current, after-turn or excluded.
     #[arg(long, default_value = "natural")]
-    pub turning: lut_decider::TurningRobot,
+    pub turning: policies::TurningRobot,
     /// How decisions are carried out: closed-loop or ideal.
     #[arg(long, default_value = "closed-loop")]
     pub execution: sim_harness::Execution,

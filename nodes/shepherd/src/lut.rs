@@ -3,7 +3,7 @@
 use anyhow::Result;
 use std::time::Instant;
 
-use lut_decider::{Lut, LutAxes};
+use policies::{Lut, LutAxes};
 use pipeline::decider::PolicySpec;
 use sim_harness::plot::{self, SweepRow};
 use sim_harness::{assets, batch};

@@ -6,7 +6,7 @@ use serde::Serialize;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use game_model::PresetName;
-use lut_decider::{LutAxes, PolicyName, RolloutParams};
+use policies::{LutAxes, PolicyName, RolloutParams};
 use pipeline::decider::PolicySpec;
 use sim_harness::batch::{self, Summary, TimedEpisode};
 use sim_harness::{assets, plot, LoopConfig};

@@ -3,7 +3,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use game_model::PresetName;
-use lut_decider::{Lut, RolloutParams};
+use policies::{Lut, RolloutParams};
 use pipeline::decider::PolicySpec;
 use sim_harness::{assets, run_episode, LoopConfig};
 

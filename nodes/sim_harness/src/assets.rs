@@ -5,9 +5,9 @@
 use std::path::{Path, PathBuf};
 
 use game_model::{ActionDelayPredictor, Rules};
-use lut_decider::{Lut, LutError, PolicyName, Sampling};
+use policies::{Lut, LutError, PolicyName, Sampling};
 use pipeline::decider::assets::{self, AssetError, PredictorFile, PREDICTOR_FORMAT};
-use pipeline::decider::DeciderParams;
+use pipeline::decider::DeciderNodeParams;
 
 use crate::delay_fit::{self, FitOptions, FitReport};
 use crate::game::LoopConfig;
@@ -139,7 +139,7 @@ pub fn lut_for(rules: &Rules, predictor: &ActionDelayPredictor, samples: usize, 
 /// Gives a decider's parameters the asset file its policy needs when they name none: the
 /// cached one, made first if need be (as `shepherd sim` would use). What `shepherd launch`
 /// and `shepherd eval` do before they start a decider.
-pub fn provide_decider_assets(p: &mut DeciderParams) -> Result<(), BuildError> {
+pub fn provide_decider_assets(p: &mut DeciderNodeParams) -> Result<(), BuildError> {
     let cfg = LoopConfig::new(pipeline::rules::GameRules::rules(p)?);
     let given = |s: &str| (!s.is_empty()).then(|| PathBuf::from(s));
     match p.policy {

@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use game_model::rng::{stream, Stream};
 use game_model::{periodic_mean_state, ActionDelayPredictor, RobotStatus};
-use lut_decider::dqn::{self, action_count, action_of, encode, greedy, state_dim, valid_actions, DqnError, DqnMeta, QNet, DQN_FORMAT};
+use policies::dqn::{self, action_count, action_of, encode, greedy, state_dim, valid_actions, DqnError, DqnMeta, QNet, DQN_FORMAT};
 use pipeline::decider::PolicySpec;
 
 use crate::game::LoopConfig;

@@ -8,9 +8,11 @@ pub mod assets;
 pub mod batch;
 pub mod delay_fit;
 pub mod dqn_train;
+pub mod eval;
 pub mod game;
 pub mod ideal;
 pub mod plot;
+pub mod repro;
 pub mod tune;
 
 pub use game::{run_episode, EpisodeResult, Execution, LoopConfig, LoopError, NodeSet, Trace};

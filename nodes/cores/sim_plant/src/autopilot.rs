@@ -40,10 +40,10 @@ use game_model::TrajectorySetpoint;
 
 use crate::Drone;
 
-/// Which stack's rules.
+/// Which flight-stack firmware the autopilot emulates (its rules).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
-pub enum Stack {
+pub enum Firmware {
     Px4,
     Ardupilot,
 }
@@ -79,16 +79,16 @@ pub struct AutopilotParams {
 
 impl Default for AutopilotParams {
     fn default() -> Self {
-        AutopilotParams::for_stack(Stack::Px4)
+        AutopilotParams::for_stack(Firmware::Px4)
     }
 }
 
 impl AutopilotParams {
     /// The documented defaults, but for the land-disarm time, which the game needs disabled.
-    pub fn for_stack(stack: Stack) -> AutopilotParams {
+    pub fn for_stack(stack: Firmware) -> AutopilotParams {
         match stack {
-            Stack::Px4 => AutopilotParams { offboard_min_rate_hz: 2.0, stream_loss_s: 1.0, disarm_land_s: -1.0, disarm_preflight_s: 10.0, land_trigger_s: 1.0, takeoff_alt: 2.5, land_speed: 0.7, acceptance: 0.1, battery_start: 1.0, endurance_s: 1200.0 },
-            Stack::Ardupilot => AutopilotParams { offboard_min_rate_hz: 0.0, stream_loss_s: 3.0, disarm_land_s: 0.0, disarm_preflight_s: 10.0, land_trigger_s: 1.0, takeoff_alt: 2.5, land_speed: 0.5, acceptance: 0.1, battery_start: 1.0, endurance_s: 1200.0 },
+            Firmware::Px4 => AutopilotParams { offboard_min_rate_hz: 2.0, stream_loss_s: 1.0, disarm_land_s: -1.0, disarm_preflight_s: 10.0, land_trigger_s: 1.0, takeoff_alt: 2.5, land_speed: 0.7, acceptance: 0.1, battery_start: 1.0, endurance_s: 1200.0 },
+            Firmware::Ardupilot => AutopilotParams { offboard_min_rate_hz: 0.0, stream_loss_s: 3.0, disarm_land_s: 0.0, disarm_preflight_s: 10.0, land_trigger_s: 1.0, takeoff_alt: 2.5, land_speed: 0.5, acceptance: 0.1, battery_start: 1.0, endurance_s: 1200.0 },
         }
     }
 
@@ -156,7 +156,7 @@ pub enum Refusal {
 /// The emulated flight stack.
 #[derive(Clone, Debug)]
 pub struct Autopilot {
-    stack: Stack,
+    stack: Firmware,
     params: AutopilotParams,
     pub armed: bool,
     pub mode: Mode,
@@ -180,7 +180,7 @@ pub struct Autopilot {
 }
 
 impl Autopilot {
-    pub fn new(stack: Stack, params: AutopilotParams, drone: &Drone) -> Autopilot {
+    pub fn new(stack: Firmware, params: AutopilotParams, drone: &Drone) -> Autopilot {
         Autopilot {
             stack,
             params,
@@ -228,7 +228,7 @@ impl Autopilot {
         let streaming = self.stream_rate(t) > self.params.offboard_min_rate_hz;
         match cmd {
             Command::Arm => {
-                if self.stack == Stack::Px4 && self.mode == Mode::Offboard && !streaming {
+                if self.stack == Firmware::Px4 && self.mode == Mode::Offboard && !streaming {
                     return Err(Refusal::NoOffboardStream(self.params.offboard_min_rate_hz));
                 }
                 if !self.armed {
@@ -249,16 +249,16 @@ impl Autopilot {
                 }
                 let alt = alt.filter(|a| a.is_finite() && *a > 0.0).unwrap_or(self.params.takeoff_alt);
                 match self.stack {
-                    Stack::Px4 => self.mode = Mode::Takeoff,
-                    Stack::Ardupilot if self.mode != Mode::Offboard => return Err(Refusal::NotOnGround),
-                    Stack::Ardupilot => self.last_target = None,
+                    Firmware::Px4 => self.mode = Mode::Takeoff,
+                    Firmware::Ardupilot if self.mode != Mode::Offboard => return Err(Refusal::NotOnGround),
+                    Firmware::Ardupilot => self.last_target = None,
                 }
                 self.anchor = Vector3::new(drone.pos.x, drone.pos.y, alt);
                 self.landed = false;
                 self.on_ground_since = None;
             }
             Command::SetMode(Mode::Offboard) => {
-                if self.stack == Stack::Px4 && !streaming {
+                if self.stack == Firmware::Px4 && !streaming {
                     return Err(Refusal::NoOffboardStream(self.params.offboard_min_rate_hz));
                 }
                 self.mode = Mode::Offboard;
@@ -291,7 +291,7 @@ impl Autopilot {
             Mode::Offboard => match &self.last_target {
                 // ArduPilot: a landed vehicle in GUIDED stays down until a take-off command,
                 // and a timed-out target becomes a stop where the vehicle was.
-                _ if self.stack == Stack::Ardupilot && self.landed => down(drone.pos, 0.5),
+                _ if self.stack == Firmware::Ardupilot && self.landed => down(drone.pos, 0.5),
                 _ if self.stream_lost => TrajectorySetpoint::hold(t, self.anchor),
                 Some(sp) => TrajectorySetpoint { t, ..sp.clone() },
                 None => TrajectorySetpoint::hold(t, self.anchor),
@@ -309,7 +309,7 @@ impl Autopilot {
         let on_ground = drone.pos.z <= 0.02 && drone.vel.z.abs() < 0.1;
         let climbing = match self.mode {
             Mode::Takeoff => true,
-            Mode::Offboard if !(self.stack == Stack::Ardupilot && self.landed) => self.last_target.as_ref().is_some_and(|sp| sp.position[2].is_some_and(|z| z > 0.05) || sp.velocity[2].is_some_and(|v| v > 0.0)),
+            Mode::Offboard if !(self.stack == Firmware::Ardupilot && self.landed) => self.last_target.as_ref().is_some_and(|sp| sp.position[2].is_some_and(|z| z > 0.05) || sp.velocity[2].is_some_and(|v| v > 0.0)),
             _ => false,
         };
         if on_ground && !climbing {
@@ -332,9 +332,9 @@ impl Autopilot {
             // included (the supervisor disarms). ArduPilot: LAND always disarms on
             // touchdown; elsewhere DISARM_DELAY > 0 does.
             let delay = match self.stack {
-                Stack::Px4 => (self.params.disarm_land_s > 0.0).then_some(self.params.disarm_land_s),
-                Stack::Ardupilot if self.mode == Mode::Land => Some(0.0),
-                Stack::Ardupilot => (self.params.disarm_land_s > 0.0).then_some(self.params.disarm_land_s),
+                Firmware::Px4 => (self.params.disarm_land_s > 0.0).then_some(self.params.disarm_land_s),
+                Firmware::Ardupilot if self.mode == Mode::Land => Some(0.0),
+                Firmware::Ardupilot => (self.params.disarm_land_s > 0.0).then_some(self.params.disarm_land_s),
             };
             let never_flew = self.mode != Mode::Land && t - self.armed_at >= self.params.disarm_preflight_s && since <= self.armed_at + 1e-9;
             if delay.is_some_and(|d| t - since >= d) || never_flew {
@@ -344,17 +344,17 @@ impl Autopilot {
         }
         if self.mode == Mode::Offboard && self.armed && !self.stream_lost {
             let last = match self.stack {
-                Stack::Px4 => self.beats.last().copied().unwrap_or(f64::NEG_INFINITY),
+                Firmware::Px4 => self.beats.last().copied().unwrap_or(f64::NEG_INFINITY),
                 // GUID_TIMEOUT applies to velocity targets only.
-                Stack::Ardupilot if self.last_target.as_ref().is_some_and(|sp| sp.velocity.iter().any(Option::is_some)) => self.last_target_t,
-                Stack::Ardupilot => f64::INFINITY,
+                Firmware::Ardupilot if self.last_target.as_ref().is_some_and(|sp| sp.velocity.iter().any(Option::is_some)) => self.last_target_t,
+                Firmware::Ardupilot => f64::INFINITY,
             };
             if t - last > self.params.stream_loss_s {
                 self.failsafe = true;
                 self.anchor = drone.pos;
                 match self.stack {
-                    Stack::Px4 => self.mode = Mode::Hold,
-                    Stack::Ardupilot => self.stream_lost = true,
+                    Firmware::Px4 => self.mode = Mode::Hold,
+                    Firmware::Ardupilot => self.stream_lost = true,
                 }
             }
         }
@@ -384,7 +384,7 @@ mod tests {
     #[test]
     fn px4_refuses_offboard_without_the_stream_and_fails_safe_when_it_stops() {
         let mut d = Drone::landed_at(Vector2::new(1.0, 1.0));
-        let mut ap = Autopilot::new(Stack::Px4, AutopilotParams::for_stack(Stack::Px4), &d);
+        let mut ap = Autopilot::new(Firmware::Px4, AutopilotParams::for_stack(Firmware::Px4), &d);
         assert_eq!(ap.command(0.0, Command::SetMode(Mode::Offboard), &d), Err(Refusal::NoOffboardStream(2.0)));
         let t = run(&mut ap, &mut d, 0.0, 1.0, |t, ap| ap.heartbeat(t));
         ap.command(t, Command::Arm, &d).unwrap();
@@ -416,7 +416,7 @@ mod tests {
     #[test]
     fn touchdown_keeps_px4_armed_and_land_mode_lands_for_the_supervisor_to_disarm() {
         let mut d = Drone::landed_at(Vector2::new(1.0, 1.0));
-        let mut ap = Autopilot::new(Stack::Px4, AutopilotParams::for_stack(Stack::Px4), &d);
+        let mut ap = Autopilot::new(Firmware::Px4, AutopilotParams::for_stack(Firmware::Px4), &d);
         let t = run(&mut ap, &mut d, 0.0, 1.0, |t, ap| ap.heartbeat(t));
         ap.command(t, Command::SetMode(Mode::Offboard), &d).unwrap();
         ap.command(t, Command::Arm, &d).unwrap();
@@ -447,7 +447,7 @@ mod tests {
     #[test]
     fn ardupilot_needs_guided_and_a_takeoff_command_and_stops_when_targets_stop() {
         let mut d = Drone::landed_at(Vector2::new(1.0, 1.0));
-        let mut ap = Autopilot::new(Stack::Ardupilot, AutopilotParams::for_stack(Stack::Ardupilot), &d);
+        let mut ap = Autopilot::new(Firmware::Ardupilot, AutopilotParams::for_stack(Firmware::Ardupilot), &d);
         assert_eq!(ap.command(0.0, Command::SetMode(Mode::Hold), &d), Err(Refusal::Disarmed));
         ap.command(0.0, Command::Arm, &d).unwrap();
         assert_eq!(ap.command(0.0, Command::Takeoff(Some(1.5)), &d), Err(Refusal::NotOnGround));
@@ -467,7 +467,7 @@ mod tests {
     #[test]
     fn an_armed_vehicle_that_never_takes_off_disarms_and_one_in_the_air_refuses_disarm() {
         let mut d = Drone::landed_at(Vector2::new(1.0, 1.0));
-        let mut ap = Autopilot::new(Stack::Px4, AutopilotParams::for_stack(Stack::Px4), &d);
+        let mut ap = Autopilot::new(Firmware::Px4, AutopilotParams::for_stack(Firmware::Px4), &d);
         ap.command(0.0, Command::Arm, &d).unwrap();
         run(&mut ap, &mut d, 0.0, 11.0, |_, _| {});
         assert!(!ap.armed, "COM_DISARM_PRFLT");

@@ -6,7 +6,7 @@ pub mod drone;
 pub mod sensor;
 pub mod world;
 
-pub use autopilot::{Autopilot, AutopilotParams, Command as AutopilotCommand, Mode as AutopilotMode, Refusal, Stack};
+pub use autopilot::{Autopilot, AutopilotParams, Command as AutopilotCommand, Mode as AutopilotMode, Refusal, Firmware};
 pub use drone::{Drone, PointVehicle, VehicleModel, VehicleModelName};
 pub use sensor::{Sensor, SensorFrame, SensorParams};
 pub use world::{GameEvent, GameEventKind, Score, World};

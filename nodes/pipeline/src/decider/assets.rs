@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use game_model::{ActionDelayPredictor, PresetName, Rules};
-use lut_decider::{Lut, LutError};
+use policies::{Lut, LutError};
 use serde::{Deserialize, Serialize};
 
 /// v2 carries the detour term (the path's clearance from the obstacle robots as a feature
@@ -47,11 +47,11 @@ pub enum AssetError {
     #[error("{} {source}", path.display())]
     Lut { path: PathBuf, source: LutError },
     #[error("{} {source}", path.display())]
-    Dqn { path: PathBuf, source: lut_decider::dqn::DqnError },
+    Dqn { path: PathBuf, source: policies::dqn::DqnError },
     #[error(transparent)]
     Rules(#[from] crate::rules::RulesLoadError),
     #[error("policy '{policy}' needs {what}: set -p {param}:=FILE (make one with `{make}`; `shepherd launch` makes and passes it for you)")]
-    Missing { policy: lut_decider::PolicyName, what: &'static str, param: &'static str, make: String },
+    Missing { policy: policies::PolicyName, what: &'static str, param: &'static str, make: String },
 }
 
 fn read(what: &'static str, path: &Path) -> Result<String, AssetError> {
@@ -92,9 +92,9 @@ pub fn load_lut(path: &Path, rules: &Rules) -> Result<Lut, AssetError> {
 }
 
 /// Reads a Q-network weights file (`shepherd dqn train`) and checks that it was trained for `rules`.
-pub fn load_dqn(path: &Path, rules: &Rules) -> Result<(lut_decider::QNet, lut_decider::DqnMeta), AssetError> {
+pub fn load_dqn(path: &Path, rules: &Rules) -> Result<(policies::QNet, policies::DqnMeta), AssetError> {
     let bytes = std::fs::read(path).map_err(|source| AssetError::Read { what: "DQN weights", path: path.to_path_buf(), source })?;
-    lut_decider::QNet::from_safetensors(&bytes, rules).map_err(|source| AssetError::Dqn { path: path.to_path_buf(), source })
+    policies::QNet::from_safetensors(&bytes, rules).map_err(|source| AssetError::Dqn { path: path.to_path_buf(), source })
 }
 
 #[cfg(test)]

@@ -1,4 +1,4 @@
-//! The `lut_decider` node: decides, whenever the planner is idle, which robot to act on and
+//! The `decider` node: decides, whenever the planner is idle, which robot to act on and
 //! how (the paper's greedy LUT policy, the rollout policy, or none), from `/arena/state`.
 //! Publishes `/decider/decision` (a decision with no target means "wait").
 //!
@@ -13,7 +13,7 @@ use std::path::PathBuf;
 
 use game_model::interfaces::{ArenaEstimate, Decision, FlightPhase};
 use game_model::{Action, ActionDelayPredictor, PresetName, Rules};
-use lut_decider::{DqnMeta, DqnPolicy, IdlePolicy, Lut, QNet, PaperLutPolicy, Policy, PolicyName, RolloutParams, RolloutPolicy, Sampling, TurningRobot};
+use policies::{DqnMeta, DqnPolicy, IdlePolicy, Lut, QNet, PaperLutPolicy, Policy, PolicyName, RolloutParams, RolloutPolicy, Sampling, TurningRobot};
 use node_runtime::node_parameters;
 use node_runtime::params::{in_ranges, MAX_SECONDS};
 use shepherd_msgs::shepherd_msgs::msg as sm;
@@ -27,8 +27,8 @@ use crate::topics;
 use assets::AssetError;
 
 node_parameters! {
-    /// Parameters of the lut_decider node.
-    pub struct DeciderParams {
+    /// Parameters of the decider node.
+    pub struct DeciderNodeParams {
         /// Follow /clock for log stamps.
         pub use_sim_time: bool = false,
         /// Rule preset: paper or iarc.
@@ -66,12 +66,12 @@ node_parameters! {
     }
 }
 
-crate::rules::game_rules!(DeciderParams);
+crate::rules::game_rules!(DeciderNodeParams);
 
-impl node_runtime::NodeParameters for DeciderParams {
+impl node_runtime::NodeParameters for DeciderNodeParams {
     fn validate(&self) -> Result<(), String> {
         in_ranges(&[
-            ("samples", self.samples as f64, 1.0, lut_decider::MAX_SAMPLES_PER_CELL as f64),
+            ("samples", self.samples as f64, 1.0, policies::MAX_SAMPLES_PER_CELL as f64),
             ("wait_s", self.wait_s, 1e-3, MAX_SECONDS),
             ("control_rate_hz", self.control_rate_hz, 1.0, MAX_RATE_HZ),
             ("rollout.samples", self.rollout.samples as f64, 1.0, 10_000.0),
@@ -112,7 +112,7 @@ impl PolicySpec {
 
     /// The policy the parameters name, with its asset file loaded and checked. A policy
     /// whose file is not given is an error that says how to make one.
-    pub fn from_params(p: &DeciderParams) -> Result<PolicySpec, AssetError> {
+    pub fn from_params(p: &DeciderNodeParams) -> Result<PolicySpec, AssetError> {
         let rules = p.rules()?;
         let file = |s: &str| (!s.is_empty()).then(|| PathBuf::from(s));
         Ok(match p.policy {
@@ -204,13 +204,13 @@ impl DeciderStepper {
     }
 
     /// The stepper as the node's parameters set it up (asset files loaded).
-    pub fn from_params(p: &DeciderParams) -> Result<Self, AssetError> {
+    pub fn from_params(p: &DeciderNodeParams) -> Result<Self, AssetError> {
         let spec = PolicySpec::from_params(p)?;
         DeciderStepper::from_spec(&spec, p)
     }
 
     /// The stepper for a policy already loaded, with the rest from the parameters.
-    pub fn from_spec(spec: &PolicySpec, p: &DeciderParams) -> Result<Self, AssetError> {
+    pub fn from_spec(spec: &PolicySpec, p: &DeciderNodeParams) -> Result<Self, AssetError> {
         let pacer = DecisionPacer::new(spec.instantiate(&p.rules()?, p.seed), p.wait_s);
         Ok(DeciderStepper::new(pacer, spec.name(), StepClock::new(p.control_rate_hz), p.lockstep))
     }
@@ -324,9 +324,9 @@ impl Stepper for DeciderStepper {
 }
 
 impl Node for DeciderStepper {
-    type Params = DeciderParams;
-    const NAME: &'static str = "lut_decider";
-    fn from_params(p: &DeciderParams) -> anyhow::Result<Self> {
+    type Params = DeciderNodeParams;
+    const NAME: &'static str = "decider";
+    fn from_params(p: &DeciderNodeParams) -> anyhow::Result<Self> {
         let s = DeciderStepper::from_params(p)?;
         log::info!("policy {} ready", s.policy());
         Ok(s)

@@ -12,7 +12,7 @@
 use node_kit::frames::ArenaPose;
 use game_model::TrajectorySetpoint;
 use serde::{Deserialize, Serialize};
-use sim_plant::{Autopilot, AutopilotCommand, AutopilotParams, Refusal, Stack, World};
+use sim_plant::{Autopilot, AutopilotCommand, AutopilotParams, Refusal, Firmware, World};
 
 use shepherd_msgs::px4_msgs::msg as px4;
 
@@ -39,7 +39,7 @@ pub enum Asker {
 }
 
 /// The emulated flight stack around the world's drone.
-pub struct FlightStack {
+pub struct EmulatedAutopilot {
     pub autopilot: Autopilot,
     pub pose: ArenaPose,
     lockstep: bool,
@@ -52,15 +52,15 @@ pub struct FlightStack {
     answers: Vec<(Asker, Result<(), Refusal>)>,
 }
 
-impl FlightStack {
-    pub fn new(stack: Stack, params: AutopilotParams, pose: ArenaPose, world: &World, lockstep: bool) -> Self {
-        FlightStack {
+impl EmulatedAutopilot {
+    pub fn new(stack: Firmware, params: AutopilotParams, pose: ArenaPose, world: &World, lockstep: bool) -> Self {
+        EmulatedAutopilot {
             autopilot: Autopilot::new(stack, params, &world.drone),
             pose,
             lockstep,
             targets: StepJoin::default(),
             beats: StepJoin::default(),
-            heartbeat_token: stack == Stack::Px4,
+            heartbeat_token: stack == Firmware::Px4,
             commands: Vec::new(),
             answers: Vec::new(),
         }

@@ -9,7 +9,7 @@
 use std::time::{Duration, Instant};
 
 use node_runtime::{run_node, Inbox, Next, Qos, Started};
-use pipeline::plant::{PlantInterface, PlantParams, PlantStepper};
+use pipeline::plant::{PlantInterface, PlantNodeParams, PlantStepper};
 use pipeline::px4::Px4Version;
 use pipeline::{log_bad_input, topics, StepBuffer};
 use shepherd_msgs::px4_msgs::msg as px4;
@@ -24,7 +24,7 @@ enum Input {
 }
 
 fn main() {
-    run_node("sim_plant", &[], |Started { mut ros, params: p, .. }: Started<PlantParams>| async move {
+    run_node("sim_plant", &[], |Started { mut ros, params: p, .. }: Started<PlantNodeParams>| async move {
         let mut plant = PlantStepper::from_params(&p)?;
         let clock_pub = ros.publisher(&topics::CLOCK)?;
         let truth_pub = ros.publisher(&topics::GROUND_TRUTH)?;

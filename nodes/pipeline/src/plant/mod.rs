@@ -11,7 +11,7 @@ pub mod flight_stack;
 use node_kit::frames::ArenaPose;
 use game_model::{PresetName, TrajectorySetpoint};
 use shepherd_msgs::px4_msgs::msg as px4;
-use sim_plant::{VehicleModelName, AutopilotParams, Stack};
+use sim_plant::{VehicleModelName, AutopilotParams, Firmware};
 use node_runtime::node_parameters;
 use node_runtime::params::{in_ranges, MAX_SECONDS};
 use shepherd_msgs::nav_msgs::msg::Odometry;
@@ -21,14 +21,14 @@ use sim_plant::{GameEvent, World};
 
 use crate::convert;
 use crate::lockstep::{BadInput, StepClock, StepJoin, MAX_RATE_HZ};
-pub use flight_stack::{Asker, FlightStack, PlantInterface};
+pub use flight_stack::{Asker, EmulatedAutopilot, PlantInterface};
 use crate::rules::{GameRules, RulesLoadError};
 use crate::stepper::{Ports, Stepper};
 use crate::topics;
 
 node_parameters! {
     /// Parameters of the sim_plant node.
-    pub struct PlantParams {
+    pub struct PlantNodeParams {
         /// Follow /clock for log stamps (the plant is the clock; normally false).
         pub use_sim_time: bool = false,
         /// Rule preset: paper or iarc.
@@ -62,9 +62,9 @@ node_parameters! {
         /// Where the arena's map frame lies in the emulated stack's local NED frame.
         pub arena_pose: ArenaPose = ArenaPose::default(),
         /// The emulated PX4's parameters (interface px4).
-        pub px4: AutopilotParams = AutopilotParams::for_stack(Stack::Px4),
+        pub px4: AutopilotParams = AutopilotParams::for_stack(Firmware::Px4),
         /// The emulated ArduPilot's parameters (interface mavlink).
-        pub ardupilot: AutopilotParams = AutopilotParams::for_stack(Stack::Ardupilot),
+        pub ardupilot: AutopilotParams = AutopilotParams::for_stack(Firmware::Ardupilot),
         /// Interface px4: the PX4 release emulated (its topic names): v1.16 or v1.15.
         pub px4_version: crate::px4::Px4Version = crate::px4::Px4Version::V1_16,
         /// AMSL altitude of the arena floor, m (a finite take-off altitude is AMSL).
@@ -86,9 +86,9 @@ node_parameters! {
     }
 }
 
-crate::rules::game_rules!(PlantParams);
+crate::rules::game_rules!(PlantNodeParams);
 
-impl node_runtime::NodeParameters for PlantParams {
+impl node_runtime::NodeParameters for PlantNodeParams {
     fn validate(&self) -> Result<(), String> {
         in_ranges(&[
             ("real_time_factor", self.real_time_factor, 1e-3, 1e4),
@@ -145,7 +145,7 @@ pub struct PlantStepper {
     /// Setpoint frames refused so far (each reported once).
     gate: convert::FrameGate,
     /// Interface px4 or mavlink: the emulated flight stack.
-    stack: Option<FlightStack>,
+    emulated: Option<EmulatedAutopilot>,
     home_amsl: f64,
     after_game_s: f64,
     /// MAVLink: the newest position target's time, ns (commands are dated by it).
@@ -162,7 +162,7 @@ impl PlantStepper {
     pub fn new(world: World, control_rate_hz: f64, lockstep: bool) -> Self {
         let last_sp = TrajectorySetpoint::hold(0.0, world.drone.pos);
         let clock = StepClock::new(control_rate_hz).starting_at(world.t_ns);
-        PlantStepper { world, clock, dt: 1.0 / control_rate_hz, lockstep, truth_period: 1, pending: StepJoin::default(), last_sp, gate: convert::FrameGate::default(), stack: None, home_amsl: 0.0, after_game_s: 0.0, last_target_ns: -1, link_down: None, link_was_down: false, out: PlantOutput::default(), read: Read { clock: true, odometry: true, truth: true, score: true } }
+        PlantStepper { world, clock, dt: 1.0 / control_rate_hz, lockstep, truth_period: 1, pending: StepJoin::default(), last_sp, gate: convert::FrameGate::default(), emulated: None, home_amsl: 0.0, after_game_s: 0.0, last_target_ns: -1, link_down: None, link_was_down: false, out: PlantOutput::default(), read: Read { clock: true, odometry: true, truth: true, score: true } }
     }
 
     /// Writes the ground truth only every `period` steps (from the first): for a set in
@@ -173,15 +173,15 @@ impl PlantStepper {
     }
 
     /// A new game as the node's parameters set it up.
-    pub fn from_params(p: &PlantParams) -> Result<Self, RulesLoadError> {
+    pub fn from_params(p: &PlantNodeParams) -> Result<Self, RulesLoadError> {
         let world = World::new(p.rules()?, p.seed).with_vehicle(p.vehicle_model.instantiate());
         let mut s = PlantStepper::new(world, p.control_rate_hz, p.lockstep);
         let stack = match p.interface {
             PlantInterface::Direct => None,
-            PlantInterface::Px4 => Some((Stack::Px4, p.px4.clone())),
-            PlantInterface::Mavlink => Some((Stack::Ardupilot, p.ardupilot.clone())),
+            PlantInterface::Px4 => Some((Firmware::Px4, p.px4.clone())),
+            PlantInterface::Mavlink => Some((Firmware::Ardupilot, p.ardupilot.clone())),
         };
-        s.stack = stack.map(|(st, ap)| FlightStack::new(st, ap, p.arena_pose.clone(), &s.world, p.lockstep));
+        s.emulated = stack.map(|(st, ap)| EmulatedAutopilot::new(st, ap, p.arena_pose.clone(), &s.world, p.lockstep));
         s.home_amsl = p.home_amsl;
         s.link_down = (p.link_down_at_s >= 0.0).then_some((p.link_down_at_s, p.link_down_at_s + p.link_down_s));
         s.after_game_s = p.after_game_s;
@@ -190,7 +190,7 @@ impl PlantStepper {
 
     /// Interface px4/mavlink: whether the emulated stack's vehicle is armed.
     pub fn vehicle_armed(&self) -> Option<bool> {
-        self.stack.as_ref().map(|st| st.autopilot.armed)
+        self.emulated.as_ref().map(|st| st.autopilot.armed)
     }
 
     /// Fault injection: whether the flight stack's input link is down now (what arrives is lost).
@@ -213,7 +213,7 @@ impl PlantStepper {
         if self.link_is_down() {
             return Ok(());
         }
-        let Some(st) = self.stack.as_mut() else { return Ok(()) };
+        let Some(st) = self.emulated.as_mut() else { return Ok(()) };
         let sp = crate::px4::setpoint_from(&st.pose, m).map_err(|e| (topics::FMU_TRAJECTORY_SETPOINT.name, e.to_string()))?;
         st.target(crate::px4::micros_to_nanos(m.timestamp), sp, &self.world);
         Ok(())
@@ -224,7 +224,7 @@ impl PlantStepper {
         if self.link_is_down() {
             return;
         }
-        if let Some(st) = self.stack.as_mut() {
+        if let Some(st) = self.emulated.as_mut() {
             st.heartbeat(crate::px4::micros_to_nanos(m.timestamp), &self.world);
         }
     }
@@ -235,7 +235,7 @@ impl PlantStepper {
             return;
         }
         let home = self.home_amsl;
-        let Some(st) = self.stack.as_mut() else { return };
+        let Some(st) = self.emulated.as_mut() else { return };
         match crate::px4::command_from(m, home) {
             Ok(cmd) => st.command(crate::px4::micros_to_nanos(m.timestamp), cmd, Asker::Px4(m.clone()), &self.world),
             Err(_) => st.refuse(Asker::Px4(m.clone()), sim_plant::Refusal::Unsupported(m.command)),
@@ -245,7 +245,7 @@ impl PlantStepper {
     /// PX4's `/fmu/out/vehicle_command_ack`s for the commands answered since the last call.
     pub fn px4_acks(&mut self) -> Vec<px4::VehicleCommandAck> {
         let t = self.world.t;
-        let Some(st) = self.stack.as_mut() else { return Vec::new() };
+        let Some(st) = self.emulated.as_mut() else { return Vec::new() };
         st.answers()
             .into_iter()
             .filter_map(|(asker, r)| match asker {
@@ -266,7 +266,7 @@ impl PlantStepper {
         if self.link_is_down() {
             return Ok(());
         }
-        let Some(st) = self.stack.as_mut() else { return Ok(()) };
+        let Some(st) = self.emulated.as_mut() else { return Ok(()) };
         let sp = crate::mavlink::target_from(&st.pose, m).map_err(|e| ("mavlink SET_POSITION_TARGET_LOCAL_NED", e))?;
         let stamp = i64::from(m.time_boot_ms) * 1_000_000;
         self.last_target_ns = self.last_target_ns.max(stamp);
@@ -281,7 +281,7 @@ impl PlantStepper {
             return;
         }
         let stamp = self.last_target_ns;
-        let Some(st) = self.stack.as_mut() else { return };
+        let Some(st) = self.emulated.as_mut() else { return };
         let asker = Asker::Mavlink { command: m.command, system, component };
         match crate::mavlink::command_from(m) {
             Ok(cmd) => st.command(stamp, cmd, asker, &self.world),
@@ -291,7 +291,7 @@ impl PlantStepper {
 
     /// MAVLink `COMMAND_ACK`s for the commands answered since the last call.
     pub fn mavlink_acks(&mut self) -> Vec<crate::mavlink::MavMessage> {
-        let Some(st) = self.stack.as_mut() else { return Vec::new() };
+        let Some(st) = self.emulated.as_mut() else { return Vec::new() };
         st.answers()
             .into_iter()
             .filter_map(|(asker, r)| match asker {
@@ -312,7 +312,7 @@ impl PlantStepper {
     /// `SYS_STATUS` (1 Hz).
     pub fn mavlink_outputs(&self, heartbeat: bool) -> Vec<crate::mavlink::MavMessage> {
         use crate::mavlink::MavMessage as M;
-        let Some(st) = self.stack.as_ref() else { return Vec::new() };
+        let Some(st) = self.emulated.as_ref() else { return Vec::new() };
         let (lp, att) = crate::mavlink::vehicle_state(&st.pose, &self.world.drone.state(self.world.t));
         let mut out = vec![M::LOCAL_POSITION_NED(lp), M::ATTITUDE_QUATERNION(att), M::EXTENDED_SYS_STATE(crate::mavlink::extended_sys_state(&st.autopilot))];
         if heartbeat {
@@ -325,7 +325,7 @@ impl PlantStepper {
     /// PX4's `/fmu/out/vehicle_odometry`, `/fmu/out/vehicle_status` and
     /// `/fmu/out/battery_status` of the current step.
     pub fn px4_outputs(&self) -> Option<(px4::VehicleOdometry, px4::VehicleStatus, px4::BatteryStatus)> {
-        let st = self.stack.as_ref()?;
+        let st = self.emulated.as_ref()?;
         let t = self.world.t;
         Some((crate::px4::vehicle_odometry(&st.pose, &self.world.drone.state(t)), crate::px4::vehicle_status(t, &st.autopilot), crate::px4::battery_status(t, &st.autopilot)))
     }
@@ -343,7 +343,7 @@ impl PlantStepper {
     /// has passed).
     pub fn finished(&self) -> bool {
         let w = &self.world;
-        w.finished() && self.stack.as_ref().is_none_or(|st| !st.autopilot.armed || w.t >= w.rules.arena.duration + self.after_game_s)
+        w.finished() && self.emulated.as_ref().is_none_or(|st| !st.autopilot.armed || w.t >= w.rules.arena.duration + self.after_game_s)
     }
 
     /// `/drone/odom` of the current step.
@@ -406,7 +406,7 @@ impl PlantStepper {
 
     /// Lockstep: whether the setpoint of the current step is in.
     pub fn has_setpoint(&self) -> bool {
-        match &self.stack {
+        match &self.emulated {
             Some(st) => st.has_step(self.world.t_ns),
             None => self.pending.has(self.world.t_ns),
         }
@@ -416,7 +416,7 @@ impl PlantStepper {
     /// or the last one when it never came).
     /// Returns what happened during the step.
     pub fn advance(&mut self) -> &[GameEvent] {
-        if let Some(st) = self.stack.as_mut() {
+        if let Some(st) = self.emulated.as_mut() {
             let n = self.world.events().len();
             st.fly(&mut self.world, self.dt);
             return &self.world.events()[n..];

@@ -4,7 +4,7 @@
 //! `/sim/ground_truth`, stops every node cleanly at the end of the game or on Ctrl-C, and
 //! reports the score, the speed and each node's peak memory.
 
-pub mod saved;
+pub use launcher::saved;
 pub use launcher::{plan, supervisor};
 
 use std::collections::BTreeMap;
@@ -16,7 +16,7 @@ use futures::StreamExt;
 use serde::Serialize;
 
 use node_runtime::RosNode;
-use pipeline::decider::DeciderParams;
+use pipeline::decider::DeciderNodeParams;
 use pipeline::{convert, topics};
 use shepherd_msgs::shepherd_msgs::msg as sm;
 
@@ -27,17 +27,14 @@ use launcher::ProcessSupervisor;
 /// The parameters a node started as `spec` resolves (its `--ros-args` and parameter files,
 /// as the node itself reads them).
 pub fn node_parameters<P: node_runtime::NodeParameters>(spec: &NodeSpec) -> Result<P, node_runtime::RuntimeError> {
-    let ros = node_runtime::RosArgs::parse(spec.ros_args.iter().cloned(), &spec.name)?;
-    let name = ros.node_name.clone().unwrap_or_else(|| spec.name.clone());
-    let ns = ros.namespace.clone().unwrap_or_else(|| spec.namespace.clone());
-    node_runtime::params::resolve::<P>(&name, &node_runtime::args::qualify(&name, &ns), &ros)
+    node_runtime::params::of_command_line(&spec.ros_args, &spec.name, &spec.namespace)
 }
 
 /// Gives each decider of the plan the asset file its policy needs, when its parameters
 /// name none (made once and cached; the first launch of a preset takes a few seconds).
 pub fn provide_assets(plan: &mut LaunchPlan, quiet: bool) -> Result<()> {
-    for n in plan.nodes.iter_mut().filter(|n| n.exec == "lut_decider") {
-        let given: DeciderParams = node_parameters(n).with_context(|| format!("node '{}'", n.name))?;
+    for n in plan.nodes.iter_mut().filter(|n| n.exec == "decider") {
+        let given: DeciderNodeParams = node_parameters(n).with_context(|| format!("node '{}'", n.name))?;
         let mut p = given.clone();
         sim_harness::assets::provide_decider_assets(&mut p).with_context(|| format!("node '{}': preparing its {} policy", n.name, p.policy))?;
         for (name, before, after) in [("delay_file", &given.delay_file, &p.delay_file), ("lut_file", &given.lut_file, &p.lut_file)] {
@@ -54,7 +51,7 @@ pub fn provide_assets(plan: &mut LaunchPlan, quiet: bool) -> Result<()> {
 
 /// The game nodes, which all take `preset`, `rules_file` and `rules_set` (the bridges for
 /// the arena's size and the game's length).
-const GAME_NODES: [&str; 6] = ["sim_plant", "arena_estimator", "lut_decider", "trajectory_planner", "px4_bridge", "mavlink_bridge"];
+const GAME_NODES: [&str; 6] = ["sim_plant", "arena_estimator", "decider", "trajectory_planner", "px4_bridge", "mavlink_bridge"];
 
 /// Gives every game node of the plan the rules file and single rules of `--rules` and
 /// `--set` (after what the launch file gives them, so they win).
@@ -81,11 +78,11 @@ pub fn check_rules(plan: &LaunchPlan) -> Result<()> {
     let mut seen: Vec<(String, game_model::Rules)> = Vec::new();
     for n in plan.nodes.iter().filter(|n| GAME_NODES.contains(&n.exec.as_str())) {
         let rules = match n.exec.as_str() {
-            "sim_plant" => node_parameters::<pipeline::plant::PlantParams>(n)?.rules(),
+            "sim_plant" => node_parameters::<pipeline::plant::PlantNodeParams>(n)?.rules(),
             "arena_estimator" => node_parameters::<pipeline::estimator::EstimatorNodeParams>(n)?.rules(),
-            "lut_decider" => node_parameters::<DeciderParams>(n)?.rules(),
-            "px4_bridge" => node_parameters::<px4_bridge::Px4BridgeParams>(n)?.rules(),
-            "mavlink_bridge" => node_parameters::<mavlink_bridge::MavlinkBridgeParams>(n)?.rules(),
+            "decider" => node_parameters::<DeciderNodeParams>(n)?.rules(),
+            "px4_bridge" => node_parameters::<px4_bridge::Px4BridgeNodeParams>(n)?.rules(),
+            "mavlink_bridge" => node_parameters::<mavlink_bridge::MavlinkBridgeNodeParams>(n)?.rules(),
             _ => node_parameters::<pipeline::planner::PlannerNodeParams>(n)?.rules(),
         }
         .with_context(|| format!("node '{}'", n.name))?;
@@ -404,7 +401,7 @@ mod tests {
         std::fs::write(&f, "robots: {count: 4}\n").unwrap();
         apply_rules(&mut p, Some(&f), &["robots.top_touch_turn=clockwise".into()]).unwrap();
         use pipeline::rules::GameRules;
-        let plant = node_parameters::<pipeline::plant::PlantParams>(&p.nodes[0]).unwrap().rules().unwrap();
+        let plant = node_parameters::<pipeline::plant::PlantNodeParams>(&p.nodes[0]).unwrap().rules().unwrap();
         let est = node_parameters::<pipeline::estimator::EstimatorNodeParams>(&p.nodes[1]).unwrap().rules().unwrap();
         assert_eq!(plant, est);
         assert_eq!(plant.robots.count, 4);
@@ -412,7 +409,7 @@ mod tests {
         check_rules(&p).unwrap();
         // The launch file's empty rules_file is an empty text, not a null.
         let (p, _) = plan(&TWO.replace("PRESET", "paper"), "empty");
-        assert_eq!(node_parameters::<pipeline::plant::PlantParams>(&p.nodes[0]).unwrap().rules_file, "");
+        assert_eq!(node_parameters::<pipeline::plant::PlantNodeParams>(&p.nodes[0]).unwrap().rules_file, "");
         // A missing file is named.
         let (mut p, _) = plan(&TWO.replace("PRESET", "paper"), "missing");
         assert!(apply_rules(&mut p, Some(&dir.join("nope.yaml")), &[]).is_err());

@@ -2,7 +2,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use game_model::{ActionDelayPredictor, PresetName};
-use lut_decider::{Lut, LutAxes};
+use policies::{Lut, LutAxes};
 
 fn bench(c: &mut Criterion) {
     let predictor = ActionDelayPredictor { cruise_intercept_s: 0.5, cruise_s_per_m: 0.34, track_s: 0.8, approach_head_s: 2.2, approach_top_s: 1.3, detour_clearance_m: 0.0, detour_s_per_m: 0.0 };

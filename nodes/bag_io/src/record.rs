@@ -1,4 +1,4 @@
-//! `bag_recorder`: records every topic of the graph as it appears (or the given ones) into a
+//! The `bag_recorder` node: records every topic of the graph as it appears (or the given ones) into a
 //! rosbag2 MCAP bag, storing each sample's bytes as they arrived. SIGINT or SIGTERM finishes
 //! the bag (summary, indexes, metadata.yaml). Killed outright (SIGKILL, power loss), the bag
 //! keeps every closed chunk; `shepherd bag recover` rebuilds its summary and metadata.yaml.
@@ -13,7 +13,7 @@ use rustdds::policy::{Durability, Reliability};
 
 node_parameters! {
     /// Parameters of the bag_recorder node.
-    pub struct RecorderParams {
+    pub struct RecorderNodeParams {
         /// Follow /clock for log stamps.
         pub use_sim_time: bool = false,
         /// Bag directory to create (must not exist).
@@ -33,7 +33,7 @@ node_parameters! {
     }
 }
 
-impl NodeParameters for RecorderParams {
+impl NodeParameters for RecorderNodeParams {
     fn validate(&self) -> Result<(), String> {
         node_runtime::params::in_ranges(&[
             ("discovery_period_s", self.discovery_period_s, 1e-3, node_runtime::params::MAX_SECONDS),
@@ -58,8 +58,9 @@ struct Recorded {
     reader: RawReader,
 }
 
-fn main() {
-    run_node("bag_recorder", &[], |Started { ros, params: p, .. }: Started<RecorderParams>| async move {
+/// Runs the recorder node (the `bag_recorder` executable).
+pub fn main() {
+    run_node("bag_recorder", &[], |Started { ros, params: p, .. }: Started<RecorderNodeParams>| async move {
         let mut bag = BagWriter::create_with(std::path::Path::new(&p.output), p.chunk_size_kib as u64 * 1024)?;
         log::info!("recording to {}", p.output);
         let dp = ros.context.domain_participant();

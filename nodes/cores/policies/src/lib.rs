@@ -1,4 +1,4 @@
-//! Decision core of the `lut_decider` node: the Monte-Carlo reward lookup table of paper
+//! Decision core of the `decider` node: the Monte-Carlo reward lookup table of paper
 //! Table I / Algorithm 2, the paper's greedy policy over it, the DQN of Algorithm 1, and
 //! the rollout policy.
 

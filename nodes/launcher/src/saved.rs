@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::plan::{LaunchPlan, NodeSpec};
+use crate::plan::{LaunchPlan, NodeSpec};
 
 pub const SAVED_LAUNCH: &str = "launch.json";
 
@@ -31,8 +31,6 @@ pub enum SavedError {
     Io { what: &'static str, path: PathBuf, source: std::io::Error },
     #[error("{path}: not a saved launch: {source}")]
     Parse { path: PathBuf, source: serde_json::Error },
-    #[error("{exec} in {path}: {source}")]
-    Parameters { exec: String, path: PathBuf, source: Box<node_runtime::RuntimeError> },
 }
 
 fn io<'a>(what: &'static str, path: &'a Path) -> impl FnOnce(std::io::Error) -> SavedError + 'a {
@@ -96,11 +94,11 @@ impl SavedLaunch {
         Ok(Some(serde_json::from_str(&text).map_err(|source| SavedError::Parse { path: path.clone(), source })?))
     }
 
-    /// The parameters of the node running `exec`, as that node resolved them at start
-    /// (files taken from the bag's copies).
-    pub fn parameters<P: node_runtime::NodeParameters>(&self, bag: &Path, exec: &str) -> Result<Option<P>, SavedError> {
+    /// How the node running `exec` was started, its files pointing at the bag's copies (so
+    /// its parameters resolve as that node resolved them at start).
+    pub fn node(&self, bag: &Path, exec: &str) -> Option<NodeSpec> {
         // With several node sets (namespaces), the first one's.
-        let Some(n) = self.nodes.iter().find(|n| n.exec == exec) else { return Ok(None) };
+        let n = self.nodes.iter().find(|n| n.exec == exec)?;
         let mut args = n.ros_args.clone();
         for k in 1..args.len() {
             let value = &args[k];
@@ -116,7 +114,6 @@ impl SavedLaunch {
                 args[k] = r;
             }
         }
-        let spec = NodeSpec { exec: n.exec.clone(), name: n.name.clone(), namespace: n.namespace.clone(), ros_args: args, ..NodeSpec::default() };
-        super::node_parameters(&spec).map(Some).map_err(|source| SavedError::Parameters { exec: exec.to_string(), path: bag.join(SAVED_LAUNCH), source: Box::new(source) })
+        Some(NodeSpec { exec: n.exec.clone(), name: n.name.clone(), namespace: n.namespace.clone(), ros_args: args, ..NodeSpec::default() })
     }
 }
