@@ -206,9 +206,9 @@ fn play_with_clock_drives_fresh_estimator_and_decider_to_the_recorded_decisions(
     // player's /clock; a recorder takes down what the fresh decider decides.
     let script = format!(
         "cd {bag}\n{est} {ea} -p use_sim_time:=true > {d}/est.txt 2>&1 &\nEST=$!\n{dec} {da} -p use_sim_time:=true > {d}/dec.txt 2>&1 &\nDEC=$!\n\
-         {rec} --ros-args -p output:={out} -p 'topics:=[/decider/decision, /clock]' 2> {d}/rec.txt &\nREC=$!\n\
+         {rec} --ros-args -p output:={out} -p 'topics:=[/decider/decision, /arena/state, /clock]' 2> {d}/rec.txt &\nREC=$!\n\
          for i in $(seq 600); do grep -q 'recording /decider/decision' {d}/rec.txt && break; sleep 0.1; done\n\
-         {sh} play {bag} --clock --rate 40 --wait-for-subscribers 2 --topics /arena/detections /drone/odom /planner/status\n\
+         {sh} play {bag} --clock --rate 20 --wait-for-subscribers 2 --topics /arena/detections /drone/odom /planner/status\n\
          sleep 2\nkill -INT $REC $EST $DEC\nwait $REC\ncat {d}/est.txt {d}/dec.txt >&2",
         bag = bag,
         d = dir.display(),
@@ -234,8 +234,19 @@ fn play_with_clock_drives_fresh_estimator_and_decider_to_the_recorded_decisions(
     let replayed = sim_harness::eval::recorded_decisions(&c);
     let recorded = decisions(Path::new(bag));
     assert!(recorded.len() > 100);
+    // Should the replay differ, say whether the fresh estimator's states reached the
+    // recorder step for step (a step lost on the way, as a decider starved beyond its
+    // reliable keep-last-10 reader can lose one, changes every decision after it).
+    let state_stamps = |c: &rosbag::BagContents| -> Vec<i64> {
+        c.messages.iter().filter(|m| m.topic == "/arena/state").map(|m| node_runtime::raw::decode_exact::<shepherd_msgs::shepherd_msgs::msg::ArenaState>(&m.data[4..]).unwrap().header.stamp.to_nanos()).collect()
+    };
     for (k, (a, b)) in recorded.iter().zip(&replayed).enumerate() {
-        assert_eq!(a, b, "decision {k} differs");
+        if a != b {
+            let (was, now) = (state_stamps(&rosbag::read_bag(Path::new(bag)).unwrap()), state_stamps(&c));
+            let now_set: std::collections::BTreeSet<i64> = now.iter().copied().collect();
+            let missing: Vec<i64> = was.iter().copied().filter(|t| !now_set.contains(t)).take(5).collect();
+            panic!("decision {k} differs:\nrecorded {a:?}\nreplayed {b:?}\narena states: {} recorded, {} replayed; first missing from the replay (ns): {missing:?}\n{log}", was.len(), now.len());
+        }
     }
     assert_eq!(replayed.len(), recorded.len(), "the fresh decider made {} decisions, the bag has {}:\n{log}", replayed.len(), recorded.len());
     std::fs::remove_dir_all(&dir).ok();
