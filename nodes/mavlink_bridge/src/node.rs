@@ -13,7 +13,6 @@
 
 use node_kit::frames::ArenaPose;
 use flight_supervisor::{FlightState, GameLimits, Outputs, StackCommand, SupervisorParams};
-use game_model::PresetName;
 use mavlink::dialects::common::{ATTITUDE_QUATERNION_DATA, EXTENDED_SYS_STATE_DATA, HEARTBEAT_DATA, LOCAL_POSITION_NED_DATA, ODOMETRY_DATA};
 use node_runtime::node_parameters;
 use node_runtime::params::in_ranges;
@@ -22,20 +21,13 @@ use shepherd_msgs::nav_msgs::msg::Odometry;
 use flight_bridge::VehicleLink;
 use node_kit::lockstep::BadInput;
 use crate::wire::{self as conv, MavMessage};
-use node_kit::rules::{GameRules, RulesLoadError};
+use node_kit::rules::{GameParams, GameRules, RulesLoadError};
 use node_kit::convert;
 
 node_parameters! {
     /// Parameters of the mavlink_bridge node.
     pub struct MavlinkBridgeNodeParams {
-        /// Follow /clock (game time in simulation).
-        pub use_sim_time: bool = false,
-        /// Rule preset: paper or iarc (the arena's size and the game's length).
-        pub preset: PresetName = PresetName::Paper,
-        /// Rules file (YAML or JSON) applied over the preset; empty: none.
-        pub rules_file: String = String::new(),
-        /// Single rule overrides KEY=VALUE, applied after rules_file.
-        pub rules_set: Vec<String> = Vec::new(),
+        #[common] pub game: GameParams,
         /// Tick the supervisor on each planner setpoint, at its stamp, in step with the plant.
         pub lockstep: bool = false,
         /// Where to talk to the autopilot: udpin:ADDR:PORT (listen; the autopilot sends to

@@ -1,8 +1,8 @@
 //! The rules a node plays by: its `preset` parameter, then the rules file its `rules_file`
 //! parameter names (YAML or JSON, as `shepherd rules show` prints), then each `KEY=VALUE`
-//! of its `rules_set` parameter. Every game node (plant, estimator, decider, planner) takes
-//! these three parameters, and `shepherd launch --rules FILE --set KEY=VALUE` gives them to
-//! all four.
+//! of its `rules_set` parameter. Every game node takes these three parameters (with
+//! `use_sim_time`, in [`GameParams`]), and `shepherd launch --rules FILE --set KEY=VALUE`
+//! gives them to all.
 
 use std::path::PathBuf;
 
@@ -27,6 +27,31 @@ pub fn load(preset: PresetName, rules_file: &str, sets: &[String]) -> Result<Rul
     Ok(Rules::layered(preset, text.as_deref().map(|t| (rules_file, t)), sets)?)
 }
 
+node_runtime::node_parameters! {
+    /// The parameters every game node shares (plant, estimator, decider, planner and the
+    /// flight-stack bridges): its clock and the rules it plays by. A node's struct takes
+    /// them in with `#[common] pub game: GameParams`, so they are its own top-level names.
+    pub struct GameParams {
+        /// Follow /clock (game time; the simulated plant publishes it and leaves this false).
+        pub use_sim_time: bool = false,
+        /// Rule preset: paper or iarc.
+        pub preset: PresetName = PresetName::Paper,
+        /// Rules file (YAML or JSON, as `shepherd rules show` prints) applied over the preset; empty: none.
+        pub rules_file: String = String::new(),
+        /// Single rule overrides KEY=VALUE (e.g. robots.top_touch_turn=with_reversal), applied after rules_file.
+        pub rules_set: Vec<String> = Vec::new(),
+    }
+}
+
+impl node_runtime::NodeParameters for GameParams {}
+
+impl GameParams {
+    /// The rules these parameters give.
+    pub fn rules(&self) -> Result<Rules, RulesLoadError> {
+        load(self.preset, &self.rules_file, &self.rules_set)
+    }
+}
+
 /// A node's parameters that say which rules it plays by.
 pub trait GameRules {
     fn rule_source(&self) -> (PresetName, &str, &[String]);
@@ -37,13 +62,13 @@ pub trait GameRules {
     }
 }
 
-/// Implements `GameRules` for parameter structs with `preset`, `rules_file` and `rules_set`.
+/// Implements `GameRules` for parameter structs with `#[common] pub game: GameParams`.
 #[macro_export]
 macro_rules! game_rules {
     ($($t:ty),*) => {$(
         impl $crate::rules::GameRules for $t {
             fn rule_source(&self) -> ($crate::game_model::PresetName, &str, &[String]) {
-                (self.preset, &self.rules_file, &self.rules_set)
+                (self.game.preset, &self.game.rules_file, &self.game.rules_set)
             }
         }
     )*};

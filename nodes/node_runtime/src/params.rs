@@ -47,20 +47,27 @@ pub fn seconds(name: &str, v: f64) -> Result<std::time::Duration, String> {
 }
 
 /// Declares a node's parameter struct with defaults; doc comments become descriptions.
+/// Lines `#[common] pub name: Type,` first take in a struct of parameters several nodes
+/// share (itself declared with this macro): its members are the node's own top-level
+/// parameters (serde's flatten), described where the shared struct declares them.
 #[macro_export]
 macro_rules! node_parameters {
-    ($(#[$meta:meta])* pub struct $name:ident { $( $(#[doc = $doc:literal])* pub $field:ident : $ty:ty = $default:expr ),* $(,)? }) => {
+    ($(#[$meta:meta])* pub struct $name:ident { $( #[common] pub $cfield:ident : $cty:ty , )* $( $(#[doc = $doc:literal])* pub $field:ident : $ty:ty = $default:expr ),* $(,)? }) => {
         $(#[$meta])*
         #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-        pub struct $name { $( $(#[doc = $doc])* pub $field: $ty ),* }
+        pub struct $name { $( #[serde(flatten)] pub $cfield: $cty, )* $( $(#[doc = $doc])* pub $field: $ty ),* }
         impl Default for $name {
             fn default() -> Self {
-                Self { $( $field: $default ),* }
+                Self { $( $cfield: <$cty as Default>::default(), )* $( $field: $default ),* }
             }
         }
         impl $crate::params::ParamDocs for $name {
             fn descriptions() -> Vec<(&'static str, String)> {
-                vec![ $( (stringify!($field), concat!($($doc, "\n"),*).trim().replace('\n', " ")) ),* ]
+                #[allow(unused_mut)]
+                let mut d: Vec<(&'static str, String)> = Vec::new();
+                $( d.extend(<$cty as $crate::params::ParamDocs>::descriptions()); )*
+                d.extend([ $( (stringify!($field), concat!($($doc, "\n"),*).trim().replace('\n', " ")) ),* ]);
+                d
             }
         }
     };
@@ -284,6 +291,48 @@ mod tests {
         assert!(e.contains("parameter 'count' := 300"), "{e}");
         let e = resolve::<TypedParams>("t", "/t", &args(&[("count", "99999999999999999999")])).unwrap_err().to_string();
         assert!(e.contains("parameter 'count'") && e.contains("out of range for an integer"), "{e}");
+    }
+
+    crate::node_parameters! {
+        /// Shared by several nodes.
+        pub struct SharedParams {
+            /// Use /clock.
+            pub use_sim_time: bool = false,
+            /// A mode.
+            pub mode: Mode = Mode::Fast,
+        }
+    }
+
+    impl NodeParameters for SharedParams {}
+
+    crate::node_parameters! {
+        /// A node with the shared ones.
+        pub struct WithShared {
+            #[common] pub shared: SharedParams,
+            /// A count.
+            pub count: u8 = 3,
+            /// Planner settings.
+            pub planner: Inner = Inner { rho: 1.5, samples: 16 },
+        }
+    }
+
+    impl NodeParameters for WithShared {}
+
+    #[test]
+    fn shared_parameters_are_the_nodes_own_top_level_names() {
+        let p: WithShared = resolve("t", "/t", &args(&[("use_sim_time", "true"), ("mode", "slow"), ("count", "7"), ("planner.rho", "2")])).unwrap();
+        assert_eq!((p.shared.use_sim_time, &p.shared.mode, p.count, p.planner.rho), (true, &Mode::Slow, 7, 2.0));
+        let names: Vec<String> = flatten(&p).into_iter().map(|(k, _)| k).collect();
+        assert_eq!(names, ["count", "mode", "planner.rho", "planner.samples", "use_sim_time"]);
+        let docs: Vec<&str> = <WithShared as ParamDocs>::descriptions().into_iter().map(|(k, _)| k).collect();
+        assert_eq!(docs, ["use_sim_time", "mode", "count", "planner"]);
+        // Errors name the shared parameter as any other.
+        let e = resolve::<WithShared>("t", "/t", &args(&[("mode", "warp")])).unwrap_err().to_string();
+        assert!(e.contains("parameter 'mode' := warp") && e.contains("unknown variant `warp`"), "{e}");
+        let e = resolve::<WithShared>("t", "/t", &args(&[("shared.mode", "slow")])).unwrap_err().to_string();
+        assert!(e.contains("unknown parameter 'shared.mode'"), "{e}");
+        let e = resolve::<WithShared>("t", "/t", &args(&[("use_sim_time", "7")])).unwrap_err().to_string();
+        assert!(e.contains("parameter 'use_sim_time' := 7"), "{e}");
     }
 
     #[test]

@@ -31,20 +31,20 @@ mod tests {
     #[test]
     fn every_game_node_is_built_with_the_rules_its_parameters_give() {
         let set = vec!["robots.count=3".to_string(), "robots.reversal_duration=2.15".to_string()];
-        let plant = crate::plant::PlantStepper::from_params(&crate::plant::PlantNodeParams { rules_set: set.clone(), ..Default::default() }).unwrap();
+        let plant = crate::plant::PlantStepper::from_params(&crate::plant::PlantNodeParams { game: crate::rules::GameParams { rules_set: set.clone(), ..Default::default() }, ..Default::default() }).unwrap();
         assert_eq!(plant.world().robots.len(), 3);
         assert_eq!(plant.world().rules.robots.reversal_duration, 2.15);
-        let est = crate::estimator::EstimatorNodeParams { rules_set: set.clone(), ..Default::default() };
-        let dec = crate::decider::DeciderNodeParams { rules_set: set.clone(), policy: policies::PolicyName::Idle, ..Default::default() };
-        let plan = crate::planner::PlannerNodeParams { rules_set: set.clone(), ..Default::default() };
+        let est = crate::estimator::EstimatorNodeParams { game: crate::rules::GameParams { rules_set: set.clone(), ..Default::default() }, ..Default::default() };
+        let dec = crate::decider::DeciderNodeParams { game: crate::rules::GameParams { rules_set: set.clone(), ..Default::default() }, policy: policies::PolicyName::Idle, ..Default::default() };
+        let plan = crate::planner::PlannerNodeParams { game: crate::rules::GameParams { rules_set: set.clone(), ..Default::default() }, ..Default::default() };
         assert_eq!(est.rules().unwrap(), plant.world().rules);
         assert_eq!(dec.rules().unwrap(), plant.world().rules);
         assert_eq!(plan.rules().unwrap(), plant.world().rules);
         // A bad rule fails the node's construction, naming the rule.
         let bad = vec!["robots.count=many".to_string()];
-        let e = crate::estimator::EstimatorStepper::from_params(&crate::estimator::EstimatorNodeParams { rules_set: bad.clone(), ..Default::default() }).err().unwrap().to_string();
+        let e = crate::estimator::EstimatorStepper::from_params(&crate::estimator::EstimatorNodeParams { game: crate::rules::GameParams { rules_set: bad.clone(), ..Default::default() }, ..Default::default() }).err().unwrap().to_string();
         assert!(e.contains("robots.count"), "{e}");
-        assert!(crate::planner::PlannerStepper::from_params(&crate::planner::PlannerNodeParams { rules_set: bad.clone(), ..Default::default() }).is_err());
-        assert!(crate::decider::DeciderStepper::from_params(&crate::decider::DeciderNodeParams { rules_set: bad, policy: policies::PolicyName::Idle, ..Default::default() }).is_err());
+        assert!(crate::planner::PlannerStepper::from_params(&crate::planner::PlannerNodeParams { game: crate::rules::GameParams { rules_set: bad.clone(), ..Default::default() }, ..Default::default() }).is_err());
+        assert!(crate::decider::DeciderStepper::from_params(&crate::decider::DeciderNodeParams { game: crate::rules::GameParams { rules_set: bad, ..Default::default() }, policy: policies::PolicyName::Idle, ..Default::default() }).is_err());
     }
 }

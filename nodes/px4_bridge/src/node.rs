@@ -8,7 +8,6 @@
 
 use node_kit::frames::ArenaPose;
 use flight_supervisor::{GameLimits, Outputs, StackCommand, SupervisorParams};
-use game_model::PresetName;
 use node_runtime::node_parameters;
 use node_runtime::params::{in_ranges, MAX_SECONDS};
 use shepherd_msgs::nav_msgs::msg::Odometry;
@@ -17,20 +16,13 @@ use shepherd_msgs::px4_msgs::msg as px4;
 use flight_bridge::VehicleLink;
 use node_kit::lockstep::BadInput;
 use crate::wire::{self as conv, Px4Version};
-use node_kit::rules::{GameRules, RulesLoadError};
+use node_kit::rules::{GameParams, GameRules, RulesLoadError};
 use node_kit::{convert, topics};
 
 node_parameters! {
     /// Parameters of the px4_bridge node.
     pub struct Px4BridgeNodeParams {
-        /// Follow /clock (game time in simulation).
-        pub use_sim_time: bool = false,
-        /// Rule preset: paper or iarc (the arena's size and the game's length).
-        pub preset: PresetName = PresetName::Paper,
-        /// Rules file (YAML or JSON) applied over the preset; empty: none.
-        pub rules_file: String = String::new(),
-        /// Single rule overrides KEY=VALUE, applied after rules_file.
-        pub rules_set: Vec<String> = Vec::new(),
+        #[common] pub game: GameParams,
         /// Tick the supervisor on each planner setpoint, at its stamp, in step with the plant.
         pub lockstep: bool = false,
         /// PX4 release on the other side: v1.16 (vehicle_status_v1) or v1.15 (vehicle_status).

@@ -171,11 +171,11 @@ pub fn recorded_parameters(bag: &Path, rules: Option<(Option<&Path>, &[String])>
     };
     if let Some((file, sets)) = rules {
         if let Some(f) = file {
-            est.rules_file = f.display().to_string();
-            dec.rules_file = est.rules_file.clone();
+            est.game.rules_file = f.display().to_string();
+            dec.game.rules_file = est.game.rules_file.clone();
         }
-        est.rules_set.extend(sets.iter().cloned());
-        dec.rules_set.extend(sets.iter().cloned());
+        est.game.rules_set.extend(sets.iter().cloned());
+        dec.game.rules_set.extend(sets.iter().cloned());
         dec.lut_file.clear();
         dec.delay_file.clear();
     }

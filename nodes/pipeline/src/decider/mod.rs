@@ -12,7 +12,7 @@ pub mod assets;
 use std::path::PathBuf;
 
 use game_model::interfaces::{ArenaEstimate, Decision, FlightPhase};
-use game_model::{Action, ActionDelayPredictor, PresetName, Rules};
+use game_model::{Action, ActionDelayPredictor, Rules};
 use policies::{DqnMeta, DqnPolicy, IdlePolicy, Lut, QNet, PaperLutPolicy, Policy, PolicyName, RolloutParams, RolloutPolicy, Sampling, TurningRobot};
 use node_runtime::node_parameters;
 use node_runtime::params::{in_ranges, MAX_SECONDS};
@@ -20,7 +20,7 @@ use shepherd_msgs::shepherd_msgs::msg as sm;
 
 use crate::convert;
 use crate::lockstep::{Arrival, BadInput, StepBuffer, StepClock, StepJoin, MAX_RATE_HZ};
-use crate::rules::GameRules;
+use crate::rules::{GameParams, GameRules};
 use crate::host::Node;
 use crate::stepper::{with_own, Ports, Stepper};
 use crate::topics;
@@ -29,14 +29,7 @@ use assets::AssetError;
 node_parameters! {
     /// Parameters of the decider node.
     pub struct DeciderNodeParams {
-        /// Follow /clock for log stamps.
-        pub use_sim_time: bool = false,
-        /// Rule preset: paper or iarc.
-        pub preset: PresetName = PresetName::Paper,
-        /// Rules file (YAML or JSON, as `shepherd rules show` prints) applied over the preset; empty: none.
-        pub rules_file: String = String::new(),
-        /// Single rule overrides KEY=VALUE (e.g. robots.top_touch_turn=with_reversal), applied after rules_file.
-        pub rules_set: Vec<String> = Vec::new(),
+        #[common] pub game: GameParams,
         /// Decision policy: paper-lut, rollout or idle.
         pub policy: PolicyName = PolicyName::Rollout,
         /// Seed of the rollout policy's random streams (the game's seed reproduces `shepherd sim`).
@@ -118,16 +111,16 @@ impl PolicySpec {
         Ok(match p.policy {
             PolicyName::Idle => PolicySpec::Idle,
             PolicyName::Dqn => {
-                let path = file(&p.dqn_file).ok_or_else(|| AssetError::Missing { policy: p.policy, what: "a trained Q-network", param: "dqn_file", make: format!("shepherd dqn train --preset {} --steps 20000 --out FILE", p.preset) })?;
+                let path = file(&p.dqn_file).ok_or_else(|| AssetError::Missing { policy: p.policy, what: "a trained Q-network", param: "dqn_file", make: format!("shepherd dqn train --preset {} --steps 20000 --out FILE", p.game.preset) })?;
                 let (net, meta) = assets::load_dqn(&path, &rules)?;
                 PolicySpec::Dqn { net, meta }
             }
             PolicyName::PaperLut => {
-                let path = file(&p.lut_file).ok_or_else(|| AssetError::Missing { policy: p.policy, what: "a reward lookup table", param: "lut_file", make: format!("shepherd lut build --preset {} --samples {} --seed {} --out FILE", p.preset, p.samples, p.lut_seed) })?;
+                let path = file(&p.lut_file).ok_or_else(|| AssetError::Missing { policy: p.policy, what: "a reward lookup table", param: "lut_file", make: format!("shepherd lut build --preset {} --samples {} --seed {} --out FILE", p.game.preset, p.samples, p.lut_seed) })?;
                 PolicySpec::PaperLut(assets::load_lut(&path, &rules)?, p.turning_robot)
             }
             PolicyName::Rollout => {
-                let path = file(&p.delay_file).ok_or_else(|| AssetError::Missing { policy: p.policy, what: "an action-delay predictor", param: "delay_file", make: format!("shepherd delay fit --preset {} --out FILE", p.preset) })?;
+                let path = file(&p.delay_file).ok_or_else(|| AssetError::Missing { policy: p.policy, what: "an action-delay predictor", param: "delay_file", make: format!("shepherd delay fit --preset {} --out FILE", p.game.preset) })?;
                 PolicySpec::Rollout { predictor: assets::load_predictor(&path, &rules)?, params: p.rollout.clone() }
             }
         })

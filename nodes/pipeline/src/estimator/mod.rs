@@ -10,7 +10,7 @@ pub mod markers;
 
 use arena_estimator::{ArenaEstimator, EstimatorError, EstimatorParams};
 use game_model::interfaces::{ActionOutcome, DroneState, PlannerStatus};
-use game_model::{ObstacleDetection, PresetName, RobotDetection, Rules};
+use game_model::{ObstacleDetection, RobotDetection, Rules};
 use node_runtime::node_parameters;
 use node_runtime::params::{in_ranges, MAX_SECONDS};
 
@@ -22,7 +22,7 @@ use shepherd_msgs::visualization_msgs::msg::MarkerArray;
 
 use crate::convert;
 use crate::lockstep::{Arrival, BadInput, StepBuffer, StepClock, StepJoin};
-use crate::rules::{GameRules, RulesLoadError};
+use crate::rules::{GameParams, GameRules, RulesLoadError};
 use crate::host::Node;
 use crate::stepper::{with_own, Ports, Stepper};
 use crate::topics;
@@ -30,14 +30,7 @@ use crate::topics;
 node_parameters! {
     /// Parameters of the arena_estimator node.
     pub struct EstimatorNodeParams {
-        /// Follow /clock for log stamps.
-        pub use_sim_time: bool = false,
-        /// Rule preset: paper or iarc.
-        pub preset: PresetName = PresetName::Paper,
-        /// Rules file (YAML or JSON, as `shepherd rules show` prints) applied over the preset; empty: none.
-        pub rules_file: String = String::new(),
-        /// Single rule overrides KEY=VALUE (e.g. robots.top_touch_turn=with_reversal), applied after rules_file.
-        pub rules_set: Vec<String> = Vec::new(),
+        #[common] pub game: GameParams,
         /// Wait for every input of a step before estimating it.
         pub lockstep: bool = true,
         /// Control steps per second of the plant's odometry.

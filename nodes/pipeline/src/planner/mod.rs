@@ -7,14 +7,14 @@
 //! with the latest decision when the planner is idle.
 
 use game_model::interfaces::{ArenaEstimate, Decision, PlannerStatus, TrajectorySetpoint};
-use game_model::{Action, PresetName};
+use game_model::Action;
 use node_runtime::node_parameters;
 use shepherd_msgs::shepherd_msgs::msg as sm;
 use trajectory_planner::{PlannerParams, ThreePhasePlanner};
 
 use crate::convert;
 use crate::lockstep::{Arrival, StepJoin, BadInput, StepBuffer};
-use crate::rules::{GameRules, RulesLoadError};
+use crate::rules::{GameParams, GameRules, RulesLoadError};
 use crate::host::Node;
 use crate::stepper::{with_own, Ports, Stepper};
 use crate::topics;
@@ -22,14 +22,7 @@ use crate::topics;
 node_parameters! {
     /// Parameters of the trajectory_planner node.
     pub struct PlannerNodeParams {
-        /// Follow /clock for log stamps.
-        pub use_sim_time: bool = false,
-        /// Rule preset: paper or iarc.
-        pub preset: PresetName = PresetName::Paper,
-        /// Rules file (YAML or JSON, as `shepherd rules show` prints) applied over the preset; empty: none.
-        pub rules_file: String = String::new(),
-        /// Single rule overrides KEY=VALUE (e.g. robots.top_touch_turn=with_reversal), applied after rules_file.
-        pub rules_set: Vec<String> = Vec::new(),
+        #[common] pub game: GameParams,
         /// Fly step by step in lockstep with the plant.
         pub lockstep: bool = true,
         /// Planner gains, speeds, altitudes and phase thresholds.

@@ -9,7 +9,7 @@
 pub mod flight_stack;
 
 use node_kit::frames::ArenaPose;
-use game_model::{PresetName, TrajectorySetpoint};
+use game_model::TrajectorySetpoint;
 use shepherd_msgs::px4_msgs::msg as px4;
 use sim_plant::{VehicleModelName, AutopilotParams, Firmware};
 use node_runtime::node_parameters;
@@ -22,21 +22,14 @@ use sim_plant::{GameEvent, World};
 use crate::convert;
 use crate::lockstep::{BadInput, StepClock, StepJoin, MAX_RATE_HZ};
 pub use flight_stack::{Asker, EmulatedAutopilot, PlantInterface};
-use crate::rules::{GameRules, RulesLoadError};
+use crate::rules::{GameParams, GameRules, RulesLoadError};
 use crate::stepper::{Ports, Stepper};
 use crate::topics;
 
 node_parameters! {
     /// Parameters of the sim_plant node.
     pub struct PlantNodeParams {
-        /// Follow /clock for log stamps (the plant is the clock; normally false).
-        pub use_sim_time: bool = false,
-        /// Rule preset: paper or iarc.
-        pub preset: PresetName = PresetName::Paper,
-        /// Rules file (YAML or JSON, as `shepherd rules show` prints) applied over the preset; empty: none.
-        pub rules_file: String = String::new(),
-        /// Single rule overrides KEY=VALUE (e.g. robots.top_touch_turn=with_reversal), applied after rules_file.
-        pub rules_set: Vec<String> = Vec::new(),
+        #[common] pub game: GameParams,
         /// Seed of the game (robots' noise; sim_sensor takes the same for its own).
         pub seed: u64 = 1,
         /// Advance only when the planner's setpoint for the step has arrived.

@@ -409,7 +409,7 @@ mod tests {
         check_rules(&p).unwrap();
         // The launch file's empty rules_file is an empty text, not a null.
         let (p, _) = plan(&TWO.replace("PRESET", "paper"), "empty");
-        assert_eq!(node_parameters::<pipeline::plant::PlantNodeParams>(&p.nodes[0]).unwrap().rules_file, "");
+        assert_eq!(node_parameters::<pipeline::plant::PlantNodeParams>(&p.nodes[0]).unwrap().game.rules_file, "");
         // A missing file is named.
         let (mut p, _) = plan(&TWO.replace("PRESET", "paper"), "missing");
         assert!(apply_rules(&mut p, Some(&dir.join("nope.yaml")), &[]).is_err());
