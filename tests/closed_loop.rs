@@ -50,7 +50,7 @@ fn fitted_predictor_covers_fresh_flights() {
         // its delay, the paper's by 0.1x.)
         assert!(excess < 2.0 * delay, "{preset}: in the median flight the prediction exceeds the real delay ({delay} s) by {excess} s");
         // The slope is about 1 / cruise speed.
-        assert!((p.cruise_s_per_m - 1.0 / cfg.planner.cruise_speed).abs() < 0.15, "{preset}: slope {}", p.cruise_s_per_m);
+        assert!((p.cruise_s_per_m - 1.0 / cfg.planner_params().cruise_speed).abs() < 0.15, "{preset}: slope {}", p.cruise_s_per_m);
     }
 }
 
@@ -117,7 +117,7 @@ fn ideal_execution_applies_each_action_exactly_after_its_predicted_delay() {
     let cfg = LoopConfig::new(PresetName::Paper.rules()).with_execution(sim_harness::Execution::Ideal);
     let lut = Lut::build(&cfg.rules, &predictor(&cfg), 200, 1, &|_| {}).unwrap();
     let (r, trace) = experiments::run_traced(&cfg, &PolicySpec::PaperLut(lut, Default::default()), 3).unwrap();
-    let dt = cfg.planner.dt();
+    let dt = cfg.control().dt();
     assert!(r.accomplished > 20, "{r:?}");
     assert_eq!(r.score.collisions, 0);
     for a in &trace.actions {

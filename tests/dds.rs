@@ -121,7 +121,11 @@ fn lockstep_dds_game_equals_in_process_game_iarc_paper_lut() {
 fn a_node_given_help_lists_its_parameters_and_never_starts() {
     netns::require_unshare();
     netns::require_nodes();
-    for (node, own) in [("sim_plant", "px4.*"), ("sim_sensor", "sensor.*"), ("arena_estimator", "estimator.*"), ("decider", "policy = "), ("trajectory_planner", "planner.*"), ("px4_bridge", "supervisor.*"), ("mavlink_bridge", "supervisor.*")] {
+    let cases = [("sim_plant", "px4.*"), ("sim_sensor", "sensor.*"), ("arena_estimator", "estimator.*"), ("decider", "policy = "), ("trajectory_planner", "planner.*"), ("px4_bridge", "supervisor.*"), ("mavlink_bridge", "supervisor.*")];
+    // Every node of the registry but the recorder (which steps nothing: no lockstep).
+    let registry: Vec<&str> = pipeline::nodes::NODES.iter().map(|n| n.exec).filter(|e| *e != "bag_recorder").collect();
+    assert_eq!(cases.iter().map(|(n, _)| *n).collect::<Vec<_>>(), registry);
+    for (node, own) in cases {
         let out = netns::isolated(&format!("exec timeout 20 {} --help", netns::bin(node)), "").output().unwrap();
         let text = String::from_utf8_lossy(&out.stdout);
         assert_eq!(out.status.code(), Some(0), "{node} --help: {}\n{text}{}", out.status, String::from_utf8_lossy(&out.stderr));

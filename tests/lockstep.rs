@@ -159,7 +159,7 @@ fn estimator_decider_and_planner_publish_the_same_whatever_the_interleaving() {
 
     // The planner, on those states and decisions.
     let run_planner = |msgs: &[PlanIn]| {
-        let mut plan = cfg.planner(&cfg.rules, cfg.planner.clone());
+        let mut plan = cfg.planner(&cfg.rules, &cfg.nodes.trajectory_planner);
         let mut out = PlannerOutput::default();
         for m in msgs {
             match m {

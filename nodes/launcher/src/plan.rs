@@ -544,14 +544,14 @@ mod tests {
     fn parses_args_params_and_remaps() {
         let dir = scratch("parse");
         std::fs::write(dir.join("p.yaml"), "/**:\n  ros__parameters:\n    preset: iarc\n").unwrap();
-        let text = "launch:\n  - arg: {name: seed, default: '3'}\n  - arg: {name: label, default: 'run-$(var seed)'}\n  - set_env: {name: ROS_AUTOMATIC_DISCOVERY_RANGE, value: LOCALHOST}\n  - node:\n      exec: sim_plant\n      name: plant\n      namespace: /team\n      param:\n        - {name: seed, value: $(var seed)}\n        - {name: tag, value: $(var label)}\n        - {name: sensor, value: {rate_hz: 5, sigma_pos: 0.1}}\n        - {from: $(dirname)/p.yaml}\n      remap:\n        - {from: /planner/setpoint, to: /px4/setpoint}\n";
+        let text = "launch:\n  - arg: {name: seed, default: '3'}\n  - arg: {name: label, default: 'run-$(var seed)'}\n  - set_env: {name: ROS_AUTOMATIC_DISCOVERY_RANGE, value: LOCALHOST}\n  - node:\n      exec: sim_plant\n      name: plant\n      namespace: /team\n      param:\n        - {name: seed, value: $(var seed)}\n        - {name: tag, value: $(var label)}\n        - {name: sensor, value: {sigma_heading: 0.5, sigma_pos: 0.1}}\n        - {from: $(dirname)/p.yaml}\n      remap:\n        - {from: /planner/setpoint, to: /px4/setpoint}\n";
         let f = LaunchPlan::parse(text, &dir.join("x.yaml"), &[("seed".into(), "9".into())]).unwrap();
         assert_eq!(f.env, vec![("ROS_AUTOMATIC_DISCOVERY_RANGE".to_string(), "LOCALHOST".to_string())]);
         let joined = joined(&f.nodes[0]);
         assert!(joined.contains("-r __node:=plant -r __ns:=/team"), "{joined}");
         assert!(joined.contains("-p seed:=9"), "{joined}");
         assert!(joined.contains("-p tag:=run-9"), "a default sees the arguments before it: {joined}");
-        assert!(joined.contains("-p sensor.rate_hz:=5 -p sensor.sigma_pos:=0.1"), "{joined}");
+        assert!(joined.contains("-p sensor.sigma_heading:=0.5 -p sensor.sigma_pos:=0.1"), "{joined}");
         assert!(joined.contains(&format!("--params-file {}", dir.join("p.yaml").display())), "{joined}");
         assert!(joined.contains("-r /planner/setpoint:=/px4/setpoint"), "{joined}");
         std::fs::remove_dir_all(&dir).ok();

@@ -16,7 +16,7 @@ enum Input {
 }
 
 fn main() {
-    run_node("mavlink_bridge", &["land"], |Started { mut ros, params: p, param_changes }: Started<MavlinkBridgeNodeParams>| async move {
+    run_node(node_kit::nodes::MAVLINK_BRIDGE.exec, &["land"], |Started { mut ros, params: p, param_changes }: Started<MavlinkBridgeNodeParams>| async move {
         let mut bridge = MavlinkBridge::from_params(&p)?;
         let (mut link, rx) = Link::open(&p.mavlink_url, p.system_id, p.component_id).map_err(|e| anyhow::anyhow!("cannot open the MAVLink link {}: {e}", p.mavlink_url))?;
         let odom_pub = ros.publisher(&topics::DRONE_ODOM)?;

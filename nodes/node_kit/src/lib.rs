@@ -8,6 +8,7 @@ pub mod convert;
 pub mod frames;
 pub mod host;
 pub mod lockstep;
+pub mod nodes;
 pub mod rules;
 pub mod stepper;
 pub mod topics;

@@ -195,6 +195,59 @@ impl StepClock {
 /// The fastest control or sensor rate a node takes, Hz: a 600 s game at it is 600,000 steps.
 pub const MAX_RATE_HZ: f64 = 1000.0;
 
+node_runtime::node_parameters! {
+    /// The control clock's rate, declared once for the whole set: the plant steps by it
+    /// and the sensor, estimator, decider and planner count its steps (a node that
+    /// counted otherwise would wait for steps that never come). Shared parameter struct.
+    pub struct ControlRate {
+        /// Control steps per second: the plant's step clock, which every node of the set counts by (launch_configs/params/common.yaml sets it once for all).
+        pub control_rate_hz: f64 = 50.0,
+    }
+}
+
+impl node_runtime::NodeParameters for ControlRate {}
+
+impl ControlRate {
+    /// The step clock of a game starting at 0.
+    pub fn clock(&self) -> StepClock {
+        StepClock::new(self.control_rate_hz)
+    }
+
+    /// Seconds per step.
+    pub fn dt(&self) -> f64 {
+        1.0 / self.control_rate_hz
+    }
+
+    /// The range check every node taking it applies.
+    pub fn check(&self) -> Result<(), String> {
+        node_runtime::params::in_ranges(&[("control_rate_hz", self.control_rate_hz, 1.0, MAX_RATE_HZ)])
+    }
+}
+
+node_runtime::node_parameters! {
+    /// The sensor clock's rate, declared once: the sensor makes a frame on every
+    /// `round(control_rate_hz / sensor_rate_hz)`-th step, the estimator waits for a frame on
+    /// those steps and the plant measures detection-to-setpoint latency on them.
+    pub struct SensorRate {
+        /// Sensor frames per second: a frame every round(control_rate_hz / sensor_rate_hz) control steps, counted from the first.
+        pub sensor_rate_hz: f64 = 10.0,
+    }
+}
+
+impl node_runtime::NodeParameters for SensorRate {}
+
+impl SensorRate {
+    /// Control steps between frames.
+    pub fn period_steps(&self, control: &ControlRate) -> u64 {
+        game_model::time::sensor_period_steps(control.control_rate_hz, self.sensor_rate_hz)
+    }
+
+    /// The range check (at most one frame per control step).
+    pub fn check(&self, control: &ControlRate) -> Result<(), String> {
+        node_runtime::params::in_ranges(&[("sensor_rate_hz", self.sensor_rate_hz, 0.01, control.control_rate_hz)])
+    }
+}
+
 /// A rejected input: (topic, what was wrong).
 pub type BadInput = (&'static str, String);
 

@@ -22,7 +22,7 @@ pub mod plant;
 pub mod px4;
 pub mod sensor;
 
-pub use node_kit::{convert, host, lockstep, log_bad_input, rules, stepper, topics, BadInput, StepBuffer, StepClock};
+pub use node_kit::{convert, host, lockstep, log_bad_input, nodes, rules, stepper, topics, BadInput, StepBuffer, StepClock};
 
 #[cfg(test)]
 mod tests {
@@ -46,5 +46,35 @@ mod tests {
         assert!(e.contains("robots.count"), "{e}");
         assert!(crate::planner::PlannerStepper::from_params(&crate::planner::PlannerNodeParams { game: crate::rules::GameParams { rules_set: bad.clone(), ..Default::default() }, ..Default::default() }).is_err());
         assert!(crate::decider::DeciderStepper::from_params(&crate::decider::DeciderNodeParams { game: crate::rules::GameParams { rules_set: bad, ..Default::default() }, policy: policies::PolicyName::Idle, ..Default::default() }).is_err());
+    }
+
+    /// One rate per clock: across the set's nodes a rate parameter is one of the two clocks'
+    /// top-level names, never a copy in a group (`planner.control_rate_hz` once was one), and
+    /// a node that counts sensor frames takes `sensor_rate_hz` (the emulated autopilots'
+    /// `offboard_min_rate_hz` is a threshold on a stream, no clock).
+    #[test]
+    fn each_clock_has_one_rate_parameter_under_one_name() {
+        use node_runtime::params::flatten;
+        let names = |v: Vec<(String, serde_json::Value)>| v.into_iter().map(|(k, _)| k).filter(|k| k.ends_with("control_rate_hz") || k.ends_with("sensor_rate_hz") || k.ends_with(".rate_hz") || k == "rate_hz").collect::<Vec<_>>();
+        let sets = [
+            ("sim_plant", names(flatten(&crate::plant::PlantNodeParams::default())), true),
+            ("sim_sensor", names(flatten(&crate::sensor::SensorNodeParams::default())), true),
+            ("arena_estimator", names(flatten(&crate::estimator::EstimatorNodeParams::default())), true),
+            ("decider", names(flatten(&crate::decider::DeciderNodeParams::default())), false),
+            ("trajectory_planner", names(flatten(&crate::planner::PlannerNodeParams::default())), false),
+        ];
+        for (node, rates, counts_frames) in sets {
+            let want: &[&str] = if counts_frames { &["control_rate_hz", "sensor_rate_hz"] } else { &["control_rate_hz"] };
+            assert_eq!(rates, want, "{node}");
+        }
+        // A rate of one node given to another is the same value: a parameter file's /** sets both.
+        let args = node_runtime::RosArgs::parse(["--ros-args", "-p", "control_rate_hz:=25", "-p", "sensor_rate_hz:=5"].map(String::from), "x").unwrap();
+        let sensor: crate::sensor::SensorNodeParams = node_runtime::params::resolve("s", "/s", &args).unwrap();
+        let est: crate::estimator::EstimatorNodeParams = node_runtime::params::resolve("e", "/e", &args).unwrap();
+        assert_eq!((sensor.sensing.period_steps(&sensor.control), est.sensing.period_steps(&est.control)), (5, 5));
+        // A sensor faster than the control clock is refused, naming the parameter.
+        let fast = node_runtime::RosArgs::parse(["--ros-args", "-p", "sensor_rate_hz:=60"].map(String::from), "x").unwrap();
+        let e = node_runtime::params::resolve::<crate::sensor::SensorNodeParams>("s", "/s", &fast).unwrap_err().to_string();
+        assert!(e.contains("sensor_rate_hz = 60"), "{e}");
     }
 }

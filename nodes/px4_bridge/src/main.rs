@@ -20,7 +20,7 @@ enum Input {
 }
 
 fn main() {
-    run_node("px4_bridge", &["land"], |Started { mut ros, params: p, param_changes }: Started<Px4BridgeNodeParams>| async move {
+    run_node(node_kit::nodes::PX4_BRIDGE.exec, &["land"], |Started { mut ros, params: p, param_changes }: Started<Px4BridgeNodeParams>| async move {
         let mut bridge = Px4Bridge::from_params(&p)?;
         let sp_pub = ros.publisher(&topics::FMU_TRAJECTORY_SETPOINT)?;
         let ocm_pub = ros.publisher(&topics::FMU_OFFBOARD_MODE)?;

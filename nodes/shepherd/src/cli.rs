@@ -371,7 +371,9 @@ impl RulesArgs {
 #[derive(Args, Clone, Default)]
 pub struct TuneArgs {
     /// One node parameter of the in-process game, e.g. `estimator.apply_actions=false`
-    /// (repeatable, in order): the groups `sensor`, `estimator`, `planner` and `wait_s`
+    /// (repeatable, in order), set on every node that has it as a parameter file's `/**`
+    /// would: `control_rate_hz`, `sensor_rate_hz`, the groups `sensor`, `estimator`,
+    /// `planner`, `rollout`, and `wait_s`
     #[arg(long = "tune", value_name = "KEY=VALUE")]
     pub tune: Vec<String>,
 }

@@ -6,7 +6,7 @@ use serde::Serialize;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use game_model::PresetName;
-use policies::{LutAxes, PolicyName, RolloutParams};
+use policies::{LutAxes, PolicyName, PolicyOptions};
 use pipeline::decider::PolicySpec;
 use sim_harness::batch::{self, Summary, TimedEpisode};
 use sim_harness::{assets, plot, LoopConfig};
@@ -85,28 +85,25 @@ impl From<&TimedEpisode> for EpisodeReport {
     }
 }
 
-/// The policy the arguments name, with its predictor and table fitted, built or loaded.
+/// The policy the arguments name, through the registry, with its predictor and table
+/// fitted, built or loaded.
 fn policy_spec(a: &SimArgs, cfg: &LoopConfig, quiet: bool) -> Result<PolicySpec> {
-    if a.policy == PolicyName::Idle {
-        return Ok(PolicySpec::Idle);
-    }
-    if a.policy == PolicyName::Dqn {
-        let path = a.dqn.as_deref().ok_or_else(|| anyhow::anyhow!("--policy dqn needs --dqn FILE, weights from `shepherd dqn train --preset {} --out FILE`", cfg.rules.preset))?;
-        let (net, meta) = pipeline::decider::assets::load_dqn(path, &cfg.rules)?;
-        return Ok(PolicySpec::Dqn { net, meta });
-    }
-    let predictor = assets::predictor_for(cfg, a.common.delay.as_deref())?;
-    Ok(match a.policy {
-        PolicyName::PaperLut => {
-            let pb = progress(quiet, LutAxes::table_i(&cfg.rules).state_cells() as u64, "LUT cells");
-            let lut = assets::lut_for(&cfg.rules, &predictor, a.samples.unwrap_or(1200), a.lut_seed.unwrap_or(1), a.sampling.unwrap_or_default(), a.lut.as_deref(), &|n| pb.inc(n as u64));
-            pb.finish_and_clear();
-            PolicySpec::PaperLut(lut?, a.turning.unwrap_or_default())
-        }
-        PolicyName::Rollout => PolicySpec::Rollout { predictor, params: RolloutParams::default() },
-        PolicyName::Idle => PolicySpec::Idle,
-        PolicyName::Dqn => unreachable!("handled above"),
-    })
+    let building = a.policy == PolicyName::PaperLut && a.lut.is_none();
+    let pb = progress(quiet || !building, LutAxes::table_i(&cfg.rules).state_cells() as u64, "LUT cells");
+    let inc = |n: usize| pb.inc(n as u64);
+    let assets = assets::CachedAssets {
+        delay: a.common.delay.as_deref(),
+        lut: a.lut.as_deref(),
+        dqn: a.dqn.as_deref(),
+        lut_seed: a.lut_seed.unwrap_or(1),
+        sampling: a.sampling.unwrap_or_default(),
+        progress: &inc,
+        ..assets::CachedAssets::cached(cfg, a.samples.unwrap_or(1200))
+    };
+    let options = PolicyOptions { turning: a.turning.unwrap_or_default(), rollout: cfg.nodes.decider.rollout.clone() };
+    let spec = PolicySpec::load(a.policy, &options, &assets);
+    pb.finish_and_clear();
+    Ok(spec?)
 }
 
 /// Set by SIGINT: no further episode starts.

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use game_model::{ActionDelayPredictor, Rules};
-use policies::{Lut, LutError, PolicyName, Sampling};
+use policies::{DqnMeta, Lut, LutError, PolicyAssets, PolicyName, QNet, Sampling};
 use pipeline::decider::assets::{self, AssetError, PredictorFile, PREDICTOR_FORMAT};
 use pipeline::decider::DeciderNodeParams;
 
@@ -25,6 +25,48 @@ pub enum BuildError {
     Write { path: PathBuf, source: std::io::Error },
     #[error(transparent)]
     Rules(#[from] pipeline::rules::RulesLoadError),
+    #[error("the dqn policy needs weights (--dqn FILE), from `shepherd dqn train --preset {0} --out FILE`; they are never made on the fly")]
+    NoWeights(game_model::PresetName),
+}
+
+/// A policy's assets for an in-process game, through the policy registry: each from its
+/// file when one is given, else the cached one (fitted or built first if need be). A
+/// Q-network is never made here (training takes minutes): it needs its file.
+pub struct CachedAssets<'a> {
+    pub cfg: &'a LoopConfig,
+    pub delay: Option<&'a Path>,
+    pub lut: Option<&'a Path>,
+    pub dqn: Option<&'a Path>,
+    /// How a table not given is built (samples per cell, seed, sampling).
+    pub samples: usize,
+    pub lut_seed: u64,
+    pub sampling: Sampling,
+    /// Told of the state cells done while a table is built.
+    pub progress: &'a (dyn Fn(usize) + Sync),
+}
+
+impl<'a> CachedAssets<'a> {
+    /// Everything cached, tables of `samples` per cell (seed 1, common sampling).
+    pub fn cached(cfg: &'a LoopConfig, samples: usize) -> CachedAssets<'a> {
+        CachedAssets { cfg, delay: None, lut: None, dqn: None, samples, lut_seed: 1, sampling: Sampling::Common, progress: &|_| {} }
+    }
+}
+
+impl PolicyAssets for CachedAssets<'_> {
+    type Error = BuildError;
+    fn predictor(&self) -> Result<ActionDelayPredictor, BuildError> {
+        predictor_for(self.cfg, self.delay)
+    }
+    fn lut(&self) -> Result<Lut, BuildError> {
+        if let Some(f) = self.lut {
+            return Ok(assets::load_lut(f, &self.cfg.rules)?);
+        }
+        lut_for(&self.cfg.rules, &self.predictor()?, self.samples, self.lut_seed, self.sampling, None, self.progress)
+    }
+    fn dqn(&self) -> Result<(QNet, DqnMeta), BuildError> {
+        let path = self.dqn.ok_or(BuildError::NoWeights(self.cfg.rules.preset))?;
+        Ok(assets::load_dqn(path, &self.cfg.rules)?)
+    }
 }
 
 /// `$SHEPHERD_CACHE_DIR`, else `$XDG_CACHE_HOME/shepherd`, else `~/.cache/shepherd`.
@@ -93,7 +135,7 @@ pub fn fit_predictor_with(cfg: &LoopConfig, flights: usize, seed: u64, options: 
 
 /// The cached predictor file for `cfg` (fitted with the default settings when missing).
 pub fn cached_predictor(cfg: &LoopConfig) -> Result<PathBuf, BuildError> {
-    let key = game_model::rules::fingerprint_of(&(&cfg.rules, &cfg.planner, &cfg.sensor, &cfg.estimator));
+    let key = game_model::rules::fingerprint_of(&(&cfg.rules, cfg.control(), cfg.sensing(), cfg.planner_params(), &cfg.nodes.sim_sensor.sensor, &cfg.nodes.arena_estimator.estimator));
     let path = cache_dir().join(format!("delay-{}-{key}-n{DEFAULT_FIT_FLIGHTS}.json", cfg.rules.preset));
     if PredictorFile::load(&path, &cfg.rules).is_err() {
         log::info!("fitting the action-delay predictor for the '{}' rules ({} flights)", cfg.rules.preset, 2 * DEFAULT_FIT_FLIGHTS);

@@ -15,7 +15,6 @@ use game_model::{Action, ActionDelayPredictor, GroundRobot, ObstacleRobot, Robot
 use pipeline::convert;
 use pipeline::stepper::{Ports, Stepper};
 use pipeline::topics;
-use pipeline::plant::PlantStepper;
 use shepherd_msgs::shepherd_msgs::msg as sm;
 use sim_plant::{Drone, GameEventKind, World};
 
@@ -144,7 +143,7 @@ pub fn measure_one(cfg: &LoopConfig, seed: u64, index: u64) -> Option<DelaySampl
     let robot = GroundRobot::natural(0, robot_pos, heading, t0, rr, child(&mut rng));
     let drone_xy = Vector2::new(rng.gen_range(0.5..size - 0.5), rng.gen_range(0.5..size - 0.5));
     let mut drone = Drone::landed_at(drone_xy);
-    drone.pos = Vector3::new(drone_xy.x, drone_xy.y, cfg.planner.cruise_altitude);
+    drone.pos = Vector3::new(drone_xy.x, drone_xy.y, cfg.planner_params().cruise_altitude);
     let mut obstacles = ObstacleRobot::start_all(&rules.obstacles);
     let phase = rng.gen_range(0.0..std::f64::consts::TAU);
     for o in &mut obstacles {
@@ -156,9 +155,9 @@ pub fn measure_one(cfg: &LoopConfig, seed: u64, index: u64) -> Option<DelaySampl
     let world = World::from_parts(solo.clone(), t0, vec![robot], obstacles, drone);
     let start_ns = world.t_ns;
     let sensor = cfg.sensor(seed ^ index.rotate_left(17), start_ns);
-    let mut params = cfg.planner.clone();
-    params.hold = false;
-    let mut set = NodeSet::new(PlantStepper::new(world, params.control_rate_hz, true).with_truth_every(cfg.sensor_period()), sensor, cfg.estimator(&solo, start_ns), OneDecision { target: 0, action, sent: false, decisions: Vec::new(), bad: Vec::new() }, cfg.planner(&solo, params));
+    let mut params = cfg.nodes.trajectory_planner.clone();
+    params.planner.hold = false;
+    let mut set = NodeSet::new(cfg.plant_of(world), sensor, cfg.estimator(&solo, start_ns), OneDecision { target: 0, action, sent: false, decisions: Vec::new(), bad: Vec::new() }, cfg.planner(&solo, &params));
     let distance = (drone_xy - robot_pos).norm();
     let mut contact: Option<f64> = None;
     let mut reported: Option<game_model::interfaces::PlannerStatus> = None;

@@ -5,18 +5,19 @@
 
 use serde::{Deserialize, Serialize};
 
-use arena_estimator::{ArenaEstimator, EstimatorParams};
 use game_model::Rules;
-use pipeline::decider::{DecisionPacer, DeciderStepper, PolicySpec};
-use pipeline::estimator::EstimatorStepper;
-use pipeline::planner::PlannerStepper;
-use pipeline::plant::PlantStepper;
-use pipeline::sensor::SensorStepper;
+use pipeline::decider::{DeciderNodeParams, DeciderStepper, PolicySpec};
+use pipeline::estimator::{EstimatorNodeParams, EstimatorStepper};
+use pipeline::planner::{PlannerNodeParams, PlannerStepper};
+use pipeline::plant::{PlantNodeParams, PlantStepper};
+use pipeline::sensor::{SensorNodeParams, SensorStepper};
 use pipeline::stepper::{Member, Routed, Stepper, Wiring, WiringError};
-use pipeline::{topics, StepClock};
+use pipeline::lockstep::{ControlRate, SensorRate};
+use pipeline::nodes;
+use pipeline::topics;
 use shepherd_msgs::shepherd_msgs::msg as sm;
-use sim_plant::{GameEvent, Score, Sensor, SensorParams, World};
-use trajectory_planner::{PlannerParams, ThreePhasePlanner};
+use sim_plant::{GameEvent, Score, World};
+use trajectory_planner::PlannerParams;
 
 use crate::actions::{ActionLog, ActionRecord, ActionStats};
 
@@ -58,63 +59,147 @@ impl std::str::FromStr for Execution {
     }
 }
 
-/// Everything of a game but the policy and the seed.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// The parameters of each node of the set, in the nodes' own parameter structs: the same
+/// names, defaults and checks as the executables (a node's parameter is set in process as
+/// a parameter file's `/**` sets it, on every node that has it: `crate::tune`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SetParams {
+    pub sim_plant: PlantNodeParams,
+    pub sim_sensor: SensorNodeParams,
+    pub arena_estimator: EstimatorNodeParams,
+    pub decider: DeciderNodeParams,
+    pub trajectory_planner: PlannerNodeParams,
+}
+
+impl SetParams {
+    /// Each node's name (the registry's, `pipeline::nodes`) and parameter tree (as
+    /// `ros2 param dump` would give them).
+    pub fn trees(&self) -> Vec<(&'static str, serde_json::Value)> {
+        let v = |p: serde_json::Result<serde_json::Value>| p.expect("parameters serialise");
+        vec![
+            (nodes::SIM_PLANT.exec, v(serde_json::to_value(&self.sim_plant))),
+            (nodes::SIM_SENSOR.exec, v(serde_json::to_value(&self.sim_sensor))),
+            (nodes::ARENA_ESTIMATOR.exec, v(serde_json::to_value(&self.arena_estimator))),
+            (nodes::DECIDER.exec, v(serde_json::to_value(&self.decider))),
+            (nodes::TRAJECTORY_PLANNER.exec, v(serde_json::to_value(&self.trajectory_planner))),
+        ]
+    }
+
+    /// The set back from its trees; an error names the node and why.
+    pub fn from_trees(trees: &[(&'static str, serde_json::Value)]) -> Result<SetParams, String> {
+        fn one<T: serde::de::DeserializeOwned>(trees: &[(&'static str, serde_json::Value)], node: &str) -> Result<T, String> {
+            let (_, t) = trees.iter().find(|(n, _)| *n == node).ok_or_else(|| format!("no parameters for {node}"))?;
+            serde_json::from_value(t.clone()).map_err(|e| format!("{node}: {e}"))
+        }
+        Ok(SetParams { sim_plant: one(trees, nodes::SIM_PLANT.exec)?, sim_sensor: one(trees, nodes::SIM_SENSOR.exec)?, arena_estimator: one(trees, nodes::ARENA_ESTIMATOR.exec)?, decider: one(trees, nodes::DECIDER.exec)?, trajectory_planner: one(trees, nodes::TRAJECTORY_PLANNER.exec)? })
+    }
+
+    /// Each node's own checks, and what the set needs of them together: one rate per clock
+    /// (every node counts the plant's steps and frames), lockstep (the wiring steps them
+    /// in order).
+    pub fn check(&self) -> Result<(), String> {
+        use node_runtime::NodeParameters;
+        let named = |node: &str, r: Result<(), String>| r.map_err(|e| format!("{node}: {e}"));
+        named("sim_plant", self.sim_plant.validate())?;
+        named("sim_sensor", self.sim_sensor.validate())?;
+        named("arena_estimator", self.arena_estimator.validate())?;
+        named("decider", self.decider.validate())?;
+        named("trajectory_planner", self.trajectory_planner.validate())?;
+        let control = &self.sim_plant.control;
+        for (node, c) in [("sim_sensor", &self.sim_sensor.control), ("arena_estimator", &self.arena_estimator.control), ("decider", &self.decider.control), ("trajectory_planner", &self.trajectory_planner.control)] {
+            if c != control {
+                return Err(format!("{node}'s control_rate_hz = {} differs from the plant's {}", c.control_rate_hz, control.control_rate_hz));
+            }
+        }
+        let sensing = &self.sim_plant.sensing;
+        for (node, s) in [("sim_sensor", &self.sim_sensor.sensing), ("arena_estimator", &self.arena_estimator.sensing)] {
+            if s != sensing {
+                return Err(format!("{node}'s sensor_rate_hz = {} differs from the plant's {}", s.sensor_rate_hz, sensing.sensor_rate_hz));
+            }
+        }
+        let lockstep = [("sim_plant", self.sim_plant.lockstep), ("sim_sensor", self.sim_sensor.lockstep), ("arena_estimator", self.arena_estimator.lockstep), ("decider", self.decider.lockstep), ("trajectory_planner", self.trajectory_planner.lockstep)];
+        if let Some((node, _)) = lockstep.iter().find(|(_, l)| !l) {
+            return Err(format!("{node}: the in-process set runs in lockstep (lockstep:=false is for nodes over DDS)"));
+        }
+        Ok(())
+    }
+}
+
+/// Everything of a game but the policy and the seed: its rules, and its nodes' parameters.
+/// (In process the rules are given whole; the nodes' `preset`, `rules_file` and
+/// `rules_set` are not read.)
+#[derive(Clone, Debug, PartialEq)]
 pub struct LoopConfig {
     pub rules: Rules,
-    pub sensor: SensorParams,
-    pub estimator: EstimatorParams,
-    pub planner: PlannerParams,
-    /// After a decision to wait, decide again this much later, s.
-    pub wait_s: f64,
+    pub nodes: SetParams,
     pub execution: Execution,
 }
 
 impl LoopConfig {
+    /// The nodes' defaults, playing by `rules`.
     pub fn new(rules: Rules) -> LoopConfig {
-        LoopConfig { rules, sensor: SensorParams::default(), estimator: EstimatorParams::default(), planner: PlannerParams::default(), wait_s: 0.5, execution: Execution::ClosedLoop }
+        LoopConfig { rules, nodes: SetParams::default(), execution: Execution::ClosedLoop }
     }
 
     pub fn with_execution(self, execution: Execution) -> LoopConfig {
         LoopConfig { execution, ..self }
     }
 
+    /// The control clock (the plant's; `SetParams::check` holds the others to it).
+    pub fn control(&self) -> &ControlRate {
+        &self.nodes.sim_plant.control
+    }
+
+    /// The sensor clock (the plant's).
+    pub fn sensing(&self) -> &SensorRate {
+        &self.nodes.sim_plant.sensing
+    }
+
+    /// The planner's gains, speeds and thresholds.
+    pub fn planner_params(&self) -> &PlannerParams {
+        &self.nodes.trajectory_planner.planner
+    }
+
     /// Control steps between sensor frames.
     pub fn sensor_period(&self) -> u64 {
-        game_model::time::sensor_period_steps(self.planner.control_rate_hz, self.sensor.rate_hz)
+        self.sensing().period_steps(self.control())
     }
 
     /// The plant of a new game (its ground truth written on sensor steps only: in process
     /// only the sensor reads it).
     pub fn plant(&self, seed: u64) -> PlantStepper {
-        PlantStepper::new(World::new(self.rules.clone(), seed), self.planner.control_rate_hz, true).with_truth_every(self.sensor_period())
+        self.plant_of(World::new(self.rules.clone(), seed))
+    }
+
+    /// The plant of a game that goes on from `world`.
+    pub fn plant_of(&self, world: World) -> PlantStepper {
+        PlantStepper::for_world(&self.nodes.sim_plant, world).with_truth_every(self.sensor_period())
     }
 
     /// The sensor of a game whose first step is stamped `start_ns`, its noise seeded with `seed`.
     pub fn sensor(&self, seed: u64, start_ns: i64) -> SensorStepper {
-        let clock = StepClock::new(self.planner.control_rate_hz).starting_at(start_ns);
-        SensorStepper::new(Sensor::new(self.sensor.clone(), seed), clock, self.planner.control_rate_hz, true)
+        SensorStepper::for_game(&self.nodes.sim_sensor, seed, start_ns)
     }
 
-    /// The estimator, for a game whose first step is stamped `start_ns`.
+    /// The estimator, for a game played by `rules` whose first step is stamped `start_ns`.
     pub fn estimator(&self, rules: &Rules, start_ns: i64) -> EstimatorStepper {
-        let clock = StepClock::new(self.planner.control_rate_hz).starting_at(start_ns);
-        EstimatorStepper::new(ArenaEstimator::new(rules.clone(), self.estimator.clone()), clock, self.sensor_period(), true)
+        EstimatorStepper::for_game(&self.nodes.arena_estimator, rules.clone(), start_ns)
     }
 
-    pub fn planner(&self, rules: &Rules, params: PlannerParams) -> PlannerStepper {
-        PlannerStepper::new(ThreePhasePlanner::new(rules.clone(), params), true)
+    /// The planner, for a game played by `rules`, with the parameters `p` (the set's own,
+    /// `&self.nodes.trajectory_planner`, or a variation of them).
+    pub fn planner(&self, rules: &Rules, p: &PlannerNodeParams) -> PlannerStepper {
+        PlannerStepper::for_game(p, rules.clone())
     }
 
     /// The decider running `spec`'s policy, seeded with the game's seed.
     pub fn decider(&self, spec: &PolicySpec, seed: u64) -> DeciderStepper {
-        let pacer = DecisionPacer::new(spec.instantiate(&self.rules, seed), self.wait_s);
-        DeciderStepper::new(pacer, spec.name(), StepClock::new(self.planner.control_rate_hz), true)
+        DeciderStepper::for_game(spec, &self.nodes.decider, &self.rules, seed)
     }
 
-    /// The four steppers of a game.
+    /// The five steppers of a game.
     pub fn node_set(&self, spec: &PolicySpec, seed: u64) -> NodeSet<DeciderStepper> {
-        NodeSet::new(self.plant(seed), self.sensor(seed, 0), self.estimator(&self.rules, 0), self.decider(spec, seed), self.planner(&self.rules, self.planner.clone()))
+        NodeSet::new(self.plant(seed), self.sensor(seed, 0), self.estimator(&self.rules, 0), self.decider(spec, seed), self.planner(&self.rules, &self.nodes.trajectory_planner))
     }
 }
 
@@ -349,7 +434,7 @@ pub fn run_episode(cfg: &LoopConfig, seed: u64, spec: &PolicySpec, trace: Option
 fn run_closed_loop(cfg: &LoopConfig, seed: u64, spec: &PolicySpec, mut trace: Option<&mut Trace>) -> Result<EpisodeResult, LoopError> {
     let mut set = cfg.node_set(spec, seed);
     let mut log = ActionLog::default();
-    let dt = cfg.planner.dt();
+    let dt = cfg.control().dt();
     let trace_every = (0.5 / dt).round().max(1.0) as u64;
     if let Some(tr) = trace.as_deref_mut() {
         tr.interval = trace_every as f64 * dt;

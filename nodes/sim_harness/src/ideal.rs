@@ -36,13 +36,13 @@ impl IdealGame {
         let parked = Vector3::new(rules.drone.start[0], rules.drone.start[1], rules.obstacles.pole_height.max(rules.robots.height) + 1.0);
         world.drone.pos = parked;
         world.drone.vel = Vector3::zeros();
-        let dt = cfg.planner.dt();
+        let dt = cfg.control().dt();
         IdealGame {
             world,
             drone: Vector2::new(rules.drone.start[0], rules.drone.start[1]),
             hold: TrajectorySetpoint::hold(0.0, parked),
             dt,
-            wait_s: cfg.wait_s,
+            wait_s: cfg.nodes.decider.wait_s,
             trace_every: (0.5 / dt).round().max(1.0) as u64,
             step: 0,
             records: Vec::new(),

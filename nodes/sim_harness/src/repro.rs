@@ -16,7 +16,7 @@ use serde::Serialize;
 use std::path::{Path, PathBuf};
 
 use game_model::{PresetName, Rules};
-use policies::{PolicyName, RolloutParams, Sampling, TurningRobot};
+use policies::{PolicyName, PolicyOptions, RolloutParams, Sampling, TurningRobot};
 use pipeline::decider::PolicySpec;
 use crate::batch::{self, Summary};
 use crate::delay_fit::FitOptions;
@@ -64,19 +64,8 @@ impl Runner {
     }
 
     fn spec(&self, cfg: &LoopConfig, policy: PolicyName, turning: TurningRobot, sampling: Sampling) -> Result<PolicySpec> {
-        Ok(match policy {
-            PolicyName::Idle => PolicySpec::Idle,
-            PolicyName::Dqn => {
-                let path = self.dqn.as_deref().context("a dqn row needs weights (--dqn FILE)")?;
-                let (net, meta) = pipeline::decider::assets::load_dqn(path, &cfg.rules)?;
-                PolicySpec::Dqn { net, meta }
-            }
-            PolicyName::Rollout => PolicySpec::Rollout { predictor: assets::predictor_for(cfg, None)?, params: RolloutParams::default() },
-            PolicyName::PaperLut => {
-                let predictor = assets::predictor_for(cfg, None)?;
-                PolicySpec::PaperLut(assets::lut_for(&cfg.rules, &predictor, self.samples, 1, sampling, None, &|_| {})?, turning)
-            }
-        })
+        let assets = assets::CachedAssets { dqn: self.dqn.as_deref(), sampling, ..assets::CachedAssets::cached(cfg, self.samples) };
+        Ok(PolicySpec::load(policy, &PolicyOptions { turning, rollout: cfg.nodes.decider.rollout.clone() }, &assets)?)
     }
 
     #[allow(clippy::too_many_arguments)]

@@ -1,15 +1,18 @@
 //! Setting the node parameters of an in-process game one at a time: `sim --tune
-//! estimator.apply_actions=false` changes what the estimator node's `estimator.*`
-//! parameters would, so that an ablation changes one thing and names it. The keys are the
-//! nodes' own parameter groups (`sensor`, `estimator`, `planner`) and `wait_s`; the rules
-//! have their own `--set`.
+//! estimator.apply_actions=false` sets the parameter as a parameter file's `/**` would, on
+//! every node of the set that has it (`control_rate_hz` on all five, `estimator.*` on the
+//! estimator), so that an ablation changes one thing and names it. The keys are the nodes'
+//! own parameter names, those an in-process game reads: the two clocks' rates, the groups
+//! `sensor`, `estimator`, `planner` and `rollout`, and `wait_s`; the rules have their own
+//! `--set`, the policy and its assets `--policy` and its options.
 
+use node_runtime::RuntimeError;
 use serde_json::Value;
 
-use crate::game::LoopConfig;
+use crate::game::{LoopConfig, SetParams};
 
-/// The groups (and single settings) `--tune` may reach.
-const TUNABLE: [&str; 4] = ["sensor", "estimator", "planner", "wait_s"];
+/// The parameters (or groups) `--tune` may reach.
+const TUNABLE: [&str; 7] = ["control_rate_hz", "sensor_rate_hz", "sensor", "estimator", "planner", "rollout", "wait_s"];
 
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum TuneError {
@@ -21,53 +24,61 @@ pub enum TuneError {
     BadValue { key: String, value: String, why: String },
 }
 
-/// The settings of `group` (dotted), for an error message.
-fn members(tree: &Value, group: &str) -> String {
-    match game_model::rules_layers::group_members(tree, group) {
-        Ok(Some(names)) => format!(" (the settings under '{group}' are: {})", names.join(", ")),
-        _ => String::new(),
+/// The settings of `group` (dotted) in the first tree that has it, for an error message.
+fn members(trees: &[(&'static str, Value)], group: &str) -> String {
+    for (_, tree) in trees {
+        if let Ok(Some(names)) = game_model::rules_layers::group_members(tree, group) {
+            return format!(" (the settings under '{group}' are: {})", names.join(", "));
+        }
     }
+    String::new()
 }
 
 /// `cfg` with each `KEY=VALUE` of `sets` applied in order. A key that names no setting, a
 /// group, or a value the setting does not take is an error naming it; the result is checked
-/// as the nodes check their parameters.
+/// as the nodes check their parameters (and the set as a whole: `SetParams::check`).
 pub fn tune(cfg: &LoopConfig, sets: &[String]) -> Result<LoopConfig, TuneError> {
-    let mut tree = serde_json::to_value(cfg).expect("a loop configuration serialises");
-    let given = tree.clone();
+    let mut trees = cfg.nodes.trees();
     for kv in sets {
         let (key, raw) = kv.split_once('=').ok_or_else(|| TuneError::NotKeyValue(kv.clone()))?;
         let key = key.trim();
         let unknown = |hint: String| TuneError::UnknownKey { key: key.to_string(), hint };
+        let bad = |why: String| TuneError::BadValue { key: key.to_string(), value: raw.to_string(), why };
         let top = key.split('.').next().unwrap_or_default();
         if !TUNABLE.contains(&top) {
             return Err(unknown(format!(" (--tune reaches {}; the rules take --set)", TUNABLE.join(", "))));
         }
-        let mut cur = &mut tree;
-        let mut walked = String::new();
-        for part in key.split('.') {
-            cur = cur.get_mut(part).ok_or_else(|| unknown(members(&given, &walked)))?;
-            walked = if walked.is_empty() { part.to_string() } else { format!("{walked}.{part}") };
-        }
-        let bad = |why: String| TuneError::BadValue { key: key.to_string(), value: raw.to_string(), why };
-        if cur.is_object() {
-            return Err(bad(format!("it is a group{}; set its members", members(&given, key))));
-        }
         let value: Value = serde_yaml::from_str(raw).map_err(|e| bad(e.to_string()))?;
-        *cur = value;
-        serde_json::from_value::<LoopConfig>(tree.clone()).map_err(|e| bad(e.to_string()))?;
+        let mut took = false;
+        let mut refused: Option<String> = None;
+        for (node, tree) in trees.iter_mut() {
+            match node_runtime::params::set(tree, node, key, value.clone()) {
+                Ok(()) => took = true,
+                Err(RuntimeError::UnknownParameter { .. }) => {}
+                Err(RuntimeError::BadParameter { why, .. }) => {
+                    refused = Some(why);
+                    break;
+                }
+                Err(e) => {
+                    refused = Some(e.to_string());
+                    break;
+                }
+            }
+        }
+        match refused {
+            Some(why) if why.contains("group of parameters") => return Err(bad(format!("it is a group{}; set its members", members(&trees, key)))),
+            Some(why) => return Err(bad(why)),
+            None => {}
+        }
+        if !took {
+            let parent = key.rsplit_once('.').map_or("", |(p, _)| p);
+            return Err(unknown(members(&trees, parent)));
+        }
+        SetParams::from_trees(&trees).map_err(bad)?;
     }
-    let out: LoopConfig = serde_json::from_value(tree).expect("checked after every setting");
-    let checked = [
-        out.estimator.validate().map_err(|e| e.to_string()),
-        out.planner.validate().map_err(|e| e.to_string()),
-        if out.wait_s.is_finite() && out.wait_s > 0.0 { Ok(()) } else { Err("wait_s must be a positive number of seconds".into()) },
-        if out.sensor.rate_hz.is_finite() && out.sensor.rate_hz > 0.0 && out.sensor.rate_hz <= out.planner.control_rate_hz { Ok(()) } else { Err("sensor.rate_hz must be positive and at most planner.control_rate_hz".into()) },
-    ];
-    if let Some(Err(why)) = checked.into_iter().find(Result::is_err) {
-        return Err(TuneError::BadValue { key: sets.join(" "), value: String::new(), why });
-    }
-    Ok(out)
+    let nodes = SetParams::from_trees(&trees).expect("checked after every setting");
+    nodes.check().map_err(|why| TuneError::BadValue { key: sets.join(" "), value: String::new(), why })?;
+    Ok(LoopConfig { nodes, ..cfg.clone() })
 }
 
 #[cfg(test)]
@@ -79,12 +90,40 @@ mod tests {
     fn one_setting_changes_and_nothing_else() {
         let cfg = LoopConfig::new(Rules::iarc());
         let t = tune(&cfg, &["estimator.apply_actions=false".into(), "planner.cruise_speed=2.5".into()]).unwrap();
-        assert!(!t.estimator.apply_actions);
-        assert_eq!(t.planner.cruise_speed, 2.5);
+        assert!(!t.nodes.arena_estimator.estimator.apply_actions);
+        assert_eq!(t.planner_params().cruise_speed, 2.5);
         let mut back = t.clone();
-        back.estimator.apply_actions = true;
-        back.planner.cruise_speed = cfg.planner.cruise_speed;
+        back.nodes.arena_estimator.estimator.apply_actions = true;
+        back.nodes.trajectory_planner.planner.cruise_speed = cfg.planner_params().cruise_speed;
         assert_eq!(back, cfg);
+    }
+
+    /// The in-process set is the registry's in-process nodes, each under its name.
+    #[test]
+    fn the_in_process_set_is_the_registrys() {
+        let names: Vec<&str> = LoopConfig::new(Rules::iarc()).nodes.trees().into_iter().map(|(n, _)| n).collect();
+        let registry: Vec<&str> = pipeline::nodes::NODES.iter().filter(|n| n.in_process).map(|n| n.exec).collect();
+        assert_eq!(names, registry);
+    }
+
+    /// A clock's rate is set on every node that counts by it, as `/**` in a parameter file
+    /// sets it: the set keeps one rate per clock.
+    #[test]
+    fn a_rate_reaches_every_node_that_has_it() {
+        let cfg = LoopConfig::new(Rules::iarc());
+        let t = tune(&cfg, &["control_rate_hz=25".into(), "sensor_rate_hz=5".into()]).unwrap();
+        let n = &t.nodes;
+        assert!([n.sim_plant.control.control_rate_hz, n.sim_sensor.control.control_rate_hz, n.arena_estimator.control.control_rate_hz, n.decider.control.control_rate_hz, n.trajectory_planner.control.control_rate_hz].iter().all(|r| *r == 25.0));
+        assert!([n.sim_plant.sensing.sensor_rate_hz, n.sim_sensor.sensing.sensor_rate_hz, n.arena_estimator.sensing.sensor_rate_hz].iter().all(|r| *r == 5.0));
+        assert_eq!((t.sensor_period(), t.control().dt()), (5, 0.04));
+        // Their check together: a sensor faster than the control clock.
+        let e = tune(&cfg, &["sensor_rate_hz=60".into()]).unwrap_err().to_string();
+        assert!(e.contains("sensor_rate_hz = 60"), "{e}");
+        // The set's own check: rates that differ between nodes.
+        let mut split = cfg.clone();
+        split.nodes.decider.control.control_rate_hz = 25.0;
+        let e = split.nodes.check().unwrap_err();
+        assert!(e.contains("decider") && e.contains("25"), "{e}");
     }
 
     #[test]

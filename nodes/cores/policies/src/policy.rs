@@ -52,7 +52,10 @@ impl fmt::Display for PolicyName {
 impl FromStr for PolicyName {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        PolicyName::ALL.into_iter().find(|p| p.as_str() == s).ok_or_else(|| format!("unknown policy '{s}' (expected 'paper-lut', 'rollout', 'idle' or 'dqn')"))
+        PolicyName::ALL.into_iter().find(|p| p.as_str() == s).ok_or_else(|| {
+            let known: Vec<String> = PolicyName::ALL.iter().map(|p| format!("'{p}'")).collect();
+            format!("unknown policy '{s}' (expected one of {})", known.join(", "))
+        })
     }
 }
 

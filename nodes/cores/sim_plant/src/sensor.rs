@@ -10,9 +10,9 @@ use game_model::rng::{stream, SimRng, Stream};
 use game_model::{wrap_2pi, ArenaEstimate, DroneState, ObstacleDetection, RobotDetection};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// The sensor's noise (its rate is the set's sensor clock, `sensor_rate_hz`: the node
+/// that drives the sensor decides when it observes).
 pub struct SensorParams {
-    /// Detections per second.
-    pub rate_hz: f64,
     /// Position noise sigma, m.
     pub sigma_pos: f64,
     /// Heading noise sigma, rad.
@@ -21,7 +21,7 @@ pub struct SensorParams {
 
 impl Default for SensorParams {
     fn default() -> Self {
-        SensorParams { rate_hz: 10.0, sigma_pos: 0.05, sigma_heading: 0.03 }
+        SensorParams { sigma_pos: 0.05, sigma_heading: 0.03 }
     }
 }
 
@@ -85,7 +85,7 @@ mod tests {
     #[test]
     fn noise_has_the_configured_spread() {
         let world = World::new(PresetName::Iarc.rules(), 4);
-        let params = SensorParams { rate_hz: 10.0, sigma_pos: 0.05, sigma_heading: 0.03 };
+        let params = SensorParams { sigma_pos: 0.05, sigma_heading: 0.03 };
         let mut sensor = Sensor::new(params.clone(), 9);
         let (mut ex, mut ex2, mut eh2, mut n) = (0.0, 0.0, 0.0, 0.0);
         for _ in 0..2000 {

@@ -46,8 +46,6 @@ pub enum HeadContact {
 /// Planner parameters (the node's ROS parameters).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PlannerParams {
-    /// Setpoints per second.
-    pub control_rate_hz: f64,
     pub cruise_altitude: f64,
     pub track_altitude: f64,
     pub cruise_speed: f64,
@@ -98,7 +96,6 @@ pub struct PlannerParams {
 impl Default for PlannerParams {
     fn default() -> Self {
         PlannerParams {
-            control_rate_hz: 50.0,
             touchdown_speed: 0.3,
             cruise_altitude: 1.6,
             track_altitude: 1.0,
@@ -129,7 +126,6 @@ impl Default for PlannerParams {
 impl PlannerParams {
     pub fn validate(&self) -> Result<(), PlannerError> {
         let positive = [
-            ("control_rate_hz", self.control_rate_hz),
             ("cruise_altitude", self.cruise_altitude),
             ("track_altitude", self.track_altitude),
             ("cruise_speed", self.cruise_speed),
@@ -151,8 +147,8 @@ impl PlannerParams {
                 return Err(PlannerError::BadParameter { name: name.into(), value: v, why: "must be a positive number" });
             }
         }
-        // A control rate or a flight time beyond these would make a game run for ever.
-        for (name, v, max) in [("control_rate_hz", self.control_rate_hz, 1000.0), ("max_flight_time", self.max_flight_time, 1e6)] {
+        // A flight time beyond this would make a game run for ever.
+        for (name, v, max) in [("max_flight_time", self.max_flight_time, 1e6)] {
             if v > max {
                 return Err(PlannerError::BadParameter { name: name.into(), value: v, why: "is beyond what a game can run" });
             }
@@ -164,9 +160,6 @@ impl PlannerParams {
             return Err(PlannerError::BadParameter { name: "eta".into(), value: self.eta, why: "must be smaller than rho" });
         }
         Ok(())
-    }
-    pub fn dt(&self) -> f64 {
-        1.0 / self.control_rate_hz
     }
 }
 
@@ -224,6 +217,8 @@ struct ActiveAction {
 pub struct ThreePhasePlanner {
     rules: Rules,
     params: PlannerParams,
+    /// Seconds per control step (a setpoint each).
+    dt: f64,
     active: Option<ActiveAction>,
 }
 
@@ -254,8 +249,9 @@ fn setpoint(t: f64, xy_pos: Option<Vector2<f64>>, xy_vel: Vector2<f64>, z: f64) 
 }
 
 impl ThreePhasePlanner {
-    pub fn new(rules: Rules, params: PlannerParams) -> ThreePhasePlanner {
-        ThreePhasePlanner { rules, params, active: None }
+    /// A planner flying a setpoint every `dt` seconds (the control clock's step).
+    pub fn new(rules: Rules, params: PlannerParams, dt: f64) -> ThreePhasePlanner {
+        ThreePhasePlanner { rules, params, dt, active: None }
     }
 
     pub fn params(&self) -> &PlannerParams {
@@ -388,7 +384,7 @@ impl ThreePhasePlanner {
         let facing = game_model::wrap_pi(rel.y.atan2(rel.x) - heading_before).abs() < std::f64::consts::FRAC_PI_2;
         let pushed = est.turn_remaining.abs() - before;
         let reversal = pushed >= 0.5 * std::f64::consts::PI;
-        let timer = est.time_in_period < pp.dt() * 2.0 + 1e-9 && est.time_in_period < rr.reversal_duration && pushed < 1.5 * std::f64::consts::PI;
+        let timer = est.time_in_period < self.dt * 2.0 + 1e-9 && est.time_in_period < rr.reversal_duration && pushed < 1.5 * std::f64::consts::PI;
         at_drone && facing && reversal && !timer && now >= t_contact - pp.head_lead
     }
 
@@ -435,7 +431,7 @@ impl ThreePhasePlanner {
             let s = self.status(now, None, ActionOutcome::InProgress);
             return (self.idle_setpoint(now, drone, arena), s);
         };
-        let dt = self.params.dt();
+        let dt = self.dt;
         let idx = a.phase as usize - 1;
         a.durations[idx] = now - a.phase_started;
         let (sp, outcome) = self.fly(now, drone, arena, &mut a, dt);
@@ -572,6 +568,8 @@ impl ThreePhasePlanner {
 
 #[cfg(test)]
 mod tests {
+    /// The control step the tests fly at (50 Hz, the set's default).
+    const DT: f64 = 1.0 / 50.0;
     use super::*;
     use game_model::rng::{stream, Stream};
     use game_model::{RobotDetection, Rules};
@@ -589,7 +587,7 @@ mod tests {
         let mut world = World::from_parts(rules.clone(), t0, vec![robot], vec![], drone);
         let mut params = PlannerParams::default();
         params.hold = hold_delay.is_some();
-        let mut planner = ThreePhasePlanner::new(rules.clone(), params.clone());
+        let mut planner = ThreePhasePlanner::new(rules.clone(), params.clone(), DT);
         let mut est = arena_like(&rules);
         planner
             .set_decision(&Decision { t: t0, target: Some(0), action, predicted_delay: hold_delay.unwrap_or(0.0), expected_reward: 0.0 })
@@ -614,7 +612,7 @@ mod tests {
                 return (status.outcome, t, events);
             }
             assert!(t < t0 + 120.0, "planner did not terminate");
-            events.extend(world.step(&sp, params.dt()).iter().map(|e| e.kind));
+            events.extend(world.step(&sp, DT).iter().map(|e| e.kind));
         }
     }
 
@@ -718,7 +716,7 @@ mod tests {
                 o.angle += a;
             }
             let mut world = World::from_parts(rules.clone(), t0, vec![robot], obstacles, drone);
-            let mut planner = ThreePhasePlanner::new(rules.clone(), params.clone());
+            let mut planner = ThreePhasePlanner::new(rules.clone(), params.clone(), DT);
             planner.set_decision(&Decision { t: t0, target: Some(0), action: Action::Top, predicted_delay: 0.0, expected_reward: 0.0 }).unwrap();
             loop {
                 let arena = world.truth();
@@ -727,7 +725,7 @@ mod tests {
                     break;
                 }
                 assert!(world.t < t0 + 120.0, "the flight did not end");
-                world.step(&sp, params.dt());
+                world.step(&sp, DT);
                 if world.drone.pos.z < or.pole_height {
                     for o in &world.obstacles {
                         closest = closest.min((o.position(or, ar) - Vector2::new(world.drone.pos.x, world.drone.pos.y)).norm());
@@ -746,7 +744,7 @@ mod tests {
     fn a_head_block_is_only_the_reversal_the_drone_was_sent_to_make() {
         let rules = Rules::iarc();
         let r1 = rules.head_touch_radius();
-        let planner = ThreePhasePlanner::new(rules.clone(), PlannerParams::default());
+        let planner = ThreePhasePlanner::new(rules.clone(), PlannerParams::default(), DT);
         let d = Decision { t: 30.0, target: Some(0), action: Action::Head, predicted_delay: 5.0, expected_reward: 1.0 };
         let mut a = ActiveAction { decision: d, target: 0, phase: FlightPhase::Approach, phase_started: 33.0, durations: [0.0; 3], pid: Pid::default(), landing: None, hold_started: None, hold: 0.0, turn_before: Some(0.0) };
         let drone = Vector2::new(10.0, 10.0);
@@ -774,7 +772,7 @@ mod tests {
 
     #[test]
     fn bad_decisions_are_rejected() {
-        let mut p = ThreePhasePlanner::new(Rules::paper(), PlannerParams::default());
+        let mut p = ThreePhasePlanner::new(Rules::paper(), PlannerParams::default(), DT);
         let bad = Decision { t: 0.0, target: Some(77), action: Action::Top, predicted_delay: 1.0, expected_reward: 0.0 };
         assert_eq!(p.set_decision(&bad), Err(PlannerError::UnknownTarget(77)));
         let nan = Decision { predicted_delay: f64::NAN, target: Some(1), ..bad };

@@ -13,13 +13,14 @@ use std::path::PathBuf;
 
 use game_model::interfaces::{ArenaEstimate, Decision, FlightPhase};
 use game_model::{Action, ActionDelayPredictor, Rules};
-use policies::{DqnMeta, DqnPolicy, IdlePolicy, Lut, QNet, PaperLutPolicy, Policy, PolicyName, RolloutParams, RolloutPolicy, Sampling, TurningRobot};
+pub use policies::{PolicyAssets, PolicyOptions, PolicySpec};
+use policies::{DqnMeta, Lut, Policy, PolicyName, QNet, RolloutParams, Sampling, TurningRobot};
 use node_runtime::node_parameters;
 use node_runtime::params::{in_ranges, MAX_SECONDS};
 use shepherd_msgs::shepherd_msgs::msg as sm;
 
 use crate::convert;
-use crate::lockstep::{Arrival, BadInput, StepBuffer, StepClock, StepJoin, MAX_RATE_HZ};
+use crate::lockstep::{Arrival, BadInput, ControlRate, StepBuffer, StepClock, StepJoin};
 use crate::rules::{GameParams, GameRules};
 use crate::host::Node;
 use crate::stepper::{with_own, Ports, Stepper};
@@ -30,7 +31,8 @@ node_parameters! {
     /// Parameters of the decider node.
     pub struct DeciderNodeParams {
         #[common] pub game: GameParams,
-        /// Decision policy: paper-lut, rollout or idle.
+        #[common] pub control: ControlRate,
+        /// Decision policy, by its name in the policy registry, policies::registry (today paper-lut, rollout, idle, dqn; an unknown name is refused with the list of known ones).
         pub policy: PolicyName = PolicyName::Rollout,
         /// Seed of the rollout policy's random streams (the game's seed reproduces `shepherd sim`).
         pub seed: u64 = 1,
@@ -50,8 +52,6 @@ node_parameters! {
         pub dqn_file: String = String::new(),
         /// After a decision to wait, decide again this much later, s.
         pub wait_s: f64 = 0.5,
-        /// Control steps per second (lockstep bookkeeping).
-        pub control_rate_hz: f64 = 50.0,
         /// Answer step by step in lockstep with the plant.
         pub lockstep: bool = true,
         /// Rollout policy settings.
@@ -63,68 +63,55 @@ crate::rules::game_rules!(DeciderNodeParams);
 
 impl node_runtime::NodeParameters for DeciderNodeParams {
     fn validate(&self) -> Result<(), String> {
+        self.control.check()?;
         in_ranges(&[
             ("samples", self.samples as f64, 1.0, policies::MAX_SAMPLES_PER_CELL as f64),
             ("wait_s", self.wait_s, 1e-3, MAX_SECONDS),
-            ("control_rate_hz", self.control_rate_hz, 1.0, MAX_RATE_HZ),
             ("rollout.samples", self.rollout.samples as f64, 1.0, 10_000.0),
         ])
     }
 }
 
-/// Everything a policy needs, loaded once (and shared by the episodes of a batch).
-#[derive(Clone)]
-pub enum PolicySpec {
-    /// The table, and how a turning robot's state is read from it.
-    PaperLut(Lut, TurningRobot),
-    Rollout { predictor: ActionDelayPredictor, params: RolloutParams },
-    Idle,
-    /// A trained Q-network and what it was trained for.
-    Dqn { net: QNet, meta: DqnMeta },
+/// The decider's assets: the files its parameters name, each checked against its rules;
+/// a file the policy needs but the parameters do not name is an error that says how to
+/// make one.
+struct FileAssets<'a> {
+    p: &'a DeciderNodeParams,
+    rules: Rules,
 }
 
-impl PolicySpec {
-    pub fn name(&self) -> PolicyName {
-        match self {
-            PolicySpec::PaperLut(..) => PolicyName::PaperLut,
-            PolicySpec::Rollout { .. } => PolicyName::Rollout,
-            PolicySpec::Idle => PolicyName::Idle,
-            PolicySpec::Dqn { .. } => PolicyName::Dqn,
+impl FileAssets<'_> {
+    fn file(&self, path: &str, what: &'static str, param: &'static str, make: String) -> Result<PathBuf, AssetError> {
+        if path.is_empty() {
+            Err(AssetError::Missing { policy: self.p.policy, what, param, make })
+        } else {
+            Ok(PathBuf::from(path))
         }
     }
+}
 
-    /// A policy of this kind for one game; `seed` seeds the rollout policy's streams.
-    pub fn instantiate(&self, rules: &Rules, seed: u64) -> Box<dyn Policy> {
-        match self {
-            PolicySpec::PaperLut(lut, turning) => Box::new(PaperLutPolicy::with_turning(lut.clone(), *turning, rules)),
-            PolicySpec::Rollout { predictor, params } => Box::new(RolloutPolicy::new(rules.clone(), predictor.clone(), params.clone(), seed)),
-            PolicySpec::Idle => Box::new(IdlePolicy),
-            PolicySpec::Dqn { net, meta } => Box::new(DqnPolicy::new(net.clone(), meta.clone(), rules.clone())),
-        }
+impl PolicyAssets for FileAssets<'_> {
+    type Error = AssetError;
+    fn predictor(&self) -> Result<ActionDelayPredictor, AssetError> {
+        let path = self.file(&self.p.delay_file, "an action-delay predictor", "delay_file", format!("shepherd delay fit --preset {} --out FILE", self.p.game.preset))?;
+        assets::load_predictor(&path, &self.rules)
     }
+    fn lut(&self) -> Result<Lut, AssetError> {
+        let p = self.p;
+        let path = self.file(&p.lut_file, "a reward lookup table", "lut_file", format!("shepherd lut build --preset {} --samples {} --seed {} --out FILE", p.game.preset, p.samples, p.lut_seed))?;
+        assets::load_lut(&path, &self.rules)
+    }
+    fn dqn(&self) -> Result<(QNet, DqnMeta), AssetError> {
+        let path = self.file(&self.p.dqn_file, "a trained Q-network", "dqn_file", format!("shepherd dqn train --preset {} --steps 20000 --out FILE", self.p.game.preset))?;
+        assets::load_dqn(&path, &self.rules)
+    }
+}
 
-    /// The policy the parameters name, with its asset file loaded and checked. A policy
-    /// whose file is not given is an error that says how to make one.
-    pub fn from_params(p: &DeciderNodeParams) -> Result<PolicySpec, AssetError> {
-        let rules = p.rules()?;
-        let file = |s: &str| (!s.is_empty()).then(|| PathBuf::from(s));
-        Ok(match p.policy {
-            PolicyName::Idle => PolicySpec::Idle,
-            PolicyName::Dqn => {
-                let path = file(&p.dqn_file).ok_or_else(|| AssetError::Missing { policy: p.policy, what: "a trained Q-network", param: "dqn_file", make: format!("shepherd dqn train --preset {} --steps 20000 --out FILE", p.game.preset) })?;
-                let (net, meta) = assets::load_dqn(&path, &rules)?;
-                PolicySpec::Dqn { net, meta }
-            }
-            PolicyName::PaperLut => {
-                let path = file(&p.lut_file).ok_or_else(|| AssetError::Missing { policy: p.policy, what: "a reward lookup table", param: "lut_file", make: format!("shepherd lut build --preset {} --samples {} --seed {} --out FILE", p.game.preset, p.samples, p.lut_seed) })?;
-                PolicySpec::PaperLut(assets::load_lut(&path, &rules)?, p.turning_robot)
-            }
-            PolicyName::Rollout => {
-                let path = file(&p.delay_file).ok_or_else(|| AssetError::Missing { policy: p.policy, what: "an action-delay predictor", param: "delay_file", make: format!("shepherd delay fit --preset {} --out FILE", p.game.preset) })?;
-                PolicySpec::Rollout { predictor: assets::load_predictor(&path, &rules)?, params: p.rollout.clone() }
-            }
-        })
-    }
+/// The policy the parameters name, through the registry, with its asset files loaded and
+/// checked.
+pub fn load_policy(p: &DeciderNodeParams) -> Result<PolicySpec, AssetError> {
+    let assets = FileAssets { p, rules: p.rules()? };
+    PolicySpec::load(p.policy, &PolicyOptions { turning: p.turning_robot, rollout: p.rollout.clone() }, &assets)
 }
 
 /// The decider's pacing: while the planner is idle it decides at every arena state, except
@@ -198,14 +185,20 @@ impl DeciderStepper {
 
     /// The stepper as the node's parameters set it up (asset files loaded).
     pub fn from_params(p: &DeciderNodeParams) -> Result<Self, AssetError> {
-        let spec = PolicySpec::from_params(p)?;
+        let spec = load_policy(p)?;
         DeciderStepper::from_spec(&spec, p)
     }
 
     /// The stepper for a policy already loaded, with the rest from the parameters.
     pub fn from_spec(spec: &PolicySpec, p: &DeciderNodeParams) -> Result<Self, AssetError> {
-        let pacer = DecisionPacer::new(spec.instantiate(&p.rules()?, p.seed), p.wait_s);
-        Ok(DeciderStepper::new(pacer, spec.name(), StepClock::new(p.control_rate_hz), p.lockstep))
+        Ok(DeciderStepper::for_game(spec, p, &p.rules()?, p.seed))
+    }
+
+    /// The stepper the parameters make with `spec`'s policy for a game played by `rules`,
+    /// the policy seeded with `seed`.
+    pub fn for_game(spec: &PolicySpec, p: &DeciderNodeParams, rules: &Rules, seed: u64) -> Self {
+        let pacer = DecisionPacer::new(spec.instantiate(rules, seed), p.wait_s);
+        DeciderStepper::new(pacer, spec.name(), p.control.clock(), p.lockstep)
     }
 
     pub fn policy(&self) -> PolicyName {
@@ -318,7 +311,7 @@ impl Stepper for DeciderStepper {
 
 impl Node for DeciderStepper {
     type Params = DeciderNodeParams;
-    const NAME: &'static str = "decider";
+    const NAME: &'static str = crate::nodes::DECIDER.exec;
     fn from_params(p: &DeciderNodeParams) -> anyhow::Result<Self> {
         let s = DeciderStepper::from_params(p)?;
         log::info!("policy {} ready", s.policy());

@@ -14,14 +14,13 @@ use game_model::{ObstacleDetection, RobotDetection, Rules};
 use node_runtime::node_parameters;
 use node_runtime::params::{in_ranges, MAX_SECONDS};
 
-use crate::lockstep::MAX_RATE_HZ;
 use shepherd_msgs::nav_msgs::msg::Odometry;
 use shepherd_msgs::tf2_msgs::msg::TFMessage;
 use shepherd_msgs::shepherd_msgs::msg as sm;
 use shepherd_msgs::visualization_msgs::msg::MarkerArray;
 
 use crate::convert;
-use crate::lockstep::{Arrival, BadInput, StepBuffer, StepClock, StepJoin};
+use crate::lockstep::{Arrival, BadInput, ControlRate, SensorRate, StepBuffer, StepClock, StepJoin};
 use crate::rules::{GameParams, GameRules, RulesLoadError};
 use crate::host::Node;
 use crate::stepper::{with_own, Ports, Stepper};
@@ -31,12 +30,10 @@ node_parameters! {
     /// Parameters of the arena_estimator node.
     pub struct EstimatorNodeParams {
         #[common] pub game: GameParams,
+        #[common] pub control: ControlRate,
+        #[common] pub sensing: SensorRate,
         /// Wait for every input of a step before estimating it.
         pub lockstep: bool = true,
-        /// Control steps per second of the plant's odometry.
-        pub control_rate_hz: f64 = 50.0,
-        /// Sensor frames per second (lockstep: which steps carry detections).
-        pub sensor_rate_hz: f64 = 10.0,
         /// Publish /arena/markers every this many seconds of game time (0: never).
         pub markers_period_s: f64 = 0.2,
         /// Estimator gains and gates.
@@ -49,7 +46,9 @@ crate::rules::game_rules!(EstimatorNodeParams);
 impl node_runtime::NodeParameters for EstimatorNodeParams {
     fn validate(&self) -> Result<(), String> {
         self.estimator.validate().map_err(|e| e.to_string())?;
-        in_ranges(&[("control_rate_hz", self.control_rate_hz, 1.0, MAX_RATE_HZ), ("sensor_rate_hz", self.sensor_rate_hz, 0.01, self.control_rate_hz), ("markers_period_s", self.markers_period_s, 0.0, MAX_SECONDS)])
+        self.control.check()?;
+        self.sensing.check(&self.control)?;
+        in_ranges(&[("markers_period_s", self.markers_period_s, 0.0, MAX_SECONDS)])
     }
 }
 
@@ -121,11 +120,17 @@ impl EstimatorStepper {
         EstimatorStepper { est, clock, sensor_period, lockstep, frames: StepBuffer::default(), join: StepJoin::default(), statuses: StepBuffer::default(), last_t: None, markers: None, gate: convert::FrameGate::default(), tf: true, out: EstimatorOutput::default() }
     }
 
+    /// The stepper the node's parameters make for a game played by `rules` whose first
+    /// step is stamped `start_ns` (no markers or transforms: the node adds them; the
+    /// in-process set builds it so).
+    pub fn for_game(p: &EstimatorNodeParams, rules: Rules, start_ns: i64) -> Self {
+        EstimatorStepper::new(ArenaEstimator::new(rules, p.estimator.clone()), p.control.clock().starting_at(start_ns), p.sensing.period_steps(&p.control), p.lockstep)
+    }
+
     /// The stepper as the node's parameters set it up, markers included.
     pub fn from_params(p: &EstimatorNodeParams) -> Result<Self, RulesLoadError> {
         let rules = p.rules()?;
-        let sensor_period = game_model::time::sensor_period_steps(p.control_rate_hz, p.sensor_rate_hz);
-        let mut s = EstimatorStepper::new(ArenaEstimator::new(rules.clone(), p.estimator.clone()), StepClock::new(p.control_rate_hz), sensor_period, p.lockstep);
+        let mut s = EstimatorStepper::for_game(p, rules.clone(), 0);
         // REP 105: map -> odom once (latched), with the arena outline.
         s.out.static_markers.push(markers::static_markers(&rules));
         s.out.static_transforms.push(convert::static_transforms());
@@ -290,7 +295,7 @@ impl Stepper for EstimatorStepper {
 
 impl Node for EstimatorStepper {
     type Params = EstimatorNodeParams;
-    const NAME: &'static str = "arena_estimator";
+    const NAME: &'static str = crate::nodes::ARENA_ESTIMATOR.exec;
     const LIVE: &'static [&'static str] = &["estimator"];
     fn from_params(p: &EstimatorNodeParams) -> anyhow::Result<Self> {
         Ok(EstimatorStepper::from_params(p)?)

@@ -7,13 +7,13 @@
 //! with the latest decision when the planner is idle.
 
 use game_model::interfaces::{ArenaEstimate, Decision, PlannerStatus, TrajectorySetpoint};
-use game_model::Action;
+use game_model::{Action, Rules};
 use node_runtime::node_parameters;
 use shepherd_msgs::shepherd_msgs::msg as sm;
 use trajectory_planner::{PlannerParams, ThreePhasePlanner};
 
 use crate::convert;
-use crate::lockstep::{Arrival, StepJoin, BadInput, StepBuffer};
+use crate::lockstep::{Arrival, BadInput, ControlRate, StepBuffer, StepJoin};
 use crate::rules::{GameParams, GameRules, RulesLoadError};
 use crate::host::Node;
 use crate::stepper::{with_own, Ports, Stepper};
@@ -23,6 +23,7 @@ node_parameters! {
     /// Parameters of the trajectory_planner node.
     pub struct PlannerNodeParams {
         #[common] pub game: GameParams,
+        #[common] pub control: ControlRate,
         /// Fly step by step in lockstep with the plant.
         pub lockstep: bool = true,
         /// Planner gains, speeds, altitudes and phase thresholds.
@@ -34,6 +35,7 @@ crate::rules::game_rules!(PlannerNodeParams);
 
 impl node_runtime::NodeParameters for PlannerNodeParams {
     fn validate(&self) -> Result<(), String> {
+        self.control.check()?;
         self.planner.validate().map_err(|e| e.to_string())
     }
 }
@@ -90,8 +92,13 @@ impl PlannerStepper {
         PlannerStepper { planner, lockstep, join: StepJoin::default(), decisions: StepBuffer::default(), latest_decision: None, last_out: None, gate: convert::FrameGate::default(), out: PlannerOutput::default() }
     }
 
+    /// The stepper the node's parameters make for a game played by `rules`.
+    pub fn for_game(p: &PlannerNodeParams, rules: Rules) -> Self {
+        PlannerStepper::new(ThreePhasePlanner::new(rules, p.planner.clone(), p.control.dt()), p.lockstep)
+    }
+
     pub fn from_params(p: &PlannerNodeParams) -> Result<Self, RulesLoadError> {
-        Ok(PlannerStepper::new(ThreePhasePlanner::new(p.rules()?, p.planner.clone()), p.lockstep))
+        Ok(PlannerStepper::for_game(p, p.rules()?))
     }
 
     /// A decision (`/decider/decision`).
@@ -189,7 +196,7 @@ impl Stepper for PlannerStepper {
 
 impl Node for PlannerStepper {
     type Params = PlannerNodeParams;
-    const NAME: &'static str = "trajectory_planner";
+    const NAME: &'static str = crate::nodes::TRAJECTORY_PLANNER.exec;
     fn from_params(p: &PlannerNodeParams) -> anyhow::Result<Self> {
         Ok(PlannerStepper::from_params(p)?)
     }

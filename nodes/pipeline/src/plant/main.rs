@@ -24,7 +24,7 @@ enum Input {
 }
 
 fn main() {
-    run_node("sim_plant", &[], |Started { mut ros, params: p, .. }: Started<PlantNodeParams>| async move {
+    run_node(pipeline::nodes::SIM_PLANT.exec, &[], |Started { mut ros, params: p, .. }: Started<PlantNodeParams>| async move {
         let mut plant = PlantStepper::from_params(&p)?;
         let clock_pub = ros.publisher(&topics::CLOCK)?;
         let truth_pub = ros.publisher(&topics::GROUND_TRUTH)?;
@@ -63,7 +63,7 @@ fn main() {
             }
             _ => None,
         };
-        let beat_every = (p.control_rate_hz.round() as u64).max(1);
+        let beat_every = (p.control.control_rate_hz.round() as u64).max(1);
         let publish = |plant: &mut PlantStepper, mav: &mut Option<pipeline::mavlink::Link>, step: u64| {
             let _ = clock_pub.publish(plant.clock());
             let _ = truth_pub.publish(plant.truth());
@@ -87,12 +87,12 @@ fn main() {
         };
         let rules = &plant.world().rules;
         log::info!("{} rules, seed {}, {}", rules.preset, p.seed, if p.lockstep { "lockstep".to_string() } else { format!("free-running at {}x", p.real_time_factor) });
-        let dt = 1.0 / p.control_rate_hz;
+        let dt = 1.0 / p.control.control_rate_hz;
         let started = Instant::now();
         let mut step: u64 = 0;
         // Wall time each sensor frame went out, to measure detection-to-setpoint latency.
         let mut frame_sent: StepBuffer<Instant> = StepBuffer::default();
-        let sensor_period = game_model::time::sensor_period_steps(p.control_rate_hz, p.sensor_rate_hz);
+        let sensor_period = p.sensing.period_steps(&p.control);
         let mut latencies_ms: Vec<f64> = Vec::new();
         let mut take = |plant: &mut PlantStepper, input: Input, frame_sent: &mut StepBuffer<Instant>| {
             let stamp = match &input {

@@ -20,7 +20,7 @@ use shepherd_msgs::shepherd_msgs::msg as sm;
 use sim_plant::{GameEvent, World};
 
 use crate::convert;
-use crate::lockstep::{BadInput, StepClock, StepJoin, MAX_RATE_HZ};
+use crate::lockstep::{BadInput, ControlRate, SensorRate, StepClock, StepJoin};
 pub use flight_stack::{Asker, EmulatedAutopilot, PlantInterface};
 use crate::rules::{GameParams, GameRules, RulesLoadError};
 use crate::stepper::{Ports, Stepper};
@@ -30,17 +30,14 @@ node_parameters! {
     /// Parameters of the sim_plant node.
     pub struct PlantNodeParams {
         #[common] pub game: GameParams,
+        #[common] pub control: ControlRate,
+        #[common] pub sensing: SensorRate,
         /// Seed of the game (robots' noise; sim_sensor takes the same for its own).
         pub seed: u64 = 1,
         /// Advance only when the planner's setpoint for the step has arrived.
         pub lockstep: bool = true,
         /// Free-running speed, x real time.
         pub real_time_factor: f64 = 1.0,
-        /// Control steps per second (must match the planner's).
-        pub control_rate_hz: f64 = 50.0,
-        /// The sensor's rate (sim_sensor's sensor.rate_hz): the steps whose
-        /// detection-to-setpoint latency the plant measures.
-        pub sensor_rate_hz: f64 = 10.0,
         /// How the drone moves: point (a setpoint-following point vehicle with speed and
         /// acceleration limits; sim_plant::VehicleModel is the seam for others).
         pub vehicle_model: VehicleModelName = VehicleModelName::Point,
@@ -83,10 +80,10 @@ crate::rules::game_rules!(PlantNodeParams);
 
 impl node_runtime::NodeParameters for PlantNodeParams {
     fn validate(&self) -> Result<(), String> {
+        self.control.check()?;
+        self.sensing.check(&self.control)?;
         in_ranges(&[
             ("real_time_factor", self.real_time_factor, 1e-3, 1e4),
-            ("control_rate_hz", self.control_rate_hz, 1.0, MAX_RATE_HZ),
-            ("sensor_rate_hz", self.sensor_rate_hz, 0.01, self.control_rate_hz),
             ("resend_s", self.resend_s, 1e-3, MAX_SECONDS),
             ("setpoint_timeout_s", self.setpoint_timeout_s, 1e-3, MAX_SECONDS),
             ("linger_s", self.linger_s, 0.0, MAX_SECONDS),
@@ -167,8 +164,14 @@ impl PlantStepper {
 
     /// A new game as the node's parameters set it up.
     pub fn from_params(p: &PlantNodeParams) -> Result<Self, RulesLoadError> {
-        let world = World::new(p.rules()?, p.seed).with_vehicle(p.vehicle_model.instantiate());
-        let mut s = PlantStepper::new(world, p.control_rate_hz, p.lockstep);
+        Ok(PlantStepper::for_world(p, World::new(p.rules()?, p.seed)))
+    }
+
+    /// The plant the node's parameters make of `world` (its vehicle model, interface and
+    /// faults from them; the world's rules, seed and state as given).
+    pub fn for_world(p: &PlantNodeParams, world: World) -> Self {
+        let world = world.with_vehicle(p.vehicle_model.instantiate());
+        let mut s = PlantStepper::new(world, p.control.control_rate_hz, p.lockstep);
         let stack = match p.interface {
             PlantInterface::Direct => None,
             PlantInterface::Px4 => Some((Firmware::Px4, p.px4.clone())),
@@ -178,7 +181,7 @@ impl PlantStepper {
         s.home_amsl = p.home_amsl;
         s.link_down = (p.link_down_at_s >= 0.0).then_some((p.link_down_at_s, p.link_down_at_s + p.link_down_s));
         s.after_game_s = p.after_game_s;
-        Ok(s)
+        s
     }
 
     /// Interface px4/mavlink: whether the emulated stack's vehicle is armed.

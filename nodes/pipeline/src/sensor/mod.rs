@@ -1,6 +1,6 @@
 //! The `sim_sensor` node: the detection sensor on `/sim/ground_truth` (the world and the
 //! drone as they are), publishing `/arena/detections` on sensor steps (every
-//! `control_rate_hz / sensor.rate_hz` control steps, counted from the first). This is the
+//! `control_rate_hz / sensor_rate_hz` control steps, counted from the first). This is the
 //! seam a camera model or a real detector takes: the plant is the world only.
 //!
 //! Lockstep: the frame of step k is drawn once, when its ground truth first comes; a
@@ -14,31 +14,31 @@ use sim_plant::{Sensor, SensorParams};
 
 use crate::convert;
 use crate::host::Node;
-use crate::lockstep::{BadInput, StepClock, MAX_RATE_HZ};
+use crate::lockstep::{BadInput, ControlRate, SensorRate, StepClock};
 use crate::stepper::{Ports, Stepper};
 use crate::topics;
 
 node_parameters! {
     /// Parameters of the sim_sensor node.
     pub struct SensorNodeParams {
+        #[common] pub control: ControlRate,
+        #[common] pub sensing: SensorRate,
         /// Follow /clock for log stamps.
         pub use_sim_time: bool = false,
         /// Seed of the sensor's noise (the game's seed: the plant takes the same).
         pub seed: u64 = 1,
         /// Answer a re-sent step with the frame already drawn for it.
         pub lockstep: bool = true,
-        /// Control steps per second (the plant's).
-        pub control_rate_hz: f64 = 50.0,
-        /// Detection rate and noise.
+        /// Detection noise.
         pub sensor: SensorParams = SensorParams::default(),
     }
 }
 
 impl node_runtime::NodeParameters for SensorNodeParams {
     fn validate(&self) -> Result<(), String> {
+        self.control.check()?;
+        self.sensing.check(&self.control)?;
         in_ranges(&[
-            ("control_rate_hz", self.control_rate_hz, 1.0, MAX_RATE_HZ),
-            ("sensor.rate_hz", self.sensor.rate_hz, 0.01, self.control_rate_hz),
             ("sensor.sigma_pos", self.sensor.sigma_pos, 0.0, 10.0),
             ("sensor.sigma_heading", self.sensor.sigma_heading, 0.0, 10.0),
         ])
@@ -59,15 +59,21 @@ pub struct SensorStepper {
 }
 
 impl SensorStepper {
-    /// `clock`: the game's control steps (sensor steps are counted from its start);
-    /// `control_rate_hz`, its rate.
-    pub fn new(sensor: Sensor, clock: StepClock, control_rate_hz: f64, lockstep: bool) -> Self {
-        let period = game_model::time::sensor_period_steps(control_rate_hz, sensor.params().rate_hz);
+    /// `clock`: the game's control steps; a frame every `period` of them, counted from
+    /// its start.
+    pub fn new(sensor: Sensor, clock: StepClock, period: u64, lockstep: bool) -> Self {
+        let period = period.max(1);
         SensorStepper { sensor, clock, period, lockstep, last: None, detections: Vec::new(), bad: Vec::new(), gate: convert::FrameGate::default() }
     }
 
+    /// The stepper the node's parameters make, its noise seeded with `seed`, for a game whose
+    /// first step is stamped `start_ns`.
+    pub fn for_game(p: &SensorNodeParams, seed: u64, start_ns: i64) -> Self {
+        SensorStepper::new(Sensor::new(p.sensor.clone(), seed), p.control.clock().starting_at(start_ns), p.sensing.period_steps(&p.control), p.lockstep)
+    }
+
     pub fn from_params(p: &SensorNodeParams) -> Self {
-        SensorStepper::new(Sensor::new(p.sensor.clone(), p.seed), StepClock::new(p.control_rate_hz), p.control_rate_hz, p.lockstep)
+        SensorStepper::for_game(p, p.seed, 0)
     }
 
     /// A ground-truth sample (`/sim/ground_truth`, in `map`).
@@ -117,7 +123,7 @@ impl Stepper for SensorStepper {
 
 impl Node for SensorStepper {
     type Params = SensorNodeParams;
-    const NAME: &'static str = "sim_sensor";
+    const NAME: &'static str = crate::nodes::SIM_SENSOR.exec;
     fn from_params(p: &SensorNodeParams) -> anyhow::Result<Self> {
         Ok(SensorStepper::from_params(p))
     }
@@ -140,7 +146,7 @@ mod tests {
     fn frames_come_on_sensor_steps_and_a_re_sent_step_gets_the_same_frame() {
         let mut world = World::new(PresetName::Paper.rules(), 3);
         let params = SensorParams::default();
-        let mut s = SensorStepper::new(Sensor::new(params.clone(), 3), StepClock::new(50.0), 50.0, true);
+        let mut s = SensorStepper::new(Sensor::new(params.clone(), 3), StepClock::new(50.0), 5, true);
         let mut reference = Sensor::new(params, 3);
         let hold = game_model::TrajectorySetpoint::hold(0.0, world.drone.pos);
         let mut frames = Vec::new();

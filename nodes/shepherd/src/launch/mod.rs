@@ -17,7 +17,7 @@ use serde::Serialize;
 
 use node_runtime::RosNode;
 use pipeline::decider::DeciderNodeParams;
-use pipeline::{convert, topics};
+use pipeline::{convert, nodes, topics};
 use shepherd_msgs::shepherd_msgs::msg as sm;
 
 use crate::cli::LaunchArgs;
@@ -33,7 +33,7 @@ pub fn node_parameters<P: node_runtime::NodeParameters>(spec: &NodeSpec) -> Resu
 /// Gives each decider of the plan the asset file its policy needs, when its parameters
 /// name none (made once and cached; the first launch of a preset takes a few seconds).
 pub fn provide_assets(plan: &mut LaunchPlan, quiet: bool) -> Result<()> {
-    for n in plan.nodes.iter_mut().filter(|n| n.exec == "decider") {
+    for n in plan.nodes.iter_mut().filter(|n| n.exec == nodes::DECIDER.exec) {
         let given: DeciderNodeParams = node_parameters(n).with_context(|| format!("node '{}'", n.name))?;
         let mut p = given.clone();
         sim_harness::assets::provide_decider_assets(&mut p).with_context(|| format!("node '{}': preparing its {} policy", n.name, p.policy))?;
@@ -49,10 +49,6 @@ pub fn provide_assets(plan: &mut LaunchPlan, quiet: bool) -> Result<()> {
     Ok(())
 }
 
-/// The game nodes, which all take `preset`, `rules_file` and `rules_set` (the bridges for
-/// the arena's size and the game's length).
-const GAME_NODES: [&str; 6] = ["sim_plant", "arena_estimator", "decider", "trajectory_planner", "px4_bridge", "mavlink_bridge"];
-
 /// Gives every game node of the plan the rules file and single rules of `--rules` and
 /// `--set` (after what the launch file gives them, so they win).
 pub fn apply_rules(plan: &mut LaunchPlan, file: Option<&Path>, sets: &[String]) -> Result<()> {
@@ -60,7 +56,7 @@ pub fn apply_rules(plan: &mut LaunchPlan, file: Option<&Path>, sets: &[String]) 
         Some(f) => Some(std::fs::canonicalize(f).with_context(|| format!("rules file {}", f.display()))?),
         None => None,
     };
-    for n in plan.nodes.iter_mut().filter(|n| GAME_NODES.contains(&n.exec.as_str())) {
+    for n in plan.nodes.iter_mut().filter(|n| nodes::plays_by_rules(&n.exec)) {
         if let Some(f) = &file {
             n.ros_args.extend(["-p".into(), format!("rules_file:={}", f.display())]);
         }
@@ -76,14 +72,16 @@ pub fn apply_rules(plan: &mut LaunchPlan, file: Option<&Path>, sets: &[String]) 
 pub fn check_rules(plan: &LaunchPlan) -> Result<()> {
     use pipeline::rules::GameRules;
     let mut seen: Vec<(String, game_model::Rules)> = Vec::new();
-    for n in plan.nodes.iter().filter(|n| GAME_NODES.contains(&n.exec.as_str())) {
-        let rules = match n.exec.as_str() {
-            "sim_plant" => node_parameters::<pipeline::plant::PlantNodeParams>(n)?.rules(),
-            "arena_estimator" => node_parameters::<pipeline::estimator::EstimatorNodeParams>(n)?.rules(),
-            "decider" => node_parameters::<DeciderNodeParams>(n)?.rules(),
-            "px4_bridge" => node_parameters::<px4_bridge::Px4BridgeNodeParams>(n)?.rules(),
-            "mavlink_bridge" => node_parameters::<mavlink_bridge::MavlinkBridgeNodeParams>(n)?.rules(),
-            _ => node_parameters::<pipeline::planner::PlannerNodeParams>(n)?.rules(),
+    for n in plan.nodes.iter().filter(|n| nodes::plays_by_rules(&n.exec)) {
+        // Each node's whole parameter struct, so a bad parameter is refused before anything starts.
+        let rules = match nodes::by_exec(&n.exec).copied() {
+            Some(nodes::SIM_PLANT) => node_parameters::<pipeline::plant::PlantNodeParams>(n)?.rules(),
+            Some(nodes::ARENA_ESTIMATOR) => node_parameters::<pipeline::estimator::EstimatorNodeParams>(n)?.rules(),
+            Some(nodes::DECIDER) => node_parameters::<DeciderNodeParams>(n)?.rules(),
+            Some(nodes::TRAJECTORY_PLANNER) => node_parameters::<pipeline::planner::PlannerNodeParams>(n)?.rules(),
+            Some(nodes::PX4_BRIDGE) => node_parameters::<px4_bridge::Px4BridgeNodeParams>(n)?.rules(),
+            Some(nodes::MAVLINK_BRIDGE) => node_parameters::<mavlink_bridge::MavlinkBridgeNodeParams>(n)?.rules(),
+            other => anyhow::bail!("node '{}': the registry says {} plays by the rules, but the launcher does not know its parameters", n.name, other.map_or(n.exec.as_str(), |o| o.exec)),
         }
         .with_context(|| format!("node '{}'", n.name))?;
         if let Some((other, r)) = seen.first() {
@@ -146,7 +144,7 @@ pub struct LaunchOutcome {
 /// one time, and their bag is on the system clock.
 fn recorder(bag: &Path, plan: &LaunchPlan) -> NodeSpec {
     let mut ros_args = vec!["--ros-args".into(), "-r".into(), "__node:=bag_recorder".into(), "-p".into(), format!("output:={}", bag.display())];
-    let plants: Vec<&NodeSpec> = plan.nodes.iter().filter(|n| n.exec == "sim_plant").collect();
+    let plants: Vec<&NodeSpec> = plan.nodes.iter().filter(|n| n.exec == nodes::SIM_PLANT.exec).collect();
     if let [plant] = plants.as_slice() {
         let clock = node_runtime::RosArgs::parse(plant.ros_args.iter().cloned(), &plant.name).map(|a| a.remap(node_runtime::CLOCK_TOPIC, &plant.namespace)).unwrap_or_else(|_| node_runtime::CLOCK_TOPIC.to_string());
         ros_args.extend(["-p".into(), "use_sim_time:=true".into()]);
@@ -189,7 +187,7 @@ impl Watched {
 /// when given. Each sim_plant of the plan is a game, watched through the score and ground
 /// truth in its namespace.
 pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes: bool, keep_going: bool, bag: Option<&Path>) -> Result<LaunchOutcome> {
-    let mut namespaces: Vec<String> = plan.nodes.iter().filter(|n| n.exec == "sim_plant").map(|n| n.namespace.clone()).collect();
+    let mut namespaces: Vec<String> = plan.nodes.iter().filter(|n| n.exec == nodes::SIM_PLANT.exec).map(|n| n.namespace.clone()).collect();
     if namespaces.is_empty() {
         if timeout.is_none() {
             eprintln!("[shepherd launch] no sim_plant in the launch file: nothing will end the game; running until Ctrl-C (or --timeout)");
@@ -222,8 +220,8 @@ pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes:
     // and disarms the vehicle, and each plant exits once its vehicle is disarmed. Wait for
     // the plants (at most `FLIGHT_END`) before stopping the nodes.
     const FLIGHT_END: Duration = Duration::from_secs(60);
-    let bridged = plan.nodes.iter().any(|n| ["px4_bridge", "mavlink_bridge"].contains(&n.exec.as_str()));
-    let mut plants_left = plan.nodes.iter().filter(|n| n.exec == "sim_plant").count();
+    let bridged = plan.nodes.iter().any(|n| [nodes::PX4_BRIDGE.exec, nodes::MAVLINK_BRIDGE.exec].contains(&n.exec.as_str()));
+    let mut plants_left = plan.nodes.iter().filter(|n| n.exec == nodes::SIM_PLANT.exec).count();
     let mut games_over: Option<Instant> = None;
     let mut truths = futures::stream::select_all(truth_subs.iter().enumerate().map(|(k, s)| s.async_stream().map(move |m| (k, m)).boxed()));
     let mut failed = Vec::new();
@@ -247,7 +245,7 @@ pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes:
             _ = poll.tick() => {
                 for e in nodes.exited() {
                     // A plant ends by itself once its game is over: that is no failure.
-                    let game_over = e.exec == "sim_plant" && e.status.success() && games.iter().any(|g| g.namespace == e.namespace && g.done());
+                    let game_over = e.exec == nodes::SIM_PLANT.exec && e.status.success() && games.iter().any(|g| g.namespace == e.namespace && g.done());
                     if game_over {
                         plants_left = plants_left.saturating_sub(1);
                     }
