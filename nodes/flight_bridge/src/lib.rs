@@ -9,6 +9,8 @@
 //! have certainly arrived, so the run is the same every time). Free-running: ticks run on
 //! the bridge's timer, at its clock, with what has arrived.
 
+pub mod host;
+
 use flight_supervisor::{FlightState, GameLimits, Inputs, Outputs, Reason, Supervisor, SupervisorParams, VehicleView};
 use game_model::{DroneState, TrajectorySetpoint};
 use shepherd_msgs::shepherd_msgs::msg as sm;

@@ -190,3 +190,52 @@ impl flight_bridge::LandParameter for MavlinkBridgeNodeParams {
         self.land
     }
 }
+
+impl flight_bridge::host::BridgeNode for MavlinkBridge {
+    type Params = MavlinkBridgeNodeParams;
+    type FromVehicle = MavMessage;
+    type Transport = crate::wire::Link;
+    const NAME: &'static str = node_kit::nodes::MAVLINK_BRIDGE.exec;
+    /// Our heartbeat, once a second: ArduPilot takes a GCS (or companion) for lost without it.
+    const BEATS: bool = true;
+
+    fn from_params(p: &MavlinkBridgeNodeParams) -> anyhow::Result<Self> {
+        Ok(MavlinkBridge::from_params(p)?)
+    }
+
+    fn open(&self, p: &MavlinkBridgeNodeParams, _ros: &mut node_runtime::RosNode, inbox: &mut node_runtime::Inbox<flight_bridge::host::BridgeInput<MavMessage>>) -> anyhow::Result<crate::wire::Link> {
+        let (link, rx) = crate::wire::Link::open(&p.mavlink_url, p.system_id, p.component_id).map_err(|e| anyhow::anyhow!("cannot open the MAVLink link {}: {e}", p.mavlink_url))?;
+        inbox.add(futures::stream::unfold(rx, |mut rx| async move { rx.recv().await.map(|(_, m)| (flight_bridge::host::BridgeInput::Vehicle(m), rx)) }));
+        Ok(link)
+    }
+
+    fn send(link: &mut crate::wire::Link, out: Vec<MavMessage>) {
+        for m in out {
+            link.send(&m);
+        }
+    }
+
+    fn receive(&mut self, m: MavMessage, now: f64) -> Result<Option<Odometry>, BadInput> {
+        MavlinkBridge::receive(self, &m, now)
+    }
+
+    fn beat(link: &mut crate::wire::Link) {
+        link.send(&MavlinkBridge::own_heartbeat());
+    }
+
+    fn lockstep(p: &MavlinkBridgeNodeParams) -> bool {
+        p.lockstep
+    }
+
+    fn rate_hz(p: &MavlinkBridgeNodeParams) -> f64 {
+        p.rate_hz
+    }
+
+    fn static_transform(&self, p: &MavlinkBridgeNodeParams) -> shepherd_msgs::tf2_msgs::msg::TFMessage {
+        flight_bridge::ned_static_transform(self.pose(), &p.ned_frame)
+    }
+
+    fn describe(&self, p: &MavlinkBridgeNodeParams) -> String {
+        format!("MAVLink bridge on {}", p.mavlink_url)
+    }
+}

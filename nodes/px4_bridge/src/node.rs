@@ -13,6 +13,7 @@ use node_runtime::params::{in_ranges, MAX_SECONDS};
 use shepherd_msgs::nav_msgs::msg::Odometry;
 use shepherd_msgs::px4_msgs::msg as px4;
 
+use flight_bridge::host::BridgeInput;
 use flight_bridge::VehicleLink;
 use node_kit::lockstep::BadInput;
 use crate::wire::{self as conv, Px4Version};
@@ -114,5 +115,96 @@ impl flight_bridge::Wire for Px4Bridge {
 impl flight_bridge::LandParameter for Px4BridgeNodeParams {
     fn land(&self) -> bool {
         self.land
+    }
+}
+
+/// What PX4 sends the bridge (`/fmu/out/*`).
+pub enum FromPx4 {
+    Odometry(px4::VehicleOdometry),
+    Status(px4::VehicleStatus),
+    Ack(px4::VehicleCommandAck),
+    Battery(px4::BatteryStatus),
+}
+
+/// The bridge's writers of PX4's `/fmu/in/*`.
+pub struct ToPx4 {
+    setpoint: node_runtime::Publisher<px4::TrajectorySetpoint>,
+    offboard_mode: node_runtime::Publisher<px4::OffboardControlMode>,
+    command: node_runtime::Publisher<px4::VehicleCommand>,
+}
+
+impl flight_bridge::host::BridgeNode for Px4Bridge {
+    type Params = Px4BridgeNodeParams;
+    type FromVehicle = FromPx4;
+    type Transport = ToPx4;
+    const NAME: &'static str = node_kit::nodes::PX4_BRIDGE.exec;
+
+    fn from_params(p: &Px4BridgeNodeParams) -> anyhow::Result<Self> {
+        Ok(Px4Bridge::from_params(p)?)
+    }
+
+    /// PX4's topics for its release (1.15 names the status unversioned and has another
+    /// battery layout, which is then not read).
+    fn open(&self, p: &Px4BridgeNodeParams, ros: &mut node_runtime::RosNode, inbox: &mut node_runtime::Inbox<BridgeInput<FromPx4>>) -> anyhow::Result<ToPx4> {
+        let to = ToPx4 { setpoint: ros.publisher(&topics::FMU_TRAJECTORY_SETPOINT)?, offboard_mode: ros.publisher(&topics::FMU_OFFBOARD_MODE)?, command: ros.publisher(&topics::FMU_VEHICLE_COMMAND)? };
+        inbox.subscribe(ros, &topics::FMU_VEHICLE_ODOMETRY, |m| BridgeInput::Vehicle(FromPx4::Odometry(m)))?;
+        match p.px4_version {
+            Px4Version::V1_16 => inbox.subscribe(ros, &topics::FMU_VEHICLE_STATUS, |m| BridgeInput::Vehicle(FromPx4::Status(m)))?,
+            Px4Version::V1_15 => inbox.subscribe(ros, &topics::FMU_VEHICLE_STATUS_V0, |m| BridgeInput::Vehicle(FromPx4::Status(m)))?,
+        }
+        inbox.subscribe(ros, &topics::FMU_COMMAND_ACK, |m| BridgeInput::Vehicle(FromPx4::Ack(m)))?;
+        if p.px4_version == Px4Version::V1_16 {
+            inbox.subscribe(ros, &topics::FMU_BATTERY_STATUS, |m| BridgeInput::Vehicle(FromPx4::Battery(m)))?;
+        }
+        Ok(to)
+    }
+
+    fn send(to: &mut ToPx4, o: Px4Out) {
+        for c in o.commands {
+            let _ = to.command.publish(c);
+        }
+        if let Some(sp) = o.setpoint {
+            let _ = to.setpoint.publish(sp);
+        }
+        if let Some(m) = o.offboard_mode {
+            let _ = to.offboard_mode.publish(m);
+        }
+    }
+
+    fn receive(&mut self, m: FromPx4, now: f64) -> Result<Option<Odometry>, BadInput> {
+        match m {
+            FromPx4::Odometry(m) => return self.odometry(&m).map(Some),
+            FromPx4::Status(m) => self.status(&m, now),
+            FromPx4::Battery(m) => self.link.battery(conv::battery_from(&m)),
+            FromPx4::Ack(a) => {
+                if a.result != px4::VehicleCommandAck::VEHICLE_CMD_RESULT_ACCEPTED && a.result != px4::VehicleCommandAck::VEHICLE_CMD_RESULT_IN_PROGRESS {
+                    log::warn!("PX4 refused command {} (result {})", a.command, a.result);
+                }
+            }
+        }
+        Ok(None)
+    }
+
+    fn lockstep(p: &Px4BridgeNodeParams) -> bool {
+        p.lockstep
+    }
+
+    fn rate_hz(p: &Px4BridgeNodeParams) -> f64 {
+        p.offboard_rate_hz
+    }
+
+    fn static_transform(&self, p: &Px4BridgeNodeParams) -> shepherd_msgs::tf2_msgs::msg::TFMessage {
+        flight_bridge::ned_static_transform(&p.arena_pose, &p.ned_frame)
+    }
+
+    fn describe(&self, p: &Px4BridgeNodeParams) -> String {
+        format!("PX4 {:?} bridge; arena origin at NED {:?}, x axis heading {:.1} deg", p.px4_version, p.arena_pose.origin_ned, p.arena_pose.x_heading.to_degrees())
+    }
+
+    fn stopped(&self) {
+        let state = self.link.supervisor().state();
+        if !matches!(state, flight_supervisor::FlightState::Preflight | flight_supervisor::FlightState::Done) {
+            log::warn!("shut down while {}: the vehicle is left to PX4's offboard-loss failsafe", state.name());
+        }
     }
 }
