@@ -7,6 +7,7 @@
 //! executable) with the latest setpoint.
 
 pub mod flight_stack;
+pub mod node;
 
 use node_kit::frames::ArenaPose;
 use game_model::TrajectorySetpoint;
