@@ -55,10 +55,10 @@ trait OutPort<S> {
     fn topic(&self) -> &'static str;
     fn msg_type(&self) -> TypeId;
     fn new_queue(&self) -> Box<dyn Any>;
-    fn queue_len(&self, queue: &dyn Any) -> usize;
     fn clear_queue(&self, queue: &mut dyn Any);
-    /// Moves what the stepper wrote into a queue.
-    fn drain_into(&self, s: &mut S, queue: &mut dyn Any);
+    /// Moves what the stepper wrote into a queue: the indices it took there (None, and
+    /// the queue untouched, if the stepper wrote nothing).
+    fn drain_into(&self, s: &mut S, queue: &mut dyn Any) -> Option<std::ops::Range<usize>>;
     /// Drops what the stepper wrote.
     fn discard(&self, s: &mut S);
     /// Over DDS: a publisher, and what drains the stepper's buffer into it.
@@ -102,17 +102,20 @@ impl<S: 'static, M: RosMessage + 'static> OutPort<S> for Out<S, M> {
     fn new_queue(&self) -> Box<dyn Any> {
         Box::new(Vec::<M>::new())
     }
-    fn queue_len(&self, queue: &dyn Any) -> usize {
-        queue.downcast_ref::<Vec<M>>().map_or(0, Vec::len)
-    }
     fn clear_queue(&self, queue: &mut dyn Any) {
         if let Some(q) = queue.downcast_mut::<Vec<M>>() {
             q.clear();
         }
     }
-    fn drain_into(&self, s: &mut S, queue: &mut dyn Any) {
+    fn drain_into(&self, s: &mut S, queue: &mut dyn Any) -> Option<std::ops::Range<usize>> {
+        let buf = (self.buf)(s);
+        if buf.is_empty() {
+            return None;
+        }
         let q = queue.downcast_mut::<Vec<M>>().expect("a queue holds its topic's type (checked when wired)");
-        q.append((self.buf)(s));
+        let before = q.len();
+        q.append(buf);
+        Some(before..q.len())
     }
     fn discard(&self, s: &mut S) {
         (self.buf)(s).clear();
@@ -200,10 +203,9 @@ pub trait Routed {
     fn inputs(&self) -> Vec<(&'static str, TypeId)>;
     fn outputs(&self) -> Vec<(&'static str, TypeId)>;
     fn new_queue(&self, port: usize) -> Box<dyn Any>;
-    fn queue_len(&self, port: usize, queue: &dyn Any) -> usize;
     fn clear_queue(&self, port: usize, queue: &mut dyn Any);
     fn deliver(&mut self, port: usize, queue: &dyn Any, i: usize);
-    fn drain_into(&mut self, port: usize, queue: &mut dyn Any);
+    fn drain_into(&mut self, port: usize, queue: &mut dyn Any) -> Option<std::ops::Range<usize>>;
     fn discard(&mut self, port: usize);
     fn unread(&mut self, topic: &'static str);
     fn bad(&mut self) -> &mut Vec<BadInput>;
@@ -219,16 +221,13 @@ impl<S: Stepper> Routed for Member<S> {
     fn new_queue(&self, port: usize) -> Box<dyn Any> {
         self.ports.outputs[port].new_queue()
     }
-    fn queue_len(&self, port: usize, queue: &dyn Any) -> usize {
-        self.ports.outputs[port].queue_len(queue)
-    }
     fn clear_queue(&self, port: usize, queue: &mut dyn Any) {
         self.ports.outputs[port].clear_queue(queue)
     }
     fn deliver(&mut self, port: usize, queue: &dyn Any, i: usize) {
         self.ports.inputs[port].deliver(&mut self.stepper, queue, i)
     }
-    fn drain_into(&mut self, port: usize, queue: &mut dyn Any) {
+    fn drain_into(&mut self, port: usize, queue: &mut dyn Any) -> Option<std::ops::Range<usize>> {
         self.ports.outputs[port].drain_into(&mut self.stepper, queue)
     }
     fn discard(&mut self, port: usize) {
@@ -258,6 +257,8 @@ struct Slot {
     queue: Box<dyn Any>,
     subscribers: Vec<(usize, usize)>,
     tapped: bool,
+    /// Whether the queue holds messages of this round (so the next must clear it).
+    filled: bool,
 }
 
 /// Steppers wired in memory by their port tables: each output goes to every input on its
@@ -292,7 +293,7 @@ impl Wiring {
                         i
                     }
                     None => {
-                        slots.push(Slot { topic, maker: (m, port), queue: member.new_queue(port), subscribers: Vec::new(), tapped: taps.contains(&topic) });
+                        slots.push(Slot { topic, maker: (m, port), queue: member.new_queue(port), subscribers: Vec::new(), tapped: taps.contains(&topic), filled: false });
                         slots.len() - 1
                     }
                 };
@@ -325,9 +326,10 @@ impl Wiring {
 
     /// Starts a round: the last round's messages go.
     pub fn begin(&mut self, members: &mut [&mut dyn Routed]) {
-        for s in &mut self.slots {
+        for s in self.slots.iter_mut().filter(|s| s.filled) {
             let (m, port) = s.maker;
             members[m].clear_queue(port, &mut *s.queue);
+            s.filled = false;
         }
         self.order.clear();
         self.cursor = 0;
@@ -359,11 +361,10 @@ impl Wiring {
         for (port, route) in self.routes[m].iter().enumerate() {
             match *route {
                 Some(slot) => {
-                    let q = &mut *self.slots[slot].queue;
-                    let before = member.queue_len(port, q);
-                    member.drain_into(port, q);
-                    let after = member.queue_len(port, q);
-                    self.order.extend((before..after).map(|i| (slot, i)));
+                    if let Some(new) = member.drain_into(port, &mut *self.slots[slot].queue) {
+                        self.slots[slot].filled = true;
+                        self.order.extend(new.map(|i| (slot, i)));
+                    }
                 }
                 None => member.discard(port),
             }
