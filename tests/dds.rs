@@ -712,8 +712,10 @@ fn launcher_cache() -> &'static PathBuf {
     })
 }
 
-/// Shell: how many node processes run in this (PID) namespace.
-const COUNT_NODES: &str = "nodes() { for p in /proc/[0-9]*; do readlink $p/exe; done 2>/dev/null | grep -c -E '/(sim_plant|sim_sensor|arena_estimator|decider|trajectory_planner|bag_recorder)$'; }";
+/// Shell: how many node processes run in this (PID) namespace, by name and state (not the
+/// `exe` link, which reads as gone while a process is still exiting: the count then fell
+/// to 0 and rose again), a zombie counting as gone.
+const COUNT_NODES: &str = "nodes() { for p in /proc/[0-9]*/status; do awk '/^Name:/{n=$2} /^State:/{s=$2} END{if (s != \"Z\") print n}' $p; done 2>/dev/null | grep -c -E '^(sim_plant|sim_sensor|arena_estimator|decider|trajectory_plan|bag_recorder)$'; }";
 
 /// Starts the real-time node set, waits for its five nodes, then runs `then` (with the
 /// launcher's pid in $L); prints NODES_BEFORE, then what `then` prints.
