@@ -8,7 +8,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 M = [
  ("estimator waits for no planner report", "nodes/pipeline/src/estimator/mod.rs",
   "let status_ready = clock.is_first(t_ns) || statuses.contains(clock.prev(t_ns));", "let status_ready = true;",
-  ["cargo", "test", "--release", "-p", "sim_harness", "--test", "lockstep"]),
+  ["sh", "-c", "cargo test --release -p pipeline --lib a_step_waits && cargo test --release -p sim_harness --test lockstep"]),
  ("decider decides without the planner's report", "nodes/pipeline/src/decider/mod.rs",
   "        idle_after.get(clock.prev(t_ns)).copied()", "        Some(true)",
   ["cargo", "test", "--release", "-p", "sim_harness", "--test", "lockstep"]),

@@ -352,6 +352,52 @@ mod tests {
         m
     }
 
+    /// Lockstep: step k is estimated only once the planner's report of step k - 1 is in, so
+    /// an action the planner accomplished during k - 1 (one the drone's odometry does not
+    /// show: it is far from the robot) is in step k's state, however the topics interleave.
+    #[test]
+    fn a_step_waits_for_the_planners_report_of_the_step_before() {
+        use game_model::Action;
+        use std::f64::consts::PI;
+        let p = EstimatorNodeParams::default();
+        assert!(p.lockstep && p.sensing.period_steps(&p.control) > 1, "the default node: lockstep, no frame on step 1");
+        let dt = p.control.dt();
+        let t1 = convert::time_of(dt);
+        let rules = p.rules().unwrap();
+        // Step 0: robot 2 seen at (5, 4) facing +x; the drone hovers far away at (15, 15).
+        let run = |report: Option<Action>| {
+            let mut s = EstimatorStepper::for_game(&p, rules.clone(), 0);
+            let mut out = EstimatorOutput::default();
+            let mut frame = detections("map", 5.0);
+            frame.header.stamp = convert::time_of(0.0);
+            let mut o = odom("odom", "base_link");
+            (o.pose.pose.position.x, o.pose.pose.position.y, o.pose.pose.position.z) = (15.0, 15.0, 2.0);
+            o.header.stamp = convert::time_of(0.0);
+            s.detections(&frame, &mut out);
+            s.odometry(&o, &mut out);
+            assert_eq!(out.states.len(), 1, "step 0 needs no report: {:?}", out.bad);
+            // Step 1's odometry comes before the report of step 0.
+            o.header.stamp = t1.clone();
+            s.odometry(&o, &mut out);
+            assert_eq!(out.states.len(), 1, "step 1 is not estimated before the planner's report of step 0");
+            let mut st = sm::PlannerStatus::default();
+            st.header.stamp = convert::time_of(0.0);
+            if let Some(a) = report {
+                (st.has_target, st.target, st.action, st.outcome) = (true, 2, a as u8, sm::PlannerStatus::OUTCOME_ACCOMPLISHED);
+            }
+            s.status(&st, &mut out);
+            assert!(out.bad.is_empty(), "{:?}", out.bad);
+            assert_eq!(out.states.len(), 2, "the report completes step 1");
+            let st1 = &out.states[1];
+            assert_eq!(st1.header.stamp, t1.clone());
+            st1.robots.iter().find(|r| r.id == 2).unwrap().turn_remaining.abs()
+        };
+        // A top touch adds a quarter of a reversal's turn (pi/4, eq. 8) that has just begun.
+        let added = run(Some(Action::Top)) - run(None);
+        let rate = rules.robots.turn_rate();
+        assert!(added > PI / 4.0 - rate * dt - 1e-9 && added <= PI / 4.0 + 1e-9, "the touch's turn in step 1's state: {added} rad more to turn");
+    }
+
     /// REP 105 (issue 10, item 7): odometry in `odom` (or `map`) of `base_link` is taken and
     /// gives `odom` -> `base_link` for /tf; any other frame is dropped and reported once.
     #[test]
