@@ -114,7 +114,13 @@ impl<S: 'static, M: RosMessage + 'static> OutPort<S> for Out<S, M> {
         }
         let q = queue.downcast_mut::<Vec<M>>().expect("a queue holds its topic's type (checked when wired)");
         let before = q.len();
-        q.append(buf);
+        if before == 0 {
+            // The usual case (one writer, a round's first sample): hand the buffer over
+            // whole and give the stepper the queue's empty one, moving no message.
+            std::mem::swap(q, buf);
+        } else {
+            q.append(buf);
+        }
         Some(before..q.len())
     }
     fn discard(&self, s: &mut S) {
@@ -205,10 +211,13 @@ pub trait Routed {
     fn new_queue(&self, port: usize) -> Box<dyn Any>;
     fn clear_queue(&self, port: usize, queue: &mut dyn Any);
     fn deliver(&mut self, port: usize, queue: &dyn Any, i: usize);
-    fn drain_into(&mut self, port: usize, queue: &mut dyn Any) -> Option<std::ops::Range<usize>>;
-    fn discard(&mut self, port: usize);
+    /// Moves what the stepper wrote on each output that has a queue (`routes`: per output
+    /// port, its slot) into it, in port order, noting each message in the round's order;
+    /// the first input it refused, if any, instead.
+    fn collect(&mut self, routes: &[Option<usize>], queues: &mut Queues) -> Result<(), BadInput>;
+    /// Drops what it wrote on the outputs without a queue.
+    fn discard_unread(&mut self, routes: &[Option<usize>]);
     fn unread(&mut self, topic: &'static str);
-    fn bad(&mut self) -> &mut Vec<BadInput>;
 }
 
 impl<S: Stepper> Routed for Member<S> {
@@ -227,17 +236,33 @@ impl<S: Stepper> Routed for Member<S> {
     fn deliver(&mut self, port: usize, queue: &dyn Any, i: usize) {
         self.ports.inputs[port].deliver(&mut self.stepper, queue, i)
     }
-    fn drain_into(&mut self, port: usize, queue: &mut dyn Any) -> Option<std::ops::Range<usize>> {
-        self.ports.outputs[port].drain_into(&mut self.stepper, queue)
+    fn collect(&mut self, routes: &[Option<usize>], queues: &mut Queues) -> Result<(), BadInput> {
+        let bad = self.stepper.bad();
+        if !bad.is_empty() {
+            let first = bad.swap_remove(0);
+            bad.clear();
+            return Err(first);
+        }
+        for (out, route) in self.ports.outputs.iter().zip(routes) {
+            if let Some(slot) = *route {
+                let s = &mut queues.slots[slot];
+                if let Some(new) = out.drain_into(&mut self.stepper, &mut *s.queue) {
+                    s.filled = true;
+                    queues.order.extend(new.map(|i| (slot, i)));
+                }
+            }
+        }
+        Ok(())
     }
-    fn discard(&mut self, port: usize) {
-        self.ports.outputs[port].discard(&mut self.stepper)
+    fn discard_unread(&mut self, routes: &[Option<usize>]) {
+        for (out, route) in self.ports.outputs.iter().zip(routes) {
+            if route.is_none() {
+                out.discard(&mut self.stepper);
+            }
+        }
     }
     fn unread(&mut self, topic: &'static str) {
         self.stepper.unread(topic)
-    }
-    fn bad(&mut self) -> &mut Vec<BadInput> {
-        self.stepper.bad()
     }
 }
 
@@ -261,16 +286,21 @@ struct Slot {
     filled: bool,
 }
 
+/// A wiring's queues (one per topic written and read) and the order of this round's messages.
+pub struct Queues {
+    slots: Vec<Slot>,
+    /// Messages of this round, in the order written: (slot, index in its queue).
+    order: Vec<(usize, usize)>,
+}
+
 /// Steppers wired in memory by their port tables: each output goes to every input on its
 /// topic. Messages are delivered in the order they were written (each to its readers in
 /// the order the members were given); [`Wiring::settle`] runs until nothing is left.
 /// The messages of one round stay readable ([`Wiring::published`]) until the next begins.
 pub struct Wiring {
-    slots: Vec<Slot>,
+    q: Queues,
     /// Per member, per output port: its slot (`None`: nothing reads it).
     routes: Vec<Vec<Option<usize>>>,
-    /// Messages of this round, in the order written: (slot, index in its queue).
-    order: Vec<(usize, usize)>,
     cursor: usize,
 }
 
@@ -321,17 +351,17 @@ impl Wiring {
                 }
             }
         }
-        Ok(Wiring { slots, routes, order: Vec::new(), cursor: 0 })
+        Ok(Wiring { q: Queues { slots, order: Vec::new() }, routes, cursor: 0 })
     }
 
     /// Starts a round: the last round's messages go.
     pub fn begin(&mut self, members: &mut [&mut dyn Routed]) {
-        for s in self.slots.iter_mut().filter(|s| s.filled) {
+        for s in self.q.slots.iter_mut().filter(|s| s.filled) {
             let (m, port) = s.maker;
             members[m].clear_queue(port, &mut *s.queue);
             s.filled = false;
         }
-        self.order.clear();
+        self.q.order.clear();
         self.cursor = 0;
     }
 
@@ -339,42 +369,30 @@ impl Wiring {
     /// refused input ends the round with its error (in memory, one stepper refusing
     /// another's message is a bug).
     pub fn settle(&mut self, members: &mut [&mut dyn Routed]) -> Result<(), WiringError> {
-        for m in 0..members.len() {
-            self.collect(m, &mut *members[m])?;
+        let refused = |member: usize| move |(topic, why): BadInput| WiringError::Refused { member, topic, why };
+        for (m, member) in members.iter_mut().enumerate() {
+            member.collect(&self.routes[m], &mut self.q).map_err(refused(m))?;
         }
-        while self.cursor < self.order.len() {
-            let (slot, i) = self.order[self.cursor];
+        while self.cursor < self.q.order.len() {
+            let (slot, i) = self.q.order[self.cursor];
             self.cursor += 1;
-            for k in 0..self.slots[slot].subscribers.len() {
-                let (m, port) = self.slots[slot].subscribers[k];
-                members[m].deliver(port, &*self.slots[slot].queue, i);
-                self.collect(m, &mut *members[m])?;
+            for k in 0..self.q.slots[slot].subscribers.len() {
+                let (m, port) = self.q.slots[slot].subscribers[k];
+                members[m].deliver(port, &*self.q.slots[slot].queue, i);
+                members[m].collect(&self.routes[m], &mut self.q).map_err(refused(m))?;
             }
         }
-        Ok(())
-    }
-
-    fn collect(&mut self, m: usize, member: &mut dyn Routed) -> Result<(), WiringError> {
-        if let Some((topic, why)) = member.bad().drain(..).next() {
-            return Err(WiringError::Refused { member: m, topic, why });
-        }
-        for (port, route) in self.routes[m].iter().enumerate() {
-            match *route {
-                Some(slot) => {
-                    if let Some(new) = member.drain_into(port, &mut *self.slots[slot].queue) {
-                        self.slots[slot].filled = true;
-                        self.order.extend(new.map(|i| (slot, i)));
-                    }
-                }
-                None => member.discard(port),
-            }
+        // What nothing reads goes once the round is settled (steppers told of it build
+        // none, so this is rarely more than a look at an empty buffer).
+        for (m, member) in members.iter_mut().enumerate() {
+            member.discard_unread(&self.routes[m]);
         }
         Ok(())
     }
 
     /// What was written on `def` this round, in order (empty if nothing writes it).
     pub fn published<M: 'static>(&self, def: &TopicDef<M>) -> &[M] {
-        self.slots.iter().find(|s| s.topic == def.name).and_then(|s| s.queue.downcast_ref::<Vec<M>>()).map_or(&[], Vec::as_slice)
+        self.q.slots.iter().find(|s| s.topic == def.name).and_then(|s| s.queue.downcast_ref::<Vec<M>>()).map_or(&[], Vec::as_slice)
     }
 }
 
