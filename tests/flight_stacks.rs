@@ -87,6 +87,19 @@ fn mavlink_bridge_against_a_pymavlink_ardupilot() {
     }
 }
 
+/// An autopilot without `MAV_CMD_SET_MESSAGE_INTERVAL` (it answers UNSUPPORTED) streams
+/// by ArduPilot's groups: the bridge asks for POSITION and EXTRA1 with `REQUEST_DATA_STREAM`
+/// and makes odometry of `LOCAL_POSITION_NED` and `ATTITUDE` (the peer checks the pose by
+/// hand); with no `EXTENDED_SYS_STATE` in any group, landed comes from the height.
+#[test]
+fn mavlink_bridge_asks_by_stream_groups_when_intervals_are_refused() {
+    let r = against_peer("mavlink_bridge", "mavlink --seconds 40 --legacy-streams");
+    let states: Vec<&str> = r["states"].as_array().unwrap().iter().map(|s| s[0].as_str().unwrap()).collect();
+    for s in ["guided", "arming", "taking_off", "game", "hold", "landing", "done"] {
+        assert!(states.contains(&s), "the supervisor never reported {s}: {states:?}");
+    }
+}
+
 /// A free-running game through sim_px4.yaml (40 s of game at 2x), recorded; `during` runs
 /// in the namespace once the supervisor reports the game. Returns the bag's flight report
 /// and the launch log.

@@ -234,6 +234,22 @@ M = [
  ("a bridge links the simulator", "nodes/px4_bridge/Cargo.toml",
   "flight_supervisor.workspace = true\n", "flight_supervisor.workspace = true\nsim_plant.workspace = true\n",
   ["cargo", "test", "--release", "-p", "shepherd", "--test", "layering", "the_bridges_link"]),
+ ("the MAVLink bridge asks for no streams", "nodes/mavlink_bridge/src/node.rs",
+  "            Some(t) => self.streams.due(now, t),", "            Some(_) => Vec::new(),",
+  ["sh", "-c", "cargo build --release -p mavlink_bridge && cargo test --release -p shepherd --test flight_stacks mavlink_bridge_against"]),
+ ("the MAVLink bridge ignores ATTITUDE", "nodes/mavlink_bridge/src/node.rs",
+  "                self.attitude = Some(conv::quaternion_of(a));", "                let _ = a;",
+  ["sh", "-c", "cargo build --release -p mavlink_bridge && cargo test --release -p shepherd --test flight_stacks stream_groups"]),
+ ("the emulated ArduPilot streams unrequested", "nodes/pipeline/src/mavlink.rs",
+  "        let ids: Vec<u32> = STREAMABLE.iter().copied().filter(|id| again.contains(id) || self.next.get(id).is_some_and(|&n| n <= t_ns)).collect();",
+  "        let ids: Vec<u32> = STREAMABLE.to_vec(); let _ = &again;",
+  ["cargo", "test", "--release", "-p", "pipeline", "--lib", "streams_only_what"]),
+ ("the emulated ArduPilot takes commands for another system", "nodes/pipeline/src/mavlink.rs",
+  "    m.target_system_id().is_none_or(|s| s == 0 || s == system)", "    m.target_system_id().is_none_or(|s| s < 255 || s == system)",
+  ["cargo", "test", "--release", "-p", "pipeline", "--lib", "addressed"]),
+ ("the MAVLink bridge takes any system's messages", "nodes/mavlink_bridge/src/node.rs",
+  "            return sender == t;", "            return sender == t || true;",
+  ["cargo", "test", "--release", "-p", "mavlink_bridge", "--lib", "learned"]),
 ]
 only = sys.argv[1:]
 # A stopped run still restores the file it broke (the `finally` below).

@@ -266,6 +266,23 @@ def mavlink(args):
     GUIDED, LOITER, LAND, STABILIZE = 4, 5, 9, 0
     veh = Vehicle()
     mode = STABILIZE
+    # ArduCopter streams nothing but HEARTBEAT until asked: its SRn_* group rates default to
+    # 0 (GCS_MAVLink_Parameters.cpp). SET_MESSAGE_INTERVAL sets one message (DENIED for one
+    # it cannot send, param3 != 0 or an interval below -1; -1 stops, 0 back to the group's
+    # rate); REQUEST_DATA_STREAM sets a group (POSITION 6: LOCAL_POSITION_NED; EXTRA1 10:
+    # ATTITUDE; EXTENDED_STATUS 2: SYS_STATUS; ALL 0: every group). ATTITUDE_QUATERNION (31)
+    # and EXTENDED_SYS_STATE (245) are in no group. With --legacy-streams it is an autopilot
+    # without SET_MESSAGE_INTERVAL (UNSUPPORTED), served by groups alone.
+    GROUPS = {2: [1], 6: [32], 10: [30], 0: [1, 30, 32]}
+    SENDABLE = {1, 30, 31, 32, 245}
+    override, group_rate, next_due = {}, {}, {}
+    asked = []  # (message id, interval us) as the bridge asked
+
+    def interval(mid):
+        if mid in override:
+            return override[mid]
+        return group_rate.get(mid)
+
     beats, targets, commands = [], [], []
     sent, latencies = {}, []
     t0 = time.time()
@@ -295,10 +312,32 @@ def mavlink(args):
                 key = round(msg.y, 3)
                 if key in sent and mode == GUIDED and not veh.landed:
                     latencies.append((time.time() - sent.pop(key)) * 1e3)
+            elif kind == "REQUEST_DATA_STREAM":
+                asked.append(("group", msg.req_stream_id, msg.req_message_rate))
+                if msg.start_stop in (0, 1):
+                    for mid in GROUPS.get(msg.req_stream_id, []):
+                        if msg.start_stop == 0 or msg.req_message_rate == 0:
+                            group_rate.pop(mid, None)
+                        else:
+                            group_rate[mid] = 1.0 / msg.req_message_rate
+                        next_due[mid] = time.time()
             elif kind == "COMMAND_LONG":
                 commands.append([msg.command, msg.param1, msg.param2, msg.param7])
                 result = 0
-                if msg.command == 400:
+                if msg.command == 511:
+                    mid, us = int(msg.param1), msg.param2
+                    asked.append((mid, us))
+                    if args.legacy_streams:
+                        result = 3  # MAV_RESULT_UNSUPPORTED
+                    elif msg.param3 != 0 or us < -1 or mid not in SENDABLE:
+                        result = 2  # MAV_RESULT_DENIED
+                    else:
+                        if us == 0:
+                            override.pop(mid, None)
+                        else:
+                            override[mid] = None if us < 0 else max(us, 1000.0) * 1e-6
+                        next_due[mid] = time.time()
+                elif msg.command == 400:
                     if msg.param1 >= 0.5:
                         veh.armed = True
                     elif veh.landed:
@@ -322,13 +361,26 @@ def mavlink(args):
         if mode == LAND and veh.landed and veh.armed:
             veh.armed = False  # ArduPilot LAND disarms on touchdown
         ms = int(t * 1e3)
-        m.local_position_ned_send(ms, 8.0, 2.0, -veh.z, 0.0, 0.0, 0.0)
-        m.attitude_quaternion_send(ms, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        wall = time.time()
+        for mid in sorted(SENDABLE):
+            iv = interval(mid)
+            if iv is None or wall < next_due.get(mid, wall):
+                continue
+            next_due[mid] = max(next_due.get(mid, wall) + iv, wall)
+            if mid == 1:
+                m.sys_status_send(0, 0, 0, 0, 12000, -1, 80, 0, 0, 0, 0, 0, 0)
+            elif mid == 30:
+                m.attitude_send(ms, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+            elif mid == 31:
+                m.attitude_quaternion_send(ms, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+            elif mid == 32:
+                m.local_position_ned_send(ms, 8.0, 2.0, -veh.z, 0.0, 0.0, 0.0)
+            elif mid == 245:
+                m.extended_sys_state_send(0, 1 if veh.landed else 2)
         if t - last_beat >= 1.0:
             last_beat = t
             base = 1 | 16 | (128 if veh.armed else 0)
             m.heartbeat_send(mavutil.mavlink.MAV_TYPE_QUADROTOR, mavutil.mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, base, mode, 4 if veh.armed else 3)
-            m.extended_sys_state_send(0, 1 if veh.landed else 2)
         st = ros.poll_status()
         if st and st[0] == "game" and game_since is None:
             game_since = t
@@ -345,8 +397,12 @@ def mavlink(args):
             if game_since is not None and t - game_since > 3.0:
                 phase = "stopped"
         if game_since is not None and not odometry_checked:
-            # Heading east, moving north at 1 m/s, at NED (3, 4, -1.5).
-            m.attitude_quaternion_send(ms + 1, math.cos(math.pi / 4), 0.0, 0.0, math.sin(math.pi / 4), 0.0, 0.0, 0.0)
+            # Heading east, moving north at 1 m/s, at NED (3, 4, -1.5); the attitude as the
+            # streams asked for carry it (ATTITUDE: yaw +90 deg, roll and pitch 0).
+            if args.legacy_streams:
+                m.attitude_send(ms + 1, 0.0, 0.0, math.pi / 2, 0.0, 0.0, 0.0)
+            else:
+                m.attitude_quaternion_send(ms + 1, math.cos(math.pi / 4), 0.0, 0.0, math.sin(math.pi / 4), 0.0, 0.0, 0.0)
             m.local_position_ned_send(ms + 1, 3.0, 4.0, -1.5, 1.0, 0.0, 0.0)
             # ODOMETRY (local NED pose, FRD-body velocity): heading north, 1 m/s forward, at NED (6, 7, -2).
             m.odometry_send((ms + 2) * 1000, 1, 12, 6.0, 7.0, -2.0, [1.0, 0.0, 0.0, 0.0], 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, [float("nan")] + [0.0] * 20, [float("nan")] + [0.0] * 20)
@@ -387,6 +443,15 @@ def mavlink(args):
         r.check(abs(p.x - 4.0) < 1e-5 and abs(p.y - 3.0) < 1e-5 and abs(p.z - 1.5) < 1e-5, f"NED (3, 4, -1.5) is ENU (4, 3, 1.5): got {p}")
         r.check(abs(abs(q.w) - 1.0) < 1e-5, f"heading east is ENU yaw 0: got {q}")
         r.check(abs(v.x) < 1e-5 and abs(v.y - 1.0) < 1e-5, f"moving north facing east is body-left 1 m/s: got {v}")
+    # What the bridge asked for: position and attitude every control step (50 Hz: 20,000 us),
+    # by interval, or by group when the interval command is unsupported.
+    if args.legacy_streams:
+        groups = {a[1]: a[2] for a in asked if a[0] == "group"}
+        r.check(groups.get(6) == 50 and groups.get(10) == 50, f"POSITION and EXTRA1 groups at 50 Hz expected, asked {asked[:12]}")
+    else:
+        ivs = {a[0]: a[1] for a in asked if a[0] != "group"}
+        r.check(ivs.get(32) == 20000 and ivs.get(31) == 20000, f"LOCAL_POSITION_NED and ATTITUDE_QUATERNION every 20,000 us expected, asked {asked[:12]}")
+        r.check(not any(a[0] == "group" for a in asked), f"no group requests when intervals are accepted: {asked[:12]}")
     r.check(odometry_msg is not None, "ODOMETRY never came out on /drone/odom")
     if odometry_msg is not None:
         p, q, v = odometry_msg.pose.pose.position, odometry_msg.pose.pose.orientation, odometry_msg.twist.twist.linear
@@ -397,7 +462,7 @@ def mavlink(args):
     r.check(any(s[0] == "done" for s in ros.statuses), f"landed and disarmed expected; saw {ros.statuses}")
     r.check([176, float(LOITER)] in [[c[0], c[2]] for c in commands], "no LOITER command after the setpoints stopped")
     r.check(not veh.armed, "the vehicle was left armed")
-    r.data.update(states=ros.statuses, commands=sorted(set(names)), latency_ms=quantiles(latencies), heartbeat_gap_ms=quantiles([g * 1e3 for g in gaps]))
+    r.data.update(states=ros.statuses, commands=sorted(set(names)), latency_ms=quantiles(latencies), heartbeat_gap_ms=quantiles([g * 1e3 for g in gaps]), asked=[list(a) for a in asked])
     return r
 
 
@@ -433,6 +498,7 @@ def main():
     b = sub.add_parser("mavlink")
     b.add_argument("--seconds", type=float, default=40.0)
     b.add_argument("--port", type=int, default=14550)
+    b.add_argument("--legacy-streams", action="store_true", help="refuse SET_MESSAGE_INTERVAL (an autopilot with stream groups only)")
     args = ap.parse_args()
     r = {"px4": px4, "mavlink": mavlink, "push": push}[args.cmd](args)
     r.data["errors"] = r.errors

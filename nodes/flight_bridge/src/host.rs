@@ -44,6 +44,11 @@ pub trait BridgeNode: Wire + Sized + 'static {
     fn receive(&mut self, m: Self::FromVehicle, now: f64) -> Result<Option<Odometry>, BadInput>;
     /// The transport's own beat (once a second, from the start), if it [`BridgeNode::BEATS`].
     fn beat(_t: &mut Self::Transport) {}
+    /// What the bridge asks of its vehicle at `now` on its own (e.g. MAVLink stream
+    /// requests); asked after each message from the vehicle and at each beat and tick.
+    fn poll(&mut self, _now: f64) -> Option<Self::Out> {
+        None
+    }
     /// Lockstep with the plant (ticks on the planner's setpoints) or free-running.
     fn lockstep(p: &Self::Params) -> bool;
     /// Free-running: supervisor ticks per second.
@@ -88,13 +93,18 @@ pub fn run<B: BridgeNode>() {
                         send(&mut transport, tick);
                     }
                 }
-                Next::Input(BridgeInput::Vehicle(m)) => match bridge.receive(m, now()) {
-                    Ok(Some(o)) => {
-                        let _ = odom_pub.publish(o);
+                Next::Input(BridgeInput::Vehicle(m)) => {
+                    match bridge.receive(m, now()) {
+                        Ok(Some(o)) => {
+                            let _ = odom_pub.publish(o);
+                        }
+                        Ok(None) => {}
+                        Err(bad) => node_kit::log_bad_input(&bad),
                     }
-                    Ok(None) => {}
-                    Err(bad) => node_kit::log_bad_input(&bad),
-                },
+                    if let Some(out) = bridge.poll(now()) {
+                        B::send(&mut transport, out);
+                    }
+                }
                 Next::Timeout => {}
                 Next::Shutdown => break,
             }
@@ -104,6 +114,9 @@ pub fn run<B: BridgeNode>() {
             if let Some(beat) = next_beat.as_mut().filter(|b| wall >= **b) {
                 *beat += Duration::from_secs(1);
                 B::beat(&mut transport);
+                if let Some(out) = bridge.poll(now()) {
+                    B::send(&mut transport, out);
+                }
             }
             if wall >= next_tick {
                 next_tick += period;

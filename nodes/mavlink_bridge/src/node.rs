@@ -13,14 +13,16 @@
 
 use node_kit::frames::ArenaPose;
 use flight_supervisor::{FlightState, GameLimits, Outputs, StackCommand, SupervisorParams};
-use mavlink::dialects::common::{ATTITUDE_QUATERNION_DATA, EXTENDED_SYS_STATE_DATA, HEARTBEAT_DATA, LOCAL_POSITION_NED_DATA, ODOMETRY_DATA};
+use mavlink::dialects::common::{MavCmd, ATTITUDE_QUATERNION_DATA, EXTENDED_SYS_STATE_DATA, HEARTBEAT_DATA, LOCAL_POSITION_NED_DATA, ODOMETRY_DATA};
+use mavlink::Message;
 use node_runtime::node_parameters;
 use node_runtime::params::in_ranges;
 use shepherd_msgs::nav_msgs::msg::Odometry;
 
 use flight_bridge::VehicleLink;
 use node_kit::lockstep::BadInput;
-use crate::wire::{self as conv, MavMessage};
+use crate::streams::StreamRequests;
+use crate::wire::{self as conv, MavHeader, MavMessage};
 use node_kit::rules::{GameParams, GameRules, RulesLoadError};
 use node_kit::convert;
 
@@ -28,6 +30,7 @@ node_parameters! {
     /// Parameters of the mavlink_bridge node.
     pub struct MavlinkBridgeNodeParams {
         #[common] pub game: GameParams,
+        #[common] pub control: node_kit::lockstep::ControlRate,
         /// Tick the supervisor on each planner setpoint, at its stamp, in step with the plant.
         pub lockstep: bool = false,
         /// Where to talk to the autopilot: udpin:ADDR:PORT (listen; the autopilot sends to
@@ -36,6 +39,15 @@ node_parameters! {
         /// Our MAVLink system and component ids (191: MAV_COMP_ID_ONBOARD_COMPUTER).
         pub system_id: u8 = 1,
         pub component_id: u8 = 191,
+        /// The vehicle's MAVLink system id (0: the first autopilot heard, from its heartbeat).
+        /// Commands and targets go to it; what other systems send is ignored.
+        pub target_system: u8 = 0,
+        /// The vehicle's autopilot component (0: the one whose heartbeat was heard).
+        pub target_component: u8 = 0,
+        /// A stream not heard for this long (and five of its intervals) is asked for again, s.
+        pub stream_stale_s: f64 = 1.0,
+        /// Stream requests are re-sent at most this often, s.
+        pub stream_retry_s: f64 = 1.0,
         /// Where the arena's map frame lies in the autopilot's local NED frame.
         pub arena_pose: ArenaPose = ArenaPose::default(),
         /// TF name of the autopilot's local NED frame (child of map on /tf_static).
@@ -59,7 +71,8 @@ node_kit::game_rules!(MavlinkBridgeNodeParams);
 
 impl node_runtime::NodeParameters for MavlinkBridgeNodeParams {
     fn validate(&self) -> Result<(), String> {
-        in_ranges(&[("rate_hz", self.rate_hz, 1.0, 1000.0), ("altitude_gain", self.altitude_gain, 0.01, 20.0), ("landed_height", self.landed_height, 0.0, 1.0)])?;
+        in_ranges(&[("rate_hz", self.rate_hz, 1.0, 1000.0), ("altitude_gain", self.altitude_gain, 0.01, 20.0), ("landed_height", self.landed_height, 0.0, 1.0), ("stream_stale_s", self.stream_stale_s, 0.1, 60.0), ("stream_retry_s", self.stream_retry_s, 0.1, 60.0)])?;
+        self.control.check()?;
         crate::wire::Link::check_url(&self.mavlink_url)?;
         self.arena_pose.validate()?;
         self.supervisor.validate()
@@ -78,25 +91,80 @@ pub struct MavlinkBridge {
     landed: Option<bool>,
     /// When a re-take-off was last sent, s.
     retakeoff_sent: f64,
+    /// The ids the vehicle was set to (0: learn from its heartbeat), and those learned.
+    want_target: (u8, u8),
+    target: Option<(u8, u8)>,
+    streams: StreamRequests,
 }
 
 impl MavlinkBridge {
     pub fn from_params(p: &MavlinkBridgeNodeParams) -> Result<MavlinkBridge, RulesLoadError> {
         let rules = p.rules()?;
         let limits = GameLimits { arena_size: rules.arena.size, duration: rules.arena.duration };
-        Ok(MavlinkBridge { link: VehicleLink::new(p.supervisor.clone(), limits, p.lockstep, p.landed_height), pose: p.arena_pose.clone(), gain: p.altitude_gain, attitude: None, last_local_t: 0.0, landed: None, retakeoff_sent: f64::NEG_INFINITY })
+        Ok(MavlinkBridge {
+            link: VehicleLink::new(p.supervisor.clone(), limits, p.lockstep, p.landed_height),
+            pose: p.arena_pose.clone(),
+            gain: p.altitude_gain,
+            attitude: None,
+            last_local_t: 0.0,
+            landed: None,
+            retakeoff_sent: f64::NEG_INFINITY,
+            want_target: (p.target_system, p.target_component),
+            target: None,
+            streams: StreamRequests::new(p.control.control_rate_hz, p.stream_retry_s, p.stream_stale_s),
+        })
     }
 
     pub fn pose(&self) -> &ArenaPose {
         &self.pose
     }
 
-    /// A message from the autopilot, received at `now`; `/drone/odom` when it gives one.
-    pub fn receive(&mut self, m: &MavMessage, now: f64) -> Result<Option<Odometry>, BadInput> {
+    /// The vehicle's (system, component), once known.
+    pub fn target(&self) -> Option<(u8, u8)> {
+        self.target
+    }
+
+    /// Whether a message from `h` is the vehicle's; the first autopilot heartbeat matching
+    /// the ids set (0: any) makes its sender the vehicle.
+    fn from_vehicle(&mut self, h: &MavHeader, m: &MavMessage) -> bool {
+        let sender = (h.system_id as u8, h.component_id);
+        if u32::from(sender.0) != h.system_id {
+            return false;
+        }
+        if let Some(t) = self.target {
+            return sender == t;
+        }
+        let autopilot = matches!(m, MavMessage::HEARTBEAT(hb) if hb.autopilot != mavlink::dialects::common::MavAutopilot::MAV_AUTOPILOT_INVALID);
+        let (sys, comp) = self.want_target;
+        if autopilot && (sys == 0 || sys == sender.0) && (comp == 0 || comp == sender.1) {
+            log::info!("the vehicle is MAVLink system {}, component {}", sender.0, sender.1);
+            self.target = Some(sender);
+            return true;
+        }
+        false
+    }
+
+    /// A message from `h` received at `now`; `/drone/odom` when it gives one. Messages from
+    /// other systems or components than the vehicle's are ignored.
+    pub fn receive(&mut self, h: &MavHeader, m: &MavMessage, now: f64) -> Result<Option<Odometry>, BadInput> {
         const WIRE: &str = "mavlink";
+        if !self.from_vehicle(h, m) {
+            return Ok(None);
+        }
+        self.streams.heard(m.message_id(), now);
         let odom = match m {
             MavMessage::ATTITUDE_QUATERNION(a) => {
                 self.attitude = Some(a.clone());
+                None
+            }
+            MavMessage::ATTITUDE(a) => {
+                self.attitude = Some(conv::quaternion_of(a));
+                None
+            }
+            MavMessage::COMMAND_ACK(a) if a.command == MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL => {
+                if a.result != mavlink::dialects::common::MavResult::MAV_RESULT_ACCEPTED {
+                    self.streams.refused();
+                }
                 None
             }
             MavMessage::LOCAL_POSITION_NED(lp) => self.local_position(lp)?,
@@ -150,20 +218,30 @@ impl MavlinkBridge {
         self.link.stack_landed(self.landed);
     }
 
+    /// The stream requests due at `now` (none before the vehicle is known).
+    pub fn stream_requests(&mut self, now: f64) -> Vec<MavMessage> {
+        match self.target {
+            Some(t) => self.streams.due(now, t),
+            None => Vec::new(),
+        }
+    }
+
     /// The wire form of a supervisor tick at `t`: the position target (every tick) and the
-    /// commands, with a take-off again when a touched-down vehicle is asked to climb.
+    /// commands, with a take-off again when a touched-down vehicle is asked to climb; to the
+    /// vehicle's ids (none before it is known: nothing can be addressed to it).
     pub fn wire(&mut self, t: f64, out: &Outputs) -> Vec<MavMessage> {
-        let mut msgs: Vec<MavMessage> = out.commands.iter().map(|c| MavMessage::COMMAND_LONG(conv::command_long(*c))).collect();
+        let Some(target) = self.target else { return Vec::new() };
+        let mut msgs: Vec<MavMessage> = out.commands.iter().map(|c| MavMessage::COMMAND_LONG(conv::command_long(*c, target))).collect();
         if let Some(sp) = &out.setpoint {
             let climb = sp.position[2].is_some_and(|z| z > 0.3) || sp.velocity[2].is_some_and(|v| v > 0.05);
             let retry = self.link.supervisor().params().command_retry_s;
             if self.link.supervisor().state() == FlightState::Game && self.landed == Some(true) && climb && t - self.retakeoff_sent >= retry {
                 let alt = sp.position[2].unwrap_or(self.link.supervisor().params().takeoff_altitude);
-                msgs.push(MavMessage::COMMAND_LONG(conv::command_long(StackCommand::Takeoff(alt))));
+                msgs.push(MavMessage::COMMAND_LONG(conv::command_long(StackCommand::Takeoff(alt), target)));
                 self.retakeoff_sent = t;
             }
             let drone = self.link.drone_state();
-            msgs.push(MavMessage::SET_POSITION_TARGET_LOCAL_NED(conv::position_target(&self.pose, &flight_bridge::stamped(sp, t), drone, self.gain)));
+            msgs.push(MavMessage::SET_POSITION_TARGET_LOCAL_NED(conv::position_target(&self.pose, &flight_bridge::stamped(sp, t), drone, self.gain, target)));
         }
         msgs
     }
@@ -193,7 +271,7 @@ impl flight_bridge::LandParameter for MavlinkBridgeNodeParams {
 
 impl flight_bridge::host::BridgeNode for MavlinkBridge {
     type Params = MavlinkBridgeNodeParams;
-    type FromVehicle = MavMessage;
+    type FromVehicle = (MavHeader, MavMessage);
     type Transport = crate::wire::Link;
     const NAME: &'static str = node_kit::nodes::MAVLINK_BRIDGE.exec;
     /// Our heartbeat, once a second: ArduPilot takes a GCS (or companion) for lost without it.
@@ -203,9 +281,9 @@ impl flight_bridge::host::BridgeNode for MavlinkBridge {
         Ok(MavlinkBridge::from_params(p)?)
     }
 
-    fn open(&self, p: &MavlinkBridgeNodeParams, _ros: &mut node_runtime::RosNode, inbox: &mut node_runtime::Inbox<flight_bridge::host::BridgeInput<MavMessage>>) -> anyhow::Result<crate::wire::Link> {
+    fn open(&self, p: &MavlinkBridgeNodeParams, _ros: &mut node_runtime::RosNode, inbox: &mut node_runtime::Inbox<flight_bridge::host::BridgeInput<(MavHeader, MavMessage)>>) -> anyhow::Result<crate::wire::Link> {
         let (link, rx) = crate::wire::Link::open(&p.mavlink_url, p.system_id, p.component_id).map_err(|e| anyhow::anyhow!("cannot open the MAVLink link {}: {e}", p.mavlink_url))?;
-        inbox.add(futures::stream::unfold(rx, |mut rx| async move { rx.recv().await.map(|(_, m)| (flight_bridge::host::BridgeInput::Vehicle(m), rx)) }));
+        inbox.add(futures::stream::unfold(rx, |mut rx| async move { rx.recv().await.map(|hm| (flight_bridge::host::BridgeInput::Vehicle(hm), rx)) }));
         Ok(link)
     }
 
@@ -215,8 +293,12 @@ impl flight_bridge::host::BridgeNode for MavlinkBridge {
         }
     }
 
-    fn receive(&mut self, m: MavMessage, now: f64) -> Result<Option<Odometry>, BadInput> {
-        MavlinkBridge::receive(self, &m, now)
+    fn receive(&mut self, (h, m): (MavHeader, MavMessage), now: f64) -> Result<Option<Odometry>, BadInput> {
+        MavlinkBridge::receive(self, &h, &m, now)
+    }
+
+    fn poll(&mut self, now: f64) -> Option<Vec<MavMessage>> {
+        Some(self.stream_requests(now)).filter(|m| !m.is_empty())
     }
 
     fn beat(link: &mut crate::wire::Link) {
@@ -237,5 +319,63 @@ impl flight_bridge::host::BridgeNode for MavlinkBridge {
 
     fn describe(&self, p: &MavlinkBridgeNodeParams) -> String {
         format!("MAVLink bridge on {}", p.mavlink_url)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mavlink::dialects::common::{MavAutopilot, MavType};
+
+    fn header(system: u8, component: u8) -> MavHeader {
+        MavHeader { system_id: u32::from(system), component_id: component, sequence: 0 }
+    }
+
+    fn heartbeat(autopilot: MavAutopilot) -> MavMessage {
+        MavMessage::HEARTBEAT(HEARTBEAT_DATA { autopilot, mavtype: MavType::MAV_TYPE_QUADROTOR, ..Default::default() })
+    }
+
+    /// The vehicle is the first autopilot heard (a ground station's heartbeat is not one);
+    /// then only its messages count, and requests go to its ids.
+    #[test]
+    fn the_vehicle_is_learned_from_its_heartbeat_and_others_are_ignored() {
+        let mut b = MavlinkBridge::from_params(&MavlinkBridgeNodeParams::default()).unwrap();
+        assert!(b.stream_requests(0.0).is_empty(), "nothing to ask before the vehicle is known");
+        b.receive(&header(255, 190), &heartbeat(MavAutopilot::MAV_AUTOPILOT_INVALID), 0.1).unwrap();
+        assert_eq!(b.target(), None, "a GCS heartbeat");
+        b.receive(&header(3, 1), &heartbeat(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA), 0.2).unwrap();
+        assert_eq!(b.target(), Some((3, 1)));
+        b.receive(&header(4, 1), &heartbeat(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA), 0.3).unwrap();
+        assert_eq!(b.target(), Some((3, 1)), "a second vehicle on the link changes nothing");
+        let asked = b.stream_requests(0.4);
+        assert!(!asked.is_empty() && asked.iter().all(|m| matches!(m, MavMessage::COMMAND_LONG(c) if (c.target_system, c.target_component) == (3, 1))), "{asked:?}");
+        // Another system's position is not ours.
+        let att = MavMessage::ATTITUDE_QUATERNION(ATTITUDE_QUATERNION_DATA { q1: 1.0, ..Default::default() });
+        let lp = MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA { x: 1.0, ..Default::default() });
+        b.receive(&header(4, 1), &att, 0.5).unwrap();
+        assert!(b.receive(&header(4, 1), &lp, 0.5).unwrap().is_none());
+        b.receive(&header(3, 1), &att, 0.6).unwrap();
+        assert!(b.receive(&header(3, 1), &lp, 0.6).unwrap().is_some());
+    }
+
+    /// With `target_system` set, only that system is the vehicle.
+    #[test]
+    fn a_set_target_system_is_the_only_vehicle() {
+        let p = MavlinkBridgeNodeParams { target_system: 2, ..MavlinkBridgeNodeParams::default() };
+        let mut b = MavlinkBridge::from_params(&p).unwrap();
+        b.receive(&header(1, 1), &heartbeat(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA), 0.1).unwrap();
+        assert_eq!(b.target(), None);
+        b.receive(&header(2, 1), &heartbeat(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA), 0.2).unwrap();
+        assert_eq!(b.target(), Some((2, 1)));
+    }
+
+    /// `ATTITUDE`'s Euler angles are the same rotation as the quaternion ArduPilot would send:
+    /// yaw +90 deg (facing east in NED) is w = cos 45, z = sin 45.
+    #[test]
+    fn attitude_euler_angles_become_the_quaternion() {
+        let a = mavlink::dialects::common::ATTITUDE_DATA { yaw: std::f32::consts::FRAC_PI_2, ..Default::default() };
+        let q = conv::quaternion_of(&a);
+        let h = std::f32::consts::FRAC_1_SQRT_2;
+        assert!((q.q1 - h).abs() < 1e-6 && q.q2.abs() < 1e-6 && q.q3.abs() < 1e-6 && (q.q4 - h).abs() < 1e-6, "{q:?}");
     }
 }

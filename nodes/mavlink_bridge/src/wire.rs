@@ -50,7 +50,8 @@ pub fn boot_ms(t: f64) -> u32 {
 /// velocity, z position) becomes a velocity target whose vertical part closes the altitude
 /// error with `gain` (1/s) from the vehicle's last known state, on top of any velocity the
 /// setpoint feeds forward on that axis (as a position controller would).
-pub fn position_target(pose: &ArenaPose, sp: &TrajectorySetpoint, now: Option<&DroneState>, gain: f64) -> SET_POSITION_TARGET_LOCAL_NED_DATA {
+/// `target`: the vehicle's (system, component).
+pub fn position_target(pose: &ArenaPose, sp: &TrajectorySetpoint, now: Option<&DroneState>, gain: f64, target: (u8, u8)) -> SET_POSITION_TARGET_LOCAL_NED_DATA {
     let whole = |v: &[Option<f64>; 3]| v.iter().all(Option::is_some);
     let vec = |v: &[Option<f64>; 3]| Vector3::new(v[0].unwrap_or(0.0), v[1].unwrap_or(0.0), v[2].unwrap_or(0.0));
     let mut velocity = sp.velocity;
@@ -92,14 +93,14 @@ pub fn position_target(pose: &ArenaPose, sp: &TrajectorySetpoint, now: Option<&D
         yaw: yaw.unwrap_or(f32::NAN),
         yaw_rate: f32::NAN,
         type_mask: mask,
-        target_system: 1,
-        target_component: 1,
+        target_system: target.0,
+        target_component: target.1,
         coordinate_frame: MavFrame::MAV_FRAME_LOCAL_NED,
     }
 }
 
-/// `COMMAND_LONG` for a supervisor command, to ArduPilot (system 1, component 1).
-pub fn command_long(cmd: StackCommand) -> COMMAND_LONG_DATA {
+/// `COMMAND_LONG` for a supervisor command, to the autopilot `target` (system, component).
+pub fn command_long(cmd: StackCommand, target: (u8, u8)) -> COMMAND_LONG_DATA {
     let mode = |m: u32| (MavCmd::MAV_CMD_DO_SET_MODE, [1.0, m as f32, 0.0]);
     let (command, p, p7) = match cmd {
         StackCommand::Arm => (MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, [1.0, 0.0, 0.0], 0.0),
@@ -109,7 +110,7 @@ pub fn command_long(cmd: StackCommand) -> COMMAND_LONG_DATA {
         StackCommand::Hold => (mode(copter_mode::LOITER).0, mode(copter_mode::LOITER).1, 0.0),
         StackCommand::Land => (mode(copter_mode::LAND).0, mode(copter_mode::LAND).1, 0.0),
     };
-    COMMAND_LONG_DATA { param1: p[0], param2: p[1], param3: p[2], param4: 0.0, param5: 0.0, param6: 0.0, param7: p7, command, target_system: 1, target_component: 1, confirmation: 0 }
+    COMMAND_LONG_DATA { param1: p[0], param2: p[1], param3: p[2], param4: 0.0, param5: 0.0, param6: 0.0, param7: p7, command, target_system: target.0, target_component: target.1, confirmation: 0 }
 }
 
 /// The supervisor's view from the autopilot's heartbeat (heard at `heard`).
@@ -136,6 +137,14 @@ pub fn landed_from(m: &EXTENDED_SYS_STATE_DATA) -> Option<bool> {
         MavLandedState::MAV_LANDED_STATE_UNDEFINED => None,
         _ => Some(false),
     }
+}
+
+/// `ATTITUDE` (roll, pitch, yaw: the FRD body in NED, ZYX Euler angles, rad) as the
+/// `ATTITUDE_QUATERNION` it is, for autopilots asked by stream groups (ArduPilot's
+/// `SRn_EXTRA1` carries `ATTITUDE` only).
+pub fn quaternion_of(a: &mavlink::dialects::common::ATTITUDE_DATA) -> ATTITUDE_QUATERNION_DATA {
+    let q = nalgebra::UnitQuaternion::from_euler_angles(f64::from(a.roll), f64::from(a.pitch), f64::from(a.yaw));
+    ATTITUDE_QUATERNION_DATA { time_boot_ms: a.time_boot_ms, q1: q.w as f32, q2: q.i as f32, q3: q.j as f32, q4: q.k as f32, rollspeed: a.rollspeed, pitchspeed: a.pitchspeed, yawspeed: a.yawspeed, ..Default::default() }
 }
 
 /// `/drone/odom` from `LOCAL_POSITION_NED` and the latest `ATTITUDE_QUATERNION` (w first,

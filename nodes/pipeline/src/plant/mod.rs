@@ -62,6 +62,9 @@ node_parameters! {
         pub home_amsl: f64 = 0.0,
         /// Interface px4/mavlink: MAVLink address of the bridge (udpout:HOST:PORT).
         pub mavlink_url: String = "udpout:127.0.0.1:14550".into(),
+        /// Interface mavlink: the emulated ArduPilot's MAVLink system id (SYSID_THISMAV;
+        /// its component is 1, MAV_COMP_ID_AUTOPILOT1).
+        pub mavlink_system_id: u8 = 1,
         /// Interface px4/mavlink: after the game, fly on until the vehicle is disarmed, at
         /// most this long (game time), s.
         pub after_game_s: f64 = 60.0,
@@ -137,6 +140,10 @@ pub struct PlantStepper {
     gate: convert::FrameGate,
     /// Interface px4 or mavlink: the emulated flight stack.
     emulated: Option<EmulatedAutopilot>,
+    /// Interface mavlink: what the emulated ArduPilot was asked to stream, and its answers
+    /// to those requests.
+    mav_streams: crate::mavlink::Streams,
+    mav_acks: Vec<crate::mavlink::MavMessage>,
     home_amsl: f64,
     after_game_s: f64,
     /// MAVLink: the newest position target's time, ns (commands are dated by it).
@@ -153,7 +160,7 @@ impl PlantStepper {
     pub fn new(world: World, control_rate_hz: f64, lockstep: bool) -> Self {
         let last_sp = TrajectorySetpoint::hold(0.0, world.drone.pos);
         let clock = StepClock::new(control_rate_hz).starting_at(world.t_ns);
-        PlantStepper { world, clock, dt: 1.0 / control_rate_hz, lockstep, truth_period: 1, pending: StepJoin::default(), last_sp, gate: convert::FrameGate::default(), emulated: None, home_amsl: 0.0, after_game_s: 0.0, last_target_ns: -1, link_down: None, link_was_down: false, out: PlantOutput::default(), read: Read { clock: true, odometry: true, truth: true, score: true } }
+        PlantStepper { world, clock, dt: 1.0 / control_rate_hz, lockstep, truth_period: 1, pending: StepJoin::default(), last_sp, gate: convert::FrameGate::default(), emulated: None, home_amsl: 0.0, after_game_s: 0.0, last_target_ns: -1, mav_streams: crate::mavlink::Streams::default(), mav_acks: Vec::new(), link_down: None, link_was_down: false, out: PlantOutput::default(), read: Read { clock: true, odometry: true, truth: true, score: true } }
     }
 
     /// Writes the ground truth only every `period` steps (from the first): for a set in
@@ -280,6 +287,11 @@ impl PlantStepper {
         let stamp = self.last_target_ns;
         let Some(st) = self.emulated.as_mut() else { return };
         let asker = Asker::Mavlink { command: m.command, system, component };
+        if m.command == crate::mavlink::MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL {
+            let result = self.mav_streams.set_interval(m.param1, m.param2, m.param3, self.world.t_ns);
+            self.mav_acks.push(crate::mavlink::MavMessage::COMMAND_ACK(crate::mavlink::COMMAND_ACK_DATA { command: m.command, result }));
+            return;
+        }
         match crate::mavlink::command_from(m) {
             Ok(cmd) => st.command(stamp, cmd, asker, &self.world),
             Err(_) => st.refuse(asker, sim_plant::Refusal::Unsupported(m.command as u32)),
@@ -289,9 +301,9 @@ impl PlantStepper {
     /// MAVLink `COMMAND_ACK`s for the commands answered since the last call.
     pub fn mavlink_acks(&mut self) -> Vec<crate::mavlink::MavMessage> {
         let Some(st) = self.emulated.as_mut() else { return Vec::new() };
-        st.answers()
+        std::mem::take(&mut self.mav_acks)
             .into_iter()
-            .filter_map(|(asker, r)| match asker {
+            .chain(st.answers().into_iter().filter_map(|(asker, r)| match asker {
                 Asker::Mavlink { command: cmd, .. } => {
                     if let Err(why) = &r {
                         log::warn!("emulated ArduPilot refused {cmd:?}: {why}");
@@ -299,24 +311,40 @@ impl PlantStepper {
                     Some(crate::mavlink::MavMessage::COMMAND_ACK(crate::mavlink::ack(cmd, &r)))
                 }
                 Asker::Px4(_) => None,
-            })
+            }))
             .collect()
     }
 
-    /// What the autopilot sends at this step: `LOCAL_POSITION_NED`, `ATTITUDE_QUATERNION` and
-    /// `EXTENDED_SYS_STATE` (ArduPilot's streams, at the control rate: SRn_POSITION,
-    /// SRn_EXTRA1 and SRn_EXT_STAT set to it), and, with `heartbeat`, `HEARTBEAT` and
-    /// `SYS_STATUS` (1 Hz).
-    pub fn mavlink_outputs(&self, heartbeat: bool) -> Vec<crate::mavlink::MavMessage> {
-        use crate::mavlink::MavMessage as M;
+    /// What the autopilot sends at this step: with `heartbeat` (1 Hz) its `HEARTBEAT`, and
+    /// the streams it was asked for that are due ([`crate::mavlink::Streams`]: nothing
+    /// unrequested, as ArduCopter with its default stream rates).
+    pub fn mavlink_outputs(&mut self, heartbeat: bool) -> Vec<crate::mavlink::MavMessage> {
+        use crate::mavlink::{ids, MavMessage as M};
+        let t_ns = self.world.t_ns;
         let Some(st) = self.emulated.as_ref() else { return Vec::new() };
         let (lp, att) = crate::mavlink::vehicle_state(&st.pose, &self.world.drone.state(self.world.t));
-        let mut out = vec![M::LOCAL_POSITION_NED(lp), M::ATTITUDE_QUATERNION(att), M::EXTENDED_SYS_STATE(crate::mavlink::extended_sys_state(&st.autopilot))];
+        let mut out = Vec::new();
         if heartbeat {
             out.push(M::HEARTBEAT(crate::mavlink::heartbeat(&st.autopilot)));
-            out.push(M::SYS_STATUS(crate::mavlink::sys_status(&st.autopilot)));
+        }
+        for id in self.mav_streams.due(t_ns) {
+            out.push(match id {
+                ids::SYS_STATUS => M::SYS_STATUS(crate::mavlink::sys_status(&st.autopilot)),
+                ids::ATTITUDE => M::ATTITUDE(crate::mavlink::attitude_euler(&att)),
+                ids::ATTITUDE_QUATERNION => M::ATTITUDE_QUATERNION(att.clone()),
+                ids::LOCAL_POSITION_NED => M::LOCAL_POSITION_NED(lp.clone()),
+                _ => M::EXTENDED_SYS_STATE(crate::mavlink::extended_sys_state(&st.autopilot)),
+            });
         }
         out
+    }
+
+    /// MAVLink `REQUEST_DATA_STREAM` (ArduPilot's stream groups).
+    #[allow(deprecated)]
+    pub fn mavlink_request_stream(&mut self, m: &crate::mavlink::MavStreamRequest) {
+        if !self.link_is_down() {
+            self.mav_streams.request_stream(m, self.world.t_ns);
+        }
     }
 
     /// PX4's `/fmu/out/vehicle_odometry`, `/fmu/out/vehicle_status` and

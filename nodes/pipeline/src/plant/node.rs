@@ -61,7 +61,7 @@ pub fn run() {
         // The autopilot's side of MAVLink: ArduPilot's heartbeat goes out at 1 Hz of game time.
         let mut mav = match p.interface {
             PlantInterface::Mavlink => {
-                let (link, rx) = crate::mavlink::Link::open(&p.mavlink_url, 1, 1).map_err(|e| anyhow::anyhow!("cannot open the MAVLink link {}: {e}", p.mavlink_url))?;
+                let (link, rx) = crate::mavlink::Link::open(&p.mavlink_url, p.mavlink_system_id, 1).map_err(|e| anyhow::anyhow!("cannot open the MAVLink link {}: {e}", p.mavlink_url))?;
                 inbox.add(futures::stream::unfold(rx, |mut rx| async move { rx.recv().await.map(|(h, m)| (Input::Mavlink(h, m), rx)) }));
                 Some(link)
             }
@@ -108,6 +108,10 @@ pub fn run() {
             if let Some(sent) = frame_sent.take(stamp) {
                 latencies_ms.push(sent.elapsed().as_secs_f64() * 1e3);
             }
+            // ArduPilot takes what is addressed to it or to all (MAVLink_routing.cpp).
+            if matches!(&input, Input::Mavlink(_, m) if !crate::mavlink::addressed_to(m, p.mavlink_system_id)) {
+                return;
+            }
             let bad = match input {
                 Input::Setpoint(m) => plant.setpoint(&m).err().flatten(),
                 Input::Px4Setpoint(m) => plant.px4_setpoint(&m).err(),
@@ -122,6 +126,11 @@ pub fn run() {
                 Input::Mavlink(h, crate::mavlink::MavMessage::SET_POSITION_TARGET_LOCAL_NED(m)) => {
                     let _ = h;
                     plant.mavlink_target(&m).err()
+                }
+                #[allow(deprecated)]
+                Input::Mavlink(_, crate::mavlink::MavMessage::REQUEST_DATA_STREAM(m)) => {
+                    plant.mavlink_request_stream(&m);
+                    None
                 }
                 Input::Mavlink(h, crate::mavlink::MavMessage::COMMAND_LONG(m)) => {
                     plant.mavlink_command(&m, h.system_id as u8, h.component_id);
