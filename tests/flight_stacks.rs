@@ -109,7 +109,9 @@ fn px4_game_with(name: &str, plant_faults: &str, during: &str) -> (serde_json::V
     let d = dir(name);
     // The plant's flight-stack parameters, with the faults to inject.
     let px4 = std::fs::read_to_string(root().join("launch_configs/params/px4.yaml")).unwrap();
-    std::fs::write(d.join("plant.yaml"), format!("{px4}\nsim_plant:\n  ros__parameters:\n{plant_faults}")).unwrap();
+    // px4.yaml ends with the plant's own block: the faults go into it.
+    assert!(px4.trim_end().ends_with("px4_system_id: 2") && px4.contains("\nsim_plant:\n  ros__parameters:\n"), "px4.yaml's last block is sim_plant's");
+    std::fs::write(d.join("plant.yaml"), format!("{}\n{plant_faults}", px4.trim_end())).unwrap();
     let script = format!(
         "{shepherd} launch {cfg} --arg lockstep:=false --arg real_time_factor:=2 --arg plant_params:=plant.yaml --set arena.duration=40 --keep-going --bag-dir bags > launch.log 2>&1 &\nL=$!\nfor i in $(seq 900); do grep -q 'offboarding -> game' launch.log && break; sleep 0.1; done\n{during}\nwait $L\n{py} {bagpy} bags/*/ > bag.json",
         shepherd = netns::bin("shepherd"),

@@ -250,6 +250,12 @@ M = [
  ("the MAVLink bridge takes any system's messages", "nodes/mavlink_bridge/src/node.rs",
   "            return sender == t;", "            return sender == t || true;",
   ["cargo", "test", "--release", "-p", "mavlink_bridge", "--lib", "learned"]),
+ ("the PX4 bridge commands system 1 whatever PX4 says", "nodes/px4_bridge/src/wire.rs",
+  "        target_system: target.0,", "        target_system: 1,",
+  ["sh", "-c", "cargo build --release -p px4_bridge && cargo test --release -p shepherd --test flight_stacks px4_bridge_against"]),
+ ("the emulated PX4 takes commands for another system", "nodes/pipeline/src/px4.rs",
+  "    m.target_system == 0 || m.target_system == system_id", "    m.target_system < 255 || m.target_system == system_id",
+  ["cargo", "test", "--release", "-p", "pipeline", "--lib", "px4_takes_only"]),
 ]
 only = sys.argv[1:]
 # A stopped run still restores the file it broke (the `finally` below).

@@ -9,9 +9,12 @@
     supervisor:
       takeoff_altitude: 1.6
 # The autopilot sends to the bridge's port (as ArduPilot SITL's --out udp:HOST:PORT does).
+# The emulated ArduPilot is system 3 (SYSID_THISMAV): the bridge takes its ids from the
+# first autopilot heartbeat it hears.
 sim_plant:
   ros__parameters:
     mavlink_url: udpout:127.0.0.1:14550
+    mavlink_system_id: 3
 mavlink_bridge:
   ros__parameters:
     mavlink_url: udpin:127.0.0.1:14550

@@ -12,3 +12,8 @@
       takeoff_alt: 1.6
     supervisor:
       takeoff_altitude: 1.6
+# The emulated PX4 is SITL instance 1 (MAV_SYS_ID 2), as a second vehicle would be: the
+# bridge addresses its commands to the system_id PX4's vehicle_status reports.
+sim_plant:
+  ros__parameters:
+    px4_system_id: 2

@@ -148,6 +148,7 @@ def px4(args):
     veh = Vehicle()
     nav = {"idle": 2, "hold": 4, "takeoff": 17, "land": 18, "offboard": 14}
     ocm_times, commands, sps = [], [], []
+    targets_seen = set()
     sent = {}  # planner setpoint id -> time written
     latencies = []
     t0 = time.time()
@@ -165,6 +166,10 @@ def px4(args):
             # When the bridge wrote it (its DDS source timestamp): the stream's own spacing.
             ocm_times.append(m.sample_info.source_timestamp * 1e-9)
         for c in cmd_r.take(N=100):
+            targets_seen.add((c.target_system, c.target_component))
+            # PX4 ignores a command unless it is for its MAV_SYS_ID or for all (target 0).
+            if c.target_system not in (0, args.system_id):
+                continue
             commands.append([c.command, c.param1, c.param2, c.param3])
             if c.command == 400:
                 if c.param1 >= 0.5:
@@ -194,7 +199,7 @@ def px4(args):
         # PX4's side: odometry (NED) and status at 50 Hz; heading north, level.
         us = int(t * 1e6)
         odom_w.write(zero(ct, "px4_msgs/msg/VehicleOdometry", timestamp=us, timestamp_sample=us, pose_frame=1, position=[8.0, 2.0, -veh.z], q=[1.0, 0.0, 0.0, 0.0], velocity_frame=1, velocity=[0.0, 0.0, 0.0], angular_velocity=[0.0, 0.0, 0.0]))
-        status_w.write(zero(ct, "px4_msgs/msg/VehicleStatus", timestamp=us, arming_state=2 if veh.armed else 1, nav_state=nav[veh.mode], nav_state_user_intention=nav[veh.mode], pre_flight_checks_pass=True))
+        status_w.write(zero(ct, "px4_msgs/msg/VehicleStatus", timestamp=us, arming_state=2 if veh.armed else 1, nav_state=nav[veh.mode], nav_state_user_intention=nav[veh.mode], pre_flight_checks_pass=True, system_id=args.system_id, component_id=1))
         st = ros.poll_status()
         if st and st[0] == "game" and game_since is None:
             game_since = t
@@ -236,6 +241,7 @@ def px4(args):
         r.check(all(math.isnan(v) for v in list(s.velocity) + list(s.acceleration) + list(s.jerk)) and math.isnan(s.yaw), f"unused fields must be NaN: {s}")
         r.check(s.timestamp > 0, "timestamp in microseconds")
     names = [c[0] for c in commands]
+    r.check(targets_seen == {(args.system_id, 1)}, f"every command addressed to PX4's system {args.system_id}, component 1 (its vehicle_status): saw {sorted(targets_seen)}")
     r.check(400 in names and 22 in names and [176, 6.0] in [[c[0], c[2]] for c in commands], f"commands seen: {sorted(set(names))}")
     r.check(odom_sample is not None, "the odometry sample never came out on /drone/odom")
     if odom_sample is not None:
@@ -495,6 +501,7 @@ def main():
     a = sub.add_parser("px4")
     a.add_argument("--seconds", type=float, default=40.0)
     a.add_argument("--status-topic", default="vehicle_status_v1", help="PX4 1.16: vehicle_status_v1; 1.15: vehicle_status")
+    a.add_argument("--system-id", type=int, default=2, help="MAV_SYS_ID (PX4 SITL instance N is N + 1; rarely 1 beside another vehicle)")
     b = sub.add_parser("mavlink")
     b.add_argument("--seconds", type=float, default=40.0)
     b.add_argument("--port", type=int, default=14550)

@@ -87,7 +87,8 @@ pub fn vehicle_odometry(pose: &ArenaPose, s: &DroneState) -> px4::VehicleOdometr
 }
 
 /// PX4's `vehicle_status` of the emulated autopilot.
-pub fn vehicle_status(t: f64, ap: &Autopilot) -> px4::VehicleStatus {
+/// `system_id`: the emulated PX4's MAV_SYS_ID (its component is 1, the autopilot).
+pub fn vehicle_status(t: f64, ap: &Autopilot, system_id: u8) -> px4::VehicleStatus {
     let nav_state = match ap.mode {
         AutopilotMode::Idle => px4::VehicleStatus::NAVIGATION_STATE_POSCTL,
         AutopilotMode::Hold => px4::VehicleStatus::NAVIGATION_STATE_AUTO_LOITER,
@@ -102,11 +103,17 @@ pub fn vehicle_status(t: f64, ap: &Autopilot) -> px4::VehicleStatus {
         nav_state_user_intention: nav_state,
         vehicle_type: px4::VehicleStatus::VEHICLE_TYPE_ROTARY_WING,
         failsafe: ap.failsafe,
-        system_id: 1,
+        system_id,
         component_id: 1,
         pre_flight_checks_pass: true,
         ..Default::default()
     }
+}
+
+/// Whether PX4 (MAV_SYS_ID `system_id`) takes a vehicle command: one addressed to its system
+/// or to all (`target_system` 0); it ignores, and does not answer, one for another vehicle.
+pub fn for_this_vehicle(m: &px4::VehicleCommand, system_id: u8) -> bool {
+    m.target_system == 0 || m.target_system == system_id
 }
 
 pub fn command_ack(t: f64, m: &px4::VehicleCommand, result: u8) -> px4::VehicleCommandAck {
@@ -143,10 +150,18 @@ mod tests {
         assert!(setpoint_from(&pose, &inf).unwrap_err().to_string().contains("velocity[1]"));
     }
 
+    /// PX4 instance 1 (MAV_SYS_ID 2) takes commands for system 2 or for all, not system 1's.
+    #[test]
+    fn px4_takes_only_commands_for_its_system_or_for_all() {
+        let to = |s: u8| vehicle_command(1.0, StackCommand::Arm, (s, 1));
+        assert!(for_this_vehicle(&to(2), 2) && for_this_vehicle(&to(0), 2));
+        assert!(!for_this_vehicle(&to(1), 2));
+    }
+
     #[test]
     fn commands_round_trip_through_the_autopilot_reading() {
         for cmd in [StackCommand::Arm, StackCommand::Disarm, StackCommand::Takeoff(1.5), StackCommand::Offboard, StackCommand::Hold, StackCommand::Land] {
-            let m = vehicle_command(1.0, cmd);
+            let m = vehicle_command(1.0, cmd, (1, 1));
             let want = match cmd {
                 StackCommand::Arm => AutopilotCommand::Arm,
                 StackCommand::Disarm => AutopilotCommand::Disarm,

@@ -36,6 +36,12 @@ node_parameters! {
         pub offboard_rate_hz: f64 = 20.0,
         /// Below this height over the floor and slow: landed, m.
         pub landed_height: f64 = 0.1,
+        /// PX4's MAV_SYS_ID, which commands are addressed to (0: the `system_id` its
+        /// vehicle_status reports; PX4 ignores a command for another system, and SITL
+        /// instance N is system N + 1).
+        pub target_system: u8 = 0,
+        /// PX4's component (0: the `component_id` of its vehicle_status).
+        pub target_component: u8 = 0,
         /// Set true while running to land the vehicle now (and disarm it on the ground), e.g.
         /// `ros2 param set /px4_bridge land true`.
         pub land: bool = false,
@@ -67,13 +73,16 @@ pub struct Px4Bridge {
     pub link: VehicleLink,
     pose: ArenaPose,
     last_setpoint: Option<px4::TrajectorySetpoint>,
+    /// The ids set (0: from the vehicle's status), and those in use.
+    want_target: (u8, u8),
+    target: Option<(u8, u8)>,
 }
 
 impl Px4Bridge {
     pub fn from_params(p: &Px4BridgeNodeParams) -> Result<Px4Bridge, RulesLoadError> {
         let rules = p.rules()?;
         let limits = GameLimits { arena_size: rules.arena.size, duration: rules.arena.duration };
-        Ok(Px4Bridge { link: VehicleLink::new(p.supervisor.clone(), limits, p.lockstep, p.landed_height), pose: p.arena_pose.clone(), last_setpoint: None })
+        Ok(Px4Bridge { link: VehicleLink::new(p.supervisor.clone(), limits, p.lockstep, p.landed_height), pose: p.arena_pose.clone(), last_setpoint: None, want_target: (p.target_system, p.target_component), target: None })
     }
 
     /// `/drone/odom` from PX4's odometry (and the supervisor learns where the vehicle is).
@@ -84,15 +93,35 @@ impl Px4Bridge {
         Ok(o)
     }
 
-    /// PX4's status, received at `now` (lockstep: its stamp counts).
+    /// The (system, component) commands go to, once known.
+    pub fn target(&self) -> Option<(u8, u8)> {
+        self.target
+    }
+
+    /// PX4's status, received at `now` (lockstep: its stamp counts). The first gives the
+    /// vehicle's ids where they were not set.
     pub fn status(&mut self, m: &px4::VehicleStatus, now: f64) {
+        if self.target.is_none() {
+            let pick = |set: u8, reported: u8| if set == 0 { reported } else { set };
+            let t = (pick(self.want_target.0, m.system_id), pick(self.want_target.1, m.component_id));
+            if t != (m.system_id, m.component_id) {
+                log::warn!("commands go to system {} component {} (target_system/target_component), but PX4 reports itself as system {} component {}: it will ignore them", t.0, t.1, m.system_id, m.component_id);
+            } else {
+                log::info!("PX4 is system {}, component {}", t.0, t.1);
+            }
+            self.target = Some(t);
+        }
         let t = if self.link.lockstep() { conv::seconds_of(m.timestamp) } else { now };
         self.link.vehicle(t, conv::view_from(m, t, false), None);
     }
 
     /// The wire form of a supervisor tick at `t`. The offboard stream goes with every tick.
     pub fn wire(&mut self, t: f64, out: &Outputs) -> Px4Out {
-        let commands = out.commands.iter().map(|c: &StackCommand| conv::vehicle_command(t, *c)).collect();
+        // No command before PX4's status says whom to address (the supervisor repeats them).
+        let commands = match self.target {
+            Some(target) => out.commands.iter().map(|c: &StackCommand| conv::vehicle_command(t, *c, target)).collect(),
+            None => Vec::new(),
+        };
         let setpoint = out.setpoint.as_ref().map(|sp| conv::trajectory_setpoint(&self.pose, sp));
         if setpoint.is_some() {
             self.last_setpoint.clone_from(&setpoint);

@@ -90,9 +90,9 @@ pub fn offboard_control_mode(t: f64, sp: Option<&px4::TrajectorySetpoint>) -> px
     px4::OffboardControlMode { timestamp: micros(t), position, velocity, ..Default::default() }
 }
 
-/// `/fmu/in/vehicle_command` for a supervisor command (to system 1, component 1, as PX4's
-/// offboard example addresses it).
-pub fn vehicle_command(t: f64, cmd: StackCommand) -> px4::VehicleCommand {
+/// `/fmu/in/vehicle_command` for a supervisor command, to PX4's `target` (system,
+/// component); from system 1, component 1, external, as PX4's offboard example sends it.
+pub fn vehicle_command(t: f64, cmd: StackCommand, target: (u8, u8)) -> px4::VehicleCommand {
     let (command, p) = match cmd {
         StackCommand::Arm => (px4::VehicleCommand::VEHICLE_CMD_COMPONENT_ARM_DISARM, [1.0, 0.0, 0.0]),
         StackCommand::Disarm => (px4::VehicleCommand::VEHICLE_CMD_COMPONENT_ARM_DISARM, [0.0, 0.0, 0.0]),
@@ -113,8 +113,8 @@ pub fn vehicle_command(t: f64, cmd: StackCommand) -> px4::VehicleCommand {
         param6: f64::NAN,
         param7: if takeoff { f32::NAN } else { 0.0 },
         command: u32::from(command),
-        target_system: 1,
-        target_component: 1,
+        target_system: target.0,
+        target_component: target.1,
         source_system: 1,
         source_component: 1,
         confirmation: 0,

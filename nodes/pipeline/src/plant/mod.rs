@@ -62,6 +62,9 @@ node_parameters! {
         pub home_amsl: f64 = 0.0,
         /// Interface px4/mavlink: MAVLink address of the bridge (udpout:HOST:PORT).
         pub mavlink_url: String = "udpout:127.0.0.1:14550".into(),
+        /// Interface px4: the emulated PX4's MAV_SYS_ID (vehicle_status.system_id; commands
+        /// for another system are ignored). SITL instance N is system N + 1.
+        pub px4_system_id: u8 = 1,
         /// Interface mavlink: the emulated ArduPilot's MAVLink system id (SYSID_THISMAV;
         /// its component is 1, MAV_COMP_ID_AUTOPILOT1).
         pub mavlink_system_id: u8 = 1,
@@ -144,6 +147,8 @@ pub struct PlantStepper {
     /// to those requests.
     mav_streams: crate::mavlink::Streams,
     mav_acks: Vec<crate::mavlink::MavMessage>,
+    /// Interface px4: the emulated PX4's system id.
+    px4_system_id: u8,
     home_amsl: f64,
     after_game_s: f64,
     /// MAVLink: the newest position target's time, ns (commands are dated by it).
@@ -160,7 +165,7 @@ impl PlantStepper {
     pub fn new(world: World, control_rate_hz: f64, lockstep: bool) -> Self {
         let last_sp = TrajectorySetpoint::hold(0.0, world.drone.pos);
         let clock = StepClock::new(control_rate_hz).starting_at(world.t_ns);
-        PlantStepper { world, clock, dt: 1.0 / control_rate_hz, lockstep, truth_period: 1, pending: StepJoin::default(), last_sp, gate: convert::FrameGate::default(), emulated: None, home_amsl: 0.0, after_game_s: 0.0, last_target_ns: -1, mav_streams: crate::mavlink::Streams::default(), mav_acks: Vec::new(), link_down: None, link_was_down: false, out: PlantOutput::default(), read: Read { clock: true, odometry: true, truth: true, score: true } }
+        PlantStepper { world, clock, dt: 1.0 / control_rate_hz, lockstep, truth_period: 1, pending: StepJoin::default(), last_sp, gate: convert::FrameGate::default(), emulated: None, home_amsl: 0.0, after_game_s: 0.0, last_target_ns: -1, mav_streams: crate::mavlink::Streams::default(), mav_acks: Vec::new(), px4_system_id: 1, link_down: None, link_was_down: false, out: PlantOutput::default(), read: Read { clock: true, odometry: true, truth: true, score: true } }
     }
 
     /// Writes the ground truth only every `period` steps (from the first): for a set in
@@ -186,6 +191,7 @@ impl PlantStepper {
             PlantInterface::Mavlink => Some((Firmware::Ardupilot, p.ardupilot.clone())),
         };
         s.emulated = stack.map(|(st, ap)| EmulatedAutopilot::new(st, ap, p.arena_pose.clone(), &s.world, p.lockstep));
+        s.px4_system_id = p.px4_system_id;
         s.home_amsl = p.home_amsl;
         s.link_down = (p.link_down_at_s >= 0.0).then_some((p.link_down_at_s, p.link_down_at_s + p.link_down_s));
         s.after_game_s = p.after_game_s;
@@ -236,6 +242,9 @@ impl PlantStepper {
     /// PX4's `/fmu/in/vehicle_command`; the answer comes out of `px4_acks`.
     pub fn px4_command(&mut self, m: &px4::VehicleCommand) {
         if self.link_is_down() {
+            return;
+        }
+        if !crate::px4::for_this_vehicle(m, self.px4_system_id) {
             return;
         }
         let home = self.home_amsl;
@@ -352,7 +361,7 @@ impl PlantStepper {
     pub fn px4_outputs(&self) -> Option<(px4::VehicleOdometry, px4::VehicleStatus, px4::BatteryStatus)> {
         let st = self.emulated.as_ref()?;
         let t = self.world.t;
-        Some((crate::px4::vehicle_odometry(&st.pose, &self.world.drone.state(t)), crate::px4::vehicle_status(t, &st.autopilot), crate::px4::battery_status(t, &st.autopilot)))
+        Some((crate::px4::vehicle_odometry(&st.pose, &self.world.drone.state(t)), crate::px4::vehicle_status(t, &st.autopilot, self.px4_system_id), crate::px4::battery_status(t, &st.autopilot)))
     }
 
     pub fn world(&self) -> &World {
