@@ -256,6 +256,9 @@ M = [
  ("the emulated PX4 takes commands for another system", "nodes/pipeline/src/px4.rs",
   "    m.target_system == 0 || m.target_system == system_id", "    m.target_system < 255 || m.target_system == system_id",
   ["cargo", "test", "--release", "-p", "pipeline", "--lib", "px4_takes_only"]),
+ ("the bridges guess landed from the height over PX4's land detector", "nodes/flight_bridge/src/lib.rs",
+  "        detector.map(|(_, l)| *l).or(self.stack_landed)", "        detector.map(|_| None).unwrap_or(None).or(self.stack_landed)",
+  ["cargo", "test", "--release", "-p", "flight_bridge", "--lib", "land_detector"]),
 ]
 only = sys.argv[1:]
 # A stopped run still restores the file it broke (the `finally` below).

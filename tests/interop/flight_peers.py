@@ -143,6 +143,7 @@ def px4(args):
     cmd_r = DataReader(dp, Topic(dp, "rt/fmu/in/vehicle_command", ct.get("px4_msgs/msg/VehicleCommand")), qos=PX4_IN)
     odom_w = DataWriter(dp, Topic(dp, "rt/fmu/out/vehicle_odometry", ct.get("px4_msgs/msg/VehicleOdometry")), qos=PX4_OUT)
     status_w = DataWriter(dp, Topic(dp, f"rt/fmu/out/{args.status_topic}", ct.get("px4_msgs/msg/VehicleStatus")), qos=PX4_OUT)
+    land_w = DataWriter(dp, Topic(dp, "rt/fmu/out/vehicle_land_detected", ct.get("px4_msgs/msg/VehicleLandDetected")), qos=PX4_OUT)
     r = Report()
     r.check(wait_matched(ocm_r, sp_r, cmd_r, odom_w, status_w, *ros.endpoints()), "the bridge's endpoints never matched ours")
     veh = Vehicle()
@@ -200,6 +201,8 @@ def px4(args):
         us = int(t * 1e6)
         odom_w.write(zero(ct, "px4_msgs/msg/VehicleOdometry", timestamp=us, timestamp_sample=us, pose_frame=1, position=[8.0, 2.0, -veh.z], q=[1.0, 0.0, 0.0, 0.0], velocity_frame=1, velocity=[0.0, 0.0, 0.0], angular_velocity=[0.0, 0.0, 0.0]))
         status_w.write(zero(ct, "px4_msgs/msg/VehicleStatus", timestamp=us, arming_state=2 if veh.armed else 1, nav_state=nav[veh.mode], nav_state_user_intention=nav[veh.mode], pre_flight_checks_pass=True, system_id=args.system_id, component_id=1))
+        # PX4's land detector, as PX4 publishes it beside the status.
+        land_w.write(zero(ct, "px4_msgs/msg/VehicleLandDetected", timestamp=us, landed=veh.landed, maybe_landed=veh.landed, ground_contact=veh.landed))
         st = ros.poll_status()
         if st and st[0] == "game" and game_since is None:
             game_since = t

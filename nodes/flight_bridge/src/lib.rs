@@ -61,6 +61,9 @@ pub struct VehicleLink {
     vehicle: Latest<VehicleView>,
     /// The stack's own landed flag, when its status carries one.
     stack_landed: Option<bool>,
+    /// The stack's land detector, when it reports apart (PX4's vehicle_land_detected), dated
+    /// as the status is.
+    land_detector: Latest<bool>,
     /// The battery's charge left, 0..1, when the stack reports it.
     battery: Option<f64>,
     drone: Option<DroneState>,
@@ -80,6 +83,7 @@ impl VehicleLink {
             low_since: None,
             vehicle: Latest::default(),
             stack_landed: None,
+            land_detector: Latest::default(),
             battery: None,
             drone: None,
             estimate: Latest::default(),
@@ -98,8 +102,17 @@ impl VehicleLink {
         self.lockstep
     }
 
-    fn landed(&self) -> bool {
-        self.stack_landed.unwrap_or_else(|| self.drone.as_ref().zip(self.low_since).is_some_and(|(d, s)| d.t - s >= 1.0))
+    /// Whether the vehicle is on the ground at `t`: its land detector's word when it gives
+    /// one (lockstep: the newest before `t`), else its status's landed flag, else the height
+    /// (low and slow for a second).
+    fn landed(&self, t: f64) -> bool {
+        let detector = if self.lockstep { self.land_detector.before(t) } else { self.land_detector.newest() };
+        detector.map(|(_, l)| *l).or(self.stack_landed).unwrap_or_else(|| self.drone.as_ref().zip(self.low_since).is_some_and(|(d, s)| d.t - s >= 1.0))
+    }
+
+    /// The stack's land detector at `t` (lockstep: its stamp; free-running: arrival).
+    pub fn land_detected(&mut self, t: f64, landed: bool) {
+        self.land_detector.put(t, landed);
     }
 
     /// The vehicle's status, heard at `t` (lockstep: its stamp; free-running: arrival).
@@ -156,7 +169,7 @@ impl VehicleLink {
 
     /// One supervisor tick at `t`.
     pub fn tick(&mut self, t: f64) -> Outputs {
-        let landed = self.landed();
+        let landed = self.landed(t);
         let (vehicle, estimate) = if self.lockstep { (self.vehicle.before(t), self.estimate.before(t)) } else { (self.vehicle.newest(), self.estimate.newest()) };
         let vehicle = vehicle.map(|(_, v)| VehicleView { landed, battery: self.battery, ..v.clone() });
         let inp = Inputs {
@@ -203,7 +216,7 @@ impl VehicleLink {
             link,
             armed: v.is_some_and(|v| v.armed),
             vehicle_mode: v.map_or("other".into(), |v| format!("{:?}", v.mode).to_lowercase()),
-            landed: self.landed(),
+            landed: self.landed(t),
         }
     }
 
@@ -353,6 +366,27 @@ mod tests {
         assert_eq!(l.before(1.0), None);
         l.put(1.5, 'x');
         assert_eq!(l.newest(), Some(&(2.0, 'b')), "an older sample does not replace a newer one");
+    }
+
+    /// PX4's land detector decides "landed" over the height guess, and in lockstep only from
+    /// its stamp on: a vehicle hovering at 1.5 m that PX4 calls landed at t = 2 is landed for
+    /// ticks after 2 s, not before; one low and slow for seconds that PX4 calls flying is not.
+    #[test]
+    fn the_stacks_land_detector_decides_landed_from_its_stamp() {
+        let limits = GameLimits { arena_size: 20.0, duration: 600.0 };
+        let mut link = VehicleLink::new(SupervisorParams::default(), limits, true, 0.1);
+        let at = |t: f64, z: f64| DroneState { t, pos: nalgebra::Vector3::new(5.0, 5.0, z), vel: nalgebra::Vector3::zeros(), yaw: 0.0 };
+        link.drone(at(1.0, 1.5));
+        link.land_detected(2.0, true);
+        assert!(!link.status(2.0).landed, "stamped 2 s: not before a tick after it");
+        assert!(link.status(2.02).landed);
+        let mut low = VehicleLink::new(SupervisorParams::default(), limits, false, 0.1);
+        for k in 0..200 {
+            low.drone(at(f64::from(k) * 0.02, 0.05));
+        }
+        assert!(low.status(4.0).landed, "no land detector: low and slow for 4 s is landed");
+        low.land_detected(3.9, false);
+        assert!(!low.status(4.0).landed, "the land detector says flying");
     }
 
     /// The supervisor's transitions of a short lockstep start: the vehicle on the ground,

@@ -75,13 +75,16 @@ pub const FMU_VEHICLE_STATUS_V0: TopicDef<px4_msgs::msg::VehicleStatus> = TopicD
 pub const FMU_BATTERY_STATUS: TopicDef<px4_msgs::msg::BatteryStatus> = TopicDef::new("fmu/out/battery_status", Qos::BestEffortLatched(1), "PX4 1.16 (sim_plant interface:=px4)", &["px4_bridge"])
     .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
     .because(FMU_OUT);
+pub const FMU_LAND_DETECTED: TopicDef<px4_msgs::msg::VehicleLandDetected> = TopicDef::new("fmu/out/vehicle_land_detected", Qos::BestEffortLatched(1), "PX4 (sim_plant interface:=px4)", &["px4_bridge"])
+    .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
+    .because(FMU_OUT);
 pub const FMU_COMMAND_ACK: TopicDef<px4_msgs::msg::VehicleCommandAck> = TopicDef::new("fmu/out/vehicle_command_ack", Qos::BestEffortLatched(1), "PX4 (sim_plant interface:=px4)", &["px4_bridge"])
     .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
     .because(FMU_OUT);
 
 /// Every topic, in the order of the data flow.
 pub fn all() -> Vec<TopicRow> {
-    vec![CLOCK.row(), DETECTIONS.row(), DRONE_ODOM.row(), GROUND_TRUTH.row(), SCORE.row(), ARENA_STATE.row(), DECISION.row(), PLANNER_STATUS.row(), SETPOINT.row(), MARKERS.row(), STATIC_MARKERS.row(), TF.row(), TF_STATIC.row(), SUPERVISOR_STATUS.row(), FMU_OFFBOARD_MODE.row(), FMU_TRAJECTORY_SETPOINT.row(), FMU_VEHICLE_COMMAND.row(), FMU_VEHICLE_ODOMETRY.row(), FMU_VEHICLE_STATUS.row(), FMU_VEHICLE_STATUS_V0.row(), FMU_BATTERY_STATUS.row(), FMU_COMMAND_ACK.row()]
+    vec![CLOCK.row(), DETECTIONS.row(), DRONE_ODOM.row(), GROUND_TRUTH.row(), SCORE.row(), ARENA_STATE.row(), DECISION.row(), PLANNER_STATUS.row(), SETPOINT.row(), MARKERS.row(), STATIC_MARKERS.row(), TF.row(), TF_STATIC.row(), SUPERVISOR_STATUS.row(), FMU_OFFBOARD_MODE.row(), FMU_TRAJECTORY_SETPOINT.row(), FMU_VEHICLE_COMMAND.row(), FMU_VEHICLE_ODOMETRY.row(), FMU_VEHICLE_STATUS.row(), FMU_VEHICLE_STATUS_V0.row(), FMU_BATTERY_STATUS.row(), FMU_LAND_DETECTED.row(), FMU_COMMAND_ACK.row()]
 }
 
 #[cfg(test)]

@@ -110,6 +110,12 @@ pub fn vehicle_status(t: f64, ap: &Autopilot, system_id: u8) -> px4::VehicleStat
     }
 }
 
+/// PX4's land detector as it publishes it (`vehicle_land_detected`): landed, and the stages
+/// before it (maybe landed, ground contact) with it.
+pub fn land_detected(t: f64, ap: &Autopilot) -> px4::VehicleLandDetected {
+    px4::VehicleLandDetected { timestamp: micros(t), landed: ap.landed, maybe_landed: ap.landed, ground_contact: ap.landed, at_rest: ap.landed, ..Default::default() }
+}
+
 /// Whether PX4 (MAV_SYS_ID `system_id`) takes a vehicle command: one addressed to its system
 /// or to all (`target_system` 0); it ignores, and does not answer, one for another vehicle.
 pub fn for_this_vehicle(m: &px4::VehicleCommand, system_id: u8) -> bool {

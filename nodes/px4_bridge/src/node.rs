@@ -153,6 +153,7 @@ pub enum FromPx4 {
     Status(px4::VehicleStatus),
     Ack(px4::VehicleCommandAck),
     Battery(px4::BatteryStatus),
+    LandDetected(px4::VehicleLandDetected),
 }
 
 /// The bridge's writers of PX4's `/fmu/in/*`.
@@ -182,6 +183,7 @@ impl flight_bridge::host::BridgeNode for Px4Bridge {
             Px4Version::V1_15 => inbox.subscribe(ros, &topics::FMU_VEHICLE_STATUS_V0, |m| BridgeInput::Vehicle(FromPx4::Status(m)))?,
         }
         inbox.subscribe(ros, &topics::FMU_COMMAND_ACK, |m| BridgeInput::Vehicle(FromPx4::Ack(m)))?;
+        inbox.subscribe(ros, &topics::FMU_LAND_DETECTED, |m| BridgeInput::Vehicle(FromPx4::LandDetected(m)))?;
         if p.px4_version == Px4Version::V1_16 {
             inbox.subscribe(ros, &topics::FMU_BATTERY_STATUS, |m| BridgeInput::Vehicle(FromPx4::Battery(m)))?;
         }
@@ -205,6 +207,10 @@ impl flight_bridge::host::BridgeNode for Px4Bridge {
             FromPx4::Odometry(m) => return self.odometry(&m).map(Some),
             FromPx4::Status(m) => self.status(&m, now),
             FromPx4::Battery(m) => self.link.battery(conv::battery_from(&m)),
+            FromPx4::LandDetected(m) => {
+                let t = if self.link.lockstep() { conv::seconds_of(m.timestamp) } else { now };
+                self.link.land_detected(t, m.landed);
+            }
             FromPx4::Ack(a) => {
                 if a.result != px4::VehicleCommandAck::VEHICLE_CMD_RESULT_ACCEPTED && a.result != px4::VehicleCommandAck::VEHICLE_CMD_RESULT_IN_PROGRESS {
                     log::warn!("PX4 refused command {} (result {})", a.command, a.result);

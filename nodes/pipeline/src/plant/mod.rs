@@ -356,12 +356,12 @@ impl PlantStepper {
         }
     }
 
-    /// PX4's `/fmu/out/vehicle_odometry`, `/fmu/out/vehicle_status` and
-    /// `/fmu/out/battery_status` of the current step.
-    pub fn px4_outputs(&self) -> Option<(px4::VehicleOdometry, px4::VehicleStatus, px4::BatteryStatus)> {
+    /// PX4's `/fmu/out/vehicle_odometry`, `/fmu/out/vehicle_status`,
+    /// `/fmu/out/battery_status` and `/fmu/out/vehicle_land_detected` of the current step.
+    pub fn px4_outputs(&self) -> Option<(px4::VehicleOdometry, px4::VehicleStatus, px4::BatteryStatus, px4::VehicleLandDetected)> {
         let st = self.emulated.as_ref()?;
         let t = self.world.t;
-        Some((crate::px4::vehicle_odometry(&st.pose, &self.world.drone.state(t)), crate::px4::vehicle_status(t, &st.autopilot, self.px4_system_id), crate::px4::battery_status(t, &st.autopilot)))
+        Some((crate::px4::vehicle_odometry(&st.pose, &self.world.drone.state(t)), crate::px4::vehicle_status(t, &st.autopilot, self.px4_system_id), crate::px4::battery_status(t, &st.autopilot), crate::px4::land_detected(t, &st.autopilot)))
     }
 
     pub fn world(&self) -> &World {

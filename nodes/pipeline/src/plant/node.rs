@@ -54,7 +54,7 @@ pub fn run() {
                     Px4Version::V1_16 => ros.publisher(&topics::FMU_VEHICLE_STATUS)?,
                     Px4Version::V1_15 => ros.publisher(&topics::FMU_VEHICLE_STATUS_V0)?,
                 };
-                Some((ros.publisher(&topics::FMU_VEHICLE_ODOMETRY)?, status, ros.publisher(&topics::FMU_COMMAND_ACK)?, ros.publisher(&topics::FMU_BATTERY_STATUS)?))
+                Some((ros.publisher(&topics::FMU_VEHICLE_ODOMETRY)?, status, ros.publisher(&topics::FMU_COMMAND_ACK)?, ros.publisher(&topics::FMU_BATTERY_STATUS)?, ros.publisher(&topics::FMU_LAND_DETECTED)?))
             }
             _ => None,
         };
@@ -75,12 +75,13 @@ pub fn run() {
             if let Some(odom_pub) = &odom_pub {
                 let _ = odom_pub.publish(plant.odometry());
             }
-            if let (Some((odom, status, ack, battery)), Some((o, st, b))) = (&px4_pubs, plant.px4_outputs()) {
+            if let (Some((odom, status, ack, battery, land)), Some((o, st, b, l))) = (&px4_pubs, plant.px4_outputs()) {
                 for a in plant.px4_acks() {
                     let _ = ack.publish(a);
                 }
                 let _ = status.publish(st);
                 let _ = battery.publish(b);
+                let _ = land.publish(l);
                 let _ = odom.publish(o);
             }
             if let Some(link) = mav.as_mut() {
