@@ -259,6 +259,9 @@ M = [
  ("the bridges guess landed from the height over PX4's land detector", "nodes/flight_bridge/src/lib.rs",
   "        detector.map(|(_, l)| *l).or(self.stack_landed)", "        detector.map(|_| None).unwrap_or(None).or(self.stack_landed)",
   ["cargo", "test", "--release", "-p", "flight_bridge", "--lib", "land_detector"]),
+ ("a negative COM_DISARM_PRFLT still disarms", "nodes/cores/sim_plant/src/autopilot.rs",
+  "            let never_flew = self.params.disarm_preflight_s > 0.0 && self.mode", "            let never_flew = self.mode",
+  ["cargo", "test", "--release", "-p", "sim_plant", "--lib", "com_disarm_prflt"]),
 ]
 only = sys.argv[1:]
 # A stopped run still restores the file it broke (the `finally` below).

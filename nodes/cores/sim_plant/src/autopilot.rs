@@ -60,7 +60,8 @@ pub struct AutopilotParams {
     /// PX4 COM_DISARM_LAND / ArduPilot DISARM_DELAY: disarm this long after touchdown, s;
     /// negative (PX4) or zero (ArduPilot): never.
     pub disarm_land_s: f64,
-    /// PX4 COM_DISARM_PRFLT: disarm when armed on the ground this long without taking off, s.
+    /// PX4 COM_DISARM_PRFLT: disarm when armed on the ground this long without taking off, s;
+    /// zero or negative (-1 in PX4's parameter reference) disables it.
     pub disarm_preflight_s: f64,
     /// Land detector trigger time: on the ground, not climbing, this long, s.
     pub land_trigger_s: f64,
@@ -97,7 +98,7 @@ impl AutopilotParams {
             ("offboard_min_rate_hz", self.offboard_min_rate_hz, 0.0, 100.0),
             ("stream_loss_s", self.stream_loss_s, 0.05, 60.0),
             ("disarm_land_s", self.disarm_land_s, -1.0, 600.0),
-            ("disarm_preflight_s", self.disarm_preflight_s, 0.0, 600.0),
+            ("disarm_preflight_s", self.disarm_preflight_s, -1.0, 600.0),
             ("land_trigger_s", self.land_trigger_s, 0.0, 10.0),
             ("takeoff_alt", self.takeoff_alt, 0.2, 100.0),
             ("land_speed", self.land_speed, 0.05, 5.0),
@@ -336,7 +337,7 @@ impl Autopilot {
                 Firmware::Ardupilot if self.mode == Mode::Land => Some(0.0),
                 Firmware::Ardupilot => (self.params.disarm_land_s > 0.0).then_some(self.params.disarm_land_s),
             };
-            let never_flew = self.mode != Mode::Land && t - self.armed_at >= self.params.disarm_preflight_s && since <= self.armed_at + 1e-9;
+            let never_flew = self.params.disarm_preflight_s > 0.0 && self.mode != Mode::Land && t - self.armed_at >= self.params.disarm_preflight_s && since <= self.armed_at + 1e-9;
             if delay.is_some_and(|d| t - since >= d) || never_flew {
                 self.armed = false;
                 self.mode = Mode::Idle;
@@ -475,5 +476,18 @@ mod tests {
         ap.command(11.0, Command::Takeoff(None), &d).unwrap();
         let t = run(&mut ap, &mut d, 11.0, 3.0, |_, _| {});
         assert_eq!(ap.command(t, Command::Disarm, &d), Err(Refusal::InAir));
+    }
+
+    /// PX4's parameter reference: COM_DISARM_PRFLT -1 disables the auto-disarm of a vehicle
+    /// armed on the ground; it stays armed a minute later.
+    #[test]
+    fn a_negative_com_disarm_prflt_never_disarms_a_vehicle_waiting_on_the_ground() {
+        let mut d = Drone::landed_at(Vector2::new(1.0, 1.0));
+        let params = AutopilotParams { disarm_preflight_s: -1.0, ..AutopilotParams::for_stack(Firmware::Px4) };
+        assert!(params.validate().is_ok());
+        let mut ap = Autopilot::new(Firmware::Px4, params, &d);
+        ap.command(0.0, Command::Arm, &d).unwrap();
+        run(&mut ap, &mut d, 0.0, 60.0, |_, _| {});
+        assert!(ap.armed, "COM_DISARM_PRFLT = -1 disables the pre-flight disarm");
     }
 }
