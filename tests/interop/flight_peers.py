@@ -82,16 +82,26 @@ def quantiles(xs):
     return {"n": len(xs), "p50": q(0.5), "p99": q(0.99), "max": xs[-1]}
 
 
+# The namespace the bridge runs in (its `__ns`, e.g. "px4_1"): its relative topic names
+# are under it, as a namespaced PX4's /fmu topics are (uXRCE-DDS agent with -n).
+NS = ""
+
+
+def rt(name):
+    """The DDS topic of ROS topic `name` (relative, so in the namespace)."""
+    return f"rt/{NS}/{name}" if NS else f"rt/{name}"
+
+
 class RosSide:
     """The node set's side of the bridge: planner setpoints and arena states in, odometry
     and the supervisor's status out."""
 
     def __init__(self, dp, ct):
         self.ct = ct
-        self.sp_w = DataWriter(dp, Topic(dp, "rt/planner/setpoint", ct.get("shepherd_msgs/msg/TrajectorySetpoint")), qos=RELIABLE)
-        self.state_w = DataWriter(dp, Topic(dp, "rt/arena/state", ct.get("shepherd_msgs/msg/ArenaState")), qos=RELIABLE)
-        self.odom_r = DataReader(dp, Topic(dp, "rt/drone/odom", ct.get("nav_msgs/msg/Odometry")), qos=SENSOR)
-        self.status_r = DataReader(dp, Topic(dp, "rt/supervisor/status", ct.get("shepherd_msgs/msg/SupervisorStatus")), qos=LATCHED)
+        self.sp_w = DataWriter(dp, Topic(dp, rt("planner/setpoint"), ct.get("shepherd_msgs/msg/TrajectorySetpoint")), qos=RELIABLE)
+        self.state_w = DataWriter(dp, Topic(dp, rt("arena/state"), ct.get("shepherd_msgs/msg/ArenaState")), qos=RELIABLE)
+        self.odom_r = DataReader(dp, Topic(dp, rt("drone/odom"), ct.get("nav_msgs/msg/Odometry")), qos=SENSOR)
+        self.status_r = DataReader(dp, Topic(dp, rt("supervisor/status"), ct.get("shepherd_msgs/msg/SupervisorStatus")), qos=LATCHED)
         self.statuses = []
 
     def endpoints(self):
@@ -138,12 +148,12 @@ def px4(args):
     ct = msgtypes.CycloneTypes(msgtypes.typestore()[1])
     dp = DomainParticipant(0)
     ros = RosSide(dp, ct)
-    ocm_r = DataReader(dp, Topic(dp, "rt/fmu/in/offboard_control_mode", ct.get("px4_msgs/msg/OffboardControlMode")), qos=PX4_IN)
-    sp_r = DataReader(dp, Topic(dp, "rt/fmu/in/trajectory_setpoint", ct.get("px4_msgs/msg/TrajectorySetpoint")), qos=PX4_IN)
-    cmd_r = DataReader(dp, Topic(dp, "rt/fmu/in/vehicle_command", ct.get("px4_msgs/msg/VehicleCommand")), qos=PX4_IN)
-    odom_w = DataWriter(dp, Topic(dp, "rt/fmu/out/vehicle_odometry", ct.get("px4_msgs/msg/VehicleOdometry")), qos=PX4_OUT)
-    status_w = DataWriter(dp, Topic(dp, f"rt/fmu/out/{args.status_topic}", ct.get("px4_msgs/msg/VehicleStatus")), qos=PX4_OUT)
-    land_w = DataWriter(dp, Topic(dp, "rt/fmu/out/vehicle_land_detected", ct.get("px4_msgs/msg/VehicleLandDetected")), qos=PX4_OUT)
+    ocm_r = DataReader(dp, Topic(dp, rt("fmu/in/offboard_control_mode"), ct.get("px4_msgs/msg/OffboardControlMode")), qos=PX4_IN)
+    sp_r = DataReader(dp, Topic(dp, rt("fmu/in/trajectory_setpoint"), ct.get("px4_msgs/msg/TrajectorySetpoint")), qos=PX4_IN)
+    cmd_r = DataReader(dp, Topic(dp, rt("fmu/in/vehicle_command"), ct.get("px4_msgs/msg/VehicleCommand")), qos=PX4_IN)
+    odom_w = DataWriter(dp, Topic(dp, rt("fmu/out/vehicle_odometry"), ct.get("px4_msgs/msg/VehicleOdometry")), qos=PX4_OUT)
+    status_w = DataWriter(dp, Topic(dp, rt(f"fmu/out/{args.status_topic}"), ct.get("px4_msgs/msg/VehicleStatus")), qos=PX4_OUT)
+    land_w = DataWriter(dp, Topic(dp, rt("fmu/out/vehicle_land_detected"), ct.get("px4_msgs/msg/VehicleLandDetected")), qos=PX4_OUT)
     r = Report()
     r.check(wait_matched(ocm_r, sp_r, cmd_r, odom_w, status_w, *ros.endpoints()), "the bridge's endpoints never matched ours")
     veh = Vehicle()
@@ -270,7 +280,7 @@ def mavlink(args):
     ros = RosSide(dp, ct)
     r = Report()
     r.check(wait_matched(*ros.endpoints()), "the bridge's DDS endpoints never matched ours")
-    mav = mavutil.mavlink_connection(f"udpout:127.0.0.1:{args.port}", source_system=1, source_component=1, dialect="common")
+    mav = mavutil.mavlink_connection(f"udpout:127.0.0.1:{args.port}", source_system=args.system_id, source_component=1, dialect="common")
     m = mav.mav
     GUIDED, LOITER, LAND, STABILIZE = 4, 5, 9, 0
     veh = Vehicle()
@@ -293,6 +303,7 @@ def mavlink(args):
         return group_rate.get(mid)
 
     beats, targets, commands = [], [], []
+    cmd_targets = set()
     sent, latencies = {}, []
     t0 = time.time()
     last_beat = -1.0
@@ -331,6 +342,10 @@ def mavlink(args):
                             group_rate[mid] = 1.0 / msg.req_message_rate
                         next_due[mid] = time.time()
             elif kind == "COMMAND_LONG":
+                cmd_targets.add((msg.target_system, msg.target_component))
+                # ArduPilot handles what is for its system or for all (MAVLink_routing.cpp).
+                if msg.target_system not in (0, args.system_id):
+                    continue
                 commands.append([msg.command, msg.param1, msg.param2, msg.param7])
                 result = 0
                 if msg.command == 511:
@@ -443,6 +458,9 @@ def mavlink(args):
         r.check(abs(tr.vy - 0.5) < 1e-5 and abs(tr.vx) < 1e-5, f"0.5 m/s east is vy = 0.5: got vx {tr.vx} vy {tr.vy}")
         r.check(abs(tr.vz - 1.5 * (-(CRUISE - veh.z))) < 0.05 or abs(tr.vz) < 1.0, f"vz closes the altitude error: {tr.vz}")
     names = [c[0] for c in commands]
+    r.check(cmd_targets == {(args.system_id, 1)}, f"every command addressed to the autopilot's system {args.system_id}, component 1 (its heartbeat's): saw {sorted(cmd_targets)}")
+    tgt = {(x.target_system, x.target_component) for x in targets}
+    r.check(tgt == {(args.system_id, 1)}, f"every position target addressed to system {args.system_id}: saw {sorted(tgt)}")
     r.check([176, 4.0] in [[c[0], c[2]] for c in commands] and 400 in names and 22 in names, f"GUIDED, arm and take-off expected: {commands[:6]}")
     takeoff = [c for c in commands if c[0] == 22]
     r.check(bool(takeoff) and abs(takeoff[0][3] - CRUISE) < 1e-5, f"take-off param7 = cruise altitude: {takeoff[:1]}")
@@ -479,7 +497,7 @@ def push(args):
     """Plays a planner gone wrong: a setpoint at (x, y, z) in map, at 50 Hz."""
     ct = msgtypes.CycloneTypes(msgtypes.typestore()[1])
     dp = DomainParticipant(0)
-    w = DataWriter(dp, Topic(dp, "rt/planner/setpoint", ct.get("shepherd_msgs/msg/TrajectorySetpoint")), qos=RELIABLE)
+    w = DataWriter(dp, Topic(dp, rt("planner/setpoint"), ct.get("shepherd_msgs/msg/TrajectorySetpoint")), qos=RELIABLE)
     r = Report()
     r.check(wait_matched(w), "no bridge took our setpoints")
     nan = float("nan")
@@ -509,7 +527,12 @@ def main():
     b.add_argument("--seconds", type=float, default=40.0)
     b.add_argument("--port", type=int, default=14550)
     b.add_argument("--legacy-streams", action="store_true", help="refuse SET_MESSAGE_INTERVAL (an autopilot with stream groups only)")
+    b.add_argument("--system-id", type=int, default=1, help="SYSID_THISMAV (ArduPilot's default is 1)")
+    for p in (a, b):
+        p.add_argument("--ns", default="", help="the bridge's namespace (its topics are under it)")
     args = ap.parse_args()
+    global NS
+    NS = getattr(args, "ns", "").strip("/")
     r = {"px4": px4, "mavlink": mavlink, "push": push}[args.cmd](args)
     r.data["errors"] = r.errors
     print(json.dumps(r.data))
