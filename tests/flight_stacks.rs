@@ -78,25 +78,26 @@ fn px4_bridge_reads_px4_1_15s_unversioned_status() {
     assert!(states.contains(&"game") && states.contains(&"done"), "{states:?}");
 }
 
-/// Issue 18, item 3: two PX4s in one graph, SITL instances 1 and 2 (MAV_SYS_ID 2 and 3)
-/// under the namespaces `px4_1` and `px4_2` (as the uXRCE-DDS agent names them), each with
-/// its own bridge in its namespace: each PX4 peer flies the whole sequence and sees every
-/// command addressed to its own system id, none to the other's.
-#[test]
-fn two_px4s_in_one_graph_are_each_commanded_by_their_own_id() {
+/// Two bridges of kind `bridge` (each with its own `bridge_args`) and two peers (each with
+/// its `peer_args`) in one namespace, the peers at once; their reports, each checked
+/// error-free.
+fn two_vehicles(name: &str, bridge: &str, bridge_args: [&str; 2], peer_args: [&str; 2]) -> Vec<serde_json::Value> {
     let _serial = netns::serial();
     require_bridges();
-    let d = dir("two-px4");
+    let d = dir(name);
+    let (bin, py, peers) = (netns::bin(bridge), netns::python(), peers());
     let script = format!(
-        "for n in 1 2; do {bridge} --ros-args -r __ns:=/px4_$n -p supervisor.hold_s:=1.0 -p supervisor.takeoff_altitude:=1.6 2> bridge$n.log & done
-         {py} {peers} px4 --seconds 40 --ns px4_1 --system-id 2 > peer1.json & P1=$!
-         {py} {peers} px4 --seconds 40 --ns px4_2 --system-id 3 > peer2.json; s2=$?
-         wait $P1; s1=$?
-         pkill -INT -f '^{bridge} '; wait
+        "{bin} --ros-args -p supervisor.hold_s:=1.0 -p supervisor.takeoff_altitude:=1.6 {b1} 2> bridge1.log &\n\
+         {bin} --ros-args -p supervisor.hold_s:=1.0 -p supervisor.takeoff_altitude:=1.6 {b2} 2> bridge2.log &\n\
+         {py} {peers} {p1} > peer1.json & P1=$!\n\
+         {py} {peers} {p2} > peer2.json; s2=$?\n\
+         wait $P1; s1=$?\n\
+         pkill -INT -f '^{bin} '; wait\n\
          cat peer1.json; echo; cat peer2.json; exit $((s1 + s2))",
-        bridge = netns::bin("px4_bridge"),
-        py = netns::python(),
-        peers = peers(),
+        b1 = bridge_args[0],
+        b2 = bridge_args[1],
+        p1 = peer_args[0],
+        p2 = peer_args[1],
     );
     let out = netns::isolated(&script, "").current_dir(&d).env("PYTHONPATH", root().join("tests/interop")).output().unwrap();
     let text = String::from_utf8_lossy(&out.stdout).to_string();
@@ -104,11 +105,23 @@ fn two_px4s_in_one_graph_are_each_commanded_by_their_own_id() {
     let logs: String = (1..=2).map(|n| std::fs::read_to_string(d.join(format!("bridge{n}.log"))).unwrap_or_default()).collect::<Vec<_>>().join("\n---\n");
     assert_eq!(reports.len(), 2, "two reports: {text}\n{}\n{logs}", String::from_utf8_lossy(&out.stderr));
     for (k, r) in reports.iter().enumerate() {
-        assert_eq!(r["errors"].as_array().map(Vec::len), Some(0), "PX4 {}: {r}\nbridge logs:\n{logs}", k + 1);
+        assert_eq!(r["errors"].as_array().map(Vec::len), Some(0), "{name}, vehicle {}: {r}\nbridge logs:\n{logs}", k + 1);
+    }
+    std::fs::remove_dir_all(&d).ok();
+    reports
+}
+
+/// Issue 18, item 3: two PX4s in one graph, SITL instances 1 and 2 (MAV_SYS_ID 2 and 3)
+/// under the namespaces `px4_1` and `px4_2` (as the uXRCE-DDS agent names them), each with
+/// its own bridge in its namespace: each PX4 peer flies the whole sequence and sees every
+/// command addressed to its own system id, none to the other's.
+#[test]
+fn two_px4s_in_one_graph_are_each_commanded_by_their_own_id() {
+    let reports = two_vehicles("two-px4", "px4_bridge", ["-r __ns:=/px4_1", "-r __ns:=/px4_2"], ["px4 --seconds 40 --ns px4_1 --system-id 2", "px4 --seconds 40 --ns px4_2 --system-id 3"]);
+    for (k, r) in reports.iter().enumerate() {
         let states: Vec<&str> = r["states"].as_array().unwrap().iter().map(|s| s[0].as_str().unwrap()).collect();
         assert!(states.contains(&"game") && states.contains(&"done"), "PX4 {}: {states:?}", k + 1);
     }
-    std::fs::remove_dir_all(&d).ok();
 }
 
 /// Issue 18, item 3: two ArduPilots (SYSID_THISMAV 2 and 3), each on its own link to its
@@ -116,29 +129,12 @@ fn two_px4s_in_one_graph_are_each_commanded_by_their_own_id() {
 /// flies the whole sequence with every command and target addressed to it.
 #[test]
 fn two_ardupilots_are_each_commanded_by_their_own_id() {
-    let _serial = netns::serial();
-    require_bridges();
-    let d = dir("two-ardupilot");
-    let script = format!(
-        "for n in 1 2; do {bridge} --ros-args -r __ns:=/copter_$n -p mavlink_url:=udpin:127.0.0.1:1455$n -p supervisor.hold_s:=1.0 -p supervisor.takeoff_altitude:=1.6 2> bridge$n.log & done\n\
-         {py} {peers} mavlink --seconds 40 --ns copter_1 --port 14551 --system-id 2 > peer1.json & P1=$!\n\
-         {py} {peers} mavlink --seconds 40 --ns copter_2 --port 14552 --system-id 3 > peer2.json; s2=$?\n\
-         wait $P1; s1=$?\n\
-         pkill -INT -f '^{bridge} '; wait\n\
-         cat peer1.json; echo; cat peer2.json; exit $((s1 + s2))",
-        bridge = netns::bin("mavlink_bridge"),
-        py = netns::python(),
-        peers = peers(),
+    two_vehicles(
+        "two-ardupilot",
+        "mavlink_bridge",
+        ["-r __ns:=/copter_1 -p mavlink_url:=udpin:127.0.0.1:14551", "-r __ns:=/copter_2 -p mavlink_url:=udpin:127.0.0.1:14552"],
+        ["mavlink --seconds 40 --ns copter_1 --port 14551 --system-id 2", "mavlink --seconds 40 --ns copter_2 --port 14552 --system-id 3"],
     );
-    let out = netns::isolated(&script, "").current_dir(&d).env("PYTHONPATH", root().join("tests/interop")).output().unwrap();
-    let text = String::from_utf8_lossy(&out.stdout).to_string();
-    let reports: Vec<serde_json::Value> = text.lines().filter(|l| l.starts_with('{')).map(|l| serde_json::from_str(l).unwrap()).collect();
-    let logs: String = (1..=2).map(|n| std::fs::read_to_string(d.join(format!("bridge{n}.log"))).unwrap_or_default()).collect::<Vec<_>>().join("\n---\n");
-    assert_eq!(reports.len(), 2, "two reports: {text}\n{}\n{logs}", String::from_utf8_lossy(&out.stderr));
-    for (k, r) in reports.iter().enumerate() {
-        assert_eq!(r["errors"].as_array().map(Vec::len), Some(0), "ArduPilot {}: {r}\nbridge logs:\n{logs}", k + 1);
-    }
-    std::fs::remove_dir_all(&d).ok();
 }
 
 #[test]

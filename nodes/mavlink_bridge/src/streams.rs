@@ -15,14 +15,7 @@ use mavlink::dialects::common::{MavCmd, COMMAND_LONG_DATA};
 
 use crate::wire::MavMessage;
 
-/// MAVLink common message ids the bridge reads.
-pub mod ids {
-    pub const SYS_STATUS: u32 = 1;
-    pub const ATTITUDE: u32 = 30;
-    pub const ATTITUDE_QUATERNION: u32 = 31;
-    pub const LOCAL_POSITION_NED: u32 = 32;
-    pub const EXTENDED_SYS_STATE: u32 = 245;
-}
+pub use crate::wire::ids;
 
 /// A stream the bridge needs: the message ids that serve (the first is asked for), at what
 /// interval, and the data-stream group that carries one of them.

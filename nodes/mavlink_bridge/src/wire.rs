@@ -24,6 +24,17 @@ use shepherd_msgs::nav_msgs::msg::Odometry;
 
 use node_kit::convert::ConvertError;
 
+/// The MAVLink message ids both sides read and stream (the mavlink crate's own, `MessageData::ID`).
+pub mod ids {
+    use mavlink::dialects::common as c;
+    use mavlink::MessageData;
+    pub const SYS_STATUS: u32 = c::SYS_STATUS_DATA::ID;
+    pub const ATTITUDE: u32 = c::ATTITUDE_DATA::ID;
+    pub const ATTITUDE_QUATERNION: u32 = c::ATTITUDE_QUATERNION_DATA::ID;
+    pub const LOCAL_POSITION_NED: u32 = c::LOCAL_POSITION_NED_DATA::ID;
+    pub const EXTENDED_SYS_STATE: u32 = c::EXTENDED_SYS_STATE_DATA::ID;
+}
+
 /// ArduCopter's flight mode numbers (`custom_mode`, ArduCopter mode.h).
 pub mod copter_mode {
     pub const STABILIZE: u32 = 0;

@@ -18,7 +18,7 @@ pub use mavlink::dialects::common::{MavCmd, COMMAND_ACK_DATA};
 // what ArduPilot's stream groups still answer, and what older ground stations send.
 #[allow(deprecated)]
 pub use mavlink::dialects::common::REQUEST_DATA_STREAM_DATA as MavStreamRequest;
-pub use mavlink_bridge::wire::{boot_ms, copter_mode, f32s, Link, MavCommand, MavHeader, MavMessage, MavTarget, FORCE_MAGIC};
+pub use mavlink_bridge::wire::{boot_ms, copter_mode, f32s, ids, Link, MavCommand, MavHeader, MavMessage, MavTarget, FORCE_MAGIC};
 
 /// What an ArduPilot streams on a link (ArduPilot's GCS_MAVLink, `GCS_Common.cpp` and
 /// `GCS_MAVLink_Parameters.cpp`): `HEARTBEAT` once a second from boot and nothing else until
@@ -46,15 +46,6 @@ pub struct Streams {
 /// (attitude before position, so odometry pairs a position with the same step's attitude).
 pub const STREAMABLE: [u32; 5] = [ids::SYS_STATUS, ids::ATTITUDE, ids::ATTITUDE_QUATERNION, ids::LOCAL_POSITION_NED, ids::EXTENDED_SYS_STATE];
 
-/// MAVLink common message ids.
-pub mod ids {
-    pub const HEARTBEAT: u32 = 0;
-    pub const SYS_STATUS: u32 = 1;
-    pub const ATTITUDE: u32 = 30;
-    pub const ATTITUDE_QUATERNION: u32 = 31;
-    pub const LOCAL_POSITION_NED: u32 = 32;
-    pub const EXTENDED_SYS_STATE: u32 = 245;
-}
 
 impl Streams {
     /// `MAV_CMD_SET_MESSAGE_INTERVAL` (param1, param2, param3) at game time `t_ns`: the
