@@ -250,6 +250,14 @@ fn collect_srv(dir: &Path, pkg: &str, defs: &mut BTreeMap<(String, String), MsgD
     }
 }
 
+/// The `"package"` an UPSTREAM.json declares, if any.
+fn declared_package(dir: &Path) -> Option<String> {
+    let text = std::fs::read_to_string(dir.join("UPSTREAM.json")).ok()?;
+    let line = text.lines().find(|l| l.trim_start().starts_with("\"package\""))?;
+    let value = line.split_once(':')?.1.trim().trim_end_matches(',').trim();
+    Some(value.trim_matches('"').to_string())
+}
+
 fn main() {
     let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap());
     let mut defs = BTreeMap::new();
@@ -257,10 +265,14 @@ fn main() {
     let upstream = root.join("upstream");
     let mut pkgs: Vec<PathBuf> = std::fs::read_dir(&upstream).unwrap().map(|e| e.unwrap().path()).filter(|p| p.is_dir()).collect();
     pkgs.sort();
+    // A directory of another release's layouts names the ROS package they belong to in its
+    // UPSTREAM.json ("package"); the directory name then only names the Rust module.
+    let mut ros_pkg: BTreeMap<String, String> = BTreeMap::new();
     for p in pkgs {
         let pkg = p.file_name().unwrap().to_str().unwrap().to_string();
         collect(&p.join("msg"), &pkg, &mut defs);
         collect_srv(&p.join("srv"), &pkg, &mut defs);
+        ros_pkg.insert(pkg.clone(), declared_package(&p).unwrap_or(pkg));
     }
     println!("cargo:rerun-if-changed=msg");
     println!("cargo:rerun-if-changed=upstream");
@@ -271,10 +283,12 @@ fn main() {
         m
     });
     let mut registry = String::new();
+    let mut versioned = String::new();
     let mut each = String::new();
     let mut srv_each = String::new();
-    for (pkg, list) in &by_pkg {
-        let _ = writeln!(out, "pub mod {pkg} {{");
+    for (module, list) in &by_pkg {
+        let pkg = ros_pkg.get(*module).map(String::as_str).unwrap_or(module);
+        let _ = writeln!(out, "pub mod {module} {{");
         for kind in ["msg", "srv"] {
         let in_kind: Vec<&&MsgDef> = list.iter().filter(|d| d.kind == kind).collect();
         if in_kind.is_empty() {
@@ -317,17 +331,21 @@ fn main() {
                 d.name, pkg, kind, d.name, schema_text
             );
             if kind == "srv" {
-                let _ = writeln!(srv_each, "        $m!($crate::{pkg}::srv::{}, {:?});", d.name, format!("{pkg}/srv/{}", d.name));
+                let _ = writeln!(srv_each, "        $m!($crate::{module}::srv::{}, {:?});", d.name, format!("{module}/srv/{}", d.name));
                 continue;
             }
-            let _ = writeln!(registry, "    ({:?}, {:?}, <{pkg}::msg::{} as crate::RosMessage>::SCHEMA),", format!("{pkg}/msg/{}", d.name), d.name, d.name);
-            let _ = writeln!(each, "        $m!($crate::{pkg}::msg::{}, {:?});", d.name, format!("{pkg}/msg/{}", d.name));
+            let _ = writeln!(registry, "    ({:?}, {:?}, <{module}::msg::{} as crate::RosMessage>::SCHEMA),", format!("{pkg}/msg/{}", d.name), d.name, d.name);
+            if let Some(v) = d.constants.iter().find(|c| c.name == "MESSAGE_VERSION") {
+                let _ = writeln!(versioned, "    ({:?}, {}, <{module}::msg::{} as crate::RosMessage>::SCHEMA),", format!("{pkg}/msg/{}", d.name), v.value, d.name);
+            }
+            let _ = writeln!(each, "        $m!($crate::{module}::msg::{}, {:?});", d.name, format!("{module}/msg/{}", d.name));
         }
         let _ = writeln!(out, "    }}");
         }
         let _ = writeln!(out, "}}\n");
     }
-    let _ = writeln!(out, "/// Every message type: (`pkg/msg/Type`, `Type`, schema text).\npub const ALL_TYPES: &[(&str, &str, &str)] = &[\n{registry}];");
+    let _ = writeln!(out, "/// Every message type: (`pkg/msg/Type`, `Type`, schema text). A type vendored in two\n/// releases' layouts (px4_msgs) is listed once per layout, the primary one first.\npub const ALL_TYPES: &[(&str, &str, &str)] = &[\n{registry}];");
+    let _ = writeln!(out, "/// Every layout with a `MESSAGE_VERSION` constant (PX4's versioned messages): (`pkg/msg/Type`,\n/// version, schema text).\npub const VERSIONED_TYPES: &[(&str, u32, &str)] = &[\n{versioned}];");
     let _ = writeln!(out, "/// Invokes `$m!(Type, \"pkg/msg/Type\")` for every message type.\n#[macro_export]\nmacro_rules! for_each_message_type {{\n    ($m:ident) => {{\n{each}    }};\n}}");
     let _ = writeln!(out, "/// Invokes `$m!(Type, \"pkg/srv/Type_Request\")` for every half of every service type.\n#[macro_export]\nmacro_rules! for_each_service_half {{\n    ($m:ident) => {{\n{srv_each}    }};\n}}");
     let dest = PathBuf::from(std::env::var("OUT_DIR").unwrap()).join("generated.rs");

@@ -44,7 +44,7 @@ fn against_peer(bridge: &str, peer_args: &str) -> serde_json::Value {
 fn against_peer_with(bridge: &str, bridge_args: &str, peer_args: &str) -> serde_json::Value {
     let _serial = netns::serial();
     require_bridges();
-    let d = dir(&format!("{bridge}-{}", bridge_args.len()));
+    let d = dir(&format!("{bridge}-{}", bridge_args.replace(|c: char| !c.is_ascii_alphanumeric(), "_")));
     let script = format!(
         "{bridge} --ros-args -p supervisor.hold_s:=1.0 -p supervisor.takeoff_altitude:=1.6 {bridge_args} 2> bridge.log &\n{py} {peers} {peer_args} > peer.json; s=$?\nkill -INT $!; wait\ncat peer.json; exit $s",
         bridge = netns::bin(bridge),
@@ -73,9 +73,31 @@ fn px4_bridge_against_a_cyclone_dds_px4() {
 /// reads it (and flies the same sequence).
 #[test]
 fn px4_bridge_reads_px4_1_15s_unversioned_status() {
-    let r = against_peer_with("px4_bridge", "-p px4_version:=v1.15", "px4 --seconds 40 --status-topic vehicle_status");
+    let r = against_peer_with("px4_bridge", "-p px4_version:=v1.15", "px4 --seconds 40 --release 1.15");
     let states: Vec<&str> = r["states"].as_array().unwrap().iter().map(|s| s[0].as_str().unwrap()).collect();
     assert!(states.contains(&"game") && states.contains(&"done"), "{states:?}");
+}
+
+/// PX4 1.18 publishes `vehicle_status_v4` (another layout: `system_id` and `failsafe` sit
+/// elsewhere), `battery_status_v1` (no `serial_number`) and `vehicle_command_ack_v1`; the
+/// peer builds them from PX4/px4_msgs `release/1.18`. With `px4_version:=v1.18` the bridge
+/// learns the vehicle's system id from the v4 status (every command addressed to system 2,
+/// checked by the peer), flies the sequence, and the v1 battery falling to 10 % one second
+/// into the game puts the vehicle on hold for `battery_low`.
+#[test]
+fn px4_bridge_reads_px4_1_18s_versioned_layouts() {
+    let r = against_peer_with("px4_bridge", "-p px4_version:=v1.18", "px4 --seconds 40 --release 1.18 --battery-low-after 1.0");
+    let states: Vec<(&str, &str)> = r["states"].as_array().unwrap().iter().map(|s| (s[0].as_str().unwrap(), s[1].as_str().unwrap())).collect();
+    assert!(states.contains(&("hold", "battery_low")), "{states:?}");
+    assert!(states.iter().any(|s| s.0 == "done"), "{states:?}");
+}
+
+/// PX4 1.17: the status keeps 1.16's name and fields, the battery is `battery_status_v1`.
+#[test]
+fn px4_bridge_reads_px4_1_17s_battery() {
+    let r = against_peer_with("px4_bridge", "-p px4_version:=v1.17", "px4 --seconds 40 --release 1.17 --battery-low-after 1.0");
+    let states: Vec<(&str, &str)> = r["states"].as_array().unwrap().iter().map(|s| (s[0].as_str().unwrap(), s[1].as_str().unwrap())).collect();
+    assert!(states.contains(&("hold", "battery_low")), "{states:?}");
 }
 
 /// Two bridges of kind `bridge` (each with its own `bridge_args`) and two peers (each with

@@ -262,6 +262,19 @@ M = [
  ("a negative COM_DISARM_PRFLT still disarms", "nodes/cores/sim_plant/src/autopilot.rs",
   "            let never_flew = self.params.disarm_preflight_s > 0.0 && self.mode", "            let never_flew = self.mode",
   ["cargo", "test", "--release", "-p", "sim_plant", "--lib", "com_disarm_prflt"]),
+ ("PX4 1.18's status read on 1.16's topic", "nodes/px4_bridge/src/node.rs",
+  "            Px4Version::V1_16 | Px4Version::V1_17 => inbox.subscribe(ros, &topics::FMU_VEHICLE_STATUS, status)?,\n            Px4Version::V1_18 => inbox.subscribe(ros, &topics::FMU_VEHICLE_STATUS_V4, move |m| status(conv::status_from_v4(&m)))?,",
+  "            Px4Version::V1_16 | Px4Version::V1_17 | Px4Version::V1_18 => inbox.subscribe(ros, &topics::FMU_VEHICLE_STATUS, status)?,",
+  ["sh", "-c", "cargo build --release -p px4_bridge && cargo test --release -p shepherd --test flight_stacks px4_bridge_reads_px4_1_18"]),
+ ("PX4 1.17/1.18's battery read as 1.16's", "nodes/px4_bridge/src/node.rs",
+  "            Px4Version::V1_16 => inbox.subscribe(ros, &topics::FMU_BATTERY_STATUS,", "            Px4Version::V1_16 | Px4Version::V1_17 => inbox.subscribe(ros, &topics::FMU_BATTERY_STATUS,",
+  ["sh", "-c", "cargo build --release -p px4_bridge && cargo test --release -p shepherd --test flight_stacks px4_bridge_reads_px4_1_17"]),
+ ("a v4 status loses its system id", "nodes/px4_bridge/src/wire.rs",
+  "pub fn status_from_v4(m: &px4_1_18::VehicleStatus) -> px4::VehicleStatus {\n    status_fields!(m => px4::VehicleStatus)", "pub fn status_from_v4(m: &px4_1_18::VehicleStatus) -> px4::VehicleStatus {\n    px4::VehicleStatus { system_id: 0, ..status_fields!(m => px4::VehicleStatus) }",
+  ["sh", "-c", "cargo build --release -p px4_bridge && cargo test --release -p shepherd --test flight_stacks px4_bridge_reads_px4_1_18"]),
+ ("the recorder ignores the version suffix", "msgs/src/lib.rs",
+  "        .unwrap_or(0);", "        .map(|_| 0).unwrap_or(0);",
+  ["cargo", "test", "--release", "-p", "shepherd_msgs", "--test", "versions"]),
 ]
 only = sys.argv[1:]
 # A stopped run still restores the file it broke (the `finally` below).

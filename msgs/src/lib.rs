@@ -31,6 +31,17 @@ pub fn schema_of(type_name: &str) -> Option<&'static str> {
     ALL_TYPES.iter().find(|(n, _, _)| *n == type_name).map(|(_, _, s)| *s)
 }
 
+/// The schema text of a type as recorded on `topic`. PX4 publishes a message whose
+/// `MESSAGE_VERSION` is N > 0 under its topic name with `_vN` (`vehicle_status_v4`), so a
+/// type vendored in several layouts is told apart by that suffix; otherwise as `schema_of`.
+pub fn schema_of_topic(type_name: &str, topic: &str) -> Option<&'static str> {
+    let version = topic
+        .rsplit_once("_v")
+        .and_then(|(_, n)| (!n.is_empty() && n.bytes().all(|b| b.is_ascii_digit())).then(|| n.parse::<u32>().ok()).flatten())
+        .unwrap_or(0);
+    VERSIONED_TYPES.iter().find(|(n, v, _)| *n == type_name && *v == version).map(|(_, _, s)| *s).or_else(|| schema_of(type_name))
+}
+
 impl builtin_interfaces::msg::Time {
     /// From nanoseconds of game time (exact for the whole range the game uses).
     pub fn from_nanos(ns: i64) -> Self {

@@ -152,7 +152,17 @@ def px4(args):
     sp_r = DataReader(dp, Topic(dp, rt("fmu/in/trajectory_setpoint"), ct.get("px4_msgs/msg/TrajectorySetpoint")), qos=PX4_IN)
     cmd_r = DataReader(dp, Topic(dp, rt("fmu/in/vehicle_command"), ct.get("px4_msgs/msg/VehicleCommand")), qos=PX4_IN)
     odom_w = DataWriter(dp, Topic(dp, rt("fmu/out/vehicle_odometry"), ct.get("px4_msgs/msg/VehicleOdometry")), qos=PX4_OUT)
-    status_w = DataWriter(dp, Topic(dp, rt(f"fmu/out/{args.status_topic}"), ct.get("px4_msgs/msg/VehicleStatus")), qos=PX4_OUT)
+    # Each release's names and layouts (PX4/px4_msgs release branches, vendored under
+    # msgs/upstream/: a message at MESSAGE_VERSION N > 0 is published as <topic>_vN).
+    status_topic, status_type, battery_topic, battery_type, ack_topic, ack_type = {
+        "1.15": ("vehicle_status", "px4_msgs/msg/VehicleStatus", None, None, "vehicle_command_ack", "px4_msgs/msg/VehicleCommandAck"),
+        "1.16": ("vehicle_status_v1", "px4_msgs/msg/VehicleStatus", "battery_status", "px4_msgs/msg/BatteryStatus", "vehicle_command_ack", "px4_msgs/msg/VehicleCommandAck"),
+        "1.17": ("vehicle_status_v1", "px4_msgs/msg/VehicleStatus", "battery_status_v1", "px4_msgs_1_18/msg/BatteryStatus", "vehicle_command_ack", "px4_msgs/msg/VehicleCommandAck"),
+        "1.18": ("vehicle_status_v4", "px4_msgs_1_18/msg/VehicleStatus", "battery_status_v1", "px4_msgs_1_18/msg/BatteryStatus", "vehicle_command_ack_v1", "px4_msgs_1_18/msg/VehicleCommandAck"),
+    }[args.release]
+    status_w = DataWriter(dp, Topic(dp, rt(f"fmu/out/{status_topic}"), ct.get(status_type)), qos=PX4_OUT)
+    battery_w = DataWriter(dp, Topic(dp, rt(f"fmu/out/{battery_topic}"), ct.get(battery_type)), qos=PX4_OUT) if battery_topic else None
+    ack_w = DataWriter(dp, Topic(dp, rt(f"fmu/out/{ack_topic}"), ct.get(ack_type)), qos=PX4_OUT)
     land_w = DataWriter(dp, Topic(dp, rt("fmu/out/vehicle_land_detected"), ct.get("px4_msgs/msg/VehicleLandDetected")), qos=PX4_OUT)
     r = Report()
     r.check(wait_matched(ocm_r, sp_r, cmd_r, odom_w, status_w, *ros.endpoints()), "the bridge's endpoints never matched ours")
@@ -169,6 +179,7 @@ def px4(args):
     stop_at = None
     odometry_checked = False
     odom_sample = None
+    battery_next = 0.0
     while time.time() - t0 < args.seconds:
         now = time.time()
         t = now - t0
@@ -182,6 +193,8 @@ def px4(args):
             if c.target_system not in (0, args.system_id):
                 continue
             commands.append([c.command, c.param1, c.param2, c.param3])
+            # PX4 answers every command it takes for itself (here: accepted).
+            ack_w.write(zero(ct, ack_type, timestamp=int((now - t0) * 1e6), command=c.command, result=0, target_system=c.source_system, target_component=c.source_component))
             if c.command == 400:
                 if c.param1 >= 0.5:
                     veh.armed = True
@@ -210,12 +223,17 @@ def px4(args):
         # PX4's side: odometry (NED) and status at 50 Hz; heading north, level.
         us = int(t * 1e6)
         odom_w.write(zero(ct, "px4_msgs/msg/VehicleOdometry", timestamp=us, timestamp_sample=us, pose_frame=1, position=[8.0, 2.0, -veh.z], q=[1.0, 0.0, 0.0, 0.0], velocity_frame=1, velocity=[0.0, 0.0, 0.0], angular_velocity=[0.0, 0.0, 0.0]))
-        status_w.write(zero(ct, "px4_msgs/msg/VehicleStatus", timestamp=us, arming_state=2 if veh.armed else 1, nav_state=nav[veh.mode], nav_state_user_intention=nav[veh.mode], pre_flight_checks_pass=True, system_id=args.system_id, component_id=1))
+        status_w.write(zero(ct, status_type, timestamp=us, arming_state=2 if veh.armed else 1, nav_state=nav[veh.mode], nav_state_user_intention=nav[veh.mode], pre_flight_checks_pass=True, system_id=args.system_id, component_id=1))
         # PX4's land detector, as PX4 publishes it beside the status.
         land_w.write(zero(ct, "px4_msgs/msg/VehicleLandDetected", timestamp=us, landed=veh.landed, maybe_landed=veh.landed, ground_contact=veh.landed))
         st = ros.poll_status()
         if st and st[0] == "game" and game_since is None:
             game_since = t
+        if battery_w is not None and t >= battery_next:
+            battery_next = t + 0.5
+            # Battery at 2 Hz; with --battery-low-after S it falls to 10 % S s into the game.
+            low = args.battery_low_after is not None and game_since is not None and t - game_since > args.battery_low_after
+            battery_w.write(zero(ct, battery_type, timestamp=us, connected=True, voltage_v=15.2, current_a=-1.0, current_average_a=-1.0, discharged_mah=-1.0, remaining=0.1 if low else 0.9, scale=-1.0, time_remaining_s=float("nan"), temperature=float("nan"), id=1))
         # The estimator stays up; only the planner stops (a setpoint failsafe, not an estimate one).
         ros.state(t)
         if phase == "flying":
@@ -264,7 +282,8 @@ def px4(args):
         r.check(abs(v.x) < 1e-5 and abs(v.y - 1.0) < 1e-5 and abs(v.z) < 1e-5, f"moving north while facing east is body-left 1 m/s: got {v}")
         r.check(odom_sample.header.frame_id == "odom" and odom_sample.child_frame_id == "base_link", "REP 105 frames")
     reasons = [s for s in ros.statuses if s[0] in ("hold", "landing", "done")]
-    r.check(("hold", "setpoint_stale") in ros.statuses, f"setpoints stopped: the supervisor must hold (setpoint_stale); saw {ros.statuses}")
+    why = "battery_low" if args.battery_low_after is not None else "setpoint_stale"
+    r.check(("hold", why) in ros.statuses, f"the supervisor must hold ({why}); saw {ros.statuses}")
     r.check(any(s[0] == "done" for s in reasons), f"the supervisor must land and disarm after the hold; saw {ros.statuses}")
     r.check(not veh.armed, "the vehicle was left armed")
     r.check([c for c in commands if c[0] == 176 and c[2] == 4 and c[3] == 3] != [], "no Hold (AUTO_LOITER) command after the setpoints stopped")
@@ -521,7 +540,8 @@ def main():
     c.add_argument("--seconds", type=float, default=10.0)
     a = sub.add_parser("px4")
     a.add_argument("--seconds", type=float, default=40.0)
-    a.add_argument("--status-topic", default="vehicle_status_v1", help="PX4 1.16: vehicle_status_v1; 1.15: vehicle_status")
+    a.add_argument("--release", default="1.16", choices=["1.15", "1.16", "1.17", "1.18"], help="the PX4 release emulated: its topic names and message layouts")
+    a.add_argument("--battery-low-after", type=float, default=None, help="the battery falls to 10 %% this many seconds into the game")
     a.add_argument("--system-id", type=int, default=2, help="MAV_SYS_ID (PX4 SITL instance N is N + 1; rarely 1 beside another vehicle)")
     b = sub.add_parser("mavlink")
     b.add_argument("--seconds", type=float, default=40.0)

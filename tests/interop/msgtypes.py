@@ -2,6 +2,7 @@
 rosbags' parser, and Cyclone DDS (Python) types are generated from those definitions."""
 
 import dataclasses
+import json
 import pathlib
 import types as pytypes
 
@@ -59,9 +60,22 @@ _BASE = {
 }
 
 
+def upstream_meta(pkg_dir):
+    """A vendored directory's UPSTREAM.json (provenance), or {} for one with none."""
+    path = pkg_dir / "UPSTREAM.json"
+    return json.loads(path.read_text()) if path.exists() else {}
+
+
+def ros_package(name):
+    """The ROS package of a registered name's directory: a directory of another release's
+    layouts (px4_msgs_1_18) names its package ("px4_msgs") in UPSTREAM.json."""
+    pkg = name.split("/")[0]
+    return upstream_meta(MSGS / "upstream" / pkg).get("package", pkg) if (MSGS / "upstream" / pkg).is_dir() else pkg
+
+
 def dds_name(ros_name):
-    pkg, kind, name = ros_name.split("/")
-    return f"{pkg}::{kind}::dds_::{name}_"
+    _pkg, kind, name = ros_name.split("/")
+    return f"{ros_package(ros_name)}::{kind}::dds_::{name}_"
 
 
 class CycloneTypes:

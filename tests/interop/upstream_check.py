@@ -2,7 +2,7 @@
 rosbags' built-in ROS 2 Jazzy typestore (for every .msg file, the fields: names, types,
 array kinds, and the constants must equal rosbags' definition); px4_msgs, which rosbags does
 not carry, against the git blob ids of the PX4/px4_msgs commit they were copied from
-(px4_msgs/UPSTREAM.json: each vendored file, hashed as git hashes a blob, must be that
+(px4_msgs/UPSTREAM.json, px4_msgs_1_18/UPSTREAM.json: each vendored file, hashed as git hashes a blob, must be that
 blob, byte for byte). Prints JSON {"checked": n, "errors": [...]}; exits 1 on a difference."""
 
 import hashlib
@@ -28,17 +28,17 @@ def main():
     _store, ours = msgtypes.typestore()
     jazzy = get_typestore(Stores.ROS2_JAZZY)
     errors, n = [], 0
-    upstream_px4 = json.loads((msgtypes.MSGS / "upstream/px4_msgs/UPSTREAM.json").read_text())
     for name, path in msgtypes.msg_files():
         if name.startswith("shepherd_msgs/"):
             continue
         n += 1
-        if name.startswith("px4_msgs/"):
+        upstream = msgtypes.upstream_meta(pathlib.Path(path).parent.parent)
+        if "blobs" in upstream:
             data = pathlib.Path(path).read_bytes()
             blob = hashlib.sha1(b"blob %d\0" % len(data) + data).hexdigest()
-            want = upstream_px4["blobs"].get(pathlib.Path(path).name)
+            want = upstream["blobs"].get(pathlib.Path(path).name)
             if blob != want:
-                errors.append(f"{name}: git blob {blob} is not {upstream_px4['repository']}@{upstream_px4['commit'][:8]}'s {want}")
+                errors.append(f"{name}: git blob {blob} is not {upstream['repository']}@{upstream['commit'][:8]}'s {want}")
             continue
         theirs = jazzy.fielddefs.get(name)
         if theirs is None:

@@ -106,7 +106,7 @@ pub fn main() {
                             if let Err(e) = ros.announce_endpoints(&[reader.guid()], &[]) {
                                 log::warn!("the reader of {name} is not announced in ros_discovery_info: {e}");
                             }
-                            let schema = shepherd_msgs::schema_of(&type_name).unwrap_or("");
+                            let schema = shepherd_msgs::schema_of_topic(&type_name, &name).unwrap_or("");
                             if schema.is_empty() {
                                 log::warn!("no definition of {type_name} here: {name} is recorded without a schema");
                             }

@@ -2,7 +2,7 @@
 //! topic names and QoS are defined (docs/nodes.md's topic table is checked against this list).
 
 use node_runtime::{Qos, TopicDef, TopicRow, CLOCK_QOS, CLOCK_TOPIC};
-use shepherd_msgs::{nav_msgs, px4_msgs, rosgraph_msgs, shepherd_msgs as sm, tf2_msgs, visualization_msgs};
+use shepherd_msgs::{nav_msgs, px4_msgs, px4_msgs_1_18, rosgraph_msgs, shepherd_msgs as sm, tf2_msgs, visualization_msgs};
 
 /// Depth of the pipeline's own topics (reliable): lockstep has one step in flight, and a
 /// free-running node that falls ten samples behind should drop the oldest, not replay them.
@@ -64,7 +64,7 @@ pub const FMU_VEHICLE_COMMAND: TopicDef<px4_msgs::msg::VehicleCommand> = TopicDe
 pub const FMU_VEHICLE_ODOMETRY: TopicDef<px4_msgs::msg::VehicleOdometry> = TopicDef::new("fmu/out/vehicle_odometry", Qos::BestEffortLatched(1), "PX4 (sim_plant interface:=px4)", &["px4_bridge"])
     .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
     .because(FMU_OUT);
-pub const FMU_VEHICLE_STATUS: TopicDef<px4_msgs::msg::VehicleStatus> = TopicDef::new("fmu/out/vehicle_status_v1", Qos::BestEffortLatched(1), "PX4 1.16 (sim_plant interface:=px4)", &["px4_bridge"])
+pub const FMU_VEHICLE_STATUS: TopicDef<px4_msgs::msg::VehicleStatus> = TopicDef::new("fmu/out/vehicle_status_v1", Qos::BestEffortLatched(1), "PX4 1.16, 1.17 (sim_plant interface:=px4)", &["px4_bridge"])
     .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
     .because(FMU_OUT);
 /// PX4 1.15's name of the status topic (unversioned).
@@ -73,6 +73,18 @@ pub const FMU_VEHICLE_STATUS_V0: TopicDef<px4_msgs::msg::VehicleStatus> = TopicD
     .because(FMU_OUT);
 /// PX4 1.16's layout (1.15's differs under the same type name: not read with px4_version:=v1.15).
 pub const FMU_BATTERY_STATUS: TopicDef<px4_msgs::msg::BatteryStatus> = TopicDef::new("fmu/out/battery_status", Qos::BestEffortLatched(1), "PX4 1.16 (sim_plant interface:=px4)", &["px4_bridge"])
+    .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
+    .because(FMU_OUT);
+/// PX4 1.17 and 1.18 (`BatteryStatus` v1: no `serial_number`).
+pub const FMU_BATTERY_STATUS_V1: TopicDef<px4_msgs_1_18::msg::BatteryStatus> = TopicDef::new("fmu/out/battery_status_v1", Qos::BestEffortLatched(1), "PX4 1.17, 1.18", &["px4_bridge (px4_version:=v1.17, v1.18)"])
+    .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
+    .because(FMU_OUT);
+/// PX4 1.18 (`VehicleStatus` v4: another layout under the same type name).
+pub const FMU_VEHICLE_STATUS_V4: TopicDef<px4_msgs_1_18::msg::VehicleStatus> = TopicDef::new("fmu/out/vehicle_status_v4", Qos::BestEffortLatched(1), "PX4 1.18", &["px4_bridge (px4_version:=v1.18)"])
+    .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
+    .because(FMU_OUT);
+/// PX4 1.18 (`VehicleCommandAck` v1: the fields of v0).
+pub const FMU_COMMAND_ACK_V1: TopicDef<px4_msgs_1_18::msg::VehicleCommandAck> = TopicDef::new("fmu/out/vehicle_command_ack_v1", Qos::BestEffortLatched(1), "PX4 1.18", &["px4_bridge (px4_version:=v1.18)"])
     .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
     .because(FMU_OUT);
 pub const FMU_LAND_DETECTED: TopicDef<px4_msgs::msg::VehicleLandDetected> = TopicDef::new("fmu/out/vehicle_land_detected", Qos::BestEffortLatched(1), "PX4 (sim_plant interface:=px4)", &["px4_bridge"])
@@ -84,7 +96,7 @@ pub const FMU_COMMAND_ACK: TopicDef<px4_msgs::msg::VehicleCommandAck> = TopicDef
 
 /// Every topic, in the order of the data flow.
 pub fn all() -> Vec<TopicRow> {
-    vec![CLOCK.row(), DETECTIONS.row(), DRONE_ODOM.row(), GROUND_TRUTH.row(), SCORE.row(), ARENA_STATE.row(), DECISION.row(), PLANNER_STATUS.row(), SETPOINT.row(), MARKERS.row(), STATIC_MARKERS.row(), TF.row(), TF_STATIC.row(), SUPERVISOR_STATUS.row(), FMU_OFFBOARD_MODE.row(), FMU_TRAJECTORY_SETPOINT.row(), FMU_VEHICLE_COMMAND.row(), FMU_VEHICLE_ODOMETRY.row(), FMU_VEHICLE_STATUS.row(), FMU_VEHICLE_STATUS_V0.row(), FMU_BATTERY_STATUS.row(), FMU_LAND_DETECTED.row(), FMU_COMMAND_ACK.row()]
+    vec![CLOCK.row(), DETECTIONS.row(), DRONE_ODOM.row(), GROUND_TRUTH.row(), SCORE.row(), ARENA_STATE.row(), DECISION.row(), PLANNER_STATUS.row(), SETPOINT.row(), MARKERS.row(), STATIC_MARKERS.row(), TF.row(), TF_STATIC.row(), SUPERVISOR_STATUS.row(), FMU_OFFBOARD_MODE.row(), FMU_TRAJECTORY_SETPOINT.row(), FMU_VEHICLE_COMMAND.row(), FMU_VEHICLE_ODOMETRY.row(), FMU_VEHICLE_STATUS.row(), FMU_VEHICLE_STATUS_V0.row(), FMU_BATTERY_STATUS.row(), FMU_LAND_DETECTED.row(), FMU_COMMAND_ACK.row(), FMU_VEHICLE_STATUS_V4.row(), FMU_BATTERY_STATUS_V1.row(), FMU_COMMAND_ACK_V1.row()]
 }
 
 #[cfg(test)]

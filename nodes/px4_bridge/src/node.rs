@@ -26,7 +26,7 @@ node_parameters! {
         #[common] pub game: GameParams,
         /// Tick the supervisor on each planner setpoint, at its stamp, in step with the plant.
         pub lockstep: bool = false,
-        /// PX4 release on the other side: v1.16 (vehicle_status_v1) or v1.15 (vehicle_status).
+        /// PX4 release on the other side (its topic names and layouts): v1.15, v1.16, v1.17 or v1.18.
         pub px4_version: Px4Version = Px4Version::V1_16,
         /// Where the arena's map frame lies in PX4's local NED frame.
         pub arena_pose: ArenaPose = ArenaPose::default(),
@@ -173,19 +173,26 @@ impl flight_bridge::host::BridgeNode for Px4Bridge {
         Ok(Px4Bridge::from_params(p)?)
     }
 
-    /// PX4's topics for its release (1.15 names the status unversioned and has another
-    /// battery layout, which is then not read).
+    /// PX4's topics for its release (`Px4Version`: names and layouts); 1.15's battery has
+    /// another layout and is not read.
     fn open(&self, p: &Px4BridgeNodeParams, ros: &mut node_runtime::RosNode, inbox: &mut node_runtime::Inbox<BridgeInput<FromPx4>>) -> anyhow::Result<ToPx4> {
         let to = ToPx4 { setpoint: ros.publisher(&topics::FMU_TRAJECTORY_SETPOINT)?, offboard_mode: ros.publisher(&topics::FMU_OFFBOARD_MODE)?, command: ros.publisher(&topics::FMU_VEHICLE_COMMAND)? };
+        let status = |m| BridgeInput::Vehicle(FromPx4::Status(m));
         inbox.subscribe(ros, &topics::FMU_VEHICLE_ODOMETRY, |m| BridgeInput::Vehicle(FromPx4::Odometry(m)))?;
-        match p.px4_version {
-            Px4Version::V1_16 => inbox.subscribe(ros, &topics::FMU_VEHICLE_STATUS, |m| BridgeInput::Vehicle(FromPx4::Status(m)))?,
-            Px4Version::V1_15 => inbox.subscribe(ros, &topics::FMU_VEHICLE_STATUS_V0, |m| BridgeInput::Vehicle(FromPx4::Status(m)))?,
-        }
-        inbox.subscribe(ros, &topics::FMU_COMMAND_ACK, |m| BridgeInput::Vehicle(FromPx4::Ack(m)))?;
         inbox.subscribe(ros, &topics::FMU_LAND_DETECTED, |m| BridgeInput::Vehicle(FromPx4::LandDetected(m)))?;
-        if p.px4_version == Px4Version::V1_16 {
-            inbox.subscribe(ros, &topics::FMU_BATTERY_STATUS, |m| BridgeInput::Vehicle(FromPx4::Battery(m)))?;
+        match p.px4_version {
+            Px4Version::V1_15 => inbox.subscribe(ros, &topics::FMU_VEHICLE_STATUS_V0, status)?,
+            Px4Version::V1_16 | Px4Version::V1_17 => inbox.subscribe(ros, &topics::FMU_VEHICLE_STATUS, status)?,
+            Px4Version::V1_18 => inbox.subscribe(ros, &topics::FMU_VEHICLE_STATUS_V4, move |m| status(conv::status_from_v4(&m)))?,
+        }
+        match p.px4_version {
+            Px4Version::V1_15 => {}
+            Px4Version::V1_16 => inbox.subscribe(ros, &topics::FMU_BATTERY_STATUS, |m| BridgeInput::Vehicle(FromPx4::Battery(m)))?,
+            Px4Version::V1_17 | Px4Version::V1_18 => inbox.subscribe(ros, &topics::FMU_BATTERY_STATUS_V1, |m| BridgeInput::Vehicle(FromPx4::Battery(conv::battery_from_v1(&m))))?,
+        }
+        match p.px4_version {
+            Px4Version::V1_18 => inbox.subscribe(ros, &topics::FMU_COMMAND_ACK_V1, |m| BridgeInput::Vehicle(FromPx4::Ack(conv::ack_from_v1(&m))))?,
+            _ => inbox.subscribe(ros, &topics::FMU_COMMAND_ACK, |m| BridgeInput::Vehicle(FromPx4::Ack(m)))?,
         }
         Ok(to)
     }

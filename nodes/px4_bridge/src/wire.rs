@@ -14,6 +14,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use shepherd_msgs::nav_msgs::msg::Odometry;
 use shepherd_msgs::px4_msgs::msg as px4;
+use shepherd_msgs::px4_msgs_1_18::msg as px4_1_18;
 
 use node_kit::convert::ConvertError;
 
@@ -25,15 +26,84 @@ pub const AUTO_TAKEOFF: f32 = 2.0;
 pub const AUTO_LOITER: f32 = 3.0;
 pub const AUTO_LAND: f32 = 6.0;
 
-/// Which PX4 release is on the other side: it decides the topic names (1.16 versions
-/// `vehicle_status` as `vehicle_status_v1`). Written `v1.15` or `v1.16` (a string, so that
-/// `-p px4_version:=v1.16` needs no quoting).
+/// Which PX4 release is on the other side: it decides the topic names and layouts. PX4
+/// publishes a message whose `MESSAGE_VERSION` is N > 0 as `<topic>_vN`
+/// (PX4/px4_msgs, `release/1.16` .. `release/1.18`, msgs/upstream/README.md):
+///
+/// | release | status | battery | command ack |
+/// |---|---|---|---|
+/// | 1.15 | `vehicle_status` (1.16 layout read as a prefix) | not read (another layout) | `vehicle_command_ack` |
+/// | 1.16 | `vehicle_status_v1` | `battery_status` (v0) | `vehicle_command_ack` |
+/// | 1.17 | `vehicle_status_v1` (same fields) | `battery_status_v1` | `vehicle_command_ack` |
+/// | 1.18 | `vehicle_status_v4` | `battery_status_v1` | `vehicle_command_ack_v1` (same fields) |
+///
+/// Written `v1.15` .. `v1.18` (a string, so that `-p px4_version:=v1.18` needs no quoting).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Px4Version {
     #[serde(rename = "v1.15")]
     V1_15,
     #[serde(rename = "v1.16")]
     V1_16,
+    #[serde(rename = "v1.17")]
+    V1_17,
+    #[serde(rename = "v1.18")]
+    V1_18,
+}
+
+/// Copies the fields two layouts of a message share (same names, same types), leaving the
+/// fields only the target has at their defaults.
+macro_rules! carry {
+    ($m:expr => $to:path { $($f:ident),* $(,)? }) => {{
+        let m = $m;
+        $to { $($f: m.$f.clone()),*, ..Default::default() }
+    }}
+}
+
+/// The fields 1.16's `vehicle_status` (v1) and 1.18's (v4) share: every one but 1.16's
+/// `failure_detector_status` (1.18 adds `nav_state_display`, `accepts_offboard_setpoints`
+/// and `traffic_avoidance_system_present`, and moves the fields after `executor_in_charge`).
+macro_rules! status_fields {
+    ($m:expr => $to:path) => {
+        carry!($m => $to { armed_time, arming_state, calibration_enabled, can_set_nav_states_mask, component_id, executor_in_charge, failsafe, failsafe_and_user_took_over, failsafe_defer_state, gcs_connection_lost, gcs_connection_lost_counter, high_latency_data_link_lost, hil_state, in_transition_mode, in_transition_to_fw, is_vtol, is_vtol_tailsitter, latest_arming_reason, latest_disarming_reason, nav_state, nav_state_timestamp, nav_state_user_intention, open_drone_id_system_healthy, open_drone_id_system_present, parachute_system_healthy, parachute_system_present, power_input_valid, pre_flight_checks_pass, rc_calibration_in_progress, safety_button_available, safety_off, system_id, system_type, takeoff_time, timestamp, usb_connected, valid_nav_states_mask, vehicle_type })
+    };
+}
+
+/// The fields 1.16's `battery_status` (v0) and 1.17/1.18's (v1) share: all but
+/// `serial_number`, which v1 dropped (and it moved `faults`).
+macro_rules! battery_fields {
+    ($m:expr => $to:path) => {
+        carry!($m => $to { average_time_to_empty, capacity, cell_count, connected, current_a, current_average_a, cycle_count, discharged_mah, estimation_covariance_norm, faults, full_charge_capacity_wh, id, interface_error, internal_resistance_estimate, is_powering_off, is_required, manufacture_date, max_cell_voltage_delta, max_error, nominal_voltage, ocv_estimate, ocv_estimate_filtered, over_discharge_count, prediction_error, priority, remaining, remaining_capacity_wh, scale, source, state_of_health, temperature, time_remaining_s, timestamp, volt_based_soc_estimate, voltage_cell_v, voltage_prediction, voltage_v, warning })
+    };
+}
+
+/// 1.18's `vehicle_status` (v4) as the 1.16 layout the bridge reads.
+pub fn status_from_v4(m: &px4_1_18::VehicleStatus) -> px4::VehicleStatus {
+    status_fields!(m => px4::VehicleStatus)
+}
+
+/// A status in 1.18's layout (v4), as PX4 1.18 publishes it.
+pub fn status_to_v4(m: &px4::VehicleStatus) -> px4_1_18::VehicleStatus {
+    status_fields!(m => px4_1_18::VehicleStatus)
+}
+
+/// 1.17/1.18's `battery_status` (v1) as the 1.16 layout the bridge reads.
+pub fn battery_from_v1(m: &px4_1_18::BatteryStatus) -> px4::BatteryStatus {
+    battery_fields!(m => px4::BatteryStatus)
+}
+
+/// A battery status in 1.17/1.18's layout (v1).
+pub fn battery_to_v1(m: &px4::BatteryStatus) -> px4_1_18::BatteryStatus {
+    battery_fields!(m => px4_1_18::BatteryStatus)
+}
+
+/// 1.18's `vehicle_command_ack` (v1: the same fields, one more result constant).
+pub fn ack_from_v1(m: &px4_1_18::VehicleCommandAck) -> px4::VehicleCommandAck {
+    carry!(m => px4::VehicleCommandAck { command, from_external, result, result_param1, result_param2, target_component, target_system, timestamp })
+}
+
+/// An ack as PX4 1.18 publishes it (v1).
+pub fn ack_to_v1(m: &px4::VehicleCommandAck) -> px4_1_18::VehicleCommandAck {
+    carry!(m => px4_1_18::VehicleCommandAck { command, from_external, result, result_param1, result_param2, target_component, target_system, timestamp })
 }
 
 /// Game seconds as PX4 microseconds (0 for times before the epoch).

@@ -56,7 +56,7 @@ node_parameters! {
         pub px4: AutopilotParams = AutopilotParams::for_stack(Firmware::Px4),
         /// The emulated ArduPilot's parameters (interface mavlink).
         pub ardupilot: AutopilotParams = AutopilotParams::for_stack(Firmware::Ardupilot),
-        /// Interface px4: the PX4 release emulated (its topic names): v1.16 or v1.15.
+        /// Interface px4: the PX4 release emulated (its topic names and layouts): v1.15 .. v1.18.
         pub px4_version: crate::px4::Px4Version = crate::px4::Px4Version::V1_16,
         /// AMSL altitude of the arena floor, m (a finite take-off altitude is AMSL).
         pub home_amsl: f64 = 0.0,

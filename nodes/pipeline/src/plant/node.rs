@@ -10,7 +10,7 @@
 
 use std::time::{Duration, Instant};
 
-use node_runtime::{run_node, Inbox, Next, Qos, Started};
+use node_runtime::{run_node, Inbox, Next, Qos, RosNode, Started};
 use crate::plant::{PlantInterface, PlantNodeParams, PlantStepper};
 use crate::px4::Px4Version;
 use crate::{log_bad_input, topics, StepBuffer};
@@ -50,11 +50,7 @@ pub fn run() {
                 inbox.subscribe(&mut ros, &topics::FMU_TRAJECTORY_SETPOINT.subscribed(sub(topics::FMU_TRAJECTORY_SETPOINT.sub_qos)), Input::Px4Setpoint)?;
                 inbox.subscribe(&mut ros, &topics::FMU_OFFBOARD_MODE.subscribed(sub(topics::FMU_OFFBOARD_MODE.sub_qos)), Input::Px4Offboard)?;
                 inbox.subscribe(&mut ros, &topics::FMU_VEHICLE_COMMAND, Input::Px4Command)?;
-                let status = match p.px4_version {
-                    Px4Version::V1_16 => ros.publisher(&topics::FMU_VEHICLE_STATUS)?,
-                    Px4Version::V1_15 => ros.publisher(&topics::FMU_VEHICLE_STATUS_V0)?,
-                };
-                Some((ros.publisher(&topics::FMU_VEHICLE_ODOMETRY)?, status, ros.publisher(&topics::FMU_COMMAND_ACK)?, ros.publisher(&topics::FMU_BATTERY_STATUS)?, ros.publisher(&topics::FMU_LAND_DETECTED)?))
+                Some(Px4Outputs::open(&mut ros, p.px4_version)?)
             }
             _ => None,
         };
@@ -75,14 +71,14 @@ pub fn run() {
             if let Some(odom_pub) = &odom_pub {
                 let _ = odom_pub.publish(plant.odometry());
             }
-            if let (Some((odom, status, ack, battery, land)), Some((o, st, b, l))) = (&px4_pubs, plant.px4_outputs()) {
+            if let (Some(out), Some((o, st, b, l))) = (&px4_pubs, plant.px4_outputs()) {
                 for a in plant.px4_acks() {
-                    let _ = ack.publish(a);
+                    (out.ack)(a);
                 }
-                let _ = status.publish(st);
-                let _ = battery.publish(b);
-                let _ = land.publish(l);
-                let _ = odom.publish(o);
+                (out.status)(st);
+                (out.battery)(b);
+                let _ = out.land.publish(l);
+                let _ = out.odom.publish(o);
             }
             if let Some(link) = mav.as_mut() {
                 for m in plant.mavlink_acks().into_iter().chain(plant.mavlink_outputs(step.is_multiple_of(beat_every))) {
@@ -211,4 +207,44 @@ pub fn run() {
         node_runtime::begin_shutdown();
         Ok(())
     });
+}
+
+/// The emulated PX4's publishers, under its release's names and in its layouts
+/// (`Px4Version`): the plant makes 1.16's messages, each sent as its release has it.
+struct Px4Outputs {
+    odom: node_runtime::Publisher<px4::VehicleOdometry>,
+    land: node_runtime::Publisher<px4::VehicleLandDetected>,
+    status: Box<dyn Fn(px4::VehicleStatus)>,
+    battery: Box<dyn Fn(px4::BatteryStatus)>,
+    ack: Box<dyn Fn(px4::VehicleCommandAck)>,
+}
+
+impl Px4Outputs {
+    fn open(ros: &mut RosNode, version: Px4Version) -> anyhow::Result<Px4Outputs> {
+        use px4_bridge::wire as w;
+        fn as_is<M: 'static + shepherd_msgs::RosMessage>(p: node_runtime::Publisher<M>) -> Box<dyn Fn(M)> {
+            Box::new(move |m| {
+                let _ = p.publish(m);
+            })
+        }
+        fn converted<A: 'static, M: 'static + shepherd_msgs::RosMessage>(p: node_runtime::Publisher<M>, f: fn(&A) -> M) -> Box<dyn Fn(A)> {
+            Box::new(move |m| {
+                let _ = p.publish(f(&m));
+            })
+        }
+        let status = match version {
+            Px4Version::V1_15 => as_is(ros.publisher(&topics::FMU_VEHICLE_STATUS_V0)?),
+            Px4Version::V1_16 | Px4Version::V1_17 => as_is(ros.publisher(&topics::FMU_VEHICLE_STATUS)?),
+            Px4Version::V1_18 => converted(ros.publisher(&topics::FMU_VEHICLE_STATUS_V4)?, w::status_to_v4),
+        };
+        let battery = match version {
+            Px4Version::V1_15 | Px4Version::V1_16 => as_is(ros.publisher(&topics::FMU_BATTERY_STATUS)?),
+            Px4Version::V1_17 | Px4Version::V1_18 => converted(ros.publisher(&topics::FMU_BATTERY_STATUS_V1)?, w::battery_to_v1),
+        };
+        let ack = match version {
+            Px4Version::V1_18 => converted(ros.publisher(&topics::FMU_COMMAND_ACK_V1)?, w::ack_to_v1),
+            _ => as_is(ros.publisher(&topics::FMU_COMMAND_ACK)?),
+        };
+        Ok(Px4Outputs { odom: ros.publisher(&topics::FMU_VEHICLE_ODOMETRY)?, land: ros.publisher(&topics::FMU_LAND_DETECTED)?, status, battery, ack })
+    }
 }
