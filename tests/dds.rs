@@ -481,11 +481,22 @@ fn flight_stack_topics_have_the_qos_of_the_table_as_fast_dds_sees_them() {
 
 /// A 90 s game through `config` as its launch file defaults (lockstep), its launch log and
 /// (with `observe`) a late Fast DDS observer's graph report.
-fn lockstep_bridge_game(config: &str, name: &str, observe: bool) -> (serde_json::Value, String, Option<serde_json::Value>) {
+/// `boot_s`: when the emulated autopilot booted before the game (None: drawn from the seed).
+fn lockstep_bridge_game(config: &str, name: &str, observe: bool, boot_s: Option<f64>) -> (serde_json::Value, String, Option<serde_json::Value>) {
     let peer = netns::fastdds_peer();
     let dir = cache(name);
+    let mut plant = String::new();
+    if let Some(b) = boot_s {
+        let params = if config.contains("px4") { "px4.yaml" } else { "mavlink.yaml" };
+        let text = std::fs::read_to_string(root().join("launch_configs/params").join(params)).unwrap();
+        let block = "\nsim_plant:\n  ros__parameters:\n";
+        assert!(text.contains(block), "{params} has the plant's block");
+        let text = text.replace("$(dirname)", &root().join("launch_configs/params").display().to_string()).replacen(block, &format!("{block}    autopilot_boot_s: {b:?}\n"), 1);
+        std::fs::write(dir.join("plant.yaml"), text).unwrap();
+        plant = format!("--arg plant_params:={}", dir.join("plant.yaml").display());
+    }
     let script = format!(
-        "rm -rf g.ready\n{shepherd} launch {cfg} --arg seed:=4 --set arena.duration=90 --json --no-record > launch.json 2> launch.log &\nL=$!\n{late}\nwait $L; s=$?\nwait\nexit $s",
+        "rm -rf g.ready\n{shepherd} launch {cfg} --arg seed:=4 {plant} --set arena.duration=90 --json --no-record > launch.json 2> launch.log &\nL=$!\n{late}\nwait $L; s=$?\nwait\nexit $s",
         shepherd = netns::bin("shepherd"),
         cfg = root().join("launch_configs").join(config).display(),
         late = if observe { late_observer(&peer) } else { String::new() },
@@ -503,7 +514,10 @@ fn lockstep_bridge_game(config: &str, name: &str, observe: bool) -> (serde_json:
 /// contract is that a seed plays one game: through each bridge (and the plant's emulated
 /// autopilot on the other side of its wire) two launches of the same seed end bit for bit
 /// alike (free-running, they would not), the drone having flown the game, with no node
-/// warning (a supervisor failsafe, a refused command, bad input). The MAVLink graph's
+/// warning (a supervisor failsafe, a refused command, bad input). The second launch's
+/// autopilot booted at the game's start, the first's 5 to 65 s before it (drawn from the
+/// seed): the bridges map its clock exactly (issue 18, item 2: MAVLink TIMESYNC; PX4's
+/// UXRCE_DDS_SYNCT), so its boot time changes nothing. The MAVLink graph's
 /// `/tf_static` writers, the bridge's too, are latched (reliable, transient local: tf2's
 /// StaticBroadcasterQoS), as a late Fast DDS observer sees them.
 #[test]
@@ -512,8 +526,8 @@ fn both_bridges_in_lockstep_play_a_seed_the_same_game_twice() {
     netns::require_unshare();
     netns::require_nodes();
     for (config, bridge) in [("sim_px4.yaml", "px4_bridge"), ("sim_mavlink.yaml", "mavlink_bridge")] {
-        let (a, log, graph) = lockstep_bridge_game(config, &format!("lockstep-{bridge}-a"), bridge == "mavlink_bridge");
-        let (b, _, _) = lockstep_bridge_game(config, &format!("lockstep-{bridge}-b"), false);
+        let (a, log, graph) = lockstep_bridge_game(config, &format!("lockstep-{bridge}-a"), bridge == "mavlink_bridge", None);
+        let (b, _, _) = lockstep_bridge_game(config, &format!("lockstep-{bridge}-b"), false, Some(0.0));
         assert!(!log.contains("[WARN]") && !log.contains("[ERROR]"), "{config}: the nodes warned:\n{log}");
         assert_eq!(a["finished"], true, "{a}");
         assert!(a["driven_distance_m"].as_f64().unwrap() > 10.0, "{config}: the drone hardly flew: {a}");

@@ -69,6 +69,18 @@ fn px4_bridge_against_a_cyclone_dds_px4() {
     }
 }
 
+/// PX4 without UXRCE_DDS_SYNCT stamps with its boot clock (here booted 37 s before the
+/// peer): with `px4_clock:=boot` the bridge maps it to ours by the samples' arrival, and
+/// the peer checks `/drone/odom`'s stamp against the wall time it sent the odometry at.
+/// (With PX4's default, SYNCT on, the peer stamps on our clock and publishes
+/// timesync_status: `px4_bridge_against_a_cyclone_dds_px4`.)
+#[test]
+fn px4_bridge_maps_px4s_boot_clock_without_uxrce_dds_synct() {
+    let r = against_peer_with("px4_bridge", "-p px4_clock:=boot", "px4 --seconds 40 --synct 0 --boot-s 37");
+    let states: Vec<&str> = r["states"].as_array().unwrap().iter().map(|s| s[0].as_str().unwrap()).collect();
+    assert!(states.contains(&"game") && states.contains(&"done"), "{states:?}");
+}
+
 /// PX4 1.15 publishes the unversioned `vehicle_status`; with `px4_version:=v1.15` the bridge
 /// reads it (and flies the same sequence).
 #[test]
@@ -286,7 +298,8 @@ fn a_low_battery_holds_then_lands() {
 fn a_setpoint_out_of_the_arena_breaks_the_geofence_and_holds() {
     // The planner dies; a bad one sends the vehicle 6 m past the arena's east edge.
     // (It starts before the planner is stopped, so the setpoints never go stale.)
-    let during = format!("{} {} push --x 26 --y 10 --seconds 14 > push.json &\nsleep 3\npkill -INT -f '^[^ ]*/trajectory_planner '\nwait $!", netns::python(), peers());
+    // The real planner stops once the bad one's setpoints flow (its discovery takes a while).
+    let during = format!("{} {} push --x 26 --y 10 --seconds 14 --ready push.ready > push.json &\nfor i in $(seq 200); do [ -f push.ready ] && break; sleep 0.05; done\npkill -INT -f '^[^ ]*/trajectory_planner '\nwait $!", netns::python(), peers());
     let (bag, log) = px4_game_with("geofence", "", &during);
     let hold = transition(&bag, "hold");
     assert_eq!(hold["reason"], "geofence", "{bag}");

@@ -13,6 +13,7 @@ the setpoint-to-wire latency (planner setpoint written -> the bridge's setpoint 
 the spacing of the bridge's stream. Prints one JSON report; exits 1 if a check failed."""
 
 import argparse
+import random
 import json
 import math
 import os
@@ -163,6 +164,15 @@ def px4(args):
     status_w = DataWriter(dp, Topic(dp, rt(f"fmu/out/{status_topic}"), ct.get(status_type)), qos=PX4_OUT)
     battery_w = DataWriter(dp, Topic(dp, rt(f"fmu/out/{battery_topic}"), ct.get(battery_type)), qos=PX4_OUT) if battery_topic else None
     ack_w = DataWriter(dp, Topic(dp, rt(f"fmu/out/{ack_topic}"), ct.get(ack_type)), qos=PX4_OUT)
+    timesync_w = DataWriter(dp, Topic(dp, rt("fmu/out/timesync_status"), ct.get("px4_msgs/msg/TimesyncStatus")), qos=PX4_OUT)
+    # PX4 booted --boot-s before the peer started (drawn when not given). With
+    # UXRCE_DDS_SYNCT (--synct 1, PX4's default) its client sends stamps on the agent's clock
+    # (ours: wall time) and timesync_status (PX4 - agent); without, its boot clock.
+    boot = time.time() - (args.boot_s if args.boot_s is not None else random.Random(args.system_id + 100).uniform(5.0, 65.0))
+
+    def px4_us(wall):
+        return int((wall if args.synct else wall - boot) * 1e6)
+    in_stamps = []  # the timestamps of what the bridge sent (px4-ros2-interface-lib: 0)
     land_w = DataWriter(dp, Topic(dp, rt("fmu/out/vehicle_land_detected"), ct.get("px4_msgs/msg/VehicleLandDetected")), qos=PX4_OUT)
     r = Report()
     r.check(wait_matched(ocm_r, sp_r, cmd_r, odom_w, status_w, *ros.endpoints()), "the bridge's endpoints never matched ours")
@@ -187,7 +197,9 @@ def px4(args):
         for m in ocm_r.take(N=100):
             # When the bridge wrote it (its DDS source timestamp): the stream's own spacing.
             ocm_times.append(m.sample_info.source_timestamp * 1e-9)
+            in_stamps.append(m.timestamp)
         for c in cmd_r.take(N=100):
+            in_stamps.append(c.timestamp)
             targets_seen.add((c.target_system, c.target_component))
             # PX4 ignores a command unless it is for its MAV_SYS_ID or for all (target 0).
             if c.target_system not in (0, args.system_id):
@@ -214,6 +226,7 @@ def px4(args):
                 veh.mode = "land"
         for s in sp_r.take(N=100):
             sps.append(s)
+            in_stamps.append(s.timestamp)
             key = round(s.position[1], 3)  # NED y = map x (default pose): the setpoint's id
             if key in sent and veh.mode == "offboard" and abs(s.position[0] - 5.0) < 1e-4:
                 # The bridge's write time (source timestamp) against ours: its processing
@@ -221,7 +234,11 @@ def px4(args):
                 latencies.append((s.sample_info.source_timestamp - sent.pop(key)) * 1e-6)
         veh.step(dt)
         # PX4's side: odometry (NED) and status at 50 Hz; heading north, level.
-        us = int(t * 1e6)
+        us = px4_us(time.time())
+        if args.synct and int(t * 10) != int((t - dt) * 10):
+            # timesync_status at 10 Hz (dds_topics.yaml rate_limit): PX4 - agent, us.
+            offset = int((time.time() - boot) * 1e6) - int(time.time() * 1e6)
+            timesync_w.write(zero(ct, "px4_msgs/msg/TimesyncStatus", timestamp=us, source_protocol=2, remote_timestamp=int(time.time() * 1e6), observed_offset=offset, estimated_offset=offset, round_trip_time=200))
         odom_w.write(zero(ct, "px4_msgs/msg/VehicleOdometry", timestamp=us, timestamp_sample=us, pose_frame=1, position=[8.0, 2.0, -veh.z], q=[1.0, 0.0, 0.0, 0.0], velocity_frame=1, velocity=[0.0, 0.0, 0.0], angular_velocity=[0.0, 0.0, 0.0]))
         status_w.write(zero(ct, status_type, timestamp=us, arming_state=2 if veh.armed else 1, nav_state=nav[veh.mode], nav_state_user_intention=nav[veh.mode], pre_flight_checks_pass=True, system_id=args.system_id, component_id=1))
         # PX4's land detector, as PX4 publishes it beside the status.
@@ -247,6 +264,8 @@ def px4(args):
                 stop_at = t
         # The odometry check, once: heading east, moving north at 1 m/s, 1.5 m up, at NED (3, 4).
         if game_since is not None and not odometry_checked:
+            check_wall = time.time()
+            us = px4_us(check_wall)
             odom_w.write(zero(ct, "px4_msgs/msg/VehicleOdometry", timestamp=us + 1, timestamp_sample=us + 1, pose_frame=1, position=[3.0, 4.0, -1.5], q=[math.cos(math.pi / 4), 0.0, 0.0, math.sin(math.pi / 4)], velocity_frame=1, velocity=[1.0, 0.0, 0.0], angular_velocity=[0.0, 0.0, 0.0]))
             end = time.time() + 2.0
             while time.time() < end and odom_sample is None:
@@ -270,7 +289,6 @@ def px4(args):
         s = in_game[-1]
         r.check(abs(s.position[2] + CRUISE) < 1e-5, f"NED z {s.position[2]}: 1.6 m up is d = -1.6")
         r.check(all(math.isnan(v) for v in list(s.velocity) + list(s.acceleration) + list(s.jerk)) and math.isnan(s.yaw), f"unused fields must be NaN: {s}")
-        r.check(s.timestamp > 0, "timestamp in microseconds")
     names = [c[0] for c in commands]
     r.check(targets_seen == {(args.system_id, 1)}, f"every command addressed to PX4's system {args.system_id}, component 1 (its vehicle_status): saw {sorted(targets_seen)}")
     r.check(400 in names and 22 in names and [176, 6.0] in [[c[0], c[2]] for c in commands], f"commands seen: {sorted(set(names))}")
@@ -281,6 +299,10 @@ def px4(args):
         r.check(abs(abs(q.w) - 1.0) < 1e-5, f"heading east is ENU yaw 0 (identity quaternion): got {q}")
         r.check(abs(v.x) < 1e-5 and abs(v.y - 1.0) < 1e-5 and abs(v.z) < 1e-5, f"moving north while facing east is body-left 1 m/s: got {v}")
         r.check(odom_sample.header.frame_id == "odom" and odom_sample.child_frame_id == "base_link", "REP 105 frames")
+        # PX4's stamp on the bridge's clock (wall time here), on either PX4 clock.
+        stamp = odom_sample.header.stamp.sec + odom_sample.header.stamp.nanosec * 1e-9
+        r.check(abs(stamp - check_wall) < 0.02, f"/drone/odom stamped {stamp:.4f}, sent at {check_wall:.4f} on our clock (PX4 booted {time.time() - boot:.1f} s ago, UXRCE_DDS_SYNCT {args.synct})")
+    r.check(in_stamps and all(x == 0 for x in in_stamps), f"free-running, what the bridge sends PX4 is stamped 0 (PX4 stamps on arrival, as px4-ros2-interface-lib sends): saw {sorted(set(in_stamps))[:5]}")
     reasons = [s for s in ros.statuses if s[0] in ("hold", "landing", "done")]
     why = "battery_low" if args.battery_low_after is not None else "setpoint_stale"
     r.check(("hold", why) in ros.statuses, f"the supervisor must hold ({why}); saw {ros.statuses}")
@@ -325,6 +347,13 @@ def mavlink(args):
     cmd_targets = set()
     sent, latencies = {}, []
     t0 = time.time()
+    # The autopilot booted --boot-s before the peer started (drawn when not given): its
+    # time_boot_ms and TIMESYNC clock are since then, not ours.
+    boot = t0 - (args.boot_s if args.boot_s is not None else random.Random(args.system_id).uniform(5.0, 65.0))
+    ts_answers, our_ts = [], {}  # the bridge's answers to our TIMESYNC requests; ours by ts1
+    ts_asked = 0  # the bridge's requests we answered
+    target_lag = []  # our boot clock minus a target's time_boot_ms, at its arrival, s
+    last_ts = -100.0
     last_beat = -1.0
     k = 0
     phase = "flying"
@@ -346,8 +375,16 @@ def mavlink(args):
             kind = msg.get_type()
             if kind == "HEARTBEAT":
                 beats.append((time.time(), msg.type, msg.autopilot))
+            elif kind == "TIMESYNC":
+                if msg.tc1 == 0:
+                    # ArduPilot answers with its boot clock in ns (GCS_Common.cpp, handle_timesync).
+                    ts_asked += 1
+                    m.timesync_send(int((time.time() - boot) * 1e9), msg.ts1)
+                elif msg.ts1 in our_ts:
+                    ts_answers.append((msg.tc1, time.time_ns()))
             elif kind == "SET_POSITION_TARGET_LOCAL_NED":
                 targets.append(msg)
+                target_lag.append((time.time() - boot) - msg.time_boot_ms * 1e-3)
                 key = round(msg.y, 3)
                 if key in sent and mode == GUIDED and not veh.landed:
                     latencies.append((time.time() - sent.pop(key)) * 1e3)
@@ -403,8 +440,14 @@ def mavlink(args):
         veh.step(dt)
         if mode == LAND and veh.landed and veh.armed:
             veh.armed = False  # ArduPilot LAND disarms on touchdown
-        ms = int(t * 1e3)
+        ms = int((now - boot) * 1e3)
         wall = time.time()
+        if t - last_ts >= 10.0:
+            # ArduPilot asks the other side's time every 10 s, unasked.
+            last_ts = t
+            ts1 = int((time.time() - boot) * 1e9)
+            our_ts[ts1] = True
+            m.timesync_send(0, ts1)
         for mid in sorted(SENDABLE):
             iv = interval(mid)
             if iv is None or wall < next_due.get(mid, wall):
@@ -440,6 +483,7 @@ def mavlink(args):
             if game_since is not None and t - game_since > 3.0:
                 phase = "stopped"
         if game_since is not None and not odometry_checked:
+            sent_ms = ms
             # Heading east, moving north at 1 m/s, at NED (3, 4, -1.5); the attitude as the
             # streams asked for carry it (ATTITUDE: yaw +90 deg, roll and pitch 0).
             if args.legacy_streams:
@@ -489,6 +533,14 @@ def mavlink(args):
         r.check(abs(p.x - 4.0) < 1e-5 and abs(p.y - 3.0) < 1e-5 and abs(p.z - 1.5) < 1e-5, f"NED (3, 4, -1.5) is ENU (4, 3, 1.5): got {p}")
         r.check(abs(abs(q.w) - 1.0) < 1e-5, f"heading east is ENU yaw 0: got {q}")
         r.check(abs(v.x) < 1e-5 and abs(v.y - 1.0) < 1e-5, f"moving north facing east is body-left 1 m/s: got {v}")
+        # Its time_boot_ms on the bridge's clock (wall time here): mapped through TIMESYNC.
+        stamp = odom_sample.header.stamp.sec + odom_sample.header.stamp.nanosec * 1e-9
+        want = boot + (sent_ms + 1) * 1e-3
+        r.check(abs(stamp - want) < 0.005, f"/drone/odom stamped {stamp:.4f}: LOCAL_POSITION_NED's time_boot_ms {sent_ms + 1} is our {want:.4f} (the autopilot booted {t0 - boot:.3f} s before the peer)")
+    r.check(len(ts_answers) >= 1 and all(abs(tc1 * 1e-9 - at * 1e-9) < 0.05 for tc1, at in ts_answers), f"the bridge answers TIMESYNC requests with its time in ns: {ts_answers}")
+    r.check(ts_asked >= 1, "the bridge never asked the autopilot's time (TIMESYNC)")
+    late = [x for x in target_lag[len(target_lag) // 2:]]
+    r.check(bool(late) and all(-0.2 < x < 0.5 for x in late), f"position targets carry the autopilot's clock: lag {quantiles(late) if late else None} s")
     # What the bridge asked for: position and attitude every control step (50 Hz: 20,000 us),
     # by interval, or by group when the interval command is unsupported.
     if args.legacy_streams:
@@ -504,6 +556,8 @@ def mavlink(args):
         r.check(abs(p.x - 7.0) < 1e-5 and abs(p.y - 6.0) < 1e-5 and abs(p.z - 2.0) < 1e-5, f"ODOMETRY NED (6, 7, -2) is ENU (7, 6, 2): got {p}")
         r.check(abs(abs(q.w) - math.cos(math.pi / 4)) < 1e-5 and abs(abs(q.z) - math.sin(math.pi / 4)) < 1e-5, f"heading north is ENU yaw 90 deg: got {q}")
         r.check(abs(v.x - 1.0) < 1e-5 and abs(v.y) < 1e-5 and abs(v.z) < 1e-5, f"FRD forward 1 m/s is FLU forward 1 m/s: got {v}")
+        stamp = odometry_msg.header.stamp.sec + odometry_msg.header.stamp.nanosec * 1e-9
+        r.check(abs(stamp - (boot + (sent_ms + 2) * 1e-3)) < 0.005, f"ODOMETRY's time_usec since the autopilot's boot on our clock: {stamp:.4f}")
     r.check(("hold", "setpoint_stale") in ros.statuses, f"setpoints stopped: hold expected; saw {ros.statuses}")
     r.check(any(s[0] == "done" for s in ros.statuses), f"landed and disarmed expected; saw {ros.statuses}")
     r.check([176, float(LOITER)] in [[c[0], c[2]] for c in commands], "no LOITER command after the setpoints stopped")
@@ -523,6 +577,8 @@ def push(args):
     end = time.time() + args.seconds
     n = 0
     while time.time() < end:
+        if n == 10 and args.ready:
+            open(args.ready, "w").close()  # writing: whoever waits may stop the real planner
         w.write(ct.get("shepherd_msgs/msg/TrajectorySetpoint")(header=stamp(ct, 0.0), position=[args.x, args.y, args.z], velocity=[nan, nan, nan], yaw=nan))
         n += 1
         time.sleep(0.02)
@@ -538,16 +594,20 @@ def main():
     c.add_argument("--y", type=float, required=True)
     c.add_argument("--z", type=float, default=CRUISE)
     c.add_argument("--seconds", type=float, default=10.0)
+    c.add_argument("--ready", default="", help="a file made once the setpoints flow")
     a = sub.add_parser("px4")
     a.add_argument("--seconds", type=float, default=40.0)
     a.add_argument("--release", default="1.16", choices=["1.15", "1.16", "1.17", "1.18"], help="the PX4 release emulated: its topic names and message layouts")
     a.add_argument("--battery-low-after", type=float, default=None, help="the battery falls to 10 %% this many seconds into the game")
+    a.add_argument("--boot-s", type=float, default=None, help="how long before the peer started PX4 booted (default: 5 to 65 s, drawn)")
+    a.add_argument("--synct", type=int, default=1, choices=[0, 1], help="UXRCE_DDS_SYNCT: 1 (PX4's default) stamps on the agent's clock and timesync_status; 0 PX4's boot clock")
     a.add_argument("--system-id", type=int, default=2, help="MAV_SYS_ID (PX4 SITL instance N is N + 1; rarely 1 beside another vehicle)")
     b = sub.add_parser("mavlink")
     b.add_argument("--seconds", type=float, default=40.0)
     b.add_argument("--port", type=int, default=14550)
     b.add_argument("--legacy-streams", action="store_true", help="refuse SET_MESSAGE_INTERVAL (an autopilot with stream groups only)")
     b.add_argument("--system-id", type=int, default=1, help="SYSID_THISMAV (ArduPilot's default is 1)")
+    b.add_argument("--boot-s", type=float, default=None, help="how long before the peer started the autopilot booted (default: 5 to 65 s, drawn)")
     for p in (a, b):
         p.add_argument("--ns", default="", help="the bridge's namespace (its topics are under it)")
     args = ap.parse_args()

@@ -3,6 +3,7 @@
 //! flight bridge loop's [`flight_bridge::Wire`] for MAVLink). What a real-vehicle build
 //! links: node_kit, the supervisor, this crate; no simulator, no ML crate.
 
+pub mod clock;
 pub mod streams;
 pub mod wire;
 mod node;

@@ -21,6 +21,7 @@ use shepherd_msgs::nav_msgs::msg::Odometry;
 
 use flight_bridge::VehicleLink;
 use node_kit::lockstep::BadInput;
+use crate::clock::{BootClock, Timesync};
 use crate::streams::StreamRequests;
 use crate::wire::{self as conv, MavHeader, MavMessage};
 use node_kit::rules::{GameParams, GameRules, RulesLoadError};
@@ -48,6 +49,14 @@ node_parameters! {
         pub stream_stale_s: f64 = 1.0,
         /// Stream requests are re-sent at most this often, s.
         pub stream_retry_s: f64 = 1.0,
+        /// TIMESYNC requests a second, mapping the autopilot's boot clock (its
+        /// `time_boot_ms`) to ours as MAVROS does (0: none, and its clock is taken as ours).
+        pub timesync_rate_hz: f64 = 10.0,
+        /// A TIMESYNC exchange slower than this is not used, s (MAVROS: 10 ms).
+        pub timesync_max_rtt_s: f64 = 0.010,
+        /// Free-running: the offset is the shortest of the last this many exchanges
+        /// (lockstep keeps the best of the whole game).
+        pub timesync_window: u32 = 16,
         /// Where the arena's map frame lies in the autopilot's local NED frame.
         pub arena_pose: ArenaPose = ArenaPose::default(),
         /// TF name of the autopilot's local NED frame (child of map on /tf_static).
@@ -71,7 +80,7 @@ node_kit::game_rules!(MavlinkBridgeNodeParams);
 
 impl node_runtime::NodeParameters for MavlinkBridgeNodeParams {
     fn validate(&self) -> Result<(), String> {
-        in_ranges(&[("rate_hz", self.rate_hz, 1.0, 1000.0), ("altitude_gain", self.altitude_gain, 0.01, 20.0), ("landed_height", self.landed_height, 0.0, 1.0), ("stream_stale_s", self.stream_stale_s, 0.1, 60.0), ("stream_retry_s", self.stream_retry_s, 0.1, 60.0)])?;
+        in_ranges(&[("rate_hz", self.rate_hz, 1.0, 1000.0), ("altitude_gain", self.altitude_gain, 0.01, 20.0), ("landed_height", self.landed_height, 0.0, 1.0), ("stream_stale_s", self.stream_stale_s, 0.1, 60.0), ("stream_retry_s", self.stream_retry_s, 0.1, 60.0), ("timesync_rate_hz", self.timesync_rate_hz, 0.0, 100.0), ("timesync_max_rtt_s", self.timesync_max_rtt_s, 0.0001, 10.0), ("timesync_window", f64::from(self.timesync_window), 1.0, 10_000.0)])?;
         self.control.check()?;
         crate::wire::Link::check_url(&self.mavlink_url)?;
         self.arena_pose.validate()?;
@@ -95,6 +104,12 @@ pub struct MavlinkBridge {
     want_target: (u8, u8),
     target: Option<(u8, u8)>,
     streams: StreamRequests,
+    /// The autopilot's boot clock on ours (TIMESYNC).
+    clock: BootClock,
+    /// A position heard before the clocks were mapped: published once they are.
+    unmapped: Option<LOCAL_POSITION_NED_DATA>,
+    /// TIMESYNC answers to the autopilot's requests, sent at the next poll.
+    answers: Vec<MavMessage>,
 }
 
 impl MavlinkBridge {
@@ -112,11 +127,19 @@ impl MavlinkBridge {
             want_target: (p.target_system, p.target_component),
             target: None,
             streams: StreamRequests::new(p.control.control_rate_hz, p.stream_retry_s, p.stream_stale_s),
+            clock: BootClock::new(p.timesync_rate_hz, p.timesync_max_rtt_s, if p.lockstep { 0 } else { p.timesync_window as usize }),
+            unmapped: None,
+            answers: Vec::new(),
         })
     }
 
     pub fn pose(&self) -> &ArenaPose {
         &self.pose
+    }
+
+    /// The autopilot's clock: ours − its boot clock, ns, once mapped.
+    pub fn clock_offset_ns(&self) -> Option<i64> {
+        self.clock.offset_ns()
     }
 
     /// The vehicle's (system, component), once known.
@@ -168,7 +191,31 @@ impl MavlinkBridge {
                 None
             }
             MavMessage::LOCAL_POSITION_NED(lp) => self.local_position(lp)?,
-            MavMessage::ODOMETRY(o) => Some(self.odometry(o)?),
+            MavMessage::ODOMETRY(o) => self.odometry(o)?,
+            MavMessage::TIMESYNC(ts) => match (self.clock.offset_ns(), self.clock.receive(ts, nanos(now))) {
+                (None, Timesync::Kept { rtt_ns }) => {
+                    let offset = self.clock.offset_ns().unwrap_or(0);
+                    log::info!("the autopilot's clock is mapped by TIMESYNC: it reads {:.3} s behind ours (round trip {:.3} ms)", offset as f64 * 1e-9, rtt_ns as f64 * 1e-6);
+                    match self.unmapped.take() {
+                        Some(lp) => self.local_position(&lp)?,
+                        None => None,
+                    }
+                }
+                (_, r) => match r {
+                Timesync::Answer(a) => {
+                    self.answers.push(MavMessage::TIMESYNC(a));
+                    None
+                }
+                Timesync::Kept { .. } => match self.unmapped.take() {
+                    Some(lp) => self.local_position(&lp)?,
+                    None => None,
+                },
+                Timesync::Refused(why) => {
+                    log::debug!("TIMESYNC answer not used: {why}");
+                    None
+                }
+                },
+            },
             MavMessage::HEARTBEAT(hb) => {
                 self.heartbeat(hb, now);
                 None
@@ -194,14 +241,23 @@ impl MavlinkBridge {
         Ok(odom)
     }
 
+    /// `LOCAL_POSITION_NED` on our clock (held until the clocks are mapped).
     fn local_position(&mut self, lp: &LOCAL_POSITION_NED_DATA) -> Result<Option<Odometry>, BadInput> {
-        self.last_local_t = f64::from(lp.time_boot_ms) * 1e-3;
+        let Some(stamp_ns) = self.clock.ours_ns(lp.time_boot_ms) else {
+            self.unmapped = Some(lp.clone());
+            return Ok(None);
+        };
+        self.last_local_t = stamp_ns as f64 * 1e-9;
         let Some(att) = &self.attitude else { return Ok(None) };
-        conv::odometry_from_local(&self.pose, lp, att).map(Some).map_err(|e| ("mavlink LOCAL_POSITION_NED", e.to_string()))
+        conv::odometry_from_local(&self.pose, lp, att, stamp_ns).map(Some).map_err(|e| ("mavlink LOCAL_POSITION_NED", e.to_string()))
     }
 
-    fn odometry(&mut self, o: &ODOMETRY_DATA) -> Result<Odometry, BadInput> {
-        conv::odometry_from_odometry(&self.pose, o).map_err(|e| ("mavlink ODOMETRY", e.to_string()))
+    /// `ODOMETRY`, its `time_usec` taken as the autopilot's boot clock (as MAVROS maps it);
+    /// none before the clocks are mapped.
+    fn odometry(&mut self, o: &ODOMETRY_DATA) -> Result<Option<Odometry>, BadInput> {
+        let Some(offset) = self.clock.offset_ns() else { return Ok(None) };
+        let stamp_ns = i64::try_from(o.time_usec).unwrap_or(i64::MAX / 1000).saturating_mul(1000).saturating_add(offset);
+        conv::odometry_from_odometry(&self.pose, o, stamp_ns).map(Some).map_err(|e| ("mavlink ODOMETRY", e.to_string()))
     }
 
     fn heartbeat(&mut self, hb: &HEARTBEAT_DATA, now: f64) {
@@ -218,21 +274,27 @@ impl MavlinkBridge {
         self.link.stack_landed(self.landed);
     }
 
-    /// The stream requests due at `now` (none before the vehicle is known).
+    /// What is due at `now` besides the ticks: the stream requests and our TIMESYNC request
+    /// (none before the vehicle is known), and the answers to the autopilot's TIMESYNCs.
     pub fn stream_requests(&mut self, now: f64) -> Vec<MavMessage> {
-        match self.target {
-            Some(t) => self.streams.due(now, t),
-            None => Vec::new(),
+        let mut out = std::mem::take(&mut self.answers);
+        if let Some(t) = self.target {
+            out.extend(self.clock.request(now, nanos(now)).map(MavMessage::TIMESYNC));
+            out.extend(self.streams.due(now, t));
         }
+        out
     }
 
     /// The wire form of a supervisor tick at `t`: the position target (every tick) and the
     /// commands, with a take-off again when a touched-down vehicle is asked to climb; to the
     /// vehicle's ids (none before it is known: nothing can be addressed to it).
+    /// A position target carries its time on the autopilot's clock: none goes before the
+    /// clocks are mapped.
     pub fn wire(&mut self, t: f64, out: &Outputs) -> Vec<MavMessage> {
         let Some(target) = self.target else { return Vec::new() };
+        let boot_ms = self.clock.boot_ms(nanos(t));
         let mut msgs: Vec<MavMessage> = out.commands.iter().map(|c| MavMessage::COMMAND_LONG(conv::command_long(*c, target))).collect();
-        if let Some(sp) = &out.setpoint {
+        if let (Some(sp), Some(boot_ms)) = (&out.setpoint, boot_ms) {
             let climb = sp.position[2].is_some_and(|z| z > 0.3) || sp.velocity[2].is_some_and(|v| v > 0.05);
             let retry = self.link.supervisor().params().command_retry_s;
             if self.link.supervisor().state() == FlightState::Game && self.landed == Some(true) && climb && t - self.retakeoff_sent >= retry {
@@ -241,7 +303,7 @@ impl MavlinkBridge {
                 self.retakeoff_sent = t;
             }
             let drone = self.link.drone_state();
-            msgs.push(MavMessage::SET_POSITION_TARGET_LOCAL_NED(conv::position_target(&self.pose, &flight_bridge::stamped(sp, t), drone, self.gain, target)));
+            msgs.push(MavMessage::SET_POSITION_TARGET_LOCAL_NED(conv::position_target(&self.pose, &flight_bridge::stamped(sp, t), boot_ms, drone, self.gain, target)));
         }
         msgs
     }
@@ -251,6 +313,11 @@ impl MavlinkBridge {
         use mavlink::dialects::common::{MavAutopilot, MavModeFlag, MavState, MavType};
         MavMessage::HEARTBEAT(HEARTBEAT_DATA { custom_mode: 0, mavtype: MavType::MAV_TYPE_ONBOARD_CONTROLLER, autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID, base_mode: MavModeFlag::empty(), system_status: MavState::MAV_STATE_ACTIVE, mavlink_version: 3 })
     }
+}
+
+/// Seconds of our clock as ns.
+fn nanos(t: f64) -> i64 {
+    (t * 1e9).round() as i64
 }
 
 impl flight_bridge::Wire for MavlinkBridge {
@@ -339,7 +406,8 @@ mod tests {
     /// then only its messages count, and requests go to its ids.
     #[test]
     fn the_vehicle_is_learned_from_its_heartbeat_and_others_are_ignored() {
-        let mut b = MavlinkBridge::from_params(&MavlinkBridgeNodeParams::default()).unwrap();
+        // TIMESYNC off: the autopilot's clock is taken as ours (its mapping is tested below).
+        let mut b = MavlinkBridge::from_params(&MavlinkBridgeNodeParams { timesync_rate_hz: 0.0, ..MavlinkBridgeNodeParams::default() }).unwrap();
         assert!(b.stream_requests(0.0).is_empty(), "nothing to ask before the vehicle is known");
         b.receive(&header(255, 190), &heartbeat(MavAutopilot::MAV_AUTOPILOT_INVALID), 0.1).unwrap();
         assert_eq!(b.target(), None, "a GCS heartbeat");
@@ -356,6 +424,35 @@ mod tests {
         assert!(b.receive(&header(4, 1), &lp, 0.5).unwrap().is_none());
         b.receive(&header(3, 1), &att, 0.6).unwrap();
         assert!(b.receive(&header(3, 1), &lp, 0.6).unwrap().is_some());
+    }
+
+    /// The autopilot booted 42.5 s before our clock's zero: its stamps are mapped through
+    /// TIMESYNC (a position heard before the answer is held, then published on our clock),
+    /// targets carry its clock, and its own TIMESYNC requests are answered with ours.
+    #[test]
+    fn the_autopilots_boot_clock_is_mapped_by_timesync() {
+        let mut b = MavlinkBridge::from_params(&MavlinkBridgeNodeParams::default()).unwrap();
+        let boot_ns: i64 = 42_500_000_000;
+        b.receive(&header(3, 1), &heartbeat(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA), 1.0).unwrap();
+        let asked = b.stream_requests(1.0);
+        let req = asked.iter().find_map(|m| match m { MavMessage::TIMESYNC(t) => Some(t.clone()), _ => None }).expect("a TIMESYNC request once the vehicle is known");
+        assert_eq!((req.tc1, req.ts1), (0, 1_000_000_000), "a request: tc1 0, ts1 our time in ns");
+        let att = MavMessage::ATTITUDE_QUATERNION(ATTITUDE_QUATERNION_DATA { q1: 1.0, ..Default::default() });
+        b.receive(&header(3, 1), &att, 1.001).unwrap();
+        // Its position at 43.501 s after its boot is our 1.001 s.
+        let lp = MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA { time_boot_ms: 43_501, x: 1.0, ..Default::default() });
+        assert!(b.receive(&header(3, 1), &lp, 1.001).unwrap().is_none(), "no stamp before the clocks are mapped");
+        assert!(b.wire(1.001, &Outputs { setpoint: Some(game_model::TrajectorySetpoint::hold(1.001, nalgebra::Vector3::new(1.0, 1.0, 1.0))), ..Outputs::default() }).is_empty(), "no target without its time on the autopilot's clock");
+        // Answered at our 1.002 s (its 43.502 s), back at 1.004 s.
+        let answer = MavMessage::TIMESYNC(mavlink::dialects::common::TIMESYNC_DATA { tc1: 1_002_000_000 + boot_ns, ts1: req.ts1 });
+        let held = b.receive(&header(3, 1), &answer, 1.004).unwrap().expect("the held position, now stamped");
+        assert_eq!((held.header.stamp.sec, held.header.stamp.nanosec), (1, 1_000_000));
+        assert_eq!(b.clock_offset_ns(), Some(-boot_ns));
+        let sent = b.wire(2.0, &Outputs { setpoint: Some(game_model::TrajectorySetpoint::hold(2.0, nalgebra::Vector3::new(1.0, 1.0, 1.0))), ..Outputs::default() });
+        assert!(sent.iter().any(|m| matches!(m, MavMessage::SET_POSITION_TARGET_LOCAL_NED(t) if t.time_boot_ms == 44_500)), "our 2 s is its 44.5 s: {sent:?}");
+        // Its own request (ArduPilot asks every 10 s) is answered with our time.
+        b.receive(&header(3, 1), &MavMessage::TIMESYNC(mavlink::dialects::common::TIMESYNC_DATA { tc1: 0, ts1: 55 }), 2.5).unwrap();
+        assert!(b.stream_requests(2.5).iter().any(|m| matches!(m, MavMessage::TIMESYNC(t) if t.tc1 == 2_500_000_000 && t.ts1 == 55)));
     }
 
     /// With `target_system` set, only that system is the vehicle.

@@ -51,7 +51,7 @@ pub fn f32s(v: &Vector3<f64>) -> [f32; 3] {
     [v.x as f32, v.y as f32, v.z as f32]
 }
 
-/// Game seconds as `time_boot_ms` (the autopilot's boot is the game's start).
+/// Seconds since the autopilot's boot as `time_boot_ms`.
 pub fn boot_ms(t: f64) -> u32 {
     (t * 1e3).round().clamp(0.0, f64::from(u32::MAX)) as u32
 }
@@ -61,8 +61,9 @@ pub fn boot_ms(t: f64) -> u32 {
 /// velocity, z position) becomes a velocity target whose vertical part closes the altitude
 /// error with `gain` (1/s) from the vehicle's last known state, on top of any velocity the
 /// setpoint feeds forward on that axis (as a position controller would).
-/// `target`: the vehicle's (system, component).
-pub fn position_target(pose: &ArenaPose, sp: &TrajectorySetpoint, now: Option<&DroneState>, gain: f64, target: (u8, u8)) -> SET_POSITION_TARGET_LOCAL_NED_DATA {
+/// `time_boot_ms`: the setpoint's time on the autopilot's clock; `target`: the vehicle's
+/// (system, component).
+pub fn position_target(pose: &ArenaPose, sp: &TrajectorySetpoint, time_boot_ms: u32, now: Option<&DroneState>, gain: f64, target: (u8, u8)) -> SET_POSITION_TARGET_LOCAL_NED_DATA {
     let whole = |v: &[Option<f64>; 3]| v.iter().all(Option::is_some);
     let vec = |v: &[Option<f64>; 3]| Vector3::new(v[0].unwrap_or(0.0), v[1].unwrap_or(0.0), v[2].unwrap_or(0.0));
     let mut velocity = sp.velocity;
@@ -91,7 +92,7 @@ pub fn position_target(pose: &ArenaPose, sp: &TrajectorySetpoint, now: Option<&D
         mask |= PositionTargetTypemask::POSITION_TARGET_TYPEMASK_YAW_IGNORE;
     }
     SET_POSITION_TARGET_LOCAL_NED_DATA {
-        time_boot_ms: boot_ms(sp.t),
+        time_boot_ms,
         x: p[0],
         y: p[1],
         z: p[2],
@@ -159,11 +160,11 @@ pub fn quaternion_of(a: &mavlink::dialects::common::ATTITUDE_DATA) -> ATTITUDE_Q
 }
 
 /// `/drone/odom` from `LOCAL_POSITION_NED` and the latest `ATTITUDE_QUATERNION` (w first,
-/// FRD body in NED).
-pub fn odometry_from_local(pose: &ArenaPose, lp: &LOCAL_POSITION_NED_DATA, att: &ATTITUDE_QUATERNION_DATA) -> Result<Odometry, ConvertError> {
+/// FRD body in NED), stamped `stamp_ns` (its `time_boot_ms` on our clock).
+pub fn odometry_from_local(pose: &ArenaPose, lp: &LOCAL_POSITION_NED_DATA, att: &ATTITUDE_QUATERNION_DATA, stamp_ns: i64) -> Result<Odometry, ConvertError> {
     NedOdometry {
         msg: "mavlink LOCAL_POSITION_NED + ATTITUDE_QUATERNION",
-        stamp_ns: i64::from(lp.time_boot_ms) * 1_000_000,
+        stamp_ns,
         position: [lp.x, lp.y, lp.z],
         q: [att.q1, att.q2, att.q3, att.q4],
         velocity: [lp.vx, lp.vy, lp.vz],
@@ -174,8 +175,9 @@ pub fn odometry_from_local(pose: &ArenaPose, lp: &LOCAL_POSITION_NED_DATA, att: 
     .to_odometry(pose)
 }
 
-/// `/drone/odom` from MAVLink `ODOMETRY` (local NED pose, FRD-body velocity).
-pub fn odometry_from_odometry(pose: &ArenaPose, m: &ODOMETRY_DATA) -> Result<Odometry, ConvertError> {
+/// `/drone/odom` from MAVLink `ODOMETRY` (local NED pose, FRD-body velocity), stamped
+/// `stamp_ns` (its `time_usec` on our clock).
+pub fn odometry_from_odometry(pose: &ArenaPose, m: &ODOMETRY_DATA, stamp_ns: i64) -> Result<Odometry, ConvertError> {
     const M: &str = "mavlink ODOMETRY";
     if m.frame_id != MavFrame::MAV_FRAME_LOCAL_NED {
         return Err(ConvertError::BadCode { msg: M, field: "frame_id (only MAV_FRAME_LOCAL_NED)", code: m.frame_id as u8 });
@@ -185,7 +187,7 @@ pub fn odometry_from_odometry(pose: &ArenaPose, m: &ODOMETRY_DATA) -> Result<Odo
         MavFrame::MAV_FRAME_LOCAL_NED => false,
         other => return Err(ConvertError::BadCode { msg: M, field: "child_frame_id (MAV_FRAME_BODY_FRD or MAV_FRAME_LOCAL_NED)", code: other as u8 }),
     };
-    NedOdometry { msg: M, stamp_ns: i64::try_from(m.time_usec).unwrap_or(0).saturating_mul(1000), position: [m.x, m.y, m.z], q: m.q, velocity: [m.vx, m.vy, m.vz], body_velocity, rates: [m.rollspeed, m.pitchspeed, m.yawspeed], variances: None }.to_odometry(pose)
+    NedOdometry { msg: M, stamp_ns, position: [m.x, m.y, m.z], q: m.q, velocity: [m.vx, m.vy, m.vz], body_velocity, rates: [m.rollspeed, m.pitchspeed, m.yawspeed], variances: None }.to_odometry(pose)
 }
 
 /// A MAVLink connection (`udpin:`/`udpout:` address) whose messages arrive on a channel: a
@@ -256,13 +258,13 @@ impl Link {
 mod tests {
     use super::*;
 
-    /// MAVLink common.xml: LOCAL_POSITION_NED.time_boot_ms is milliseconds since the
-    /// autopilot booted; 1500 is 1.5 s, and the odometry carries that stamp.
+    /// The odometry carries the stamp given (the position's `time_boot_ms` on our clock,
+    /// mapped by the node's TIMESYNC), and NED becomes ENU.
     #[test]
-    fn local_position_time_is_milliseconds_since_boot() {
-        let lp = LOCAL_POSITION_NED_DATA { time_boot_ms: 1500, x: 1.0, y: 2.0, z: -1.0, ..Default::default() };
-        let att = ATTITUDE_QUATERNION_DATA { time_boot_ms: 1500, q1: 1.0, ..Default::default() };
-        let o = odometry_from_local(&ArenaPose::default(), &lp, &att).unwrap();
+    fn local_position_keeps_the_mapped_stamp() {
+        let lp = LOCAL_POSITION_NED_DATA { time_boot_ms: 61_500, x: 1.0, y: 2.0, z: -1.0, ..Default::default() };
+        let att = ATTITUDE_QUATERNION_DATA { time_boot_ms: 61_500, q1: 1.0, ..Default::default() };
+        let o = odometry_from_local(&ArenaPose::default(), &lp, &att, 1_500_000_000).unwrap();
         assert_eq!((o.header.stamp.sec, o.header.stamp.nanosec), (1, 500_000_000));
         let p = &o.pose.pose.position;
         assert!((p.x - 2.0).abs() < 1e-9 && (p.y - 1.0).abs() < 1e-9 && (p.z - 1.0).abs() < 1e-9, "NED (1 N, 2 E, 1 up) is ENU (2, 1, 1): {p:?}");

@@ -87,6 +87,10 @@ pub const FMU_VEHICLE_STATUS_V4: TopicDef<px4_msgs_1_18::msg::VehicleStatus> = T
 pub const FMU_COMMAND_ACK_V1: TopicDef<px4_msgs_1_18::msg::VehicleCommandAck> = TopicDef::new("fmu/out/vehicle_command_ack_v1", Qos::BestEffortLatched(1), "PX4 1.18", &["px4_bridge (px4_version:=v1.18)"])
     .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
     .because(FMU_OUT);
+/// Published with UXRCE_DDS_SYNCT (PX4's default): its offset to the agent's clock.
+pub const FMU_TIMESYNC_STATUS: TopicDef<px4_msgs::msg::TimesyncStatus> = TopicDef::new("fmu/out/timesync_status", Qos::BestEffortLatched(1), "PX4 (sim_plant interface:=px4)", &["px4_bridge"])
+    .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
+    .because(FMU_OUT);
 pub const FMU_LAND_DETECTED: TopicDef<px4_msgs::msg::VehicleLandDetected> = TopicDef::new("fmu/out/vehicle_land_detected", Qos::BestEffortLatched(1), "PX4 (sim_plant interface:=px4)", &["px4_bridge"])
     .subscribed(Qos::SensorData(SENSOR_SUB_DEPTH))
     .because(FMU_OUT);
@@ -96,7 +100,7 @@ pub const FMU_COMMAND_ACK: TopicDef<px4_msgs::msg::VehicleCommandAck> = TopicDef
 
 /// Every topic, in the order of the data flow.
 pub fn all() -> Vec<TopicRow> {
-    vec![CLOCK.row(), DETECTIONS.row(), DRONE_ODOM.row(), GROUND_TRUTH.row(), SCORE.row(), ARENA_STATE.row(), DECISION.row(), PLANNER_STATUS.row(), SETPOINT.row(), MARKERS.row(), STATIC_MARKERS.row(), TF.row(), TF_STATIC.row(), SUPERVISOR_STATUS.row(), FMU_OFFBOARD_MODE.row(), FMU_TRAJECTORY_SETPOINT.row(), FMU_VEHICLE_COMMAND.row(), FMU_VEHICLE_ODOMETRY.row(), FMU_VEHICLE_STATUS.row(), FMU_VEHICLE_STATUS_V0.row(), FMU_BATTERY_STATUS.row(), FMU_LAND_DETECTED.row(), FMU_COMMAND_ACK.row(), FMU_VEHICLE_STATUS_V4.row(), FMU_BATTERY_STATUS_V1.row(), FMU_COMMAND_ACK_V1.row()]
+    vec![CLOCK.row(), DETECTIONS.row(), DRONE_ODOM.row(), GROUND_TRUTH.row(), SCORE.row(), ARENA_STATE.row(), DECISION.row(), PLANNER_STATUS.row(), SETPOINT.row(), MARKERS.row(), STATIC_MARKERS.row(), TF.row(), TF_STATIC.row(), SUPERVISOR_STATUS.row(), FMU_OFFBOARD_MODE.row(), FMU_TRAJECTORY_SETPOINT.row(), FMU_VEHICLE_COMMAND.row(), FMU_VEHICLE_ODOMETRY.row(), FMU_VEHICLE_STATUS.row(), FMU_VEHICLE_STATUS_V0.row(), FMU_BATTERY_STATUS.row(), FMU_LAND_DETECTED.row(), FMU_COMMAND_ACK.row(), FMU_VEHICLE_STATUS_V4.row(), FMU_BATTERY_STATUS_V1.row(), FMU_COMMAND_ACK_V1.row(), FMU_TIMESYNC_STATUS.row()]
 }
 
 #[cfg(test)]

@@ -13,7 +13,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 use node_kit::frames::ArenaPose;
 use sim_plant::{Autopilot, AutopilotCommand, AutopilotMode, Refusal};
 
-pub use mavlink::dialects::common::{MavCmd, COMMAND_ACK_DATA};
+pub use mavlink::dialects::common::{MavCmd, COMMAND_ACK_DATA, TIMESYNC_DATA};
 // REQUEST_DATA_STREAM is superseded in the MAVLink spec (by SET_MESSAGE_INTERVAL) but is
 // what ArduPilot's stream groups still answer, and what older ground stations send.
 #[allow(deprecated)]
@@ -234,16 +234,24 @@ pub fn attitude_euler(q: &ATTITUDE_QUATERNION_DATA) -> ATTITUDE_DATA {
     ATTITUDE_DATA { time_boot_ms: q.time_boot_ms, roll: roll as f32, pitch: pitch as f32, yaw: yaw as f32, rollspeed: q.rollspeed, pitchspeed: q.pitchspeed, yawspeed: q.yawspeed }
 }
 
-/// `LOCAL_POSITION_NED` and `ATTITUDE_QUATERNION` of the simulated drone.
-pub fn vehicle_state(pose: &ArenaPose, s: &DroneState) -> (LOCAL_POSITION_NED_DATA, ATTITUDE_QUATERNION_DATA) {
+/// `LOCAL_POSITION_NED` and `ATTITUDE_QUATERNION` of the simulated drone, stamped on the
+/// autopilot's clock (booted `boot_ns` before the game).
+pub fn vehicle_state(pose: &ArenaPose, s: &DroneState, boot_ns: i64) -> (LOCAL_POSITION_NED_DATA, ATTITUDE_QUATERNION_DATA) {
     let p = f32s(&pose.ned_of(&s.pos));
     let v = f32s(&pose.rotate(&s.vel));
     let q = pose.convert_attitude(&UnitQuaternion::from_euler_angles(0.0, 0.0, s.yaw)).coords;
-    let t = boot_ms(s.t);
+    let t = boot_ms(s.t + boot_ns as f64 * 1e-9);
     (
         LOCAL_POSITION_NED_DATA { time_boot_ms: t, x: p[0], y: p[1], z: p[2], vx: v[0], vy: v[1], vz: v[2] },
         ATTITUDE_QUATERNION_DATA { time_boot_ms: t, q1: q.w as f32, q2: q.x as f32, q3: q.y as f32, q4: q.z as f32, rollspeed: 0.0, pitchspeed: 0.0, yawspeed: 0.0, ..Default::default() },
     )
+}
+
+/// ArduPilot's answer to a TIMESYNC request (`tc1` 0): its boot clock in ns as `tc1`, the
+/// request's `ts1` mirrored (ArduPilot's GCS_Common.cpp, handle_timesync);
+/// none to an answer.
+pub fn timesync_answer(m: &TIMESYNC_DATA, boot_clock_ns: i64) -> Option<TIMESYNC_DATA> {
+    (m.tc1 == 0).then_some(TIMESYNC_DATA { tc1: boot_clock_ns, ts1: m.ts1 })
 }
 
 #[cfg(test)]
@@ -262,7 +270,7 @@ mod tests {
         let pose = ArenaPose::default();
         let sp = TrajectorySetpoint { t: 1.24, position: [None, None, Some(1.5)], velocity: [Some(1.0), Some(2.0), None], yaw: None };
         let now = DroneState { t: 1.22, pos: Vector3::new(3.0, 3.0, 1.0), vel: Vector3::zeros(), yaw: 0.0 };
-        let m = position_target(&pose, &sp, Some(&now), 1.5, (1, 1));
+        let m = position_target(&pose, &sp, boot_ms(sp.t), Some(&now), 1.5, (1, 1));
         assert_eq!(m.time_boot_ms, 1240);
         assert_eq!(m.type_mask.bits(), 1 | 2 | 4 | 64 | 128 | 256 | 1024 | 2048, "position, accel, yaw and yaw rate ignored: {:#06x}", m.type_mask.bits());
         assert_eq!((m.vx, m.vy, m.vz), (2.0, 1.0, -0.75));
@@ -271,7 +279,7 @@ mod tests {
         assert!((back.velocity[2].unwrap() - 0.75).abs() < 1e-6);
         // A whole position target (hold): position only, mask 3576 as ArduPilot documents it.
         let hold = TrajectorySetpoint::hold(2.0, Vector3::new(4.0, 5.0, 1.5));
-        let m = position_target(&pose, &hold, Some(&now), 1.5, (1, 1));
+        let m = position_target(&pose, &hold, boot_ms(hold.t), Some(&now), 1.5, (1, 1));
         assert_eq!(m.type_mask.bits(), 3576);
         assert_eq!((m.x, m.y, m.z), (5.0, 4.0, -1.5));
     }
@@ -279,7 +287,7 @@ mod tests {
     #[test]
     fn the_autopilot_refuses_partial_groups_and_other_frames() {
         let pose = ArenaPose::default();
-        let mut m = position_target(&pose, &TrajectorySetpoint::hold(2.0, Vector3::new(4.0, 5.0, 1.5)), None, 1.5, (1, 1));
+        let mut m = position_target(&pose, &TrajectorySetpoint::hold(2.0, Vector3::new(4.0, 5.0, 1.5)), 2000, None, 1.5, (1, 1));
         m.type_mask |= T::POSITION_TARGET_TYPEMASK_Z_IGNORE;
         assert!(target_from(&pose, &m).unwrap_err().contains("some axes only"));
         m.type_mask.remove(T::POSITION_TARGET_TYPEMASK_Z_IGNORE);

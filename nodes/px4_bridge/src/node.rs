@@ -42,6 +42,14 @@ node_parameters! {
         pub target_system: u8 = 0,
         /// PX4's component (0: the `component_id` of its vehicle_status).
         pub target_component: u8 = 0,
+        /// The clock of PX4's stamps: agent (UXRCE_DDS_SYNCT on, PX4's default: its client
+        /// maps them to the agent's clock, ours, and reports the offset on
+        /// /fmu/out/timesync_status) or boot (UXRCE_DDS_SYNCT off: PX4's boot clock; the
+        /// bridge maps it by the smallest arrival - stamp of the last `boot_window`
+        /// odometry samples; free-running only).
+        pub px4_clock: Px4Clock = Px4Clock::Agent,
+        /// px4_clock boot: odometry samples the offset is measured over.
+        pub boot_window: u32 = 64,
         /// Set true while running to land the vehicle now (and disarm it on the ground), e.g.
         /// `ros2 param set /px4_bridge land true`.
         pub land: bool = false,
@@ -54,9 +62,46 @@ node_kit::game_rules!(Px4BridgeNodeParams);
 
 impl node_runtime::NodeParameters for Px4BridgeNodeParams {
     fn validate(&self) -> Result<(), String> {
-        in_ranges(&[("offboard_rate_hz", self.offboard_rate_hz, 2.5, 1000.0), ("landed_height", self.landed_height, 0.0, 1.0), ("supervisor.hold_s", self.supervisor.hold_s, 0.0, MAX_SECONDS)])?;
+        in_ranges(&[("offboard_rate_hz", self.offboard_rate_hz, 2.5, 1000.0), ("landed_height", self.landed_height, 0.0, 1.0), ("supervisor.hold_s", self.supervisor.hold_s, 0.0, MAX_SECONDS), ("boot_window", f64::from(self.boot_window), 1.0, 100_000.0)])?;
+        if self.lockstep && self.px4_clock == Px4Clock::Boot {
+            return Err("px4_clock boot (PX4 without UXRCE_DDS_SYNCT) is measured from arrival times, which lockstep's game clock cannot give: use px4_clock agent with lockstep".into());
+        }
         self.arena_pose.validate()?;
         self.supervisor.validate()
+    }
+}
+
+/// The clock PX4's stamps are on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Px4Clock {
+    Agent,
+    Boot,
+}
+
+/// PX4's boot clock on ours, measured: each sample's arrival minus its stamp is the offset
+/// plus the sample's delay, so the smallest over a window is the offset plus the least
+/// delay (no TIMESYNC exchange is available without UXRCE_DDS_SYNCT).
+#[derive(Clone, Debug)]
+pub struct ArrivalClock {
+    window: usize,
+    samples: std::collections::VecDeque<i64>,
+}
+
+impl ArrivalClock {
+    pub fn new(window: usize) -> ArrivalClock {
+        ArrivalClock { window: window.max(1), samples: std::collections::VecDeque::new() }
+    }
+
+    /// A sample stamped `stamp_us` on PX4's clock, received at our `now_us`; its stamp on ours.
+    pub fn map(&mut self, stamp_us: u64, now_us: i64) -> u64 {
+        if self.samples.len() == self.window {
+            self.samples.pop_front();
+        }
+        let stamp = i64::try_from(stamp_us).unwrap_or(i64::MAX);
+        self.samples.push_back(now_us.saturating_sub(stamp));
+        let offset = self.samples.iter().copied().min().unwrap_or(0);
+        u64::try_from(stamp.saturating_add(offset)).unwrap_or(0)
     }
 }
 
@@ -76,18 +121,32 @@ pub struct Px4Bridge {
     /// The ids set (0: from the vehicle's status), and those in use.
     want_target: (u8, u8),
     target: Option<(u8, u8)>,
+    /// px4_clock boot: PX4's boot clock measured on ours.
+    boot_clock: Option<ArrivalClock>,
+    /// PX4 - agent, us, as /fmu/out/timesync_status last reported it.
+    timesync_offset_us: Option<i64>,
 }
 
 impl Px4Bridge {
     pub fn from_params(p: &Px4BridgeNodeParams) -> Result<Px4Bridge, RulesLoadError> {
         let rules = p.rules()?;
         let limits = GameLimits { arena_size: rules.arena.size, duration: rules.arena.duration };
-        Ok(Px4Bridge { link: VehicleLink::new(p.supervisor.clone(), limits, p.lockstep, p.landed_height), pose: p.arena_pose.clone(), last_setpoint: None, want_target: (p.target_system, p.target_component), target: None })
+        let boot_clock = (p.px4_clock == Px4Clock::Boot).then(|| ArrivalClock::new(p.boot_window as usize));
+        Ok(Px4Bridge { link: VehicleLink::new(p.supervisor.clone(), limits, p.lockstep, p.landed_height), pose: p.arena_pose.clone(), last_setpoint: None, want_target: (p.target_system, p.target_component), target: None, boot_clock, timesync_offset_us: None })
     }
 
-    /// `/drone/odom` from PX4's odometry (and the supervisor learns where the vehicle is).
-    pub fn odometry(&mut self, m: &px4::VehicleOdometry) -> Result<Odometry, BadInput> {
-        let o = conv::odometry_from(&self.pose, m).map_err(|e| (topics::FMU_VEHICLE_ODOMETRY.name, e.to_string()))?;
+    /// `/drone/odom` from PX4's odometry received at `now` (and the supervisor learns where
+    /// the vehicle is); on PX4's boot clock (px4_clock boot) its stamps are mapped to ours.
+    pub fn odometry(&mut self, m: &px4::VehicleOdometry, now: f64) -> Result<Odometry, BadInput> {
+        let mut m = m.clone();
+        if let Some(c) = self.boot_clock.as_mut() {
+            let now_us = (now * 1e6).round() as i64;
+            let sample = if m.timestamp_sample > 0 { m.timestamp_sample } else { m.timestamp };
+            let mapped = c.map(sample, now_us);
+            m.timestamp = mapped;
+            m.timestamp_sample = mapped;
+        }
+        let o = conv::odometry_from(&self.pose, &m).map_err(|e| (topics::FMU_VEHICLE_ODOMETRY.name, e.to_string()))?;
         let s = convert::drone_from_odometry(&o).map_err(|e| (topics::FMU_VEHICLE_ODOMETRY.name, e.to_string()))?;
         self.link.drone(s);
         Ok(o)
@@ -127,7 +186,16 @@ impl Px4Bridge {
             self.last_setpoint.clone_from(&setpoint);
         }
         let offboard_mode = Some(conv::offboard_control_mode(t, self.last_setpoint.as_ref()));
-        Px4Out { commands, setpoint, offboard_mode }
+        let mut out = Px4Out { commands, setpoint, offboard_mode };
+        if !self.link.lockstep() {
+            // As px4-ros2-interface-lib sends them: 0, "PX4 stamps on arrival", right on any
+            // PX4 clock. Lockstep keeps the step's time (the game's clock, which PX4 with
+            // UXRCE_DDS_SYNCT maps to its own): it names the step the plant waits for.
+            out.commands.iter_mut().for_each(|c| c.timestamp = 0);
+            out.setpoint.iter_mut().for_each(|s| s.timestamp = 0);
+            out.offboard_mode.iter_mut().for_each(|m| m.timestamp = 0);
+        }
+        out
     }
 }
 
@@ -154,6 +222,7 @@ pub enum FromPx4 {
     Ack(px4::VehicleCommandAck),
     Battery(px4::BatteryStatus),
     LandDetected(px4::VehicleLandDetected),
+    Timesync(px4::TimesyncStatus),
 }
 
 /// The bridge's writers of PX4's `/fmu/in/*`.
@@ -180,6 +249,7 @@ impl flight_bridge::host::BridgeNode for Px4Bridge {
         let status = |m| BridgeInput::Vehicle(FromPx4::Status(m));
         inbox.subscribe(ros, &topics::FMU_VEHICLE_ODOMETRY, |m| BridgeInput::Vehicle(FromPx4::Odometry(m)))?;
         inbox.subscribe(ros, &topics::FMU_LAND_DETECTED, |m| BridgeInput::Vehicle(FromPx4::LandDetected(m)))?;
+        inbox.subscribe(ros, &topics::FMU_TIMESYNC_STATUS, |m| BridgeInput::Vehicle(FromPx4::Timesync(m)))?;
         match p.px4_version {
             Px4Version::V1_15 => inbox.subscribe(ros, &topics::FMU_VEHICLE_STATUS_V0, status)?,
             Px4Version::V1_16 | Px4Version::V1_17 => inbox.subscribe(ros, &topics::FMU_VEHICLE_STATUS, status)?,
@@ -211,7 +281,13 @@ impl flight_bridge::host::BridgeNode for Px4Bridge {
 
     fn receive(&mut self, m: FromPx4, now: f64) -> Result<Option<Odometry>, BadInput> {
         match m {
-            FromPx4::Odometry(m) => return self.odometry(&m).map(Some),
+            FromPx4::Odometry(m) => return self.odometry(&m, now).map(Some),
+            FromPx4::Timesync(m) => {
+                if self.timesync_offset_us.is_none() {
+                    log::info!("PX4 maps its stamps to ours (UXRCE_DDS_SYNCT): its clock reads {:.3} s ahead of ours", m.estimated_offset as f64 * 1e-6);
+                }
+                self.timesync_offset_us = Some(m.estimated_offset);
+            }
             FromPx4::Status(m) => self.status(&m, now),
             FromPx4::Battery(m) => self.link.battery(conv::battery_from(&m)),
             FromPx4::LandDetected(m) => {
@@ -248,5 +324,25 @@ impl flight_bridge::host::BridgeNode for Px4Bridge {
         if !matches!(state, flight_supervisor::FlightState::Preflight | flight_supervisor::FlightState::Done) {
             log::warn!("shut down while {}: the vehicle is left to PX4's offboard-loss failsafe", state.name());
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each sample's arrival minus its stamp is the offset plus its delay: the map takes the
+    /// least of the window, so the shortest delay wins and a slow sample moves nothing.
+    #[test]
+    fn the_boot_clock_is_measured_by_the_least_delay() {
+        // PX4's clock reads 40 s ahead of ours. Stamped at its 41 s (our 1 s), arriving 5 ms
+        // later: mapped to its arrival.
+        let mut c = ArrivalClock::new(3);
+        assert_eq!(c.map(41_000_000, 1_005_000), 1_005_000);
+        // The next took 1 ms: from now on a stamp maps 1 ms late (the least delay seen).
+        assert_eq!(c.map(41_100_000, 1_101_000), 1_101_000);
+        assert_eq!(c.map(41_200_000, 1_230_000), 1_201_000, "a 30 ms sample does not move it");
+        assert_eq!(c.map(41_300_000, 1_330_000), 1_301_000, "the 1 ms sample is still in the window of 3");
+        assert_eq!(c.map(41_400_000, 1_430_000), 1_430_000, "it left: the least delay of the window is 30 ms");
     }
 }

@@ -65,6 +65,16 @@ node_parameters! {
         /// Interface px4: the emulated PX4's MAV_SYS_ID (vehicle_status.system_id; commands
         /// for another system are ignored). SITL instance N is system N + 1.
         pub px4_system_id: u8 = 1,
+        /// Interface px4/mavlink: how long before the game's start the emulated autopilot
+        /// booted, s (its clock: MAVLink `time_boot_ms` and TIMESYNC, PX4's timestamps);
+        /// negative: drawn from the seed, 5 to 65 s in whole ms, so every game exercises the
+        /// bridges' clock mapping.
+        pub autopilot_boot_s: f64 = -1.0,
+        /// Interface px4: PX4's UXRCE_DDS_SYNCT (default on, as PX4's): its client maps the
+        /// stamps it sends to the agent's clock (ours), reads ours back (an incoming stamp s
+        /// becomes min(s - offset, now), 0 "stamp on arrival") and publishes
+        /// /fmu/out/timesync_status; off, its stamps are its own boot clock both ways.
+        pub px4_synct: bool = true,
         /// Interface mavlink: the emulated ArduPilot's MAVLink system id (SYSID_THISMAV;
         /// its component is 1, MAV_COMP_ID_AUTOPILOT1).
         pub mavlink_system_id: u8 = 1,
@@ -149,6 +159,10 @@ pub struct PlantStepper {
     mav_acks: Vec<crate::mavlink::MavMessage>,
     /// Interface px4: the emulated PX4's system id.
     px4_system_id: u8,
+    /// The emulated autopilot's clock at the game's start, ns (it booted this long before).
+    boot_ns: i64,
+    /// PX4's UXRCE_DDS_SYNCT.
+    px4_synct: bool,
     home_amsl: f64,
     after_game_s: f64,
     /// MAVLink: the newest position target's time, ns (commands are dated by it).
@@ -165,7 +179,7 @@ impl PlantStepper {
     pub fn new(world: World, control_rate_hz: f64, lockstep: bool) -> Self {
         let last_sp = TrajectorySetpoint::hold(0.0, world.drone.pos);
         let clock = StepClock::new(control_rate_hz).starting_at(world.t_ns);
-        PlantStepper { world, clock, dt: 1.0 / control_rate_hz, lockstep, truth_period: 1, pending: StepJoin::default(), last_sp, gate: convert::FrameGate::default(), emulated: None, home_amsl: 0.0, after_game_s: 0.0, last_target_ns: -1, mav_streams: crate::mavlink::Streams::default(), mav_acks: Vec::new(), px4_system_id: 1, link_down: None, link_was_down: false, out: PlantOutput::default(), read: Read { clock: true, odometry: true, truth: true, score: true } }
+        PlantStepper { world, clock, dt: 1.0 / control_rate_hz, lockstep, truth_period: 1, pending: StepJoin::default(), last_sp, gate: convert::FrameGate::default(), emulated: None, home_amsl: 0.0, after_game_s: 0.0, last_target_ns: -1, mav_streams: crate::mavlink::Streams::default(), mav_acks: Vec::new(), px4_system_id: 1, boot_ns: 0, px4_synct: true, link_down: None, link_was_down: false, out: PlantOutput::default(), read: Read { clock: true, odometry: true, truth: true, score: true } }
     }
 
     /// Writes the ground truth only every `period` steps (from the first): for a set in
@@ -192,6 +206,8 @@ impl PlantStepper {
         };
         s.emulated = stack.map(|(st, ap)| EmulatedAutopilot::new(st, ap, p.arena_pose.clone(), &s.world, p.lockstep));
         s.px4_system_id = p.px4_system_id;
+        s.boot_ns = if p.autopilot_boot_s >= 0.0 { (p.autopilot_boot_s * 1e9).round() as i64 } else { drawn_boot_ns(p.seed) };
+        s.px4_synct = p.px4_synct;
         s.home_amsl = p.home_amsl;
         s.link_down = (p.link_down_at_s >= 0.0).then_some((p.link_down_at_s, p.link_down_at_s + p.link_down_s));
         s.after_game_s = p.after_game_s;
@@ -218,14 +234,46 @@ impl PlantStepper {
         down
     }
 
+    /// An incoming PX4 stamp (us) as PX4's uXRCE-DDS client rewrites it, on the game clock
+    /// (ns): 0 is "now"; otherwise min(s - offset, now) on PX4's clock, the offset (agent -
+    /// PX4) its time sync's, 0 without UXRCE_DDS_SYNCT (the PX4 message template,
+    /// ucdr_deserialize). A stamp on the wrong clock is misread as PX4 would misread it.
+    fn px4_in_ns(&self, us: u64) -> i64 {
+        let now = self.world.t_ns + self.boot_ns;
+        let agent_minus_px4 = if self.px4_synct { -self.boot_ns } else { 0 };
+        let on_px4 = if us == 0 { now } else { crate::px4::micros_to_nanos(us).saturating_sub(agent_minus_px4).min(now) };
+        on_px4 - self.boot_ns
+    }
+
+    /// Game time as the stamp PX4 sends: its clock, mapped to the agent's with
+    /// UXRCE_DDS_SYNCT (the game's, ours), its boot clock without.
+    fn px4_out_t(&self, t: f64) -> f64 {
+        if self.px4_synct {
+            t
+        } else {
+            t + self.boot_ns as f64 * 1e-9
+        }
+    }
+
+    /// PX4's `/fmu/out/timesync_status` (published with UXRCE_DDS_SYNCT): the offset PX4 -
+    /// agent, us, as observed and estimated (Timesync.cpp); the emulated link has no delay.
+    pub fn px4_timesync(&self) -> Option<px4::TimesyncStatus> {
+        (self.emulated.is_some() && self.px4_synct).then(|| {
+            let offset_us = self.boot_ns / 1000;
+            px4::TimesyncStatus { timestamp: crate::px4::micros(self.world.t), source_protocol: px4::TimesyncStatus::SOURCE_PROTOCOL_DDS, remote_timestamp: crate::px4::micros(self.world.t), observed_offset: offset_us, estimated_offset: offset_us, round_trip_time: 0 }
+        })
+    }
+
     /// PX4's `/fmu/in/trajectory_setpoint`.
     pub fn px4_setpoint(&mut self, m: &px4::TrajectorySetpoint) -> Result<(), BadInput> {
         if self.link_is_down() {
             return Ok(());
         }
+        let stamp = self.px4_in_ns(m.timestamp);
         let Some(st) = self.emulated.as_mut() else { return Ok(()) };
-        let sp = crate::px4::setpoint_from(&st.pose, m).map_err(|e| (topics::FMU_TRAJECTORY_SETPOINT.name, e.to_string()))?;
-        st.target(crate::px4::micros_to_nanos(m.timestamp), sp, &self.world);
+        let mut sp = crate::px4::setpoint_from(&st.pose, m).map_err(|e| (topics::FMU_TRAJECTORY_SETPOINT.name, e.to_string()))?;
+        sp.t = stamp as f64 * 1e-9;
+        st.target(stamp, sp, &self.world);
         Ok(())
     }
 
@@ -234,8 +282,9 @@ impl PlantStepper {
         if self.link_is_down() {
             return;
         }
+        let stamp = self.px4_in_ns(m.timestamp);
         if let Some(st) = self.emulated.as_mut() {
-            st.heartbeat(crate::px4::micros_to_nanos(m.timestamp), &self.world);
+            st.heartbeat(stamp, &self.world);
         }
     }
 
@@ -248,16 +297,17 @@ impl PlantStepper {
             return;
         }
         let home = self.home_amsl;
+        let stamp = self.px4_in_ns(m.timestamp);
         let Some(st) = self.emulated.as_mut() else { return };
         match crate::px4::command_from(m, home) {
-            Ok(cmd) => st.command(crate::px4::micros_to_nanos(m.timestamp), cmd, Asker::Px4(m.clone()), &self.world),
+            Ok(cmd) => st.command(stamp, cmd, Asker::Px4(m.clone()), &self.world),
             Err(_) => st.refuse(Asker::Px4(m.clone()), sim_plant::Refusal::Unsupported(m.command)),
         }
     }
 
     /// PX4's `/fmu/out/vehicle_command_ack`s for the commands answered since the last call.
     pub fn px4_acks(&mut self) -> Vec<px4::VehicleCommandAck> {
-        let t = self.world.t;
+        let t = self.px4_out_t(self.world.t);
         let Some(st) = self.emulated.as_mut() else { return Vec::new() };
         st.answers()
             .into_iter()
@@ -279,12 +329,26 @@ impl PlantStepper {
         if self.link_is_down() {
             return Ok(());
         }
+        let stamp = self.mavlink_stamp_ns(m.time_boot_ms);
         let Some(st) = self.emulated.as_mut() else { return Ok(()) };
-        let sp = crate::mavlink::target_from(&st.pose, m).map_err(|e| ("mavlink SET_POSITION_TARGET_LOCAL_NED", e))?;
-        let stamp = i64::from(m.time_boot_ms) * 1_000_000;
+        let mut sp = crate::mavlink::target_from(&st.pose, m).map_err(|e| ("mavlink SET_POSITION_TARGET_LOCAL_NED", e))?;
+        sp.t = stamp as f64 * 1e-9;
         self.last_target_ns = self.last_target_ns.max(stamp);
         st.target(stamp, sp, &self.world);
         Ok(())
+    }
+
+    /// A `time_boot_ms` of the emulated autopilot's clock as game time, ns.
+    pub fn mavlink_stamp_ns(&self, time_boot_ms: u32) -> i64 {
+        i64::from(time_boot_ms) * 1_000_000 - self.boot_ns
+    }
+
+    /// The emulated ArduPilot's answer to a TIMESYNC request, at once (its clock now).
+    pub fn mavlink_timesync(&mut self, m: &crate::mavlink::TIMESYNC_DATA) -> Option<crate::mavlink::MavMessage> {
+        if self.link_is_down() || self.emulated.is_none() {
+            return None;
+        }
+        crate::mavlink::timesync_answer(m, self.world.t_ns + self.boot_ns).map(crate::mavlink::MavMessage::TIMESYNC)
     }
 
     /// MAVLink `COMMAND_LONG` from `system`/`component`; answered by `mavlink_acks`. It
@@ -331,7 +395,7 @@ impl PlantStepper {
         use crate::mavlink::{ids, MavMessage as M};
         let t_ns = self.world.t_ns;
         let Some(st) = self.emulated.as_ref() else { return Vec::new() };
-        let (lp, att) = crate::mavlink::vehicle_state(&st.pose, &self.world.drone.state(self.world.t));
+        let (lp, att) = crate::mavlink::vehicle_state(&st.pose, &self.world.drone.state(self.world.t), self.boot_ns);
         let mut out = Vec::new();
         if heartbeat {
             out.push(M::HEARTBEAT(crate::mavlink::heartbeat(&st.autopilot)));
@@ -360,8 +424,10 @@ impl PlantStepper {
     /// `/fmu/out/battery_status` and `/fmu/out/vehicle_land_detected` of the current step.
     pub fn px4_outputs(&self) -> Option<(px4::VehicleOdometry, px4::VehicleStatus, px4::BatteryStatus, px4::VehicleLandDetected)> {
         let st = self.emulated.as_ref()?;
-        let t = self.world.t;
-        Some((crate::px4::vehicle_odometry(&st.pose, &self.world.drone.state(t)), crate::px4::vehicle_status(t, &st.autopilot, self.px4_system_id), crate::px4::battery_status(t, &st.autopilot), crate::px4::land_detected(t, &st.autopilot)))
+        let mut state = self.world.drone.state(self.world.t);
+        let t = self.px4_out_t(self.world.t);
+        state.t = t;
+        Some((crate::px4::vehicle_odometry(&st.pose, &state), crate::px4::vehicle_status(t, &st.autopilot, self.px4_system_id), crate::px4::battery_status(t, &st.autopilot), crate::px4::land_detected(t, &st.autopilot)))
     }
 
     pub fn world(&self) -> &World {
@@ -491,5 +557,72 @@ impl Stepper for PlantStepper {
             t if t == topics::SCORE.name => r.score = false,
             _ => {}
         }
+    }
+}
+
+/// A boot time drawn from the seed: 5 to 65 s before the game, whole ms (splitmix64 of the
+/// seed, so it differs from game to game and repeats with the seed).
+fn drawn_boot_ns(seed: u64) -> i64 {
+    let mut z = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    (5_000 + (z % 60_000) as i64) * 1_000_000
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An emulated PX4 two seconds into the game.
+    fn px4_plant(synct: bool, boot_s: f64) -> PlantStepper {
+        let p = PlantNodeParams { interface: PlantInterface::Px4, px4_synct: synct, autopilot_boot_s: boot_s, ..PlantNodeParams::default() };
+        let mut world = World::new(p.rules().unwrap(), p.seed);
+        let hold = TrajectorySetpoint::hold(0.0, world.drone.pos);
+        for _ in 0..40 {
+            world.step(&hold, 0.05);
+        }
+        PlantStepper::for_world(&p, world)
+    }
+
+    /// PX4's client rewrites an incoming stamp s as min(s - offset, now) on its clock, 0 as
+    /// "now" (the PX4 message template's ucdr_deserialize); the offset is agent - PX4 with
+    /// UXRCE_DDS_SYNCT, 0 without. PX4 booted 30 s before the game here.
+    #[test]
+    fn px4_reads_incoming_stamps_as_its_uxrce_dds_client_does() {
+        let p = px4_plant(true, 30.0);
+        let now = p.t_ns();
+        assert!(now > 1_000_000_000);
+        assert_eq!(p.px4_in_ns(0), now, "0: stamped on arrival");
+        assert_eq!(p.px4_in_ns(1_000_000), 1_000_000_000, "a stamp on our clock, mapped by the time sync");
+        assert_eq!(p.px4_in_ns(u64::MAX / 2), now, "a future stamp is taken as now");
+        // Without UXRCE_DDS_SYNCT a stamp on our clock is read as PX4's own: 30 s stale.
+        let q = px4_plant(false, 30.0);
+        assert_eq!(q.px4_in_ns(1_000_000), 1_000_000_000 - 30_000_000_000);
+    }
+
+    /// What PX4 sends is on the agent's clock with UXRCE_DDS_SYNCT (and timesync_status says
+    /// PX4 runs 30 s ahead), on its boot clock without (and no timesync_status).
+    #[test]
+    fn px4_stamps_what_it_sends_by_uxrce_dds_synct() {
+        let p = px4_plant(true, 30.0);
+        let (odom, status, ..) = p.px4_outputs().unwrap();
+        assert_eq!((odom.timestamp_sample, status.timestamp), (2_000_000, 2_000_000));
+        assert_eq!(p.px4_timesync().unwrap().estimated_offset, 30_000_000);
+        let q = px4_plant(false, 30.0);
+        let (odom, status, ..) = q.px4_outputs().unwrap();
+        assert_eq!((odom.timestamp_sample, status.timestamp), (32_000_000, 32_000_000));
+        assert!(q.px4_timesync().is_none());
+    }
+
+    /// A drawn boot time repeats with the seed, differs between seeds, and lies 5 to 65 s
+    /// before the game in whole ms.
+    #[test]
+    fn the_drawn_boot_time_is_seeded() {
+        let all: Vec<i64> = (1..50).map(drawn_boot_ns).collect();
+        assert_eq!(drawn_boot_ns(7), drawn_boot_ns(7));
+        assert!(all.iter().all(|b| (5_000_000_000..65_000_000_000).contains(b) && b % 1_000_000 == 0), "{all:?}");
+        let distinct: std::collections::BTreeSet<_> = all.iter().collect();
+        assert!(distinct.len() > 40, "{distinct:?}");
     }
 }

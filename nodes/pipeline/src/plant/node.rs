@@ -64,6 +64,8 @@ pub fn run() {
             _ => None,
         };
         let beat_every = (p.control.control_rate_hz.round() as u64).max(1);
+        // PX4 sends timesync_status at most at 10 Hz (dds_topics.yaml rate_limit).
+        let timesync_every = ((p.control.control_rate_hz / 10.0).round() as u64).max(1);
         let publish = |plant: &mut PlantStepper, mav: &mut Option<crate::mavlink::Link>, step: u64| {
             let _ = clock_pub.publish(plant.clock());
             let _ = truth_pub.publish(plant.truth());
@@ -79,6 +81,9 @@ pub fn run() {
                 (out.battery)(b);
                 let _ = out.land.publish(l);
                 let _ = out.odom.publish(o);
+                if let Some(ts) = plant.px4_timesync().filter(|_| step.is_multiple_of(timesync_every)) {
+                    let _ = out.timesync.publish(ts);
+                }
             }
             if let Some(link) = mav.as_mut() {
                 for m in plant.mavlink_acks().into_iter().chain(plant.mavlink_outputs(step.is_multiple_of(beat_every))) {
@@ -95,11 +100,11 @@ pub fn run() {
         let mut frame_sent: StepBuffer<Instant> = StepBuffer::default();
         let sensor_period = p.sensing.period_steps(&p.control);
         let mut latencies_ms: Vec<f64> = Vec::new();
-        let mut take = |plant: &mut PlantStepper, input: Input, frame_sent: &mut StepBuffer<Instant>| {
+        let mut take = |plant: &mut PlantStepper, input: Input, frame_sent: &mut StepBuffer<Instant>, mav: &mut Option<crate::mavlink::Link>| {
             let stamp = match &input {
                 Input::Setpoint(m) => m.header.stamp.to_nanos(),
                 Input::Px4Setpoint(m) => crate::px4::micros_to_nanos(m.timestamp),
-                Input::Mavlink(_, crate::mavlink::MavMessage::SET_POSITION_TARGET_LOCAL_NED(m)) => i64::from(m.time_boot_ms) * 1_000_000,
+                Input::Mavlink(_, crate::mavlink::MavMessage::SET_POSITION_TARGET_LOCAL_NED(m)) => plant.mavlink_stamp_ns(m.time_boot_ms),
                 _ => i64::MIN,
             };
             if let Some(sent) = frame_sent.take(stamp) {
@@ -133,6 +138,13 @@ pub fn run() {
                     plant.mavlink_command(&m, h.system_id as u8, h.component_id);
                     None
                 }
+                // Answered at once, at the clock of the step it came in.
+                Input::Mavlink(_, crate::mavlink::MavMessage::TIMESYNC(m)) => {
+                    if let (Some(answer), Some(link)) = (plant.mavlink_timesync(&m), mav.as_mut()) {
+                        link.send(&answer);
+                    }
+                    None
+                }
                 Input::Mavlink(..) => None,
             };
             if let Some(bad) = bad {
@@ -156,7 +168,7 @@ pub fn run() {
                         break;
                     }
                     match inbox.next_until(Some(resend_at.into())).await {
-                        Next::Input(m) => take(&mut plant, m, &mut frame_sent),
+                        Next::Input(m) => take(&mut plant, m, &mut frame_sent, &mut mav),
                         Next::Timeout => {
                             publish(&mut plant, &mut mav, step);
                             resend_at = Instant::now() + Duration::from_secs_f64(p.resend_s);
@@ -168,7 +180,7 @@ pub fn run() {
                 let due = started + Duration::from_secs_f64((step + 1) as f64 * dt / p.real_time_factor);
                 loop {
                     match inbox.next_until(Some(due.into())).await {
-                        Next::Input(m) => take(&mut plant, m, &mut frame_sent),
+                        Next::Input(m) => take(&mut plant, m, &mut frame_sent, &mut mav),
                         Next::Timeout => break,
                         Next::Shutdown => return Ok(()),
                     }
@@ -214,6 +226,7 @@ pub fn run() {
 struct Px4Outputs {
     odom: node_runtime::Publisher<px4::VehicleOdometry>,
     land: node_runtime::Publisher<px4::VehicleLandDetected>,
+    timesync: node_runtime::Publisher<px4::TimesyncStatus>,
     status: Box<dyn Fn(px4::VehicleStatus)>,
     battery: Box<dyn Fn(px4::BatteryStatus)>,
     ack: Box<dyn Fn(px4::VehicleCommandAck)>,
@@ -245,6 +258,6 @@ impl Px4Outputs {
             Px4Version::V1_18 => converted(ros.publisher(&topics::FMU_COMMAND_ACK_V1)?, w::ack_to_v1),
             _ => as_is(ros.publisher(&topics::FMU_COMMAND_ACK)?),
         };
-        Ok(Px4Outputs { odom: ros.publisher(&topics::FMU_VEHICLE_ODOMETRY)?, land: ros.publisher(&topics::FMU_LAND_DETECTED)?, status, battery, ack })
+        Ok(Px4Outputs { odom: ros.publisher(&topics::FMU_VEHICLE_ODOMETRY)?, land: ros.publisher(&topics::FMU_LAND_DETECTED)?, timesync: ros.publisher(&topics::FMU_TIMESYNC_STATUS)?, status, battery, ack })
     }
 }
