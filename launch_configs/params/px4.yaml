@@ -10,6 +10,10 @@
     # PX4's MIS_TAKEOFF_ALT and the supervisor's take-off altitude: the planner's cruise altitude.
     px4:
       takeoff_alt: 1.6
+      # No RC and no ground station: PX4 arms only with stick input disabled and no
+      # data-link-loss action (COM_RC_IN_MODE 4, NAV_DLL_ACT 0; set them on a real vehicle).
+      com_rc_in_mode: 4
+      nav_dll_act: 0
     supervisor:
       takeoff_altitude: 1.6
 # The emulated PX4 is SITL instance 1 (MAV_SYS_ID 2), as a second vehicle would be: the

@@ -323,7 +323,7 @@ def mavlink(args):
     r.check(wait_matched(*ros.endpoints()), "the bridge's DDS endpoints never matched ours")
     mav = mavutil.mavlink_connection(f"udpout:127.0.0.1:{args.port}", source_system=args.system_id, source_component=1, dialect="common")
     m = mav.mav
-    GUIDED, LOITER, LAND, STABILIZE = 4, 5, 9, 0
+    GUIDED, LOITER, LAND, STABILIZE, BRAKE = 4, 5, 9, 0, 17
     veh = Vehicle()
     mode = STABILIZE
     # ArduCopter streams nothing but HEARTBEAT until asked: its SRn_* group rates default to
@@ -428,7 +428,7 @@ def mavlink(args):
                     mode = int(msg.param2)
                     if mode == LAND:
                         veh.mode = "land"
-                    elif mode == LOITER:
+                    elif mode in (LOITER, BRAKE):
                         veh.mode = "hold"
                 elif msg.command == 22:
                     if mode == GUIDED and veh.armed:
@@ -560,7 +560,8 @@ def mavlink(args):
         r.check(abs(stamp - (boot + (sent_ms + 2) * 1e-3)) < 0.005, f"ODOMETRY's time_usec since the autopilot's boot on our clock: {stamp:.4f}")
     r.check(("hold", "setpoint_stale") in ros.statuses, f"setpoints stopped: hold expected; saw {ros.statuses}")
     r.check(any(s[0] == "done" for s in ros.statuses), f"landed and disarmed expected; saw {ros.statuses}")
-    r.check([176, float(LOITER)] in [[c[0], c[2]] for c in commands], "no LOITER command after the setpoints stopped")
+    # The hold is BRAKE: LOITER flies by the pilot's sticks, and this vehicle has no RC.
+    r.check([176, float(BRAKE)] in [[c[0], c[2]] for c in commands] and [176, float(LOITER)] not in [[c[0], c[2]] for c in commands], "BRAKE, not LOITER, expected after the setpoints stopped")
     r.check(not veh.armed, "the vehicle was left armed")
     r.data.update(states=ros.statuses, commands=sorted(set(names)), latency_ms=quantiles(latencies), heartbeat_gap_ms=quantiles([g * 1e3 for g in gaps]), asked=[list(a) for a in asked])
     return r

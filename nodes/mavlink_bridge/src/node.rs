@@ -4,7 +4,7 @@
 //! leaves free, whole groups as ArduPilot takes them); `LOCAL_POSITION_NED` with
 //! `ATTITUDE_QUATERNION`, or `ODOMETRY`, becomes `/drone/odom`; `HEARTBEAT` and
 //! `EXTENDED_SYS_STATE` feed the vehicle supervisor, whose commands go out as `COMMAND_LONG`
-//! (GUIDED, arm, take-off, LOITER, LAND, disarm). It sends its own heartbeat at 1 Hz, as a
+//! (GUIDED, arm, take-off, BRAKE, LAND, disarm). It sends its own heartbeat at 1 Hz, as a
 //! companion computer.
 //!
 //! Touch-and-go on ArduPilot: a head block lands the vehicle in GUIDED (DISARM_DELAY = 0

@@ -41,6 +41,9 @@ pub mod copter_mode {
     pub const GUIDED: u32 = 4;
     pub const LOITER: u32 = 5;
     pub const LAND: u32 = 9;
+    /// Stops and holds position on its own, reading no sticks (LOITER flies by the pilot's
+    /// sticks, which a vehicle with no RC does not have): the supervisor's hold.
+    pub const BRAKE: u32 = 17;
 }
 
 /// ArduPilot's force-arm/disarm magic value for param2 (mavlink-arming-and-disarming).
@@ -119,7 +122,7 @@ pub fn command_long(cmd: StackCommand, target: (u8, u8)) -> COMMAND_LONG_DATA {
         StackCommand::Disarm => (MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, [0.0, 0.0, 0.0], 0.0),
         StackCommand::Takeoff(alt) => (MavCmd::MAV_CMD_NAV_TAKEOFF, [0.0, 0.0, 0.0], alt as f32),
         StackCommand::Offboard => (mode(copter_mode::GUIDED).0, mode(copter_mode::GUIDED).1, 0.0),
-        StackCommand::Hold => (mode(copter_mode::LOITER).0, mode(copter_mode::LOITER).1, 0.0),
+        StackCommand::Hold => (mode(copter_mode::BRAKE).0, mode(copter_mode::BRAKE).1, 0.0),
         StackCommand::Land => (mode(copter_mode::LAND).0, mode(copter_mode::LAND).1, 0.0),
     };
     COMMAND_LONG_DATA { param1: p[0], param2: p[1], param3: p[2], param4: 0.0, param5: 0.0, param6: 0.0, param7: p7, command, target_system: target.0, target_component: target.1, confirmation: 0 }
@@ -130,7 +133,7 @@ pub fn view_from(hb: &HEARTBEAT_DATA, heard: f64) -> VehicleView {
     let custom = hb.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED);
     let mode = match (custom, hb.custom_mode) {
         (true, copter_mode::GUIDED) => VehicleMode::Offboard,
-        (true, copter_mode::LOITER) => VehicleMode::Hold,
+        (true, copter_mode::BRAKE | copter_mode::LOITER) => VehicleMode::Hold,
         (true, copter_mode::LAND) => VehicleMode::Land,
         _ => VehicleMode::Other,
     };

@@ -50,8 +50,7 @@ mod tests {
 
     /// One rate per clock: across the set's nodes a rate parameter is one of the two clocks'
     /// top-level names, never a copy in a group (`planner.control_rate_hz` once was one), and
-    /// a node that counts sensor frames takes `sensor_rate_hz` (the emulated autopilots'
-    /// `offboard_min_rate_hz` is a threshold on a stream, no clock).
+    /// a node that counts sensor frames takes `sensor_rate_hz`.
     #[test]
     fn each_clock_has_one_rate_parameter_under_one_name() {
         use node_runtime::params::flatten;

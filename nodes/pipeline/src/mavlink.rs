@@ -187,7 +187,8 @@ pub fn command_from(m: &COMMAND_LONG_DATA) -> Result<AutopilotCommand, MavResult
         MavCmd::MAV_CMD_NAV_LAND => Ok(AutopilotCommand::SetMode(AutopilotMode::Land)),
         MavCmd::MAV_CMD_DO_SET_MODE if m.param1 as u32 & 1 == 1 => match m.param2 as u32 {
             copter_mode::GUIDED => Ok(AutopilotCommand::SetMode(AutopilotMode::Offboard)),
-            copter_mode::LOITER => Ok(AutopilotCommand::SetMode(AutopilotMode::Hold)),
+            // BRAKE holds where it stops; LOITER holds too (with centred sticks).
+            copter_mode::BRAKE | copter_mode::LOITER => Ok(AutopilotCommand::SetMode(AutopilotMode::Hold)),
             copter_mode::LAND => Ok(AutopilotCommand::SetMode(AutopilotMode::Land)),
             copter_mode::STABILIZE => Ok(AutopilotCommand::SetMode(AutopilotMode::Idle)),
             _ => Err(MavResult::MAV_RESULT_UNSUPPORTED),
@@ -210,7 +211,7 @@ pub fn ack(command: MavCmd, r: &Result<(), Refusal>) -> COMMAND_ACK_DATA {
 pub fn heartbeat(ap: &Autopilot) -> HEARTBEAT_DATA {
     let custom_mode = match ap.mode {
         AutopilotMode::Idle | AutopilotMode::Takeoff => copter_mode::STABILIZE,
-        AutopilotMode::Hold => copter_mode::LOITER,
+        AutopilotMode::Hold => copter_mode::BRAKE,
         AutopilotMode::Land => copter_mode::LAND,
         AutopilotMode::Offboard => copter_mode::GUIDED,
     };
@@ -358,8 +359,14 @@ mod tests {
         let t = command_long(StackCommand::Takeoff(1.6), (1, 1));
         assert_eq!(command_from(&t), Ok(AutopilotCommand::Takeoff(Some(1.6f32 as f64))));
         assert_eq!(command_from(&command_long(StackCommand::Land, (1, 1))), Ok(AutopilotCommand::SetMode(AutopilotMode::Land)));
-        let hb = HEARTBEAT_DATA { custom_mode: copter_mode::LOITER, base_mode: MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED, ..Default::default() };
-        let v = view_from(&hb, 3.0);
-        assert!(v.armed && v.mode == VehicleMode::Hold);
+        // The hold is BRAKE (17 in ArduCopter's mode.h), which reads no sticks.
+        let h = command_long(StackCommand::Hold, (1, 1));
+        assert_eq!((h.command, h.param2), (MavCmd::MAV_CMD_DO_SET_MODE, 17.0));
+        assert_eq!(command_from(&h), Ok(AutopilotCommand::SetMode(AutopilotMode::Hold)));
+        for mode in [copter_mode::BRAKE, copter_mode::LOITER] {
+            let hb = HEARTBEAT_DATA { custom_mode: mode, base_mode: MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED, ..Default::default() };
+            let v = view_from(&hb, 3.0);
+            assert!(v.armed && v.mode == VehicleMode::Hold, "mode {mode}");
+        }
     }
 }

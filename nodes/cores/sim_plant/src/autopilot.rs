@@ -2,11 +2,17 @@
 //! here: arming rules, modes (hold, take-off, land, offboard/guided), the land detector,
 //! and the loss of the external setpoint stream. Two rule sets, from the stacks' docs:
 //!
-//! PX4 (v1.15/1.16), <https://docs.px4.io/main/en/flight_modes/offboard.html>: the vehicle
-//! must be receiving `OffboardControlMode` at more than 2 Hz before it arms in or switches
-//! to offboard; losing that stream for `COM_OF_LOSS_T` (default 1 s) starts the offboard-loss
-//! failsafe, whose action `COM_OBL_RC_ACT` we configure to Hold (with no RC, PX4 cannot go to
-//! Position mode). <https://docs.px4.io/main/en/advanced_config/land_detector.html>: landing
+//! PX4 (v1.15 to 1.18): offboard is available while an `OffboardControlMode` with a control
+//! flag set came within `COM_OF_LOSS_T` (default 1 s) and, for position or velocity control,
+//! the local position is valid (commander's offboardCheck.cpp; the docs' "more than 2 Hz" is
+//! the rate that keeps it so); PX4 arms in or switches to offboard only then, and losing it
+//! starts the offboard-loss failsafe, whose action `COM_OBL_RC_ACT` we configure to Hold
+//! (with no RC, PX4 cannot go to Position mode). Arming without RC (rcAndDataLinkCheck.cpp):
+//! no RC is a lost RC signal unless `COM_RC_IN_MODE` is 4 (stick input disabled), and a lost
+//! RC signal, or `NAV_DLL_ACT` > 0, requires a ground-station link, without which arming is
+//! refused ("No connection to the ground control station"). The vehicle here has neither RC
+//! nor a ground station, so it flies with `COM_RC_IN_MODE` 4 and `NAV_DLL_ACT` 0, as a real
+//! one must. <https://docs.px4.io/main/en/advanced_config/land_detector.html>: landing
 //! is detected after the vehicle stays on the ground for the trigger time, and
 //! `COM_DISARM_LAND` (default 2 s; zero or negative disables it, in every mode) disarms it
 //! after touchdown; we run with it disabled, so the head-block touchdowns of the game keep
@@ -53,8 +59,15 @@ pub enum Firmware {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AutopilotParams {
-    /// PX4: the offboard stream rate needed to arm in or switch to offboard, Hz (docs: "> 2 Hz").
-    pub offboard_min_rate_hz: f64,
+    /// PX4 COM_RC_IN_MODE: 4 disables stick input (no RC needed); 0..3 and 5, 6 expect RC
+    /// or a joystick, whose absence then requires a ground-station link to arm.
+    pub com_rc_in_mode: u8,
+    /// PX4 NAV_DLL_ACT: the data-link-loss action; above 0 a ground-station link is required.
+    pub nav_dll_act: u8,
+    /// Whether an RC receiver (or a joystick over MAVLink) gives stick input.
+    pub rc: bool,
+    /// Whether a ground station's MAVLink link is up (the uXRCE-DDS agent is not one).
+    pub gcs_link: bool,
     /// PX4 COM_OF_LOSS_T / ArduPilot GUID_TIMEOUT: the external stream's loss time, s.
     pub stream_loss_s: f64,
     /// PX4 COM_DISARM_LAND / ArduPilot DISARM_DELAY: disarm this long after touchdown, s;
@@ -85,17 +98,20 @@ impl Default for AutopilotParams {
 }
 
 impl AutopilotParams {
-    /// The documented defaults, but for the land-disarm time, which the game needs disabled.
+    /// The documented defaults, but for the land-disarm time, which the game needs disabled,
+    /// and PX4's COM_RC_IN_MODE (default 3), 4 as a vehicle with no RC needs it.
     pub fn for_stack(stack: Firmware) -> AutopilotParams {
+        let (com_rc_in_mode, nav_dll_act, rc, gcs_link) = (4, 0, false, false);
         match stack {
-            Firmware::Px4 => AutopilotParams { offboard_min_rate_hz: 2.0, stream_loss_s: 1.0, disarm_land_s: -1.0, disarm_preflight_s: 10.0, land_trigger_s: 1.0, takeoff_alt: 2.5, land_speed: 0.7, acceptance: 0.1, battery_start: 1.0, endurance_s: 1200.0 },
-            Firmware::Ardupilot => AutopilotParams { offboard_min_rate_hz: 0.0, stream_loss_s: 3.0, disarm_land_s: 0.0, disarm_preflight_s: 10.0, land_trigger_s: 1.0, takeoff_alt: 2.5, land_speed: 0.5, acceptance: 0.1, battery_start: 1.0, endurance_s: 1200.0 },
+            Firmware::Px4 => AutopilotParams { com_rc_in_mode, nav_dll_act, rc, gcs_link, stream_loss_s: 1.0, disarm_land_s: -1.0, disarm_preflight_s: 10.0, land_trigger_s: 1.0, takeoff_alt: 2.5, land_speed: 0.7, acceptance: 0.1, battery_start: 1.0, endurance_s: 1200.0 },
+            Firmware::Ardupilot => AutopilotParams { com_rc_in_mode, nav_dll_act, rc, gcs_link, stream_loss_s: 3.0, disarm_land_s: 0.0, disarm_preflight_s: 10.0, land_trigger_s: 1.0, takeoff_alt: 2.5, land_speed: 0.5, acceptance: 0.1, battery_start: 1.0, endurance_s: 1200.0 },
         }
     }
 
     pub fn validate(&self) -> Result<(), String> {
         let checks = [
-            ("offboard_min_rate_hz", self.offboard_min_rate_hz, 0.0, 100.0),
+            ("com_rc_in_mode", f64::from(self.com_rc_in_mode), 0.0, 6.0),
+            ("nav_dll_act", f64::from(self.nav_dll_act), 0.0, 7.0),
             ("stream_loss_s", self.stream_loss_s, 0.05, 60.0),
             ("disarm_land_s", self.disarm_land_s, -1.0, 600.0),
             ("disarm_preflight_s", self.disarm_preflight_s, -1.0, 600.0),
@@ -142,8 +158,10 @@ pub enum Command {
 /// Why a command was refused (the stack's ack says "denied" or "temporarily rejected").
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum Refusal {
-    #[error("offboard needs the OffboardControlMode stream above {0} Hz first")]
+    #[error("offboard needs an OffboardControlMode with a control flag set in the last {0} s (COM_OF_LOSS_T) and a valid local position")]
     NoOffboardStream(f64),
+    #[error("No connection to the ground control station: with no RC a data link is required unless COM_RC_IN_MODE is 4 (it is {com_rc_in_mode}), and NAV_DLL_ACT {nav_dll_act} > 0 requires one")]
+    NoDataLink { com_rc_in_mode: u8, nav_dll_act: u8 },
     #[error("refused while disarmed")]
     Disarmed,
     #[error("refused while flying")]
@@ -163,8 +181,10 @@ pub struct Autopilot {
     pub mode: Mode,
     /// The land detector's output.
     pub landed: bool,
-    /// Times of the recent stream heartbeats (PX4 OffboardControlMode; ArduPilot: targets).
-    beats: Vec<f64>,
+    /// PX4: when the last OffboardControlMode with a control flag set came.
+    last_ocm: Option<f64>,
+    /// PX4: the local position estimate is valid (the simulated estimator's always is).
+    local_position_valid: bool,
     last_target: Option<TrajectorySetpoint>,
     last_target_t: f64,
     armed_at: f64,
@@ -188,7 +208,8 @@ impl Autopilot {
             armed: false,
             mode: Mode::Idle,
             landed: true,
-            beats: Vec::new(),
+            last_ocm: None,
+            local_position_valid: true,
             last_target: None,
             last_target_t: f64::NEG_INFINITY,
             armed_at: 0.0,
@@ -206,15 +227,28 @@ impl Autopilot {
         (self.params.battery_start - self.armed_s / self.params.endurance_s).max(0.0)
     }
 
-    /// The stream rate over the last second, Hz.
-    fn stream_rate(&self, t: f64) -> f64 {
-        self.beats.iter().filter(|&&b| t - b <= 1.0).count() as f64
+    /// PX4's offboard signal at t: a recent `OffboardControlMode` with a control flag, and a
+    /// valid local position.
+    fn offboard_available(&self, t: f64) -> bool {
+        self.last_ocm.is_some_and(|at| t < at + self.params.stream_loss_s) && self.local_position_valid
     }
 
-    /// PX4: an `OffboardControlMode` received at t.
-    pub fn heartbeat(&mut self, t: f64) {
-        self.beats.retain(|&b| t - b <= 1.0);
-        self.beats.push(t);
+    /// PX4: an `OffboardControlMode` received at t; `controls`: one of its control flags is set
+    /// (one with none is no offboard signal).
+    pub fn heartbeat(&mut self, t: f64, controls: bool) {
+        if controls {
+            self.last_ocm = Some(t);
+        }
+    }
+
+    /// PX4's RC and data-link arming check (rcAndDataLinkCheck.cpp).
+    fn data_link_check(&self) -> Result<(), Refusal> {
+        let p = &self.params;
+        let rc_signal_lost = !p.rc && p.com_rc_in_mode != 4;
+        if (rc_signal_lost || p.nav_dll_act > 0) && !p.gcs_link {
+            return Err(Refusal::NoDataLink { com_rc_in_mode: p.com_rc_in_mode, nav_dll_act: p.nav_dll_act });
+        }
+        Ok(())
     }
 
     /// An external setpoint (PX4 TrajectorySetpoint, ArduPilot position target), in the world frame.
@@ -226,11 +260,14 @@ impl Autopilot {
 
     /// A command at t; Ok when the stack accepts it.
     pub fn command(&mut self, t: f64, cmd: Command, drone: &Drone) -> Result<(), Refusal> {
-        let streaming = self.stream_rate(t) > self.params.offboard_min_rate_hz;
+        let streaming = self.offboard_available(t);
         match cmd {
             Command::Arm => {
+                if self.stack == Firmware::Px4 && !self.armed {
+                    self.data_link_check()?;
+                }
                 if self.stack == Firmware::Px4 && self.mode == Mode::Offboard && !streaming {
-                    return Err(Refusal::NoOffboardStream(self.params.offboard_min_rate_hz));
+                    return Err(Refusal::NoOffboardStream(self.params.stream_loss_s));
                 }
                 if !self.armed {
                     self.armed = true;
@@ -260,7 +297,7 @@ impl Autopilot {
             }
             Command::SetMode(Mode::Offboard) => {
                 if self.stack == Firmware::Px4 && !streaming {
-                    return Err(Refusal::NoOffboardStream(self.params.offboard_min_rate_hz));
+                    return Err(Refusal::NoOffboardStream(self.params.stream_loss_s));
                 }
                 self.mode = Mode::Offboard;
                 self.failsafe = false;
@@ -345,7 +382,7 @@ impl Autopilot {
         }
         if self.mode == Mode::Offboard && self.armed && !self.stream_lost {
             let last = match self.stack {
-                Firmware::Px4 => self.beats.last().copied().unwrap_or(f64::NEG_INFINITY),
+                Firmware::Px4 => self.last_ocm.unwrap_or(f64::NEG_INFINITY),
                 // GUID_TIMEOUT applies to velocity targets only.
                 Firmware::Ardupilot if self.last_target.as_ref().is_some_and(|sp| sp.velocity.iter().any(Option::is_some)) => self.last_target_t,
                 Firmware::Ardupilot => f64::INFINITY,
@@ -386,17 +423,17 @@ mod tests {
     fn px4_refuses_offboard_without_the_stream_and_fails_safe_when_it_stops() {
         let mut d = Drone::landed_at(Vector2::new(1.0, 1.0));
         let mut ap = Autopilot::new(Firmware::Px4, AutopilotParams::for_stack(Firmware::Px4), &d);
-        assert_eq!(ap.command(0.0, Command::SetMode(Mode::Offboard), &d), Err(Refusal::NoOffboardStream(2.0)));
-        let t = run(&mut ap, &mut d, 0.0, 1.0, |t, ap| ap.heartbeat(t));
+        assert_eq!(ap.command(0.0, Command::SetMode(Mode::Offboard), &d), Err(Refusal::NoOffboardStream(1.0)));
+        let t = run(&mut ap, &mut d, 0.0, 1.0, |t, ap| ap.heartbeat(t, true));
         ap.command(t, Command::Arm, &d).unwrap();
         ap.command(t, Command::Takeoff(Some(1.5)), &d).unwrap();
-        let t = run(&mut ap, &mut d, t, 8.0, |t, ap| ap.heartbeat(t));
+        let t = run(&mut ap, &mut d, t, 8.0, |t, ap| ap.heartbeat(t, true));
         assert_eq!(ap.mode, Mode::Hold, "take-off ends in Hold");
         assert!((d.pos.z - 1.5).abs() < 0.15, "z {}", d.pos.z);
         ap.command(t, Command::SetMode(Mode::Offboard), &d).unwrap();
         let target = TrajectorySetpoint::hold(t, Vector3::new(3.0, 1.0, 1.5));
         let t = run(&mut ap, &mut d, t, 5.0, |t, ap| {
-            ap.heartbeat(t);
+            ap.heartbeat(t, true);
             ap.target(t, target.clone());
         });
         assert!((d.pos.x - 3.0).abs() < 0.1, "offboard flew to x {}", d.pos.x);
@@ -418,28 +455,28 @@ mod tests {
     fn touchdown_keeps_px4_armed_and_land_mode_lands_for_the_supervisor_to_disarm() {
         let mut d = Drone::landed_at(Vector2::new(1.0, 1.0));
         let mut ap = Autopilot::new(Firmware::Px4, AutopilotParams::for_stack(Firmware::Px4), &d);
-        let t = run(&mut ap, &mut d, 0.0, 1.0, |t, ap| ap.heartbeat(t));
+        let t = run(&mut ap, &mut d, 0.0, 1.0, |t, ap| ap.heartbeat(t, true));
         ap.command(t, Command::SetMode(Mode::Offboard), &d).unwrap();
         ap.command(t, Command::Arm, &d).unwrap();
         let up = TrajectorySetpoint::hold(t, Vector3::new(1.0, 1.0, 1.0));
         let t = run(&mut ap, &mut d, t, 4.0, |t, ap| {
-            ap.heartbeat(t);
+            ap.heartbeat(t, true);
             ap.target(t, up.clone());
         });
         assert!(d.pos.z > 0.9 && !ap.landed);
         let touch = TrajectorySetpoint { t, position: [Some(1.0), Some(1.0), None], velocity: [None, None, Some(-0.5)], yaw: None };
         let t = run(&mut ap, &mut d, t, 6.0, |t, ap| {
-            ap.heartbeat(t);
+            ap.heartbeat(t, true);
             ap.target(t, touch.clone());
         });
         assert!(ap.landed && ap.armed, "landed {} armed {}", ap.landed, ap.armed);
         let t = run(&mut ap, &mut d, t, 4.0, |t, ap| {
-            ap.heartbeat(t);
+            ap.heartbeat(t, true);
             ap.target(t, up.clone());
         });
         assert!(d.pos.z > 0.9, "took off again from a touchdown: z {}", d.pos.z);
         ap.command(t, Command::SetMode(Mode::Land), &d).unwrap();
-        let t = run(&mut ap, &mut d, t, 6.0, |t, ap| ap.heartbeat(t));
+        let t = run(&mut ap, &mut d, t, 6.0, |t, ap| ap.heartbeat(t, true));
         assert!(ap.landed && ap.armed, "COM_DISARM_LAND < 0: Land mode lands and stays armed");
         ap.command(t, Command::Disarm, &d).unwrap();
         assert!(!ap.armed);
@@ -489,5 +526,51 @@ mod tests {
         ap.command(0.0, Command::Arm, &d).unwrap();
         run(&mut ap, &mut d, 0.0, 60.0, |_, _| {});
         assert!(ap.armed, "COM_DISARM_PRFLT = -1 disables the pre-flight disarm");
+    }
+
+    /// PX4 with no RC and no ground station (rcAndDataLinkCheck.cpp): at its default
+    /// COM_RC_IN_MODE 3 the missing RC requires a data link and arming is refused, naming
+    /// it; at 4 (stick input disabled) it arms; NAV_DLL_ACT > 0 requires the link again; a
+    /// ground-station link satisfies both.
+    #[test]
+    fn px4_arms_without_rc_only_with_com_rc_in_mode_4_or_a_ground_station() {
+        let d = Drone::landed_at(Vector2::new(1.0, 1.0));
+        let with = |f: &dyn Fn(&mut AutopilotParams)| {
+            let mut p = AutopilotParams::for_stack(Firmware::Px4);
+            f(&mut p);
+            Autopilot::new(Firmware::Px4, p, &d).command(0.0, Command::Arm, &d)
+        };
+        let refused = with(&|p| p.com_rc_in_mode = 3);
+        assert_eq!(refused, Err(Refusal::NoDataLink { com_rc_in_mode: 3, nav_dll_act: 0 }));
+        assert!(refused.unwrap_err().to_string().contains("No connection to the ground control station"));
+        assert_eq!(with(&|_| {}), Ok(()), "COM_RC_IN_MODE 4");
+        assert!(with(&|p| p.nav_dll_act = 2).is_err(), "NAV_DLL_ACT 2 (Return) needs the link");
+        assert_eq!(with(&|p| {
+            p.com_rc_in_mode = 3;
+            p.gcs_link = true;
+        }), Ok(()));
+        assert_eq!(with(&|p| {
+            p.com_rc_in_mode = 3;
+            p.rc = true;
+        }), Ok(()), "with RC, no link is needed");
+        // ArduPilot has its own rules.
+        let mut ap = AutopilotParams::for_stack(Firmware::Ardupilot);
+        ap.com_rc_in_mode = 3;
+        assert_eq!(Autopilot::new(Firmware::Ardupilot, ap, &d).command(0.0, Command::Arm, &d), Ok(()));
+    }
+
+    /// PX4's offboard signal (offboardCheck.cpp): one OffboardControlMode with a control flag
+    /// within COM_OF_LOSS_T is enough (no count of messages); one with no flag set is none;
+    /// and it is lost COM_OF_LOSS_T after the last.
+    #[test]
+    fn px4_offboard_takes_a_recent_control_mode_with_a_flag() {
+        let d = Drone::landed_at(Vector2::new(1.0, 1.0));
+        let mut ap = Autopilot::new(Firmware::Px4, AutopilotParams::for_stack(Firmware::Px4), &d);
+        ap.heartbeat(0.0, false);
+        assert_eq!(ap.command(0.1, Command::SetMode(Mode::Offboard), &d), Err(Refusal::NoOffboardStream(1.0)), "no control flag: no signal");
+        ap.heartbeat(0.2, true);
+        assert_eq!(ap.command(0.25, Command::SetMode(Mode::Offboard), &d), Ok(()), "a single recent message");
+        ap.command(0.3, Command::SetMode(Mode::Idle), &d).unwrap();
+        assert_eq!(ap.command(1.25, Command::SetMode(Mode::Offboard), &d), Err(Refusal::NoOffboardStream(1.0)), "1.05 s after it: lost");
     }
 }

@@ -45,7 +45,7 @@ pub struct EmulatedAutopilot {
     lockstep: bool,
     /// The wire's setpoints and (PX4) offboard heartbeats by the step they are for.
     targets: StepJoin<TrajectorySetpoint>,
-    beats: StepJoin<()>,
+    beats: StepJoin<bool>,
     /// PX4 needs a heartbeat with each lockstep setpoint; MAVLink's target is its own.
     heartbeat_token: bool,
     commands: Vec<(i64, AutopilotCommand, Asker)>,
@@ -75,12 +75,12 @@ impl EmulatedAutopilot {
         }
     }
 
-    /// PX4's offboard heartbeat, stamped `stamp_ns`.
-    pub fn heartbeat(&mut self, stamp_ns: i64, world: &World) {
+    /// PX4's offboard heartbeat, stamped `stamp_ns`; `controls`: it sets a control flag.
+    pub fn heartbeat(&mut self, stamp_ns: i64, controls: bool, world: &World) {
         if self.lockstep {
-            self.beats.offer(stamp_ns, ());
+            self.beats.offer(stamp_ns, controls);
         } else {
-            self.autopilot.heartbeat(world.t);
+            self.autopilot.heartbeat(world.t, controls);
         }
     }
 
@@ -122,8 +122,8 @@ impl EmulatedAutopilot {
                 let r = self.autopilot.command(world.t, cmd, &world.drone);
                 self.answers.push((asker, r));
             }
-            if self.beats.take_step(t_ns).is_some() {
-                self.autopilot.heartbeat(world.t);
+            if let Some(controls) = self.beats.take_step(t_ns) {
+                self.autopilot.heartbeat(world.t, controls);
             }
             if let Some(sp) = self.targets.take_step(t_ns) {
                 self.autopilot.target(world.t, sp);

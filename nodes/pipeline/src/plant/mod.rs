@@ -283,8 +283,9 @@ impl PlantStepper {
             return;
         }
         let stamp = self.px4_in_ns(m.timestamp);
+        let controls = m.position || m.velocity || m.acceleration || m.attitude || m.body_rate || m.thrust_and_torque || m.direct_actuator;
         if let Some(st) = self.emulated.as_mut() {
-            st.heartbeat(stamp, &self.world);
+            st.heartbeat(stamp, controls, &self.world);
         }
     }
 
