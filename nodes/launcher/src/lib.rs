@@ -5,8 +5,10 @@
 //! nothing here knows the game; the `shepherd launch` command adds the game's side (assets,
 //! score, outcome).
 
+pub mod eval;
 pub mod plan;
 pub mod saved;
+pub mod substitution;
 pub mod supervisor;
 
 pub use plan::{LaunchError, LaunchPlan, NodeSpec};
