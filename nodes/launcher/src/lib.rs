@@ -5,11 +5,13 @@
 //! nothing here knows the game; the `shepherd launch` command adds the game's side (assets,
 //! score, outcome).
 
+pub mod ament;
 pub mod eval;
+pub mod output;
 pub mod plan;
 pub mod saved;
 pub mod substitution;
 pub mod supervisor;
 
-pub use plan::{LaunchError, LaunchPlan, NodeSpec};
+pub use plan::{LaunchError, LaunchPlan, NodeSpec, StopTimeouts};
 pub use supervisor::ProcessSupervisor;
