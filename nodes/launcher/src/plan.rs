@@ -382,6 +382,11 @@ impl Walker {
             "group" => {
                 Self::only(src, m, &["scoped", "forwarding", "children"], at, "group")?;
                 let scoped = self.flag(src, m, "scoped", at)?.unwrap_or(true);
+                // launch's GroupAction forwards every launch configuration by default;
+                // `forwarding: false` (keep only a listed few) is not implemented.
+                if self.flag(src, m, "forwarding", at)? == Some(false) {
+                    return Err(src.err(at, "forwarding:", "forwarding: false is not supported (a group sees every launch configuration, launch's default)"));
+                }
                 let children = m.get("children").cloned().unwrap_or(Value::Sequence(Vec::new()));
                 self.group(src, &children, scoped, at)?;
             }
@@ -1026,6 +1031,8 @@ mod tests {
         assert!(e.contains("unsupported substitution '$(command)'") && e.contains("in '$(command ls)'") && e.contains("line 2"), "{e}");
         let e = err("launch:\n  - arg: {name: a, default: '1'}\n", &[]);
         assert!(e.contains("no nodes"), "{e}");
+        let e = err("launch:\n  - node: {exec: x}\n  - group: {forwarding: false, children: [{node: {exec: y}}]}\n", &[]);
+        assert!(e.contains("forwarding: false is not supported") && e.contains("line 3"), "{e}");
         std::fs::remove_dir_all(&dir).ok();
     }
 }
