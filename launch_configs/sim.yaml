@@ -1,5 +1,7 @@
 # The full node set on a simulated game: paper preset, lockstep (as fast as it goes).
 #   target/release/shepherd launch launch_configs/sim.yaml [--arg seed:=7] [--arg policy:=paper-lut]
+# Every node prints to the screen (`output: screen`; launch's default, log, would keep
+# stdout in ~/.ros/log only); the plant's exit ends the launch (`on_exit: shutdown`).
 launch:
   - arg: {name: preset, default: paper}
   # A rules file (YAML or JSON, `shepherd rules show` prints one) over the preset, for every node.
@@ -21,6 +23,7 @@ launch:
   - node:
       exec: sim_sensor
       name: sim_sensor
+      output: screen
       param:
         - {from: $(dirname)/params/common.yaml}
         - {name: seed, value: $(var seed)}
@@ -28,6 +31,7 @@ launch:
   - node:
       exec: arena_estimator
       name: arena_estimator
+      output: screen
       param:
         - {from: $(dirname)/params/common.yaml}
         - {name: preset, value: $(var preset)}
@@ -36,6 +40,7 @@ launch:
   - node:
       exec: decider
       name: decider
+      output: screen
       param:
         - {from: $(dirname)/params/common.yaml}
         - {name: preset, value: $(var preset)}
@@ -47,6 +52,7 @@ launch:
   - node:
       exec: trajectory_planner
       name: trajectory_planner
+      output: screen
       param:
         - {from: $(dirname)/params/common.yaml}
         - {name: preset, value: $(var preset)}
@@ -55,6 +61,9 @@ launch:
   - node:
       exec: sim_plant
       name: sim_plant
+      output: screen
+      # The plant ends by itself at game over: that ends the launch (under ros2 launch too).
+      on_exit: shutdown
       param:
         - {from: $(dirname)/params/common.yaml}
         - {from: $(var plant_params)}

@@ -22,6 +22,7 @@ launch:
   - node:
       exec: mavlink_bridge
       name: mavlink_bridge
+      output: screen
       param:
         - {from: $(dirname)/params/common.yaml}
         - {from: $(dirname)/params/mavlink.yaml}

@@ -22,6 +22,7 @@ launch:
   - node:
       exec: px4_bridge
       name: px4_bridge
+      output: screen
       param:
         - {from: $(dirname)/params/common.yaml}
         - {from: $(dirname)/params/px4.yaml}

@@ -17,6 +17,7 @@ launch:
           arg:
             - {name: seed, value: $(var seed1)}
             - {name: policy, value: $(var policy)}
+            - {name: plant_params, value: $(dirname)/params/two_vehicles.yaml}
   - group:
       - push_ros_namespace: {namespace: uav2}
       - set_remap: {from: /clock, to: /uav2/clock}
@@ -28,3 +29,4 @@ launch:
           arg:
             - {name: seed, value: $(var seed2)}
             - {name: policy, value: $(var policy)}
+            - {name: plant_params, value: $(dirname)/params/two_vehicles.yaml}

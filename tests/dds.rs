@@ -717,13 +717,14 @@ fn launcher_cache() -> &'static PathBuf {
 /// to 0 and rose again), a zombie counting as gone.
 const COUNT_NODES: &str = "nodes() { for p in /proc/[0-9]*/status; do awk '/^Name:/{n=$2} /^State:/{s=$2} END{if (s != \"Z\") print n}' $p; done 2>/dev/null | grep -c -E '^(sim_plant|sim_sensor|arena_estimator|decider|trajectory_plan|bag_recorder)$'; }";
 
-/// Starts the real-time node set, waits for its five nodes, then runs `then` (with the
-/// launcher's pid in $L); prints NODES_BEFORE, then what `then` prints.
-fn with_running_launch(then: &str) -> String {
+/// Starts the real-time node set (with `launch_args` after the file), waits for its five
+/// nodes, then runs `then` (with the launcher's pid in $L); prints NODES_BEFORE, then what
+/// `then` prints.
+fn with_running_launch(launch_args: &str, then: &str) -> String {
     netns::require_unshare();
     netns::require_nodes();
     let script = format!(
-        "{COUNT_NODES}\n{sh} launch {cfg} --no-record > launch.txt 2>&1 &\nL=$!\nfor i in $(seq 300); do [ \"$(nodes)\" -ge 5 ] && break; sleep 0.1; done\necho NODES_BEFORE $(nodes)\n{then}",
+        "{COUNT_NODES}\n{sh} launch {cfg} {launch_args} --no-record > launch.txt 2>&1 &\nL=$!\nfor i in $(seq 300); do [ \"$(nodes)\" -ge 5 ] && break; sleep 0.1; done\necho NODES_BEFORE $(nodes)\n{then}",
         sh = netns::bin("shepherd"),
         cfg = root().join("launch_configs/sim_realtime.yaml").display()
     );
@@ -743,7 +744,7 @@ fn number_after(text: &str, key: &str) -> i64 {
 #[test]
 fn the_nodes_die_with_a_killed_launcher() {
     let _serial = netns::serial();
-    let text = with_running_launch("kill -KILL $L\nfor i in $(seq 50); do [ \"$(nodes)\" = 0 ] && break; sleep 0.1; done\necho NODES_AFTER $(nodes)");
+    let text = with_running_launch("", "kill -KILL $L\nfor i in $(seq 50); do [ \"$(nodes)\" = 0 ] && break; sleep 0.1; done\necho NODES_AFTER $(nodes)");
     assert_eq!(number_after(&text, "NODES_BEFORE"), 5, "{text}");
     assert_eq!(number_after(&text, "NODES_AFTER"), 0, "nodes outlived their launcher:\n{text}");
 }
@@ -753,22 +754,43 @@ fn the_nodes_die_with_a_killed_launcher() {
 fn ctrl_c_and_sigterm_stop_every_node_and_exit_130() {
     let _serial = netns::serial();
     for sig in ["INT", "TERM"] {
-        let text = with_running_launch(&format!("sleep 1\nkill -{sig} $L\nrc=0; wait $L || rc=$?\necho LAUNCH_EXIT $rc\necho NODES_AFTER $(nodes)"));
+        let text = with_running_launch("", &format!("sleep 1\nkill -{sig} $L\nrc=0; wait $L || rc=$?\necho LAUNCH_EXIT $rc\necho NODES_AFTER $(nodes)"));
         assert_eq!(number_after(&text, "NODES_BEFORE"), 5, "{sig}: {text}");
         assert_eq!(number_after(&text, "LAUNCH_EXIT"), 130, "{sig}: {text}");
         assert_eq!(number_after(&text, "NODES_AFTER"), 0, "{sig}: {text}");
-        assert!(!text.contains("was killed") && !text.contains("stopped with"), "{sig}: a node did not stop cleanly:\n{text}");
+        assert!(!text.contains("was killed") && !text.contains("escalating") && !text.contains("stopped with"), "{sig}: a node did not stop on SIGINT:\n{text}");
     }
 }
 
-/// A node that dies ends the launch with a non-zero exit naming it.
+/// A node that dies without `on_exit: shutdown` is reported ("process has died", as launch's
+/// ExecuteLocal logs it) and the others go on, as under `ros2 launch`: the free-running game
+/// plays to its end, the plant's exit ends the launch, and the launcher exits 1 naming the
+/// node that died. (Before launch parity, any exit ended the launch at once.)
 #[test]
 fn the_launcher_exits_non_zero_naming_a_node_that_died() {
     let _serial = netns::serial();
-    let text = with_running_launch("for p in /proc/[0-9]*; do case $(readlink $p/exe) in */decider) kill -KILL ${p#/proc/};; esac; done\nrc=0; wait $L || rc=$?\necho LAUNCH_EXIT $rc\necho NODES_AFTER $(nodes)");
+    let text = with_running_launch("--arg real_time_factor:=10 --set arena.duration=60", "for p in /proc/[0-9]*; do case $(readlink $p/exe) in */decider) kill -KILL ${p#/proc/};; esac; done\nrc=0; wait $L || rc=$?\necho LAUNCH_EXIT $rc\necho NODES_AFTER $(nodes)");
+    assert_eq!(number_after(&text, "NODES_BEFORE"), 5, "{text}");
+    assert!(text.contains("[decider] process has died [pid ") && text.contains("exit code -9"), "{text}");
+    assert!(text.contains("decider died; the others go on"), "{text}");
+    assert!(text.contains("game over"), "the game did not go on to its end without the decider:\n{text}");
     assert_eq!(number_after(&text, "LAUNCH_EXIT"), 1, "{text}");
-    assert!(text.contains("decider exited early"), "{text}");
+    assert!(text.contains("node failure: decider died (signal: 9 (SIGKILL))"), "{text}");
     assert_eq!(number_after(&text, "NODES_AFTER"), 0, "{text}");
+}
+
+/// The plant is marked `on_exit: shutdown` in sim.yaml: its exit ends the launch at once,
+/// mid-game too (launch's ExecuteProcess turns `on_exit: shutdown` into a Shutdown action).
+#[test]
+fn the_plants_exit_ends_the_launch_as_on_exit_shutdown() {
+    let _serial = netns::serial();
+    let text = with_running_launch("", "sleep 1\nfor p in /proc/[0-9]*; do case $(readlink $p/exe) in */sim_plant) kill -KILL ${p#/proc/};; esac; done\nrc=0; wait $L || rc=$?\necho LAUNCH_EXIT $rc\necho NODES_AFTER $(nodes)");
+    assert_eq!(number_after(&text, "NODES_BEFORE"), 5, "{text}");
+    assert!(text.contains("sim_plant exited and is marked on_exit: shutdown: stopping the launch"), "{text}");
+    assert_eq!(number_after(&text, "LAUNCH_EXIT"), 1, "{text}");
+    assert!(text.contains("sim_plant died"), "{text}");
+    assert_eq!(number_after(&text, "NODES_AFTER"), 0, "the other nodes were not stopped:\n{text}");
+    assert!(!text.contains("escalating"), "a node did not stop on SIGINT:\n{text}");
 }
 
 /// `ROS_DOMAIN_ID` separates graphs: a node on domain 7 answers on 7 and is not seen on 0.

@@ -172,7 +172,7 @@ fn px4_game_with(name: &str, plant_faults: &str, during: &str) -> (serde_json::V
     assert!(px4.trim_end().ends_with("px4_system_id: 2") && px4.contains("\nsim_plant:\n  ros__parameters:\n"), "px4.yaml's last block is sim_plant's");
     std::fs::write(d.join("plant.yaml"), format!("{}\n{plant_faults}", px4.trim_end())).unwrap();
     let script = format!(
-        "{shepherd} launch {cfg} --arg lockstep:=false --arg real_time_factor:=2 --arg plant_params:=plant.yaml --set arena.duration=40 --keep-going --bag-dir bags > launch.log 2>&1 &\nL=$!\nfor i in $(seq 900); do grep -q 'offboarding -> game' launch.log && break; sleep 0.1; done\n{during}\nwait $L\n{py} {bagpy} bags/*/ > bag.json",
+        "{shepherd} launch {cfg} --arg lockstep:=false --arg real_time_factor:=2 --arg plant_params:=plant.yaml --set arena.duration=40 --bag-dir bags > launch.log 2>&1 &\nL=$!\nfor i in $(seq 900); do grep -q 'offboarding -> game' launch.log && break; sleep 0.1; done\n{during}\nwait $L\n{py} {bagpy} bags/*/ > bag.json",
         shepherd = netns::bin("shepherd"),
         cfg = root().join("launch_configs/sim_px4.yaml").display(),
         py = netns::python(),

@@ -326,10 +326,6 @@ pub struct LaunchArgs {
     /// Do not record the game.
     #[arg(long)]
     pub no_record: bool,
-    /// A node that exits early is reported and the game goes on (as `ros2 launch` does);
-    /// without it, the launch stops and fails.
-    #[arg(long)]
-    pub keep_going: bool,
     /// Where recorded bags go.
     #[arg(long, value_name = "DIR", default_value = "bags")]
     pub bag_dir: PathBuf,

@@ -1,8 +1,11 @@
 //! `shepherd launch FILE`: starts each node of a launch file as its own process (the
 //! recorder first, unless `--no-record`), gives the decider the asset file its policy
 //! needs (built or taken from the cache), watches the game through `/sim/score` and
-//! `/sim/ground_truth`, stops every node cleanly at the end of the game or on Ctrl-C, and
-//! reports the score, the speed and each node's peak memory.
+//! `/sim/ground_truth`, stops every node as launch does (SIGINT, then SIGTERM and SIGKILL on
+//! each node's timeouts) at the end of the game, when a node marked `on_exit: shutdown`
+//! exits, or on Ctrl-C, and reports the score, the speed and each node's peak memory. A node
+//! that exits without `on_exit: shutdown` is reported and the others go on, as under
+//! `ros2 launch`; one that died makes the launch exit non-zero at its end.
 
 pub use launcher::saved;
 pub use launcher::{plan, supervisor};
@@ -126,7 +129,7 @@ pub struct LaunchOutcome {
     /// Final true state of every robot: x, y, heading, status code (as `shepherd sim --json`).
     pub final_robots: Vec<[f64; 4]>,
     pub games: Vec<GameOutcome>,
-    /// Nodes that exited on their own or failed to stop, with their exit status.
+    /// Nodes that died (exited on their own with a failure) or failed to stop cleanly.
     pub failed_nodes: Vec<String>,
     /// Nodes restarted after exiting (`respawn: true`), and how often.
     pub respawned: BTreeMap<String, u32>,
@@ -134,6 +137,8 @@ pub struct LaunchOutcome {
     pub peak_rss_kib: BTreeMap<String, u64>,
     /// The bag the game was recorded into.
     pub bag: Option<String>,
+    /// Where node output marked `output: log` (or own_log, both, full) was written.
+    pub log_dir: Option<String>,
     pub interrupted: bool,
 }
 
@@ -152,7 +157,9 @@ fn recorder(bag: &Path, plan: &LaunchPlan) -> NodeSpec {
             ros_args.extend(["-r".into(), format!("{}:={clock}", node_runtime::CLOCK_TOPIC)]);
         }
     }
-    NodeSpec { exec: "bag_recorder".into(), name: "bag_recorder".into(), namespace: "/".into(), ros_args, ..NodeSpec::default() }
+    // It may take a while to close the bag: 20 s before SIGTERM.
+    let stop = launcher::StopTimeouts { sigterm_timeout_s: 20.0, ..launcher::StopTimeouts::default() };
+    NodeSpec { exec: "bag_recorder".into(), name: "bag_recorder".into(), namespace: "/".into(), ros_args, stop, output: launcher::output::Output::Screen, ..NodeSpec::default() }
 }
 
 /// What the launcher follows of one game.
@@ -186,7 +193,7 @@ impl Watched {
 /// Runs the plan until every game ends, Ctrl-C, or `timeout`; records the games into `bag`
 /// when given. Each sim_plant of the plan is a game, watched through the score and ground
 /// truth in its namespace.
-pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes: bool, keep_going: bool, bag: Option<&Path>) -> Result<LaunchOutcome> {
+pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes: bool, bag: Option<&Path>) -> Result<LaunchOutcome> {
     let mut namespaces: Vec<String> = plan.nodes.iter().filter(|n| n.exec == nodes::SIM_PLANT.exec).map(|n| n.namespace.clone()).collect();
     if namespaces.is_empty() {
         if timeout.is_none() {
@@ -243,19 +250,23 @@ pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes:
             },
             m = truths.next() => if let Some((k, Ok((m, _)))) = m { games[k].truth = Some(m); },
             _ = poll.tick() => {
+                let mut shutdown = false;
                 for e in nodes.exited() {
-                    // A plant ends by itself once its game is over: that is no failure.
-                    let game_over = e.exec == nodes::SIM_PLANT.exec && e.status.success() && games.iter().any(|g| g.namespace == e.namespace && g.done());
-                    if game_over {
+                    // A plant ends by itself once its game is over.
+                    if e.exec == nodes::SIM_PLANT.exec && e.status.success() && games.iter().any(|g| g.namespace == e.namespace && g.done()) {
                         plants_left = plants_left.saturating_sub(1);
                     }
-                    if !game_over && keep_going {
-                        eprintln!("[shepherd launch] {} exited early ({}); the others go on (--keep-going)", e.name, e.status);
-                    } else if !game_over {
-                        failed.push(format!("{} exited early ({})", e.name, e.status));
+                    if !e.status.success() {
+                        failed.push(format!("{} died ({})", e.name, e.status));
+                    }
+                    if e.shutdown {
+                        eprintln!("[shepherd launch] {} exited and is marked on_exit: shutdown: stopping the launch", e.name);
+                        shutdown = true;
+                    } else if !e.status.success() {
+                        eprintln!("[shepherd launch] {} died; the others go on (mark it on_exit: shutdown to end the launch with it)", e.name);
                     }
                 }
-                if !failed.is_empty() { break; }
+                if shutdown { break; }
                 if games_over.is_some_and(|t| plants_left == 0 || t.elapsed() > FLIGHT_END) { break; }
                 if deadline.is_some_and(|d| Instant::now() > d) {
                     failed.push("timeout: the game did not end in time".into());
@@ -276,10 +287,10 @@ pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes:
     let peak_rss_kib = nodes.peak_rss_kib();
     let respawned = nodes.respawns();
     // The nodes first, then the recorder, so that it stores their last words.
-    failed.extend(nodes.stop(|name| name != "bag_recorder", Duration::from_secs(5)).await);
+    failed.extend(nodes.stop(|name| name != "bag_recorder").await);
     if let Some(b) = bag {
         tokio::time::sleep(Duration::from_millis(300)).await;
-        failed.extend(nodes.stop(|name| name == "bag_recorder", Duration::from_secs(20)).await);
+        failed.extend(nodes.stop(|name| name == "bag_recorder").await);
         if let Err(e) = saved::save_launch(b, plan) {
             failed.push(format!("bag {}: {e}", b.display()));
         }
@@ -316,6 +327,7 @@ pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes:
         respawned,
         peak_rss_kib,
         bag: bag.map(|b| b.display().to_string()),
+        log_dir: nodes.log_dir().map(|d| d.display().to_string()),
         interrupted,
     })
 }
@@ -334,7 +346,7 @@ pub fn run(a: LaunchArgs) -> Result<()> {
     });
     let timeout = a.timeout.map(Duration::from_secs_f64);
     let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
-    let outcome = rt.block_on(run_plan(&plan, timeout, a.quiet_nodes || a.json, a.keep_going, bag.as_deref()))?;
+    let outcome = rt.block_on(run_plan(&plan, timeout, a.quiet_nodes || a.json, bag.as_deref()))?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&outcome)?);
     } else {
@@ -359,6 +371,9 @@ pub fn run(a: LaunchArgs) -> Result<()> {
         println!("  peak RSS: {}", rss.join(", "));
         if let Some(b) = &outcome.bag {
             println!("  recorded to {b}");
+        }
+        if let Some(d) = &outcome.log_dir {
+            println!("  node logs in {d}");
         }
     }
     if !outcome.failed_nodes.is_empty() {
