@@ -121,7 +121,13 @@ enum Expr {
 struct Parser {
     toks: Vec<Token>,
     pos: usize,
+    /// Open brackets and unary operators around the cursor (bounded: the stack is).
+    depth: usize,
 }
+
+/// How deep an expression may nest, and how long it may be (the evaluator recurses over it).
+const MAX_DEPTH: usize = 100;
+const MAX_TOKENS: usize = 1000;
 
 impl Parser {
     fn peek(&self) -> Option<&Token> {
@@ -192,7 +198,7 @@ impl Parser {
     fn not_test(&mut self) -> Result<Expr, EvalError> {
         if self.is_name("not") {
             self.pos += 1;
-            return Ok(Expr::Not(Box::new(self.not_test()?)));
+            return Ok(Expr::Not(Box::new(self.nested(Parser::not_test)?)));
         }
         self.comparison()
     }
@@ -234,7 +240,22 @@ impl Parser {
         self.binary_level(&["*", "/", "//", "%"], Parser::factor)
     }
 
+    /// Runs `f` one level deeper, refusing past MAX_DEPTH.
+    fn nested(&mut self, f: fn(&mut Parser) -> Result<Expr, EvalError>) -> Result<Expr, EvalError> {
+        if self.depth >= MAX_DEPTH {
+            return fail(format!("the expression nests deeper than {MAX_DEPTH}"));
+        }
+        self.depth += 1;
+        let e = f(self);
+        self.depth -= 1;
+        e
+    }
+
     fn factor(&mut self) -> Result<Expr, EvalError> {
+        self.nested(Parser::unary)
+    }
+
+    fn unary(&mut self) -> Result<Expr, EvalError> {
         if self.is_op("-") {
             self.pos += 1;
             return Ok(Expr::Neg(Box::new(self.factor()?)));
@@ -584,7 +605,11 @@ fn str_of(v: &Value) -> String {
 
 /// `str(eval(text))` for the supported subset of Python.
 pub fn evaluate(text: &str) -> Result<String, EvalError> {
-    let mut p = Parser { toks: tokens(text)?, pos: 0 };
+    let toks = tokens(text)?;
+    if toks.len() > MAX_TOKENS {
+        return fail(format!("the expression is longer than {MAX_TOKENS} tokens"));
+    }
+    let mut p = Parser { toks, pos: 0, depth: 0 };
     let e = p.expr()?;
     if p.pos < p.toks.len() {
         return fail(format!("unexpected {} after a complete expression", p.describe()));
@@ -654,7 +679,7 @@ mod tests {
 
     #[test]
     fn refuses_what_it_does_not_evaluate() {
-        let cases = [
+        let cases: [(&str, &str); 22] = [
             ("__import__('os').system('true')", "function calls are not supported"),
             ("ceil(1.3)", "function calls are not supported"),
             ("math.pi", "attributes and modules are not supported"),
@@ -674,6 +699,9 @@ mod tests {
             ("1 = 1", "unexpected '='"),
             ("x is None", "names are not supported"),
             ("1 @ 2", "'@' is not part of"),
+            (&"(".repeat(200), "nests deeper than 100"),
+            (&"not ".repeat(200), "nests deeper than 100"),
+            (&"1 + ".repeat(100_000), "longer than 1000 tokens"),
         ];
         for (expr, want) in cases {
             let e = evaluate(expr).expect_err(expr).to_string();

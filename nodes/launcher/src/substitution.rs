@@ -37,7 +37,12 @@ struct Parser<'a> {
     text: &'a str,
     chars: Vec<char>,
     pos: usize,
+    /// Substitutions open around the cursor (bounded: the parser recurses).
+    depth: usize,
 }
+
+/// How deep substitutions may nest.
+const MAX_DEPTH: usize = 32;
 
 /// `\X` stands for `X`, every other character for itself (launch's `replace_escaped_characters`).
 fn unescape(raw: &str) -> String {
@@ -126,6 +131,16 @@ impl Parser<'_> {
 
     /// `$(NAME)` or `$(NAME ARG ..)`, the cursor on the `$`.
     fn substitution(&mut self, ctx: Context) -> Result<Part, SyntaxError> {
+        if self.depth >= MAX_DEPTH {
+            return Err(self.fail(format!("substitutions nest deeper than {MAX_DEPTH}")));
+        }
+        self.depth += 1;
+        let r = self.substitution_body(ctx);
+        self.depth -= 1;
+        r
+    }
+
+    fn substitution_body(&mut self, ctx: Context) -> Result<Part, SyntaxError> {
         let open = self.pos;
         self.pos += 2;
         let start = self.pos;
@@ -191,7 +206,7 @@ impl Parser<'_> {
 
 /// Parses a launch-file value into text and substitutions.
 pub fn parse(text: &str) -> Result<Vec<Part>, SyntaxError> {
-    Parser { text, chars: text.chars().collect(), pos: 0 }.template()
+    Parser { text, chars: text.chars().collect(), pos: 0, depth: 0 }.template()
 }
 
 #[cfg(test)]
@@ -262,5 +277,7 @@ mod tests {
         assert!(e.to_string().contains("quote \" opened here is not closed") && e.at == 8, "{e}");
         let e = parse("$(var a(b))").unwrap_err();
         assert!(e.to_string().contains("unexpected '('"), "{e}");
+        let e = parse(&"$(var ".repeat(10_000)).unwrap_err();
+        assert!(e.to_string().contains("nest deeper than 32"), "{e}");
     }
 }
