@@ -128,6 +128,8 @@ struct Parser {
 /// How deep an expression may nest, and how long it may be (the evaluator recurses over it).
 const MAX_DEPTH: usize = 100;
 const MAX_TOKENS: usize = 1000;
+/// The longest text `'..' * n` may make.
+const MAX_TEXT: usize = 1 << 20;
 
 impl Parser {
     fn peek(&self) -> Option<&Token> {
@@ -385,11 +387,15 @@ fn arithmetic(op: &str, a: &Value, b: &Value) -> Result<Value, EvalError> {
     match (op, a, b) {
         ("+", Value::Str(x), Value::Str(y)) => return Ok(Value::Str(format!("{x}{y}"))),
         ("+", Value::Seq(x, t), Value::Seq(y, u)) if t == u => return Ok(Value::Seq(x.iter().chain(y).cloned().collect(), *t)),
-        ("*", Value::Str(s), n) | ("*", n, Value::Str(s)) if matches!(num(n), Some(Num::I(_))) => {
-            let Some(Num::I(k)) = num(n) else { unreachable!() };
-            return Ok(Value::Str(s.repeat(k.max(0) as usize)));
-        }
         _ => {}
+    }
+    if let ("*", (Value::Str(s), n) | (n, Value::Str(s))) = (op, (a, b)) {
+        let Some(Num::I(k)) = num(n) else { return bad() };
+        let k = usize::try_from(k).unwrap_or(0);
+        if s.len().saturating_mul(k) > MAX_TEXT {
+            return fail(format!("'*' would make a text longer than {MAX_TEXT} bytes"));
+        }
+        return Ok(Value::Str(s.repeat(k)));
     }
     let (Some(x), Some(y)) = (num(a), num(b)) else { return bad() };
     let zero = |what: &str| fail(format!("{what} by zero"));
@@ -679,7 +685,7 @@ mod tests {
 
     #[test]
     fn refuses_what_it_does_not_evaluate() {
-        let cases: [(&str, &str); 22] = [
+        let cases: [(&str, &str); 24] = [
             ("__import__('os').system('true')", "function calls are not supported"),
             ("ceil(1.3)", "function calls are not supported"),
             ("math.pi", "attributes and modules are not supported"),
@@ -699,6 +705,8 @@ mod tests {
             ("1 = 1", "unexpected '='"),
             ("x is None", "names are not supported"),
             ("1 @ 2", "'@' is not part of"),
+            ("'ab' * 1000000000", "longer than 1048576 bytes"),
+            ("'ab' * 1.5", "unsupported operand types for *: 'str' and 'float'"),
             (&"(".repeat(200), "nests deeper than 100"),
             (&"not ".repeat(200), "nests deeper than 100"),
             (&"1 + ".repeat(100_000), "longer than 1000 tokens"),
