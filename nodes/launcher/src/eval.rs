@@ -180,19 +180,19 @@ impl Parser {
     }
 
     fn or_test(&mut self) -> Result<Expr, EvalError> {
-        let mut e = self.and_test()?;
-        while self.is_name("or") {
-            self.pos += 1;
-            e = Expr::Or(Box::new(e), Box::new(self.and_test()?));
-        }
-        Ok(e)
+        self.boolean_level("or", Parser::and_test, Expr::Or)
     }
 
     fn and_test(&mut self) -> Result<Expr, EvalError> {
-        let mut e = self.not_test()?;
-        while self.is_name("and") {
+        self.boolean_level("and", Parser::not_test, Expr::And)
+    }
+
+    /// `next (word next)*`, left to right.
+    fn boolean_level(&mut self, word: &str, next: fn(&mut Parser) -> Result<Expr, EvalError>, join: fn(Box<Expr>, Box<Expr>) -> Expr) -> Result<Expr, EvalError> {
+        let mut e = next(self)?;
+        while self.is_name(word) {
             self.pos += 1;
-            e = Expr::And(Box::new(e), Box::new(self.not_test()?));
+            e = join(Box::new(e), Box::new(next(self)?));
         }
         Ok(e)
     }
