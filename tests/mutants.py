@@ -293,6 +293,15 @@ M = [
  ("free-running, PX4 inputs carry our stamps", "nodes/px4_bridge/src/node.rs",
   "        if !self.link.lockstep() {\n            // As px4-ros2-interface-lib", "        if false {\n            // As px4-ros2-interface-lib",
   ["sh", "-c", "cargo build --release -p px4_bridge && cargo test --release -p shepherd --test flight_stacks px4_bridge_against_a_cyclone"]),
+ ("the emulated ArduPilot refuses a partial type-mask group", "nodes/pipeline/src/mavlink.rs",
+  "    let group = |bits: [T; 3]| !bits.iter().any(|b| m.type_mask.contains(*b));", "    let group = |bits: [T; 3]| !bits.iter().all(|b| m.type_mask.contains(*b));",
+  ["cargo", "test", "--release", "-p", "pipeline", "--lib", "partial_groups"]),
+ ("PX4 arms with no RC at any COM_RC_IN_MODE", "nodes/cores/sim_plant/src/autopilot.rs",
+  "        let rc_signal_lost = !p.rc && p.com_rc_in_mode != 4;", "        let rc_signal_lost = false;",
+  ["cargo", "test", "--release", "-p", "sim_plant", "--lib", "com_rc_in_mode"]),
+ ("PX4 takes an OffboardControlMode with no control flag", "nodes/cores/sim_plant/src/autopilot.rs",
+  "        if controls {\n            self.last_ocm = Some(t);", "        if controls || !controls {\n            self.last_ocm = Some(t);",
+  ["cargo", "test", "--release", "-p", "sim_plant", "--lib", "offboard_takes"]),
 ]
 only = sys.argv[1:]
 # A stopped run still restores the file it broke (the `finally` below).

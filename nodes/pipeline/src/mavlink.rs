@@ -150,16 +150,12 @@ pub fn target_from(pose: &ArenaPose, m: &SET_POSITION_TARGET_LOCAL_NED_DATA) -> 
     if m.coordinate_frame != MavFrame::MAV_FRAME_LOCAL_NED {
         return Err(format!("coordinate_frame {:?} is not MAV_FRAME_LOCAL_NED", m.coordinate_frame));
     }
-    let group = |bits: [T; 3], what: &str| -> Result<bool, String> {
-        let ignored = bits.iter().filter(|b| m.type_mask.contains(**b)).count();
-        match ignored {
-            0 => Ok(true),
-            3 => Ok(false),
-            _ => Err(format!("type_mask {:#06x} gives {what} for some axes only", m.type_mask.bits())),
-        }
-    };
-    let pos = group([T::POSITION_TARGET_TYPEMASK_X_IGNORE, T::POSITION_TARGET_TYPEMASK_Y_IGNORE, T::POSITION_TARGET_TYPEMASK_Z_IGNORE], "position")?;
-    let vel = group([T::POSITION_TARGET_TYPEMASK_VX_IGNORE, T::POSITION_TARGET_TYPEMASK_VY_IGNORE, T::POSITION_TARGET_TYPEMASK_VZ_IGNORE], "velocity")?;
+    // ArduCopter (GCS_MAVLink_Copter.cpp, set_position_target_local_ned): a group is ignored
+    // when any of its bits is set (`type_mask & POS_IGNORE`), so a partial group counts as
+    // none of it.
+    let group = |bits: [T; 3]| !bits.iter().any(|b| m.type_mask.contains(*b));
+    let pos = group([T::POSITION_TARGET_TYPEMASK_X_IGNORE, T::POSITION_TARGET_TYPEMASK_Y_IGNORE, T::POSITION_TARGET_TYPEMASK_Z_IGNORE]);
+    let vel = group([T::POSITION_TARGET_TYPEMASK_VX_IGNORE, T::POSITION_TARGET_TYPEMASK_VY_IGNORE, T::POSITION_TARGET_TYPEMASK_VZ_IGNORE]);
     if m.type_mask.contains(T::POSITION_TARGET_TYPEMASK_FORCE_SET) {
         return Err("force targets are not supported".into());
     }
@@ -263,7 +259,7 @@ mod tests {
     use PositionTargetTypemask as T;
 
     /// The planner's tracking setpoint (xy velocity, z position) becomes a whole velocity
-    /// target: ArduPilot takes no partial groups. Worked by hand with the default pose (map
+    /// target: ArduPilot ignores a partial group whole. Worked by hand with the default pose (map
     /// = ENU): vx_map 1 -> east 1 (vy_ned), vy_map 2 -> north 2 (vx_ned); z error 0.5 m at
     /// gain 1.5 -> climb 0.75 m/s (vz_ned -0.75).
     #[test]
@@ -286,12 +282,22 @@ mod tests {
     }
 
     #[test]
-    fn the_autopilot_refuses_partial_groups_and_other_frames() {
+    fn the_autopilot_ignores_partial_groups_and_refuses_other_frames() {
         let pose = ArenaPose::default();
         let mut m = position_target(&pose, &TrajectorySetpoint::hold(2.0, Vector3::new(4.0, 5.0, 1.5)), 2000, None, 1.5, (1, 1));
+        // Position with z ignored, velocity given: ArduCopter takes it as a velocity target
+        // (any ignore bit drops the whole position group).
         m.type_mask |= T::POSITION_TARGET_TYPEMASK_Z_IGNORE;
-        assert!(target_from(&pose, &m).unwrap_err().contains("some axes only"));
+        m.type_mask.remove(T::POSITION_TARGET_TYPEMASK_VX_IGNORE | T::POSITION_TARGET_TYPEMASK_VY_IGNORE | T::POSITION_TARGET_TYPEMASK_VZ_IGNORE);
+        (m.vx, m.vy, m.vz) = (0.5, 0.0, 0.0);
+        let sp = target_from(&pose, &m).unwrap();
+        assert_eq!(sp.position, [None; 3], "the partial position group is ignored whole");
+        assert!(sp.velocity.iter().all(Option::is_some));
+        // Position with z ignored and no velocity: nothing to fly.
+        m.type_mask |= T::POSITION_TARGET_TYPEMASK_VX_IGNORE;
+        assert!(target_from(&pose, &m).unwrap_err().contains("neither position nor velocity"));
         m.type_mask.remove(T::POSITION_TARGET_TYPEMASK_Z_IGNORE);
+        m.type_mask |= T::POSITION_TARGET_TYPEMASK_VY_IGNORE | T::POSITION_TARGET_TYPEMASK_VZ_IGNORE;
         m.coordinate_frame = MavFrame::MAV_FRAME_GLOBAL;
         assert!(target_from(&pose, &m).is_err());
     }
