@@ -68,6 +68,15 @@ pub struct AutopilotParams {
     pub rc: bool,
     /// Whether a ground station's MAVLink link is up (the uXRCE-DDS agent is not one).
     pub gcs_link: bool,
+    /// PX4 COM_SPOOLUP_TIME: after arming the vehicle does not move for this long, s.
+    pub spoolup_s: f64,
+    /// PX4 MPC_TKO_RAMP_T: a take-off from the ground (detected landed) ramps the upward
+    /// speed limit over this long, s (0: no ramp).
+    pub takeoff_ramp_s: f64,
+    /// PX4 MPC_TKO_SPEED: the take-off climb rate the ramp ends at, m/s.
+    pub takeoff_speed: f64,
+    /// PX4 MPC_Z_VEL_P_ACC: the ramp starts at -g / this (pressing down), 1/s.
+    pub z_vel_p_acc: f64,
     /// PX4 COM_OF_LOSS_T / ArduPilot GUID_TIMEOUT: the external stream's loss time, s.
     pub stream_loss_s: f64,
     /// PX4 COM_DISARM_LAND / ArduPilot DISARM_DELAY: disarm this long after touchdown, s;
@@ -102,9 +111,10 @@ impl AutopilotParams {
     /// and PX4's COM_RC_IN_MODE (default 3), 4 as a vehicle with no RC needs it.
     pub fn for_stack(stack: Firmware) -> AutopilotParams {
         let (com_rc_in_mode, nav_dll_act, rc, gcs_link) = (4, 0, false, false);
+        let (takeoff_speed, z_vel_p_acc) = (1.5, 4.0);
         match stack {
-            Firmware::Px4 => AutopilotParams { com_rc_in_mode, nav_dll_act, rc, gcs_link, stream_loss_s: 1.0, disarm_land_s: -1.0, disarm_preflight_s: 10.0, land_trigger_s: 1.0, takeoff_alt: 2.5, land_speed: 0.7, acceptance: 0.1, battery_start: 1.0, endurance_s: 1200.0 },
-            Firmware::Ardupilot => AutopilotParams { com_rc_in_mode, nav_dll_act, rc, gcs_link, stream_loss_s: 3.0, disarm_land_s: 0.0, disarm_preflight_s: 10.0, land_trigger_s: 1.0, takeoff_alt: 2.5, land_speed: 0.5, acceptance: 0.1, battery_start: 1.0, endurance_s: 1200.0 },
+            Firmware::Px4 => AutopilotParams { com_rc_in_mode, nav_dll_act, rc, gcs_link, spoolup_s: 1.0, takeoff_ramp_s: 3.0, takeoff_speed, z_vel_p_acc, stream_loss_s: 1.0, disarm_land_s: -1.0, disarm_preflight_s: 10.0, land_trigger_s: 1.0, takeoff_alt: 2.5, land_speed: 0.7, acceptance: 0.1, battery_start: 1.0, endurance_s: 1200.0 },
+            Firmware::Ardupilot => AutopilotParams { com_rc_in_mode, nav_dll_act, rc, gcs_link, spoolup_s: 0.0, takeoff_ramp_s: 0.0, takeoff_speed, z_vel_p_acc, stream_loss_s: 3.0, disarm_land_s: 0.0, disarm_preflight_s: 10.0, land_trigger_s: 1.0, takeoff_alt: 2.5, land_speed: 0.5, acceptance: 0.1, battery_start: 1.0, endurance_s: 1200.0 },
         }
     }
 
@@ -112,6 +122,10 @@ impl AutopilotParams {
         let checks = [
             ("com_rc_in_mode", f64::from(self.com_rc_in_mode), 0.0, 6.0),
             ("nav_dll_act", f64::from(self.nav_dll_act), 0.0, 7.0),
+            ("spoolup_s", self.spoolup_s, 0.0, 30.0),
+            ("takeoff_ramp_s", self.takeoff_ramp_s, 0.0, 5.0),
+            ("takeoff_speed", self.takeoff_speed, 0.1, 10.0),
+            ("z_vel_p_acc", self.z_vel_p_acc, 0.5, 15.0),
             ("stream_loss_s", self.stream_loss_s, 0.05, 60.0),
             ("disarm_land_s", self.disarm_land_s, -1.0, 600.0),
             ("disarm_preflight_s", self.disarm_preflight_s, -1.0, 600.0),
@@ -185,6 +199,8 @@ pub struct Autopilot {
     last_ocm: Option<f64>,
     /// PX4: the local position estimate is valid (the simulated estimator's always is).
     local_position_valid: bool,
+    /// PX4: when the take-off ramp began (its state machine's rampup; none in flight).
+    ramp_from: Option<f64>,
     last_target: Option<TrajectorySetpoint>,
     last_target_t: f64,
     armed_at: f64,
@@ -210,6 +226,7 @@ impl Autopilot {
             landed: true,
             last_ocm: None,
             local_position_valid: true,
+            ramp_from: None,
             last_target: None,
             last_target_t: f64::NEG_INFINITY,
             armed_at: 0.0,
@@ -287,7 +304,12 @@ impl Autopilot {
                 }
                 let alt = alt.filter(|a| a.is_finite() && *a > 0.0).unwrap_or(self.params.takeoff_alt);
                 match self.stack {
-                    Firmware::Px4 => self.mode = Mode::Takeoff,
+                    Firmware::Px4 => {
+                        self.mode = Mode::Takeoff;
+                        if drone.pos.z <= 0.02 {
+                            self.ramp_from = Some(self.ramp_start(t));
+                        }
+                    }
                     Firmware::Ardupilot if self.mode != Mode::Offboard => return Err(Refusal::NotOnGround),
                     Firmware::Ardupilot => self.last_target = None,
                 }
@@ -316,12 +338,37 @@ impl Autopilot {
         Ok(())
     }
 
+    /// PX4: a take-off wanted at t ramps once the motors have spooled up.
+    fn ramp_start(&self, t: f64) -> f64 {
+        t.max(self.armed_at + self.params.spoolup_s)
+    }
+
     /// What the drone flies this step (in the world frame).
     pub fn control(&self, t: f64, drone: &Drone) -> TrajectorySetpoint {
         let down = |xy: Vector3<f64>, speed: f64| TrajectorySetpoint { t, position: [Some(xy.x), Some(xy.y), None], velocity: [None, None, Some(-speed)], yaw: None };
         if !self.armed {
             return down(drone.pos, 0.5);
         }
+        let sp = self.flown(t, drone, &down);
+        // PX4's take-off (mc_pos_control Takeoff.cpp): idle until spooled up and the ramp
+        // begins; then the upward speed limit ramps from -g / MPC_Z_VEL_P_ACC to
+        // MPC_TKO_SPEED over MPC_TKO_RAMP_T, the climb closing the altitude error at
+        // MPC_Z_P (1/s).
+        match self.ramp_from {
+            Some(r) if self.stack == Firmware::Px4 && t < r => down(drone.pos, 0.5),
+            Some(r) if self.stack == Firmware::Px4 && t < r + self.params.takeoff_ramp_s => {
+                let v0 = -9.81 / self.params.z_vel_p_acc;
+                let limit = v0 + (self.params.takeoff_speed - v0) * (t - r) / self.params.takeoff_ramp_s;
+                let z = sp.position[2].unwrap_or(drone.pos.z + sp.velocity[2].unwrap_or(0.0));
+                let vz = (z - drone.pos.z).min(limit);
+                TrajectorySetpoint { t, position: [sp.position[0], sp.position[1], None], velocity: [sp.velocity[0], sp.velocity[1], Some(vz)], yaw: sp.yaw }
+            }
+            _ => sp,
+        }
+    }
+
+    /// The mode's setpoint of an armed vehicle.
+    fn flown(&self, t: f64, drone: &Drone, down: &dyn Fn(Vector3<f64>, f64) -> TrajectorySetpoint) -> TrajectorySetpoint {
         match self.mode {
             Mode::Idle => down(drone.pos, 0.5),
             Mode::Hold | Mode::Takeoff => TrajectorySetpoint::hold(t, self.anchor),
@@ -350,6 +397,16 @@ impl Autopilot {
             Mode::Offboard if !(self.stack == Firmware::Ardupilot && self.landed) => self.last_target.as_ref().is_some_and(|sp| sp.position[2].is_some_and(|z| z > 0.05) || sp.velocity[2].is_some_and(|v| v > 0.0)),
             _ => false,
         };
+        // PX4's take-off state machine: a climb wanted while detected landed starts the ramp
+        // (once spooled up); it ends when the ramp time has run.
+        if self.stack == Firmware::Px4 && self.params.takeoff_ramp_s > 0.0 {
+            if self.armed && self.landed && climbing && self.ramp_from.is_none() {
+                self.ramp_from = Some(self.ramp_start(t));
+            }
+            if self.ramp_from.is_some_and(|r| t >= r + self.params.takeoff_ramp_s) || !self.armed {
+                self.ramp_from = None;
+            }
+        }
         if on_ground && !climbing {
             let since = *self.on_ground_since.get_or_insert(t);
             if t - since >= self.params.land_trigger_s {
@@ -459,7 +516,8 @@ mod tests {
         ap.command(t, Command::SetMode(Mode::Offboard), &d).unwrap();
         ap.command(t, Command::Arm, &d).unwrap();
         let up = TrajectorySetpoint::hold(t, Vector3::new(1.0, 1.0, 1.0));
-        let t = run(&mut ap, &mut d, t, 4.0, |t, ap| {
+        // Spool-up (1 s) and the take-off ramp (lift-off about 2.9 s after arming) first.
+        let t = run(&mut ap, &mut d, t, 7.0, |t, ap| {
             ap.heartbeat(t, true);
             ap.target(t, up.clone());
         });
@@ -572,5 +630,47 @@ mod tests {
         assert_eq!(ap.command(0.25, Command::SetMode(Mode::Offboard), &d), Ok(()), "a single recent message");
         ap.command(0.3, Command::SetMode(Mode::Idle), &d).unwrap();
         assert_eq!(ap.command(1.25, Command::SetMode(Mode::Offboard), &d), Err(Refusal::NoOffboardStream(1.0)), "1.05 s after it: lost");
+    }
+
+    /// PX4's take-off (Takeoff.cpp, COM_SPOOLUP_TIME 1 s, MPC_TKO_RAMP_T 3 s, MPC_TKO_SPEED
+    /// 1.5 m/s, MPC_Z_VEL_P_ACC 4): armed and told to take off at 0 s, the vehicle idles
+    /// through the spool-up, then its upward speed limit ramps from -9.81 / 4 = -2.45 m/s,
+    /// crossing 0 at 1 + 3 * 2.45 / 3.95 = 2.86 s: it leaves the ground only then. After a
+    /// touchdown detected as landed, an offboard climb ramps again (no spool-up: still armed).
+    #[test]
+    fn px4_spools_up_and_ramps_every_take_off() {
+        let mut d = Drone::landed_at(Vector2::new(1.0, 1.0));
+        let mut ap = Autopilot::new(Firmware::Px4, AutopilotParams::for_stack(Firmware::Px4), &d);
+        ap.command(0.0, Command::Arm, &d).unwrap();
+        ap.command(0.0, Command::Takeoff(Some(1.5)), &d).unwrap();
+        let mut z_at = |t_end: f64, ap: &mut Autopilot, d: &mut Drone, t0: f64| -> f64 {
+            run(ap, d, t0, t_end - t0, |t, ap| ap.heartbeat(t, true));
+            d.pos.z
+        };
+        assert!(z_at(1.0, &mut ap, &mut d, 0.0) < 1e-6, "spooling up");
+        assert!(z_at(2.8, &mut ap, &mut d, 1.0) < 0.01, "the ramp's limit is still below 0");
+        assert!(z_at(3.6, &mut ap, &mut d, 2.8) > 0.02, "lifted off once the limit passed 0");
+        let z = z_at(10.0, &mut ap, &mut d, 3.6);
+        assert!((z - 1.5).abs() < 0.15 && ap.mode == Mode::Hold, "z {z}, {:?}", ap.mode);
+        // Offboard, down to the ground (a head block) until detected landed, then up again.
+        ap.command(10.0, Command::SetMode(Mode::Offboard), &d).unwrap();
+        let ground = TrajectorySetpoint::hold(10.0, Vector3::new(1.0, 1.0, 0.0));
+        let t = run(&mut ap, &mut d, 10.0, 5.0, |t, ap| {
+            ap.heartbeat(t, true);
+            ap.target(t, ground.clone());
+        });
+        assert!(ap.landed && ap.armed, "touched down, detected landed, still armed");
+        let up = TrajectorySetpoint::hold(t, Vector3::new(1.0, 1.0, 1.5));
+        let mut fly = |secs: f64, ap: &mut Autopilot, d: &mut Drone, t0: f64| {
+            let up = up.clone();
+            run(ap, d, t0, secs, move |t, ap| {
+                ap.heartbeat(t, true);
+                ap.target(t, up.clone());
+            })
+        };
+        let t1 = fly(1.8, &mut ap, &mut d, t);
+        assert!(d.pos.z < 0.01, "the ramp again: still on the ground 1.8 s into it, z {}", d.pos.z);
+        fly(2.0, &mut ap, &mut d, t1);
+        assert!(d.pos.z > 0.1, "and climbing after it, z {}", d.pos.z);
     }
 }
