@@ -496,7 +496,7 @@ fn lockstep_bridge_game(config: &str, name: &str, observe: bool, boot_s: Option<
         plant = format!("--arg plant_params:={}", dir.join("plant.yaml").display());
     }
     let script = format!(
-        "rm -rf g.ready\n{shepherd} launch {cfg} --arg seed:=4 {plant} --set arena.duration=90 --json --no-record > launch.json 2> launch.log &\nL=$!\n{late}\nwait $L; s=$?\nwait\nexit $s",
+        "rm -rf g.ready\n{shepherd} launch {cfg} --arg seed:=4 {plant} --set arena.duration=90 --json --no-record --timeout 300 > launch.json 2> launch.log &\nL=$!\n{late}\nwait $L; s=$?\nwait\nexit $s",
         shepherd = netns::bin("shepherd"),
         cfg = root().join("launch_configs").join(config).display(),
         late = if observe { late_observer(&peer) } else { String::new() },

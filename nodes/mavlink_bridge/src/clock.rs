@@ -91,9 +91,12 @@ impl BootClock {
         self.period_s.is_finite()
     }
 
-    /// Our request, when one is due at `now` (s; `now_ns` the same instant in ns).
+    /// Our request, when one is due at `now` (s; `now_ns` the same instant in ns). Until an
+    /// exchange is kept, every call asks: in lockstep our clock stands still while the plant
+    /// waits for the step that needs the mapping, so a period would never come round.
     pub fn request(&mut self, now: f64, now_ns: i64) -> Option<TIMESYNC_DATA> {
-        if !self.enabled() || now < self.next_request {
+        let mapped = self.kept.len() + usize::from(self.best.is_some()) > 0;
+        if !self.enabled() || (mapped && now < self.next_request) {
             return None;
         }
         self.next_request = now + self.period_s;
@@ -255,10 +258,12 @@ mod tests {
     }
 
     #[test]
-    fn requests_go_at_the_rate_and_none_when_off() {
+    fn requests_go_at_the_rate_once_mapped_and_none_when_off() {
         let mut c = BootClock::new(2.0, 0.010, 8);
-        assert!(c.request(0.0, 0).is_some());
-        assert!(c.request(0.3, 300_000_000).is_none());
+        let r = c.request(0.0, 0).unwrap();
+        assert!(c.request(0.0, 0).is_some(), "not mapped yet: asks at every call, even with the clock standing still");
+        c.receive(&answer(&r, 0, 7_000_000), 0);
+        assert!(c.request(0.3, 300_000_000).is_none(), "mapped: at the rate");
         assert!(c.request(0.5, 500_000_000).is_some());
         let mut off = BootClock::new(0.0, 0.010, 8);
         assert!(off.request(0.0, 0).is_none());

@@ -68,7 +68,7 @@ node_parameters! {
         /// Interface px4/mavlink: how long before the game's start the emulated autopilot
         /// booted, s (its clock: MAVLink `time_boot_ms` and TIMESYNC, PX4's timestamps);
         /// negative: drawn from the seed, 5 to 65 s in whole ms, so every game exercises the
-        /// bridges' clock mapping.
+        /// bridges' clock mapping; at least 1 ms (its clock is never 0 when it answers).
         pub autopilot_boot_s: f64 = -1.0,
         /// Interface px4: PX4's UXRCE_DDS_SYNCT (default on, as PX4's): its client maps the
         /// stamps it sends to the agent's clock (ours), reads ours back (an incoming stamp s
@@ -105,6 +105,7 @@ impl node_runtime::NodeParameters for PlantNodeParams {
             ("setpoint_timeout_s", self.setpoint_timeout_s, 1e-3, MAX_SECONDS),
             ("linger_s", self.linger_s, 0.0, MAX_SECONDS),
             ("after_game_s", self.after_game_s, 0.0, MAX_SECONDS),
+            ("autopilot_boot_s", self.autopilot_boot_s, -1.0, MAX_SECONDS),
             ("home_amsl", self.home_amsl, -1000.0, 10000.0),
         ])?;
         in_ranges(&[("link_down_s", self.link_down_s, 0.0, MAX_SECONDS)])?;
@@ -206,7 +207,9 @@ impl PlantStepper {
         };
         s.emulated = stack.map(|(st, ap)| EmulatedAutopilot::new(st, ap, p.arena_pose.clone(), &s.world, p.lockstep));
         s.px4_system_id = p.px4_system_id;
-        s.boot_ns = if p.autopilot_boot_s >= 0.0 { (p.autopilot_boot_s * 1e9).round() as i64 } else { drawn_boot_ns(p.seed) };
+        // An autopilot's clock reads above 0 by the time it answers anything (a TIMESYNC
+        // answer of 0 would read as a request): one booted "at the game's start" is 1 ms old.
+        s.boot_ns = if p.autopilot_boot_s >= 0.0 { ((p.autopilot_boot_s * 1e9).round() as i64).max(1_000_000) } else { drawn_boot_ns(p.seed) };
         s.px4_synct = p.px4_synct;
         s.home_amsl = p.home_amsl;
         s.link_down = (p.link_down_at_s >= 0.0).then_some((p.link_down_at_s, p.link_down_at_s + p.link_down_s));
