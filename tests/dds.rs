@@ -450,8 +450,12 @@ fn flight_stack_topics_have_the_qos_of_the_table_as_fast_dds_sees_them() {
     let endpoints = report["endpoints"].as_array().unwrap();
     let owner = owners(&report);
     let words = |e: &serde_json::Value| format!("{}, {},", if e["reliable"] == true { "reliable" } else { "best effort" }, if e["transient_local"] == true { "transient local" } else { "volatile" });
-    // PX4 1.16's names only (the unversioned vehicle_status is 1.15's).
-    let table: Vec<_> = documented_topic_table().into_iter().filter(|t| flight_stack_topic(&t.0) && t.0 != "/fmu/out/vehicle_status").collect();
+    // PX4 1.16's names only, as sim_px4.yaml emulates: a row whose publisher names PX4
+    // releases without 1.16 is another release's (the unversioned vehicle_status is 1.15's;
+    // vehicle_status_v4, battery_status_v1 and vehicle_command_ack_v1 are 1.17's or 1.18's).
+    let other_release = |publisher: &str| publisher.starts_with("PX4 1.") && !publisher.contains("1.16");
+    let table: Vec<_> = documented_topic_table().into_iter().filter(|t| flight_stack_topic(&t.0) && !other_release(&t.3)).collect();
+    assert!(table.iter().all(|t| t.0 != "/fmu/out/vehicle_status" && t.0 != "/fmu/out/vehicle_status_v4"), "{table:?}");
     assert!(table.len() >= 7, "docs/nodes.md flight-stack rows: {table:?}");
     for (name, pub_qos, sub_qos, _) in &table {
         let dds = format!("rt{name}");
