@@ -306,7 +306,9 @@ impl Autopilot {
                 match self.stack {
                     Firmware::Px4 => {
                         self.mode = Mode::Takeoff;
-                        if drone.pos.z <= 0.02 {
+                        // A take-off under way keeps its ramp: the command repeated (as the
+                        // supervisor repeats it until the vehicle is up) does not restart it.
+                        if drone.pos.z <= 0.02 && self.ramp_from.is_none() {
                             self.ramp_from = Some(self.ramp_start(t));
                         }
                     }
@@ -643,8 +645,16 @@ mod tests {
         let mut ap = Autopilot::new(Firmware::Px4, AutopilotParams::for_stack(Firmware::Px4), &d);
         ap.command(0.0, Command::Arm, &d).unwrap();
         ap.command(0.0, Command::Takeoff(Some(1.5)), &d).unwrap();
+        // The take-off command repeated every second (as the supervisor repeats it until the
+        // vehicle is up) does not restart the ramp.
         let mut z_at = |t_end: f64, ap: &mut Autopilot, d: &mut Drone, t0: f64| -> f64 {
-            run(ap, d, t0, t_end - t0, |t, ap| ap.heartbeat(t, true));
+            let still = d.clone();
+            run(ap, d, t0, t_end - t0, |t, ap| {
+                ap.heartbeat(t, true);
+                if (t * 50.0).round() as i64 % 50 == 0 && t < 4.0 {
+                    ap.command(t, Command::Takeoff(Some(1.5)), &still).unwrap();
+                }
+            });
             d.pos.z
         };
         assert!(z_at(1.0, &mut ap, &mut d, 0.0) < 1e-6, "spooling up");
