@@ -302,8 +302,8 @@ M = [
  ("PX4 takes an OffboardControlMode with no control flag", "nodes/cores/sim_plant/src/autopilot.rs",
   "        if controls {\n            self.last_ocm = Some(t);", "        if controls || !controls {\n            self.last_ocm = Some(t);",
   ["cargo", "test", "--release", "-p", "sim_plant", "--lib", "offboard_takes"]),
- ("PX4 takes off with no spool-up and no ramp", "nodes/cores/sim_plant/src/autopilot.rs",
-  "            Some(r) if self.stack == Firmware::Px4 && t < r => down(drone.pos, 0.5),", "            Some(r) if self.stack == Firmware::Px4 && t < r - 1e9 => down(drone.pos, 0.5),",
+ ("PX4's take-off ramp starts at full speed", "nodes/cores/sim_plant/src/autopilot.rs",
+  "                let v0 = -9.81 / self.params.z_vel_p_acc;", "                let v0 = self.params.takeoff_speed;",
   ["cargo", "test", "--release", "-p", "sim_plant", "--lib", "spools_up"]),
 ]
 only = sys.argv[1:]
