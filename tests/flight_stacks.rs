@@ -273,7 +273,9 @@ fn when_the_setpoints_stop_reaching_px4_it_leaves_offboard_and_the_supervisor_re
 /// (here `shepherd param set`, which speaks the same services).
 #[test]
 fn an_operator_lands_the_vehicle_with_the_land_parameter() {
-    let during = format!("sleep 3\n{} param set /px4_bridge land true > param.txt 2>&1", netns::bin("shepherd"));
+    // The parameter client must first discover the bridge, which under load can take longer
+    // than one try allows: it tries again until the set is accepted.
+    let during = format!("sleep 3\nfor i in $(seq 20); do {} param set /px4_bridge land true >> param.txt 2>&1 && break; sleep 0.5; done", netns::bin("shepherd"));
     let (bag, log) = px4_game_with("land", "", &during);
     let landing = transition(&bag, "landing");
     assert_eq!(landing["reason"], "commanded", "{bag}");
