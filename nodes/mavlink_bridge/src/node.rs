@@ -276,7 +276,7 @@ impl MavlinkBridge {
 
     /// What is due at `now` besides the ticks: the stream requests and our TIMESYNC request
     /// (none before the vehicle is known), and the answers to the autopilot's TIMESYNCs.
-    pub fn stream_requests(&mut self, now: f64) -> Vec<MavMessage> {
+    pub fn due_requests(&mut self, now: f64) -> Vec<MavMessage> {
         let mut out = std::mem::take(&mut self.answers);
         if let Some(t) = self.target {
             out.extend(self.clock.request(now, nanos(now)).map(MavMessage::TIMESYNC));
@@ -365,7 +365,7 @@ impl flight_bridge::host::BridgeNode for MavlinkBridge {
     }
 
     fn poll(&mut self, now: f64) -> Option<Vec<MavMessage>> {
-        Some(self.stream_requests(now)).filter(|m| !m.is_empty())
+        Some(self.due_requests(now)).filter(|m| !m.is_empty())
     }
 
     fn beat(link: &mut crate::wire::Link) {
@@ -408,14 +408,14 @@ mod tests {
     fn the_vehicle_is_learned_from_its_heartbeat_and_others_are_ignored() {
         // TIMESYNC off: the autopilot's clock is taken as ours (its mapping is tested below).
         let mut b = MavlinkBridge::from_params(&MavlinkBridgeNodeParams { timesync_rate_hz: 0.0, ..MavlinkBridgeNodeParams::default() }).unwrap();
-        assert!(b.stream_requests(0.0).is_empty(), "nothing to ask before the vehicle is known");
+        assert!(b.due_requests(0.0).is_empty(), "nothing to ask before the vehicle is known");
         b.receive(&header(255, 190), &heartbeat(MavAutopilot::MAV_AUTOPILOT_INVALID), 0.1).unwrap();
         assert_eq!(b.target(), None, "a GCS heartbeat");
         b.receive(&header(3, 1), &heartbeat(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA), 0.2).unwrap();
         assert_eq!(b.target(), Some((3, 1)));
         b.receive(&header(4, 1), &heartbeat(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA), 0.3).unwrap();
         assert_eq!(b.target(), Some((3, 1)), "a second vehicle on the link changes nothing");
-        let asked = b.stream_requests(0.4);
+        let asked = b.due_requests(0.4);
         assert!(!asked.is_empty() && asked.iter().all(|m| matches!(m, MavMessage::COMMAND_LONG(c) if (c.target_system, c.target_component) == (3, 1))), "{asked:?}");
         // Another system's position is not ours.
         let att = MavMessage::ATTITUDE_QUATERNION(ATTITUDE_QUATERNION_DATA { q1: 1.0, ..Default::default() });
@@ -434,7 +434,7 @@ mod tests {
         let mut b = MavlinkBridge::from_params(&MavlinkBridgeNodeParams::default()).unwrap();
         let boot_ns: i64 = 42_500_000_000;
         b.receive(&header(3, 1), &heartbeat(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA), 1.0).unwrap();
-        let asked = b.stream_requests(1.0);
+        let asked = b.due_requests(1.0);
         let req = asked.iter().find_map(|m| match m { MavMessage::TIMESYNC(t) => Some(t.clone()), _ => None }).expect("a TIMESYNC request once the vehicle is known");
         assert_eq!((req.tc1, req.ts1), (0, 1_000_000_000), "a request: tc1 0, ts1 our time in ns");
         let att = MavMessage::ATTITUDE_QUATERNION(ATTITUDE_QUATERNION_DATA { q1: 1.0, ..Default::default() });
@@ -452,7 +452,7 @@ mod tests {
         assert!(sent.iter().any(|m| matches!(m, MavMessage::SET_POSITION_TARGET_LOCAL_NED(t) if t.time_boot_ms == 44_500)), "our 2 s is its 44.5 s: {sent:?}");
         // Its own request (ArduPilot asks every 10 s) is answered with our time.
         b.receive(&header(3, 1), &MavMessage::TIMESYNC(mavlink::dialects::common::TIMESYNC_DATA { tc1: 0, ts1: 55 }), 2.5).unwrap();
-        assert!(b.stream_requests(2.5).iter().any(|m| matches!(m, MavMessage::TIMESYNC(t) if t.tc1 == 2_500_000_000 && t.ts1 == 55)));
+        assert!(b.due_requests(2.5).iter().any(|m| matches!(m, MavMessage::TIMESYNC(t) if t.tc1 == 2_500_000_000 && t.ts1 == 55)));
     }
 
     /// With `target_system` set, only that system is the vehicle.
