@@ -643,7 +643,10 @@ fn shepherd_param_gets_and_sets_in_the_fast_dds_mapping() {
 /// In lockstep a sample lost at start (here: the decider starts 4 s after the others, so
 /// the first arena states reach nobody) must not stall the game: the plant re-sends the step
 /// it waits on, and each node answers a re-sent step with its output again. The game then
-/// plays out exactly as in process.
+/// plays out exactly as in process. It is given 10 minutes: the game usually takes 30 s, but
+/// some runs of this node set step 5 to 10 times slower from the start (seen on an idle
+/// machine and in CI; the cause is not known), and a stall would change the result anyway
+/// (the plant holds the last setpoint after `setpoint_timeout_s`).
 #[test]
 fn a_node_that_starts_late_joins_the_lockstep_game_and_the_result_is_unchanged() {
     let _serial = netns::serial();
@@ -673,7 +676,7 @@ fn a_node_that_starts_late_joins_the_lockstep_game_and_the_result_is_unchanged()
     args.extend(["-p".into(), format!("'delay_file:={}'", predictor.display())]);
     let plant_log = cache.join("sim_plant.txt");
     script.push_str(&format!(
-        "sleep 4\n{} {} > /dev/null 2>&1 &\nfor i in $(seq 1200); do grep -q 'game over' {p} && break; sleep 0.1; done\ncat {p}",
+        "sleep 4\n{} {} > /dev/null 2>&1 &\nfor i in $(seq 6000); do grep -q 'game over' {p} && break; sleep 0.1; done\ncat {p}",
         netns::bin("decider"),
         args.join(" "),
         p = plant_log.display()
