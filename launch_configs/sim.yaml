@@ -10,6 +10,9 @@ launch:
   - arg: {name: policy, default: rollout}
   # Weights from `shepherd dqn train`, for --arg policy:=dqn.
   - arg: {name: dqn_file, default: ""}
+  # An action-delay predictor (`shepherd delay fit`); empty: the one fitted on the in-process
+  # plant for the preset (made once and cached).
+  - arg: {name: delay_file, default: ""}
   - arg: {name: lockstep, default: "true"}
   # What the plant speaks: direct (/planner/setpoint in, /drone/odom out), px4 or mavlink
   # (a flight stack's side, for a bridge: sim_px4.yaml, sim_mavlink.yaml).
@@ -47,6 +50,7 @@ launch:
         - {name: rules_file, value: $(var rules_file)}
         - {name: policy, value: $(var policy)}
         - {name: dqn_file, value: $(var dqn_file)}
+        - {name: delay_file, value: $(var delay_file)}
         - {name: seed, value: $(var seed)}
         - {name: lockstep, value: $(var lockstep)}
   - node:

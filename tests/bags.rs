@@ -83,6 +83,42 @@ fn recorded_game_opens_in_independent_readers_and_evaluates_to_the_launched_scor
     assert!(eval["delay_error_mean_s"].as_f64().unwrap().abs() < 2.0, "{}", eval["delay_error_mean_s"]);
 }
 
+/// `shepherd delay fit --bags` (a flight stack's own timing, from its recorded games): every
+/// accomplished action of the recorded game becomes a flight (its arena state is in the
+/// bag, as `shepherd eval` counts them), and as the game flew the same planner and plant as
+/// the in-process fit, with each action's hold for the due time taken out, the track and
+/// approach times come out as that fit's (within 0.2 s). The file is a predictor the
+/// decider takes.
+#[test]
+fn the_delay_predictor_fitted_on_a_recorded_game_has_the_in_process_phases() {
+    let (_, bag, cache) = recorded_game();
+    let _serial = netns::serial();
+    let eval = json(&shepherd(&["eval", bag, "--json"]), "shepherd eval");
+    let accomplished = eval["timeline"].as_array().unwrap().iter().filter(|x| x["outcome"] == "accomplished").count();
+    assert!(accomplished > 20, "{accomplished}");
+    let inproc = std::fs::read_dir(cache).unwrap().filter_map(|e| e.ok()).map(|e| e.path()).find(|p| p.file_name().unwrap().to_string_lossy().starts_with("delay-paper-")).expect("the launch fitted its predictor into the cache");
+    let out = cache.join("refit.json");
+    let fit = shepherd(&["delay", "fit", "--bags", bag, "--check-bags", bag, "--against", inproc.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&fit.stdout).to_string();
+    assert!(fit.status.success(), "{text}\n{}", String::from_utf8_lossy(&fit.stderr));
+    assert!(text.contains(&format!("--bags: {accomplished} accomplished actions, {accomplished} flights (0 without")), "{text}");
+    let read = |p: &Path| -> serde_json::Value { serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap() };
+    let (refit, base) = (read(&out), read(&inproc));
+    for k in ["track_s", "approach_head_s", "approach_top_s"] {
+        let (a, b) = (refit["predictor"][k].as_f64().unwrap(), base["predictor"][k].as_f64().unwrap());
+        assert!((a - b).abs() <= 0.2, "{k}: {a} from the bag, {b} in process\n{text}");
+    }
+    assert!(refit["fitted_on"].as_str().unwrap().starts_with("1 recorded games"), "{}", refit["fitted_on"]);
+    let sim = shepherd(&["sim", "--delay", out.to_str().unwrap(), "--seed", "5", "--json"]);
+    assert!(json(&sim, "shepherd sim --delay")["episodes"][0]["herded"].as_u64().is_some());
+    // A fit under other rules than the bag's, or on a bag that is not there, is refused, naming it.
+    let other = shepherd(&["delay", "fit", "--preset", "iarc", "--bags", bag, "--check-bags", bag, "--out", out.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&other.stderr).to_string();
+    assert!(!other.status.success() && err.contains(bag.as_str()) && err.contains("paper") && err.contains("iarc"), "{err}");
+    let missing = shepherd(&["delay", "fit", "--bags", "/nonexistent/bag", "--check-bags", bag, "--out", out.to_str().unwrap()]);
+    assert!(!missing.status.success() && String::from_utf8_lossy(&missing.stderr).contains("/nonexistent/bag"), "{}", String::from_utf8_lossy(&missing.stderr));
+}
+
 /// Bags on one time base (issue 10, item 9): the launcher records a game on its own time, as
 /// `ros2 bag record --use-sim-time`, so log times run from 0 to the game's end, and
 /// each recorded `/clock` sample's log time is the time it carries, up to the recorder's

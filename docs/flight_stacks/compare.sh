@@ -4,17 +4,35 @@
 # rollout policy, paper preset, lockstep. Writes docs/flight_stacks/scores.json and prints a
 # table with means and 95 % intervals.
 #   docs/flight_stacks/compare.sh [FIRST_SEED] [LAST_SEED]
+# Environment:
+#   BIN=DIR        the shepherd binary and the nodes beside it (default target/release; a copy
+#                  keeps a long run safe from a rebuild)
+#   OUT=FILE       where the JSON goes (default docs/flight_stacks/scores.json)
+#   DELAY_DIR=DIR  the decider of CFG.yaml gets DIR/CFG.json as its delay predictor where it
+#                  exists (refitted per stack: docs/flight_stacks/refit.sh)
+#   BAG_DIR=DIR    record each game there (default: no recording)
 # Runs DDS nodes: call it inside a private network namespace (../shared/netns-run).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 first=${1:-1}
 last=${2:-10}
-out=docs/flight_stacks/scores.json
+bin=${BIN:-target/release}
+out=${OUT:-docs/flight_stacks/scores.json}
 tmp=$(mktemp -d)
-target/release/shepherd sim --episodes $((last - first + 1)) --seed "$first" --json > "$tmp/inprocess.json"
+"$bin/shepherd" sim --episodes $((last - first + 1)) --seed "$first" --json > "$tmp/inprocess.json"
 for cfg in sim sim_px4 sim_mavlink; do
+  extra=()
+  if [ -n "${DELAY_DIR:-}" ] && [ -f "$DELAY_DIR/$cfg.json" ]; then
+    extra+=(--arg "delay_file:=$(realpath "$DELAY_DIR/$cfg.json")")
+  fi
+  if [ -n "${BAG_DIR:-}" ]; then
+    mkdir -p "$BAG_DIR/$cfg"
+    extra+=(--bag-dir "$BAG_DIR/$cfg")
+  else
+    extra+=(--no-record)
+  fi
   for seed in $(seq "$first" "$last"); do
-    target/release/shepherd launch "launch_configs/$cfg.yaml" --arg "seed:=$seed" --json --no-record --quiet-nodes --timeout 600 > "$tmp/$cfg-$seed.json"
+    "$bin/shepherd" launch "launch_configs/$cfg.yaml" --arg "seed:=$seed" --json --quiet-nodes --timeout 600 "${extra[@]}" > "$tmp/$cfg-$seed.json"
   done
 done
 python3 - "$tmp" "$first" "$last" "$out" <<'PY'
@@ -29,9 +47,13 @@ for cfg in ["sim", "sim_px4", "sim_mavlink"]:
     games = [json.loads((tmp / f"{cfg}-{s}.json").read_text()) for s in seeds]
     rows[f"{cfg}.yaml"] = [g["herded"] for g in games]
     dist[f"{cfg}.yaml"] = [g["driven_distance_m"] for g in games]
+# Student's t at 0.975 for n - 1 degrees of freedom (tables), the normal value beyond 30.
+T975 = {1: 12.706, 2: 4.303, 3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365, 8: 2.306, 9: 2.262, 10: 2.228,
+        11: 2.201, 12: 2.179, 13: 2.160, 14: 2.145, 15: 2.131, 16: 2.120, 17: 2.110, 18: 2.101, 19: 2.093, 20: 2.086,
+        21: 2.080, 22: 2.074, 23: 2.069, 24: 2.064, 25: 2.060, 26: 2.056, 27: 2.052, 28: 2.048, 29: 2.045, 30: 2.042}
 def ci(xs):
     m = statistics.mean(xs)
-    h = 2.262 * statistics.stdev(xs) / math.sqrt(len(xs)) if len(xs) > 1 else 0.0  # t(0.975, 9)
+    h = T975.get(len(xs) - 1, 1.960) * statistics.stdev(xs) / math.sqrt(len(xs)) if len(xs) > 1 else 0.0
     return m, h
 result = {"seeds": seeds, "herded": rows, "driven_distance": dist}
 pathlib.Path(out).write_text(json.dumps(result, indent=1) + "\n")

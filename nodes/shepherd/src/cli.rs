@@ -532,4 +532,16 @@ pub struct DelayFitArgs {
     /// as JSON, for analysis.
     #[arg(long, value_name = "FILE")]
     pub flights_out: Option<PathBuf>,
+    /// Fit on the accomplished actions of recorded games (bag directories) instead of
+    /// flights in process: a real or emulated flight stack's own timing. The hold for the
+    /// due time is taken out of each; `--flights`, `--seed` and `--tune` do not apply.
+    #[arg(long, value_name = "BAG", num_args = 1.., requires = "check_bags")]
+    pub bags: Vec<PathBuf>,
+    /// With --bags: other recorded games whose actions check the fit (the fresh flights).
+    #[arg(long, value_name = "BAG", num_args = 1.., requires = "bags")]
+    pub check_bags: Vec<PathBuf>,
+    /// With --bags: also report how this predictor file (e.g. the in-process fit) does on
+    /// the check games' flights, beside the new fit.
+    #[arg(long, value_name = "FILE", requires = "bags")]
+    pub against: Option<PathBuf>,
 }

@@ -129,6 +129,30 @@ pub fn fit_predictor_with(cfg: &LoopConfig, flights: usize, seed: u64, options: 
         coverage_fresh_obstructed: report.coverage_fresh_obstructed,
         flights,
         seed,
+        fitted_on: String::new(),
+    };
+    (file, report)
+}
+
+/// Fits the predictor on given flights (recorded games: `delay_fit::samples_from_bag`) and
+/// wraps it as a predictor file saying what it was fitted on.
+pub fn fit_predictor_on(rules: &game_model::Rules, samples: Vec<delay_fit::DelaySample>, fresh: Vec<delay_fit::DelaySample>, options: FitOptions, fitted_on: String) -> (PredictorFile, FitReport) {
+    let flights = samples.len();
+    let report = delay_fit::fit_samples(rules, samples, fresh, 0, options);
+    let file = PredictorFile {
+        format: PREDICTOR_FORMAT.into(),
+        preset: rules.preset,
+        rules_fingerprint: rules.fingerprint(),
+        predictor: report.predictor.clone(),
+        quantile: options.quantile,
+        obstacle_feature: options.obstacle_feature,
+        coverage_fit: report.coverage_fit,
+        coverage_fresh: report.coverage_fresh,
+        coverage_fresh_clear: report.coverage_fresh_clear,
+        coverage_fresh_obstructed: report.coverage_fresh_obstructed,
+        flights,
+        seed: 0,
+        fitted_on,
     };
     (file, report)
 }

@@ -208,6 +208,79 @@ pub fn measure_one(cfg: &LoopConfig, seed: u64, index: u64) -> Option<DelaySampl
     None
 }
 
+/// The flights of recorded games, as delay samples (`shepherd delay fit --bags`).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct RecordedFlights {
+    pub samples: Vec<DelaySample>,
+    /// Accomplished actions in the bags.
+    pub accomplished: usize,
+    /// Of them, those left out: no arena state recorded at the decision's stamp, its target
+    /// not in it, or a non-finite or non-positive delay.
+    pub unmatched: usize,
+}
+
+impl RecordedFlights {
+    pub fn extend(&mut self, other: RecordedFlights) {
+        self.samples.extend(other.samples);
+        self.accomplished += other.accomplished;
+        self.unmatched += other.unmatched;
+    }
+}
+
+/// Each accomplished action of a recorded game as a flight, for the fit on a real (or
+/// emulated) flight stack: the geometry from the arena state the decision answered (the
+/// estimate's drone, target and obstacle robots at the decision's stamp), the phases and the
+/// delay from the planner's report of it, with the hold for the due time (eq. 25) taken out
+/// of both, so that it is the fastest flight the in-process fit flies. The delay ends at the
+/// planner's report, not at the plant's contact (which a real vehicle's bag does not have;
+/// in process the contact comes at most `CONTACT_AFTER_REPORT_S` after the report).
+pub fn samples_from_bag(contents: &rosbag::BagContents) -> RecordedFlights {
+    use game_model::time::to_nanos;
+    let records: Vec<_> = crate::eval::actions(contents).into_iter().filter(|r| r.outcome == ActionOutcome::Accomplished).collect();
+    let wanted: std::collections::BTreeSet<i64> = records.iter().map(|r| to_nanos(r.decision.t)).collect();
+    let mut states: std::collections::BTreeMap<i64, sm::ArenaState> = std::collections::BTreeMap::new();
+    for m in &contents.messages {
+        if let Some(st) = crate::eval::on(m, &topics::ARENA_STATE) {
+            let k = st.header.stamp.to_nanos();
+            if wanted.contains(&k) {
+                states.entry(k).or_insert(st);
+            }
+        }
+    }
+    let mut out = RecordedFlights { accomplished: records.len(), ..Default::default() };
+    for r in &records {
+        let state = states.get(&to_nanos(r.decision.t));
+        let target = state.and_then(|st| r.decision.target.and_then(|id| st.robots.iter().find(|x| u32::from(x.id) == id)));
+        let (Some(st), Some(target)) = (state, target) else {
+            out.unmatched += 1;
+            continue;
+        };
+        let hold = r.hold_s.clamp(0.0, r.phase_durations[1].max(0.0));
+        let delay = r.end_t - r.decision.t - hold;
+        let phases = [r.phase_durations[0], r.phase_durations[1] - hold, r.phase_durations[2]];
+        let drone = [st.drone_position.x, st.drone_position.y];
+        let at = [target.x, target.y];
+        let finite = drone.iter().chain(&at).chain(&phases).all(|x| x.is_finite()) && target.heading.is_finite();
+        if !(finite && delay.is_finite() && delay > 0.0) {
+            out.unmatched += 1;
+            continue;
+        }
+        out.samples.push(DelaySample {
+            distance: (drone[0] - at[0]).hypot(drone[1] - at[1]),
+            action: r.decision.action,
+            phases,
+            delay,
+            drone,
+            target: at,
+            heading: target.heading,
+            t: r.decision.t,
+            obstacles: st.obstacles.iter().filter(|o| o.x.is_finite() && o.y.is_finite()).map(|o| [o.x, o.y]).collect(),
+            clearance: f64::INFINITY,
+        });
+    }
+    out
+}
+
 fn quantile(mut v: Vec<f64>, q: f64) -> f64 {
     if v.is_empty() {
         return 0.0;
@@ -225,6 +298,13 @@ fn covered<'a>(rules: &Rules, p: &ActionDelayPredictor, s: impl Iterator<Item = 
     } else {
         ok as f64 / n as f64
     }
+}
+
+/// How `p` does on `flights`: the fraction it covers (eq. 25), and its mean of predicted
+/// minus flown delay, s.
+pub fn check(rules: &Rules, p: &ActionDelayPredictor, flights: &[DelaySample]) -> (f64, f64) {
+    let excess = if flights.is_empty() { 0.0 } else { flights.iter().map(|s| s.predicted(rules, p) - s.delay).sum::<f64>() / flights.len() as f64 };
+    (covered(rules, p, flights.iter()), excess)
 }
 
 /// The pinball (quantile) loss of predicting `r` by `a` at quantile `q`.
@@ -245,14 +325,20 @@ const DETOUR_SLOPE_MAX: f64 = 10.0;
 /// fitting flights (eq. 25: the prediction must not be shorter than the real delay) and a
 /// clear path is not charged for the obstacle robots' detours.
 pub fn fit(cfg: &LoopConfig, flights: usize, seed: u64, options: FitOptions) -> FitReport {
-    let rules = &cfg.rules;
     let run = |base: u64| -> (Vec<DelaySample>, usize) {
         let all: Vec<Option<DelaySample>> = (0..flights as u64).into_par_iter().map(|i| measure_one(cfg, seed, base + i)).collect();
         let failures = all.iter().filter(|s| s.is_none()).count();
         (all.into_iter().flatten().collect(), failures)
     };
-    let (mut samples, failures_fit) = run(0);
-    let (mut fresh, failures_fresh) = run(1 << 32);
+    let (samples, failures_fit) = run(0);
+    let (fresh, failures_fresh) = run(1 << 32);
+    fit_samples(&cfg.rules, samples, fresh, failures_fit + failures_fresh, options)
+}
+
+/// The fit of [`fit`] on given flights: `samples` to fit, `fresh` to check it (flown in
+/// process, or read from recorded games by [`samples_from_bag`]); `failures` is only
+/// reported.
+pub fn fit_samples(rules: &Rules, mut samples: Vec<DelaySample>, mut fresh: Vec<DelaySample>, failures: usize, options: FitOptions) -> FitReport {
     let n = samples.len().max(1) as f64;
     let (sx, sy) = samples.iter().fold((0.0, 0.0), |(a, b), s| (a + s.distance, b + s.phases[0]));
     let (mx, my) = (sx / n, sy / n);
@@ -298,9 +384,92 @@ pub fn fit(cfg: &LoopConfig, flights: usize, seed: u64, options: FitOptions) -> 
         excess_fresh_clear_s: excess(fresh.iter().filter(clear).collect()),
         flights_fit: samples.len(),
         flights_fresh: fresh.len(),
-        failures: failures_fit + failures_fresh,
+        failures,
         options,
         predictor: p,
         fresh_samples: fresh,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rosbag::{BagContents, StoredMessage};
+    use shepherd_msgs::builtin_interfaces::msg::Time;
+
+    fn stored<M: serde::Serialize>(topic: &str, m: &M) -> StoredMessage {
+        let mut data = vec![0, 1, 0, 0];
+        data.extend(node_runtime::raw::encode(m));
+        StoredMessage { topic: topic.into(), type_name: String::new(), sequence: 0, log_time: 0, publish_time: 0, data }
+    }
+
+    fn state(t_ns: i64, drone: [f64; 2], robots: &[(u8, f64, f64, f64)]) -> sm::ArenaState {
+        let mut s = sm::ArenaState::default();
+        s.header.stamp = Time::from_nanos(t_ns);
+        s.drone_position.x = drone[0];
+        s.drone_position.y = drone[1];
+        s.robots = robots.iter().map(|&(id, x, y, heading)| sm::RobotState { id, x, y, heading, ..Default::default() }).collect();
+        s.obstacles = vec![sm::ObstacleState { id: 0, x: 15.0, y: 15.0, ..Default::default() }];
+        s
+    }
+
+    fn decision(t_ns: i64, target: u8, action: u8) -> sm::Decision {
+        let mut d = sm::Decision { has_target: true, target, action, predicted_delay: 4.0, ..Default::default() };
+        d.header.stamp = Time::from_nanos(t_ns);
+        d
+    }
+
+    fn report(t_ns: i64, decided_ns: i64, outcome: u8, phases: [f64; 3], hold: f64) -> sm::PlannerStatus {
+        let mut s = sm::PlannerStatus { outcome, decision_stamp: Time::from_nanos(decided_ns), cruise_duration: phases[0], track_duration: phases[1], approach_duration: phases[2], hold_duration: hold, ..Default::default() };
+        s.header.stamp = Time::from_nanos(t_ns);
+        s
+    }
+
+    /// Worked by hand: a head block decided at 10 s on robot 3, 5 m from the drone (3-4-5),
+    /// reported at 16 s after a 1 s hold: a 5 s flight whose track lost the hold; a top touch
+    /// on robot 4 whose arena state was not recorded is left out, and a failed one is no
+    /// flight.
+    #[test]
+    fn recorded_actions_become_flights_without_their_hold() {
+        let s = |t: f64| (t * 1e9) as i64;
+        let (st, dec, rep) = (&topics::ARENA_STATE.resolved("/"), &topics::DECISION.resolved("/"), &topics::PLANNER_STATUS.resolved("/"));
+        let messages = vec![
+            stored(st, &state(s(10.0), [2.0, 2.0], &[(3, 5.0, 6.0, 1.5), (4, 9.0, 9.0, 0.0)])),
+            stored(dec, &decision(s(10.0), 3, sm::Decision::ACTION_HEAD)),
+            stored(rep, &report(s(16.0), s(10.0), sm::PlannerStatus::OUTCOME_ACCOMPLISHED, [3.0, 2.5, 0.5], 1.0)),
+            stored(dec, &decision(s(20.0), 4, sm::Decision::ACTION_TOP)),
+            stored(rep, &report(s(24.0), s(20.0), sm::PlannerStatus::OUTCOME_ACCOMPLISHED, [2.0, 1.0, 0.4], 0.0)),
+            stored(st, &state(s(30.0), [2.0, 2.0], &[(4, 9.0, 9.0, 0.0)])),
+            stored(dec, &decision(s(30.0), 4, sm::Decision::ACTION_TOP)),
+            stored(rep, &report(s(33.0), s(30.0), sm::PlannerStatus::OUTCOME_TARGET_GONE, [2.0, 1.0, 0.0], 0.0)),
+        ];
+        let f = samples_from_bag(&BagContents { messages, ..Default::default() });
+        assert_eq!((f.accomplished, f.unmatched, f.samples.len()), (2, 1, 1));
+        let x = &f.samples[0];
+        assert_eq!((x.action, x.distance, x.delay, x.phases, x.t), (Action::Head, 5.0, 5.0, [3.0, 1.5, 0.5], 10.0));
+        assert_eq!((x.drone, x.target, x.heading, x.obstacles.clone()), ([2.0, 2.0], [5.0, 6.0], 1.5, vec![[15.0, 15.0]]));
+    }
+
+    /// Flights whose phases are exactly t_cr = 0.4 s/m * d, t_tr = 1 s, t_ap = 0.8 s (head)
+    /// or 0.5 s (top), with no obstacle robots: the fit gives those numbers back, with no
+    /// intercept, and covers every flight.
+    #[test]
+    fn the_fit_on_given_flights_recovers_their_timing() {
+        let mut rules = Rules::paper();
+        rules.obstacles.count = 0;
+        let flight = |i: usize| {
+            let d = 1.0 + i as f64 * 0.25;
+            let action = if i % 2 == 0 { Action::Head } else { Action::Top };
+            let ap = if action == Action::Head { 0.8 } else { 0.5 };
+            DelaySample { distance: d, action, phases: [0.4 * d, 1.0, ap], delay: 0.4 * d + 1.0 + ap, drone: [2.0, 10.0], target: [2.0 + d, 10.0], heading: 0.0, t: 5.0, obstacles: vec![], clearance: f64::INFINITY }
+        };
+        let samples: Vec<DelaySample> = (0..40).map(flight).collect();
+        let fresh: Vec<DelaySample> = (0..40).map(|i| flight(i + 1)).collect();
+        let r = fit_samples(&rules, samples, fresh, 0, FitOptions { quantile: 0.97, obstacle_feature: true });
+        let p = &r.predictor;
+        assert!((p.cruise_s_per_m - 0.4).abs() < 1e-9 && p.cruise_intercept_s.abs() < 1e-9, "{p:?}");
+        assert_eq!((p.track_s, p.approach_head_s, p.approach_top_s, p.detour_s_per_m), (1.0, 0.8, 0.5, 0.0));
+        assert!(r.coverage_fit >= 0.97 && r.coverage_fresh >= 0.95, "{r:?}");
+        assert_eq!((r.flights_fit, r.flights_fresh), (40, 40));
     }
 }

@@ -83,12 +83,12 @@ pub struct Evaluation {
 }
 
 /// The message if it was recorded on `topic` and decodes as that topic's type.
-fn on<M: serde::de::DeserializeOwned>(m: &StoredMessage, topic: &TopicDef<M>) -> Option<M> {
+pub(crate) fn on<M: serde::de::DeserializeOwned>(m: &StoredMessage, topic: &TopicDef<M>) -> Option<M> {
     (m.topic == topic.resolved("/")).then(|| decode_serialized::<M>(&m.data)).flatten()
 }
 
 /// The actions of the recorded game, from its decisions and planner reports.
-fn actions(contents: &BagContents) -> Vec<ActionRecord> {
+pub(crate) fn actions(contents: &BagContents) -> Vec<ActionRecord> {
     let mut log = ActionLog::default();
     for m in &contents.messages {
         if let Some(d) = on(m, &topics::DECISION) {
@@ -181,6 +181,15 @@ pub fn recorded_parameters(bag: &Path, rules: Option<(Option<&Path>, &[String])>
     }
     crate::assets::provide_decider_assets(&mut dec)?;
     Ok((est, dec))
+}
+
+/// The rules the bag's estimator played by, by its launch record; `None` for a bag without one.
+pub fn recorded_rules(bag: &Path) -> Result<Option<game_model::Rules>> {
+    let dir = if bag.is_file() { bag.parent().unwrap_or(Path::new(".")) } else { bag };
+    let Some(l) = SavedLaunch::load(dir)? else { return Ok(None) };
+    let Some(est) = recorded::<EstimatorNodeParams>(&l, dir, "arena_estimator")? else { return Ok(None) };
+    use pipeline::rules::GameRules;
+    Ok(Some(est.rules().with_context(|| format!("the rules {} records", dir.join(SAVED_LAUNCH).display()))?))
 }
 
 /// The parameters the node running `exec` resolved at start, by the bag's launch record.

@@ -29,6 +29,10 @@ pub struct PredictorFile {
     pub coverage_fresh_obstructed: f64,
     pub flights: usize,
     pub seed: u64,
+    /// What the fit flew: empty for flights in process (`flights` of them, from `seed`), else
+    /// the recorded games it was fitted on (`shepherd delay fit --bags`).
+    #[serde(default)]
+    pub fitted_on: String,
 }
 
 /// Why an asset file could not be used.
@@ -116,6 +120,7 @@ mod tests {
             coverage_fresh_obstructed: 0.96,
             flights: 400,
             seed: 1,
+            fitted_on: String::new(),
         }
     }
 
