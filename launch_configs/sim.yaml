@@ -20,6 +20,8 @@ launch:
   # A parameter file for the plant's flight-stack side (arena pose, the stack's parameters).
   - arg: {name: plant_params, default: $(dirname)/params/common.yaml}
   - arg: {name: real_time_factor, default: "1.0"}
+  # The drone's vehicle model: point (the fast default) or quadrotor (sim_quadrotor.yaml).
+  - arg: {name: vehicle_model, default: point}
   # Simulations stay on this host (LOCALHOST, SUBNET or OFF).
   - arg: {name: discovery_range, default: LOCALHOST}
   - set_env: {name: ROS_AUTOMATIC_DISCOVERY_RANGE, value: $(var discovery_range)}
@@ -78,3 +80,4 @@ launch:
         - {name: lockstep, value: $(var lockstep)}
         - {name: real_time_factor, value: $(var real_time_factor)}
         - {name: interface, value: $(var interface)}
+        - {name: vehicle_model, value: $(var vehicle_model)}

@@ -61,6 +61,16 @@ fn lockstep_dds_game_equals_in_process_game_paper() {
     assert_eq!(launched["final_robots"].as_array().unwrap().len(), 10);
 }
 
+/// Issue 19: the rigid-body quadrotor (sim_quadrotor.yaml) over DDS plays the in-process
+/// game of `shepherd sim --vehicle quadrotor` bit for bit, the decider's predictor fitted on
+/// the quadrotor by both (the launcher reads the plant's vehicle model).
+#[test]
+fn lockstep_dds_game_equals_in_process_game_quadrotor() {
+    let _serial = netns::serial();
+    let launched = lockstep_matches_in_process("paper", "sim_quadrotor.yaml", 2, "rollout", &["--vehicle", "quadrotor"], "");
+    assert!(launched["driven_distance_m"].as_f64().unwrap() > 10.0, "the quadrotor hardly flew: {launched}");
+}
+
 #[test]
 fn the_dqn_runs_as_the_decider_node_like_in_process() {
     let _serial = netns::serial();
@@ -549,6 +559,36 @@ fn both_bridges_in_lockstep_play_a_seed_the_same_game_twice() {
                 assert!(w["reliable"] == true && w["transient_local"] == true, "a /tf_static writer of {:?} is not latched: {w}", owner.get(w["guid"].as_str().unwrap()));
             }
         }
+    }
+}
+
+/// Issue 19: the quadrotor flies the game through each bridge too (the emulated PX4 and
+/// ArduPilot fly it through the plant's vehicle model), with no node warning. Without
+/// `--json` the nodes' output is on the launcher's stderr, the plant's first line naming its
+/// vehicle model, and the score in the launcher's closing lines.
+#[test]
+fn the_quadrotor_flies_a_game_through_each_bridge() {
+    let _serial = netns::serial();
+    netns::require_unshare();
+    netns::require_nodes();
+    for config in ["sim_px4.yaml", "sim_mavlink.yaml"] {
+        let dir = cache(&format!("quadrotor-{config}"));
+        let script = format!(
+            "exec {} launch {} --arg seed:=4 --arg vehicle_model:=quadrotor --set arena.duration=90 --no-record --timeout 300",
+            netns::bin("shepherd"),
+            root().join("launch_configs").join(config).display()
+        );
+        let out = netns::isolated(&script, "").env("SHEPHERD_CACHE_DIR", &dir).output().unwrap();
+        let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+        assert!(out.status.success(), "{config}: the launch failed:\n{text}");
+        assert!(text.contains("lockstep, quadrotor vehicle"), "{config}: the plant was not given the quadrotor:\n{text}");
+        assert!(!text.contains("[WARN]") && !text.contains("[ERROR]"), "{config}: the nodes warned:\n{text}");
+        let d_sum: f64 = text
+            .lines()
+            .find_map(|l| l.strip_prefix("game over: herded ").and_then(|r| r.split("d_sum ").nth(1)).and_then(|r| r.split_whitespace().next()).and_then(|x| x.parse().ok()))
+            .unwrap_or_else(|| panic!("{config}: no closing score:\n{text}"));
+        assert!(d_sum > 10.0, "{config}: the quadrotor hardly flew (d_sum {d_sum} m):\n{text}");
+        std::fs::remove_dir_all(&dir).ok();
     }
 }
 

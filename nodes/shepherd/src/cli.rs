@@ -369,15 +369,24 @@ pub struct TuneArgs {
     /// One node parameter of the in-process game, e.g. `estimator.apply_actions=false`
     /// (repeatable, in order), set on every node that has it as a parameter file's `/**`
     /// would: `control_rate_hz`, `sensor_rate_hz`, the groups `sensor`, `estimator`,
-    /// `planner`, `rollout`, and `wait_s`
+    /// `planner`, `rollout`, `quadrotor`, and `wait_s` and `vehicle_model`
     #[arg(long = "tune", value_name = "KEY=VALUE")]
     pub tune: Vec<String>,
+    /// The drone's vehicle model: `point` (a setpoint-following point, the fast default) or
+    /// `quadrotor` (a rigid-body quad X with an on-board controller; its airframe is the
+    /// plant's `quadrotor` group, e.g. `--tune quadrotor.mass=2.2`).
+    #[arg(long, value_name = "MODEL")]
+    pub vehicle: Option<String>,
 }
 
 impl TuneArgs {
+    /// The settings in order: the vehicle model first, then each `--tune`.
+    pub fn settings(&self) -> Vec<String> {
+        self.vehicle.iter().map(|v| format!("vehicle_model={v}")).chain(self.tune.iter().cloned()).collect()
+    }
     /// The game's configuration for `rules`, with these settings.
     pub fn config(&self, rules: game_model::Rules) -> Result<sim_harness::LoopConfig, sim_harness::tune::TuneError> {
-        sim_harness::tune::tune(&sim_harness::LoopConfig::new(rules), &self.tune)
+        sim_harness::tune::tune(&sim_harness::LoopConfig::new(rules), &self.settings())
     }
 }
 

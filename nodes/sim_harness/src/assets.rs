@@ -159,8 +159,14 @@ pub fn fit_predictor_on(rules: &game_model::Rules, samples: Vec<delay_fit::Delay
 
 /// The cached predictor file for `cfg` (fitted with the default settings when missing).
 pub fn cached_predictor(cfg: &LoopConfig) -> Result<PathBuf, BuildError> {
-    let key = game_model::rules::fingerprint_of(&(&cfg.rules, cfg.control(), cfg.sensing(), cfg.planner_params(), &cfg.nodes.sim_sensor.sensor, &cfg.nodes.arena_estimator.estimator));
-    let path = cache_dir().join(format!("delay-{}-{key}-n{DEFAULT_FIT_FLIGHTS}.json", cfg.rules.preset));
+    let set = (&cfg.rules, cfg.control(), cfg.sensing(), cfg.planner_params(), &cfg.nodes.sim_sensor.sensor, &cfg.nodes.arena_estimator.estimator);
+    let plant = &cfg.nodes.sim_plant;
+    // The vehicle it is fitted on (the point's key is the one it always had).
+    let (key, vehicle) = match plant.vehicle_model {
+        sim_plant::VehicleModelName::Point => (game_model::rules::fingerprint_of(&set), String::new()),
+        v => (game_model::rules::fingerprint_of(&(set, v, &plant.quadrotor)), format!("{}-", serde_json::to_value(v).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default())),
+    };
+    let path = cache_dir().join(format!("delay-{}-{vehicle}{key}-n{DEFAULT_FIT_FLIGHTS}.json", cfg.rules.preset));
     if PredictorFile::load(&path, &cfg.rules).is_err() {
         log::info!("fitting the action-delay predictor for the '{}' rules ({} flights)", cfg.rules.preset, 2 * DEFAULT_FIT_FLIGHTS);
         let (file, _) = fit_predictor(cfg, DEFAULT_FIT_FLIGHTS, 1);
@@ -205,8 +211,15 @@ pub fn lut_for(rules: &Rules, predictor: &ActionDelayPredictor, samples: usize, 
 /// Gives a decider's parameters the asset file its policy needs when they name none: the
 /// cached one, made first if need be (as `shepherd sim` would use). What `shepherd launch`
 /// and `shepherd eval` do before they start a decider.
-pub fn provide_decider_assets(p: &mut DeciderNodeParams) -> Result<(), BuildError> {
-    let cfg = LoopConfig::new(pipeline::rules::GameRules::rules(p)?);
+///
+/// `plant`: the parameters of the plant the decider plays against, where there is one in the
+/// set (its vehicle model is what the predictor is fitted on).
+pub fn provide_decider_assets(p: &mut DeciderNodeParams, plant: Option<&pipeline::plant::PlantNodeParams>) -> Result<(), BuildError> {
+    let mut cfg = LoopConfig::new(pipeline::rules::GameRules::rules(p)?);
+    if let Some(plant) = plant {
+        cfg.nodes.sim_plant.vehicle_model = plant.vehicle_model;
+        cfg.nodes.sim_plant.quadrotor = plant.quadrotor.clone();
+    }
     let given = |s: &str| (!s.is_empty()).then(|| PathBuf::from(s));
     match p.policy {
         // Training takes minutes: the weights come from `shepherd dqn train`, never made here.

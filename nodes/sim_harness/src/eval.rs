@@ -179,7 +179,12 @@ pub fn recorded_parameters(bag: &Path, rules: Option<(Option<&Path>, &[String])>
         dec.lut_file.clear();
         dec.delay_file.clear();
     }
-    crate::assets::provide_decider_assets(&mut dec)?;
+    // The plant the game was played against (its vehicle model), where the bag has it.
+    let plant: Option<pipeline::plant::PlantNodeParams> = match SavedLaunch::load(dir)? {
+        Some(l) => recorded(&l, dir, "sim_plant")?,
+        None => None,
+    };
+    crate::assets::provide_decider_assets(&mut dec, plant.as_ref())?;
     Ok((est, dec))
 }
 

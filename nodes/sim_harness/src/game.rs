@@ -168,7 +168,9 @@ impl LoopConfig {
     /// The plant of a new game (its ground truth written on sensor steps only: in process
     /// only the sensor reads it).
     pub fn plant(&self, seed: u64) -> PlantStepper {
-        self.plant_of(World::new(self.rules.clone(), seed))
+        // The plant node's seed is the game's (the quadrotor's gusts are drawn from it).
+        let p = pipeline::plant::PlantNodeParams { seed, ..self.nodes.sim_plant.clone() };
+        PlantStepper::for_world(&p, World::new(self.rules.clone(), seed)).with_truth_every(self.sensor_period())
     }
 
     /// The plant of a game that goes on from `world`.

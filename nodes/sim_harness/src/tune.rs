@@ -3,7 +3,8 @@
 //! every node of the set that has it (`control_rate_hz` on all five, `estimator.*` on the
 //! estimator), so that an ablation changes one thing and names it. The keys are the nodes'
 //! own parameter names, those an in-process game reads: the two clocks' rates, the groups
-//! `sensor`, `estimator`, `planner` and `rollout`, and `wait_s`; the rules have their own
+//! `sensor`, `estimator`, `planner`, `rollout` and `quadrotor`, `wait_s` and the plant's
+//! `vehicle_model`; the rules have their own
 //! `--set`, the policy and its assets `--policy` and its options.
 
 use node_runtime::RuntimeError;
@@ -12,7 +13,7 @@ use serde_json::Value;
 use crate::game::{LoopConfig, SetParams};
 
 /// The parameters (or groups) `--tune` may reach.
-const TUNABLE: [&str; 7] = ["control_rate_hz", "sensor_rate_hz", "sensor", "estimator", "planner", "rollout", "wait_s"];
+const TUNABLE: [&str; 9] = ["control_rate_hz", "sensor_rate_hz", "sensor", "estimator", "planner", "rollout", "wait_s", "vehicle_model", "quadrotor"];
 
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum TuneError {
@@ -124,6 +125,20 @@ mod tests {
         split.nodes.decider.control.control_rate_hz = 25.0;
         let e = split.nodes.check().unwrap_err();
         assert!(e.contains("decider") && e.contains("25"), "{e}");
+    }
+
+    /// The plant's vehicle model and the quadrotor's airframe are tunable; an airframe the
+    /// plant would refuse is refused here with its reason.
+    #[test]
+    fn the_vehicle_model_and_its_airframe_are_tunable() {
+        let cfg = LoopConfig::new(Rules::paper());
+        let t = tune(&cfg, &["vehicle_model=quadrotor".into(), "quadrotor.mass=2.5".into(), "quadrotor.control.tilt_max_deg=35".into()]).unwrap();
+        assert_eq!(t.nodes.sim_plant.vehicle_model, sim_plant::VehicleModelName::Quadrotor);
+        assert_eq!((t.nodes.sim_plant.quadrotor.mass, t.nodes.sim_plant.quadrotor.control.tilt_max_deg), (2.5, 35.0));
+        let e = tune(&cfg, &["quadrotor.mass=10".into()]).unwrap_err().to_string();
+        assert!(e.contains("does not lift"), "{e}");
+        let e = tune(&cfg, &["vehicle_model=blimp".into()]).unwrap_err().to_string();
+        assert!(e.contains("vehicle_model"), "{e}");
     }
 
     #[test]

@@ -20,6 +20,8 @@ pub enum Stream {
     LutElement = 7,
     /// DQN training: initial weights, exploration, minibatches.
     Dqn = 8,
+    /// Wind gusts on the drone's body (the quadrotor vehicle model).
+    Wind = 9,
 }
 
 /// SplitMix64 finaliser: a bijective mixer used to derive stream seeds.

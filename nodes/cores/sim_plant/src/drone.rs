@@ -35,12 +35,18 @@ pub enum VehicleModelName {
     /// [`PointVehicle`]: a setpoint-following point with speed and acceleration limits.
     #[default]
     Point,
+    /// [`crate::quadrotor::Quadrotor`]: a rigid-body quad X with rotors, motors, drag and
+    /// an on-board cascaded controller.
+    Quadrotor,
 }
 
 impl VehicleModelName {
-    pub fn instantiate(self) -> Box<dyn VehicleModel> {
+    /// The model, with the quadrotor's airframe `quad` (unused by the point) and its wind
+    /// gusts drawn from the game's `seed`.
+    pub fn instantiate(self, quad: &crate::quadrotor::QuadrotorParams, seed: u64) -> Box<dyn VehicleModel> {
         match self {
             VehicleModelName::Point => Box::new(PointVehicle),
+            VehicleModelName::Quadrotor => Box::new(crate::quadrotor::Quadrotor::new(quad.clone(), game_model::rng::stream(seed, game_model::rng::Stream::Wind, 0))),
         }
     }
 }

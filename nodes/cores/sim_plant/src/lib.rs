@@ -3,10 +3,12 @@
 
 pub mod autopilot;
 pub mod drone;
+pub mod quadrotor;
 pub mod sensor;
 pub mod world;
 
 pub use autopilot::{Autopilot, AutopilotParams, Command as AutopilotCommand, Mode as AutopilotMode, Refusal, Firmware};
 pub use drone::{Drone, PointVehicle, VehicleModel, VehicleModelName};
+pub use quadrotor::{Quadrotor, QuadrotorParams};
 pub use sensor::{Sensor, SensorFrame, SensorParams};
 pub use world::{GameEvent, GameEventKind, Score, World};

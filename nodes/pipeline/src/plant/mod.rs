@@ -12,7 +12,7 @@ pub mod node;
 use node_kit::frames::ArenaPose;
 use game_model::TrajectorySetpoint;
 use shepherd_msgs::px4_msgs::msg as px4;
-use sim_plant::{VehicleModelName, AutopilotParams, Firmware};
+use sim_plant::{VehicleModelName, AutopilotParams, Firmware, QuadrotorParams};
 use node_runtime::node_parameters;
 use node_runtime::params::{in_ranges, MAX_SECONDS};
 use shepherd_msgs::nav_msgs::msg::Odometry;
@@ -40,8 +40,12 @@ node_parameters! {
         /// Free-running speed, x real time.
         pub real_time_factor: f64 = 1.0,
         /// How the drone moves: point (a setpoint-following point vehicle with speed and
-        /// acceleration limits; sim_plant::VehicleModel is the seam for others).
+        /// acceleration limits, the fast default) or quadrotor (a rigid-body quad X with
+        /// rotors, motors, drag and an on-board cascaded controller: the `quadrotor` group).
         pub vehicle_model: VehicleModelName = VehicleModelName::Point,
+        /// vehicle_model quadrotor: the airframe, its controller and the wind (PX4's X500 by
+        /// default; each number's source is in sim_plant::quadrotor).
+        pub quadrotor: QuadrotorParams = QuadrotorParams::x500(),
         /// Lockstep: re-send a step not answered within this, s (wall clock).
         pub resend_s: f64 = 0.5,
         /// Lockstep: after this long without the step's setpoint, warn and hold the last one, s.
@@ -114,7 +118,8 @@ impl node_runtime::NodeParameters for PlantNodeParams {
         }
         self.arena_pose.validate()?;
         self.px4.validate()?;
-        self.ardupilot.validate()
+        self.ardupilot.validate()?;
+        self.quadrotor.check()
     }
 }
 
@@ -198,7 +203,7 @@ impl PlantStepper {
     /// The plant the node's parameters make of `world` (its vehicle model, interface and
     /// faults from them; the world's rules, seed and state as given).
     pub fn for_world(p: &PlantNodeParams, world: World) -> Self {
-        let world = world.with_vehicle(p.vehicle_model.instantiate());
+        let world = world.with_vehicle(p.vehicle_model.instantiate(&p.quadrotor, p.seed));
         let mut s = PlantStepper::new(world, p.control.control_rate_hz, p.lockstep);
         let stack = match p.interface {
             PlantInterface::Direct => None,

@@ -92,7 +92,7 @@ pub fn run() {
             }
         };
         let rules = &plant.world().rules;
-        log::info!("{} rules, seed {}, {}", rules.preset, p.seed, if p.lockstep { "lockstep".to_string() } else { format!("free-running at {}x", p.real_time_factor) });
+        log::info!("{} rules, seed {}, {}, {} vehicle", rules.preset, p.seed, if p.lockstep { "lockstep".to_string() } else { format!("free-running at {}x", p.real_time_factor) }, plant.world().vehicle());
         let dt = 1.0 / p.control.control_rate_hz;
         let started = Instant::now();
         let mut step: u64 = 0;
