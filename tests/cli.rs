@@ -1,5 +1,8 @@
 //! The `shepherd` command as a user runs it.
 
+#[allow(dead_code)]
+mod netns;
+
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
@@ -359,4 +362,58 @@ fn dqn_train_writes_weights_and_a_learning_curve_that_sim_runs() {
     let bad = shepherd(&dir, &["dqn", "train", "--steps", "10", "--layers", "0", "--out", ws]);
     assert!(!bad.status.success() && text(&bad).contains("--layers"), "{}", text(&bad));
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Issue 19, item 2: the rigid-body quadrotor against rotorpy (an independent simulator,
+/// PyPI rotorpy) with the same airframe (tests/interop/rotorpy_check.py says what is set
+/// alike): the same rotor speed sequence open loop and the same setpoint sequence closed
+/// loop (our controller flying rotorpy's body) give trajectories that agree within 1 mm,
+/// 1 mm/s and 0.01 deg at every 2 ms step over 5 s. The flights are not trivial: the open-loop
+/// one goes over 10 m and tilts past 30 deg, the closed-loop one over 3 m (so the two bodies'
+/// forces and moments are exercised, not just a hover).
+#[test]
+fn the_quadrotor_agrees_with_rotorpy_open_and_closed_loop() {
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/interop/rotorpy_check.py");
+    let o = Command::new(netns::python()).arg(&script).arg(env!("CARGO_BIN_EXE_shepherd")).output().expect("runs python");
+    assert!(o.status.success(), "rotorpy_check.py failed:\n{}", text(&o));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("not JSON ({e}):\n{}", text(&o)));
+    for (check, min_travel, min_tilt) in [("open_loop", 10.0, 30.0), ("closed_loop", 3.0, 5.0)] {
+        let c = &r[check];
+        let f = |k: &str| c[k].as_f64().unwrap_or_else(|| panic!("{check}: no {k} in {c}"));
+        assert_eq!(f("seconds"), 5.0, "{check}: {c}");
+        assert!(f("displacement_m") > min_travel && f("max_tilt_deg") > min_tilt, "{check}: the flight hardly moved: {c}");
+        assert!(f("max_position_m") < 1e-3, "{check}: positions differ: {c}");
+        assert!(f("max_velocity_m_s") < 1e-3, "{check}: velocities differ: {c}");
+        assert!(f("max_attitude_deg") < 0.01, "{check}: attitudes differ: {c}");
+    }
+}
+
+/// `shepherd vehicle serve` answers a malformed line, an out-of-range number and a bad step with
+/// an error naming the line and the problem, and goes on: the next good line gets rotor
+/// commands (at hover, near the hover speed of the X500: sqrt(m g / 4 k) = 769.6 rad/s).
+#[test]
+fn vehicle_serve_names_bad_lines_and_goes_on() {
+    use std::io::Write;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_shepherd")).args(["vehicle", "serve"]).stdin(std::process::Stdio::piped()).stdout(std::process::Stdio::piped()).spawn().unwrap();
+    let hover = r#"{"pos": [0, 0, 2], "vel": [0, 0, 0], "att_xyzw": [0, 0, 0, 1], "rates": [0, 0, 0], "rotors": [769.6, 769.6, 769.6, 769.6]}"#;
+    let lines = [
+        "not json".to_string(),
+        format!(r#"{{"h": 0.002, "state": {}, "setpoint": {{"position": [0, 0, 2]}}}}"#, hover.replace("[0, 0, 2]", "[0, 0, 1e999]")),
+        format!(r#"{{"h": -1, "state": {hover}, "setpoint": {{"position": [0, 0, 2]}}}}"#),
+        format!(r#"{{"h": 0.002, "state": {hover}, "setpoint": {{"position": [0, 0, 2]}}}}"#),
+    ];
+    let mut stdin = child.stdin.take().unwrap();
+    for l in &lines {
+        writeln!(stdin, "{l}").unwrap();
+    }
+    drop(stdin);
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success());
+    let replies: Vec<serde_json::Value> = String::from_utf8_lossy(&out.stdout).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(replies.len(), 4, "{replies:?}");
+    assert!(replies[0]["error"].as_str().unwrap().contains("line 1"), "{}", replies[0]);
+    assert!(replies[1]["rotors"].is_null() && replies[1]["error"].as_str().unwrap().contains("line 2"), "{}", replies[1]);
+    assert!(replies[2]["error"].as_str().unwrap().contains("line 3") && replies[2]["error"].as_str().unwrap().contains("h must be"), "{}", replies[2]);
+    let r = replies[3]["rotors"].as_array().unwrap();
+    assert!(r.iter().all(|w| (w.as_f64().unwrap() - 769.6).abs() < 5.0), "{}", replies[3]);
 }

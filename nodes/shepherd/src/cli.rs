@@ -77,6 +77,44 @@ pub enum Command {
     /// The DQN of Algorithm 1: train one.
     #[command(subcommand)]
     Dqn(DqnCommand),
+    /// The rigid-body quadrotor on its own: fly a flight from JSON, serve its on-board
+    /// controller over JSON lines, print its airframe (cross-checks with other simulators).
+    #[command(subcommand)]
+    Vehicle(VehicleCommand),
+}
+
+#[derive(Subcommand)]
+pub enum VehicleCommand {
+    /// Integrate a flight (JSON: h, initial, and rotors or setpoints per step) and print the
+    /// states after each step as JSON.
+    Fly(VehicleFlyArgs),
+    /// Run the on-board controller on JSON lines from stdin ({"h", "state", "setpoint"}),
+    /// answering each with {"rotors": [...]}, its integrators carried between lines.
+    Serve(VehicleServeArgs),
+    /// Print the default airframe (PX4's X500) as an airframe file.
+    Airframe,
+}
+
+#[derive(Args)]
+pub struct VehicleFlyArgs {
+    /// The flight, as JSON (`-`: stdin).
+    pub flight: PathBuf,
+    /// Airframe file (YAML or JSON, the plant's `quadrotor` group); default PX4's X500.
+    #[arg(long, value_name = "FILE")]
+    pub airframe: Option<PathBuf>,
+    /// The rules whose drone limits (speeds, acceleration, ceiling) the controller keeps.
+    #[command(flatten)]
+    pub rules: RulesArgs,
+}
+
+#[derive(Args)]
+pub struct VehicleServeArgs {
+    /// Airframe file (YAML or JSON, the plant's `quadrotor` group); default PX4's X500.
+    #[arg(long, value_name = "FILE")]
+    pub airframe: Option<PathBuf>,
+    /// The rules whose drone limits (speeds, acceleration, ceiling) the controller keeps.
+    #[command(flatten)]
+    pub rules: RulesArgs,
 }
 
 #[derive(Subcommand)]

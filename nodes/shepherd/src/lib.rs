@@ -14,14 +14,18 @@ pub mod play;
 pub mod repro;
 pub mod sim;
 pub mod ui;
+pub mod vehicle;
 
-use cli::{BagCommand, Cli, Command, DelayCommand, DqnCommand, LutCommand, RulesCommand};
+use cli::{BagCommand, Cli, Command, DelayCommand, DqnCommand, LutCommand, RulesCommand, VehicleCommand};
 
 /// Runs one command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     let quiet = cli.quiet;
     match cli.command {
         Command::Sim(a) => sim::run(a, quiet),
+        Command::Vehicle(VehicleCommand::Fly(a)) => vehicle::fly(a),
+        Command::Vehicle(VehicleCommand::Serve(a)) => vehicle::serve(a),
+        Command::Vehicle(VehicleCommand::Airframe) => vehicle::airframe_show(),
         Command::Lut(LutCommand::Build(a)) => lut::build(a, quiet),
         Command::Lut(LutCommand::Sweep(a)) => lut::sweep(a, quiet),
         Command::Delay(DelayCommand::Fit(a)) => delay::fit(a),

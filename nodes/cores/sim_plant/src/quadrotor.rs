@@ -544,6 +544,42 @@ impl Controller {
     }
 }
 
+impl Controller {
+    /// The rotor speed commands for one inner step of `h` toward the setpoint `sp`: the
+    /// whole cascade, from the position loop down to the mixer.
+    pub fn command(&mut self, p: &QuadrotorParams, rules: &DroneRules, s: &RigidState, sp: &TrajectorySetpoint, h: f64) -> [f64; 4] {
+        let v_sp = self.velocity_setpoint(p, rules, s, sp);
+        self.rotor_commands(p, rules, s, &v_sp, sp.yaw, h)
+    }
+}
+
+/// The rigid body flown open loop: rotor speed command `k` held over step `k` of `h`, no
+/// wind, no ground. The states after each step, the initial one first.
+pub fn fly_open_loop(p: &QuadrotorParams, initial: RigidState, commands: &[[f64; 4]], h: f64) -> Vec<RigidState> {
+    let body = RigidBody::new(p.clone());
+    let mut out = vec![initial];
+    for c in commands {
+        let next = body.rk4(out.last().expect("starts with the initial state"), c, &Vector3::zeros(), h);
+        out.push(next);
+    }
+    out
+}
+
+/// The rigid body flown by its on-board controller: setpoint `k` over step `k` of `h`, no
+/// wind, no ground. The states after each step, the initial one first.
+pub fn fly_closed_loop(p: &QuadrotorParams, rules: &DroneRules, initial: RigidState, setpoints: &[TrajectorySetpoint], h: f64) -> Vec<RigidState> {
+    let body = RigidBody::new(p.clone());
+    let mut ctrl = Controller::new(p);
+    let mut out = vec![initial];
+    for sp in setpoints {
+        let s = out.last().expect("starts with the initial state");
+        let cmd = ctrl.command(p, rules, s, sp, h);
+        let next = body.rk4(s, &cmd, &Vector3::zeros(), h);
+        out.push(next);
+    }
+    out
+}
+
 /// The quadrotor as a vehicle model: the world's body (position, velocity, yaw) stays in
 /// step with the rigid body, whose attitude, rates and rotor speeds it keeps itself.
 #[derive(Clone, Debug)]
@@ -610,7 +646,7 @@ impl VehicleModel for Quadrotor {
                 self.ctrl.reset();
                 [p.rotor_speed_min; 4]
             } else {
-                self.ctrl.rotor_commands(&p, rules, &s, &v_sp, sp.yaw, h)
+                self.ctrl.command(&p, rules, &s, sp, h)
             };
             let wind = self.wind(h);
             s = self.body.rk4(&s, &cmd, &wind, h);
