@@ -22,6 +22,8 @@ launch:
   - arg: {name: real_time_factor, default: "1.0"}
   # The drone's vehicle model: point (the fast default) or quadrotor (sim_quadrotor.yaml).
   - arg: {name: vehicle_model, default: point}
+  # The planner's cruise: field (a velocity field with a safety layer) or mppi (path-integral control).
+  - arg: {name: cruise, default: field}
   # Simulations stay on this host (LOCALHOST, SUBNET or OFF).
   - arg: {name: discovery_range, default: LOCALHOST}
   - set_env: {name: ROS_AUTOMATIC_DISCOVERY_RANGE, value: $(var discovery_range)}
@@ -64,6 +66,7 @@ launch:
         - {name: preset, value: $(var preset)}
         - {name: rules_file, value: $(var rules_file)}
         - {name: lockstep, value: $(var lockstep)}
+        - {name: planner.cruise, value: $(var cruise)}
   - node:
       exec: sim_plant
       name: sim_plant

@@ -71,6 +71,16 @@ fn lockstep_dds_game_equals_in_process_game_quadrotor() {
     assert!(launched["driven_distance_m"].as_f64().unwrap() > 10.0, "the quadrotor hardly flew: {launched}");
 }
 
+/// Issue 19: the MPPI cruise, on the iarc preset (obstacle robots to avoid) with the
+/// quadrotor, over DDS plays the in-process game bit for bit (its sampling noise is seeded
+/// by step number, not by process).
+#[test]
+fn lockstep_dds_game_equals_in_process_game_iarc_quadrotor_mppi() {
+    let _serial = netns::serial();
+    let launched = lockstep_matches_in_process("iarc", "sim_quadrotor.yaml", 3, "rollout", &["--vehicle", "quadrotor", "--cruise", "mppi"], "--arg preset:=iarc --arg cruise:=mppi");
+    assert!(launched["driven_distance_m"].as_f64().unwrap() > 10.0, "the quadrotor hardly flew: {launched}");
+}
+
 #[test]
 fn the_dqn_runs_as_the_decider_node_like_in_process() {
     let _serial = netns::serial();

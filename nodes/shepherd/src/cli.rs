@@ -415,12 +415,19 @@ pub struct TuneArgs {
     /// plant's `quadrotor` group, e.g. `--tune quadrotor.mass=2.2`).
     #[arg(long, value_name = "MODEL")]
     pub vehicle: Option<String>,
+    /// The planner's cruise: `field` (a velocity field with a safety layer, the default) or
+    /// `mppi` (path-integral control over the vehicle model; its settings are the planner's
+    /// `mppi` group, e.g. `--tune planner.mppi.samples=256`).
+    #[arg(long, value_name = "MODE")]
+    pub cruise: Option<String>,
 }
 
 impl TuneArgs {
-    /// The settings in order: the vehicle model first, then each `--tune`.
+    /// The settings in order: the vehicle model and the cruise first, then each `--tune`.
     pub fn settings(&self) -> Vec<String> {
-        self.vehicle.iter().map(|v| format!("vehicle_model={v}")).chain(self.tune.iter().cloned()).collect()
+        let vehicle = self.vehicle.iter().map(|v| format!("vehicle_model={v}"));
+        let cruise = self.cruise.iter().map(|c| format!("planner.cruise={c}"));
+        vehicle.chain(cruise).chain(self.tune.iter().cloned()).collect()
     }
     /// The game's configuration for `rules`, with these settings.
     pub fn config(&self, rules: game_model::Rules) -> Result<sim_harness::LoopConfig, sim_harness::tune::TuneError> {

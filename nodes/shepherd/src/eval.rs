@@ -61,7 +61,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
             if let Some(l) = &a.lut {
                 dec.lut_file = l.display().to_string();
             }
-            sim_harness::assets::provide_decider_assets(&mut dec, None)?;
+            sim_harness::assets::provide_decider_assets(&mut dec, &Default::default())?;
             let c = compare_policy(&contents, &dec).with_context(|| format!("replaying {} through policy {p}", a.bag.display()))?;
             if !a.json {
                 println!("  policy {} offline vs recorded {}: {} of {} idle-planner steps chose the same; {} differ", c.policy, c.recorded_policy, c.same, c.compared, c.differ.len());

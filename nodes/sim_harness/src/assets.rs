@@ -208,17 +208,28 @@ pub fn lut_for(rules: &Rules, predictor: &ActionDelayPredictor, samples: usize, 
     Ok(assets::load_lut(&path, rules)?)
 }
 
+/// The nodes of a set whose parameters decide what a decider's predictor is fitted on.
+#[derive(Clone, Debug, Default)]
+pub struct DeciderPeers {
+    pub plant: Option<pipeline::plant::PlantNodeParams>,
+    pub planner: Option<pipeline::planner::PlannerNodeParams>,
+}
+
 /// Gives a decider's parameters the asset file its policy needs when they name none: the
 /// cached one, made first if need be (as `shepherd sim` would use). What `shepherd launch`
 /// and `shepherd eval` do before they start a decider.
 ///
-/// `plant`: the parameters of the plant the decider plays against, where there is one in the
-/// set (its vehicle model is what the predictor is fitted on).
-pub fn provide_decider_assets(p: &mut DeciderNodeParams, plant: Option<&pipeline::plant::PlantNodeParams>) -> Result<(), BuildError> {
+/// `set`: the plant the decider plays against and the planner that flies its decisions,
+/// where the set has them: the predictor is fitted on that vehicle model flown by that
+/// planner (its `planner` group: the cruise, gains and thresholds).
+pub fn provide_decider_assets(p: &mut DeciderNodeParams, set: &DeciderPeers) -> Result<(), BuildError> {
     let mut cfg = LoopConfig::new(pipeline::rules::GameRules::rules(p)?);
-    if let Some(plant) = plant {
+    if let Some(plant) = &set.plant {
         cfg.nodes.sim_plant.vehicle_model = plant.vehicle_model;
         cfg.nodes.sim_plant.quadrotor = plant.quadrotor.clone();
+    }
+    if let Some(planner) = &set.planner {
+        cfg.nodes.trajectory_planner.planner = planner.planner.clone();
     }
     let given = |s: &str| (!s.is_empty()).then(|| PathBuf::from(s));
     match p.policy {

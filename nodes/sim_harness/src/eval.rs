@@ -179,12 +179,12 @@ pub fn recorded_parameters(bag: &Path, rules: Option<(Option<&Path>, &[String])>
         dec.lut_file.clear();
         dec.delay_file.clear();
     }
-    // The plant the game was played against (its vehicle model), where the bag has it.
-    let plant: Option<pipeline::plant::PlantNodeParams> = match SavedLaunch::load(dir)? {
-        Some(l) => recorded(&l, dir, "sim_plant")?,
-        None => None,
+    // The plant and the planner the game was played with, where the bag has them.
+    let peers = match SavedLaunch::load(dir)? {
+        Some(l) => crate::assets::DeciderPeers { plant: recorded(&l, dir, "sim_plant")?, planner: recorded(&l, dir, "trajectory_planner")? },
+        None => crate::assets::DeciderPeers::default(),
     };
-    crate::assets::provide_decider_assets(&mut dec, plant.as_ref())?;
+    crate::assets::provide_decider_assets(&mut dec, &peers)?;
     Ok((est, dec))
 }
 

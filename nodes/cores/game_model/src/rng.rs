@@ -22,6 +22,8 @@ pub enum Stream {
     Dqn = 8,
     /// Wind gusts on the drone's body (the quadrotor vehicle model).
     Wind = 9,
+    /// The planner's path-integral (MPPI) cruise sampling.
+    Mppi = 10,
 }
 
 /// SplitMix64 finaliser: a bijective mixer used to derive stream seeds.

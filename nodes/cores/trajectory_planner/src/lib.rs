@@ -14,6 +14,8 @@
 //!
 //! Pure: estimate and time in, setpoint and status out.
 
+pub mod mppi;
+
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
@@ -43,9 +45,29 @@ pub enum HeadContact {
     AnyTurn,
 }
 
+/// How the cruise flies to the intercept point.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CruiseMode {
+    /// A velocity field: straight at the intercept point at cruise speed (braking at the
+    /// end), pushed away from obstacle robots.
+    #[default]
+    Field,
+    /// Path-integral control (MPPI, paper Sec. VI): sampled command sequences over the
+    /// vehicle model, costed on the time to intercept and the obstacle robots' predicted
+    /// paths, the arena's bounds and the ceiling (`mppi` group).
+    Mppi,
+}
+
 /// Planner parameters (the node's ROS parameters).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PlannerParams {
+    /// The cruise controller: field or mppi.
+    #[serde(default)]
+    pub cruise: CruiseMode,
+    /// The MPPI cruise's settings (cruise: mppi).
+    #[serde(default)]
+    pub mppi: mppi::MppiParams,
     pub cruise_altitude: f64,
     pub track_altitude: f64,
     pub cruise_speed: f64,
@@ -96,6 +118,8 @@ pub struct PlannerParams {
 impl Default for PlannerParams {
     fn default() -> Self {
         PlannerParams {
+            cruise: CruiseMode::Field,
+            mppi: mppi::MppiParams::default(),
             touchdown_speed: 0.3,
             cruise_altitude: 1.6,
             track_altitude: 1.0,
@@ -159,6 +183,7 @@ impl PlannerParams {
         if self.eta >= self.rho {
             return Err(PlannerError::BadParameter { name: "eta".into(), value: self.eta, why: "must be smaller than rho" });
         }
+        self.mppi.validate().map_err(|(name, value, why)| PlannerError::BadParameter { name, value, why })?;
         Ok(())
     }
 }
@@ -220,6 +245,8 @@ pub struct ThreePhasePlanner {
     /// Seconds per control step (a setpoint each).
     dt: f64,
     active: Option<ActiveAction>,
+    /// The MPPI cruise's plan (cruise: mppi), carried from step to step.
+    mppi: mppi::Mppi,
 }
 
 fn cap(v: Vector2<f64>, max: f64) -> Vector2<f64> {
@@ -251,7 +278,7 @@ fn setpoint(t: f64, xy_pos: Option<Vector2<f64>>, xy_vel: Vector2<f64>, z: f64) 
 impl ThreePhasePlanner {
     /// A planner flying a setpoint every `dt` seconds (the control clock's step).
     pub fn new(rules: Rules, params: PlannerParams, dt: f64) -> ThreePhasePlanner {
-        ThreePhasePlanner { rules, params, dt, active: None }
+        ThreePhasePlanner { rules, params, dt, active: None, mppi: mppi::Mppi::default() }
     }
 
     pub fn params(&self) -> &PlannerParams {
@@ -450,7 +477,7 @@ impl ThreePhasePlanner {
         a.pid = Pid::default();
     }
 
-    fn fly(&self, now: f64, drone: &DroneState, arena: &ArenaEstimate, a: &mut ActiveAction, dt: f64) -> (TrajectorySetpoint, ActionOutcome) {
+    fn fly(&mut self, now: f64, drone: &DroneState, arena: &ArenaEstimate, a: &mut ActiveAction, dt: f64) -> (TrajectorySetpoint, ActionOutcome) {
         let pp = &self.params;
         let rr = &self.rules.robots;
         let hold_sp = setpoint(now, Some(horizontal(&drone.pos)), Vector2::zeros(), pp.cruise_altitude);
@@ -478,6 +505,26 @@ impl ThreePhasePlanner {
             let (r_now, _) = self.reference(&model, now, a, now);
             if (r_now - p).norm() <= pp.rho {
                 Self::enter(a, FlightPhase::Track, now);
+            } else if pp.cruise == CruiseMode::Mppi {
+                if a.durations[0] == 0.0 {
+                    self.mppi.reset();
+                }
+                // The reference at each step of the horizon (where the target's reference
+                // will be then): the sampler's goal.
+                let (n, h) = (pp.mppi.steps(), pp.mppi.step_s);
+                let goals: Vec<Vector2<f64>> = (0..=n).map(|k| self.reference(&model, now, a, now + k as f64 * h).0).collect();
+                let goal = |ahead: f64| goals[((ahead / h).round().max(0.0) as usize).min(n)];
+                let obstacles: Vec<Vector2<f64>> = arena.obstacles.iter().map(|o| o.pos).collect();
+                let prob = mppi::CruiseProblem { pos: drone.pos, vel: drone.vel, goal: &goal, obstacles: &obstacles, cruise_altitude: pp.cruise_altitude, cruise_speed: pp.cruise_speed, safety_radius: pp.safety_radius };
+                let step = (now / dt).round().max(0.0) as u64;
+                let mut planner = std::mem::take(&mut self.mppi);
+                let u = planner.step(&self.rules, &pp.mppi, &prob, step).command;
+                self.mppi = planner;
+                // The safety layer stays the last word, as for the field.
+                let v = self.safe_velocity(arena, p, u.xy());
+                let mut sp = setpoint(now, None, v, pp.cruise_altitude);
+                sp.velocity[2] = Some(u.z);
+                return (sp, ActionOutcome::InProgress);
             } else {
                 let to = aim - p;
                 let dist = to.norm();
@@ -578,6 +625,10 @@ mod tests {
     /// Flies one action in a world with one robot, with perfect estimates; returns the
     /// outcome, its time and the true contact events.
     fn fly(action: Action, heading: f64, drone_xy: Vector2<f64>, hold_delay: Option<f64>) -> (ActionOutcome, f64, Vec<GameEventKind>) {
+        fly_cruising(CruiseMode::Field, action, heading, drone_xy, hold_delay)
+    }
+
+    fn fly_cruising(cruise: CruiseMode, action: Action, heading: f64, drone_xy: Vector2<f64>, hold_delay: Option<f64>) -> (ActionOutcome, f64, Vec<GameEventKind>) {
         let mut rules = Rules::paper();
         rules.robots.noise_max_heading_change = 0.0;
         let t0 = 23.0;
@@ -587,6 +638,7 @@ mod tests {
         let mut world = World::from_parts(rules.clone(), t0, vec![robot], vec![], drone);
         let mut params = PlannerParams::default();
         params.hold = hold_delay.is_some();
+        params.cruise = cruise;
         let mut planner = ThreePhasePlanner::new(rules.clone(), params.clone(), DT);
         let mut est = arena_like(&rules);
         planner
@@ -672,6 +724,21 @@ mod tests {
             assert_eq!(outcome, ActionOutcome::Accomplished);
             assert!(events.iter().any(|e| matches!(e, GameEventKind::TopTouch { .. })), "{events:?}");
             assert!(!events.iter().any(|e| matches!(e, GameEventKind::HeadTouch { .. })));
+        }
+    }
+
+    /// The MPPI cruise gets there too, with every action made by a real contact, in about
+    /// the field's time (both fly the same vehicle at the same cruise speed: the sampler's
+    /// plan may be a little slower or faster, not seconds off).
+    #[test]
+    fn the_mppi_cruise_makes_both_actions_like_the_field() {
+        for (action, h, xy) in [(Action::Top, 1.0, (18.0, 5.0)), (Action::Head, 2.0, (18.0, 5.0)), (Action::Top, 4.0, (2.0, 16.0)), (Action::Head, 0.0, (2.0, 2.0))] {
+            let (outcome, t_mppi, events) = fly_cruising(CruiseMode::Mppi, action, h, Vector2::new(xy.0, xy.1), None);
+            assert_eq!(outcome, ActionOutcome::Accomplished, "{action:?} from {xy:?}");
+            let kind = |e: &GameEventKind| if action == Action::Top { matches!(e, GameEventKind::TopTouch { .. }) } else { matches!(e, GameEventKind::HeadTouch { .. }) };
+            assert!(events.iter().any(kind), "{events:?}");
+            let (_, t_field, _) = fly(action, h, Vector2::new(xy.0, xy.1), None);
+            assert!((t_mppi - t_field).abs() < 1.5, "{action:?} from {xy:?}: mppi {t_mppi:.2} s, field {t_field:.2} s");
         }
     }
 

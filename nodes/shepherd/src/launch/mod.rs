@@ -36,15 +36,19 @@ pub fn node_parameters<P: node_runtime::NodeParameters>(spec: &NodeSpec) -> Resu
 /// Gives each decider of the plan the asset file its policy needs, when its parameters
 /// name none (made once and cached; the first launch of a preset takes a few seconds).
 pub fn provide_assets(plan: &mut LaunchPlan, quiet: bool) -> Result<()> {
-    // The simulated plant of the set, if it has one: the predictor is fitted on its vehicle model.
-    let plant: Option<pipeline::plant::PlantNodeParams> = match plan.nodes.iter().find(|n| n.exec == nodes::SIM_PLANT.exec) {
-        Some(n) => Some(node_parameters(n).with_context(|| format!("node '{}'", n.name))?),
-        None => None,
-    };
+    // The set's simulated plant and planner, where it has them: the predictor is fitted on
+    // that vehicle model flown by that planner.
+    fn of<P: node_runtime::NodeParameters>(plan: &LaunchPlan, exec: &str) -> Result<Option<P>> {
+        match plan.nodes.iter().find(|n| n.exec == exec) {
+            Some(n) => Ok(Some(node_parameters(n).with_context(|| format!("node '{}'", n.name))?)),
+            None => Ok(None),
+        }
+    }
+    let peers = sim_harness::assets::DeciderPeers { plant: of(plan, nodes::SIM_PLANT.exec)?, planner: of(plan, nodes::TRAJECTORY_PLANNER.exec)? };
     for n in plan.nodes.iter_mut().filter(|n| n.exec == nodes::DECIDER.exec) {
         let given: DeciderNodeParams = node_parameters(n).with_context(|| format!("node '{}'", n.name))?;
         let mut p = given.clone();
-        sim_harness::assets::provide_decider_assets(&mut p, plant.as_ref()).with_context(|| format!("node '{}': preparing its {} policy", n.name, p.policy))?;
+        sim_harness::assets::provide_decider_assets(&mut p, &peers).with_context(|| format!("node '{}': preparing its {} policy", n.name, p.policy))?;
         for (name, before, after) in [("delay_file", &given.delay_file, &p.delay_file), ("lut_file", &given.lut_file, &p.lut_file)] {
             if before != after {
                 if !quiet {
