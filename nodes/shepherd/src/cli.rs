@@ -188,6 +188,20 @@ pub enum ReproCommand {
     /// the loop before them and each removed from the loop after, the predictor's plain
     /// quantiles, and the fits' coverage.
     Gap(ReproOpts),
+    /// The paper's Fig. 5: cruise time against distance with and without a moving obstacle
+    /// robot in the way, beside each vehicle model's refitted predictor bound (eq. 25), for
+    /// the point and the quadrotor with the field and the MPPI cruise (iarc rules).
+    Cruise {
+        /// Scenario pairs (each flown clear and with the obstacle robot) per configuration.
+        #[arg(long, default_value_t = 60, value_parser = count(1, 100_000))]
+        flights: usize,
+        /// Seed of the scenarios (not a scoring seed: geometry only).
+        #[arg(long, default_value_t = 500)]
+        seed: u64,
+        /// Directory for cruise.json, cruise.md and fig5.png/.svg.
+        #[arg(long, value_name = "DIR", default_value = "docs/vehicles")]
+        out: PathBuf,
+    },
     /// Every policy under the iarc rules before and after the firmware v2.2 fixes.
     Iarc {
         #[command(flatten)]

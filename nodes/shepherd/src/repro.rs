@@ -39,6 +39,7 @@ pub fn run(c: ReproCommand, quiet: bool) -> Result<()> {
             let (r, out) = runner(&o);
             repro::gap(&r, &out)?
         }
+        ReproCommand::Cruise { flights, seed, out } => sim_harness::cruise_fig::figure(&out, flights, seed)?,
         ReproCommand::Iarc { opts, before, dqn_before } => {
             let (mut r, out): (Runner, PathBuf) = runner(&opts);
             repro::iarc(&mut r, &out, &before, (dqn_before, opts.dqn.clone()))?

@@ -23,6 +23,10 @@ pub struct EpisodeReport {
     pub lost: u32,
     pub stalled: u32,
     pub collisions: u32,
+    /// The drone's smallest horizontal gap to an obstacle robot below its pole's top, m
+    /// (negative: a collision); absent in a game without obstacle robots.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min_obstacle_clearance_m: Option<f64>,
     /// Times the policy was asked.
     pub decisions: u32,
     pub head_actions: u32,
@@ -54,6 +58,9 @@ pub struct SimReport {
     pub rules_changed: Vec<String>,
     pub rules_fingerprint: String,
     pub policy: PolicyName,
+    /// The plant's vehicle model and the planner's cruise.
+    pub vehicle: sim_plant::VehicleModelName,
+    pub cruise: trajectory_planner::CruiseMode,
     pub episodes: Vec<EpisodeReport>,
     pub summary: Summary,
     /// Stopped by SIGINT: `episodes` holds those that finished.
@@ -73,6 +80,7 @@ impl From<&TimedEpisode> for EpisodeReport {
             lost: r.score.lost,
             stalled: r.score.stalled,
             collisions: r.score.collisions,
+            min_obstacle_clearance_m: r.score.min_obstacle_clearance,
             decisions: r.decisions,
             head_actions: r.head_actions,
             top_actions: r.top_actions,
@@ -185,6 +193,8 @@ fn report(a: &SimArgs, cfg: &LoopConfig, spec: &PolicySpec, seeds: &[u64], eps: 
             rules_changed: cfg.rules.changes(),
             rules_fingerprint: cfg.rules.fingerprint(),
             policy: spec.name(),
+            vehicle: cfg.nodes.sim_plant.vehicle_model,
+            cruise: cfg.planner_params().cruise,
             episodes: eps.iter().map(EpisodeReport::from).collect(),
             summary,
             interrupted,
@@ -195,9 +205,11 @@ fn report(a: &SimArgs, cfg: &LoopConfig, spec: &PolicySpec, seeds: &[u64], eps: 
     }
     print_table(eps);
     println!(
-        "\n{} rules, policy {}, {} execution: {} episode(s)\n  herded n_sum  mean {:.2} ± {:.2} (95 % CI)  min {}  max {}\n  driven d_sum  mean {:.1} ± {:.1} m (ideal 100 m)\n  lost {:.2}  stalled {:.2} per episode;  obstacle collisions {}\n  per game: held {:.1} s for due times, false reports {:.2} head / {:.2} top;  per action: predicted {:.2} s, flown {:.2} s\n  wall {:.2} s on {} threads;  one episode {:.3} s = {:.0}x real time",
+        "\n{} rules, policy {}, {} vehicle, {} cruise, {} execution: {} episode(s)\n  herded n_sum  mean {:.2} ± {:.2} (95 % CI)  min {}  max {}\n  driven d_sum  mean {:.1} ± {:.1} m (ideal 100 m)\n  lost {:.2}  stalled {:.2} per episode;  obstacle collisions {}{}\n  per game: held {:.1} s for due times, false reports {:.2} head / {:.2} top;  per action: predicted {:.2} s, flown {:.2} s\n  wall {:.2} s on {} threads;  one episode {:.3} s = {:.0}x real time",
         cfg.rules.describe(),
         spec.name(),
+        serde_json::to_value(cfg.nodes.sim_plant.vehicle_model)?.as_str().unwrap_or_default(),
+        serde_json::to_value(cfg.planner_params().cruise)?.as_str().unwrap_or_default(),
         cfg.execution,
         summary.episodes,
         summary.herded_mean,
@@ -209,6 +221,7 @@ fn report(a: &SimArgs, cfg: &LoopConfig, spec: &PolicySpec, seeds: &[u64], eps: 
         summary.lost_mean,
         summary.stalled_mean,
         summary.collisions_total,
+        eps.iter().filter_map(|e| e.result.score.min_obstacle_clearance).reduce(f64::min).map(|c| format!(", closest {c:.2} m")).unwrap_or_default(),
         summary.hold_s_mean,
         summary.false_head_reports_mean,
         summary.false_top_reports_mean,

@@ -20,6 +20,15 @@ fn bench(c: &mut Criterion) {
             });
         }
     }
+    // Issue 19: the iarc game's rollout policy with each vehicle model and cruise.
+    for (vehicle, cruise) in [(sim_plant::VehicleModelName::Quadrotor, trajectory_planner::CruiseMode::Field), (sim_plant::VehicleModelName::Point, trajectory_planner::CruiseMode::Mppi), (sim_plant::VehicleModelName::Quadrotor, trajectory_planner::CruiseMode::Mppi)] {
+        let mut cfg = LoopConfig::new(PresetName::Iarc.rules());
+        cfg.nodes.sim_plant.vehicle_model = vehicle;
+        cfg.nodes.trajectory_planner.planner.cruise = cruise;
+        let (file, _) = assets::fit_predictor(&cfg, 200, 1);
+        let spec = PolicySpec::Rollout { predictor: file.predictor.clone(), params: RolloutParams::default() };
+        g.bench_function(format!("iarc: rollout, {vehicle:?} vehicle, {cruise:?} cruise"), |b| b.iter(|| run_episode(&cfg, 1, &spec, None).unwrap()));
+    }
     g.finish();
 }
 

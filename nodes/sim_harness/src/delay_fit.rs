@@ -152,13 +152,44 @@ pub fn measure_one(cfg: &LoopConfig, seed: u64, index: u64) -> Option<DelaySampl
     let obstacles_at_decision = obstacles.iter().map(|o| o.position(&rules.obstacles, &rules.arena)).map(|p| [p.x, p.y]).collect();
     let mut solo = rules.clone();
     solo.robots.count = 1;
-    let world = World::from_parts(solo.clone(), t0, vec![robot], obstacles, drone);
+    let world = World::from_parts(solo, t0, vec![robot], obstacles, drone);
+    let distance = (drone_xy - robot_pos).norm();
+    let flown = fly_one(cfg, world, action, seed ^ index.rotate_left(17))?;
+    Some(DelaySample {
+        distance,
+        action,
+        phases: flown.status.phase_durations,
+        delay: flown.contact - t0,
+        drone: [drone_xy.x, drone_xy.y],
+        target: [robot_pos.x, robot_pos.y],
+        heading,
+        t: t0,
+        obstacles: obstacles_at_decision,
+        clearance: f64::INFINITY,
+    })
+}
+
+/// A flight of [`fly_one`]: the planner's report and the plant's true contact.
+#[derive(Clone, Copy, Debug)]
+pub struct Flown {
+    pub status: game_model::interfaces::PlannerStatus,
+    /// Game time of the true contact, s.
+    pub contact: f64,
+    /// The plant's score at the end (its obstacle clearance, collisions).
+    pub score: sim_plant::Score,
+}
+
+/// Flies `action` on robot 0 of `world` (one robot; the decision at the world's start, the
+/// planner's hold off) through the node set's steppers, the sensor seeded with `sensor_seed`;
+/// `None` unless the planner reports it accomplished and the plant makes the contact.
+pub fn fly_one(cfg: &LoopConfig, world: World, action: Action, sensor_seed: u64) -> Option<Flown> {
+    let solo = world.rules.clone();
+    let t0 = world.t;
     let start_ns = world.t_ns;
-    let sensor = cfg.sensor(seed ^ index.rotate_left(17), start_ns);
+    let sensor = cfg.sensor(sensor_seed, start_ns);
     let mut params = cfg.nodes.trajectory_planner.clone();
     params.planner.hold = false;
     let mut set = NodeSet::new(cfg.plant_of(world), sensor, cfg.estimator(&solo, start_ns), OneDecision { target: 0, action, sent: false, decisions: Vec::new(), bad: Vec::new() }, cfg.planner(&solo, &params));
-    let distance = (drone_xy - robot_pos).norm();
     let mut contact: Option<f64> = None;
     let mut reported: Option<game_model::interfaces::PlannerStatus> = None;
     let mut rec = StepRecord::default();
@@ -184,18 +215,7 @@ pub fn measure_one(cfg: &LoopConfig, seed: u64, index: u64) -> Option<DelaySampl
         }
         if let Some(status) = reported {
             if let Some(c) = contact {
-                return Some(DelaySample {
-                    distance,
-                    action,
-                    phases: status.phase_durations,
-                    delay: c - t0,
-                    drone: [drone_xy.x, drone_xy.y],
-                    target: [robot_pos.x, robot_pos.y],
-                    heading,
-                    t: t0,
-                    obstacles: obstacles_at_decision,
-                    clearance: f64::INFINITY,
-                });
+                return Some(Flown { status, contact: c, score: set.plant.stepper.world().score() });
             }
             if set.plant.stepper.world().t > status.t + CONTACT_AFTER_REPORT_S {
                 return None;

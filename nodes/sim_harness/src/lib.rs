@@ -6,6 +6,7 @@
 pub mod actions;
 pub mod assets;
 pub mod batch;
+pub mod cruise_fig;
 pub mod delay_fit;
 pub mod dqn_train;
 pub mod eval;

@@ -281,3 +281,64 @@ pub fn learning_curve(dir: &Path, stem: &str, rows: &[crate::dqn_train::CurvePoi
     let svg = dir.join(format!("{stem}.svg"));
     draw(&svg, draw_curve(SVGBackend::new(&svg, (900, 640)).into_drawing_area(), rows, title, true))
 }
+
+/// One panel of the Fig. 5 picture: cruise times against distance, clear and with an
+/// obstacle robot in the way, and the predictor's cruise bound `a + b d`.
+pub struct CruisePanel {
+    pub title: String,
+    pub clear: Vec<(f64, f64)>,
+    pub obstacle: Vec<(f64, f64)>,
+    pub bound: (f64, f64),
+}
+
+fn draw_cruise<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, panels: &[CruisePanel], text: bool) -> Result<()> {
+    root.fill(&WHITE).map_err(to_err)?;
+    let cols = 2;
+    let rows = panels.len().div_ceil(cols);
+    let areas = root.split_evenly((rows, cols));
+    let y_max = panels.iter().flat_map(|p| p.clear.iter().chain(&p.obstacle).map(|q| q.1)).fold(4.0f64, f64::max) * 1.05;
+    let x_max = panels.iter().flat_map(|p| p.clear.iter().chain(&p.obstacle).map(|q| q.0)).fold(2.0f64, f64::max) * 1.05;
+    for (area, p) in areas.iter().zip(panels) {
+        let mut b = ChartBuilder::on(area);
+        b.margin(12).x_label_area_size(32).y_label_area_size(44);
+        if text {
+            b.caption(&p.title, ("sans-serif", 16));
+        }
+        let mut chart = b.build_cartesian_2d(0.0..x_max, 0.0..y_max).map_err(to_err)?;
+        let mut mesh = chart.configure_mesh();
+        mesh.x_desc("distance to the target at the decision, m").y_desc("cruise time t_cr, s");
+        if !text {
+            mesh.disable_x_axis().disable_y_axis();
+        }
+        mesh.draw().map_err(to_err)?;
+        let (green, red) = (palette(2), palette(3));
+        let s = chart.draw_series(p.clear.iter().map(|&(x, y)| Circle::new((x, y), 3, green.filled()))).map_err(to_err)?;
+        if text {
+            s.label("no obstacle").legend(move |(x, y)| Circle::new((x, y), 3, green.filled()));
+        }
+        let s = chart.draw_series(p.obstacle.iter().map(|&(x, y)| TriangleMarker::new((x, y), 4, red.filled()))).map_err(to_err)?;
+        if text {
+            s.label("one moving obstacle robot in the way").legend(move |(x, y)| TriangleMarker::new((x, y), 4, red.filled()));
+        }
+        let (a, k) = p.bound;
+        let line = DashedLineSeries::new((0..=20).map(|i| x_max * i as f64 / 20.0).map(|x| (x, a + k * x)), 6, 4, BLUE.stroke_width(2));
+        let s = chart.draw_series(line).map_err(to_err)?;
+        if text {
+            s.label(format!("predictor bound t_cr = {a:.2} + {k:.3} d (eq. 25)")).legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLUE.stroke_width(2)));
+            chart.configure_series_labels().border_style(BLACK.mix(0.3)).background_style(WHITE.mix(0.9)).position(SeriesLabelPosition::UpperLeft).draw().map_err(to_err)?;
+        }
+    }
+    root.present().map_err(to_err)?;
+    Ok(())
+}
+
+/// Writes `STEM.png` and `STEM.svg` with the cruise-time panels (paper Fig. 5(b)).
+pub fn cruise_times(dir: &Path, stem: &str, panels: &[CruisePanel]) -> std::result::Result<(), PlotError> {
+    create(dir)?;
+    let text = ensure_font();
+    let size = (1200, 460 * panels.len().div_ceil(2) as u32);
+    let png = dir.join(format!("{stem}.png"));
+    draw(&png, draw_cruise(BitMapBackend::new(&png, size).into_drawing_area(), panels, text))?;
+    let svg = dir.join(format!("{stem}.svg"));
+    draw(&svg, draw_cruise(SVGBackend::new(&svg, size).into_drawing_area(), panels, true))
+}

@@ -46,6 +46,10 @@ pub struct Score {
     pub collisions: u32,
     /// d_sum = sum_i (y_i(0) - y_i(T)), m (paper Sec. VII).
     pub driven_distance: f64,
+    /// The smallest horizontal gap between the drone's footprint and an obstacle robot's
+    /// body while the drone was below the pole's top, m (negative: a collision); none in a
+    /// game without obstacle robots or never below their poles.
+    pub min_obstacle_clearance: Option<f64>,
 }
 
 #[derive(Clone, Debug)]
@@ -63,6 +67,7 @@ pub struct World {
     vehicle: Box<dyn VehicleModel>,
     latches: Vec<ContactLatch>,
     obstacle_latch: Vec<bool>,
+    min_clearance: Option<f64>,
     collisions: u32,
     events: Vec<GameEvent>,
 }
@@ -92,6 +97,7 @@ impl World {
         World {
             latches: vec![ContactLatch::default(); robots.len()],
             obstacle_latch: vec![false; obstacles.len()],
+            min_clearance: None,
             rules,
             t: game_model::time::from_nanos(t_ns),
             t_ns,
@@ -126,7 +132,7 @@ impl World {
     }
 
     pub fn score(&self) -> Score {
-        let mut s = Score { collisions: self.collisions, ..Score::default() };
+        let mut s = Score { collisions: self.collisions, min_obstacle_clearance: self.min_clearance, ..Score::default() };
         for (r, y0) in self.robots.iter().zip(&self.start_y) {
             match r.status {
                 RobotStatus::Herded => s.herded += 1,
@@ -359,7 +365,11 @@ impl World {
         let d3 = self.drone.pos;
         for k in 0..self.obstacles.len() {
             let p = self.obstacles[k].position(or, ar);
-            let hit = (horizontal(&d3) - p).norm() < or.body_radius + self.rules.drone.radius && d3.z < or.pole_height;
+            let gap = (horizontal(&d3) - p).norm() - (or.body_radius + self.rules.drone.radius);
+            let hit = gap < 0.0 && d3.z < or.pole_height;
+            if d3.z < or.pole_height {
+                self.min_clearance = Some(self.min_clearance.map_or(gap, |m| m.min(gap)));
+            }
             if hit && !self.obstacle_latch[k] {
                 self.collisions += 1;
                 self.events.push(GameEvent { t: self.t, kind: GameEventKind::ObstacleCollision { obstacle: k } });
