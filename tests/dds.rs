@@ -573,7 +573,8 @@ fn both_bridges_in_lockstep_play_a_seed_the_same_game_twice() {
 }
 
 /// Issue 19: the quadrotor flies the game through each bridge too (the emulated PX4 and
-/// ArduPilot fly it through the plant's vehicle model), with no node warning. Without
+/// ArduPilot fly it through the plant's vehicle model; through PX4 with the MPPI cruise),
+/// with no node warning. Without
 /// `--json` the nodes' output is on the launcher's stderr, the plant's first line naming its
 /// vehicle model, and the score in the launcher's closing lines.
 #[test]
@@ -581,10 +582,11 @@ fn the_quadrotor_flies_a_game_through_each_bridge() {
     let _serial = netns::serial();
     netns::require_unshare();
     netns::require_nodes();
-    for config in ["sim_px4.yaml", "sim_mavlink.yaml"] {
+    // Through PX4 with the MPPI cruise as well.
+    for (config, cruise) in [("sim_px4.yaml", "mppi"), ("sim_mavlink.yaml", "field")] {
         let dir = cache(&format!("quadrotor-{config}"));
         let script = format!(
-            "exec {} launch {} --arg seed:=4 --arg vehicle_model:=quadrotor --set arena.duration=90 --no-record --timeout 300",
+            "exec {} launch {} --arg seed:=4 --arg vehicle_model:=quadrotor --arg cruise:={cruise} --set arena.duration=90 --no-record --timeout 300",
             netns::bin("shepherd"),
             root().join("launch_configs").join(config).display()
         );
@@ -592,6 +594,7 @@ fn the_quadrotor_flies_a_game_through_each_bridge() {
         let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
         assert!(out.status.success(), "{config}: the launch failed:\n{text}");
         assert!(text.contains("lockstep, quadrotor vehicle"), "{config}: the plant was not given the quadrotor:\n{text}");
+        assert!(text.contains(if cruise == "mppi" { "cruise: path-integral (MPPI)" } else { "cruise: velocity field" }), "{config}: the planner was not given the {cruise} cruise:\n{text}");
         assert!(!text.contains("[WARN]") && !text.contains("[ERROR]"), "{config}: the nodes warned:\n{text}");
         let d_sum: f64 = text
             .lines()

@@ -786,6 +786,21 @@ mod tests {
     }
 
     #[test]
+    fn non_finite_setpoint_fields_are_not_controlled() {
+        let rules = Rules::paper().drone;
+        let mut q = quad();
+        let mut d = Drone::landed_at(Vector2::new(1.0, 1.0));
+        let sp = TrajectorySetpoint { t: 0.0, position: [Some(f64::NAN), None, Some(1.0)], velocity: [None, Some(f64::INFINITY), None], yaw: Some(f64::NAN) };
+        for _ in 0..300 {
+            q.step(&mut d, &rules, &sp, 0.02, 0.0);
+        }
+        let s = q.rigid_state().unwrap();
+        assert!(d.pos.iter().chain(d.vel.iter()).chain(s.rotors.iter()).all(|x| x.is_finite()), "{d:?} {s:?}");
+        assert!((d.pos.z - 1.0).abs() < 0.05, "{:?}", d.pos);
+        assert!((d.pos.xy() - Vector2::new(1.0, 1.0)).norm() < 0.05, "held still where nothing is controlled: {:?}", d.pos);
+    }
+
+    #[test]
     fn bad_airframes_are_named() {
         let mut p = QuadrotorParams::x500();
         p.mass = 10.0;

@@ -198,7 +198,12 @@ impl Node for PlannerStepper {
     type Params = PlannerNodeParams;
     const NAME: &'static str = crate::nodes::TRAJECTORY_PLANNER.exec;
     fn from_params(p: &PlannerNodeParams) -> anyhow::Result<Self> {
-        Ok(PlannerStepper::from_params(p)?)
+        let s = PlannerStepper::from_params(p)?;
+        match p.planner.cruise {
+            trajectory_planner::CruiseMode::Field => log::info!("cruise: velocity field"),
+            trajectory_planner::CruiseMode::Mppi => log::info!("cruise: path-integral (MPPI), {} samples x {} steps of {} s", p.planner.mppi.samples, p.planner.mppi.steps(), p.planner.mppi.step_s),
+        }
+        Ok(s)
     }
 }
 
