@@ -129,6 +129,20 @@ pub fn odometry_msg(s: &DroneState) -> Odometry {
     m
 }
 
+/// Odometry of a body with a full attitude (body FLU to `odom`, z up) and body rates: the
+/// orientation is the attitude, and the twist (REP 105: in the child frame) the velocity
+/// rotated into the body, with the body rates as its angular part.
+pub fn odometry_msg_with_attitude(s: &DroneState, attitude: &UnitQuaternion<f64>, rates: &Vector3<f64>) -> Odometry {
+    let mut m = Odometry { header: Header { stamp: time_of(s.t), frame_id: ODOM_FRAME.into() }, child_frame_id: BASE_FRAME.into(), ..Odometry::default() };
+    m.pose.pose.position = Point { x: s.pos.x, y: s.pos.y, z: s.pos.z };
+    let q = attitude.coords;
+    m.pose.pose.orientation = Quaternion { x: q.x, y: q.y, z: q.z, w: q.w };
+    let v = attitude.inverse_transform_vector(&s.vel);
+    m.twist.twist.linear = MVector3 { x: v.x, y: v.y, z: v.z };
+    m.twist.twist.angular = MVector3 { x: rates.x, y: rates.y, z: rates.z };
+    m
+}
+
 /// The drone's state from odometry with any attitude: yaw is the heading of the body's x
 /// axis, and the twist (REP 105: in the child frame) is rotated into the world by the full
 /// quaternion, so a rolled or pitched body (a real flight stack's) reads right.
@@ -420,6 +434,20 @@ mod tests {
         assert!((s.yaw - std::f64::consts::FRAC_PI_2).abs() < 1e-12, "{s:?}");
         m.pose.pose.orientation = Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 0.0 };
         assert!(drone_from_odometry(&m).unwrap_err().to_string().contains("not a unit quaternion"));
+    }
+
+    /// A rolled, pitched and yawed body's odometry reads back as its position, world
+    /// velocity and heading (the body x axis's), with its rates.
+    #[test]
+    fn odometry_with_an_attitude_round_trips() {
+        let att = UnitQuaternion::from_euler_angles(0.3, -0.2, 1.1);
+        let s = DroneState { t: 4.0, pos: Vector3::new(3.0, 4.0, 1.5), vel: Vector3::new(1.0, -2.0, 0.5), yaw: 0.0 };
+        let m = odometry_msg_with_attitude(&s, &att, &Vector3::new(0.1, 0.2, 0.3));
+        let back = drone_from_odometry(&m).unwrap();
+        assert!((back.vel - s.vel).norm() < 1e-12, "{:?}", back.vel);
+        let x = att * Vector3::x();
+        assert!((back.yaw - x.y.atan2(x.x)).abs() < 1e-12);
+        assert_eq!((m.twist.twist.angular.x, m.twist.twist.angular.z), (0.1, 0.3));
     }
 
     #[test]

@@ -233,14 +233,17 @@ pub fn attitude_euler(q: &ATTITUDE_QUATERNION_DATA) -> ATTITUDE_DATA {
 
 /// `LOCAL_POSITION_NED` and `ATTITUDE_QUATERNION` of the simulated drone, stamped on the
 /// autopilot's clock (booted `boot_ns` before the game).
-pub fn vehicle_state(pose: &ArenaPose, s: &DroneState, boot_ns: i64) -> (LOCAL_POSITION_NED_DATA, ATTITUDE_QUATERNION_DATA) {
+/// `body`: the full attitude and body rates, where the vehicle model has them (else level
+/// at its yaw, not turning).
+pub fn vehicle_state(pose: &ArenaPose, s: &DroneState, body: Option<&sim_plant::BodyAttitude>, boot_ns: i64) -> (LOCAL_POSITION_NED_DATA, ATTITUDE_QUATERNION_DATA) {
     let p = f32s(&pose.ned_of(&s.pos));
     let v = f32s(&pose.rotate(&s.vel));
-    let q = pose.convert_attitude(&UnitQuaternion::from_euler_angles(0.0, 0.0, s.yaw)).coords;
+    let q = pose.convert_attitude(&body.map_or_else(|| UnitQuaternion::from_euler_angles(0.0, 0.0, s.yaw), |b| b.attitude)).coords;
+    let r = body.map_or([0.0; 3], |b| f32s(&ArenaPose::convert_body(&b.rates)));
     let t = boot_ms(s.t + boot_ns as f64 * 1e-9);
     (
         LOCAL_POSITION_NED_DATA { time_boot_ms: t, x: p[0], y: p[1], z: p[2], vx: v[0], vy: v[1], vz: v[2] },
-        ATTITUDE_QUATERNION_DATA { time_boot_ms: t, q1: q.w as f32, q2: q.x as f32, q3: q.y as f32, q4: q.z as f32, rollspeed: 0.0, pitchspeed: 0.0, yawspeed: 0.0, ..Default::default() },
+        ATTITUDE_QUATERNION_DATA { time_boot_ms: t, q1: q.w as f32, q2: q.x as f32, q3: q.y as f32, q4: q.z as f32, rollspeed: r[0], pitchspeed: r[1], yawspeed: r[2], ..Default::default() },
     )
 }
 
@@ -262,6 +265,25 @@ mod tests {
     /// target: ArduPilot ignores a partial group whole. Worked by hand with the default pose (map
     /// = ENU): vx_map 1 -> east 1 (vy_ned), vy_map 2 -> north 2 (vx_ned); z error 0.5 m at
     /// gain 1.5 -> climb 0.75 m/s (vz_ned -0.75).
+    /// The emulated ArduPilot reports a rigid body's full attitude and body rates, and the
+    /// bridge's reading of them gives back the plant's own odometry of the body.
+    #[test]
+    fn a_tilted_turning_body_reads_back_through_the_bridge() {
+        let pose = ArenaPose { origin_ned: [12.0, -7.5, 0.0], x_heading: 1.2 };
+        let body = sim_plant::BodyAttitude { attitude: UnitQuaternion::from_euler_angles(-0.25, 0.15, -2.0), rates: nalgebra::Vector3::new(-0.2, 0.6, -0.1) };
+        let s = DroneState { t: 3.0, pos: nalgebra::Vector3::new(4.0, 5.0, 1.5), vel: nalgebra::Vector3::new(-1.0, 0.5, 0.2), yaw: -2.0 };
+        let (lp, att) = vehicle_state(&pose, &s, Some(&body), 7_000_000_000);
+        let m = mavlink_bridge::wire::odometry_from_local(&pose, &lp, &att, 0).unwrap();
+        let ours = crate::convert::odometry_msg_with_attitude(&s, &body.attitude, &body.rates);
+        let (a, b) = (&m.pose.pose.orientation, &ours.pose.pose.orientation);
+        let dot = (a.x * b.x + a.y * b.y + a.z * b.z + a.w * b.w).abs();
+        assert!(dot > 1.0 - 1e-6, "attitude: {a:?} against {b:?}");
+        let (ra, rb) = (&m.twist.twist.angular, &ours.twist.twist.angular);
+        assert!((ra.x - rb.x).abs() < 1e-6 && (ra.y - rb.y).abs() < 1e-6 && (ra.z - rb.z).abs() < 1e-6, "rates: {ra:?} against {rb:?}");
+        let (va, vb) = (&m.twist.twist.linear, &ours.twist.twist.linear);
+        assert!((va.x - vb.x).abs() < 1e-5 && (va.y - vb.y).abs() < 1e-5 && (va.z - vb.z).abs() < 1e-5, "body velocity: {va:?} against {vb:?}");
+    }
+
     #[test]
     fn mixed_setpoints_become_whole_velocity_targets() {
         let pose = ArenaPose::default();

@@ -66,8 +66,11 @@ pub fn command_from(m: &px4::VehicleCommand, home_amsl: f64) -> Result<Autopilot
 
 /// PX4's `vehicle_odometry` of the simulated drone: NED position and velocity, the FRD
 /// body's attitude (w first), stamped with the game time.
-pub fn vehicle_odometry(pose: &ArenaPose, s: &DroneState) -> px4::VehicleOdometry {
-    let att = pose.convert_attitude(&UnitQuaternion::from_euler_angles(0.0, 0.0, s.yaw));
+/// `body`: the full attitude and body rates, where the vehicle model has them (else level
+/// at its yaw, not turning).
+pub fn vehicle_odometry(pose: &ArenaPose, s: &DroneState, body: Option<&sim_plant::BodyAttitude>) -> px4::VehicleOdometry {
+    let att = pose.convert_attitude(&body.map_or_else(|| UnitQuaternion::from_euler_angles(0.0, 0.0, s.yaw), |b| b.attitude));
+    let rates = body.map_or([0.0; 3], |b| f32s(&ArenaPose::convert_body(&b.rates)));
     let c = att.coords;
     px4::VehicleOdometry {
         timestamp: micros(s.t),
@@ -77,7 +80,7 @@ pub fn vehicle_odometry(pose: &ArenaPose, s: &DroneState) -> px4::VehicleOdometr
         q: [c.w as f32, c.x as f32, c.y as f32, c.z as f32],
         velocity_frame: px4::VehicleOdometry::VELOCITY_FRAME_NED,
         velocity: f32s(&pose.rotate(&s.vel)),
-        angular_velocity: [0.0; 3],
+        angular_velocity: rates,
         position_variance: [1e-4; 3],
         orientation_variance: [1e-4; 3],
         velocity_variance: [1e-3; 3],
@@ -157,6 +160,25 @@ mod tests {
     }
 
     /// PX4 instance 1 (MAV_SYS_ID 2) takes commands for system 2 or for all, not system 1's.
+    /// The emulated PX4 reports a rigid body's full attitude and body rates, and the bridge's
+    /// reading of them gives back the plant's own odometry of the body (ENU/FLU), through an
+    /// arena pose that turns and shifts every axis.
+    #[test]
+    fn a_tilted_turning_body_reads_back_through_the_bridge() {
+        let pose = ArenaPose { origin_ned: [12.0, -7.5, 0.0], x_heading: 1.2 };
+        let body = sim_plant::BodyAttitude { attitude: UnitQuaternion::from_euler_angles(0.2, -0.3, 0.7), rates: nalgebra::Vector3::new(0.5, -0.4, 0.3) };
+        let s = DroneState { t: 3.0, pos: nalgebra::Vector3::new(4.0, 5.0, 1.5), vel: nalgebra::Vector3::new(1.0, -0.5, 0.2), yaw: 0.7 };
+        let m = px4_bridge::wire::odometry_from(&pose, &vehicle_odometry(&pose, &s, Some(&body))).unwrap();
+        let ours = crate::convert::odometry_msg_with_attitude(&s, &body.attitude, &body.rates);
+        let (a, b) = (&m.pose.pose.orientation, &ours.pose.pose.orientation);
+        let dot = (a.x * b.x + a.y * b.y + a.z * b.z + a.w * b.w).abs();
+        assert!(dot > 1.0 - 1e-6, "attitude: {a:?} against {b:?}");
+        let (ra, rb) = (&m.twist.twist.angular, &ours.twist.twist.angular);
+        assert!((ra.x - rb.x).abs() < 1e-6 && (ra.y - rb.y).abs() < 1e-6 && (ra.z - rb.z).abs() < 1e-6, "rates: {ra:?} against {rb:?}");
+        let (va, vb) = (&m.twist.twist.linear, &ours.twist.twist.linear);
+        assert!((va.x - vb.x).abs() < 1e-5 && (va.y - vb.y).abs() < 1e-5 && (va.z - vb.z).abs() < 1e-5, "body velocity: {va:?} against {vb:?}");
+    }
+
     #[test]
     fn px4_takes_only_commands_for_its_system_or_for_all() {
         let to = |s: u8| vehicle_command(1.0, StackCommand::Arm, (s, 1));

@@ -20,6 +20,18 @@ pub trait VehicleModel: Send + Sync + std::fmt::Debug {
     /// drone (ground, or a robot's top plate).
     fn step(&mut self, body: &mut Drone, rules: &DroneRules, sp: &TrajectorySetpoint, dt: f64, floor: f64);
     fn boxed_clone(&self) -> Box<dyn VehicleModel>;
+    /// The body's full attitude and rates, for a model that has them (none: the body is
+    /// level and turns about z only, at its yaw).
+    fn attitude(&self) -> Option<BodyAttitude> {
+        None
+    }
+}
+
+/// A rigid body's attitude (body FLU to world, z up) and body rates (FLU, rad/s).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BodyAttitude {
+    pub attitude: nalgebra::UnitQuaternion<f64>,
+    pub rates: Vector3<f64>,
 }
 
 impl Clone for Box<dyn VehicleModel> {

@@ -8,7 +8,7 @@ pub mod sensor;
 pub mod world;
 
 pub use autopilot::{Autopilot, AutopilotParams, Command as AutopilotCommand, Mode as AutopilotMode, Refusal, Firmware};
-pub use drone::{Drone, PointVehicle, VehicleModel, VehicleModelName};
+pub use drone::{BodyAttitude, Drone, PointVehicle, VehicleModel, VehicleModelName};
 pub use quadrotor::{Quadrotor, QuadrotorParams};
 pub use sensor::{Sensor, SensorFrame, SensorParams};
 pub use world::{GameEvent, GameEventKind, Score, World};

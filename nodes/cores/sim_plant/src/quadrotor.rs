@@ -673,6 +673,10 @@ impl VehicleModel for Quadrotor {
     fn boxed_clone(&self) -> Box<dyn VehicleModel> {
         Box::new(self.clone())
     }
+
+    fn attitude(&self) -> Option<crate::drone::BodyAttitude> {
+        self.state.as_ref().map(|s| crate::drone::BodyAttitude { attitude: s.att, rates: s.rates })
+    }
 }
 
 #[cfg(test)]

@@ -122,6 +122,12 @@ impl World {
         self.vehicle.name()
     }
 
+    /// The drone's full attitude and body rates, where its vehicle model has them (the
+    /// quadrotor's; the point is level at its yaw).
+    pub fn drone_attitude(&self) -> Option<crate::drone::BodyAttitude> {
+        self.vehicle.attitude()
+    }
+
     /// Every event so far.
     pub fn events(&self) -> &[GameEvent] {
         &self.events

@@ -404,7 +404,7 @@ impl PlantStepper {
         use crate::mavlink::{ids, MavMessage as M};
         let t_ns = self.world.t_ns;
         let Some(st) = self.emulated.as_ref() else { return Vec::new() };
-        let (lp, att) = crate::mavlink::vehicle_state(&st.pose, &self.world.drone.state(self.world.t), self.boot_ns);
+        let (lp, att) = crate::mavlink::vehicle_state(&st.pose, &self.world.drone.state(self.world.t), self.world.drone_attitude().as_ref(), self.boot_ns);
         let mut out = Vec::new();
         if heartbeat {
             out.push(M::HEARTBEAT(crate::mavlink::heartbeat(&st.autopilot)));
@@ -436,7 +436,7 @@ impl PlantStepper {
         let mut state = self.world.drone.state(self.world.t);
         let t = self.px4_out_t(self.world.t);
         state.t = t;
-        Some((crate::px4::vehicle_odometry(&st.pose, &state), crate::px4::vehicle_status(t, &st.autopilot, self.px4_system_id), crate::px4::battery_status(t, &st.autopilot), crate::px4::land_detected(t, &st.autopilot)))
+        Some((crate::px4::vehicle_odometry(&st.pose, &state, self.world.drone_attitude().as_ref()), crate::px4::vehicle_status(t, &st.autopilot, self.px4_system_id), crate::px4::battery_status(t, &st.autopilot), crate::px4::land_detected(t, &st.autopilot)))
     }
 
     pub fn world(&self) -> &World {
@@ -457,7 +457,11 @@ impl PlantStepper {
 
     /// `/drone/odom` of the current step.
     pub fn odometry(&self) -> Odometry {
-        convert::odometry_msg(&self.world.drone.state(self.world.t))
+        let s = self.world.drone.state(self.world.t);
+        match self.world.drone_attitude() {
+            Some(b) => convert::odometry_msg_with_attitude(&s, &b.attitude, &b.rates),
+            None => convert::odometry_msg(&s),
+        }
     }
 
     /// `/clock` of the current step.
