@@ -81,12 +81,23 @@ def check_arena(r, m, last):
     return stamp
 
 
+def has_match(e):
+    """Whether a writer has a matched subscription (a reader a matched publication).
+    cyclonedds-python 11.0.1 asks for the count, then fills a list of that size, and indexes
+    the second call's count into it: a match that arrives between the two calls raises
+    IndexError (seen once in the suite). A count that grew is a match."""
+    try:
+        return bool(e.get_matched_subscriptions() if isinstance(e, DataWriter) else e.get_matched_publications())
+    except IndexError:
+        return True
+
+
 def wait_matched(*entities, timeout=20.0):
     """Waits until every writer has a matched subscription and every reader a matched
     publication (instead of sleeping and hoping discovery is done)."""
     end = time.time() + timeout
     while time.time() < end:
-        if all((e.get_matched_subscriptions() if isinstance(e, DataWriter) else e.get_matched_publications()) for e in entities):
+        if all(has_match(e) for e in entities):
             return True
         time.sleep(0.02)
     return False
