@@ -647,7 +647,7 @@ mod tests {
         ap.command(0.0, Command::Takeoff(Some(1.5)), &d).unwrap();
         // The take-off command repeated every second (as the supervisor repeats it until the
         // vehicle is up) does not restart the ramp.
-        let mut z_at = |t_end: f64, ap: &mut Autopilot, d: &mut Drone, t0: f64| -> f64 {
+        let z_at = |t_end: f64, ap: &mut Autopilot, d: &mut Drone, t0: f64| -> f64 {
             let still = d.clone();
             run(ap, d, t0, t_end - t0, |t, ap| {
                 ap.heartbeat(t, true);
@@ -671,7 +671,7 @@ mod tests {
         });
         assert!(ap.landed && ap.armed, "touched down, detected landed, still armed");
         let up = TrajectorySetpoint::hold(t, Vector3::new(1.0, 1.0, 1.5));
-        let mut fly = |secs: f64, ap: &mut Autopilot, d: &mut Drone, t0: f64| {
+        let fly = |secs: f64, ap: &mut Autopilot, d: &mut Drone, t0: f64| {
             let up = up.clone();
             run(ap, d, t0, secs, move |t, ap| {
                 ap.heartbeat(t, true);

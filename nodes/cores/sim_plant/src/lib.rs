@@ -2,6 +2,7 @@
 //! geometry, scoring, and the detection sensor model. No DDS, no files, no wall clock.
 
 pub mod autopilot;
+pub mod camera;
 pub mod drone;
 pub mod quadrotor;
 pub mod sensor;
