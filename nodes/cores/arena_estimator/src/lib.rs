@@ -11,6 +11,8 @@
 //! firmware does), corrected by the reversals the detections show, and published with its
 //! standard deviation.
 
+pub mod assignment;
+
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
