@@ -305,6 +305,15 @@ M = [
  ("PX4's take-off ramp starts at full speed", "nodes/cores/sim_plant/src/autopilot.rs",
   "                let v0 = -9.81 / self.params.z_vel_p_acc;", "                let v0 = self.params.takeoff_speed;",
   ["cargo", "test", "--release", "-p", "sim_plant", "--lib", "spools_up"]),
+ ("quadrotor's rotor drag pushes with the air", "nodes/cores/sim_plant/src/quadrotor.rs",
+  "            let h = -w * p.rotor_drag * Vector3::new(hub_air.x, hub_air.y, 0.0);", "            let h = w * p.rotor_drag * Vector3::new(hub_air.x, hub_air.y, 0.0);",
+  ["cargo", "test", "--release", "-p", "shepherd", "--test", "cli", "rotorpy"]),
+ ("quadrotor's drag torque turns with the rotor", "nodes/cores/sim_plant/src/quadrotor.rs",
+  "Vector3::new(0.0, 0.0, self.yaw_signs[i] * p.moment_constant * thrust);", "Vector3::new(0.0, 0.0, -self.yaw_signs[i] * p.moment_constant * thrust);",
+  ["sh", "-c", "cargo test --release -p sim_plant --lib drag_torque && cargo test --release -p shepherd --test cli rotorpy"]),
+ ("MPPI pays nothing for a collision", "nodes/cores/trajectory_planner/src/mppi.rs",
+  "                if d < prob.safety_radius {", "                if false && d < prob.safety_radius {",
+  ["cargo", "test", "--release", "-p", "trajectory_planner", "--lib", "obstacle_robot_in_the_way"]),
 ]
 only = sys.argv[1:]
 # A stopped run still restores the file it broke (the `finally` below).

@@ -326,6 +326,10 @@ mod tests {
         let (path, clear) = fly(&rules, &p, o - Vector2::new(0.0, 4.0), o + Vector2::new(0.0, 4.0), &[o], 12.0);
         assert!((path.last().unwrap().xy() - (o + Vector2::new(0.0, 4.0))).norm() < 0.5, "{:?}", path.last());
         assert!(clear > 1.0, "it kept the safety radius: {clear}");
+        // Without the clearance cost, the collision cost alone keeps it about outside the
+        // safety radius (the plan's first step is flown before the next look).
+        let (_, clear) = fly(&rules, &MppiParams { obstacle_weight: 0.0, ..p.clone() }, o - Vector2::new(0.0, 4.0), o + Vector2::new(0.0, 4.0), &[o], 12.0);
+        assert!(clear > 0.8, "the collision cost alone: {clear}");
     }
 
     #[test]
