@@ -24,6 +24,24 @@ pub mod sensor;
 
 pub use node_kit::{convert, host, lockstep, log_bad_input, nodes, rules, stepper, topics, BadInput, StepBuffer, StepClock};
 
+/// What the flight-stack tests share.
+#[cfg(test)]
+pub(crate) mod test_support {
+    use shepherd_msgs::nav_msgs::msg::Odometry;
+
+    /// Two odometries of one body agree: the same attitude (up to the quaternion's sign and
+    /// f32 rounding), body rates and body-frame velocity.
+    pub fn assert_same_body_odometry(got: &Odometry, want: &Odometry) {
+        let (a, b) = (&got.pose.pose.orientation, &want.pose.pose.orientation);
+        let dot = (a.x * b.x + a.y * b.y + a.z * b.z + a.w * b.w).abs();
+        assert!(dot > 1.0 - 1e-6, "attitude: {a:?} against {b:?}");
+        let (ra, rb) = (&got.twist.twist.angular, &want.twist.twist.angular);
+        assert!((ra.x - rb.x).abs() < 1e-6 && (ra.y - rb.y).abs() < 1e-6 && (ra.z - rb.z).abs() < 1e-6, "rates: {ra:?} against {rb:?}");
+        let (va, vb) = (&got.twist.twist.linear, &want.twist.twist.linear);
+        assert!((va.x - vb.x).abs() < 1e-5 && (va.y - vb.y).abs() < 1e-5 && (va.z - vb.z).abs() < 1e-5, "body velocity: {va:?} against {vb:?}");
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use crate::rules::GameRules;

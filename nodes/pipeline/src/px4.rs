@@ -170,13 +170,7 @@ mod tests {
         let s = DroneState { t: 3.0, pos: nalgebra::Vector3::new(4.0, 5.0, 1.5), vel: nalgebra::Vector3::new(1.0, -0.5, 0.2), yaw: 0.7 };
         let m = px4_bridge::wire::odometry_from(&pose, &vehicle_odometry(&pose, &s, Some(&body))).unwrap();
         let ours = crate::convert::odometry_msg_with_attitude(&s, &body.attitude, &body.rates);
-        let (a, b) = (&m.pose.pose.orientation, &ours.pose.pose.orientation);
-        let dot = (a.x * b.x + a.y * b.y + a.z * b.z + a.w * b.w).abs();
-        assert!(dot > 1.0 - 1e-6, "attitude: {a:?} against {b:?}");
-        let (ra, rb) = (&m.twist.twist.angular, &ours.twist.twist.angular);
-        assert!((ra.x - rb.x).abs() < 1e-6 && (ra.y - rb.y).abs() < 1e-6 && (ra.z - rb.z).abs() < 1e-6, "rates: {ra:?} against {rb:?}");
-        let (va, vb) = (&m.twist.twist.linear, &ours.twist.twist.linear);
-        assert!((va.x - vb.x).abs() < 1e-5 && (va.y - vb.y).abs() < 1e-5 && (va.z - vb.z).abs() < 1e-5, "body velocity: {va:?} against {vb:?}");
+        crate::test_support::assert_same_body_odometry(&m, &ours);
     }
 
     #[test]

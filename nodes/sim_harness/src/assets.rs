@@ -164,7 +164,7 @@ pub fn cached_predictor(cfg: &LoopConfig) -> Result<PathBuf, BuildError> {
     // The vehicle it is fitted on (the point's key is the one it always had).
     let (key, vehicle) = match plant.vehicle_model {
         sim_plant::VehicleModelName::Point => (game_model::rules::fingerprint_of(&set), String::new()),
-        v => (game_model::rules::fingerprint_of(&(set, v, &plant.quadrotor)), format!("{}-", serde_json::to_value(v).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default())),
+        v => (game_model::rules::fingerprint_of(&(set, v, &plant.quadrotor)), format!("{}-", v.as_str())),
     };
     let path = cache_dir().join(format!("delay-{}-{vehicle}{key}-n{DEFAULT_FIT_FLIGHTS}.json", cfg.rules.preset));
     if PredictorFile::load(&path, &cfg.rules).is_err() {

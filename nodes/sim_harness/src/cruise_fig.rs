@@ -100,16 +100,6 @@ pub struct CruiseConfig {
     pub pairs: Vec<CruisePair>,
 }
 
-fn mean_ci(xs: &[f64]) -> (f64, f64) {
-    let n = xs.len() as f64;
-    if xs.is_empty() {
-        return (f64::NAN, f64::NAN);
-    }
-    let m = xs.iter().sum::<f64>() / n;
-    let sd = if xs.len() > 1 { (xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt() } else { 0.0 };
-    (m, 1.96 * sd / n.sqrt())
-}
-
 /// The figure (`shepherd repro cruise`): every vehicle model with each cruise on the iarc
 /// rules, `flights` scenario pairs of `seed` each; writes `cruise.json`, `fig5.png`/`.svg`
 /// and `cruise.md` into `out`, and returns the Markdown.
@@ -130,7 +120,7 @@ pub fn figure(out: &std::path::Path, flights: usize, seed: u64) -> anyhow::Resul
     }
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     std::fs::write(out.join("cruise.json"), serde_json::to_string_pretty(&configs)?)?;
-    let name = |c: &CruiseConfig| format!("{} / {}", serde_json::to_value(c.vehicle).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default(), serde_json::to_value(c.cruise).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default());
+    let name = |c: &CruiseConfig| format!("{} / {}", c.vehicle.as_str(), c.cruise.as_str());
     let panels: Vec<crate::plot::CruisePanel> = configs
         .iter()
         .map(|c| crate::plot::CruisePanel {
@@ -148,9 +138,9 @@ pub fn figure(out: &std::path::Path, flights: usize, seed: u64) -> anyhow::Resul
         let clear: Vec<f64> = both.iter().map(|b| b.1).collect();
         let with: Vec<f64> = both.iter().map(|b| b.2).collect();
         let extra: Vec<f64> = both.iter().map(|b| b.2 - b.1).collect();
-        let (mc, _) = mean_ci(&clear);
-        let (mw, _) = mean_ci(&with);
-        let (me, he) = mean_ci(&extra);
+        let (mc, _) = crate::batch::mean_ci95(&clear);
+        let (mw, _) = crate::batch::mean_ci95(&with);
+        let (me, he) = crate::batch::mean_ci95(&extra);
         let under = |f: &dyn Fn(&(f64, f64, f64)) -> f64| 100.0 * both.iter().filter(|b| f(b) <= bound(b.0)).count() as f64 / both.len().max(1) as f64;
         let closest = c.pairs.iter().filter_map(|p| p.clearance_m).fold(f64::INFINITY, f64::min);
         md.push_str(&format!(

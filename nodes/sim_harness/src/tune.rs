@@ -141,6 +141,17 @@ mod tests {
         assert!(e.contains("vehicle_model"), "{e}");
     }
 
+    /// The names the reports print are the ones the parameters take.
+    #[test]
+    fn vehicle_and_cruise_names_are_their_parameter_spellings() {
+        for v in [sim_plant::VehicleModelName::Point, sim_plant::VehicleModelName::Quadrotor] {
+            assert_eq!(serde_json::to_value(v).unwrap(), v.as_str());
+        }
+        for c in [trajectory_planner::CruiseMode::Field, trajectory_planner::CruiseMode::Mppi] {
+            assert_eq!(serde_json::to_value(c).unwrap(), c.as_str());
+        }
+    }
+
     #[test]
     fn bad_settings_are_named() {
         let cfg = LoopConfig::new(Rules::iarc());

@@ -200,7 +200,7 @@ impl CameraSensor {
     /// A frame at time `t` of the robots `seen` (targets and obstacle robots, the truth)
     /// from the drone at `drone_pos` with `attitude`.
     pub fn observe(&mut self, rules: &Rules, t: f64, drone_pos: &Vector3<f64>, attitude: &UnitQuaternion<f64>, seen: &[Seen]) -> Vec<Detection> {
-        let p = self.params.clone();
+        let p = &self.params;
         let obstacles: Vec<Vector2<f64>> = seen.iter().filter(|s| s.class == DetectionClass::Obstacle).map(|s| s.pos).collect();
         let mut out = Vec::new();
         for i in 0..p.cameras.len() {

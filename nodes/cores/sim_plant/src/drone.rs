@@ -53,6 +53,14 @@ pub enum VehicleModelName {
 }
 
 impl VehicleModelName {
+    /// The name as the plant's `vehicle_model` parameter spells it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            VehicleModelName::Point => "point",
+            VehicleModelName::Quadrotor => "quadrotor",
+        }
+    }
+
     /// The model, with the quadrotor's airframe `quad` (unused by the point) and its wind
     /// gusts drawn from the game's `seed`.
     pub fn instantiate(self, quad: &crate::quadrotor::QuadrotorParams, seed: u64) -> Box<dyn VehicleModel> {
@@ -81,6 +89,28 @@ impl VehicleModel for PointVehicle {
     }
 }
 
+/// The velocity a vehicle's position loop asks for at `pos`: per axis the setpoint's
+/// feed-forward plus `gains` times the position error (the altitude target no higher than
+/// `z_max`); an axis with neither is held still, a non-finite field counts as missing; within
+/// the rules' horizontal and vertical speeds.
+pub fn setpoint_velocity(pos: &Vector3<f64>, rules: &DroneRules, sp: &TrajectorySetpoint, gains: [f64; 3], z_max: f64) -> Vector3<f64> {
+    let mut v = Vector3::zeros();
+    for i in 0..3 {
+        let ff = sp.velocity[i].filter(|x| x.is_finite()).unwrap_or(0.0);
+        let target = sp.position[i].filter(|x| x.is_finite()).map(|x| if i == 2 { x.min(z_max) } else { x });
+        let fb = target.map(|x| gains[i] * (x - pos[i])).unwrap_or(0.0);
+        v[i] = ff + fb;
+    }
+    let n = Vector2::new(v.x, v.y).norm();
+    if n > rules.max_horizontal_speed {
+        let s = rules.max_horizontal_speed / n;
+        v.x *= s;
+        v.y *= s;
+    }
+    v.z = v.z.clamp(-rules.max_vertical_speed, rules.max_vertical_speed);
+    v
+}
+
 /// The drone's body as the world sees it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Drone {
@@ -101,21 +131,7 @@ impl Drone {
     /// Commanded velocity for a setpoint: feed-forward plus the position loop; an axis
     /// with neither is held still. Non-finite fields count as missing.
     pub fn commanded_velocity(&self, rules: &DroneRules, sp: &TrajectorySetpoint) -> Vector3<f64> {
-        let mut v = Vector3::zeros();
-        for i in 0..3 {
-            let ff = sp.velocity[i].filter(|x| x.is_finite()).unwrap_or(0.0);
-            let fb = sp.position[i].filter(|x| x.is_finite()).map(|p| rules.position_gain * (p - self.pos[i])).unwrap_or(0.0);
-            v[i] = ff + fb;
-        }
-        let h = Vector2::new(v.x, v.y);
-        let n = h.norm();
-        if n > rules.max_horizontal_speed {
-            let s = rules.max_horizontal_speed / n;
-            v.x *= s;
-            v.y *= s;
-        }
-        v.z = v.z.clamp(-rules.max_vertical_speed, rules.max_vertical_speed);
-        v
+        setpoint_velocity(&self.pos, rules, sp, [rules.position_gain; 3], f64::INFINITY)
     }
 
     /// Advances by `dt`. `floor` is the height of what is below the drone (ground, or a

@@ -440,20 +440,7 @@ impl Controller {
     /// speeds, and no climb at the ceiling.
     pub fn velocity_setpoint(&self, p: &QuadrotorParams, rules: &DroneRules, s: &RigidState, sp: &TrajectorySetpoint) -> Vector3<f64> {
         let gains = [p.control.pos_p_xy, p.control.pos_p_xy, p.control.pos_p_z];
-        let mut v = Vector3::zeros();
-        for i in 0..3 {
-            let ff = sp.velocity[i].filter(|x| x.is_finite()).unwrap_or(0.0);
-            let target = sp.position[i].filter(|x| x.is_finite()).map(|x| if i == 2 { x.min(rules.max_altitude) } else { x });
-            let fb = target.map(|x| gains[i] * (x - s.pos[i])).unwrap_or(0.0);
-            v[i] = ff + fb;
-        }
-        let n = v.xy().norm();
-        if n > rules.max_horizontal_speed {
-            let k = rules.max_horizontal_speed / n;
-            v.x *= k;
-            v.y *= k;
-        }
-        v.z = v.z.clamp(-rules.max_vertical_speed, rules.max_vertical_speed);
+        let mut v = crate::drone::setpoint_velocity(&s.pos, rules, sp, gains, rules.max_altitude);
         if s.pos.z >= rules.max_altitude {
             v.z = v.z.min(0.0);
         }
@@ -589,34 +576,33 @@ pub struct Quadrotor {
     state: Option<RigidState>,
     wind_rng: SimRng,
     gust: Vector3<f64>,
-    /// Inner steps taken (the wind's clock).
-    steps: u64,
 }
 
 impl Quadrotor {
     /// A quadrotor of airframe `p` whose gusts are drawn from `wind_rng`.
     pub fn new(p: QuadrotorParams, wind_rng: SimRng) -> Quadrotor {
         let ctrl = Controller::new(&p);
-        Quadrotor { body: RigidBody::new(p), ctrl, state: None, wind_rng, gust: Vector3::zeros(), steps: 0 }
+        Quadrotor { body: RigidBody::new(p), ctrl, state: None, wind_rng, gust: Vector3::zeros() }
     }
 
     /// The rigid body's state (none before the first step).
     pub fn rigid_state(&self) -> Option<&RigidState> {
         self.state.as_ref()
     }
+}
 
-    fn wind(&mut self, h: f64) -> Vector3<f64> {
-        let w = &self.body.params().wind;
-        if w.gust_std > 0.0 {
-            let a = (-h / w.gust_time_s).exp();
-            let s = w.gust_std * (1.0 - a * a).sqrt();
-            for i in 0..3 {
-                let n: f64 = self.wind_rng.sample(StandardNormal);
-                self.gust[i] = a * self.gust[i] + s * n;
-            }
+/// The wind over the next inner step of `h`: the mean plus the gusts, advanced one step
+/// (first-order Gauss-Markov per axis) with draws from `rng`.
+fn wind_step(w: &WindParams, rng: &mut SimRng, gust: &mut Vector3<f64>, h: f64) -> Vector3<f64> {
+    if w.gust_std > 0.0 {
+        let a = (-h / w.gust_time_s).exp();
+        let s = w.gust_std * (1.0 - a * a).sqrt();
+        for i in 0..3 {
+            let n: f64 = rng.sample(StandardNormal);
+            gust[i] = a * gust[i] + s * n;
         }
-        Vector3::from(w.mean) + self.gust
     }
+    Vector3::from(w.mean) + *gust
 }
 
 impl VehicleModel for Quadrotor {
@@ -636,7 +622,7 @@ impl VehicleModel for Quadrotor {
         let h_max = self.body.params().step_s;
         let n = (dt / h_max).ceil().max(1.0) as usize;
         let h = dt / n as f64;
-        let p = self.body.params().clone();
+        let p = &self.body.p;
         for _ in 0..n {
             let v_sp = self.ctrl.velocity_setpoint(&p, rules, &s, sp);
             let on_ground = s.pos.z <= floor + 1e-9;
@@ -648,9 +634,8 @@ impl VehicleModel for Quadrotor {
             } else {
                 self.ctrl.command(&p, rules, &s, sp, h)
             };
-            let wind = self.wind(h);
+            let wind = wind_step(&p.wind, &mut self.wind_rng, &mut self.gust, h);
             s = self.body.rk4(&s, &cmd, &wind, h);
-            self.steps += 1;
             if s.pos.z <= floor {
                 // Ground (or a robot's top plate) contact: no sinking; while the rotors do not
                 // lift the body off, it rests there level, not sliding.

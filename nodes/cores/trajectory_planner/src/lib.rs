@@ -59,6 +59,16 @@ pub enum CruiseMode {
     Mppi,
 }
 
+impl CruiseMode {
+    /// The name as the planner's `cruise` parameter spells it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            CruiseMode::Field => "field",
+            CruiseMode::Mppi => "mppi",
+        }
+    }
+}
+
 /// Planner parameters (the node's ROS parameters).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PlannerParams {
