@@ -270,15 +270,23 @@ fn when_the_setpoints_stop_reaching_px4_it_leaves_offboard_and_the_supervisor_re
 }
 
 /// An operator lands the vehicle mid-game with `ros2 param set /px4_bridge land true`
-/// (here `shepherd param set`, which speaks the same services).
+/// (here `shepherd param set`, which speaks the same services). Free-running, the request
+/// may find the drone in the air or touched down on a head block; either way it is the
+/// operator's request that ends the game's flight.
 #[test]
 fn an_operator_lands_the_vehicle_with_the_land_parameter() {
     // The parameter client must first discover the bridge, which under load can take longer
     // than one try allows: it tries again until the set is accepted.
     let during = format!("sleep 3\nfor i in $(seq 20); do {} param set /px4_bridge land true >> param.txt 2>&1 && break; sleep 0.5; done", netns::bin("shepherd"));
     let (bag, log) = px4_game_with("land", "", &during);
-    let landing = transition(&bag, "landing");
-    assert_eq!(landing["reason"], "commanded", "{bag}");
+    // The first state after the game is the operator's: landing, or, when the request finds
+    // the vehicle touched down (a head block), disarming on the spot (the supervisor enters
+    // landing and leaves it in the same tick, so the status stream shows disarming).
+    let transitions = bag["transitions"].as_array().unwrap();
+    let game = transitions.iter().position(|t| t["state"] == "game").unwrap_or_else(|| panic!("no game: {bag}"));
+    let next = transitions.get(game + 1).unwrap_or_else(|| panic!("nothing after the game: {bag}"));
+    assert_eq!(next["reason"], "commanded", "{bag}");
+    assert!(next["state"] == "landing" || (next["state"] == "disarming" && next["landed"] == true), "{bag}");
     assert!(log.contains("land requested (parameter land)"), "{log}");
     ends_disarmed_on_the_ground(&bag, &log);
 }
