@@ -9,6 +9,8 @@ find_package(geometry_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ArenaState.msg"
+  "msg/CameraDetection.msg"
+  "msg/CameraFootprint.msg"
   "msg/Decision.msg"
   "msg/Detections.msg"
   "msg/GameScore.msg"

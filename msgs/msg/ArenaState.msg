@@ -5,3 +5,6 @@ ObstacleState[] obstacles
 geometry_msgs/Point drone_position
 geometry_msgs/Vector3 drone_velocity
 float64 drone_yaw  # [rad] counter-clockwise from +x
+# The drone's attitude, body FLU to map: the vehicle model's (ground truth), or the yaw of the
+# odometry (an estimate). All zeros: not known (older bags).
+geometry_msgs/Quaternion drone_orientation

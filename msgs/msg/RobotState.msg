@@ -18,3 +18,7 @@ float64 time_in_period  # [s]
 float64 time_in_period_sigma  # [s]
 uint8 status
 builtin_interfaces/Time last_seen
+# The estimate's uncertainty: the position's covariance, row-major 2x2 (xx, xy, yx, yy), and
+# the heading's standard deviation. The time since last seen is header.stamp - last_seen.
+float64[4] position_covariance  # [m^2]
+float64 heading_sigma  # [rad]

@@ -3,7 +3,7 @@
 
 use nalgebra::{Quaternion as NQuaternion, UnitQuaternion, Vector2, Vector3};
 
-use game_model::interfaces::{ActionOutcome, ArenaEstimate, Decision, DroneState, FlightPhase, ObstacleDetection, ObstacleEstimate, PlannerStatus, RobotDetection, RobotEstimate, TrajectorySetpoint};
+use game_model::interfaces::{ActionOutcome, ArenaEstimate, CameraFootprint, CameraFrame, Decision, Detection, DetectionClass, DroneState, FlightPhase, ObstacleDetection, ObstacleEstimate, PlannerStatus, RobotDetection, RobotEstimate, TrajectorySetpoint};
 use game_model::time::{from_nanos, to_nanos};
 use game_model::{Action, RobotStatus};
 use shepherd_msgs::builtin_interfaces::msg::Time;
@@ -105,6 +105,7 @@ pub fn detections_msg(t: f64, robots: &[RobotDetection], obstacles: &[ObstacleDe
         header: header(t),
         robots: robots.iter().map(|d| sm::RobotDetection { id: d.id as u8, x: d.pos.x, y: d.pos.y, heading: d.heading }).collect(),
         obstacles: obstacles.iter().map(|d| sm::ObstacleDetection { id: d.id as u8, x: d.pos.x, y: d.pos.y }).collect(),
+        ..sm::Detections::default()
     }
 }
 
@@ -183,13 +184,63 @@ pub fn arena_msg(a: &ArenaEstimate) -> sm::ArenaState {
                 time_in_period_sigma: r.time_in_period_sigma,
                 status: r.status.code(),
                 last_seen: time_of(r.last_seen),
+                position_covariance: [r.position_covariance[0], r.position_covariance[1], r.position_covariance[1], r.position_covariance[2]],
+                heading_sigma: r.heading_sigma,
             })
             .collect(),
         obstacles: a.obstacles.iter().map(|o| sm::ObstacleState { id: o.id as u8, x: o.pos.x, y: o.pos.y, vx: o.vel.x, vy: o.vel.y }).collect(),
         drone_position: Point { x: a.drone.pos.x, y: a.drone.pos.y, z: a.drone.pos.z },
         drone_velocity: MVector3 { x: a.drone.vel.x, y: a.drone.vel.y, z: a.drone.vel.z },
         drone_yaw: a.drone.yaw,
+        drone_orientation: yaw_quaternion(a.drone.yaw),
     }
+}
+
+/// The attitude of a level body with `yaw`.
+pub fn yaw_quaternion(yaw: f64) -> Quaternion {
+    let (sz, cz) = (yaw / 2.0).sin_cos();
+    Quaternion { x: 0.0, y: 0.0, z: sz, w: cz }
+}
+
+/// A quaternion of a message as a rotation: none when it is not about unit length (all
+/// zeros: not known) or not finite.
+pub fn attitude_of(q: &Quaternion) -> Option<UnitQuaternion<f64>> {
+    let norm = (q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w).sqrt();
+    (norm.is_finite() && (0.5..=1.5).contains(&norm)).then(|| UnitQuaternion::from_quaternion(NQuaternion::new(q.w, q.x, q.y, q.z)))
+}
+
+/// A camera frame as `/arena/detections` carries it (robots and obstacles empty).
+pub fn camera_frame_msg(f: &CameraFrame) -> sm::Detections {
+    sm::Detections {
+        header: header(f.t),
+        anonymous: f
+            .detections
+            .iter()
+            .map(|d| sm::CameraDetection { kind: match d.class { DetectionClass::Target => 0, DetectionClass::Obstacle => 1 }, x: d.pos.x, y: d.pos.y, sigma: d.sigma, camera: d.camera })
+            .collect(),
+        footprints: f.footprints.iter().map(|fp| sm::CameraFootprint { x: fp.corners.map(|c| c.x), y: fp.corners.map(|c| c.y) }).collect(),
+        ..sm::Detections::default()
+    }
+}
+
+/// A camera frame from `/arena/detections`; an unknown kind is refused, naming it. Values
+/// are checked by the estimator itself.
+pub fn camera_frame_from(m: &sm::Detections) -> Result<CameraFrame, ConvertError> {
+    let t = seconds(&m.header.stamp);
+    let detections = m
+        .anonymous
+        .iter()
+        .map(|d| {
+            let class = match d.kind {
+                0 => DetectionClass::Target,
+                1 => DetectionClass::Obstacle,
+                code => return Err(ConvertError::BadCode { msg: "shepherd_msgs/Detections", field: "anonymous[].kind", code }),
+            };
+            Ok(Detection { t, pos: Vector2::new(d.x, d.y), class, camera: d.camera, sigma: d.sigma })
+        })
+        .collect::<Result<_, _>>()?;
+    let footprints = m.footprints.iter().map(|f| CameraFootprint { corners: std::array::from_fn(|i| Vector2::new(f.x[i], f.y[i])) }).collect();
+    Ok(CameraFrame { t, detections, footprints })
 }
 
 /// Checks an arena state from outside the process (finite numbers, known status codes),
@@ -199,10 +250,11 @@ pub fn check_arena(m: &sm::ArenaState) -> Result<(), ConvertError> {
     // Fast path: a NaN or an infinity anywhere makes the sum non-finite (an overflow to
     // infinity only sends a good state down the slow path, which finds nothing).
     let (p, v) = (&m.drone_position, &m.drone_velocity);
-    let sum = m.robots.iter().map(|r| r.x + r.y + r.heading + r.turn_remaining + r.time_in_period + r.time_in_period_sigma).sum::<f64>() + m.obstacles.iter().map(|o| o.x + o.y + o.vx + o.vy).sum::<f64>() + p.x + p.y + p.z + v.x + v.y + v.z;
+    let sum = m.robots.iter().map(|r| r.x + r.y + r.heading + r.turn_remaining + r.time_in_period + r.time_in_period_sigma + r.heading_sigma + r.position_covariance.iter().sum::<f64>()).sum::<f64>() + m.obstacles.iter().map(|o| o.x + o.y + o.vx + o.vy).sum::<f64>() + p.x + p.y + p.z + v.x + v.y + v.z;
     if !sum.is_finite() {
         for (i, r) in m.robots.iter().enumerate() {
-            for (f, x) in [("x", r.x), ("y", r.y), ("heading", r.heading), ("turn_remaining", r.turn_remaining), ("time_in_period", r.time_in_period), ("time_in_period_sigma", r.time_in_period_sigma)] {
+            let c = &r.position_covariance;
+            for (f, x) in [("x", r.x), ("y", r.y), ("heading", r.heading), ("turn_remaining", r.turn_remaining), ("time_in_period", r.time_in_period), ("time_in_period_sigma", r.time_in_period_sigma), ("heading_sigma", r.heading_sigma), ("position_covariance[0]", c[0]), ("position_covariance[1]", c[1]), ("position_covariance[2]", c[2]), ("position_covariance[3]", c[3])] {
                 finite_at(M, || format!("robots[{i}].{f}"), x)?;
             }
         }
@@ -240,6 +292,9 @@ pub fn robot_of_checked(r: &sm::RobotState) -> RobotEstimate {
         // Checked: every code is known.
         status: RobotStatus::from_code(r.status).unwrap_or(RobotStatus::Active),
         last_seen: seconds(&r.last_seen),
+        // A negative variance is none.
+        position_covariance: [r.position_covariance[0].max(0.0), r.position_covariance[1], r.position_covariance[3].max(0.0)],
+        heading_sigma: r.heading_sigma.max(0.0),
     }
 }
 
@@ -258,17 +313,27 @@ pub fn decision_msg(d: &Decision, policy: &str) -> sm::Decision {
         header: header(d.t),
         has_target: d.target.is_some(),
         target: d.target.unwrap_or(0) as u8,
-        action: d.action.index() as u8,
+        action: if d.search.is_some() { sm::Decision::ACTION_SEARCH } else { d.action.index() as u8 },
         predicted_delay: d.predicted_delay,
         expected_reward: d.expected_reward,
         policy: policy.into(),
+        search_point: d.search.map_or_else(Point::default, |p| Point { x: p.x, y: p.y, z: 0.0 }),
     }
 }
 
 pub fn decision_from(m: &sm::Decision) -> Result<Decision, ConvertError> {
     const M: &str = "shepherd_msgs/Decision";
-    let action = Action::from_index(m.action).ok_or(ConvertError::BadCode { msg: M, field: "action", code: m.action })?;
+    let search = if m.action == sm::Decision::ACTION_SEARCH {
+        if m.has_target {
+            return Err(ConvertError::BadCode { msg: M, field: "action (a search has no target)", code: m.action });
+        }
+        Some(Vector2::new(finite(M, "search_point.x", m.search_point.x)?, finite(M, "search_point.y", m.search_point.y)?))
+    } else {
+        None
+    };
+    let action = if search.is_some() { Action::None } else { Action::from_index(m.action).ok_or(ConvertError::BadCode { msg: M, field: "action", code: m.action })? };
     Ok(Decision {
+        search,
         t: seconds(&m.header.stamp),
         target: m.has_target.then_some(u32::from(m.target)),
         action,
@@ -489,7 +554,7 @@ mod tests {
     fn arena_state_round_trips_exactly() {
         let a = ArenaEstimate {
             t: 12.34,
-            robots: vec![RobotEstimate { id: 3, pos: Vector2::new(1.1, 2.2), heading: 0.3, turning: true, turn_remaining: -0.7, time_in_period: 12.34, time_in_period_sigma: 0.25, status: RobotStatus::Active, last_seen: 12.3 }],
+            robots: vec![RobotEstimate { id: 3, pos: Vector2::new(1.1, 2.2), heading: 0.3, turning: true, turn_remaining: -0.7, time_in_period: 12.34, time_in_period_sigma: 0.25, status: RobotStatus::Active, last_seen: 12.3, position_covariance: [0.0; 3], heading_sigma: 0.0 }],
             obstacles: vec![ObstacleEstimate { id: 1, pos: Vector2::new(5.0, 6.0), vel: Vector2::new(0.1, 0.2) }],
             drone: DroneState { t: 12.34, pos: Vector3::new(1.0, 2.0, 3.0), vel: Vector3::new(0.1, 0.2, 0.3), yaw: 0.0 },
         };

@@ -33,7 +33,7 @@ struct OneDecision {
 impl OneDecision {
     fn state(&mut self, m: &sm::ArenaState) {
         let t = convert::seconds(&m.header.stamp);
-        let d = if self.sent { Decision::wait(t) } else { Decision { t, target: Some(self.target), action: self.action, predicted_delay: 0.0, expected_reward: 0.0 } };
+        let d = if self.sent { Decision::wait(t) } else { Decision::act(t, self.target, self.action, 0.0, 0.0) };
         self.decisions.push(convert::decision_msg(&d, "delay-fit"));
         self.sent = true;
     }

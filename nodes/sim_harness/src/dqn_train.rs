@@ -198,7 +198,7 @@ pub fn train(cfg: &LoopConfig, predictor: &ActionDelayPredictor, p: &TrainParams
         let decision = match action_of(k, n) {
             Some((target_id, action)) => {
                 let delay = arena.robot(target_id).map_or(predictor.predict(0.0, action), |r| predictor.predict_in(rules, &arena, r, action));
-                game_model::interfaces::Decision { t: arena.t, target: Some(target_id), action, predicted_delay: delay, expected_reward: 0.0 }
+                game_model::interfaces::Decision::act(arena.t, target_id, action, delay, 0.0)
             }
             None => game_model::interfaces::Decision::wait(arena.t),
         };

@@ -12,8 +12,9 @@
 //! standard deviation.
 
 pub mod assignment;
+pub mod tracker;
 
-use nalgebra::{Vector2, Vector3};
+use nalgebra::{Matrix3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
 use game_model::contact::{contact_zones, within_reach, ContactLatch};
@@ -68,6 +69,18 @@ pub struct EstimatorParams {
     /// A predicted reversal the detections contradict is late: the model makes it no
     /// sooner than this much later, so that the detections show when it begins, s.
     pub reversal_retry: f64,
+    /// Standard deviations of the identified sensor's position and heading noise, m and rad:
+    /// the covariance the fixed-gain filter publishes is computed with them.
+    pub oracle_sigma_pos: f64,
+    pub oracle_sigma_heading: f64,
+    /// Growth of a track's position variance, m^2 per s (the robot's speed is known; this
+    /// is what the motion model misses: slip, collisions it did not predict).
+    pub position_process_noise: f64,
+    /// Growth of a track's heading variance, rad^2 per s, on top of the noise bursts' (which
+    /// the rules' noise schedule gives).
+    pub heading_process_noise: f64,
+    /// The anonymous tracker's association, birth and death (camera sensing).
+    pub tracker: tracker::TrackerParams,
 }
 
 impl Default for EstimatorParams {
@@ -89,6 +102,11 @@ impl Default for EstimatorParams {
             phase_process_noise: 1e-4,
             phase_gate: 1.0,
             reversal_retry: 2.0,
+            oracle_sigma_pos: 0.05,
+            oracle_sigma_heading: 0.03,
+            position_process_noise: 0.002,
+            heading_process_noise: 0.002,
+            tracker: tracker::TrackerParams::default(),
         }
     }
 }
@@ -116,12 +134,20 @@ impl EstimatorParams {
                 return Err(EstimatorError::BadParameter { name: name.into(), value: v, why: "must be a positive number" });
             }
         }
-        for (name, v) in [("phase_sigma_initial", self.phase_sigma_initial), ("phase_process_noise", self.phase_process_noise), ("contact_margin", self.contact_margin)] {
+        for (name, v) in [
+            ("phase_sigma_initial", self.phase_sigma_initial),
+            ("phase_process_noise", self.phase_process_noise),
+            ("contact_margin", self.contact_margin),
+            ("oracle_sigma_pos", self.oracle_sigma_pos),
+            ("oracle_sigma_heading", self.oracle_sigma_heading),
+            ("position_process_noise", self.position_process_noise),
+            ("heading_process_noise", self.heading_process_noise),
+        ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(EstimatorError::BadParameter { name: name.into(), value: v, why: "must be a number >= 0" });
             }
         }
-        Ok(())
+        self.tracker.validate()
     }
 }
 
@@ -135,11 +161,20 @@ pub enum EstimatorError {
     NonFinite { what: &'static str, value: f64 },
     #[error("bad estimator parameter {name} = {value}: {why}")]
     BadParameter { name: String, value: f64, why: &'static str },
+    #[error("identified detections (of robot {id}) to an estimator tracking anonymous camera frames, or the other way round: one estimator takes one kind")]
+    MixedSensing { id: u32 },
+    #[error("camera frame at t = {t}: {bad} of its detections or footprints had non-finite values and were dropped (the rest was taken)")]
+    BadDetections { t: f64, bad: usize },
 }
 
 #[derive(Clone, Debug)]
 struct Track {
+    /// The id the estimate publishes: the robot's (identified sensing) or the track's own
+    /// (anonymous camera frames).
+    id: u32,
     model: Option<GroundRobot>,
+    /// Covariance of the model's position and heading (x, y, heading), m^2, m rad, rad^2.
+    cov: Matrix3<f64>,
     t_model: f64,
     last_seen: f64,
     last_measurement: Option<(f64, f64)>,
@@ -156,6 +191,8 @@ struct Track {
     phase_var: f64,
     /// Detections in a row that show no rotation while the model turns.
     still: u32,
+    /// The anonymous tracker's book-keeping (none under identified sensing).
+    anon: Option<tracker::TrackLife>,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -167,9 +204,13 @@ struct ObstacleTrack {
 pub struct ArenaEstimator {
     rules: Rules,
     params: EstimatorParams,
+    /// Identified sensing: one per robot, at its id (a model from its first detection on).
+    /// Anonymous: the tracker's confirmed tracks.
     tracks: Vec<Track>,
     obstacles: Vec<Option<ObstacleTrack>>,
     drone: DroneState,
+    /// The anonymous tracker's tentative tracks and frame clock (camera frames only).
+    anon: Option<tracker::Tracker>,
 }
 
 fn finite(what: &'static str, v: f64) -> Result<(), EstimatorError> {
@@ -193,6 +234,11 @@ fn unseen_sigma(rr: &GroundRobotRules, params: &EstimatorParams) -> f64 {
 }
 
 impl Track {
+    /// A track with no model yet.
+    fn empty(id: u32) -> Track {
+        Track { id, model: None, cov: Matrix3::zeros(), t_model: 0.0, last_seen: 0.0, last_measurement: None, heading_before_turn: 0.0, applied: None, latch: ContactLatch::default(), predicted_reversal: None, phase_var: 0.0, still: 0, anon: None }
+    }
+
     /// Predicts the model forward to `t` (no-op for a time already passed), keeping the
     /// reversal clock's bookkeeping: a timer reversal the model makes is a prediction to be
     /// confirmed, one that ran its course uncontradicted is confirmed, and the phase
@@ -204,7 +250,11 @@ impl Track {
             return;
         }
         let next = model.next_reversal();
+        let before = model.pos;
         model.advance(rr, self.t_model, t);
+        let moved = model.pos - before;
+        self.propagate(rr, params, moved, t - self.t_model);
+        let model = self.model.as_mut().expect("checked above");
         if own_clocks(rr, params) {
             self.phase_var += params.phase_process_noise * (t - self.t_model);
             if model.next_reversal() != next {
@@ -221,6 +271,29 @@ impl Track {
         }
         self.t_model = t;
         model.check_exit_past(rules.arena.size, rules.arena.removal_margin, rr.exit_rule);
+    }
+
+    /// The covariance through a prediction that moved the model by `d` in `dt`: a heading
+    /// error rotates the displacement (d/d heading of d = d rotated by 90 deg), and the
+    /// process noise adds, with the rules' noise bursts' heading variance spread over their
+    /// interval.
+    fn propagate(&mut self, rr: &GroundRobotRules, params: &EstimatorParams, d: Vector2<f64>, dt: f64) {
+        let mut f = Matrix3::identity();
+        f[(0, 2)] = -d.y;
+        f[(1, 2)] = d.x;
+        let burst = if rr.noise_interval > 0.0 { rr.noise_max_heading_change.powi(2) / 3.0 / rr.noise_interval } else { 0.0 };
+        let q = Matrix3::from_diagonal(&Vector3::new(params.position_process_noise, params.position_process_noise, params.heading_process_noise + burst)) * dt;
+        self.cov = f * self.cov * f.transpose() + q;
+    }
+
+    /// The covariance after the fixed-gain update of identified sensing (position gain k_p,
+    /// heading gain k_h) with the measurement noise of the oracle's sensor: the exact
+    /// covariance of that linear update, (I - K) P (I - K)^T + K R K^T.
+    fn fixed_gain_update(&mut self, params: &EstimatorParams, heading_gain: f64) {
+        let k = Matrix3::from_diagonal(&Vector3::new(params.position_gain, params.position_gain, heading_gain));
+        let r = Matrix3::from_diagonal(&Vector3::new(params.oracle_sigma_pos.powi(2), params.oracle_sigma_pos.powi(2), params.oracle_sigma_heading.powi(2)));
+        let i_k = Matrix3::identity() - k;
+        self.cov = i_k * self.cov * i_k.transpose() + k * r * k.transpose();
     }
 
     /// The model takes `action` at `t` as the rules say (a rule may make the robot ignore it).
@@ -261,12 +334,25 @@ impl Track {
 impl ArenaEstimator {
     pub fn new(rules: Rules, params: EstimatorParams) -> ArenaEstimator {
         let n = rules.robots.count;
-        let track = Track { model: None, t_model: 0.0, last_seen: 0.0, last_measurement: None, heading_before_turn: 0.0, applied: None, latch: ContactLatch::default(), predicted_reversal: None, phase_var: 0.0, still: 0 };
-        let tracks = vec![track; n];
+        let tracks = (0..n as u32).map(Track::empty).collect();
         let obstacles = vec![None; rules.obstacles.count];
         let start = rules.drone.start;
         let drone = DroneState { t: 0.0, pos: Vector3::new(start[0], start[1], 0.0), vel: Vector3::zeros(), yaw: 0.0 };
-        ArenaEstimator { rules, params, tracks, obstacles, drone }
+        ArenaEstimator { rules, params, tracks, obstacles, drone, anon: None }
+    }
+
+    /// An estimator of anonymous camera frames ([`ArenaEstimator::on_camera_frame`]): its
+    /// tracks are born from the detections.
+    pub fn anonymous(rules: Rules, params: EstimatorParams) -> ArenaEstimator {
+        let mut est = ArenaEstimator::new(rules, params);
+        est.tracks.clear();
+        est.anon = Some(tracker::Tracker::default());
+        est
+    }
+
+    /// Whether this estimator tracks anonymous camera frames.
+    pub fn is_anonymous(&self) -> bool {
+        self.anon.is_some()
     }
 
     pub fn rules(&self) -> &Rules {
@@ -286,6 +372,9 @@ impl ArenaEstimator {
         finite("detection x", d.pos.x)?;
         finite("detection y", d.pos.y)?;
         finite("detection heading", d.heading)?;
+        if self.anon.is_some() {
+            return Err(EstimatorError::MixedSensing { id: d.id });
+        }
         let count = self.tracks.len();
         let rules = &self.rules;
         let params = &self.params;
@@ -300,6 +389,7 @@ impl ArenaEstimator {
             track.last_measurement = Some((d.t, d.heading));
             track.heading_before_turn = d.heading;
             track.phase_var = if own_clocks(rr, params) { params.phase_sigma_initial * params.phase_sigma_initial } else { 0.0 };
+            track.cov = Matrix3::from_diagonal(&Vector3::new(params.oracle_sigma_pos.powi(2), params.oracle_sigma_pos.powi(2), params.oracle_sigma_heading.powi(2)));
             return Ok(());
         }
         if d.t < track.t_model {
@@ -328,7 +418,10 @@ impl ArenaEstimator {
         const STILL_FRAMES: u32 = 3;
         let rotating = rate.abs() > params.turn_rate_fraction * rr.turn_rate();
         track.still = if model.is_turning() && !rotating { track.still + 1 } else { 0 };
-        if innovation.abs() <= params.heading_gate && track.still < STILL_FRAMES {
+        let blended = innovation.abs() <= params.heading_gate && track.still < STILL_FRAMES;
+        track.fixed_gain_update(params, if blended { params.heading_gain } else { 1.0 });
+        let model = track.model.as_mut().expect("checked above");
+        if blended {
             model.set_heading(h_pred + params.heading_gain * innovation);
         } else {
             // The model missed a turn (an action, a bump, the timer), a turn ended early, or a
@@ -412,7 +505,7 @@ impl ArenaEstimator {
     /// showed that contact, the target's model takes the action now.
     pub fn on_action_accomplished(&mut self, target: u32, action: Action, t: f64) {
         let (rules, params) = (&self.rules, &self.params);
-        let Some(track) = self.tracks.get_mut(target as usize) else { return };
+        let Some(track) = self.tracks.iter_mut().find(|tr| tr.id == target) else { return };
         if !t.is_finite() || action == Action::None {
             return;
         }
@@ -431,12 +524,15 @@ impl ArenaEstimator {
         let rr = &rules.robots;
         let timeout = params.missing_timeout;
         let mut robots = Vec::with_capacity(self.tracks.len());
-        for (id, track) in self.tracks.iter_mut().enumerate() {
+        let anonymous = self.anon.is_some();
+        for track in self.tracks.iter_mut() {
             track.advance(rules, params, t);
             let Some(model) = track.model.as_mut() else {
                 continue;
             };
-            if model.status.in_arena() && t - track.last_seen > timeout {
+            // A camera does not see most of the arena: an unseen track is not gone (the
+            // tracker decides that from the footprints).
+            if !anonymous && model.status.in_arena() && t - track.last_seen > timeout {
                 // Unseen: it left. By the edge it was closest to.
                 let p = model.pos;
                 let size = rules.arena.size;
@@ -445,8 +541,9 @@ impl ArenaEstimator {
                 model.turns.clear();
             }
             let turn_remaining: f64 = model.turns.rotations().iter().map(|r| r.remaining * r.direction * rr.turn_rate()).sum();
+            let c = &track.cov;
             robots.push(RobotEstimate {
-                id: id as u32,
+                id: track.id,
                 pos: model.pos,
                 heading: model.heading(),
                 turning: model.is_turning(),
@@ -455,6 +552,8 @@ impl ArenaEstimator {
                 time_in_period_sigma: track.phase_var.sqrt(),
                 status: model.status,
                 last_seen: track.last_seen,
+                position_covariance: [c[(0, 0)], c[(0, 1)], c[(1, 1)]],
+                heading_sigma: c[(2, 2)].max(0.0).sqrt(),
             });
         }
         let (or, ar) = (&rules.obstacles, &rules.arena);

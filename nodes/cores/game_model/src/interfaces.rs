@@ -57,6 +57,61 @@ pub struct ObstacleDetection {
 }
 
 /// The drone's state (odometry).
+/// What a detection is of, as the image tells.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DetectionClass {
+    /// A ground robot (a target): all look alike.
+    Target,
+    /// An obstacle robot (it has a pole).
+    Obstacle,
+}
+
+/// One anonymous detection: where on the floor, of what class, by which camera, with the
+/// standard deviation of its position noise (what a detector would report as its
+/// uncertainty).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Detection {
+    pub t: f64,
+    pub pos: Vector2<f64>,
+    pub class: DetectionClass,
+    pub camera: u8,
+    pub sigma: f64,
+}
+
+/// The floor a camera saw in one frame: its image corners' rays on the plane of the robots'
+/// tops (a quadrilateral in the arena frame, m). A tracker counts a track it predicts inside
+/// one and got no detection for as missed there.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CameraFootprint {
+    pub corners: [Vector2<f64>; 4],
+}
+
+impl CameraFootprint {
+    /// Whether `p` is inside the quadrilateral by at least `margin` (negative: outside by at
+    /// most that), for a convex footprint with its corners in either order.
+    pub fn contains(&self, p: &Vector2<f64>, margin: f64) -> bool {
+        let c = &self.corners;
+        let area2: f64 = (0..4).map(|i| c[i].perp(&c[(i + 1) % 4])).sum();
+        let sign = if area2 >= 0.0 { 1.0 } else { -1.0 };
+        (0..4).all(|i| {
+            let (a, b) = (c[i], c[(i + 1) % 4]);
+            let edge = b - a;
+            let len = edge.norm();
+            len > 0.0 && sign * edge.perp(&(p - a)) / len >= margin
+        })
+    }
+}
+
+/// One camera frame as the tracker takes it: the anonymous detections and the floor each
+/// camera saw.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct CameraFrame {
+    pub t: f64,
+    pub detections: Vec<Detection>,
+    pub footprints: Vec<CameraFootprint>,
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DroneState {
     pub t: f64,
@@ -100,6 +155,19 @@ pub struct RobotEstimate {
     pub status: RobotStatus,
     /// Game time of the last detection, s.
     pub last_seen: f64,
+    /// Position covariance, m^2: xx, xy, yy.
+    pub position_covariance: [f64; 3],
+    /// Standard deviation of the heading, rad.
+    pub heading_sigma: f64,
+}
+
+impl RobotEstimate {
+    /// The position's standard deviation along its worst axis, m.
+    pub fn position_sigma(&self) -> f64 {
+        let [xx, xy, yy] = self.position_covariance;
+        let mean = (xx + yy) / 2.0;
+        (mean + ((xx - yy).powi(2) / 4.0 + xy * xy).sqrt()).max(0.0).sqrt()
+    }
 }
 
 impl RobotEstimate {
@@ -159,11 +227,19 @@ pub struct Decision {
     pub predicted_delay: f64,
     /// Expected reward of the choice (LUT value, or the rollout's estimate), m.
     pub expected_reward: f64,
+    /// A search flight over this point (camera sensing, issue 20): no target, no action.
+    #[serde(default)]
+    pub search: Option<Vector2<f64>>,
 }
 
 impl Decision {
     pub fn wait(t: f64) -> Decision {
-        Decision { t, target: None, action: Action::None, predicted_delay: 0.0, expected_reward: 0.0 }
+        Decision { t, target: None, action: Action::None, predicted_delay: 0.0, expected_reward: 0.0, search: None }
+    }
+
+    /// Act on `target` with `action`.
+    pub fn act(t: f64, target: u32, action: Action, predicted_delay: f64, expected_reward: f64) -> Decision {
+        Decision { t, target: Some(target), action, predicted_delay, expected_reward, search: None }
     }
     /// The time the action is due: t^k + t_a-hat.
     pub fn due_time(&self) -> f64 {

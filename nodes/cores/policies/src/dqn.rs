@@ -281,7 +281,7 @@ impl Policy for DqnPolicy {
         match action_of(k, n) {
             Some((target, action)) => {
                 let delay = arena.robot(target).map_or(self.meta.predictor.predict(0.0, action), |r| self.meta.predictor.predict_in(&self.rules, arena, r, action));
-                Decision { t: arena.t, target: Some(target), action, predicted_delay: delay, expected_reward: f64::from(q[k]) }
+                Decision::act(arena.t, target, action, delay, f64::from(q[k]))
             }
             None => Decision { expected_reward: f64::from(q[k]), ..Decision::wait(arena.t) },
         }
@@ -305,7 +305,7 @@ mod tests {
 
     fn arena(rules: &Rules) -> ArenaEstimate {
         let robots = (0..rules.robots.count as u32)
-            .map(|i| RobotEstimate { id: i, pos: Vector2::new(1.0 + i as f64, 2.0 * i as f64), heading: 0.5 * i as f64, turning: false, turn_remaining: 0.0, time_in_period: 0.0, time_in_period_sigma: 0.0, status: if i == 3 { RobotStatus::Herded } else { RobotStatus::Active }, last_seen: 0.0 })
+            .map(|i| RobotEstimate { id: i, pos: Vector2::new(1.0 + i as f64, 2.0 * i as f64), heading: 0.5 * i as f64, turning: false, turn_remaining: 0.0, time_in_period: 0.0, time_in_period_sigma: 0.0, status: if i == 3 { RobotStatus::Herded } else { RobotStatus::Active }, last_seen: 0.0, position_covariance: [0.0; 3], heading_sigma: 0.0 })
             .collect();
         ArenaEstimate { t: 25.0, robots, obstacles: vec![], drone: DroneState { t: 25.0, pos: Vector3::new(4.0, 6.0, 1.0), vel: Vector3::zeros(), yaw: 0.0 } }
     }

@@ -173,6 +173,7 @@ impl Policy for PaperLutPolicy {
                             None => self.lut.predictor().predict(d, action),
                         },
                         expected_reward: v,
+                        search: None,
                     };
                 }
             }
@@ -352,7 +353,7 @@ impl Policy for RolloutPolicy {
                 let rate = gain / (delay + self.params.overhead_s);
                 if rate > best_rate {
                     best_rate = rate;
-                    best = Decision { t: arena.t, target: Some(r.id), action, predicted_delay: delay, expected_reward: gain };
+                    best = Decision::act(arena.t, r.id, action, delay, gain);
                 }
             }
         }
@@ -372,7 +373,7 @@ mod tests {
 
     /// The arena at game time `t` with one robot at (x, y) heading `heading`.
     fn arena(rules: &Rules, t: f64, x: f64, y: f64, heading: f64, obstacles: Vec<ObstacleEstimate>) -> ArenaEstimate {
-        let robot = RobotEstimate { id: 0, pos: Vector2::new(x, y), heading, turning: false, turn_remaining: 0.0, time_in_period: rules.time_in_period(t), time_in_period_sigma: 0.0, status: RobotStatus::Active, last_seen: t };
+        let robot = RobotEstimate { id: 0, pos: Vector2::new(x, y), heading, turning: false, turn_remaining: 0.0, time_in_period: rules.time_in_period(t), time_in_period_sigma: 0.0, status: RobotStatus::Active, last_seen: t, position_covariance: [0.0; 3], heading_sigma: 0.0 };
         ArenaEstimate { t, robots: vec![robot], obstacles, drone: DroneState { t, pos: Vector3::new(x, y + 3.0, 1.6), vel: Vector3::zeros(), yaw: 0.0 } }
     }
 

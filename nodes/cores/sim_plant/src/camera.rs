@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 
 use game_model::rng::{stream, SimRng, Stream};
 use game_model::Rules;
+pub use game_model::{CameraFootprint, CameraFrame, Detection, DetectionClass};
 
 /// One camera on the drone.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -65,8 +66,8 @@ impl Default for CameraParams {
 
 impl CameraParams {
     pub fn validate(&self) -> Result<(), String> {
-        if self.cameras.is_empty() {
-            return Err("camera.cameras: at least one camera".into());
+        if self.cameras.is_empty() || self.cameras.len() > 16 {
+            return Err(format!("camera.cameras: 1 to 16 cameras (got {})", self.cameras.len()));
         }
         for (i, c) in self.cameras.iter().enumerate() {
             if c.position.iter().chain([&c.tilt_deg, &c.pan_deg]).any(|x| !x.is_finite()) {
@@ -91,28 +92,6 @@ impl CameraParams {
         }
         Ok(())
     }
-}
-
-/// What a detection is of, as the image tells.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum DetectionClass {
-    /// A ground robot (a target): all look alike.
-    Target,
-    /// An obstacle robot (it has a pole).
-    Obstacle,
-}
-
-/// One anonymous detection: where on the floor, of what class, by which camera, with the
-/// standard deviation of its position noise (what a detector would report as its
-/// uncertainty).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub struct Detection {
-    pub t: f64,
-    pub pos: Vector2<f64>,
-    pub class: DetectionClass,
-    pub camera: usize,
-    pub sigma: f64,
 }
 
 /// A robot as the camera model sees it: where, how tall, of what class.
@@ -176,6 +155,14 @@ impl CameraSensor {
         out
     }
 
+    /// A whole frame: what [`CameraSensor::observe`] detects, and each camera's footprint
+    /// on the plane of the robots' tops.
+    pub fn frame(&mut self, rules: &Rules, t: f64, drone_pos: &Vector3<f64>, attitude: &UnitQuaternion<f64>, seen: &[Seen]) -> CameraFrame {
+        let detections = self.observe(rules, t, drone_pos, attitude, seen);
+        let footprints = (0..self.params.cameras.len()).map(|i| CameraFootprint { corners: self.footprint(i, drone_pos, attitude, rules.robots.height) }).collect();
+        CameraFrame { t, detections, footprints }
+    }
+
     /// Whether the line of sight from the camera at `c` to the point `p` passes through an
     /// obstacle robot's body (a cylinder of its body radius up to its pole's height), other
     /// than one standing at `p` itself.
@@ -221,7 +208,7 @@ impl CameraSensor {
                 let sigma = p.sigma_at_1m * range * (1.0 + p.edge_growth * uv.norm_squared() / 2.0);
                 let n = Normal::new(0.0, sigma.max(0.0)).expect("sigma >= 0");
                 let pos = s.pos + Vector2::new(n.sample(&mut self.rng), n.sample(&mut self.rng));
-                out.push(Detection { t, pos, class: s.class, camera: i, sigma });
+                out.push(Detection { t, pos, class: s.class, camera: i as u8, sigma });
             }
             if p.false_positives > 0.0 {
                 let k = Poisson::new(p.false_positives).expect("a positive mean").sample(&mut self.rng) as usize;
@@ -238,7 +225,7 @@ impl CameraSensor {
                         r2 = 1.0 - r2;
                     }
                     let pos = p0 + (p1 - p0) * r1 + (p2 - p0) * r2;
-                    out.push(Detection { t, pos, class: DetectionClass::Target, camera: i, sigma: p.sigma_at_1m * (c.z - rules.robots.height).max(0.1) });
+                    out.push(Detection { t, pos, class: DetectionClass::Target, camera: i as u8, sigma: p.sigma_at_1m * (c.z - rules.robots.height).max(0.1) });
                 }
             }
         }
@@ -340,6 +327,8 @@ mod tests {
         p.cameras[0].hfov_deg = 180.0;
         assert!(p.validate().unwrap_err().contains("hfov_deg"));
         assert!(CameraParams { detection_probability: 1.5, ..CameraParams::default() }.validate().unwrap_err().contains("detection_probability"));
-        assert!(CameraParams { cameras: vec![], ..CameraParams::default() }.validate().unwrap_err().contains("at least one"));
+        assert!(CameraParams { cameras: vec![], ..CameraParams::default() }.validate().unwrap_err().contains("1 to 16 cameras"));
+        let many = CameraParams { cameras: vec![CameraParams::default().cameras[0].clone(); 17], ..CameraParams::default() };
+        assert!(many.validate().unwrap_err().contains("got 17"));
     }
 }

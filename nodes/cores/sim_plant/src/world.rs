@@ -170,6 +170,8 @@ impl World {
                     time_in_period_sigma: 0.0,
                     status: r.status,
                     last_seen: self.t,
+                    position_covariance: [0.0; 3],
+                    heading_sigma: 0.0,
                 })
                 .collect(),
             obstacles: self.obstacles.iter().map(|o| game_model::ObstacleEstimate { id: o.id as u32, pos: o.position(or, ar), vel: o.velocity(or) }).collect(),

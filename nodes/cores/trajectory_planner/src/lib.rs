@@ -652,7 +652,7 @@ mod tests {
         let mut planner = ThreePhasePlanner::new(rules.clone(), params.clone(), DT);
         let mut est = arena_like(&rules);
         planner
-            .set_decision(&Decision { t: t0, target: Some(0), action, predicted_delay: hold_delay.unwrap_or(0.0), expected_reward: 0.0 })
+            .set_decision(&Decision { t: t0, target: Some(0), action, predicted_delay: hold_delay.unwrap_or(0.0), expected_reward: 0.0, search: None })
             .unwrap();
         let mut events = vec![];
         loop {
@@ -719,6 +719,8 @@ mod tests {
                         time_in_period_sigma: 0.0,
                         status: RobotStatus::Active,
                         last_seen: t,
+                        position_covariance: [0.0; 3],
+                        heading_sigma: 0.0,
                     }],
                     obstacles: vec![],
                     drone: self.drone.unwrap(),
@@ -794,7 +796,7 @@ mod tests {
             }
             let mut world = World::from_parts(rules.clone(), t0, vec![robot], obstacles, drone);
             let mut planner = ThreePhasePlanner::new(rules.clone(), params.clone(), DT);
-            planner.set_decision(&Decision { t: t0, target: Some(0), action: Action::Top, predicted_delay: 0.0, expected_reward: 0.0 }).unwrap();
+            planner.set_decision(&Decision { t: t0, target: Some(0), action: Action::Top, predicted_delay: 0.0, expected_reward: 0.0, search: None }).unwrap();
             loop {
                 let arena = world.truth();
                 let (sp, status) = planner.tick(world.t, &arena.drone, &arena);
@@ -822,12 +824,12 @@ mod tests {
         let rules = Rules::iarc();
         let r1 = rules.head_touch_radius();
         let planner = ThreePhasePlanner::new(rules.clone(), PlannerParams::default(), DT);
-        let d = Decision { t: 30.0, target: Some(0), action: Action::Head, predicted_delay: 5.0, expected_reward: 1.0 };
+        let d = Decision { t: 30.0, target: Some(0), action: Action::Head, predicted_delay: 5.0, expected_reward: 1.0, search: None };
         let mut a = ActiveAction { decision: d, target: 0, phase: FlightPhase::Approach, phase_started: 33.0, durations: [0.0; 3], pid: Pid::default(), landing: None, hold_started: None, hold: 0.0, turn_before: Some(0.0) };
         let drone = Vector2::new(10.0, 10.0);
         // The robot came from the west, heading east; its front met the drone at R1 and it has
         // started its reversal (clockwise: -pi to go), 8 s into its period.
-        let base = RobotEstimate { id: 0, pos: Vector2::new(10.0 - r1, 10.0), heading: 0.0, turning: true, turn_remaining: -std::f64::consts::PI, time_in_period: 8.0, time_in_period_sigma: 0.1, status: RobotStatus::Active, last_seen: 35.0 };
+        let base = RobotEstimate { id: 0, pos: Vector2::new(10.0 - r1, 10.0), heading: 0.0, turning: true, turn_remaining: -std::f64::consts::PI, time_in_period: 8.0, time_in_period_sigma: 0.1, status: RobotStatus::Active, last_seen: 35.0, position_covariance: [0.0; 3], heading_sigma: 0.0 };
         let made = |e: &RobotEstimate, a: &ActiveAction| planner.head_contact(35.0, drone, e, a, 35.0);
         assert!(made(&base, &a), "the block");
         // 1 m short of the drone: a reversal, but not at the drone.
@@ -850,7 +852,7 @@ mod tests {
     #[test]
     fn bad_decisions_are_rejected() {
         let mut p = ThreePhasePlanner::new(Rules::paper(), PlannerParams::default(), DT);
-        let bad = Decision { t: 0.0, target: Some(77), action: Action::Top, predicted_delay: 1.0, expected_reward: 0.0 };
+        let bad = Decision { t: 0.0, target: Some(77), action: Action::Top, predicted_delay: 1.0, expected_reward: 0.0, search: None };
         assert_eq!(p.set_decision(&bad), Err(PlannerError::UnknownTarget(77)));
         let nan = Decision { predicted_delay: f64::NAN, target: Some(1), ..bad };
         assert!(p.set_decision(&nan).is_err());
