@@ -12,4 +12,4 @@ uint8 action
 float64 predicted_delay  # [s] t_a-hat, from header.stamp to the action
 float64 expected_reward  # [m] LUT value or rollout estimate (a change of mean y)
 string policy
-geometry_msgs/Point search_point  # [m] map: where a search flies (ACTION_SEARCH only)
+geometry_msgs/Point search_point  # [m] map: where a search flies, z its altitude (ACTION_SEARCH only)

@@ -136,8 +136,7 @@ pub fn odometry_msg(s: &DroneState) -> Odometry {
 pub fn odometry_msg_with_attitude(s: &DroneState, attitude: &UnitQuaternion<f64>, rates: &Vector3<f64>) -> Odometry {
     let mut m = Odometry { header: Header { stamp: time_of(s.t), frame_id: ODOM_FRAME.into() }, child_frame_id: BASE_FRAME.into(), ..Odometry::default() };
     m.pose.pose.position = Point { x: s.pos.x, y: s.pos.y, z: s.pos.z };
-    let q = attitude.coords;
-    m.pose.pose.orientation = Quaternion { x: q.x, y: q.y, z: q.z, w: q.w };
+    m.pose.pose.orientation = quaternion_msg(attitude);
     let v = attitude.inverse_transform_vector(&s.vel);
     m.twist.twist.linear = MVector3 { x: v.x, y: v.y, z: v.z };
     m.twist.twist.angular = MVector3 { x: rates.x, y: rates.y, z: rates.z };
@@ -194,6 +193,12 @@ pub fn arena_msg(a: &ArenaEstimate) -> sm::ArenaState {
         drone_yaw: a.drone.yaw,
         drone_orientation: yaw_quaternion(a.drone.yaw),
     }
+}
+
+/// A rotation as a message's quaternion.
+pub fn quaternion_msg(attitude: &UnitQuaternion<f64>) -> Quaternion {
+    let q = attitude.coords;
+    Quaternion { x: q.x, y: q.y, z: q.z, w: q.w }
 }
 
 /// The attitude of a level body with `yaw`.
@@ -317,7 +322,7 @@ pub fn decision_msg(d: &Decision, policy: &str) -> sm::Decision {
         predicted_delay: d.predicted_delay,
         expected_reward: d.expected_reward,
         policy: policy.into(),
-        search_point: d.search.map_or_else(Point::default, |p| Point { x: p.x, y: p.y, z: 0.0 }),
+        search_point: d.search.map_or_else(Point::default, |p| Point { x: p.x, y: p.y, z: p.z }),
     }
 }
 
@@ -327,7 +332,7 @@ pub fn decision_from(m: &sm::Decision) -> Result<Decision, ConvertError> {
         if m.has_target {
             return Err(ConvertError::BadCode { msg: M, field: "action (a search has no target)", code: m.action });
         }
-        Some(Vector2::new(finite(M, "search_point.x", m.search_point.x)?, finite(M, "search_point.y", m.search_point.y)?))
+        Some(Vector3::new(finite(M, "search_point.x", m.search_point.x)?, finite(M, "search_point.y", m.search_point.y)?, finite(M, "search_point.z", m.search_point.z)?))
     } else {
         None
     };

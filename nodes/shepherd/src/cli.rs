@@ -434,14 +434,22 @@ pub struct TuneArgs {
     /// `mppi` group, e.g. `--tune planner.mppi.samples=256`).
     #[arg(long, value_name = "MODE")]
     pub cruise: Option<String>,
+    /// The sensing: `oracle` (every robot, with its id, the paper's; the default) or
+    /// `camera` (a downward camera on the drone: robots in its footprint only, anonymous,
+    /// tracked by the estimator; its settings are the sensor's `camera` group, e.g.
+    /// `--tune camera.detection_probability=0.8`).
+    #[arg(long, value_name = "MODEL")]
+    pub sensor: Option<String>,
 }
 
 impl TuneArgs {
-    /// The settings in order: the vehicle model and the cruise first, then each `--tune`.
+    /// The settings in order: the vehicle model, the cruise and the sensing first, then
+    /// each `--tune`.
     pub fn settings(&self) -> Vec<String> {
         let vehicle = self.vehicle.iter().map(|v| format!("vehicle_model={v}"));
         let cruise = self.cruise.iter().map(|c| format!("planner.cruise={c}"));
-        vehicle.chain(cruise).chain(self.tune.iter().cloned()).collect()
+        let sensor = self.sensor.iter().map(|s| format!("sensor_model={s}"));
+        vehicle.chain(cruise).chain(sensor).chain(self.tune.iter().cloned()).collect()
     }
     /// The game's configuration for `rules`, with these settings.
     pub fn config(&self, rules: game_model::Rules) -> Result<sim_harness::LoopConfig, sim_harness::tune::TuneError> {

@@ -36,6 +36,8 @@ pub struct EpisodeReport {
     pub action_stats: sim_harness::actions::ActionStats,
     /// The decider's estimates of its targets against the truth.
     pub estimate_stats: sim_harness::game::EstimateStats,
+    /// The estimator's tracks against the robots in the arena (MOTA, IDF1, switches, RMSE).
+    pub tracking: sim_harness::tracking::TrackerMetrics,
     pub sim_time_s: f64,
     /// Final true state of every robot: x, y, heading, status code.
     pub final_robots: Vec<[f64; 4]>,
@@ -61,6 +63,8 @@ pub struct SimReport {
     /// The plant's vehicle model and the planner's cruise.
     pub vehicle: sim_plant::VehicleModelName,
     pub cruise: trajectory_planner::CruiseMode,
+    /// The sensing (the sensor node's `sensor_model`).
+    pub sensor: game_model::SensorModel,
     pub episodes: Vec<EpisodeReport>,
     pub summary: Summary,
     /// Stopped by SIGINT: `episodes` holds those that finished.
@@ -87,6 +91,7 @@ impl From<&TimedEpisode> for EpisodeReport {
             failed_actions: r.failed,
             action_stats: r.action_stats,
             estimate_stats: r.estimate_stats,
+            tracking: r.tracking,
             sim_time_s: r.sim_time,
             final_robots: r.final_robots.clone(),
         }
@@ -195,6 +200,7 @@ fn report(a: &SimArgs, cfg: &LoopConfig, spec: &PolicySpec, seeds: &[u64], eps: 
             policy: spec.name(),
             vehicle: cfg.nodes.sim_plant.vehicle_model,
             cruise: cfg.planner_params().cruise,
+            sensor: cfg.nodes.sim_sensor.sensor_model,
             episodes: eps.iter().map(EpisodeReport::from).collect(),
             summary,
             interrupted,
@@ -205,11 +211,12 @@ fn report(a: &SimArgs, cfg: &LoopConfig, spec: &PolicySpec, seeds: &[u64], eps: 
     }
     print_table(eps);
     println!(
-        "\n{} rules, policy {}, {} vehicle, {} cruise, {} execution: {} episode(s)\n  herded n_sum  mean {:.2} ± {:.2} (95 % CI)  min {}  max {}\n  driven d_sum  mean {:.1} ± {:.1} m (ideal 100 m)\n  lost {:.2}  stalled {:.2} per episode;  obstacle collisions {}{}\n  per game: held {:.1} s for due times, false reports {:.2} head / {:.2} top;  per action: predicted {:.2} s, flown {:.2} s\n  wall {:.2} s on {} threads;  one episode {:.3} s = {:.0}x real time",
+        "\n{} rules, policy {}, {} vehicle, {} cruise, {} sensor, {} execution: {} episode(s)\n  herded n_sum  mean {:.2} ± {:.2} (95 % CI)  min {}  max {}\n  driven d_sum  mean {:.1} ± {:.1} m (ideal 100 m)\n  lost {:.2}  stalled {:.2} per episode;  obstacle collisions {}{}\n  per game: held {:.1} s for due times, false reports {:.2} head / {:.2} top;  per action: predicted {:.2} s, flown {:.2} s\n  wall {:.2} s on {} threads;  one episode {:.3} s = {:.0}x real time",
         cfg.rules.describe(),
         spec.name(),
         cfg.nodes.sim_plant.vehicle_model.as_str(),
         cfg.planner_params().cruise.as_str(),
+        cfg.nodes.sim_sensor.sensor_model,
         cfg.execution,
         summary.episodes,
         summary.herded_mean,
@@ -232,6 +239,19 @@ fn report(a: &SimArgs, cfg: &LoopConfig, spec: &PolicySpec, seeds: &[u64], eps: 
         timing.wall_s_per_episode,
         timing.times_real_time
     );
+    if cfg.execution == sim_harness::Execution::ClosedLoop {
+        let t = sim_harness::tracking::pooled(eps.iter().map(|e| &e.result.tracking));
+        println!(
+            "  tracking (within {:.1} m, every sensor step): MOTA {:.3}  IDF1 {:.3}  id switches {:.1} per game  misses {:.1} %  false tracks {:.1} %  position RMSE {:.3} m",
+            t.threshold_m,
+            t.mota,
+            t.idf1,
+            t.id_switches as f64 / eps.len().max(1) as f64,
+            100.0 * t.misses as f64 / t.ground_truth.max(1) as f64,
+            100.0 * t.false_positives as f64 / t.ground_truth.max(1) as f64,
+            t.position_rmse_m
+        );
+    }
     Ok(())
 }
 

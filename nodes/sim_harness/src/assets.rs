@@ -25,6 +25,8 @@ pub enum BuildError {
     Write { path: PathBuf, source: std::io::Error },
     #[error(transparent)]
     Rules(#[from] pipeline::rules::RulesLoadError),
+    #[error("the action-delay fit flew {failures} flights and none accomplished its action: no predictor to cache")]
+    NoFlights { failures: usize },
     #[error("the dqn policy needs weights (--dqn FILE), from `shepherd dqn train --preset {0} --out FILE`; they are never made on the fly")]
     NoWeights(game_model::PresetName),
 }
@@ -169,7 +171,10 @@ pub fn cached_predictor(cfg: &LoopConfig) -> Result<PathBuf, BuildError> {
     let path = cache_dir().join(format!("delay-{}-{vehicle}{key}-n{DEFAULT_FIT_FLIGHTS}.json", cfg.rules.preset));
     if PredictorFile::load(&path, &cfg.rules).is_err() {
         log::info!("fitting the action-delay predictor for the '{}' rules ({} flights)", cfg.rules.preset, 2 * DEFAULT_FIT_FLIGHTS);
-        let (file, _) = fit_predictor(cfg, DEFAULT_FIT_FLIGHTS, 1);
+        let (file, report) = fit_predictor(cfg, DEFAULT_FIT_FLIGHTS, 1);
+        if report.flights_fit == 0 {
+            return Err(BuildError::NoFlights { failures: report.failures });
+        }
         write_json(&path, &file)?;
     }
     Ok(path)

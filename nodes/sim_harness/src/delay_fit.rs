@@ -345,6 +345,9 @@ const DETOUR_SLOPE_MAX: f64 = 10.0;
 /// fitting flights (eq. 25: the prediction must not be shorter than the real delay) and a
 /// clear path is not charged for the obstacle robots' detours.
 pub fn fit(cfg: &LoopConfig, flights: usize, seed: u64, options: FitOptions) -> FitReport {
+    // The delay is the flight's: it is flown with the oracle's ids (a flight names its
+    // target by the game's robot number), whatever sensing the games use.
+    let cfg = &cfg.with_sensor(game_model::SensorModel::Oracle);
     let run = |base: u64| -> (Vec<DelaySample>, usize) {
         let all: Vec<Option<DelaySample>> = (0..flights as u64).into_par_iter().map(|i| measure_one(cfg, seed, base + i)).collect();
         let failures = all.iter().filter(|s| s.is_none()).count();

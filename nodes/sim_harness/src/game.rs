@@ -136,6 +136,16 @@ pub struct LoopConfig {
 }
 
 impl LoopConfig {
+    /// The same game with `sensor` as the sensing (on the sensor, the estimator and the
+    /// decider, as `--tune sensor_model=` sets it).
+    pub fn with_sensor(&self, sensor: game_model::SensorModel) -> LoopConfig {
+        let mut c = self.clone();
+        c.nodes.sim_sensor.sensor_model = sensor;
+        c.nodes.arena_estimator.sensor_model = sensor;
+        c.nodes.decider.sensor_model = sensor;
+        c
+    }
+
     /// The nodes' defaults, playing by `rules`.
     pub fn new(rules: Rules) -> LoopConfig {
         LoopConfig { rules, nodes: SetParams::default(), execution: Execution::ClosedLoop }
@@ -180,7 +190,7 @@ impl LoopConfig {
 
     /// The sensor of a game whose first step is stamped `start_ns`, its noise seeded with `seed`.
     pub fn sensor(&self, seed: u64, start_ns: i64) -> SensorStepper {
-        SensorStepper::for_game(&self.nodes.sim_sensor, seed, start_ns)
+        SensorStepper::for_game(&self.nodes.sim_sensor, &self.rules, seed, start_ns)
     }
 
     /// The estimator, for a game played by `rules` whose first step is stamped `start_ns`.
@@ -222,6 +232,22 @@ pub struct StepRecord {
     pub events: Vec<GameEvent>,
     /// For each decision on a robot: what the decider believed of it against the truth.
     pub checks: Vec<DecisionCheck>,
+    /// Ground truth of a sensor step and the estimate of the same step.
+    pub tracking: Vec<(sm::ArenaState, sm::ArenaState)>,
+}
+
+/// The robot in the arena nearest (x, y), within `within` m.
+fn nearest_robot(world: &World, x: f64, y: f64, within: f64) -> Option<u8> {
+    let p = nalgebra::Vector2::new(x, y);
+    world
+        .robots
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.status == game_model::RobotStatus::Active)
+        .map(|(i, r)| (i, (r.pos - p).norm()))
+        .filter(|(_, d)| *d < within)
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(i, _)| i as u8)
 }
 
 /// The estimate a decision was made on, against the truth at that step, for its target.
@@ -276,7 +302,7 @@ impl<D: Stepper> NodeSet<D> {
     pub fn new(plant: PlantStepper, sensor: SensorStepper, estimator: EstimatorStepper, decider: D, planner: PlannerStepper) -> Self {
         let (mut plant, mut sensor, mut estimator, mut decider, mut planner) = (Member::new(plant), Member::new(sensor), Member::new(estimator), Member::new(decider), Member::new(planner));
         // What the game records of each step is read off the wiring.
-        let taps = [topics::DECISION.name, topics::PLANNER_STATUS.name, topics::ARENA_STATE.name];
+        let taps = [topics::DECISION.name, topics::PLANNER_STATUS.name, topics::ARENA_STATE.name, topics::GROUND_TRUTH.name];
         let wiring = Wiring::new(&mut [&mut plant as &mut dyn Routed, &mut sensor, &mut estimator, &mut decider, &mut planner], &taps).expect("the node set's port tables agree on their topics' types");
         NodeSet { plant, sensor, estimator, decider, planner, wiring }
     }
@@ -295,6 +321,7 @@ impl<D: Stepper> NodeSet<D> {
         rec.statuses.clear();
         rec.events.clear();
         rec.checks.clear();
+        rec.tracking.clear();
         self.wiring.begin(&mut members!(self));
         self.plant.stepper.emit();
         self.wiring.settle(&mut members!(self)).map_err(|e| match e {
@@ -303,14 +330,29 @@ impl<D: Stepper> NodeSet<D> {
         })?;
         let states = self.wiring.published(&topics::ARENA_STATE);
         let world = self.plant.stepper.world();
+        let anonymous = self.estimator.stepper.is_anonymous();
         for d in self.wiring.published(&topics::DECISION) {
             let s = states.iter().find(|s| s.header.stamp == d.header.stamp);
+            let mut d = d.clone();
             if let (true, Some(s)) = (d.has_target, s) {
-                if let (Some(est), Some(truth)) = (s.robots.iter().find(|r| r.id == d.target), world.robots.get(usize::from(d.target))) {
-                    rec.checks.push(DecisionCheck::of(&world.rules, &pipeline::convert::robot_of_checked(est), truth, world.t));
+                let est = s.robots.iter().find(|r| r.id == d.target);
+                // A track's id is not the robot's: the track is of the robot in the arena
+                // nearest it (within a metre), and the record names that robot.
+                let truth_id = if anonymous { est.and_then(|e| nearest_robot(world, e.x, e.y, 1.0)) } else { Some(d.target) };
+                if let (Some(est), Some(id)) = (est, truth_id) {
+                    rec.checks.push(DecisionCheck::of(&world.rules, &pipeline::convert::robot_of_checked(est), &world.robots[usize::from(id)], world.t));
+                }
+                if anonymous {
+                    // Unmatched: a number no robot has, so that no contact counts for it.
+                    d.target = truth_id.unwrap_or(u8::MAX);
                 }
             }
-            rec.decisions.push(d.clone());
+            rec.decisions.push(d);
+        }
+        for truth in self.wiring.published(&topics::GROUND_TRUTH) {
+            if let Some(s) = states.iter().find(|s| s.header.stamp == truth.header.stamp) {
+                rec.tracking.push((truth.clone(), s.clone()));
+            }
         }
         rec.statuses.extend_from_slice(self.wiring.published(&topics::PLANNER_STATUS));
         if !self.plant.stepper.has_setpoint() {
@@ -406,6 +448,8 @@ pub struct EpisodeResult {
     pub action_stats: ActionStats,
     /// What the decider believed of its targets against the truth.
     pub estimate_stats: EstimateStats,
+    /// The estimator's tracks against the robots in the arena, at every sensor step.
+    pub tracking: crate::tracking::TrackerMetrics,
     /// Final true state of every robot: x, y, heading, status code.
     pub final_robots: Vec<[f64; 4]>,
 }
@@ -445,9 +489,13 @@ fn run_closed_loop(cfg: &LoopConfig, seed: u64, spec: &PolicySpec, mut trace: Op
     let mut step: u64 = 0;
     let mut rec = StepRecord::default();
     let mut checks = Vec::new();
+    let mut tracking = crate::tracking::TrackScorer::new(crate::tracking::MATCH_THRESHOLD_M);
     while !set.plant.stepper.finished() {
         set.step(&mut rec)?;
         checks.extend_from_slice(&rec.checks);
+        for (truth, est) in &rec.tracking {
+            tracking.frame_msgs(truth, est);
+        }
         for d in &rec.decisions {
             log.decision(d);
         }
@@ -485,6 +533,7 @@ fn run_closed_loop(cfg: &LoopConfig, seed: u64, spec: &PolicySpec, mut trace: Op
         top_actions: counts.top,
         action_stats,
         estimate_stats: EstimateStats::of(&checks),
+        tracking: tracking.finish(),
         final_robots: world.robots.iter().map(|r| [r.pos.x, r.pos.y, r.heading(), f64::from(r.status.code())]).collect(),
     })
 }

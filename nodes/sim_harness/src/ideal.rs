@@ -125,6 +125,8 @@ impl IdealGame {
             head_actions: head,
             top_actions: top,
             estimate_stats: EstimateStats::default(),
+            // The true state: nothing is tracked.
+            tracking: crate::tracking::TrackerMetrics::default(),
             action_stats: ActionStats::of(&self.records, |robot, action, from, to| crate::game::true_contact(world.events(), robot, action, from, to)),
             final_robots: world.robots.iter().map(|r| [r.pos.x, r.pos.y, r.heading(), f64::from(r.status.code())]).collect(),
         }

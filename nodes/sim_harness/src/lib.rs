@@ -14,6 +14,7 @@ pub mod game;
 pub mod ideal;
 pub mod plot;
 pub mod repro;
+pub mod tracking;
 pub mod tune;
 
 pub use game::{run_episode, EpisodeResult, Execution, LoopConfig, LoopError, NodeSet, Trace};

@@ -3,8 +3,9 @@
 //! every node of the set that has it (`control_rate_hz` on all five, `estimator.*` on the
 //! estimator), so that an ablation changes one thing and names it. The keys are the nodes'
 //! own parameter names, those an in-process game reads: the two clocks' rates, the groups
-//! `sensor`, `estimator`, `planner`, `rollout` and `quadrotor`, `wait_s` and the plant's
-//! `vehicle_model`; the rules have their own
+//! `sensor`, `estimator`, `planner`, `rollout`, `quadrotor`, `camera` and `search`, `wait_s`,
+//! the plant's `vehicle_model` and `sensor_model` (on the sensor, the estimator and the
+//! decider); the rules have their own
 //! `--set`, the policy and its assets `--policy` and its options.
 
 use node_runtime::RuntimeError;
@@ -13,7 +14,7 @@ use serde_json::Value;
 use crate::game::{LoopConfig, SetParams};
 
 /// The parameters (or groups) `--tune` may reach.
-const TUNABLE: [&str; 9] = ["control_rate_hz", "sensor_rate_hz", "sensor", "estimator", "planner", "rollout", "wait_s", "vehicle_model", "quadrotor"];
+const TUNABLE: [&str; 12] = ["control_rate_hz", "sensor_rate_hz", "sensor", "estimator", "planner", "rollout", "wait_s", "vehicle_model", "quadrotor", "sensor_model", "camera", "search"];
 
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum TuneError {

@@ -341,12 +341,32 @@ impl ArenaEstimator {
         ArenaEstimator { rules, params, tracks, obstacles, drone, anon: None }
     }
 
-    /// An estimator of anonymous camera frames ([`ArenaEstimator::on_camera_frame`]): its
-    /// tracks are born from the detections.
+    /// An estimator of anonymous camera frames ([`ArenaEstimator::on_camera_frame`]). The
+    /// game starts as its rules say (the robots evenly spaced on the start circle at the
+    /// arena's centre, facing outward, their clocks at 0): those are its first tracks,
+    /// numbered 0..n as the start order goes; later tracks are born from the detections.
     pub fn anonymous(rules: Rules, params: EstimatorParams) -> ArenaEstimator {
         let mut est = ArenaEstimator::new(rules, params);
         est.tracks.clear();
-        est.anon = Some(tracker::Tracker::default());
+        let rr = &est.rules.robots;
+        let n = rr.count;
+        let c = nalgebra::Vector2::new(est.rules.arena.size / 2.0, est.rules.arena.size / 2.0);
+        for i in 0..n {
+            let a = std::f64::consts::TAU * i as f64 / n as f64;
+            let pos = c + nalgebra::Vector2::new(a.cos(), a.sin()) * rr.start_radius;
+            let mut m = GroundRobot::natural(i, pos, a, 0.0, rr, game_model::rng::stream(0, game_model::rng::Stream::Scenario, 0)).noise_free();
+            m.status = RobotStatus::Active;
+            let mut track = Track::empty(i as u32);
+            track.model = Some(m);
+            track.heading_before_turn = a;
+            track.phase_var = if own_clocks(rr, &est.params) { est.params.phase_sigma_initial.powi(2) } else { 0.0 };
+            track.cov = Matrix3::from_diagonal(&Vector3::new(est.params.oracle_sigma_pos.powi(2), est.params.oracle_sigma_pos.powi(2), est.params.oracle_sigma_heading.powi(2)));
+            track.anon = Some(tracker::TrackLife::default());
+            est.tracks.push(track);
+        }
+        let mut tracker = tracker::Tracker::default();
+        tracker.next_id = n as u32 % 256;
+        est.anon = Some(tracker);
         est
     }
 

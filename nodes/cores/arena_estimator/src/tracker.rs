@@ -77,6 +77,9 @@ pub struct TrackerParams {
     /// Obstacle robots: a detection at most this far from an obstacle track's prediction
     /// is that obstacle robot's, m.
     pub obstacle_gate: f64,
+    /// A new track this near a confirmed track that lost its robot continues that track
+    /// (its id), m.
+    pub continuation_gate: f64,
 }
 
 impl Default for TrackerParams {
@@ -97,6 +100,7 @@ impl Default for TrackerParams {
             maneuver_frames: 3,
             phase_sigma_reacquired: 1.0,
             obstacle_gate: 1.0,
+            continuation_gate: 2.0,
         }
     }
 }
@@ -112,6 +116,7 @@ impl TrackerParams {
             ("tracker.fit_window_s", self.fit_window_s),
             ("tracker.maneuver_speed", self.maneuver_speed),
             ("tracker.obstacle_gate", self.obstacle_gate),
+            ("tracker.continuation_gate", self.continuation_gate),
         ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -157,7 +162,7 @@ pub(crate) struct Tracker {
     /// The time of the newest frame taken.
     t: Option<f64>,
     /// The next id to try (ids are the wire's u8: they wrap, skipping those in use).
-    next_id: u32,
+    pub(crate) next_id: u32,
 }
 
 /// Least-squares velocity of `points` and its standard deviation per axis (from the
@@ -221,10 +226,17 @@ impl ArenaEstimator {
                 self.obstacles[slot] = Some(ObstacleTrack { t, pos: pred + (obstacles[*j].pos - pred) * params.obstacle_gain });
             }
         }
-        for (j, d) in obstacles.iter().enumerate().filter(|(j, _)| !used[*j]) {
-            let _ = j;
-            if let Some(slot) = self.obstacles.iter_mut().find(|o| o.is_none()) {
-                *slot = Some(ObstacleTrack { t, pos: d.pos });
+        // A pole seen away from every prediction: an obstacle robot whose estimate has gone
+        // wrong (it stopped against a robot, or was not seen for long). It takes an empty
+        // slot, else the slot not updated this frame whose prediction is nearest.
+        for (_, d) in obstacles.iter().enumerate().filter(|(j, _)| !used[*j]) {
+            let slot = self.obstacles.iter().position(|o| o.is_none()).or_else(|| {
+                (0..self.obstacles.len())
+                    .filter(|&k| self.obstacles[k].is_some_and(|o| o.t < t))
+                    .min_by(|&a, &b| predicted[a].map_or(f64::INFINITY, |p| (p - d.pos).norm()).total_cmp(&predicted[b].map_or(f64::INFINITY, |p| (p - d.pos).norm())))
+            });
+            if let Some(k) = slot {
+                self.obstacles[k] = Some(ObstacleTrack { t, pos: d.pos });
             }
         }
 
@@ -315,12 +327,28 @@ impl ArenaEstimator {
             Some((v, sv, _)) if v.norm() > 0.5 * rr.speed => (v.y.atan2(v.x), (sv / v.norm()).powi(2).min(1.0)),
             _ => (0.0, std::f64::consts::PI.powi(2) / 3.0),
         };
+        // The same robot as a confirmed track that lost it (missed in view, or not seen
+        // lately) and predicts it near: that track goes on, with its id, from these
+        // detections (a new id would read as another robot: the planner's target gone).
+        let lost = self
+            .tracks
+            .iter()
+            .enumerate()
+            .filter(|(_, tr)| tr.model.as_ref().is_some_and(|m| m.status.in_arena()) && (tr.anon.as_ref().is_some_and(|l| l.misses > 0) || tr.last_seen < tt.hits[0].0 - 1e-9))
+            .map(|(k, tr)| (k, (tr.model.as_ref().expect("live").pos - pos).norm()))
+            .filter(|(_, d)| *d <= params.tracker.continuation_gate)
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(k, _)| k);
         let tracker = self.anon.as_mut().expect("anonymous");
-        let id = (0..256)
+        let continued = lost.map(|k| self.tracks.remove(k));
+        let id = continued.as_ref().map(|tr| tr.id).unwrap_or_else(|| {
+            let id = (0..256)
             .map(|k| (tracker.next_id + k) % 256)
             .find(|id| self.tracks.iter().all(|tr| tr.id != *id))
             .unwrap_or(tracker.next_id % 256);
-        tracker.next_id = (id + 1) % 256;
+            tracker.next_id = (id + 1) % 256;
+            id
+        });
         let mut m = GroundRobot::natural(id as usize, pos, heading, t, rr, game_model::rng::stream(0, game_model::rng::Stream::Scenario, 0)).noise_free();
         m.status = RobotStatus::Active;
         if fit.is_some_and(|(v, _, _)| v.norm() > 0.5 * rr.speed) {
@@ -564,17 +592,40 @@ mod tests {
         assert!(wrap_pi(got.heading - r.heading()).abs() < 0.3 && (got.pos - r.pos).norm() < 0.15, "{got:?} vs {:?} {}", r.pos, r.heading());
     }
 
+    /// The game starts as its rules say: the anonymous estimator's first tracks are the
+    /// start circle's robots, and they follow the world's robots unseen for the first
+    /// seconds (their motion is the rules', no detection needed).
+    #[test]
+    fn the_start_layout_is_the_first_tracks() {
+        let rules = Rules::iarc();
+        let rr = &rules.robots;
+        let mut est = ArenaEstimator::anonymous(rules.clone(), EstimatorParams::default());
+        // One second in: each robot has driven straight out from its start (no noise burst
+        // before 5 s, no reversal before 20 s).
+        let e = est.estimate(1.0);
+        assert_eq!(e.robots.len(), rr.count);
+        let c = Vector2::new(rules.arena.size / 2.0, rules.arena.size / 2.0);
+        for i in 0..rr.count {
+            let a = std::f64::consts::TAU * i as f64 / rr.count as f64;
+            let truth = c + Vector2::new(a.cos(), a.sin()) * (rr.start_radius + rr.speed * 1.0);
+            let nearest = e.robots.iter().map(|t| (t.pos - truth).norm()).fold(f64::INFINITY, f64::min);
+            assert!(nearest < 0.02, "robot {i} at {truth:?}: nearest track {nearest} m off");
+        }
+    }
+
     #[test]
     fn bad_detections_are_dropped_and_counted_and_the_rest_taken() {
         let mut est = ArenaEstimator::anonymous(Rules::paper(), EstimatorParams::default());
-        let view = square(Vector2::new(10.0, 10.0), 3.0);
+        // Away from the start circle (whose tracks the game starts with).
+        let view = square(Vector2::new(3.0, 3.0), 3.0);
         for k in 0..3 {
-            let mut f = frame(1.0 + 0.1 * f64::from(k), &[Vector2::new(10.0, 10.0 + 0.03 * f64::from(k))], view);
+            let mut f = frame(1.0 + 0.1 * f64::from(k), &[Vector2::new(3.0, 3.0 + 0.03 * f64::from(k))], view);
             f.detections.push(Detection { t: f.t, pos: Vector2::new(f64::NAN, 1.0), class: DetectionClass::Target, camera: 0, sigma: 0.03 });
             let e = est.on_camera_frame(&f).unwrap_err();
             assert!(e.to_string().contains("1 of its detections"), "{e}");
         }
-        assert_eq!(est.estimate(1.2).robots.len(), 1, "the good detections made a track");
+        let near = est.estimate(1.2).robots.iter().filter(|r| (r.pos - Vector2::new(3.0, 3.0)).norm() < 0.5).count();
+        assert_eq!(near, 1, "the good detections made a track");
         let e = est.on_robot_detection(&game_model::RobotDetection { id: 0, t: 1.3, pos: Vector2::new(1.0, 1.0), heading: 0.0 }).unwrap_err();
         assert!(matches!(e, EstimatorError::MixedSensing { .. }), "{e}");
     }

@@ -56,7 +56,44 @@ pub struct ObstacleDetection {
     pub pos: Vector2<f64>,
 }
 
-/// The drone's state (odometry).
+/// What the detections come from: the set's `sensor_model` parameter (the sensor, the
+/// estimator and the decider read it).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SensorModel {
+    /// Every robot, everywhere, with its id (the paper's sensing).
+    #[default]
+    Oracle,
+    /// Cameras on the drone: robots inside their footprints only, anonymous.
+    Camera,
+}
+
+impl SensorModel {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SensorModel::Oracle => "oracle",
+            SensorModel::Camera => "camera",
+        }
+    }
+}
+
+impl std::fmt::Display for SensorModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for SensorModel {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "oracle" => Ok(SensorModel::Oracle),
+            "camera" => Ok(SensorModel::Camera),
+            other => Err(format!("unknown sensor model '{other}' (expected 'oracle' or 'camera')")),
+        }
+    }
+}
+
 /// What a detection is of, as the image tells.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -112,6 +149,7 @@ pub struct CameraFrame {
     pub footprints: Vec<CameraFootprint>,
 }
 
+/// The drone's state (odometry).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DroneState {
     pub t: f64,
@@ -227,9 +265,10 @@ pub struct Decision {
     pub predicted_delay: f64,
     /// Expected reward of the choice (LUT value, or the rollout's estimate), m.
     pub expected_reward: f64,
-    /// A search flight over this point (camera sensing, issue 20): no target, no action.
+    /// A search flight to this point (x, y in the arena, z the altitude, m; camera sensing,
+    /// issue 20): no target, no action.
     #[serde(default)]
-    pub search: Option<Vector2<f64>>,
+    pub search: Option<Vector3<f64>>,
 }
 
 impl Decision {

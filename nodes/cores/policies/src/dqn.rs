@@ -257,11 +257,13 @@ pub struct DqnPolicy {
     net: QNet,
     meta: DqnMeta,
     rules: Rules,
+    /// Found radius of [`Policy::set_belief`].
+    belief: Option<f64>,
 }
 
 impl DqnPolicy {
     pub fn new(net: QNet, meta: DqnMeta, rules: Rules) -> DqnPolicy {
-        DqnPolicy { net, meta, rules }
+        DqnPolicy { net, meta, rules, belief: None }
     }
     pub fn meta(&self) -> &DqnMeta {
         &self.meta
@@ -275,8 +277,32 @@ impl Policy for DqnPolicy {
 
     fn decide(&mut self, arena: &ArenaEstimate) -> Decision {
         let n = self.rules.robots.count;
+        // Track ids (an anonymous sensor's) are not robot numbers: the tracks take the
+        // network's robot slots in id order, the rest of the slots reading as herded.
+        if arena.robots.iter().any(|r| r.id as usize >= n) {
+            let mut slotted = arena.clone();
+            slotted.robots.sort_by_key(|r| r.id);
+            slotted.robots.truncate(n);
+            let ids: Vec<u32> = slotted.robots.iter().map(|r| r.id).collect();
+            for (slot, r) in slotted.robots.iter_mut().enumerate() {
+                r.id = slot as u32;
+            }
+            let d = self.decide(&slotted);
+            return Decision { target: d.target.map(|slot| ids[slot as usize]), ..d };
+        }
         let state = encode(arena, &self.rules);
-        let Ok(q) = self.net.q_values(&state) else { return Decision::wait(arena.t) };
+        let Ok(mut q) = self.net.q_values(&state) else { return Decision::wait(arena.t) };
+        if let Some(radius) = self.belief {
+            // Not found, an action does what waiting does.
+            let wait = q[2 * n];
+            for (k, qk) in q.iter_mut().enumerate().take(2 * n) {
+                let Some((id, action)) = action_of(k, n) else { continue };
+                if let Some(r) = arena.robot(id) {
+                    let p = crate::search::found_probability(&self.rules, r, self.meta.predictor.predict_in(&self.rules, arena, r, action), radius) as f32;
+                    *qk = p * *qk + (1.0 - p) * wait;
+                }
+            }
+        }
         let k = greedy(&q, &valid_actions(arena, n));
         match action_of(k, n) {
             Some((target, action)) => {
@@ -285,6 +311,10 @@ impl Policy for DqnPolicy {
             }
             None => Decision { expected_reward: f64::from(q[k]), ..Decision::wait(arena.t) },
         }
+    }
+
+    fn set_belief(&mut self, radius: Option<f64>) {
+        self.belief = radius;
     }
 }
 
@@ -390,5 +420,25 @@ mod tests {
             assert_eq!(d.predicted_delay, predictor().predict(dist, d.action));
         }
         assert_eq!(greedy(&[5.0, 1.0, 0.0], &[false, true, true]), 1);
+    }
+
+    /// Tracks numbered beyond the robot count (an anonymous tracker's ids) take the robot
+    /// slots in id order: the decision names the track, as the same robots numbered 0..n
+    /// would have it decided.
+    #[test]
+    fn track_ids_take_the_network_slots_in_order() {
+        let rules = Rules::paper();
+        let net = QNet::new(33, &[8], 21, &mut stream(2, Stream::Dqn, 0)).unwrap();
+        let mut p = DqnPolicy::new(net, meta(&rules, &[8]), rules.clone());
+        let numbered = arena(&rules);
+        let mut tracked = numbered.clone();
+        for r in &mut tracked.robots {
+            r.id = 100 + 7 * r.id;
+        }
+        tracked.robots.reverse();
+        let (a, b) = (p.decide(&numbered), p.decide(&tracked));
+        assert!(a.target.is_some(), "the case needs an action");
+        assert_eq!(b.target, a.target.map(|i| 100 + 7 * i));
+        assert_eq!((b.action, b.predicted_delay, b.expected_reward), (a.action, a.predicted_delay, a.expected_reward));
     }
 }

@@ -16,6 +16,10 @@ use crate::lut::Lut;
 pub trait Policy: Send {
     fn name(&self) -> PolicyName;
     fn decide(&mut self, arena: &ArenaEstimate) -> Decision;
+    /// Weigh each target's value by the chance of finding it within `radius` m of its
+    /// track after the action's delay (`crate::search::found_probability`); `None` (the
+    /// default, and the oracle's sensing) takes the estimates as exact.
+    fn set_belief(&mut self, _radius: Option<f64>) {}
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -124,15 +128,17 @@ pub struct PaperLutPolicy {
     turning: TurningRobot,
     /// The rules (the `natural` reading needs the timer's, the delay the obstacle robots').
     rules: Option<Rules>,
+    /// Found radius of [`Policy::set_belief`].
+    belief: Option<f64>,
 }
 
 impl PaperLutPolicy {
     pub fn new(lut: Lut) -> PaperLutPolicy {
-        PaperLutPolicy { lut, turning: TurningRobot::Current, rules: None }
+        PaperLutPolicy { lut, turning: TurningRobot::Current, rules: None, belief: None }
     }
     /// The policy reading a turning robot's state as `turning` says, for `rules`.
     pub fn with_turning(lut: Lut, turning: TurningRobot, rules: &Rules) -> PaperLutPolicy {
-        PaperLutPolicy { lut, turning, rules: Some(rules.clone()) }
+        PaperLutPolicy { lut, turning, rules: Some(rules.clone()), belief: None }
     }
     pub fn lut(&self) -> &Lut {
         &self.lut
@@ -160,21 +166,21 @@ impl Policy for PaperLutPolicy {
                 }
                 _ => r.heading,
             };
+            let nothing = self.lut.value(d, heading, r.time_in_period, Action::None);
             for action in Action::ALL {
-                let v = self.lut.value(d, heading, r.time_in_period, action);
+                let mut v = self.lut.value(d, heading, r.time_in_period, action);
+                let predicted_delay = match &self.rules {
+                    Some(rules) => self.lut.predictor().predict_in(rules, arena, r, action),
+                    None => self.lut.predictor().predict(d, action),
+                };
+                if let (Some(radius), Some(rules), true) = (self.belief, &self.rules, action != Action::None) {
+                    // Not found, the action does nothing.
+                    let p = crate::search::found_probability(rules, r, predicted_delay, radius);
+                    v = p * v + (1.0 - p) * nothing;
+                }
                 if v > best_value {
                     best_value = v;
-                    best = Decision {
-                        t: arena.t,
-                        target: (action != Action::None).then_some(r.id),
-                        action,
-                        predicted_delay: match &self.rules {
-                            Some(rules) => self.lut.predictor().predict_in(rules, arena, r, action),
-                            None => self.lut.predictor().predict(d, action),
-                        },
-                        expected_reward: v,
-                        search: None,
-                    };
+                    best = Decision { t: arena.t, target: (action != Action::None).then_some(r.id), action, predicted_delay, expected_reward: v, search: None };
                 }
             }
         }
@@ -182,6 +188,10 @@ impl Policy for PaperLutPolicy {
             return Decision { expected_reward: best_value.max(0.0), ..Decision::wait(arena.t) };
         }
         best
+    }
+
+    fn set_belief(&mut self, radius: Option<f64>) {
+        self.belief = radius;
     }
 }
 
@@ -235,11 +245,13 @@ pub struct RolloutPolicy {
     params: RolloutParams,
     seed: u64,
     decisions: u64,
+    /// Found radius of [`Policy::set_belief`].
+    belief: Option<f64>,
 }
 
 impl RolloutPolicy {
     pub fn new(rules: Rules, predictor: ActionDelayPredictor, params: RolloutParams, seed: u64) -> RolloutPolicy {
-        RolloutPolicy { rules, predictor, params, seed, decisions: 0 }
+        RolloutPolicy { rules, predictor, params, seed, decisions: 0, belief: None }
     }
 
     /// Advances `robot` from `t0` to `t1` with the arena edges applied; returns the time
@@ -329,7 +341,8 @@ impl RolloutPolicy {
                 };
                 sum += gain;
             }
-            out[slot] = Some((sum / self.params.samples as f64, delay));
+            let found = self.belief.map_or(1.0, |radius| crate::search::found_probability(&self.rules, r, delay, radius));
+            out[slot] = Some((found * sum / self.params.samples as f64, delay));
         }
         out
     }
@@ -358,6 +371,10 @@ impl Policy for RolloutPolicy {
             }
         }
         best
+    }
+
+    fn set_belief(&mut self, radius: Option<f64>) {
+        self.belief = radius;
     }
 }
 

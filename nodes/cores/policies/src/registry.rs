@@ -72,6 +72,27 @@ impl PolicySpec {
         }
     }
 
+    /// The action-delay predictor the policy decides with (none for idle).
+    pub fn predictor(&self) -> Option<&ActionDelayPredictor> {
+        match self {
+            PolicySpec::PaperLut(lut, _) => Some(lut.predictor()),
+            PolicySpec::Rollout { predictor, .. } => Some(predictor),
+            PolicySpec::Idle => None,
+            PolicySpec::Dqn { meta, .. } => Some(&meta.predictor),
+        }
+    }
+
+    /// The policy of [`PolicySpec::instantiate`], deciding on a camera's belief: its
+    /// targets weighed by their found probabilities, and searching when that is worth
+    /// more (`crate::search`). Idle stays idle.
+    pub fn instantiate_searching(&self, rules: &Rules, seed: u64, search: &crate::SearchParams) -> Box<dyn Policy> {
+        let inner = self.instantiate(rules, seed);
+        match self.predictor() {
+            Some(p) => Box::new(crate::Searching::new(inner, rules.clone(), p.clone(), search.clone())),
+            None => inner,
+        }
+    }
+
     /// A policy of this kind for one game; `seed` seeds the rollout policy's streams.
     pub fn instantiate(&self, rules: &Rules, seed: u64) -> Box<dyn Policy> {
         match self {

@@ -17,6 +17,9 @@ use game_model::rng::{stream, SimRng, Stream};
 use game_model::Rules;
 pub use game_model::{CameraFootprint, CameraFrame, Detection, DetectionClass};
 
+/// A camera less than this above the plane of a footprint has none, m.
+pub const MIN_HEIGHT_ABOVE_PLANE: f64 = 0.1;
+
 /// One camera on the drone.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -52,9 +55,12 @@ pub struct CameraParams {
 impl Default for CameraParams {
     fn default() -> Self {
         CameraParams {
-            // One downward camera under the body's centre, a wide lens (about a GoPro's
-            // linear mode: 92 x 61 deg), as the Mission 7 teams flew.
-            cameras: vec![CameraMount { position: [0.0, 0.0, -0.05], tilt_deg: 90.0, pan_deg: 0.0, hfov_deg: 92.0, vfov_deg: 61.0 }],
+            // A ring of wide lenses (each about a GoPro's linear mode, 92 x 61 deg): one
+            // looking down under the body's centre, four looking out (forward, left, back,
+            // right) tilted 35 deg below the horizon, which together see all round the
+            // drone out to max_range_m (our choice of rig, for a sensor that can find the
+            // robots of a 20 m arena; `down_only` is the single downward camera).
+            cameras: std::iter::once(CameraMount::down()).chain([0.0, 90.0, 180.0, 270.0].map(CameraMount::side)).collect(),
             detection_probability: 0.9,
             sigma_at_1m: 0.03,
             edge_growth: 1.0,
@@ -64,7 +70,25 @@ impl Default for CameraParams {
     }
 }
 
+impl CameraMount {
+    /// Looking straight down under the body's centre.
+    pub fn down() -> CameraMount {
+        CameraMount { position: [0.0, 0.0, -0.05], tilt_deg: 90.0, pan_deg: 0.0, hfov_deg: 92.0, vfov_deg: 61.0 }
+    }
+    /// Looking out at `pan_deg` about the body's z axis (0: forward), 35 deg down, 0.1 m
+    /// from the centre.
+    pub fn side(pan_deg: f64) -> CameraMount {
+        let (s, c) = pan_deg.to_radians().sin_cos();
+        CameraMount { position: [0.1 * c, 0.1 * s, -0.03], tilt_deg: 35.0, pan_deg, hfov_deg: 92.0, vfov_deg: 61.0 }
+    }
+}
+
 impl CameraParams {
+    /// The default settings with the downward camera only.
+    pub fn down_only() -> CameraParams {
+        CameraParams { cameras: vec![CameraMount::down()], ..CameraParams::default() }
+    }
+
     pub fn validate(&self) -> Result<(), String> {
         if self.cameras.is_empty() || self.cameras.len() > 16 {
             return Err(format!("camera.cameras: 1 to 16 cameras (got {})", self.cameras.len()));
@@ -147,6 +171,11 @@ impl CameraSensor {
         let (c, r) = camera_pose(m, drone_pos, attitude);
         let (tx, ty) = ((m.hfov_deg.to_radians() / 2.0).tan(), (m.vfov_deg.to_radians() / 2.0).tan());
         let mut out = [Vector2::zeros(); 4];
+        if c.z - z < MIN_HEIGHT_ABOVE_PLANE {
+            // At the plane (the drone landed beside a robot) the camera sees no floor: an
+            // empty footprint (every corner at the camera), inside which nothing is.
+            return [c.xy(); 4];
+        }
         for (k, (sx, sy)) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)].into_iter().enumerate() {
             let d = r * Vector3::new(sx * tx, sy * ty, 1.0).normalize();
             let s = if d.z < -1e-9 { ((z - c.z) / d.z).min(self.params.max_range_m) } else { self.params.max_range_m };
@@ -246,7 +275,7 @@ mod tests {
     #[test]
     fn the_footprint_grows_with_altitude_and_only_what_is_in_it_is_seen() {
         let rules = Rules::iarc();
-        let p = CameraParams { false_positives: 0.0, detection_probability: 1.0, ..CameraParams::default() };
+        let p = CameraParams { false_positives: 0.0, detection_probability: 1.0, ..CameraParams::down_only() };
         let mut cam = CameraSensor::new(p.clone(), 1);
         for h in [1.0, 2.0, 3.0] {
             let drone = Vector3::new(10.0, 10.0, h);
@@ -271,7 +300,7 @@ mod tests {
     #[test]
     fn the_footprint_follows_the_attitude() {
         let rules = Rules::iarc();
-        let cam = CameraSensor::new(CameraParams::default(), 1);
+        let cam = CameraSensor::new(CameraParams::down_only(), 1);
         let drone = Vector3::new(10.0, 10.0, 2.0);
         let level_fp = cam.footprint(0, &drone, &level(), rules.robots.height);
         let nose_down = UnitQuaternion::from_euler_angles(0.0, 20f64.to_radians(), 0.0);
@@ -286,7 +315,7 @@ mod tests {
     #[test]
     fn noise_occlusion_and_false_positives() {
         let rules = Rules::iarc();
-        let mut cam = CameraSensor::new(CameraParams { false_positives: 0.0, detection_probability: 1.0, ..CameraParams::default() }, 3);
+        let mut cam = CameraSensor::new(CameraParams { false_positives: 0.0, detection_probability: 1.0, ..CameraParams::down_only() }, 3);
         let drone = Vector3::new(10.0, 10.0, 2.5);
         let centre = Seen { pos: drone.xy(), class: DetectionClass::Target };
         let edge = Seen { pos: drone.xy() + Vector2::new(0.0, 2.0), class: DetectionClass::Target };
@@ -294,7 +323,7 @@ mod tests {
         assert_eq!(d.len(), 2);
         assert!(d[1].sigma > 1.3 * d[0].sigma, "{d:?}");
         // An obstacle robot's pole between a low, tilted camera's view and a target.
-        let mut side = CameraParams { false_positives: 0.0, detection_probability: 1.0, ..CameraParams::default() };
+        let mut side = CameraParams { false_positives: 0.0, detection_probability: 1.0, ..CameraParams::down_only() };
         side.cameras[0].tilt_deg = 30.0;
         let mut cam = CameraSensor::new(side, 3);
         let drone = Vector3::new(5.0, 10.0, 1.0);
@@ -306,7 +335,7 @@ mod tests {
         assert_eq!(hidden.iter().filter(|d| d.class == DetectionClass::Target).count(), 0, "{hidden:?}");
         assert_eq!(hidden.iter().filter(|d| d.class == DetectionClass::Obstacle).count(), 1);
         // False positives: about the expected count per frame, all inside the footprint.
-        let mut cam = CameraSensor::new(CameraParams { false_positives: 0.5, detection_probability: 1.0, ..CameraParams::default() }, 4);
+        let mut cam = CameraSensor::new(CameraParams { false_positives: 0.5, detection_probability: 1.0, ..CameraParams::down_only() }, 4);
         let drone = Vector3::new(10.0, 10.0, 2.0);
         let fp = cam.footprint(0, &drone, &level(), rules.robots.height);
         let (lo, hi) = (fp.iter().fold(Vector2::repeat(f64::INFINITY), |a, b| a.inf(b)), fp.iter().fold(Vector2::repeat(f64::NEG_INFINITY), |a, b| a.sup(b)));
@@ -323,12 +352,12 @@ mod tests {
 
     #[test]
     fn bad_settings_are_named() {
-        let mut p = CameraParams::default();
+        let mut p = CameraParams::down_only();
         p.cameras[0].hfov_deg = 180.0;
         assert!(p.validate().unwrap_err().contains("hfov_deg"));
-        assert!(CameraParams { detection_probability: 1.5, ..CameraParams::default() }.validate().unwrap_err().contains("detection_probability"));
-        assert!(CameraParams { cameras: vec![], ..CameraParams::default() }.validate().unwrap_err().contains("1 to 16 cameras"));
-        let many = CameraParams { cameras: vec![CameraParams::default().cameras[0].clone(); 17], ..CameraParams::default() };
+        assert!(CameraParams { detection_probability: 1.5, ..CameraParams::down_only() }.validate().unwrap_err().contains("detection_probability"));
+        assert!(CameraParams { cameras: vec![], ..CameraParams::down_only() }.validate().unwrap_err().contains("1 to 16 cameras"));
+        let many = CameraParams { cameras: vec![CameraParams::default().cameras[0].clone(); 17], ..CameraParams::down_only() };
         assert!(many.validate().unwrap_err().contains("got 17"));
     }
 }

@@ -123,6 +123,11 @@ pub struct PlannerParams {
     /// Wait so that the action happens at the decided time (closed loop); off when
     /// measuring the fastest possible delay (delay fit).
     pub hold: bool,
+    /// A search flight (a decision with a search point) is done this long after the drone
+    /// reaches its point, s.
+    pub search_dwell_s: f64,
+    /// Within this of the search point (horizontally) the drone has reached it, m.
+    pub search_arrival_radius: f64,
 }
 
 impl Default for PlannerParams {
@@ -153,6 +158,8 @@ impl Default for PlannerParams {
             grace: 3.0,
             max_flight_time: 30.0,
             hold: true,
+            search_dwell_s: 1.0,
+            search_arrival_radius: 0.5,
         }
     }
 }
@@ -175,7 +182,11 @@ impl PlannerParams {
             ("safety_radius", self.safety_radius),
             ("max_flight_time", self.max_flight_time),
             ("touchdown_speed", self.touchdown_speed),
+            ("search_arrival_radius", self.search_arrival_radius),
         ];
+        if !(self.search_dwell_s.is_finite() && (0.0..=600.0).contains(&self.search_dwell_s)) {
+            return Err(PlannerError::BadParameter { name: "search_dwell_s".into(), value: self.search_dwell_s, why: "must be in [0, 600] s" });
+        }
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
                 return Err(PlannerError::BadParameter { name: name.into(), value: v, why: "must be a positive number" });
@@ -202,7 +213,7 @@ impl PlannerParams {
 pub enum PlannerError {
     #[error("bad planner parameter {name} = {value}: {why}")]
     BadParameter { name: String, value: f64, why: &'static str },
-    #[error("decision names unknown robot id {0}")]
+    #[error("decision names robot id {0}, beyond the messages' 0..=255")]
     UnknownTarget(u32),
     #[error("decision has a non-finite {0}")]
     NonFinite(&'static str),
@@ -255,8 +266,18 @@ pub struct ThreePhasePlanner {
     /// Seconds per control step (a setpoint each).
     dt: f64,
     active: Option<ActiveAction>,
+    /// A search flight under way.
+    search: Option<ActiveSearch>,
     /// The MPPI cruise's plan (cruise: mppi), carried from step to step.
     mppi: mppi::Mppi,
+}
+
+/// A search flight: to a point, and over it for the dwell.
+#[derive(Clone, Copy, Debug)]
+struct ActiveSearch {
+    decision: Decision,
+    point: nalgebra::Vector3<f64>,
+    arrived: Option<f64>,
 }
 
 fn cap(v: Vector2<f64>, max: f64) -> Vector2<f64> {
@@ -288,7 +309,7 @@ fn setpoint(t: f64, xy_pos: Option<Vector2<f64>>, xy_vel: Vector2<f64>, z: f64) 
 impl ThreePhasePlanner {
     /// A planner flying a setpoint every `dt` seconds (the control clock's step).
     pub fn new(rules: Rules, params: PlannerParams, dt: f64) -> ThreePhasePlanner {
-        ThreePhasePlanner { rules, params, dt, active: None, mppi: mppi::Mppi::default() }
+        ThreePhasePlanner { rules, params, dt, active: None, search: None, mppi: mppi::Mppi::default() }
     }
 
     pub fn params(&self) -> &PlannerParams {
@@ -297,7 +318,7 @@ impl ThreePhasePlanner {
 
     /// Whether no action is in progress (the decider may decide).
     pub fn is_idle(&self) -> bool {
-        self.active.is_none()
+        self.active.is_none() && self.search.is_none()
     }
 
     /// Takes a new decision. A decision to wait leaves the planner idle. A decision that
@@ -309,15 +330,31 @@ impl ThreePhasePlanner {
         if !d.predicted_delay.is_finite() {
             return Err(PlannerError::NonFinite("predicted delay"));
         }
+        if let Some(point) = d.search {
+            if !point.iter().all(|x| x.is_finite()) {
+                return Err(PlannerError::NonFinite("search point"));
+            }
+            // Inside the arena and under the ceiling (kept 0.2 m below it).
+            let size = self.rules.arena.size;
+            let ceiling = (self.rules.drone.max_altitude - 0.2).max(self.params.cruise_altitude);
+            let point = nalgebra::Vector3::new(point.x.clamp(0.0, size), point.y.clamp(0.0, size), point.z.clamp(self.params.cruise_altitude, ceiling));
+            self.active = None;
+            self.search = Some(ActiveSearch { decision: *d, point, arrived: None });
+            return Ok(());
+        }
         let Some(target) = d.target else {
             return Ok(());
         };
-        if target as usize >= self.rules.robots.count {
+        // Track ids (an anonymous sensor's) are not the game's robot numbers: any id the
+        // messages carry is taken, and a target the arena state does not hold is reported
+        // gone at the next tick.
+        if target > u32::from(u8::MAX) {
             return Err(PlannerError::UnknownTarget(target));
         }
         if d.action == Action::None {
             return Ok(());
         }
+        self.search = None;
         self.active = Some(ActiveAction {
             decision: *d,
             target,
@@ -464,6 +501,25 @@ impl ThreePhasePlanner {
 
     /// One control step: the setpoint to send and the status to report.
     pub fn tick(&mut self, now: f64, drone: &DroneState, arena: &ArenaEstimate) -> (TrajectorySetpoint, PlannerStatus) {
+        if let Some(mut s) = self.search.take() {
+            let (sp, outcome) = self.fly_search(now, drone, arena, &mut s);
+            let status = PlannerStatus {
+                t: now,
+                phase: if outcome == ActionOutcome::InProgress { FlightPhase::Cruise } else { FlightPhase::Idle },
+                target: None,
+                action: Action::None,
+                decision_t: s.decision.t,
+                due_time: s.decision.due_time(),
+                phase_durations: [now - s.decision.t, 0.0, 0.0],
+                hold_duration: 0.0,
+                outcome,
+            };
+            if outcome == ActionOutcome::InProgress {
+                self.search = Some(s);
+                return (sp, status);
+            }
+            return (self.idle_setpoint(now, drone, arena), status);
+        }
         let Some(mut a) = self.active.take() else {
             let s = self.status(now, None, ActionOutcome::InProgress);
             return (self.idle_setpoint(now, drone, arena), s);
@@ -479,6 +535,28 @@ impl ThreePhasePlanner {
         } else {
             (self.idle_setpoint(now, drone, arena), status)
         }
+    }
+
+    /// A search flight's step: cruise to the point at its altitude (the obstacle robots'
+    /// safety layer as for any cruise), then hold over it for the dwell.
+    fn fly_search(&self, now: f64, drone: &DroneState, arena: &ArenaEstimate, s: &mut ActiveSearch) -> (TrajectorySetpoint, ActionOutcome) {
+        let pp = &self.params;
+        let p = horizontal(&drone.pos);
+        if now > s.decision.due_time() + pp.max_flight_time {
+            return (setpoint(now, Some(p), Vector2::zeros(), pp.cruise_altitude), ActionOutcome::Timeout);
+        }
+        let to = s.point.xy() - p;
+        let dist = to.norm();
+        if s.arrived.is_none() && dist <= pp.search_arrival_radius && (drone.pos.z - s.point.z).abs() <= 0.3 {
+            s.arrived = Some(now);
+        }
+        if s.arrived.is_some_and(|t0| now >= t0 + pp.search_dwell_s) {
+            return (setpoint(now, Some(s.point.xy()), Vector2::zeros(), s.point.z), ActionOutcome::Accomplished);
+        }
+        let speed = pp.cruise_speed.min((2.0 * pp.cruise_braking * dist).sqrt());
+        let v = if dist > 1e-9 { to / dist * speed } else { Vector2::zeros() };
+        let v = self.safe_velocity(arena, p, v + self.repulsion(arena, p));
+        (setpoint(now, None, v, s.point.z), ActionOutcome::InProgress)
     }
 
     fn enter(a: &mut ActiveAction, phase: FlightPhase, now: f64) {
@@ -852,10 +930,18 @@ mod tests {
     #[test]
     fn bad_decisions_are_rejected() {
         let mut p = ThreePhasePlanner::new(Rules::paper(), PlannerParams::default(), DT);
-        let bad = Decision { t: 0.0, target: Some(77), action: Action::Top, predicted_delay: 1.0, expected_reward: 0.0, search: None };
-        assert_eq!(p.set_decision(&bad), Err(PlannerError::UnknownTarget(77)));
+        let bad = Decision { t: 0.0, target: Some(256), action: Action::Top, predicted_delay: 1.0, expected_reward: 0.0, search: None };
+        assert_eq!(p.set_decision(&bad), Err(PlannerError::UnknownTarget(256)));
         let nan = Decision { predicted_delay: f64::NAN, target: Some(1), ..bad };
         assert!(p.set_decision(&nan).is_err());
+        assert!(p.is_idle());
+        // A track id the arena state does not hold: taken, and reported gone at once.
+        let absent = Decision { target: Some(77), ..bad };
+        p.set_decision(&absent).unwrap();
+        let drone = DroneState { t: 0.0, pos: nalgebra::Vector3::new(5.0, 5.0, 1.6), vel: nalgebra::Vector3::zeros(), yaw: 0.0 };
+        let arena = ArenaEstimate { t: 0.0, robots: vec![], obstacles: vec![], drone };
+        let (_, status) = p.tick(0.0, &drone, &arena);
+        assert_eq!(status.outcome, ActionOutcome::TargetGone);
         assert!(p.is_idle());
     }
 }

@@ -12,9 +12,9 @@ pub mod assets;
 use std::path::PathBuf;
 
 use game_model::interfaces::{ArenaEstimate, Decision, FlightPhase};
-use game_model::{Action, ActionDelayPredictor, Rules};
+use game_model::{Action, ActionDelayPredictor, Rules, SensorModel};
 pub use policies::{PolicyAssets, PolicyOptions, PolicySpec};
-use policies::{DqnMeta, Lut, Policy, PolicyName, QNet, RolloutParams, Sampling, TurningRobot};
+use policies::{DqnMeta, Lut, Policy, PolicyName, QNet, RolloutParams, Sampling, SearchParams, TurningRobot};
 use node_runtime::node_parameters;
 use node_runtime::params::{in_ranges, MAX_SECONDS};
 use shepherd_msgs::shepherd_msgs::msg as sm;
@@ -56,6 +56,12 @@ node_parameters! {
         pub lockstep: bool = true,
         /// Rollout policy settings.
         pub rollout: RolloutParams = RolloutParams::default(),
+        /// What the arena state comes from: `oracle` (exact, every robot) or `camera` (a
+        /// tracker's belief: targets weighed by the chance of finding them, and search
+        /// flights, by the `search` settings).
+        pub sensor_model: SensorModel = SensorModel::Oracle,
+        /// Deciding on a camera's belief (`sensor_model: camera`).
+        pub search: SearchParams = SearchParams::default(),
     }
 }
 
@@ -68,7 +74,8 @@ impl node_runtime::NodeParameters for DeciderNodeParams {
             ("samples", self.samples as f64, 1.0, policies::MAX_SAMPLES_PER_CELL as f64),
             ("wait_s", self.wait_s, 1e-3, MAX_SECONDS),
             ("rollout.samples", self.rollout.samples as f64, 1.0, 10_000.0),
-        ])
+        ])?;
+        self.search.validate()
     }
 }
 
@@ -136,7 +143,7 @@ impl DecisionPacer {
         }
         self.policy_calls += 1;
         let d = self.policy.decide(&arena());
-        if d.target.is_none() || d.action == Action::None {
+        if d.search.is_none() && (d.target.is_none() || d.action == Action::None) {
             self.next_decision = t + self.wait_s;
         }
         d
@@ -197,7 +204,11 @@ impl DeciderStepper {
     /// The stepper the parameters make with `spec`'s policy for a game played by `rules`,
     /// the policy seeded with `seed`.
     pub fn for_game(spec: &PolicySpec, p: &DeciderNodeParams, rules: &Rules, seed: u64) -> Self {
-        let pacer = DecisionPacer::new(spec.instantiate(rules, seed), p.wait_s);
+        let policy = match p.sensor_model {
+            SensorModel::Oracle => spec.instantiate(rules, seed),
+            SensorModel::Camera => spec.instantiate_searching(rules, seed, &p.search),
+        };
+        let pacer = DecisionPacer::new(policy, p.wait_s);
         DeciderStepper::new(pacer, spec.name(), p.control.clock(), p.lockstep)
     }
 
@@ -222,7 +233,7 @@ impl DeciderStepper {
         if !self.lockstep {
             if self.planner_idle {
                 let d = self.pacer.decide_at(convert::seconds(&m.header.stamp), || convert::arena_of_checked(m));
-                if d.target.is_some() {
+                if d.target.is_some() || d.search.is_some() {
                     self.planner_idle = false;
                 }
                 self.publish(d, out);

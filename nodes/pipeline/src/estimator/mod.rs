@@ -10,7 +10,7 @@ pub mod markers;
 
 use arena_estimator::{ArenaEstimator, EstimatorError, EstimatorParams};
 use game_model::interfaces::{ActionOutcome, DroneState, PlannerStatus};
-use game_model::{ObstacleDetection, RobotDetection, Rules};
+use game_model::{CameraFrame, ObstacleDetection, RobotDetection, Rules, SensorModel};
 use node_runtime::node_parameters;
 use node_runtime::params::{in_ranges, MAX_SECONDS};
 
@@ -36,6 +36,10 @@ node_parameters! {
         pub lockstep: bool = true,
         /// Publish /arena/markers every this many seconds of game time (0: never).
         pub markers_period_s: f64 = 0.2,
+        /// What the detections come from: `oracle` (each robot with its id) or `camera`
+        /// (anonymous detections and the cameras' footprints: the tracker of
+        /// `estimator.tracker` associates them).
+        pub sensor_model: SensorModel = SensorModel::Oracle,
         /// Estimator gains and gates.
         pub estimator: EstimatorParams = EstimatorParams::default(),
     }
@@ -80,7 +84,11 @@ impl EstimatorOutput {
     }
 }
 
-type Frame = (Vec<RobotDetection>, Vec<ObstacleDetection>);
+/// A detection frame, as its sensor model gives it.
+enum Frame {
+    Oracle(Vec<RobotDetection>, Vec<ObstacleDetection>),
+    Camera(CameraFrame),
+}
 
 /// Draws the markers at most every `period_ns` of game time.
 struct MarkerPacer {
@@ -124,7 +132,11 @@ impl EstimatorStepper {
     /// step is stamped `start_ns` (no markers or transforms: the node adds them; the
     /// in-process set builds it so).
     pub fn for_game(p: &EstimatorNodeParams, rules: Rules, start_ns: i64) -> Self {
-        EstimatorStepper::new(ArenaEstimator::new(rules, p.estimator.clone()), p.control.clock().starting_at(start_ns), p.sensing.period_steps(&p.control), p.lockstep)
+        let est = match p.sensor_model {
+            SensorModel::Oracle => ArenaEstimator::new(rules, p.estimator.clone()),
+            SensorModel::Camera => ArenaEstimator::anonymous(rules, p.estimator.clone()),
+        };
+        EstimatorStepper::new(est, p.control.clock().starting_at(start_ns), p.sensing.period_steps(&p.control), p.lockstep)
     }
 
     /// The stepper as the node's parameters set it up, markers included.
@@ -144,6 +156,11 @@ impl EstimatorStepper {
         self
     }
 
+    /// Whether it tracks anonymous detections (the camera's) rather than robot ids.
+    pub fn is_anonymous(&self) -> bool {
+        self.est.is_anonymous()
+    }
+
     pub fn set_params(&mut self, p: EstimatorParams) -> Result<(), EstimatorError> {
         self.est.set_params(p)
     }
@@ -155,12 +172,24 @@ impl EstimatorStepper {
             out.bad.extend(bad);
             return;
         }
-        let (_, robots, obstacles) = convert::detections_from(m);
+        let frame = if self.est.is_anonymous() {
+            match convert::camera_frame_from(m) {
+                Ok(f) => Frame::Camera(f),
+                Err(e) => {
+                    // Its step still comes (with nothing seen) so that lockstep goes on.
+                    out.bad.push((topics::DETECTIONS.name, e.to_string()));
+                    Frame::Camera(CameraFrame { t: convert::seconds(&m.header.stamp), detections: Vec::new(), footprints: Vec::new() })
+                }
+            }
+        } else {
+            let (_, robots, obstacles) = convert::detections_from(m);
+            Frame::Oracle(robots, obstacles)
+        };
         if self.lockstep {
-            self.frames.insert(m.header.stamp.to_nanos(), (robots, obstacles));
+            self.frames.insert(m.header.stamp.to_nanos(), frame);
             self.ready(out);
         } else {
-            apply_frame(&mut self.est, &(robots, obstacles), &mut out.bad);
+            apply_frame(&mut self.est, &frame, &mut out.bad);
         }
     }
 
@@ -305,7 +334,16 @@ impl Node for EstimatorStepper {
     }
 }
 
-fn apply_frame(est: &mut ArenaEstimator, (robots, obstacles): &Frame, bad: &mut Vec<BadInput>) {
+fn apply_frame(est: &mut ArenaEstimator, frame: &Frame, bad: &mut Vec<BadInput>) {
+    let (robots, obstacles) = match frame {
+        Frame::Oracle(robots, obstacles) => (robots, obstacles),
+        Frame::Camera(f) => {
+            if let Err(e) = est.on_camera_frame(f) {
+                bad.push((topics::DETECTIONS.name, e.to_string()));
+            }
+            return;
+        }
+    };
     for d in robots {
         if let Err(e) = est.on_robot_detection(d) {
             bad.push((topics::DETECTIONS.name, e.to_string()));

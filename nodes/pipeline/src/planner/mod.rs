@@ -172,7 +172,7 @@ impl PlannerStepper {
 
     fn fly(&mut self, a: &ArenaEstimate, d: Option<Decision>, bad: &mut Vec<BadInput>) -> (TrajectorySetpoint, PlannerStatus) {
         if let Some(d) = d {
-            if d.target.is_some() && d.action != Action::None {
+            if d.search.is_some() || (d.target.is_some() && d.action != Action::None) {
                 if let Err(e) = self.planner.set_decision(&d) {
                     bad.push((topics::DECISION.name, e.to_string()));
                 }

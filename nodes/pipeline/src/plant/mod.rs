@@ -471,7 +471,13 @@ impl PlantStepper {
 
     /// `/sim/ground_truth` of the current step.
     pub fn truth(&self) -> sm::ArenaState {
-        convert::arena_msg(&self.world.truth())
+        let mut m = convert::arena_msg(&self.world.truth());
+        // The rigid body's full attitude (a camera's footprint tilts with it); the point's
+        // is level at its yaw, as arena_msg writes it.
+        if let Some(b) = self.world.drone_attitude() {
+            m.drone_orientation = convert::quaternion_msg(&b.attitude);
+        }
+        m
     }
 
     /// `/sim/score` of the current step.

@@ -3,6 +3,12 @@
 //! `control_rate_hz / sensor_rate_hz` control steps, counted from the first). This is the
 //! seam a camera model or a real detector takes: the plant is the world only.
 //!
+//! Two sensor models (`sensor_model`): `oracle`, every robot with its id and heading (the
+//! paper's sensing), and `camera`, the cameras on the drone (`camera` group,
+//! `sim_plant::camera`): anonymous detections inside each camera's footprint, which tilts
+//! with the drone's attitude (ground truth's `drone_orientation`), and the footprints, so
+//! the estimator knows where it looked and saw nothing.
+//!
 //! Lockstep: the frame of step k is drawn once, when its ground truth first comes; a
 //! re-sent step gets the same frame again (no new noise is drawn). Free-running: each
 //! ground truth of a sensor step gives a frame.
@@ -10,10 +16,13 @@
 use node_runtime::node_parameters;
 use node_runtime::params::in_ranges;
 use shepherd_msgs::shepherd_msgs::msg as sm;
+use game_model::{DetectionClass, RobotStatus, Rules, SensorModel};
+use sim_plant::camera::{CameraParams, CameraSensor, Seen};
 use sim_plant::{Sensor, SensorParams};
 
 use crate::convert;
 use crate::host::Node;
+use crate::rules::{GameParams, GameRules};
 use crate::lockstep::{BadInput, ControlRate, SensorRate, StepClock};
 use crate::stepper::{Ports, Stepper};
 use crate::topics;
@@ -21,23 +30,31 @@ use crate::topics;
 node_parameters! {
     /// Parameters of the sim_sensor node.
     pub struct SensorNodeParams {
+        #[common] pub game: GameParams,
         #[common] pub control: ControlRate,
         #[common] pub sensing: SensorRate,
-        /// Follow /clock for log stamps.
-        pub use_sim_time: bool = false,
         /// Seed of the sensor's noise (the game's seed: the plant takes the same).
         pub seed: u64 = 1,
         /// Answer a re-sent step with the frame already drawn for it.
         pub lockstep: bool = true,
-        /// Detection noise.
+        /// The sensor model: `oracle` (every robot, with its id) or `camera` (the cameras
+        /// of the `camera` group: robots in view only, anonymous).
+        pub sensor_model: SensorModel = SensorModel::Oracle,
+        /// The oracle's detection noise.
         pub sensor: SensorParams = SensorParams::default(),
+        /// The camera model: mounts, fields of view, detection probability, noise, false
+        /// positives, range.
+        pub camera: CameraParams = CameraParams::default(),
     }
 }
+
+crate::rules::game_rules!(SensorNodeParams);
 
 impl node_runtime::NodeParameters for SensorNodeParams {
     fn validate(&self) -> Result<(), String> {
         self.control.check()?;
         self.sensing.check(&self.control)?;
+        self.camera.validate()?;
         in_ranges(&[
             ("sensor.sigma_pos", self.sensor.sigma_pos, 0.0, 10.0),
             ("sensor.sigma_heading", self.sensor.sigma_heading, 0.0, 10.0),
@@ -45,9 +62,42 @@ impl node_runtime::NodeParameters for SensorNodeParams {
     }
 }
 
+/// The sensor model a stepper draws frames with.
+pub enum SensorCore {
+    Oracle(Sensor),
+    /// The cameras, and the rules they see the robots by.
+    Camera(CameraSensor, Box<Rules>),
+}
+
+impl SensorCore {
+    /// The frame of the world as `truth` has it, as `/arena/detections` carries it (its
+    /// stamp is the caller's).
+    fn frame(&mut self, truth: &game_model::ArenaEstimate, orientation: &shepherd_msgs::geometry_msgs::msg::Quaternion) -> sm::Detections {
+        match self {
+            SensorCore::Oracle(sensor) => {
+                let f = sensor.observe(truth);
+                convert::detections_msg(truth.t, &f.robots, &f.obstacles)
+            }
+            SensorCore::Camera(cam, rules) => {
+                // The rigid body's attitude where ground truth has one; a level body at
+                // its yaw otherwise.
+                let attitude = convert::attitude_of(orientation).unwrap_or_else(|| nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, truth.drone.yaw));
+                let seen: Vec<Seen> = truth
+                    .robots
+                    .iter()
+                    .filter(|r| r.status == RobotStatus::Active)
+                    .map(|r| Seen { pos: r.pos, class: DetectionClass::Target })
+                    .chain(truth.obstacles.iter().map(|o| Seen { pos: o.pos, class: DetectionClass::Obstacle }))
+                    .collect();
+                convert::camera_frame_msg(&cam.frame(rules, truth.t, &truth.drone.pos, &attitude, &seen))
+            }
+        }
+    }
+}
+
 /// The sensor core in its node's sequencing.
 pub struct SensorStepper {
-    sensor: Sensor,
+    sensor: SensorCore,
     clock: StepClock,
     period: u64,
     lockstep: bool,
@@ -61,19 +111,23 @@ pub struct SensorStepper {
 impl SensorStepper {
     /// `clock`: the game's control steps; a frame every `period` of them, counted from
     /// its start.
-    pub fn new(sensor: Sensor, clock: StepClock, period: u64, lockstep: bool) -> Self {
+    pub fn new(sensor: SensorCore, clock: StepClock, period: u64, lockstep: bool) -> Self {
         let period = period.max(1);
         SensorStepper { sensor, clock, period, lockstep, last: None, detections: Vec::new(), bad: Vec::new(), gate: convert::FrameGate::default() }
     }
 
-    /// The stepper the node's parameters make, its noise seeded with `seed`, for a game whose
-    /// first step is stamped `start_ns`.
-    pub fn for_game(p: &SensorNodeParams, seed: u64, start_ns: i64) -> Self {
-        SensorStepper::new(Sensor::new(p.sensor.clone(), seed), p.control.clock().starting_at(start_ns), p.sensing.period_steps(&p.control), p.lockstep)
+    /// The stepper the node's parameters make, its noise seeded with `seed`, for a game
+    /// played by `rules` whose first step is stamped `start_ns`.
+    pub fn for_game(p: &SensorNodeParams, rules: &Rules, seed: u64, start_ns: i64) -> Self {
+        let core = match p.sensor_model {
+            SensorModel::Oracle => SensorCore::Oracle(Sensor::new(p.sensor.clone(), seed)),
+            SensorModel::Camera => SensorCore::Camera(CameraSensor::new(p.camera.clone(), seed), Box::new(rules.clone())),
+        };
+        SensorStepper::new(core, p.control.clock().starting_at(start_ns), p.sensing.period_steps(&p.control), p.lockstep)
     }
 
-    pub fn from_params(p: &SensorNodeParams) -> Self {
-        SensorStepper::for_game(p, p.seed, 0)
+    pub fn from_params(p: &SensorNodeParams) -> Result<Self, crate::rules::RulesLoadError> {
+        Ok(SensorStepper::for_game(p, &p.rules()?, p.seed, 0))
     }
 
     /// A ground-truth sample (`/sim/ground_truth`, in `map`).
@@ -102,8 +156,7 @@ impl SensorStepper {
                 return;
             }
         };
-        let f = self.sensor.observe(&truth);
-        let mut d = convert::detections_msg(truth.t, &f.robots, &f.obstacles);
+        let mut d = self.sensor.frame(&truth, &m.drone_orientation);
         d.header.stamp = m.header.stamp.clone();
         if self.lockstep {
             self.last = Some(d.clone());
@@ -125,7 +178,7 @@ impl Node for SensorStepper {
     type Params = SensorNodeParams;
     const NAME: &'static str = crate::nodes::SIM_SENSOR.exec;
     fn from_params(p: &SensorNodeParams) -> anyhow::Result<Self> {
-        Ok(SensorStepper::from_params(p))
+        Ok(SensorStepper::from_params(p)?)
     }
 }
 
@@ -146,7 +199,7 @@ mod tests {
     fn frames_come_on_sensor_steps_and_a_re_sent_step_gets_the_same_frame() {
         let mut world = World::new(PresetName::Paper.rules(), 3);
         let params = SensorParams::default();
-        let mut s = SensorStepper::new(Sensor::new(params.clone(), 3), StepClock::new(50.0), 5, true);
+        let mut s = SensorStepper::new(SensorCore::Oracle(Sensor::new(params.clone(), 3)), StepClock::new(50.0), 5, true);
         let mut reference = Sensor::new(params, 3);
         let hold = game_model::TrajectorySetpoint::hold(0.0, world.drone.pos);
         let mut frames = Vec::new();
@@ -175,7 +228,7 @@ mod tests {
     #[test]
     fn ground_truth_in_another_frame_is_refused_and_named() {
         let world = World::new(PresetName::Paper.rules(), 3);
-        let mut s = SensorStepper::from_params(&SensorNodeParams::default());
+        let mut s = SensorStepper::from_params(&SensorNodeParams::default()).unwrap();
         let mut m = truth_at(&world);
         m.header.frame_id = "camera".into();
         s.truth(&m);
