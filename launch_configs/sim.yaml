@@ -24,6 +24,9 @@ launch:
   - arg: {name: vehicle_model, default: point}
   # The planner's cruise: field (a velocity field with a safety layer) or mppi (path-integral control).
   - arg: {name: cruise, default: field}
+  # The sensing: oracle (every robot, with its id) or camera (the drone's cameras, anonymous
+  # detections the estimator tracks; sim_camera.yaml).
+  - arg: {name: sensor_model, default: oracle}
   # Simulations stay on this host (LOCALHOST, SUBNET or OFF).
   - arg: {name: discovery_range, default: LOCALHOST}
   - set_env: {name: ROS_AUTOMATIC_DISCOVERY_RANGE, value: $(var discovery_range)}
@@ -33,8 +36,11 @@ launch:
       output: screen
       param:
         - {from: $(dirname)/params/common.yaml}
+        - {name: preset, value: $(var preset)}
+        - {name: rules_file, value: $(var rules_file)}
         - {name: seed, value: $(var seed)}
         - {name: lockstep, value: $(var lockstep)}
+        - {name: sensor_model, value: $(var sensor_model)}
   - node:
       exec: arena_estimator
       name: arena_estimator
@@ -44,6 +50,7 @@ launch:
         - {name: preset, value: $(var preset)}
         - {name: rules_file, value: $(var rules_file)}
         - {name: lockstep, value: $(var lockstep)}
+        - {name: sensor_model, value: $(var sensor_model)}
   - node:
       exec: decider
       name: decider
@@ -57,6 +64,7 @@ launch:
         - {name: delay_file, value: $(var delay_file)}
         - {name: seed, value: $(var seed)}
         - {name: lockstep, value: $(var lockstep)}
+        - {name: sensor_model, value: $(var sensor_model)}
   - node:
       exec: trajectory_planner
       name: trajectory_planner

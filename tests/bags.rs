@@ -89,6 +89,48 @@ fn recorded_game_opens_in_independent_readers_and_evaluates_to_the_launched_scor
 /// the in-process fit, with each action's hold for the due time taken out, the track and
 /// approach times come out as that fit's (within 0.2 s). The file is a predictor the
 /// decider takes.
+/// Issue 20, item 2's cross-check: on the recorded detections of a camera game (iarc,
+/// quadrotor, 150 s), Stone Soup's global-nearest-neighbour tracker (Hungarian assignment on
+/// Mahalanobis distance, Kalman filters on a constant-velocity model, birth after three
+/// detections, death by covariance or 20 frames unseen; given the game's start as ours is)
+/// tracks the same robots; motmetrics scores both against ground truth. Ours is at least as
+/// good on MOTA and IDF1, and motmetrics' figures for our tracks are `shepherd eval`'s own.
+#[test]
+fn our_tracker_scores_at_least_stone_soups_on_the_same_detections() {
+    let _serial = netns::serial();
+    netns::require_unshare();
+    netns::require_nodes();
+    let dir = scratch("camera-bag");
+    let script = format!(
+        "exec {} launch {} --arg seed:=4 --set arena.duration=150 --json --bag-dir {} --timeout 600",
+        netns::bin("shepherd"),
+        root().join("launch_configs/sim_camera.yaml").display(),
+        dir.join("bags").display()
+    );
+    let launched = json(&netns::isolated(&script, "").env("SHEPHERD_CACHE_DIR", dir.join("cache")).output().unwrap(), "shepherd launch");
+    let bag = launched["bag"].as_str().expect("the launcher records by default").to_string();
+    let python = std::env::var("SHEPHERD_PYTHON").unwrap_or_else(|_| root().join(".venv/bin/python").display().to_string());
+    let out = std::process::Command::new(&python).arg(root().join("tests/interop/tracker_crosscheck.py")).arg(&bag).args(["--miss-limit", "20"]).output().unwrap();
+    let x = json(&out, "tracker_crosscheck.py");
+    let (ours, theirs) = (&x["ours"], &x["stonesoup"]);
+    assert!(x["frames"].as_u64().unwrap() >= 700, "5 Hz for 150 s: {x}");
+    let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
+    assert!(f(ours, "mota") >= f(theirs, "mota"), "MOTA: ours {} < Stone Soup's {}: {x}", f(ours, "mota"), f(theirs, "mota"));
+    assert!(f(ours, "idf1") >= f(theirs, "idf1"), "IDF1: ours {} < Stone Soup's {}: {x}", f(ours, "idf1"), f(theirs, "idf1"));
+    assert!(f(theirs, "mota") > 0.0 && f(theirs, "idf1") > 0.05, "Stone Soup tracked nothing: a broken comparison, not a win: {x}");
+    // Our own scorer (the one of every in-process game) against motmetrics on our tracks.
+    let eval = json(&shepherd(&["eval", &bag, "--json"]), "shepherd eval");
+    let t = &eval["tracking"];
+    assert_eq!(t["frames"].as_u64(), x["frames"].as_u64(), "{t}");
+    assert_eq!(t["id_switches"], ours["id_switches"], "{t} vs motmetrics {ours}");
+    assert_eq!(t["misses"], ours["misses"], "{t} vs motmetrics {ours}");
+    assert_eq!(t["false_positives"], ours["false_positives"], "{t} vs motmetrics {ours}");
+    for k in ["mota", "idf1", "position_rmse_m"] {
+        assert!((f(t, k) - f(ours, k)).abs() < 1e-6, "{k}: ours {} vs motmetrics {}", f(t, k), f(ours, k));
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 #[test]
 fn the_delay_predictor_fitted_on_a_recorded_game_has_the_in_process_phases() {
     let (_, bag, cache) = recorded_game();

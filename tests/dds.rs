@@ -81,6 +81,17 @@ fn lockstep_dds_game_equals_in_process_game_iarc_quadrotor_mppi() {
     assert!(launched["driven_distance_m"].as_f64().unwrap() > 10.0, "the quadrotor hardly flew: {launched}");
 }
 
+/// Issue 20: the camera-sensed game (sim_camera.yaml: iarc, quadrotor, anonymous
+/// detections tracked by the estimator, a decider that searches) over DDS plays the
+/// in-process game of `shepherd sim --sensor camera` bit for bit: the cameras' noise is
+/// drawn once per step, the tracker and the search are deterministic in the step order.
+#[test]
+fn lockstep_dds_game_equals_in_process_game_camera() {
+    let _serial = netns::serial();
+    let launched = lockstep_matches_in_process("iarc", "sim_camera.yaml", 3, "rollout", &["--vehicle", "quadrotor", "--sensor", "camera"], "");
+    assert!(launched["herded"].as_u64().unwrap() >= 1, "the camera game herded nothing: {launched}");
+}
+
 #[test]
 fn the_dqn_runs_as_the_decider_node_like_in_process() {
     let _serial = netns::serial();

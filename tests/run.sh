@@ -6,7 +6,7 @@
 # they start can reach the network or outlive its test.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-if ! .venv/bin/python -c 'import cyclonedds, rosbags, mcap, mcap_ros2, pymavlink, rotorpy' 2>/dev/null; then
+if ! .venv/bin/python -c 'import cyclonedds, rosbags, mcap, mcap_ros2, pymavlink, rotorpy, stonesoup, motmetrics' 2>/dev/null; then
   echo "tests/run.sh: creating .venv with the interop peers (tests/interop/requirements.txt)" >&2
   [ -x .venv/bin/pip ] || python3 -m venv .venv
   .venv/bin/pip install --quiet --upgrade pip

@@ -31,6 +31,12 @@ pub fn run(a: EvalArgs) -> Result<()> {
             let outcome = x.outcome.map(|o| format!("{o:?}")).unwrap_or_else(|| "(no outcome)".into());
             println!("    {:6.1} s  robot {}  {:4}  predicted {:5.2} s  reward {:7.2}  -> {} {}", x.t, x.target, x.action.as_str(), x.predicted_delay_s, x.expected_reward, outcome, x.end_t.map(|t| format!("at {t:.1} s")).unwrap_or_default());
         }
+        if let Some(t) = &e.tracking {
+            println!(
+                "  tracking (/arena/state against /sim/ground_truth, {} frames, within {:.1} m): MOTA {:.3}  IDF1 {:.3}  id switches {}  misses {}  false tracks {}  position RMSE {:.3} m  ({} track ids)",
+                t.frames, t.threshold_m, t.mota, t.idf1, t.id_switches, t.misses, t.false_positives, t.position_rmse_m, t.tracks
+            );
+        }
         if let (Some(m), Some(x), Some(p50), Some(p95)) = (e.delay_error_mean_s, e.delay_error_max_s, e.delay_error_p50_s, e.delay_error_p95_s) {
             println!("  real - predicted action delay (decision to accomplished report): mean {m:+.2} s, median {p50:+.2} s, p95 {p95:+.2} s, max {x:+.2} s");
         }

@@ -80,6 +80,10 @@ pub struct Evaluation {
     pub messages: usize,
     /// Where the bag is damaged (file, byte offset, what); what could be read was evaluated.
     pub damage: Vec<String>,
+    /// The estimator's tracks (/arena/state) against the robots in the arena
+    /// (/sim/ground_truth) at the sensor steps (the detection frames' stamps) both carry;
+    /// none without either.
+    pub tracking: Option<crate::tracking::TrackerMetrics>,
 }
 
 /// The message if it was recorded on `topic` and decodes as that topic's type.
@@ -105,7 +109,20 @@ pub fn evaluate(contents: &BagContents, bag: &Path) -> Result<Evaluation> {
     let mut score: Option<sm::GameScore> = None;
     let mut truth: Option<sm::ArenaState> = None;
     let mut herd_times: Vec<(u8, f64)> = Vec::new();
+    // Ground truth by stamp, scored against the estimate of the same stamp (which the
+    // recorder may have stored before or after it).
+    let mut truths: std::collections::BTreeMap<i64, sm::ArenaState> = std::collections::BTreeMap::new();
+    let mut states: std::collections::BTreeMap<i64, sm::ArenaState> = std::collections::BTreeMap::new();
+    let mut frames: std::collections::BTreeSet<i64> = std::collections::BTreeSet::new();
     for m in messages {
+        if let Some(s) = on(m, &topics::ARENA_STATE) {
+            states.insert(s.header.stamp.to_nanos(), s);
+            continue;
+        }
+        if let Some(d) = on(m, &topics::DETECTIONS) {
+            frames.insert(d.header.stamp.to_nanos());
+            continue;
+        }
         if let Some(s) = on(m, &topics::SCORE) {
             score = Some(s);
         } else if let Some(t) = on(m, &topics::GROUND_TRUTH) {
@@ -115,7 +132,18 @@ pub fn evaluate(contents: &BagContents, bag: &Path) -> Result<Evaluation> {
                     herd_times.push((r.id, at));
                 }
             }
+            truths.insert(t.header.stamp.to_nanos(), t.clone());
             truth = Some(t);
+        }
+    }
+    let mut scorer = crate::tracking::TrackScorer::new(crate::tracking::MATCH_THRESHOLD_M);
+    let mut scored = false;
+    // At the sensor steps (the stamps of the detection frames, as the in-process game
+    // scores them), or at every stamp when the bag has no detections.
+    for (stamp, t) in truths.iter().filter(|(s, _)| frames.is_empty() || frames.contains(s)) {
+        if let Some(s) = states.get(stamp) {
+            scorer.frame_msgs(t, s);
+            scored = true;
         }
     }
     let records = actions(contents);
@@ -142,6 +170,7 @@ pub fn evaluate(contents: &BagContents, bag: &Path) -> Result<Evaluation> {
         delay_error_p95_s: quantile(&errors, 0.95),
         messages: messages.len(),
         damage,
+        tracking: scored.then(|| scorer.finish()),
     })
 }
 

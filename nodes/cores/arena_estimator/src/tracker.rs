@@ -80,6 +80,15 @@ pub struct TrackerParams {
     /// A new track this near a confirmed track that lost its robot continues that track
     /// (its id), m.
     pub continuation_gate: f64,
+    /// An obstacle track not seen this long may be re-taken by a pole seen away from every
+    /// prediction, s.
+    pub obstacle_stale_s: f64,
+    /// A pole seen this near an obstacle track's prediction (not seen this frame) is that
+    /// obstacle robot, its estimate reset to it, m.
+    pub obstacle_reacquire: f64,
+    /// A frame's target detections nearer than this are one robot (seen by two cameras),
+    /// m; obstacle robots' nearer than two of their body radii.
+    pub merge_distance: f64,
 }
 
 impl Default for TrackerParams {
@@ -101,6 +110,9 @@ impl Default for TrackerParams {
             phase_sigma_reacquired: 1.0,
             obstacle_gate: 1.0,
             continuation_gate: 2.0,
+            obstacle_stale_s: 2.0,
+            obstacle_reacquire: 3.0,
+            merge_distance: 0.3,
         }
     }
 }
@@ -117,13 +129,15 @@ impl TrackerParams {
             ("tracker.maneuver_speed", self.maneuver_speed),
             ("tracker.obstacle_gate", self.obstacle_gate),
             ("tracker.continuation_gate", self.continuation_gate),
+            ("tracker.obstacle_stale_s", self.obstacle_stale_s),
+            ("tracker.obstacle_reacquire", self.obstacle_reacquire),
         ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
                 return Err(EstimatorError::BadParameter { name: name.into(), value: v, why: "must be a positive number" });
             }
         }
-        for (name, v) in [("tracker.association_floor", self.association_floor), ("tracker.footprint_margin", self.footprint_margin), ("tracker.phase_sigma_reacquired", self.phase_sigma_reacquired)] {
+        for (name, v) in [("tracker.merge_distance", self.merge_distance), ("tracker.association_floor", self.association_floor), ("tracker.footprint_margin", self.footprint_margin), ("tracker.phase_sigma_reacquired", self.phase_sigma_reacquired)] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(EstimatorError::BadParameter { name: name.into(), value: v, why: "must be a number >= 0" });
             }
@@ -185,6 +199,24 @@ fn fit_velocity(points: impl Iterator<Item = (f64, Vector2<f64>)> + Clone, sigma
     (stt > 0.0).then(|| (stp / stt, sigma / stt.sqrt(), t1 - t0))
 }
 
+/// A frame's detections with those of one class nearer than its merge distance (targets
+/// `target_m`, obstacle robots `obstacle_m`) fused, inverse-variance weighted.
+fn merge_detections<'a>(detections: impl Iterator<Item = &'a game_model::Detection>, target_m: f64, obstacle_m: f64) -> Vec<game_model::Detection> {
+    let mut out: Vec<game_model::Detection> = Vec::new();
+    for d in detections {
+        let within = if d.class == DetectionClass::Target { target_m } else { obstacle_m };
+        match out.iter_mut().find(|m| m.class == d.class && (m.pos - d.pos).norm() < within) {
+            Some(m) => {
+                let (w1, w2) = (1.0 / m.sigma.max(1e-3).powi(2), 1.0 / d.sigma.max(1e-3).powi(2));
+                m.pos = (m.pos * w1 + d.pos * w2) / (w1 + w2);
+                m.sigma = (1.0 / (w1 + w2)).sqrt();
+            }
+            None => out.push(*d),
+        }
+    }
+    out
+}
+
 impl ArenaEstimator {
     /// Takes one anonymous camera frame: associates its target detections with the tracks,
     /// updates, confirms, starts and ends tracks, and its obstacle detections with the
@@ -214,34 +246,64 @@ impl ArenaEstimator {
         let in_view = |p: &Vector2<f64>| footprints.iter().any(|f| f.contains(p, tp.footprint_margin));
 
         // Obstacle robots: nearest neighbour to their predicted positions on the circle.
-        let obstacles: Vec<_> = frame.detections.iter().filter(good).filter(|d| d.class == DetectionClass::Obstacle).collect();
+        // The cameras' images overlap: a robot seen by two is one robot. Detections of a
+        // class nearer than its merge distance are fused first (targets `merge_distance`,
+        // obstacle robots two body radii: no two can be nearer).
+        let merged = merge_detections(frame.detections.iter().filter(good), tp.merge_distance, 2.0 * rules.obstacles.body_radius);
+        let obstacles: Vec<_> = merged.iter().filter(|d| d.class == DetectionClass::Obstacle).collect();
         let (or, ar) = (&rules.obstacles, &rules.arena);
         let predicted: Vec<Option<Vector2<f64>>> = self.obstacles.iter().map(|o| o.map(|o| obstacle::predict_position(or, ar, o.pos, (t - o.t).max(0.0)))).collect();
-        let cost: Vec<Vec<f64>> = predicted.iter().map(|p| obstacles.iter().map(|d| p.map_or(f64::INFINITY, |p| (d.pos - p).norm_squared())).collect()).collect();
-        let pairs = assign(&cost, tp.obstacle_gate.powi(2)).expect("finite costs and a positive gate");
+        // A detection's gate: the obstacle gate, or three of its sigmas where it is noisier
+        // (far from the camera); in units of that gate, so one assignment gate serves all.
+        let gate_of = |d: &game_model::Detection| tp.obstacle_gate.max(3.0 * d.sigma);
+        let cost: Vec<Vec<f64>> = predicted.iter().map(|p| obstacles.iter().map(|d| p.map_or(f64::INFINITY, |p| ((d.pos - p).norm() / gate_of(d)).powi(2))).collect()).collect();
+        let pairs = assign(&cost, 1.0).expect("finite costs and a positive gate");
         let mut used = vec![false; obstacles.len()];
         for (slot, pair) in pairs.iter().enumerate() {
             if let (Some(j), Some(pred)) = (pair, predicted[slot]) {
                 used[*j] = true;
-                self.obstacles[slot] = Some(ObstacleTrack { t, pos: pred + (obstacles[*j].pos - pred) * params.obstacle_gain });
+                // A noisy detection moves the estimate less (the gain is for a 10 cm one).
+                let d = obstacles[*j];
+                let gain = params.obstacle_gain * (0.1 / d.sigma.max(0.1)).powi(2);
+                self.obstacles[slot] = Some(ObstacleTrack { t, pos: pred + (d.pos - pred) * gain });
             }
         }
-        // A pole seen away from every prediction: an obstacle robot whose estimate has gone
-        // wrong (it stopped against a robot, or was not seen for long). It takes an empty
-        // slot, else the slot not updated this frame whose prediction is nearest.
+        // A pole seen away from every prediction: another camera's view of a pole already
+        // taken this frame (the cameras' images overlap: within its gate of it), or an
+        // obstacle robot whose estimate has gone wrong (it stopped against a robot, or was
+        // not seen for long). The latter takes the nearest obstacle track not seen this
+        // frame if it predicts within `obstacle_reacquire` of it, else an empty slot, else
+        // the stale track (not seen for `obstacle_stale_s`) nearest.
         for (_, d) in obstacles.iter().enumerate().filter(|(j, _)| !used[*j]) {
-            let slot = self.obstacles.iter().position(|o| o.is_none()).or_else(|| {
-                (0..self.obstacles.len())
-                    .filter(|&k| self.obstacles[k].is_some_and(|o| o.t < t))
-                    .min_by(|&a, &b| predicted[a].map_or(f64::INFINITY, |p| (p - d.pos).norm()).total_cmp(&predicted[b].map_or(f64::INFINITY, |p| (p - d.pos).norm())))
-            });
+            if self.obstacles.iter().flatten().any(|o| o.t == t && (o.pos - d.pos).norm() <= gate_of(d)) {
+                continue;
+            }
+            let dist = |k: usize| predicted[k].map_or(f64::INFINITY, |p| (p - d.pos).norm());
+            let unseen: Vec<usize> = (0..self.obstacles.len()).filter(|&k| self.obstacles[k].is_some_and(|o| o.t < t)).collect();
+            let nearest = unseen.iter().copied().min_by(|&a, &b| dist(a).total_cmp(&dist(b))).filter(|&k| dist(k) <= tp.obstacle_reacquire);
+            let slot = nearest
+                .or_else(|| self.obstacles.iter().position(|o| o.is_none()))
+                .or_else(|| unseen.iter().copied().filter(|&k| self.obstacles[k].is_some_and(|o| o.t < t - tp.obstacle_stale_s)).min_by(|&a, &b| dist(a).total_cmp(&dist(b))));
             if let Some(k) = slot {
                 self.obstacles[k] = Some(ObstacleTrack { t, pos: d.pos });
             }
         }
+        // Two obstacle tracks on one pole: the one seen less lately goes (its slot is free
+        // for the obstacle robot it lost).
+        for a in 0..self.obstacles.len() {
+            for b in a + 1..self.obstacles.len() {
+                if let (Some(x), Some(y)) = (self.obstacles[a], self.obstacles[b]) {
+                    let (px, py) = (obstacle::predict_position(or, ar, x.pos, (t - x.t).max(0.0)), obstacle::predict_position(or, ar, y.pos, (t - y.t).max(0.0)));
+                    // Nearer than two bodies' radii: no two obstacle robots can be.
+                    if (px - py).norm() < 2.0 * or.body_radius {
+                        self.obstacles[if x.t < y.t { a } else { b }] = None;
+                    }
+                }
+            }
+        }
 
         // Targets: confirmed tracks (still in the arena) by GNN on the Mahalanobis distance.
-        let targets: Vec<_> = frame.detections.iter().filter(good).filter(|d| d.class == DetectionClass::Target).collect();
+        let targets: Vec<_> = merged.iter().filter(|d| d.class == DetectionClass::Target).collect();
         let live: Vec<usize> = (0..self.tracks.len()).filter(|&i| self.tracks[i].model.as_ref().is_some_and(|m| m.status.in_arena())).collect();
         let floor = Matrix2::identity() * tp.association_floor.powi(2);
         let innovation_cov = |tr: &Track, sigma: f64| tr.cov.fixed_view::<2, 2>(0, 0).into_owned() + Matrix2::identity() * sigma * sigma + floor;
@@ -274,6 +336,26 @@ impl ArenaEstimator {
             }
         }
 
+        // Another camera's view of a robot a track took this frame is no new robot.
+        let updated: Vec<usize> = live.iter().enumerate().filter(|(k, _)| pairs[*k].is_some()).map(|(_, &i)| i).collect();
+        for j in 0..targets.len() {
+            if used[j] {
+                continue;
+            }
+            let d = targets[j];
+            let dup = updated.iter().any(|&i| {
+                let tr = &self.tracks[i];
+                let pos = tr.model.as_ref().expect("live").pos;
+                innovation_cov(tr, d.sigma).try_inverse().is_some_and(|si| {
+                    let v = d.pos - pos;
+                    (v.transpose() * si * v)[0] < tp.gate
+                })
+            });
+            if dup {
+                used[j] = true;
+            }
+        }
+
         // Tentative tracks take what is left, nearest first; the rest start tentative tracks.
         let rest: Vec<_> = (0..targets.len()).filter(|&j| !used[j]).collect();
         let tracker = self.anon.as_mut().expect("checked above");
@@ -294,7 +376,11 @@ impl ArenaEstimator {
         for (k, &j) in rest.iter().enumerate().filter(|(k, _)| !taken[*k]) {
             let _ = k;
             let d = targets[j];
-            tracker.tentative.push(Tentative { hits: vec![(t, d.pos, d.sigma)], misses: 0 });
+            // The same robot in two cameras: one tentative track (its hit this frame near).
+            let dup = tracker.tentative.iter().any(|tt| tt.hits.last().is_some_and(|h| h.0 == t && (h.1 - d.pos).norm() <= tp.tentative_gate));
+            if !dup {
+                tracker.tentative.push(Tentative { hits: vec![(t, d.pos, d.sigma)], misses: 0 });
+            }
         }
         let mut confirmed = Vec::new();
         tracker.tentative.retain(|tt| {
@@ -611,6 +697,36 @@ mod tests {
             let nearest = e.robots.iter().map(|t| (t.pos - truth).norm()).fold(f64::INFINITY, f64::min);
             assert!(nearest < 0.02, "robot {i} at {truth:?}: nearest track {nearest} m off");
         }
+    }
+
+    /// Overlapping cameras: a robot and an obstacle robot each seen twice a frame (a few
+    /// centimetres apart) make one track each, not two.
+    #[test]
+    fn a_robot_in_two_cameras_is_one_track() {
+        let rules = Rules::iarc();
+        let mut est = ArenaEstimator::anonymous(rules.clone(), EstimatorParams::default());
+        let view = square(Vector2::new(3.0, 3.0), 3.0);
+        let pole = |t: f64| obstacle::predict_position(&rules.obstacles, &rules.arena, est_obstacle_start(&rules), t);
+        for k in 0..10 {
+            let t = 1.0 + 0.2 * f64::from(k);
+            let p = Vector2::new(2.0 + rules.robots.speed * (t - 1.0), 3.0);
+            let mut f = frame(t, &[p, p + Vector2::new(0.04, -0.03)], view);
+            for (cam, off) in [(0u8, 0.0), (1, 0.05)] {
+                f.detections.push(Detection { t, pos: pole(t) + Vector2::new(off, 0.0), class: DetectionClass::Obstacle, camera: cam, sigma: 0.05 });
+            }
+            f.detections[1].camera = 1;
+            est.on_camera_frame(&f).unwrap();
+        }
+        let e = est.estimate(2.8);
+        let near: Vec<_> = e.robots.iter().filter(|r| (r.pos - Vector2::new(2.0 + rules.robots.speed * 1.8, 3.0)).norm() < 0.5).collect();
+        assert_eq!(near.len(), 1, "one track for the robot: {near:?}");
+        let poles = e.obstacles.iter().filter(|o| (o.pos - pole(2.8)).norm() < 0.5).count();
+        assert_eq!(poles, 1, "one obstacle track for the pole: {:?}", e.obstacles);
+    }
+
+    /// Where obstacle robot 0 starts.
+    fn est_obstacle_start(rules: &Rules) -> Vector2<f64> {
+        game_model::ObstacleRobot::start_all(&rules.obstacles)[0].position(&rules.obstacles, &rules.arena)
     }
 
     #[test]
