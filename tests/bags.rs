@@ -112,6 +112,7 @@ fn our_tracker_scores_at_least_stone_soups_on_the_same_detections() {
     let python = std::env::var("SHEPHERD_PYTHON").unwrap_or_else(|_| root().join(".venv/bin/python").display().to_string());
     let out = std::process::Command::new(&python).arg(root().join("tests/interop/tracker_crosscheck.py")).arg(&bag).args(["--miss-limit", "20"]).output().unwrap();
     let x = json(&out, "tracker_crosscheck.py");
+    println!("{x}");
     let (ours, theirs) = (&x["ours"], &x["stonesoup"]);
     assert!(x["frames"].as_u64().unwrap() >= 700, "5 Hz for 150 s: {x}");
     let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
@@ -119,7 +120,8 @@ fn our_tracker_scores_at_least_stone_soups_on_the_same_detections() {
     assert!(f(ours, "idf1") >= f(theirs, "idf1"), "IDF1: ours {} < Stone Soup's {}: {x}", f(ours, "idf1"), f(theirs, "idf1"));
     assert!(f(theirs, "mota") > 0.0 && f(theirs, "idf1") > 0.05, "Stone Soup tracked nothing: a broken comparison, not a win: {x}");
     // Our own scorer (the one of every in-process game) against motmetrics on our tracks.
-    let eval = json(&shepherd(&["eval", &bag, "--json"]), "shepherd eval");
+    // (Not `shepherd()`: that one records its own game, which waits for this test's lock.)
+    let eval = json(&Command::new(env!("CARGO_BIN_EXE_shepherd")).args(["eval", &bag, "--json"]).output().unwrap(), "shepherd eval");
     let t = &eval["tracking"];
     assert_eq!(t["frames"].as_u64(), x["frames"].as_u64(), "{t}");
     assert_eq!(t["id_switches"], ours["id_switches"], "{t} vs motmetrics {ours}");

@@ -201,6 +201,7 @@ struct ObstacleTrack {
     pos: Vector2<f64>,
 }
 
+#[derive(Clone)]
 pub struct ArenaEstimator {
     rules: Rules,
     params: EstimatorParams,
