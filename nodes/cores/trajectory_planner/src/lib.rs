@@ -128,6 +128,10 @@ pub struct PlannerParams {
     pub search_dwell_s: f64,
     /// Within this of the search point (horizontally) the drone has reached it, m.
     pub search_arrival_radius: f64,
+    /// The safety layer's braking: inside the look-ahead, the speed closing on an obstacle
+    /// robot is capped to what braking at this deceleration stops at the safety radius,
+    /// m/s^2 (0: off, the published games' layer).
+    pub braking_decel: f64,
 }
 
 impl Default for PlannerParams {
@@ -160,6 +164,7 @@ impl Default for PlannerParams {
             hold: true,
             search_dwell_s: 1.0,
             search_arrival_radius: 0.5,
+            braking_decel: 0.0,
         }
     }
 }
@@ -184,6 +189,9 @@ impl PlannerParams {
             ("touchdown_speed", self.touchdown_speed),
             ("search_arrival_radius", self.search_arrival_radius),
         ];
+        if !(self.braking_decel.is_finite() && (0.0..=100.0).contains(&self.braking_decel)) {
+            return Err(PlannerError::BadParameter { name: "braking_decel".into(), value: self.braking_decel, why: "must be in [0, 100] m/s^2" });
+        }
         if !(self.search_dwell_s.is_finite() && (0.0..=600.0).contains(&self.search_dwell_s)) {
             return Err(PlannerError::BadParameter { name: "search_dwell_s".into(), value: self.search_dwell_s, why: "must be in [0, 600] s" });
         }
@@ -438,6 +446,15 @@ impl ThreePhasePlanner {
                     side = -side;
                 }
                 v += (n + side) * (closing * w);
+                if pp.braking_decel > 0.0 {
+                    // Never close faster than braking at `braking_decel` stops at the
+                    // safety radius.
+                    let closing = -(v - o.vel).dot(&n);
+                    let allowed = (2.0 * pp.braking_decel * (d - pp.safety_radius).max(0.0)).sqrt();
+                    if closing > allowed {
+                        v += n * (closing - allowed);
+                    }
+                }
             }
         }
         cap(v, pp.cruise_speed)
@@ -925,6 +942,26 @@ mod tests {
         let mid = RobotEstimate { heading: -1.0, turn_remaining: -(std::f64::consts::PI - 1.0), ..base };
         a.turn_before = Some(0.0);
         assert!(made(&mid, &a), "the block, seen a little late");
+    }
+
+    /// The braking cap: heading straight at an obstacle robot 2 m away at cruise speed,
+    /// the commanded closing speed is at most sqrt(2 a (d - safety radius)); off (0), the
+    /// layer leaves more.
+    #[test]
+    fn the_braking_cap_limits_the_closing_speed() {
+        let rules = Rules::iarc();
+        let obstacle = game_model::interfaces::ObstacleEstimate { id: 0, pos: Vector2::new(12.0, 10.0), vel: Vector2::zeros() };
+        let drone = DroneState { t: 0.0, pos: nalgebra::Vector3::new(10.0, 10.0, 1.6), vel: nalgebra::Vector3::zeros(), yaw: 0.0 };
+        let arena = ArenaEstimate { t: 0.0, robots: vec![], obstacles: vec![obstacle], drone };
+        let closing = |decel: f64| {
+            let p = ThreePhasePlanner::new(rules.clone(), PlannerParams { braking_decel: decel, ..PlannerParams::default() }, DT);
+            let v = p.safe_velocity(&arena, Vector2::new(10.0, 10.0), Vector2::new(p.params.cruise_speed, 0.0));
+            v.x
+        };
+        let pp = PlannerParams::default();
+        let allowed = (2.0 * 1.5 * (2.0 - pp.safety_radius)).sqrt();
+        assert!(closing(1.5) <= allowed + 1e-9, "{} > {allowed}", closing(1.5));
+        assert!(closing(0.0) > allowed, "without the cap the layer closes faster: {}", closing(0.0));
     }
 
     #[test]
