@@ -409,10 +409,13 @@ int observe(double seconds, const std::string& ready, bool graph_only) {
             max_robots = std::max(max_robots, s.robots_().size());
             for (const auto& r : s.robots_()) {
                 bool ok = r.id_() < 10 && finite(r.x_()) && finite(r.y_()) && finite(r.heading_()) && r.heading_() >= 0.0 && r.heading_() < 6.2832 &&
-                          r.time_in_period_() >= 0.0 && r.time_in_period_() < 20.0 && finite(r.time_in_period_sigma_()) && r.time_in_period_sigma_() >= 0.0 && r.status_() <= 3 && r.x_() > -0.5 && r.x_() < 20.5 && r.y_() > -0.5 && r.y_() < 20.5;
+                          r.time_in_period_() >= 0.0 && r.time_in_period_() < 20.0 && finite(r.time_in_period_sigma_()) && r.time_in_period_sigma_() >= 0.0 && r.status_() <= 3 && r.x_() > -0.5 && r.x_() < 20.5 && r.y_() > -0.5 && r.y_() < 20.5 &&
+                          r.position_covariance_()[0] >= 0.0 && r.position_covariance_()[3] >= 0.0 && r.position_covariance_()[1] == r.position_covariance_()[2] && finite(r.heading_sigma_()) && r.heading_sigma_() >= 0.0;
                 if (!ok && errors.size() < 20) errors.push_back("robot " + std::to_string(r.id_()) + " decoded out of range");
             }
-            if (!(finite(s.drone_position_().x_()) && finite(s.drone_yaw_())) && errors.size() < 20) errors.push_back("drone fields not finite");
+            const auto& q = s.drone_orientation_();
+            double qn = q.x_() * q.x_() + q.y_() * q.y_() + q.z_() * q.z_() + q.w_() * q.w_();
+            if (!(finite(s.drone_position_().x_()) && finite(s.drone_yaw_()) && std::fabs(qn - 1.0) < 1e-6) && errors.size() < 20) errors.push_back("drone fields not finite, or its orientation not a unit quaternion");
         }
     }
     std::ostringstream out;
