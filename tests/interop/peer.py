@@ -284,24 +284,24 @@ def inject(args):
         return None
 
     # 1. A good detection: the estimator picks robot 3 up where we put it.
-    det_w.write(Det(header=stamp(1.0), robots=[RDet(id=3, x=5.0, y=5.0, heading=0.0)], obstacles=[]))
+    det_w.write(Det(header=stamp(1.0), robots=[RDet(id=3, x=5.0, y=5.0, heading=0.0)], obstacles=[], anonymous=[], footprints=[]))
     time.sleep(0.1)
     odom_w.write(odom(1.0))
     s = latest_robot(1.0, 3)
     r.check(s is not None and abs(s.x - 5.0) < 1e-9 and abs(s.y - 5.0) < 1e-9, f"robot 3 after first detection: {s}")
     # 2. Bad input: an unknown id, NaN fields, a malformed sample.
-    det_w.write(Det(header=stamp(1.5), robots=[RDet(id=42, x=1.0, y=1.0, heading=0.0)], obstacles=[]))
-    det_w.write(Det(header=stamp(1.6), robots=[RDet(id=3, x=float("nan"), y=5.0, heading=0.0)], obstacles=[]))
+    det_w.write(Det(header=stamp(1.5), robots=[RDet(id=42, x=1.0, y=1.0, heading=0.0)], obstacles=[], anonymous=[], footprints=[]))
+    det_w.write(Det(header=stamp(1.6), robots=[RDet(id=3, x=float("nan"), y=5.0, heading=0.0)], obstacles=[], anonymous=[], footprints=[]))
     bad_w.write(Bad(junk=7))
     time.sleep(0.3)
     # 2b. A detection in a camera frame (no transform known): dropped, named once.
     cam = stamp(1.7)
     cam.frame_id = "camera_optical"
-    det_w.write(Det(header=cam, robots=[RDet(id=3, x=15.0, y=15.0, heading=0.0)], obstacles=[]))
-    det_w.write(Det(header=cam, robots=[RDet(id=3, x=15.0, y=15.0, heading=0.0)], obstacles=[]))
+    det_w.write(Det(header=cam, robots=[RDet(id=3, x=15.0, y=15.0, heading=0.0)], obstacles=[], anonymous=[], footprints=[]))
+    det_w.write(Det(header=cam, robots=[RDet(id=3, x=15.0, y=15.0, heading=0.0)], obstacles=[], anonymous=[], footprints=[]))
     time.sleep(0.3)
     # 3. It keeps working: a later good detection moves robot 3's estimate towards it.
-    det_w.write(Det(header=stamp(2.0), robots=[RDet(id=3, x=6.0, y=5.0, heading=0.0)], obstacles=[]))
+    det_w.write(Det(header=stamp(2.0), robots=[RDet(id=3, x=6.0, y=5.0, heading=0.0)], obstacles=[], anonymous=[], footprints=[]))
     time.sleep(0.1)
     odom_w.write(odom(2.0))
     s2 = latest_robot(2.0, 3)
