@@ -10,7 +10,7 @@
 //! every robot with at most one track for the whole game (the pairing that is within the
 //! threshold in the most frames), IDF1 = 2 IDTP / (2 IDTP + IDFP + IDFN).
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 
 use arena_estimator::assignment::assign;
 use nalgebra::Vector2;
@@ -54,13 +54,13 @@ pub struct TrackScorer {
     last: BTreeMap<u32, u32>,
     /// Frames in which (robot, track) were within the threshold.
     together: BTreeMap<(u32, u32), u64>,
-    gt_ids: BTreeMap<u32, ()>,
-    hyp_ids: BTreeMap<u32, ()>,
+    gt_ids: BTreeSet<u32>,
+    hyp_ids: BTreeSet<u32>,
 }
 
 impl TrackScorer {
     pub fn new(threshold: f64) -> TrackScorer {
-        TrackScorer { threshold, frames: 0, gt: 0, hyp: 0, matches: 0, misses: 0, fps: 0, switches: 0, sq_err: 0.0, last: BTreeMap::new(), together: BTreeMap::new(), gt_ids: BTreeMap::new(), hyp_ids: BTreeMap::new() }
+        TrackScorer { threshold, frames: 0, gt: 0, hyp: 0, matches: 0, misses: 0, fps: 0, switches: 0, sq_err: 0.0, last: BTreeMap::new(), together: BTreeMap::new(), gt_ids: BTreeSet::new(), hyp_ids: BTreeSet::new() }
     }
 
     /// One frame: `truth` and `tracks` as (id, position). Non-finite positions are left out.
@@ -71,10 +71,10 @@ impl TrackScorer {
         self.gt += truth.len() as u64;
         self.hyp += tracks.len() as u64;
         for (g, _) in &truth {
-            self.gt_ids.insert(*g, ());
+            self.gt_ids.insert(*g);
         }
         for (h, _) in &tracks {
-            self.hyp_ids.insert(*h, ());
+            self.hyp_ids.insert(*h);
         }
         let dist = |g: usize, h: usize| (truth[g].1 - tracks[h].1).norm();
         for (gi, (g, _)) in truth.iter().enumerate() {
@@ -134,8 +134,8 @@ impl TrackScorer {
 
     pub fn finish(&self) -> TrackerMetrics {
         // IDF1: the one-to-one pairing of robots and tracks together in the most frames.
-        let g: Vec<u32> = self.gt_ids.keys().copied().collect();
-        let h: Vec<u32> = self.hyp_ids.keys().copied().collect();
+        let g: Vec<u32> = self.gt_ids.iter().copied().collect();
+        let h: Vec<u32> = self.hyp_ids.iter().copied().collect();
         let most = self.together.values().copied().max().unwrap_or(0) as f64;
         let mut idtp = 0u64;
         if most > 0.0 {

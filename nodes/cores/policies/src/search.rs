@@ -147,6 +147,11 @@ impl Searching {
         Searching { inner, rules, predictor, params, coverage }
     }
 
+    /// Out of the arena (its fate known), or tracked well enough to be found.
+    fn confident(&self, r: &RobotEstimate) -> bool {
+        r.status != RobotStatus::Active || found_probability(&self.rules, r, 0.0, self.params.reacquire_radius_m) >= self.params.confident_found
+    }
+
     fn view_radius(&self, z: f64) -> f64 {
         ((z - self.rules.robots.height).max(0.0)) * self.params.view_slope
     }
@@ -155,8 +160,8 @@ impl Searching {
     fn best_search(&self, arena: &ArenaEstimate) -> Option<(Vector2<f64>, f64, f64)> {
         let t = arena.t;
         let rr = &self.rules.robots;
-        let accounted = arena.robots.iter().filter(|r| r.status != RobotStatus::Active || found_probability(&self.rules, r, 0.0, self.params.reacquire_radius_m) >= self.params.confident_found).count();
-        let uncertain: Vec<&RobotEstimate> = arena.robots.iter().filter(|r| r.status == RobotStatus::Active && found_probability(&self.rules, r, 0.0, self.params.reacquire_radius_m) < self.params.confident_found).collect();
+        let (known, uncertain): (Vec<&RobotEstimate>, Vec<&RobotEstimate>) = arena.robots.iter().partition(|r| self.confident(r));
+        let accounted = known.len();
         let unaccounted = rr.count.saturating_sub(accounted + uncertain.len()) as f64;
         let cov = &self.coverage;
         let weight: Vec<f64> = cov.seen.iter().map(|&s| if s == f64::NEG_INFINITY { 1.0 } else { 1.0 - (-(t - s) / self.params.staleness_s).exp() }).collect();
@@ -210,7 +215,7 @@ impl Policy for Searching {
         self.coverage.view(arena.drone.pos.xy(), view, arena.t);
         // The inner policy on the tracks it can find.
         let mut known = arena.clone();
-        known.robots.retain(|r| r.status != RobotStatus::Active || found_probability(&self.rules, r, 0.0, self.params.reacquire_radius_m) >= self.params.confident_found);
+        known.robots.retain(|r| self.confident(r));
         let best = self.inner.decide(&known);
         let Some((point, found, delay)) = self.best_search(arena) else { return best };
         let acting = best.target.is_some() && best.action != Action::None && best.expected_reward > 0.0;
