@@ -417,3 +417,65 @@ fn vehicle_serve_names_bad_lines_and_goes_on() {
     let r = replies[3]["rotors"].as_array().unwrap();
     assert!(r.iter().all(|w| (w.as_f64().unwrap() - 769.6).abs() < 5.0), "{}", replies[3]);
 }
+
+#[test]
+fn outputs_go_only_to_regular_files_and_are_checked_before_the_work() {
+    // A device, FIFO or directory given as an output file is refused before anything is
+    // computed, and is left as it was; a picture directory that is a device is refused
+    // before the weights are written (hostile probe: `delay fit --out /dev/null` replaced it).
+    let d = tmp("outputs");
+    let fifo = d.join("fifo");
+    let _ = std::fs::remove_file(&fifo);
+    assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    let fifo_s = fifo.display().to_string();
+    let dir_s = d.display().to_string();
+    let weights = d.join("w.safetensors");
+    let weights_s = weights.display().to_string();
+    let cases: Vec<Vec<&str>> = vec![
+        vec!["delay", "fit", "--preset", "iarc", "--flights", "10", "--out", "/dev/null"],
+        vec!["delay", "fit", "--preset", "iarc", "--flights", "10", "--out", &fifo_s],
+        vec!["delay", "fit", "--preset", "iarc", "--flights", "10", "--out", &dir_s],
+        vec!["lut", "build", "--preset", "iarc", "--samples", "1", "--out", "/dev/null"],
+        vec!["lut", "build", "--preset", "iarc", "--samples", "1", "--out", &fifo_s],
+        vec!["dqn", "train", "--preset", "iarc", "--steps", "10", "--out", "/dev/null"],
+        vec!["dqn", "train", "--preset", "iarc", "--steps", "10", "--out", &weights_s, "--plot", "/dev/null"],
+        vec!["sim", "--preset", "iarc", "--episodes", "1", "--plot", &fifo_s],
+    ];
+    for args in cases {
+        let o = shepherd(&d, &args);
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {t}");
+        assert!(t.contains("not a regular file") || t.contains("not a directory"), "{args:?}: {t}");
+    }
+    use std::os::unix::fs::FileTypeExt;
+    assert!(std::fs::metadata("/dev/null").unwrap().file_type().is_char_device(), "/dev/null is still a device");
+    assert!(std::fs::metadata(&fifo).unwrap().file_type().is_fifo(), "the FIFO is still a FIFO");
+    assert!(!weights.exists(), "no weights written when the plot directory is refused");
+    // A symlink to a regular file is followed: the file it names is written, the link stays.
+    let target = d.join("real.json");
+    let link = d.join("link.json");
+    let _ = std::fs::remove_file(&link);
+    std::fs::write(&target, "old").unwrap();
+    std::os::unix::fs::symlink(&target, &link).unwrap();
+    let o = shepherd(&d, &["delay", "fit", "--preset", "iarc", "--flights", "10", "--out", &link.display().to_string()]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+    assert!(std::fs::read_to_string(&target).unwrap().contains("predictor"));
+}
+
+#[test]
+fn a_second_sigint_ends_a_long_episode_at_once() {
+    // The longest game the rules allow (a day) in progress: the first SIGINT lets it
+    // finish, a second ends the command with 130 without waiting for it.
+    let d = tmp("sigint2");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_shepherd")).args(["sim", "--policy", "idle", "--episodes", "1", "--set", "arena.duration=86400", "--set", "robots.count=255", "--set", "robots.start_radius=9"]).env("SHEPHERD_CACHE_DIR", &d).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).spawn().unwrap();
+    std::thread::sleep(std::time::Duration::from_secs(2));
+    for _ in 0..2 {
+        // SAFETY: kill(2) on our own child.
+        assert_eq!(unsafe { libc_kill(child.id() as i32, 2) }, 0);
+        std::thread::sleep(std::time::Duration::from_millis(200));
+    }
+    // (The game itself takes minutes: 255 robots for 86 400 s.)
+    let status = wait_with_timeout(&mut child, 20);
+    assert_eq!(status.code(), Some(130));
+}

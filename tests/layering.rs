@@ -104,7 +104,7 @@ fn node_runtime_is_generic_plumbing() {
 #[test]
 fn node_kit_stands_on_the_game_model_and_the_runtime_only() {
     let g = graph();
-    let expected: BTreeSet<String> = ["game_model", "node_runtime", "shepherd_msgs"].iter().map(|s| s.to_string()).collect();
+    let expected: BTreeSet<String> = ["game_model", "input_file", "node_runtime", "shepherd_msgs"].iter().map(|s| s.to_string()).collect();
     assert_eq!(g.workspace_deps("node_kit"), expected);
 }
 
@@ -131,7 +131,7 @@ fn the_bridges_link_neither_the_simulator_nor_an_ml_crate() {
 #[test]
 fn node_executables_link_no_tool_crates() {
     let g = graph();
-    let expected: BTreeSet<String> = CORES.iter().map(|s| s.to_string()).chain(["node_runtime", "shepherd_msgs", "node_kit", "px4_bridge", "mavlink_bridge"].map(String::from)).collect();
+    let expected: BTreeSet<String> = CORES.iter().map(|s| s.to_string()).chain(["input_file", "node_runtime", "shepherd_msgs", "node_kit", "px4_bridge", "mavlink_bridge"].map(String::from)).collect();
     let pipeline_ws = g.workspace_deps("pipeline");
     assert!(pipeline_ws.is_subset(&expected), "the pipeline depends on {:?} beyond the cores, node_kit, the wires, node_runtime and shepherd_msgs", pipeline_ws.difference(&expected).collect::<Vec<_>>());
     for package in ["pipeline", "bag_io", "px4_bridge", "mavlink_bridge"] {

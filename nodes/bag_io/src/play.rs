@@ -167,6 +167,14 @@ pub async fn play(bag: &Path, opts: &PlayOptions) -> Result<PlayReport> {
                 continue;
             }
             published += 1;
+            // Let Ctrl-C and the DDS side run between messages: a bag whose messages are all
+            // due (a short --duration, a high --rate) is published in a loop that never
+            // waits, and on this single-threaded runtime it ignored SIGINT.
+            tokio::select! {
+                biased;
+                _ = &mut ctrl_c => { interrupted = true; break 'outer; }
+                _ = tokio::task::yield_now() => {}
+            }
         }
         if !opts.looping {
             break;

@@ -114,6 +114,10 @@ pub enum LaunchError {
     ParamFile { path: PathBuf, line: Option<usize>, at: String, file: PathBuf },
     #[error("launch file {path}: no nodes to launch")]
     NoNodes { path: PathBuf },
+    #[error(transparent)]
+    Input(#[from] input_file::InputError),
+    #[error("launch file {path}: expands to more than {max} includes in all (do includes fan out?); a launch is refused before it grows without bound")]
+    TooManyIncludes { path: PathBuf, max: usize },
 }
 
 fn place(path: &Path, line: Option<usize>) -> String {
@@ -130,6 +134,9 @@ pub fn parse_overrides(args: &[String]) -> Result<Vec<(String, String)>, LaunchE
 
 /// How deep includes may nest (a file that includes itself is refused at this depth).
 const MAX_INCLUDE_DEPTH: usize = 16;
+/// How many includes one launch may expand in all (7 files of 10 includes each would be
+/// 10^7 expansions).
+pub const MAX_INCLUDES: usize = 1000;
 
 /// The file being read: its path, directory and text (to name lines in errors).
 struct Source {
@@ -167,6 +174,8 @@ struct Walker {
     declared: Vec<String>,
     plan: LaunchPlan,
     depth: usize,
+    /// Includes expanded so far, in all.
+    includes: usize,
 }
 
 /// Text of a YAML scalar, as launch reads attribute values (`default: 1` is "1").
@@ -199,6 +208,20 @@ fn truth(text: &str) -> Option<bool> {
         _ => None,
     }
 }
+
+/// An environment variable a launched process can be given: a name that is not empty and
+/// holds no `=` or NUL, a value without NUL (what execve takes; a bad one panicked the
+/// supervisor's spawn).
+fn check_env(src: &Source, at: &str, what: &str, (name, value): &(String, String)) -> Result<(), LaunchError> {
+    if name.is_empty() || name.contains(['=', '\0']) || value.contains('\0') {
+        return Err(src.err(at, "name:", format!("{what} needs a variable name that is not empty and holds no '=' or NUL, and a value without NUL; got name '{}'", name.escape_debug())));
+    }
+    Ok(())
+}
+
+/// The longest time a launch file may give in seconds (a day): `respawn_delay` and the stop
+/// timeouts become timers, and a larger value is a mistake, not a wait.
+pub const MAX_SECONDS: f64 = 86_400.0;
 
 const ENTRIES: &str = "arg, let, set_env, set_remap, push_ros_namespace, group, include, node";
 
@@ -366,6 +389,7 @@ impl Walker {
             "set_env" => {
                 Self::only(src, m, &["name", "value"], at, "set_env")?;
                 let kv = (self.required(src, m, "name", at)?, self.required(src, m, "value", at)?);
+                check_env(src, at, "set_env", &kv)?;
                 self.plan.env.push(kv.clone());
                 self.scope.env.push(kv);
             }
@@ -410,11 +434,16 @@ impl Walker {
                         self.scope.vars.insert(kv.0, kv.1);
                     }
                 }
+                self.includes += 1;
+                if self.includes > MAX_INCLUDES {
+                    return Err(LaunchError::TooManyIncludes { path: src.path.clone(), max: MAX_INCLUDES });
+                }
                 if self.depth >= MAX_INCLUDE_DEPTH {
                     return Err(src.err(at, "include:", format!("includes nest deeper than {MAX_INCLUDE_DEPTH} (does {} include itself?)", file.display())));
                 }
                 let inner = load_source(&file).map_err(|e| match e {
                     LaunchError::Read { source, .. } => src.err(at, "file:", format!("cannot read included launch file {}: {source}", file.display())),
+                    LaunchError::Input(e) => src.err(at, "file:", format!("included: {e}")),
                     other => other,
                 })?;
                 self.depth += 1;
@@ -487,12 +516,20 @@ impl Walker {
             let at = format!("{at}.env[{k}]");
             let e = e.as_mapping().ok_or_else(|| src.err(&at, "env:", "each env entry is {name: .., value: ..}"))?;
             Self::only(src, e, &["name", "value"], &at, "an env entry")?;
-            env.push((self.required(src, e, "name", &at)?, self.required(src, e, "value", &at)?));
+            let kv = (self.required(src, e, "name", &at)?, self.required(src, e, "value", &at)?);
+            check_env(src, &at, "env", &kv)?;
+            env.push(kv);
         }
-        let args = self.attr(src, m, "args", at)?.map(|a| a.split_whitespace().map(String::from).collect()).unwrap_or_default();
-        if let Some(extra) = self.attr(src, m, "ros_args", at)? {
-            ros_args.extend(extra.split_whitespace().map(String::from));
-        }
+        // launch splits `args` (and launch_ros `ros_args`) as a POSIX shell would, quotes
+        // and backslashes included (ExecuteProcess._parse_cmdline, shlex.split).
+        let split = |key: &str| -> Result<Vec<String>, LaunchError> {
+            match self.attr(src, m, key, at)? {
+                None => Ok(Vec::new()),
+                Some(text) => shlex::split(&text).ok_or_else(|| src.err(at, &format!("{key}:"), format!("{key} has an unclosed quote or a trailing backslash: {text}"))),
+            }
+        };
+        let args = split("args")?;
+        ros_args.extend(split("ros_args")?);
         // launch's ExecuteLocal takes OVERRIDE_LAUNCH_PROCESS_OUTPUT over the attribute.
         let output = match std::env::var("OVERRIDE_LAUNCH_PROCESS_OUTPUT").ok().or(self.attr(src, m, "output", at)?) {
             None => Output::default(),
@@ -515,7 +552,7 @@ impl Walker {
                 Err(_) => return Err(src.err(at, "respawn_max_retries:", format!("respawn_max_retries must be an integer (negative: without end), got '{t}'"))),
             },
         };
-        let global = |k: &str| self.scope.vars.get(k).and_then(|v| v.trim().parse::<f64>().ok()).filter(|t| t.is_finite() && *t >= 0.0);
+        let global = |k: &str| self.scope.vars.get(k).and_then(|v| v.trim().parse::<f64>().ok()).filter(|t| t.is_finite() && (0.0..=MAX_SECONDS).contains(t));
         let stop = StopTimeouts {
             sigterm_timeout_s: self.seconds(src, m, "sigterm_timeout", at)?.or(global("sigterm_timeout")).unwrap_or(DEFAULT_STOP_TIMEOUT_S),
             sigkill_timeout_s: self.seconds(src, m, "sigkill_timeout", at)?.or(global("sigkill_timeout")).unwrap_or(DEFAULT_STOP_TIMEOUT_S),
@@ -524,11 +561,12 @@ impl Walker {
         Ok(())
     }
 
-    /// A number of seconds >= 0 (`respawn_delay`, `sigterm_timeout`, `sigkill_timeout`).
+    /// A number of seconds from 0 to `MAX_SECONDS` (`respawn_delay`, `sigterm_timeout`,
+    /// `sigkill_timeout`).
     fn seconds(&self, src: &Source, m: &Mapping, key: &str, at: &str) -> Result<Option<f64>, LaunchError> {
         match self.attr(src, m, key, at)? {
             None => Ok(None),
-            Some(t) => t.trim().parse::<f64>().ok().filter(|d| d.is_finite() && *d >= 0.0).map(Some).ok_or_else(|| src.err(at, &format!("{key}:"), format!("{key} must be a number of seconds >= 0, got '{t}'"))),
+            Some(t) => t.trim().parse::<f64>().ok().filter(|d| d.is_finite() && (0.0..=MAX_SECONDS).contains(d)).map(Some).ok_or_else(|| src.err(at, &format!("{key}:"), format!("{key} must be a number of seconds from 0 to {MAX_SECONDS} (a day), got '{t}'"))),
         }
     }
 
@@ -672,7 +710,7 @@ fn values_file(values: &[(String, String)]) -> std::io::Result<PathBuf> {
 }
 
 fn load_source(path: &Path) -> Result<Source, LaunchError> {
-    let text = std::fs::read_to_string(path).map_err(|source| LaunchError::Read { path: path.to_path_buf(), source })?;
+    let text = input_file::read_yaml(path, "launch file", input_file::limits::CONFIG)?;
     Ok(source_of(&text, path))
 }
 
@@ -685,14 +723,17 @@ fn source_of(text: &str, path: &Path) -> Source {
 impl LaunchPlan {
     /// Reads and expands the launch file at `path`; `overrides` set launch arguments.
     pub fn load(path: &Path, overrides: &[(String, String)]) -> Result<LaunchPlan, LaunchError> {
-        let text = std::fs::read_to_string(path).map_err(|source| LaunchError::Read { path: path.to_path_buf(), source })?;
+        let text = input_file::read_yaml(path, "launch file", input_file::limits::CONFIG)?;
         LaunchPlan::parse(&text, path, overrides)
     }
 
     /// Expands launch-file text read from `path` (whose directory `$(dirname)` names).
     pub fn parse(text: &str, path: &Path, overrides: &[(String, String)]) -> Result<LaunchPlan, LaunchError> {
+        if let Err(line) = input_file::yaml_depth_ok(text) {
+            return Err(LaunchError::Entry { path: path.to_path_buf(), line: Some(line), at: "launch".into(), why: format!("the YAML nests deeper than {} levels", input_file::MAX_YAML_DEPTH) });
+        }
         let src = source_of(text, path);
-        let mut w = Walker { scope: Scope::default(), declared: Vec::new(), plan: LaunchPlan::default(), depth: 0 };
+        let mut w = Walker { scope: Scope::default(), declared: Vec::new(), plan: LaunchPlan::default(), depth: 0, includes: 0 };
         // Command-line values are launch configurations before anything runs, as in ros2 launch.
         for (k, v) in overrides {
             w.scope.vars.insert(k.clone(), v.clone());
@@ -805,7 +846,7 @@ mod tests {
         let e2 = LaunchPlan::load(&dir.join("self.yaml"), &[]).unwrap_err().to_string();
         assert!(e2.contains("nest deeper"), "{e2}");
         let e = LaunchPlan::parse("launch:\n  - include: {file: /surely/missing.yaml}\n", &dir.join("t.yaml"), &[]).unwrap_err().to_string();
-        assert!(e.contains("cannot read included launch file /surely/missing.yaml") && e.contains("line 2"), "{e}");
+        assert!(e.contains("included: cannot read launch file /surely/missing.yaml") && e.contains("line 2"), "{e}");
         std::fs::remove_dir_all(&dir).ok();
     }
 
@@ -822,7 +863,7 @@ mod tests {
         assert_eq!(a.respawn_delay_s, Some(1.5));
         assert_eq!(p.nodes[1].respawn_delay_s, None);
         let e = LaunchPlan::parse("launch:\n  - node: {exec: a, respawn_delay: soon}\n", &dir.join("n.yaml"), &[]).unwrap_err().to_string();
-        assert!(e.contains("respawn_delay must be a number of seconds >= 0"), "{e}");
+        assert!(e.contains("respawn_delay must be a number of seconds from 0 to 86400"), "{e}");
         std::fs::remove_dir_all(&dir).ok();
     }
 
@@ -1002,7 +1043,63 @@ mod tests {
         let e = err("launch:\n  - node: {exec: a, output: file}\n");
         assert!(e.contains("output must be screen, log, both, own_log or full, got 'file'"), "{e}");
         let e = err("launch:\n  - node: {exec: a, sigkill_timeout: -1}\n");
-        assert!(e.contains("sigkill_timeout must be a number of seconds >= 0"), "{e}");
+        assert!(e.contains("sigkill_timeout must be a number of seconds from 0 to 86400"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn hostile_launch_files_are_refused_naming_the_problem() {
+        // Hostile probe findings: each a class (bounded values, sane environment names,
+        // bounded expansion and nesting, only regular files), not only its instance.
+        let dir = scratch("hostile");
+        let y = dir.join("y.yaml");
+        let err = |text: &str| LaunchPlan::parse(text, &y, &[]).unwrap_err().to_string();
+        for key in ["respawn_delay", "sigterm_timeout", "sigkill_timeout"] {
+            for v in ["1e20", "-1", ".nan", "inf", "86400.5"] {
+                let e = err(&format!("launch:\n  - node: {{exec: x, respawn: true, {key}: {v}}}\n"));
+                assert!(e.contains(&format!("{key} must be a number of seconds from 0 to 86400")), "{key}={v}: {e}");
+            }
+        }
+        assert!(LaunchPlan::parse("launch:\n  - node: {exec: x, respawn: true, respawn_delay: 86400}\n", &y, &[]).is_ok());
+        for (name, value) in [("''", "v"), ("'A=B'", "v"), ("'A\\0'", "v"), ("OK", "'a\\0b'")] {
+            for entry in [format!("  - set_env: {{name: {name}, value: {value}}}\n  - node: {{exec: x}}\n"), format!("  - node: {{exec: x, env: [{{name: {name}, value: {value}}}]}}\n")] {
+                let text = format!("launch:\n{}", entry.replace("\\\\0", "\\0"));
+                let text = text.replace("'A\\0'", "\"A\\0\"").replace("'a\\0b'", "\"a\\0b\"");
+                let e = err(&text);
+                assert!(e.contains("not empty and holds no '='"), "{text}: {e}");
+            }
+        }
+        // args and ros_args split as a shell would (launch's shlex.split).
+        let p = LaunchPlan::parse("launch:\n  - node: {exec: x, args: \"--name 'two words' \\\"q x\\\" plain\", ros_args: \"-p 'greeting:=hello there'\"}\n", &y, &[]).unwrap();
+        assert_eq!(p.nodes[0].args, ["--name", "two words", "q x", "plain"]);
+        assert!(p.nodes[0].ros_args.ends_with(&["-p".to_string(), "greeting:=hello there".to_string()]), "{:?}", p.nodes[0].ros_args);
+        let e = err("launch:\n  - node: {exec: x, args: \"'unclosed\"}\n");
+        assert!(e.contains("args has an unclosed quote"), "{e}");
+        // Deep YAML is refused before it is parsed, in the file and in an include.
+        let deep = format!("launch: {}{}\n", "[".repeat(100_000), "]".repeat(100_000));
+        let t = std::time::Instant::now();
+        let e = err(&deep);
+        assert!(e.contains("nests deeper than 64"), "{e}");
+        assert!(t.elapsed().as_secs() < 5, "refused before a quadratic parse");
+        // Includes that fan out are stopped at MAX_INCLUDES in all (7 files of 10 includes each).
+        for k in 0..7 {
+            let body: String = (0..10).map(|_| format!("  - include: {{file: $(dirname)/f{}.yaml}}\n", k + 1)).collect();
+            std::fs::write(dir.join(format!("f{k}.yaml")), format!("launch:\n{body}  - node: {{exec: x}}\n")).unwrap();
+        }
+        std::fs::write(dir.join("f7.yaml"), "launch:\n  - node: {exec: x}\n").unwrap();
+        let e = LaunchPlan::load(&dir.join("f0.yaml"), &[]).unwrap_err().to_string();
+        assert!(e.contains("more than 1000 includes"), "{e}");
+        // A launch file that is a FIFO or a device is refused at once, not read forever.
+        let fifo = dir.join("fifo.yaml");
+        let _ = std::fs::remove_file(&fifo);
+        assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+        let e = LaunchPlan::load(&fifo, &[]).unwrap_err().to_string();
+        assert!(e.contains("a FIFO, not a regular file"), "{e}");
+        let e = LaunchPlan::load(Path::new("/dev/zero"), &[]).unwrap_err().to_string();
+        assert!(e.contains("a character device"), "{e}");
+        std::fs::write(dir.join("inc.yaml"), format!("launch:\n  - include: {{file: {}}}\n  - node: {{exec: x}}\n", fifo.display())).unwrap();
+        let e = LaunchPlan::load(&dir.join("inc.yaml"), &[]).unwrap_err().to_string();
+        assert!(e.contains("a FIFO, not a regular file"), "{e}");
         std::fs::remove_dir_all(&dir).ok();
     }
 

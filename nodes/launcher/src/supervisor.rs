@@ -38,6 +38,28 @@ struct Running {
     restart_at: Option<Instant>,
     /// How often it was started again.
     respawns: u32,
+    /// When it was last started, and how many of its runs in a row were short (under
+    /// `STEADY_RUN`): the respawn back-off.
+    started_at: Instant,
+    quick_exits: u32,
+}
+
+/// A run at least this long counts as steady: the respawn back-off starts over.
+pub const STEADY_RUN: Duration = Duration::from_secs(10);
+/// The longest wait between restarts of a node that keeps failing at once.
+pub const MAX_BACKOFF_S: f64 = 30.0;
+
+/// How long to wait before starting again a node that exited after `quick_exits` short
+/// runs in a row: its own `respawn_delay`, but at least 0.25 s doubled per short run
+/// before this one (0.25, 0.5, 1, ...), at most `MAX_BACKOFF_S` more than asked for. A
+/// node that fails at once is so restarted a few times, then every 30 s, never in a
+/// tight loop; one that ran steadily is restarted after its own delay.
+pub fn respawn_wait_s(respawn_delay_s: f64, quick_exits: u32) -> f64 {
+    if quick_exits == 0 {
+        return respawn_delay_s;
+    }
+    let backoff = (0.25 * 2f64.powi(quick_exits.min(16) as i32 - 1)).min(MAX_BACKOFF_S);
+    respawn_delay_s.max(backoff)
 }
 
 /// A node's label: `name` in the root namespace, else `ns/name` without the leading slash.
@@ -159,7 +181,7 @@ impl ProcessSupervisor {
         let base = resolve_exec(n).file_name().map_or_else(|| n.exec.clone(), |f| f.to_string_lossy().into_owned());
         let process = format!("{base}-{}", self.started);
         let child = self.spawn(n, &process)?;
-        self.children.push(Running { name: label(n), process, spec: n.clone(), child, stopping: false, restart_at: None, respawns: 0 });
+        self.children.push(Running { name: label(n), process, spec: n.clone(), child, stopping: false, restart_at: None, respawns: 0, started_at: Instant::now(), quick_exits: 0 });
         Ok(())
     }
 
@@ -212,6 +234,7 @@ impl ProcessSupervisor {
                         Ok(child) => {
                             let r = &mut self.children[k];
                             r.child = child;
+                            r.started_at = Instant::now();
                             r.respawns += 1;
                             eprintln!("[launch] {} respawned ({} so far)", r.name, r.respawns);
                         }
@@ -229,8 +252,15 @@ impl ProcessSupervisor {
                 let retries_left = r.spec.respawn_max_retries.is_none_or(|m| r.respawns < m);
                 match r.spec.respawn_delay_s.filter(|_| retries_left && !r.spec.shutdown_on_exit) {
                     Some(d) => {
-                        eprintln!("[launch] {}: respawning in {d} s", r.name);
-                        r.restart_at = Some(now + Duration::from_secs_f64(d));
+                        r.quick_exits = if now.duration_since(r.started_at) < STEADY_RUN { r.quick_exits + 1 } else { 0 };
+                        let wait = respawn_wait_s(d, r.quick_exits);
+                        if wait > d {
+                            eprintln!("[launch] {}: respawning in {wait} s ({} short runs in a row: backing off)", r.name, r.quick_exits);
+                        } else {
+                            eprintln!("[launch] {}: respawning in {wait} s", r.name);
+                        }
+                        // `respawn_delay` is bounded when the plan is read (plan::MAX_SECONDS).
+                        r.restart_at = Some(now + Duration::from_secs_f64(wait.min(crate::plan::MAX_SECONDS)));
                     }
                     None => {
                         r.stopping = true;
@@ -346,6 +376,32 @@ mod tests {
             s.start(&NodeSpec { shutdown_on_exit: true, ..sh("ends", "exit 0") }).unwrap();
             let e = wait_exited(&mut s).await;
             assert_eq!((e[0].name.as_str(), e[0].status.success(), e[0].shutdown), ("ends", true, true));
+        });
+    }
+
+    #[test]
+    fn a_node_that_keeps_failing_is_restarted_with_a_growing_wait() {
+        // Its own delay for a node that ran steadily; 0.25 s doubled per short run in a
+        // row, up to 30 s, for one that fails at once (it was restarted 5 times a second).
+        assert_eq!(respawn_wait_s(2.0, 0), 2.0);
+        assert_eq!(respawn_wait_s(0.0, 1), 0.25);
+        assert_eq!(respawn_wait_s(0.0, 3), 1.0);
+        assert_eq!(respawn_wait_s(5.0, 3), 5.0);
+        assert_eq!(respawn_wait_s(0.0, 9), MAX_BACKOFF_S);
+        assert_eq!(respawn_wait_s(0.0, u32::MAX), MAX_BACKOFF_S);
+        assert_eq!(respawn_wait_s(100.0, 20), 100.0);
+        runtime().block_on(async {
+            let mut s = ProcessSupervisor::with_log(false, LaunchLog::new(std::env::temp_dir().join("unused-launch-log")));
+            s.start(&NodeSpec { respawn_delay_s: Some(0.0), ..sh("failing", "exit 1") }).unwrap();
+            let until = Instant::now() + Duration::from_secs(3);
+            while Instant::now() < until {
+                assert!(s.exited().is_empty(), "respawned without end");
+                tokio::time::sleep(Duration::from_millis(20)).await;
+            }
+            // Waits 0.25 + 0.5 + 1 (+ 2): at most 4 restarts in 3 s, not ~15.
+            let n = s.respawns().get("failing").copied().unwrap_or(0);
+            assert!((2..=4).contains(&n), "{n} restarts in 3 s");
+            s.stop(|_| true).await;
         });
     }
 

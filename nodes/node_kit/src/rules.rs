@@ -13,6 +13,8 @@ use game_model::{PresetName, Rules, RulesError};
 pub enum RulesLoadError {
     #[error("cannot read the rules file {path} (parameter rules_file): {source}")]
     Read { path: PathBuf, source: std::io::Error },
+    #[error("rules_file: {0}")]
+    Input(#[from] input_file::InputError),
     #[error(transparent)]
     Rules(#[from] RulesError),
 }
@@ -22,7 +24,7 @@ pub fn load(preset: PresetName, rules_file: &str, sets: &[String]) -> Result<Rul
     let text = if rules_file.is_empty() {
         None
     } else {
-        Some(std::fs::read_to_string(rules_file).map_err(|source| RulesLoadError::Read { path: rules_file.into(), source })?)
+        Some(input_file::read_yaml(std::path::Path::new(rules_file), "rules file", input_file::limits::CONFIG)?)
     };
     Ok(Rules::layered(preset, text.as_deref().map(|t| (rules_file, t)), sets)?)
 }

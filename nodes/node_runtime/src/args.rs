@@ -158,7 +158,7 @@ pub struct FileParam {
 /// dotted parameters that apply to the node `fq_name` (`/ns/name`): entries under `/**`,
 /// under the node's name, or under its fully qualified name, in file order.
 pub fn params_from_file(path: &str, fq_name: &str) -> Result<Vec<FileParam>, RuntimeError> {
-    let text = std::fs::read_to_string(path).map_err(|e| RuntimeError::ParamsFile { path: path.into(), why: e.to_string() })?;
+    let text = input_file::read_yaml(std::path::Path::new(path), "parameter file", input_file::limits::CONFIG).map_err(|e| RuntimeError::ParamsFile { path: path.into(), why: e.to_string() })?;
     params_from_yaml(&text, fq_name).map_err(|why| RuntimeError::ParamsFile { path: path.into(), why })
 }
 

@@ -86,6 +86,18 @@ fn io(path: &Path, e: impl std::fmt::Display) -> BagError {
 }
 
 /// Refuses what is not a regular file (a FIFO would block the reader for ever).
+/// A bag's file must be inside the bag directory once symlinks are resolved: a `.mcap`
+/// that is a link out of the bag is refused (a bag is a directory of its own files; a
+/// link could make a reader of an untrusted bag read any file of the machine).
+pub(crate) fn inside_bag(dir: &Path, file: &Path) -> Result<(), BagError> {
+    let d = std::fs::canonicalize(dir).map_err(|e| io(dir, e))?;
+    let f = std::fs::canonicalize(file).map_err(|e| io(file, e))?;
+    if !f.starts_with(&d) {
+        return Err(io(file, format!("resolves to {}, outside the bag directory {}", f.display(), d.display())));
+    }
+    Ok(())
+}
+
 fn regular_file(path: &Path) -> Result<(), BagError> {
     let meta = std::fs::metadata(path).map_err(|e| io(path, e))?;
     if meta.is_file() {
@@ -257,6 +269,9 @@ pub fn bag_files(bag: &Path) -> Result<(Vec<PathBuf>, Option<Metadata>), BagErro
     let rd = std::fs::read_dir(bag).map_err(|e| io(bag, e))?;
     let mut files: Vec<PathBuf> = rd.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "mcap")).collect();
     files.sort();
+    for f in &files {
+        inside_bag(bag, f)?;
+    }
     match files.len() {
         0 => Err(io(bag, "no .mcap file in the bag directory")),
         1 => Ok((files, None)),

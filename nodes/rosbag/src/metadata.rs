@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use crate::{io, BagError, TopicInfo};
+use crate::{BagError, TopicInfo};
 
 /// The version written: read by Humble and Jazzy (integer QoS enums).
 pub const METADATA_VERSION: u32 = 8;
@@ -56,7 +56,7 @@ pub fn read(dir: &Path) -> Result<Option<Metadata>, BagError> {
         return Ok(None);
     }
     crate::regular_file(&path)?;
-    let text = std::fs::read_to_string(&path).map_err(|e| io(&path, e))?;
+    let text = input_file::read_yaml(&path, "bag metadata", input_file::limits::CONFIG).map_err(|e| bad(&path, e.to_string()))?;
     let doc: serde_yaml::Value = serde_yaml::from_str(&text).map_err(|e| bad(&path, format!("not YAML: {e}")))?;
     let info = doc.get("rosbag2_bagfile_information").ok_or_else(|| bad(&path, "no rosbag2_bagfile_information (not rosbag2 metadata)"))?;
     let uint = |v: Option<&serde_yaml::Value>, key: &str| v.and_then(|x| x.as_u64()).ok_or_else(|| bad(&path, format!("{key} is missing or not a count")));
@@ -81,6 +81,7 @@ pub fn read(dir: &Path) -> Result<Option<Metadata>, BagError> {
         if !file.exists() {
             return Err(bad(&path, format!("names {name}, which the bag directory does not hold")));
         }
+        crate::inside_bag(dir, &file)?;
         files.push(file);
     }
     if files.is_empty() {

@@ -257,3 +257,32 @@ fn a_fifo_is_not_read() {
     assert!(e.contains("f_0.mcap") && e.contains("not a regular file"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_bag_file_that_links_out_of_the_bag_is_refused_and_a_fifo_is_not_read() {
+    // A bag is a directory of its own files: a .mcap that is a symlink to a file elsewhere
+    // (here another bag's, with or without metadata naming it) is refused, not read.
+    let other = tmp("outside");
+    write_bag(&other, 4);
+    let outside = mcap_file(&other);
+    let bag = tmp("links-out");
+    write_bag(&bag, 4);
+    let inside = mcap_file(&bag);
+    std::fs::remove_file(&inside).unwrap();
+    std::os::unix::fs::symlink(&outside, &inside).unwrap();
+    let e = read_bag(&bag).unwrap_err().to_string();
+    assert!(e.contains("outside the bag directory"), "{e}");
+    std::fs::remove_file(bag.join("metadata.yaml")).unwrap();
+    let e = read_bag(&bag).unwrap_err().to_string();
+    assert!(e.contains("outside the bag directory"), "{e}");
+    // A link inside the bag is fine.
+    std::fs::remove_file(&inside).unwrap();
+    std::fs::copy(&outside, bag.join("real.mcap.data")).unwrap();
+    std::os::unix::fs::symlink(bag.join("real.mcap.data"), &inside).unwrap();
+    assert_eq!(read_bag(&bag).unwrap().messages.len(), 4);
+    // Metadata that is a FIFO is refused at once.
+    let fifo = bag.join("metadata.yaml");
+    assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    let e = read_bag(&bag).unwrap_err().to_string();
+    assert!(e.contains("not a regular file"), "{e}");
+}

@@ -26,6 +26,21 @@ fn count(lo: u64, hi: u64) -> impl clap::builder::TypedValueParser<Value = usize
     clap::builder::TypedValueParser::map(clap::value_parser!(u64).range(lo..=hi), |v| v as usize)
 }
 
+/// An output file from the command line: absent or a regular file, never a device, FIFO or
+/// directory (checked before any work, so nothing is computed for a refused output).
+fn output_file(s: &str) -> Result<PathBuf, String> {
+    let p = PathBuf::from(s);
+    sim_harness::assets::check_output_file(&p).map_err(|e| e.to_string())?;
+    Ok(p)
+}
+
+/// An output directory from the command line: absent (made) or a directory.
+fn output_dir(s: &str) -> Result<PathBuf, String> {
+    let p = PathBuf::from(s);
+    sim_harness::assets::check_output_dir(&p).map_err(|e| e.to_string())?;
+    Ok(p)
+}
+
 const MAX_SAMPLES: u64 = MAX_SAMPLES_PER_CELL as u64;
 
 /// Onboard autonomy for IARC Mission 7's shepherd game: the LUT decision and three-phase
@@ -148,10 +163,10 @@ pub struct DqnTrainArgs {
     #[arg(long, default_value_t = 1, value_parser = count(1, 256))]
     pub threads: usize,
     /// Weights file to write (safetensors).
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", value_parser = output_file)]
     pub out: PathBuf,
     /// Where the learning curve goes [default: beside --out].
-    #[arg(long, value_name = "DIR")]
+    #[arg(long, value_name = "DIR", value_parser = output_dir)]
     pub plot: Option<PathBuf>,
 }
 
@@ -167,7 +182,7 @@ pub struct ReproOpts {
     #[arg(long, default_value_t = 1200, value_parser = count(1, MAX_SAMPLES))]
     pub samples: usize,
     /// Directory for the tables.
-    #[arg(long, value_name = "DIR", default_value = "docs/reproduction")]
+    #[arg(long, value_name = "DIR", default_value = "docs/reproduction", value_parser = output_dir)]
     pub out: PathBuf,
     /// DQN weights for dqn rows (readings: the paper preset's; iarc: the firmware's).
     #[arg(long, value_name = "FILE")]
@@ -199,7 +214,7 @@ pub enum ReproCommand {
         #[arg(long, default_value_t = 500)]
         seed: u64,
         /// Directory for cruise.json, cruise.md and fig5.png/.svg.
-        #[arg(long, value_name = "DIR", default_value = "docs/vehicles")]
+        #[arg(long, value_name = "DIR", default_value = "docs/vehicles", value_parser = output_dir)]
         out: PathBuf,
     },
     /// Every policy under the iarc rules before and after the firmware v2.2 fixes.
@@ -245,7 +260,7 @@ pub struct EvalArgs {
     #[arg(long)]
     pub json: bool,
     /// Draw trajectories.{png,svg} and timeline.{png,svg} into DIR.
-    #[arg(long, value_name = "DIR")]
+    #[arg(long, value_name = "DIR", value_parser = output_dir)]
     pub plot: Option<PathBuf>,
     /// Replay the recorded arena states through this decider policy offline and report
     /// where its choices differ from the recorded ones.
@@ -379,7 +394,7 @@ pub struct LaunchArgs {
     #[arg(long)]
     pub no_record: bool,
     /// Where recorded bags go.
-    #[arg(long, value_name = "DIR", default_value = "bags")]
+    #[arg(long, value_name = "DIR", default_value = "bags", value_parser = output_dir)]
     pub bag_dir: PathBuf,
 }
 
@@ -490,7 +505,7 @@ pub struct SimArgs {
     #[arg(long)]
     pub timing: bool,
     /// Write trajectory pictures (PNG and SVG, like the paper's Fig. 7(a)(b)) to DIR.
-    #[arg(long, value_name = "DIR")]
+    #[arg(long, value_name = "DIR", value_parser = output_dir)]
     pub plot: Option<PathBuf>,
     /// LUT file from `shepherd lut build` (paper-lut); without it, built and cached.
     #[arg(long, value_name = "FILE")]
@@ -544,7 +559,7 @@ pub struct LutBuildArgs {
     /// (each table element its own, as Algorithm 2).
     #[arg(long, default_value = "common")]
     pub sampling: policies::Sampling,
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", value_parser = output_file)]
     pub out: PathBuf,
 }
 
@@ -573,7 +588,7 @@ pub struct LutSweepArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Directory for the table (JSON, CSV) and the picture (PNG, SVG).
-    #[arg(long, value_name = "DIR", default_value = "sweep")]
+    #[arg(long, value_name = "DIR", default_value = "sweep", value_parser = output_dir)]
     pub out: PathBuf,
 }
 
@@ -602,11 +617,11 @@ pub struct DelayFitArgs {
     /// or not (the predictor before the obstacle feature).
     #[arg(long)]
     pub no_obstacle_feature: bool,
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", value_parser = output_file)]
     pub out: PathBuf,
     /// Also write the fresh flights (distance, action, phases, delay, geometry, clearance)
     /// as JSON, for analysis.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", value_parser = output_file)]
     pub flights_out: Option<PathBuf>,
     /// Fit on the accomplished actions of recorded games (bag directories) instead of
     /// flights in process: a real or emulated flight stack's own timing. The hold for the

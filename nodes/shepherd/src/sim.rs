@@ -119,11 +119,16 @@ fn policy_spec(a: &SimArgs, cfg: &LoopConfig, quiet: bool) -> Result<PolicySpec>
     Ok(spec?)
 }
 
-/// Set by SIGINT: no further episode starts.
+/// Set by SIGINT: no further episode starts (the ones in progress finish and are reported).
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
+/// The first SIGINT lets the episodes in progress finish; a second one ends the process at
+/// once with 130, as a shell expects of Ctrl-C (a long episode need not be waited for).
 extern "C" fn on_sigint(_: libc::c_int) {
-    INTERRUPTED.store(true, Ordering::Relaxed);
+    if INTERRUPTED.swap(true, Ordering::Relaxed) {
+        // SAFETY: _exit is async-signal-safe.
+        unsafe { libc::_exit(130) };
+    }
 }
 
 /// Options that shape a policy the arguments do not run are refused, not ignored.

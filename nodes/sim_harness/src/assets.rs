@@ -23,6 +23,10 @@ pub enum BuildError {
     Lut(#[from] LutError),
     #[error("cannot write {path}: {source}")]
     Write { path: PathBuf, source: std::io::Error },
+    #[error("refusing to write {path}: it is {kind}, not a regular file (outputs are written only to regular files, never over a device, FIFO, socket or directory)")]
+    NotRegular { path: PathBuf, kind: &'static str },
+    #[error("refusing to use {path} as an output directory: it is {kind}, not a directory")]
+    NotDirectory { path: PathBuf, kind: &'static str },
     #[error(transparent)]
     Rules(#[from] pipeline::rules::RulesLoadError),
     #[error("the action-delay fit flew {failures} flights and none accomplished its action: no predictor to cache")]
@@ -85,10 +89,55 @@ pub fn cache_dir() -> PathBuf {
     PathBuf::from("target").join("shepherd-cache")
 }
 
+/// What a file system object is, in words, for an error that refuses it.
+fn kind_of(t: std::fs::FileType) -> &'static str {
+    use std::os::unix::fs::FileTypeExt;
+    if t.is_dir() {
+        "a directory"
+    } else if t.is_fifo() {
+        "a FIFO"
+    } else if t.is_char_device() {
+        "a character device"
+    } else if t.is_block_device() {
+        "a block device"
+    } else if t.is_socket() {
+        "a socket"
+    } else {
+        "not a regular file"
+    }
+}
+
+/// Checks, before any work, that `path` can take an output file: it is absent or a regular
+/// file (through symlinks). A device, FIFO, socket or directory is refused, never replaced.
+pub fn check_output_file(path: &Path) -> Result<(), BuildError> {
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_file() => Ok(()),
+        Ok(m) => Err(BuildError::NotRegular { path: path.to_path_buf(), kind: kind_of(m.file_type()) }),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(source) => Err(BuildError::Write { path: path.to_path_buf(), source }),
+    }
+}
+
+/// Checks, before any work, that `dir` can take output files: it is absent (it will be
+/// made) or a directory.
+pub fn check_output_dir(dir: &Path) -> Result<(), BuildError> {
+    match std::fs::metadata(dir) {
+        Ok(m) if m.is_dir() => Ok(()),
+        Ok(m) => Err(BuildError::NotDirectory { path: dir.to_path_buf(), kind: kind_of(m.file_type()) }),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(source) => Err(BuildError::Write { path: dir.to_path_buf(), source }),
+    }
+}
+
 /// Writes `bytes` to `path` atomically: through a temporary file of its own in the same
 /// directory, renamed over the target, so a reader never sees half a file and no other
-/// file is touched.
+/// file is touched. Only a regular file (or none) is written: a device, FIFO or directory
+/// at `path` is refused (`check_output_file`); a symlink is followed, so the file it names
+/// is the one replaced and the link stays.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), BuildError> {
+    check_output_file(path)?;
+    let resolved = std::fs::canonicalize(path).ok();
+    let path = resolved.as_deref().unwrap_or(path);
     let err = |source| BuildError::Write { path: path.to_path_buf(), source };
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),

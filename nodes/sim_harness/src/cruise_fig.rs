@@ -119,7 +119,7 @@ pub fn figure(out: &std::path::Path, flights: usize, seed: u64) -> anyhow::Resul
         }
     }
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    std::fs::write(out.join("cruise.json"), serde_json::to_string_pretty(&configs)?)?;
+    crate::assets::write_atomic(&out.join("cruise.json"), serde_json::to_string_pretty(&configs)?.as_bytes())?;
     let name = |c: &CruiseConfig| format!("{} / {}", c.vehicle.as_str(), c.cruise.as_str());
     let panels: Vec<crate::plot::CruisePanel> = configs
         .iter()
@@ -155,7 +155,7 @@ pub fn figure(out: &std::path::Path, flights: usize, seed: u64) -> anyhow::Resul
             under(&|b| b.2),
         ));
     }
-    std::fs::write(out.join("cruise.md"), &md)?;
+    crate::assets::write_atomic(&out.join("cruise.md"), md.as_bytes())?;
     Ok(md)
 }
 

@@ -69,9 +69,11 @@ impl Default for TrainParams {
 
 impl TrainParams {
     pub fn validate(&self) -> Result<(), String> {
-        let checks: [(&str, bool); 8] = [
+        let checks: [(&str, bool); 9] = [
             ("steps", self.steps >= 1),
             ("hidden", !self.hidden.is_empty() && self.hidden.iter().all(|&h| (1..=65_536).contains(&h))),
+            // At any robot count up to 255 (the largest), within the network size cap.
+            ("hidden (layers past the cap of 16 M weights and biases)", policies::dqn::parameter_count(policies::dqn::state_dim(255), &self.hidden, policies::dqn::action_count(255)).is_some()),
             ("gamma", (0.0..1.0).contains(&self.gamma)),
             ("learning_rate", self.learning_rate.is_finite() && self.learning_rate > 0.0 && self.learning_rate < 1.0),
             ("batch", (1..=65_536).contains(&self.batch)),

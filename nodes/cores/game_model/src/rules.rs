@@ -391,6 +391,53 @@ impl Rules {
         if r.count == 0 || r.count > 255 {
             return Err(ModelError::BadParameter { name: "robots.count".into(), value: r.count.to_string(), why: "must be 1..=255".into() });
         }
+        // Obstacle ids share the robots' u8 id space on the wire, and each is allocated
+        // for up front: a count without bound overflowed a capacity (hostile probe).
+        if self.obstacles.count > 255 {
+            return Err(ModelError::BadParameter { name: "obstacles.count".into(), value: self.obstacles.count.to_string(), why: "must be 0..=255".into() });
+        }
+        // Every other number within a physical range: finite is not enough (robots.speed =
+        // 1e300, arena.size = 1e308 or a negative drone.position_gain made games that
+        // "herd" with an idle drone or never end). The bounds are generous, about 100 times
+        // what any preset uses, and the same for every preset.
+        let size = self.arena.size;
+        let d = &self.drone;
+        let o = &self.obstacles;
+        let within = [
+            ("arena.size", size, 1.0, 1000.0, "m"),
+            ("arena.duration", self.arena.duration, 1e-3, 86_400.0, "s (a day)"),
+            ("robots.speed", r.speed, 1e-3, 50.0, "m/s"),
+            ("robots.radius", r.radius, 1e-3, 10.0, "m"),
+            ("robots.height", r.height, 0.0, 10.0, "m"),
+            ("robots.top_pad_radius", r.top_pad_radius, 0.0, 10.0, "m"),
+            ("robots.start_radius", r.start_radius, 0.0, size, "m (the arena size)"),
+            ("robots.reversal_interval", r.reversal_interval, 1e-3, 3600.0, "s"),
+            ("robots.reversal_direction", r.reversal_direction, -1.0, 1.0, "(a sign)"),
+            ("robots.top_touch_angle", r.top_touch_angle, -std::f64::consts::TAU, std::f64::consts::TAU, "rad"),
+            ("robots.noise_interval", r.noise_interval, 1e-3, 3600.0, "s"),
+            ("robots.noise_max_heading_change", r.noise_max_heading_change, 0.0, std::f64::consts::TAU, "rad"),
+            ("obstacles.circle_radius", o.circle_radius, 0.0, size, "m (the arena size)"),
+            ("obstacles.speed", o.speed, 0.0, 50.0, "m/s"),
+            ("obstacles.direction", o.direction, -1.0, 1.0, "(a sign)"),
+            ("obstacles.body_radius", o.body_radius, 0.0, 10.0, "m"),
+            ("obstacles.pole_height", o.pole_height, 0.0, 10.0, "m"),
+            ("drone.start[0]", d.start[0], -size, 2.0 * size, "m (an arena size around it)"),
+            ("drone.start[1]", d.start[1], -size, 2.0 * size, "m (an arena size around it)"),
+            ("drone.max_horizontal_speed", d.max_horizontal_speed, 1e-3, 50.0, "m/s"),
+            ("drone.max_vertical_speed", d.max_vertical_speed, 1e-3, 50.0, "m/s"),
+            ("drone.max_acceleration", d.max_acceleration, 1e-3, 100.0, "m/s^2"),
+            ("drone.velocity_time_constant", d.velocity_time_constant, 1e-3, 10.0, "s"),
+            ("drone.position_gain", d.position_gain, 1e-3, 100.0, "1/s"),
+            ("drone.radius", d.radius, 1e-3, 10.0, "m"),
+            ("drone.head_block_max_altitude", d.head_block_max_altitude, 0.0, 10.0, "m"),
+            ("drone.top_touch_tolerance", d.top_touch_tolerance, 0.0, 10.0, "m"),
+            ("drone.max_altitude", d.max_altitude, 1e-3, 100.0, "m"),
+        ];
+        for (name, v, lo, hi, unit) in within {
+            if !(v.is_finite() && v >= lo && v <= hi) {
+                return Err(ModelError::BadParameter { name: name.into(), value: v.to_string(), why: format!("must be from {lo} to {hi} {unit}") });
+            }
+        }
         Ok(())
     }
 

@@ -142,6 +142,12 @@ impl Rules {
             }
             let mut all = Vec::new();
             leaves("", &doc, &mut all).map_err(|why| RulesError::Parse { origin: name.into(), why })?;
+            // One rule written twice in one file (nested and dotted: `robots: {speed: 1}` and
+            // `robots.speed: 2`) would leave one of them silently unused.
+            let mut seen = std::collections::BTreeSet::new();
+            if let Some((key, _)) = all.iter().find(|(k, _)| !seen.insert(k.as_str())) {
+                return Err(RulesError::Parse { origin: name.into(), why: format!("the rule {key} is given twice (nested and as a dotted key, or twice the same): one would be silently ignored") });
+            }
             for (key, v) in all {
                 if key == "preset" {
                     let text = v.as_str().unwrap_or_default();
@@ -266,6 +272,34 @@ mod tests {
         want.robots.reversal_duration = 2.456;
         let text = want.to_yaml();
         assert_eq!(Rules::layered(PresetName::Paper, Some(("all.yaml", &text)), &[]).unwrap(), want);
+    }
+
+    #[test]
+    fn one_rule_given_twice_in_a_file_and_implausible_values_are_refused() {
+        let e = Rules::layered(PresetName::Iarc, Some(("r.yaml", "robots:\n  speed: 0.3\nrobots.speed: 0.4\n")), &[]).unwrap_err().to_string();
+        assert!(e.contains("r.yaml") && e.contains("robots.speed is given twice"), "{e}");
+        assert!(Rules::layered(PresetName::Iarc, Some(("r.yaml", "robots:\n  speed: 0.3\nrobots.radius: 0.2\n")), &[]).is_ok());
+        // Hostile probe values: each named with its range; and a --set may still override a file.
+        for (set, name) in [
+            ("obstacles.count=18446744073709551615", "obstacles.count"),
+            ("obstacles.count=1000000000", "obstacles.count"),
+            ("arena.duration=1e12", "arena.duration"),
+            ("robots.speed=1e300", "robots.speed"),
+            ("arena.size=1e308", "arena.size"),
+            ("drone.position_gain=-1", "drone.position_gain"),
+            ("drone.max_altitude=0", "drone.max_altitude"),
+            ("robots.start_radius=30", "robots.start_radius"),
+        ] {
+            let e = Rules::layered(PresetName::Iarc, None, &set_of(set)).unwrap_err().to_string();
+            assert!(e.contains(name) && e.contains("must be"), "{set}: {e}");
+        }
+        for preset in [PresetName::Paper, PresetName::Iarc] {
+            assert!(preset.rules().validate().is_ok());
+        }
+    }
+
+    fn set_of(s: &str) -> Vec<String> {
+        vec![s.to_string()]
     }
 
     #[test]

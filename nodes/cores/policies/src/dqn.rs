@@ -56,8 +56,31 @@ pub enum DqnError {
     RulesMismatch { file_preset: PresetName, file_fp: String, preset: PresetName, fp: String },
     #[error("is damaged: {0}")]
     Damaged(String),
+    #[error("layers {hidden:?} make more than {MAX_PARAMETERS} weights and biases (the cap on a network's size)")]
+    TooLarge { hidden: Vec<usize> },
     #[error("network: {0}")]
     Candle(#[from] candle_core::Error),
+}
+
+/// The most weights and biases a network may have (64 MB of f32; the paper's 4096,2048,
+/// 1024,512,256 network has 11 M at 10 robots): `--layers 65536,65536`
+/// asked for 17 GB.
+pub const MAX_PARAMETERS: usize = 16_000_000;
+
+/// The largest magnitude a weight or bias of a trained network is taken to have: a file
+/// with larger ones (flipped exponents: finite, 1e38) is damaged, not trained.
+pub const MAX_WEIGHT: f32 = 1e4;
+
+/// Weights and biases of a network with these layer sizes; `None` past `MAX_PARAMETERS`.
+pub fn parameter_count(inputs: usize, hidden: &[usize], outputs: usize) -> Option<usize> {
+    let mut sizes = vec![inputs];
+    sizes.extend_from_slice(hidden);
+    sizes.push(outputs);
+    let mut total = 0usize;
+    for w in sizes.windows(2) {
+        total = total.checked_add(w[0].checked_mul(w[1])?.checked_add(w[1])?)?;
+    }
+    (total <= MAX_PARAMETERS).then_some(total)
 }
 
 /// Inputs of the network for `n` robots (eq. 14).
@@ -123,6 +146,9 @@ impl QNet {
     /// A new network with `hidden` layers, initialised (He-uniform weights, zero biases)
     /// from `rng`.
     pub fn new(inputs: usize, hidden: &[usize], outputs: usize, rng: &mut SimRng) -> Result<QNet, DqnError> {
+        if parameter_count(inputs, hidden, outputs).is_none() {
+            return Err(DqnError::TooLarge { hidden: hidden.to_vec() });
+        }
         let dev = Device::Cpu;
         let mut sizes = vec![inputs];
         sizes.extend_from_slice(hidden);
@@ -210,6 +236,9 @@ impl QNet {
             return Err(DqnError::Damaged(format!("trained for {} robots, the rules have {}", meta.robots, rules.robots.count)));
         }
         meta.predictor.validate(rules).map_err(|e| DqnError::Damaged(e.to_string()))?;
+        if parameter_count(state_dim(meta.robots), &meta.hidden, action_count(meta.robots)).is_none() {
+            return Err(DqnError::TooLarge { hidden: meta.hidden.clone() });
+        }
         let st = safetensors::SafeTensors::deserialize(bytes).map_err(|e| DqnError::Format(e.to_string()))?;
         let mut sizes = vec![state_dim(meta.robots)];
         sizes.extend_from_slice(&meta.hidden);
@@ -227,6 +256,9 @@ impl QNet {
                 let v: Vec<f32> = view.data().chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
                 if let Some(bad) = v.iter().position(|x| !x.is_finite()) {
                     return Err(DqnError::Damaged(format!("{full}[{bad}] is not finite")));
+                }
+                if let Some(bad) = v.iter().position(|x| x.abs() > MAX_WEIGHT) {
+                    return Err(DqnError::Damaged(format!("{full}[{bad}] = {:e} is beyond the +-{MAX_WEIGHT:e} a trained weight stays within", v[bad])));
                 }
                 Ok(Var::from_tensor(&Tensor::from_vec(v, shape, &dev)?)?)
             };
@@ -399,9 +431,31 @@ mod tests {
         bad[n - 4..].copy_from_slice(&f32::NAN.to_le_bytes());
         let e = QNet::from_safetensors(&bad, &rules).err().unwrap().to_string();
         assert!(e.contains("not finite"), "{e}");
+        // So is a finite but absurd one (an exponent flipped: 1e38).
+        bad[n - 4..].copy_from_slice(&1e38f32.to_le_bytes());
+        let e = QNet::from_safetensors(&bad, &rules).err().unwrap().to_string();
+        assert!(e.contains("beyond the +-1e4"), "{e}");
         // A file without our metadata is not a DQN file.
         let plain = safetensors::serialize(vec![("x".to_string(), safetensors::tensor::TensorView::new(safetensors::Dtype::F32, vec![1], &[0, 0, 0, 0]).unwrap())], None).unwrap();
         assert!(QNet::from_safetensors(&plain, &rules).err().unwrap().to_string().contains("metadata"));
+    }
+
+    #[test]
+    fn networks_are_capped_in_size_before_anything_is_allocated() {
+        // The paper's network fits; 65536,65536 (4.3 G weights, 17 GB) does not, nor an
+        // overflowing product, and nothing is allocated for them.
+        assert_eq!(parameter_count(33, &[16, 8], 21), Some(33 * 16 + 16 + 16 * 8 + 8 + 8 * 21 + 21));
+        assert!(parameter_count(33, &[4096, 2048, 1024, 512, 256], 21).is_some());
+        assert_eq!(parameter_count(33, &[65_536, 65_536], 21), None);
+        assert_eq!(parameter_count(usize::MAX, &[usize::MAX], 2), None);
+        let e = QNet::new(33, &[65_536, 65_536], 21, &mut stream(1, Stream::Dqn, 0)).err().unwrap().to_string();
+        assert!(e.contains("more than 16000000 weights"), "{e}");
+        // A file whose metadata claims such layers is refused before its tensors are read.
+        let rules = Rules::paper();
+        let net = QNet::new(33, &[8], 21, &mut stream(1, Stream::Dqn, 0)).unwrap();
+        let bytes = net.to_safetensors(&meta(&rules, &[65_536, 65_536])).unwrap();
+        let e = QNet::from_safetensors(&bytes, &rules).err().unwrap().to_string();
+        assert!(e.contains("more than 16000000 weights"), "{e}");
     }
 
     #[test]

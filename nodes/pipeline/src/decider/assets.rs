@@ -38,6 +38,8 @@ pub struct PredictorFile {
 /// Why an asset file could not be used.
 #[derive(Debug, thiserror::Error)]
 pub enum AssetError {
+    #[error(transparent)]
+    Input(#[from] input_file::InputError),
     #[error("cannot read {what} file {path}: {source}")]
     Read { what: &'static str, path: PathBuf, source: std::io::Error },
     #[error("{path} is not a predictor file: {source}")]
@@ -58,8 +60,10 @@ pub enum AssetError {
     Missing { policy: policies::PolicyName, what: &'static str, param: &'static str, make: String },
 }
 
+/// A LUT or predictor file's text: a regular file of at most `limits::TABLE` bytes whose
+/// JSON nests boundedly.
 fn read(what: &'static str, path: &Path) -> Result<String, AssetError> {
-    std::fs::read_to_string(path).map_err(|source| AssetError::Read { what, path: path.to_path_buf(), source })
+    Ok(input_file::read_yaml(path, what, input_file::limits::TABLE)?)
 }
 
 impl PredictorFile {
@@ -97,7 +101,7 @@ pub fn load_lut(path: &Path, rules: &Rules) -> Result<Lut, AssetError> {
 
 /// Reads a Q-network weights file (`shepherd dqn train`) and checks that it was trained for `rules`.
 pub fn load_dqn(path: &Path, rules: &Rules) -> Result<(policies::QNet, policies::DqnMeta), AssetError> {
-    let bytes = std::fs::read(path).map_err(|source| AssetError::Read { what: "DQN weights", path: path.to_path_buf(), source })?;
+    let bytes = input_file::read_bytes(path, "DQN weights", input_file::limits::WEIGHTS)?;
     policies::QNet::from_safetensors(&bytes, rules).map_err(|source| AssetError::Dqn { path: path.to_path_buf(), source })
 }
 
