@@ -479,3 +479,23 @@ fn a_second_sigint_ends_a_long_episode_at_once() {
     let status = wait_with_timeout(&mut child, 20);
     assert_eq!(status.code(), Some(130));
 }
+
+#[test]
+fn eval_refuses_a_game_whose_messages_do_not_decode() {
+    // Ground truth and decisions recorded with other message definitions: an error naming
+    // the topic, not "0 decisions" and exit 0 (hostile probe).
+    let d = tmp("undecodable");
+    let bag = d.join("bag");
+    let _ = std::fs::remove_dir_all(&bag);
+    let mut w = rosbag::BagWriter::create(&bag).unwrap();
+    let qos = rosbag::OfferedQos { reliable: true, transient_local: false, depth: 10 };
+    w.add_topic(rosbag::TopicInfo { name: "/sim/ground_truth".into(), type_name: "shepherd_msgs/msg/ArenaState".into(), qos }, "uint8 x\n").unwrap();
+    for k in 0..5u64 {
+        w.write("/sim/ground_truth", 1_000 + k * 100_000_000, 0, &[0, 1, 0, 0, 7]).unwrap();
+    }
+    w.finish().unwrap();
+    let o = shepherd(&d, &["eval", &bag.display().to_string()]);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{t}");
+    assert!(t.contains("none of the 5 messages on /sim/ground_truth decodes"), "{t}");
+}

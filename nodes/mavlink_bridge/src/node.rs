@@ -110,6 +110,9 @@ pub struct MavlinkBridge {
     unmapped: Option<LOCAL_POSITION_NED_DATA>,
     /// TIMESYNC answers to the autopilot's requests, sent at the next poll.
     answers: Vec<MavMessage>,
+    /// The stamp of the newest `/drone/odom`, ns: one that does not come after it is
+    /// dropped (an autopilot's clock going back, a replayed or forged message).
+    last_odom_ns: i64,
 }
 
 impl MavlinkBridge {
@@ -130,6 +133,7 @@ impl MavlinkBridge {
             clock: BootClock::new(p.timesync_rate_hz, p.timesync_max_rtt_s, if p.lockstep { 0 } else { p.timesync_window as usize }),
             unmapped: None,
             answers: Vec::new(),
+            last_odom_ns: i64::MIN,
         })
     }
 
@@ -235,7 +239,12 @@ impl MavlinkBridge {
             _ => None,
         };
         if let Some(o) = &odom {
+            let stamp = o.header.stamp.to_nanos();
+            if stamp <= self.last_odom_ns {
+                return Err((WIRE, format!("odometry stamped {:.3} s, not after the last one ({:.3} s): dropped", stamp as f64 * 1e-9, self.last_odom_ns as f64 * 1e-9)));
+            }
             let s = convert::drone_from_odometry(o).map_err(|e| (WIRE, e.to_string()))?;
+            self.last_odom_ns = stamp;
             self.link.drone(s);
         }
         Ok(odom)
@@ -349,7 +358,7 @@ impl flight_bridge::host::BridgeNode for MavlinkBridge {
     }
 
     fn open(&self, p: &MavlinkBridgeNodeParams, _ros: &mut node_runtime::RosNode, inbox: &mut node_runtime::Inbox<flight_bridge::host::BridgeInput<(MavHeader, MavMessage)>>) -> anyhow::Result<crate::wire::Link> {
-        let (link, rx) = crate::wire::Link::open(&p.mavlink_url, p.system_id, p.component_id).map_err(|e| anyhow::anyhow!("cannot open the MAVLink link {}: {e}", p.mavlink_url))?;
+        let (link, rx) = crate::wire::Link::open(&p.mavlink_url, p.system_id, p.component_id, crate::wire::Want::Vehicle(p.target_system)).map_err(|e| anyhow::anyhow!("cannot open the MAVLink link {}: {e}", p.mavlink_url))?;
         inbox.add(futures::stream::unfold(rx, |mut rx| async move { rx.recv().await.map(|hm| (flight_bridge::host::BridgeInput::Vehicle(hm), rx)) }));
         Ok(link)
     }

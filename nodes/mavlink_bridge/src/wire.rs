@@ -193,17 +193,144 @@ pub fn odometry_from_odometry(pose: &ArenaPose, m: &ODOMETRY_DATA, stamp_ns: i64
     NedOdometry { msg: M, stamp_ns, position: [m.x, m.y, m.z], q: m.q, velocity: [m.vx, m.vy, m.vz], body_velocity, rates: [m.rollspeed, m.pitchspeed, m.yawspeed], variances: None }.to_odometry(pose)
 }
 
-/// A MAVLink connection (`udpin:`/`udpout:` address) whose messages arrive on a channel: a
-/// reader thread blocks on the socket so the node's async loop does not. A message that does
-/// not parse (bad CRC, unknown id) is logged and skipped; the link goes on.
+/// How many received messages may wait for the node; past that, new ones are dropped and
+/// counted (a flood of a million frames grew the bridge to 463 MB with an unbounded queue).
+pub const RX_QUEUE: usize = 1024;
+
+/// A vehicle address silent this long may be replaced by a new one that sends the
+/// vehicle's heartbeat (the autopilot restarted on another port), s.
+pub const PEER_SILENT_S: f64 = 5.0;
+
+/// Which UDP datagrams are the peer's, and where ours go. `udpout:` has a fixed peer;
+/// `udpin:` takes as the peer the sender of the first heartbeat it wants (the companion's
+/// side: an autopilot's, of the system asked for, 0: any; the autopilot's side: anyone's)
+/// and from then on hears only that address and sends only to it. The mavlink crate's own
+/// `udpin` replies to whoever sent last: a stranger's heartbeats made our setpoints go to it.
+#[derive(Debug)]
+pub struct UdpPeer {
+    fixed: Option<std::net::SocketAddr>,
+    want: Want,
+    latched: Option<(std::net::SocketAddr, f64)>,
+    /// Datagrams dropped: from a stranger, empty, not MAVLink.
+    pub strangers: u64,
+    pub empty: u64,
+}
+
+/// Whose heartbeat makes a `udpin:` link's peer.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Want {
+    /// An autopilot's, of this system (0: any): the companion computer's side.
+    Vehicle(u8),
+    /// Anyone's (a GCS or companion): the autopilot's side.
+    AnySender,
+}
+
+impl UdpPeer {
+    pub fn new(fixed: Option<std::net::SocketAddr>, want: Want) -> UdpPeer {
+        UdpPeer { fixed, want, latched: None, strangers: 0, empty: 0 }
+    }
+
+    /// Where to send: the fixed peer, or the latched vehicle (none before it is heard).
+    pub fn destination(&self) -> Option<std::net::SocketAddr> {
+        self.fixed.or(self.latched.map(|(a, _)| a))
+    }
+
+    /// Whether the messages of a datagram from `from` at `now` (s, any clock) are taken;
+    /// `heartbeat` is the system id of a heartbeat in it and whether an autopilot sent it.
+    pub fn accept(&mut self, from: std::net::SocketAddr, heartbeat: Option<(u8, bool)>, now: f64) -> bool {
+        if let Some(f) = self.fixed {
+            if from != f {
+                self.strangers += 1;
+                return false;
+            }
+            return true;
+        }
+        let vehicle_beat = match (self.want, heartbeat) {
+            (Want::Vehicle(want), Some((system, true))) => want == 0 || system == want,
+            (Want::AnySender, Some(_)) => true,
+            _ => false,
+        };
+        match self.latched {
+            Some((a, _)) if a == from => {
+                self.latched = Some((a, now));
+                true
+            }
+            Some((a, heard)) if vehicle_beat && now - heard > PEER_SILENT_S => {
+                log::warn!("MAVLink: the vehicle at {a} has been silent {:.1} s; {from} sends its heartbeat and is taken as the vehicle", now - heard);
+                self.latched = Some((from, now));
+                true
+            }
+            None if vehicle_beat => {
+                log::info!("MAVLink: the vehicle is at {from}");
+                self.latched = Some((from, now));
+                true
+            }
+            _ => {
+                self.strangers += 1;
+                if self.strangers.is_power_of_two() {
+                    log::warn!("MAVLink: ignored a datagram from {from}, not the vehicle's address ({:?}); {} so far", self.latched.map(|(a, _)| a), self.strangers);
+                }
+                false
+            }
+        }
+    }
+}
+
+/// The messages of one UDP datagram (it may hold several frames); the number that did
+/// not parse.
+pub fn parse_datagram(bytes: &[u8]) -> (Vec<(MavHeader, MavMessage)>, u64) {
+    let mut reader = mavlink::MavlinkReader::new(bytes);
+    let mut out = Vec::new();
+    let mut bad = 0;
+    loop {
+        match reader.read_any_message::<MavMessage>() {
+            Ok(hm) => out.push(hm),
+            Err(mavlink::error::MessageReadError::Io(_)) => break,
+            Err(_) => bad += 1,
+        }
+        if bad > 64 {
+            break;
+        }
+    }
+    (out, bad)
+}
+
+enum Transport {
+    Udp { socket: std::net::UdpSocket, peer: std::sync::Arc<std::sync::Mutex<UdpPeer>> },
+    Other(std::sync::Arc<mavlink::Connection<MavMessage>>),
+}
+
+/// A MAVLink connection (`udpin:`/`udpout:` on a socket of our own, `tcp*:`/`serial:`
+/// through the mavlink crate) whose messages arrive on a bounded channel: a reader thread
+/// blocks on the socket so the node's async loop does not. A message that does not parse
+/// (bad CRC, unknown id), an empty datagram and a stranger's datagram are counted and
+/// skipped; the link goes on.
 pub struct Link {
-    conn: std::sync::Arc<mavlink::Connection<MavMessage>>,
+    transport: Transport,
     header: MavHeader,
 }
 
 pub use mavlink::dialects::common::MavMessage;
 pub use mavlink::dialects::common::{COMMAND_LONG_DATA as MavCommand, SET_POSITION_TARGET_LOCAL_NED_DATA as MavTarget};
 pub use mavlink::MavHeader;
+
+type Rx = tokio::sync::mpsc::Receiver<(MavHeader, MavMessage)>;
+
+/// Queues `m` for the node, or drops and counts it when the queue is full; false once the
+/// node is gone.
+fn forward(tx: &tokio::sync::mpsc::Sender<(MavHeader, MavMessage)>, m: (MavHeader, MavMessage), dropped: &mut u64, url: &str) -> bool {
+    match tx.try_send(m) {
+        Ok(()) => true,
+        Err(tokio::sync::mpsc::error::TrySendError::Full(_)) => {
+            *dropped += 1;
+            if dropped.is_power_of_two() {
+                log::warn!("MAVLink link {url}: the node is {RX_QUEUE} messages behind; dropped {dropped} so far");
+            }
+            true
+        }
+        Err(tokio::sync::mpsc::error::TrySendError::Closed(_)) => false,
+    }
+}
 
 impl Link {
     /// Whether `url` is a MAVLink address this link can open (udpin:, udpout:, tcpin:,
@@ -212,47 +339,135 @@ impl Link {
         mavlink::ConnectionAddress::parse_address(url).map(|_| ()).map_err(|e| format!("mavlink_url '{url}' is not a MAVLink address (udpin:HOST:PORT, udpout:HOST:PORT, ...): {e}"))
     }
 
-    /// Opens `url` as system `system_id`, component `component_id`; returns the link and the
-    /// stream of what it receives.
-    pub fn open(url: &str, system_id: u8, component_id: u8) -> std::io::Result<(Link, tokio::sync::mpsc::UnboundedReceiver<(MavHeader, MavMessage)>)> {
-        let mut conn = mavlink::connect::<MavMessage>(url)?;
-        mavlink::MavConnection::set_protocol_version(&mut conn, mavlink::MavlinkVersion::V2);
-        mavlink::MavConnection::set_allow_recv_any_version(&mut conn, true);
-        let conn = std::sync::Arc::new(conn);
-        let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
-        let reader = conn.clone();
-        let url = url.to_string();
-        std::thread::Builder::new().name("mavlink-rx".into()).spawn(move || {
-            let mut bad = 0u64;
-            loop {
-                match mavlink::MavConnection::recv(&*reader) {
-                    Ok(m) => {
-                        if tx.send(m).is_err() {
-                            return;
+    /// Opens `url` as system `system_id`, component `component_id`, its `udpin:` peer the
+    /// sender of the first heartbeat `want` takes; returns the link and the stream of what
+    /// it receives.
+    pub fn open(url: &str, system_id: u8, component_id: u8, want: Want) -> std::io::Result<(Link, Rx)> {
+        let header = MavHeader { system_id: u32::from(system_id), component_id, sequence: 0 };
+        let (tx, rx) = tokio::sync::mpsc::channel(RX_QUEUE);
+        let name = url.to_string();
+        let udp = |rest: &str| -> std::io::Result<std::net::SocketAddr> {
+            use std::net::ToSocketAddrs;
+            rest.to_socket_addrs()?.next().ok_or_else(|| std::io::Error::new(std::io::ErrorKind::InvalidInput, format!("{rest} names no address")))
+        };
+        let transport = if let Some(rest) = url.strip_prefix("udpin:") {
+            Some((std::net::UdpSocket::bind(udp(rest)?)?, None))
+        } else if let Some(rest) = url.strip_prefix("udpout:") {
+            let peer = udp(rest)?;
+            let any: std::net::SocketAddr = if peer.is_ipv4() { "0.0.0.0:0".parse().expect("an address") } else { "[::]:0".parse().expect("an address") };
+            Some((std::net::UdpSocket::bind(any)?, Some(peer)))
+        } else {
+            None
+        };
+        let transport = match transport {
+            Some((socket, fixed)) => {
+                let peer = std::sync::Arc::new(std::sync::Mutex::new(UdpPeer::new(fixed, want)));
+                let (reader, shared) = (socket.try_clone()?, peer.clone());
+                std::thread::Builder::new().name("mavlink-rx".into()).spawn(move || {
+                    let t0 = std::time::Instant::now();
+                    let (mut bad, mut dropped) = (0u64, 0u64);
+                    let mut buf = vec![0u8; 65_536];
+                    loop {
+                        let (n, from) = match reader.recv_from(&mut buf) {
+                            Ok(r) => r,
+                            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                            Err(e) => {
+                                log::error!("MAVLink link {name}: {e}; retrying");
+                                std::thread::sleep(std::time::Duration::from_millis(50));
+                                continue;
+                            }
+                        };
+                        if n == 0 {
+                            // An empty datagram: nothing to read, nothing to wait for.
+                            let mut p = shared.lock().expect("not poisoned");
+                            p.empty += 1;
+                            continue;
+                        }
+                        let (msgs, b) = parse_datagram(&buf[..n]);
+                        bad += b;
+                        if b > 0 && bad.is_power_of_two() {
+                            log::warn!("MAVLink link {name}: skipped a message that does not parse; {bad} so far");
+                        }
+                        let beat = msgs.iter().find_map(|(h, m)| match m {
+                            MavMessage::HEARTBEAT(hb) => Some((h.system_id as u8, hb.autopilot != mavlink::dialects::common::MavAutopilot::MAV_AUTOPILOT_INVALID)),
+                            _ => None,
+                        });
+                        if !shared.lock().expect("not poisoned").accept(from, beat, t0.elapsed().as_secs_f64()) {
+                            continue;
+                        }
+                        for m in msgs {
+                            if !forward(&tx, m, &mut dropped, &name) {
+                                return;
+                            }
                         }
                     }
-                    Err(mavlink::error::MessageReadError::Io(e)) if e.kind() == std::io::ErrorKind::WouldBlock || e.kind() == std::io::ErrorKind::TimedOut => {}
-                    Err(mavlink::error::MessageReadError::Io(e)) => {
-                        log::error!("MAVLink link {url}: {e}; retrying");
-                        std::thread::sleep(std::time::Duration::from_millis(200));
-                    }
-                    Err(e) => {
-                        bad += 1;
-                        if bad.is_power_of_two() {
-                            log::warn!("MAVLink link {url}: skipped a message that does not parse ({e}); {bad} so far");
-                        }
-                    }
-                }
+                })?;
+                Transport::Udp { socket, peer }
             }
-        })?;
-        Ok((Link { conn, header: MavHeader { system_id: u32::from(system_id), component_id, sequence: 0 } }, rx))
+            None => {
+                let mut conn = mavlink::connect::<MavMessage>(url)?;
+                mavlink::MavConnection::set_protocol_version(&mut conn, mavlink::MavlinkVersion::V2);
+                mavlink::MavConnection::set_allow_recv_any_version(&mut conn, true);
+                let conn = std::sync::Arc::new(conn);
+                let reader = conn.clone();
+                std::thread::Builder::new().name("mavlink-rx".into()).spawn(move || {
+                    let (mut bad, mut dropped) = (0u64, 0u64);
+                    loop {
+                        match mavlink::MavConnection::recv(&*reader) {
+                            Ok(m) => {
+                                if !forward(&tx, m, &mut dropped, &name) {
+                                    return;
+                                }
+                            }
+                            Err(mavlink::error::MessageReadError::Io(e)) if e.kind() == std::io::ErrorKind::WouldBlock || e.kind() == std::io::ErrorKind::TimedOut => {}
+                            Err(mavlink::error::MessageReadError::Io(e)) => {
+                                log::error!("MAVLink link {name}: {e}; retrying");
+                                std::thread::sleep(std::time::Duration::from_millis(200));
+                            }
+                            Err(e) => {
+                                bad += 1;
+                                if bad.is_power_of_two() {
+                                    log::warn!("MAVLink link {name}: skipped a message that does not parse ({e}); {bad} so far");
+                                }
+                            }
+                        }
+                    }
+                })?;
+                Transport::Other(conn)
+            }
+        };
+        Ok((Link { transport, header }, rx))
     }
 
-    /// Sends `m` (a send error is logged: UDP to a peer not yet there is not fatal).
+    /// The vehicle's UDP address, once known (`udpout:`: the peer given).
+    pub fn vehicle_address(&self) -> Option<std::net::SocketAddr> {
+        match &self.transport {
+            Transport::Udp { peer, .. } => peer.lock().expect("not poisoned").destination(),
+            Transport::Other(_) => None,
+        }
+    }
+
+    /// Sends `m` (a send error is logged: UDP to a peer not yet there is not fatal; over
+    /// `udpin:` nothing goes out before the vehicle is heard).
     pub fn send(&mut self, m: &MavMessage) {
         self.header.sequence = self.header.sequence.wrapping_add(1);
-        if let Err(e) = mavlink::MavConnection::send(&*self.conn, &self.header, m) {
-            log::debug!("MAVLink send failed: {e}");
+        match &self.transport {
+            Transport::Udp { socket, peer } => {
+                let Some(to) = peer.lock().expect("not poisoned").destination() else { return };
+                let mut bytes = Vec::with_capacity(280);
+                if let Err(e) = mavlink::write_versioned_msg(&mut bytes, mavlink::MavlinkVersion::V2, self.header, m) {
+                    log::debug!("MAVLink encode failed: {e}");
+                    return;
+                }
+                if let Err(e) = socket.send_to(&bytes, to) {
+                    log::debug!("MAVLink send to {to} failed: {e}");
+                }
+            }
+            Transport::Other(conn) => {
+                if let Err(e) = mavlink::MavConnection::send(&**conn, &self.header, m) {
+                    log::debug!("MAVLink send failed: {e}");
+                }
+            }
         }
     }
 }
@@ -260,6 +475,60 @@ impl Link {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn addr(port: u16) -> std::net::SocketAddr {
+        std::net::SocketAddr::from(([127, 0, 0, 1], port))
+    }
+
+    /// `udpin:` hears the vehicle's address only, once an autopilot heartbeat of the system
+    /// asked for named it, and sends only there; a stranger's heartbeats (a GCS's, another
+    /// system's, or a spoofed one from another address) change nothing.
+    #[test]
+    fn a_udpin_peer_is_the_vehicle_s_address_and_strangers_are_not_heard() {
+        let mut p = UdpPeer::new(None, Want::Vehicle(7));
+        assert_eq!(p.destination(), None, "nothing is sent before the vehicle is heard");
+        assert!(!p.accept(addr(9), Some((255, false)), 0.0), "a GCS heartbeat is not the vehicle's");
+        assert!(!p.accept(addr(9), Some((3, true)), 0.1), "another system's autopilot");
+        assert!(!p.accept(addr(9), None, 0.2), "no heartbeat: not yet the vehicle");
+        assert!(p.accept(addr(5), Some((7, true)), 0.3));
+        assert_eq!(p.destination(), Some(addr(5)));
+        assert!(p.accept(addr(5), None, 0.4), "the vehicle's other messages");
+        assert!(!p.accept(addr(9), Some((7, true)), 1.0), "the same system id from another address while the vehicle talks");
+        assert_eq!(p.destination(), Some(addr(5)), "our setpoints still go to the vehicle");
+        assert_eq!(p.strangers, 4);
+        // The vehicle silent for longer than PEER_SILENT_S: its heartbeat from a new port is taken.
+        assert!(p.accept(addr(6), Some((7, true)), 0.4 + PEER_SILENT_S + 0.1));
+        assert_eq!(p.destination(), Some(addr(6)));
+        // The autopilot's side takes the first heartbeat of anyone.
+        let mut a = UdpPeer::new(None, Want::AnySender);
+        assert!(!a.accept(addr(9), None, 0.0));
+        assert!(a.accept(addr(8), Some((1, false)), 0.1));
+        assert!(!a.accept(addr(9), Some((2, false)), 0.2));
+        assert_eq!(a.destination(), Some(addr(8)));
+        // udpout: the fixed peer only.
+        let mut f = UdpPeer::new(Some(addr(4)), Want::Vehicle(0));
+        assert!(f.accept(addr(4), None, 0.0));
+        assert!(!f.accept(addr(9), Some((1, true)), 0.0));
+        assert_eq!(f.destination(), Some(addr(4)));
+    }
+
+    /// A datagram may hold several frames; garbage between them is counted, an empty or
+    /// all-garbage datagram gives nothing, and none of it blocks.
+    #[test]
+    fn datagrams_parse_every_frame_and_count_the_rest() {
+        let h = MavHeader { system_id: 1, component_id: 1, sequence: 0 };
+        let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA::default());
+        let mut bytes = Vec::new();
+        mavlink::write_versioned_msg(&mut bytes, mavlink::MavlinkVersion::V2, h, &hb).unwrap();
+        let one = bytes.clone();
+        bytes.extend_from_slice(&[0xfd, 9, 0, 0, 0, 1, 1, 0xff, 0xff, 0xff, 0, 0]);
+        bytes.extend_from_slice(&one);
+        let (msgs, _) = parse_datagram(&bytes);
+        assert_eq!(msgs.len(), 2);
+        assert!(parse_datagram(&[]).0.is_empty());
+        let noise: Vec<u8> = (0..10_000u32).map(|k| (k * 2_654_435_761u32 >> 24) as u8).collect();
+        assert!(parse_datagram(&noise).0.len() <= 1);
+    }
 
     /// The odometry carries the stamp given (the position's `time_boot_ms` on our clock,
     /// mapped by the node's TIMESYNC), and NED becomes ENU.

@@ -20,6 +20,10 @@ pub enum ConvertError {
     NonFinite { msg: &'static str, field: String, value: f64 },
     #[error("{msg}: {field} is not a unit quaternion (norm {norm})")]
     NotUnit { msg: &'static str, field: &'static str, norm: f64 },
+    #[error("{msg}: field {field} = {value} is beyond what a vehicle can report (|{field}| <= {limit})")]
+    Implausible { msg: &'static str, field: String, value: f64, limit: f64 },
+    #[error("{msg}: stamp {stamp_ns} ns is not a time (it must be from 0 to the year 2096)")]
+    BadStamp { msg: &'static str, stamp_ns: i64 },
     #[error("{msg}: field {field} has unknown code {code}")]
     BadCode { msg: &'static str, field: &'static str, code: u8 },
     #[error("{msg}: {field} '{frame}' is not a frame this node can transform from (it takes {accepted}); samples in it are dropped")]

@@ -109,6 +109,12 @@ impl ArenaPose {
         if self.origin_ned.iter().chain([&self.x_heading]).any(|x| !x.is_finite()) {
             return Err(format!("arena_pose must be finite, got origin_ned {:?} and x_heading {}", self.origin_ned, self.x_heading));
         }
+        if let Some(x) = self.origin_ned.iter().find(|x| x.abs() > MAX_POSITION_M) {
+            return Err(format!("arena_pose.origin_ned {:?}: {x} m is farther from the flight stack's origin than {MAX_POSITION_M} m", self.origin_ned));
+        }
+        if self.x_heading.abs() > std::f64::consts::TAU {
+            return Err(format!("arena_pose.x_heading {} rad: must be within +-2 pi", self.x_heading));
+        }
         Ok(())
     }
 }
@@ -116,6 +122,16 @@ impl ArenaPose {
 fn f64s(v: &[f32; 3]) -> Vector3<f64> {
     Vector3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2]))
 }
+
+/// The farthest a flight stack's local position may be from its origin, m (a vehicle
+/// 100 km out is a wrong frame or a corrupt message).
+pub const MAX_POSITION_M: f64 = 100_000.0;
+/// The fastest a flight stack's velocity may be, m/s.
+pub const MAX_SPEED_M_S: f64 = 1_000.0;
+
+/// Stamps from 0 (a simulation's first instant) up to this, ns (the year 2096); a larger
+/// one is a saturated or corrupt clock (`time_usec = u64::MAX`).
+pub const MAX_STAMP_NS: i64 = 4_000_000_000_000_000_000;
 
 /// Odometry as a flight stack gives it: NED world, FRD body, w-first quaternion.
 pub struct NedOdometry {
@@ -152,6 +168,15 @@ impl NedOdometry {
             if !x.is_finite() {
                 return Err(bad(format!("q[{i}]"), *x));
             }
+        }
+        // Finite is not enough: 1e38 m is a float, not a position (hostile probe).
+        for (what, v, limit) in [("position", &self.position, MAX_POSITION_M), ("velocity", &self.velocity, MAX_SPEED_M_S)] {
+            if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| f64::from(x.abs()) > limit) {
+                return Err(ConvertError::Implausible { msg: m, field: format!("{what}[{i}]"), value: f64::from(*x), limit });
+            }
+        }
+        if !(0..MAX_STAMP_NS).contains(&self.stamp_ns) {
+            return Err(ConvertError::BadStamp { msg: m, stamp_ns: self.stamp_ns });
         }
         let q = NQuaternion::new(f64::from(self.q[0]), f64::from(self.q[1]), f64::from(self.q[2]), f64::from(self.q[3]));
         let norm = q.norm();
@@ -202,6 +227,29 @@ mod tests {
     }
 
     /// Worked by hand: with x east (the default), map is ENU, so (x, y, z) = (e, n, -d).
+    /// Finite but absurd values from a flight stack (1e38 m, a stamp of 0 or of
+    /// u64::MAX us) and an arena pose far out are refused, naming the field.
+    #[test]
+    fn implausible_odometry_and_arena_poses_are_refused() {
+        let good = || NedOdometry { msg: "test", stamp_ns: 1_000, position: [1.0, 2.0, -1.0], q: [1.0, 0.0, 0.0, 0.0], velocity: [0.5, 0.0, 0.0], body_velocity: false, rates: [0.0; 3], variances: None };
+        let pose = ArenaPose::default();
+        assert!(good().to_odometry(&pose).is_ok());
+        let e = NedOdometry { position: [1e38, 0.0, 0.0], ..good() }.to_odometry(&pose).unwrap_err().to_string();
+        assert!(e.contains("position[0]") && e.contains("beyond"), "{e}");
+        let e = NedOdometry { velocity: [0.0, 0.0, -5e3], ..good() }.to_odometry(&pose).unwrap_err().to_string();
+        assert!(e.contains("velocity[2]"), "{e}");
+        assert!(NedOdometry { stamp_ns: 0, ..good() }.to_odometry(&pose).is_ok(), "a simulation starts at 0");
+        for stamp_ns in [-5, i64::MAX, MAX_STAMP_NS] {
+            let e = NedOdometry { stamp_ns, ..good() }.to_odometry(&pose).unwrap_err().to_string();
+            assert!(e.contains("is not a time"), "{e}");
+        }
+        let e = ArenaPose { origin_ned: [1e300, 6.0, 0.0], x_heading: 0.0 }.validate().unwrap_err();
+        assert!(e.contains("arena_pose.origin_ned"), "{e}");
+        let e = ArenaPose { origin_ned: [0.0; 3], x_heading: 1e10 }.validate().unwrap_err();
+        assert!(e.contains("arena_pose.x_heading"), "{e}");
+        assert!(ArenaPose { origin_ned: [-4000.0, 250.0, 3.0], x_heading: -3.0 }.validate().is_ok());
+    }
+
     #[test]
     fn default_pose_is_enu_about_the_ned_origin() {
         let p = ArenaPose::default();

@@ -112,9 +112,18 @@ impl RosArgs {
             if node.is_some_and(|n| n != default_node) {
                 continue;
             }
+            if to.is_empty() {
+                return Err(RuntimeError::Args(format!("-r {from}:= : a remap needs a replacement name")));
+            }
             match key {
-                "__node" | "__name" => out.node_name = Some(to.clone()),
-                "__ns" if to.starts_with('/') => out.namespace = Some(to.clone()),
+                "__node" | "__name" => {
+                    validate_node_name(to).map_err(|why| RuntimeError::Args(format!("-r {key}:={to}: {why}")))?;
+                    out.node_name = Some(to.clone());
+                }
+                "__ns" if to.starts_with('/') => {
+                    validate_namespace(to).map_err(|why| RuntimeError::Args(format!("-r __ns:={to}: {why}")))?;
+                    out.namespace = Some(to.clone());
+                }
                 "__ns" => return Err(RuntimeError::Args(format!("-r __ns:={to}: a namespace must be absolute (start with '/'), as rcl requires"))),
                 _ => out.remaps.push((key.to_string(), to.clone())),
             }
@@ -132,6 +141,51 @@ impl RosArgs {
         }
         fq
     }
+}
+
+/// A node name as rmw_validate_node_name takes it: 1 to 255 of `[A-Za-z0-9_]`, not starting
+/// with a digit; the error names the first character that breaks it and where.
+pub fn validate_node_name(name: &str) -> Result<(), String> {
+    if name.is_empty() {
+        return Err("a node name must not be empty".into());
+    }
+    if let Some((i, c)) = name.char_indices().find(|(_, c)| !(c.is_ascii_alphanumeric() || *c == '_')) {
+        return Err(format!("node name '{name}' holds '{}' at index {i}: only letters, digits and '_' are allowed", c.escape_debug()));
+    }
+    if name.as_bytes()[0].is_ascii_digit() {
+        return Err(format!("node name '{name}' starts with a digit"));
+    }
+    if name.len() > 255 {
+        return Err(format!("node name is {} characters long; at most 255", name.len()));
+    }
+    Ok(())
+}
+
+/// A namespace as rmw_validate_namespace takes it: absolute, `/` or `/`-separated tokens of
+/// `[A-Za-z0-9_]` not starting with a digit, no empty token (`//`), no trailing `/`.
+pub fn validate_namespace(ns: &str) -> Result<(), String> {
+    if ns == "/" {
+        return Ok(());
+    }
+    let Some(rest) = ns.strip_prefix('/') else { return Err(format!("namespace '{ns}' must be absolute (start with '/')")) };
+    if rest.ends_with('/') && !rest.trim_end_matches('/').is_empty() {
+        return Err(format!("namespace '{ns}' must not end with '/'"));
+    }
+    for tok in rest.split('/') {
+        if tok.is_empty() {
+            return Err(format!("namespace '{ns}' holds an empty token ('//')"));
+        }
+        if let Some((i, c)) = tok.char_indices().find(|(_, c)| !(c.is_ascii_alphanumeric() || *c == '_')) {
+            return Err(format!("namespace '{ns}' holds '{}' in token '{tok}' at index {i}: only letters, digits, '_' and '/' between tokens are allowed", c.escape_debug()));
+        }
+        if tok.as_bytes()[0].is_ascii_digit() {
+            return Err(format!("namespace '{ns}': token '{tok}' starts with a digit"));
+        }
+    }
+    if ns.len() > 255 {
+        return Err(format!("namespace is {} characters long; at most 255", ns.len()));
+    }
+    Ok(())
 }
 
 /// Fully qualified name: relative names live in the node's namespace.
@@ -169,7 +223,7 @@ pub fn params_from_yaml(text: &str, fq_name: &str) -> Result<Vec<FileParam>, Str
     let mut out = Vec::new();
     for (k, v) in map {
         let key = k.as_str().ok_or("node names must be strings")?;
-        let applies = key == "/**" || key == fq_name || key == short || key == fq_name.trim_start_matches('/') || key == format!("/**/{short}");
+        let applies = key == fq_name || key == short || key == fq_name.trim_start_matches('/') || node_pattern_matches(key, fq_name)?;
         if !applies {
             continue;
         }
@@ -178,12 +232,39 @@ pub fn params_from_yaml(text: &str, fq_name: &str) -> Result<Vec<FileParam>, Str
         if params.is_null() {
             continue;
         }
+        if !params.is_mapping() {
+            return Err(format!("entry '{key}': ros__parameters must be a mapping of parameter names to values, got {}", serde_yaml::to_string(params).unwrap_or_default().trim()));
+        }
         let mut flat = Vec::new();
         flatten("", params, &mut flat).map_err(|e| format!("under '{key}': {e}"))?;
-        let wildcard = key.starts_with("/**");
+        let wildcard = key.contains('*');
         out.extend(flat.into_iter().map(|(name, value)| FileParam { name, value, wildcard }));
     }
     Ok(out)
+}
+
+/// Whether the parameter file's node key `pattern` names the node `fq_name` (`/ns/name`),
+/// with rcl's wildcards: `*` is one name token, `**` any number of them (none included),
+/// between slashes; a partial wildcard (`foo*`) is an error, as in rcl. `/**`, `/*`,
+/// `/**/*`, `/a/*` and `/**/talker` are such keys.
+pub fn node_pattern_matches(pattern: &str, fq_name: &str) -> Result<bool, String> {
+    if !pattern.contains('*') {
+        return Ok(false);
+    }
+    let p: Vec<&str> = pattern.trim_start_matches('/').split('/').collect();
+    if let Some(bad) = p.iter().find(|t| t.contains('*') && **t != "*" && **t != "**") {
+        return Err(format!("node key '{pattern}': '{bad}' is a partial wildcard (a token is '*', '**' or a name)"));
+    }
+    let n: Vec<&str> = fq_name.trim_start_matches('/').split('/').filter(|t| !t.is_empty()).collect();
+    fn go(p: &[&str], n: &[&str]) -> bool {
+        match p.split_first() {
+            None => n.is_empty(),
+            Some((&"**", rest)) => (0..=n.len()).any(|k| go(rest, &n[k..])),
+            Some((&"*", rest)) => !n.is_empty() && go(rest, &n[1..]),
+            Some((t, rest)) => n.first() == Some(t) && go(rest, &n[1..]),
+        }
+    }
+    Ok(go(&p, &n))
 }
 
 fn flatten(prefix: &str, v: &serde_yaml::Value, out: &mut Vec<(String, serde_yaml::Value)>) -> Result<(), String> {
@@ -265,5 +346,60 @@ mod tests {
         assert!(params_from_yaml("decider: {}", "/decider").unwrap_err().contains("no 'ros__parameters'"));
         assert!(params_from_yaml("decider:\n  ros__parameters:\n", "/decider").unwrap().is_empty(), "an empty ros__parameters sets nothing");
         assert!(params_from_yaml("[1, 2", "/x").unwrap_err().contains("not YAML"));
+        assert!(params_from_yaml("decider:\n  ros__parameters: 5\n", "/decider").unwrap_err().contains("must be a mapping"));
+    }
+
+    /// Names and namespaces as rmw validates them (hostile probe: `//` and `/a/` were
+    /// accepted, `-r a:=` too, and a bad name was reported with the wrong character).
+    #[test]
+    fn names_namespaces_and_remaps_are_validated_as_rmw_does() {
+        for ns in ["/", "/team", "/uav1/cam_2"] {
+            assert!(validate_namespace(ns).is_ok(), "{ns}");
+        }
+        for (ns, why) in [("//", "empty token"), ("/a/", "end with '/'"), ("/a//b", "empty token"), ("a", "absolute"), ("/a-b", "'-' in token 'a-b' at index 1"), ("/1a", "starts with a digit")] {
+            let e = validate_namespace(ns).unwrap_err();
+            assert!(e.contains(why), "{ns}: {e}");
+        }
+        assert!(validate_node_name("decider_2").is_ok());
+        for (n, why) in [("", "empty"), ("dec.ider", "'.' at index 3"), ("2dec", "digit"), ("déc", "'é' at index 1")] {
+            let e = validate_node_name(n).unwrap_err();
+            assert!(e.contains(why), "{n}: {e}");
+        }
+        assert!(validate_node_name(&"a".repeat(256)).is_err());
+        for bad in ["--ros-args -r a:=", "--ros-args -r __ns:=//", "--ros-args -r __ns:=/a/", "--ros-args -r __node:=a.b"] {
+            assert!(RosArgs::parse(argv(bad), "n").is_err(), "{bad}");
+        }
+    }
+
+    /// rcl's node-name wildcards (hostile probe: `/*`, `/**/*`, `*`, `/a/*` were skipped
+    /// without a word): `*` one token, `**` any number.
+    #[test]
+    fn params_file_node_keys_match_with_rcl_wildcards() {
+        let cases = [
+            ("/**", "/decider", true),
+            ("/**", "/uav1/cam/decider", true),
+            ("/*", "/decider", true),
+            ("/*", "/uav1/decider", false),
+            ("*", "/decider", true),
+            ("/**/*", "/uav1/decider", true),
+            ("/**/*", "/decider", true),
+            ("/a/*", "/a/decider", true),
+            ("/a/*", "/b/decider", false),
+            ("/a/*", "/a/b/decider", false),
+            ("/**/decider", "/x/y/decider", true),
+            ("/**/decider", "/x/planner", false),
+            ("/*/decider", "/decider", false),
+            ("/a/**/decider", "/a/decider", true),
+        ];
+        for (key, node, expected) in cases {
+            let y = format!("'{key}':\n  ros__parameters:\n    x: 1\n");
+            let p = params_from_yaml(&y, node).unwrap();
+            assert_eq!(p.len() == 1, expected, "{key} vs {node}");
+            if expected {
+                assert!(p[0].wildcard, "{key}");
+            }
+        }
+        let e = params_from_yaml("/dec*:\n  ros__parameters:\n    x: 1\n", "/decider").unwrap_err();
+        assert!(e.contains("partial wildcard"), "{e}");
     }
 }

@@ -13,7 +13,7 @@ use rustdds::DomainParticipantBuilder;
 
 use shepherd_msgs::RosMessage;
 
-use crate::args::{qualify, RosArgs};
+use crate::args::{qualify, validate_namespace, validate_node_name, RosArgs};
 use crate::params::{flatten, resolve, NodeParameters};
 use crate::qos::Qos;
 use crate::topic::TopicDef;
@@ -267,6 +267,7 @@ impl RosNode {
     fn create(args: RosArgs, name: String, namespace: String, use_sim_time: bool, logger: Option<&'static NodeLogger>) -> Result<RosNode, RuntimeError> {
         let fq = qualify(&name, &namespace);
         let context = Context::from_domain_participant(participant()?).map_err(dds_error("cannot create the ROS context"))?;
+        validate_node_name(&name).and_then(|()| validate_namespace(&namespace)).map_err(RuntimeError::Args)?;
         let node_name = NodeName::new(&namespace, &name).map_err(|e| RuntimeError::Args(format!("bad node name '{namespace}' / '{name}': {e:?}")))?;
         let node = context
             .new_node(node_name, NodeOptions::new().enable_rosout(true).start_parameter_services(false))

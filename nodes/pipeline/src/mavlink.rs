@@ -18,7 +18,7 @@ pub use mavlink::dialects::common::{MavCmd, COMMAND_ACK_DATA, TIMESYNC_DATA};
 // what ArduPilot's stream groups still answer, and what older ground stations send.
 #[allow(deprecated)]
 pub use mavlink::dialects::common::REQUEST_DATA_STREAM_DATA as MavStreamRequest;
-pub use mavlink_bridge::wire::{boot_ms, copter_mode, f32s, ids, Link, MavCommand, MavHeader, MavMessage, MavTarget, FORCE_MAGIC};
+pub use mavlink_bridge::wire::{boot_ms, copter_mode, f32s, ids, Link, MavCommand, MavHeader, MavMessage, MavTarget, FORCE_MAGIC, Want};
 
 /// What an ArduPilot streams on a link (ArduPilot's GCS_MAVLink, `GCS_Common.cpp` and
 /// `GCS_MAVLink_Parameters.cpp`): `HEARTBEAT` once a second from boot and nothing else until

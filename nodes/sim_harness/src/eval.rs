@@ -104,7 +104,33 @@ pub(crate) fn actions(contents: &BagContents) -> Vec<ActionRecord> {
     log.records()
 }
 
+/// How many of the messages on `topic` do not decode as its type, and how many there are.
+fn undecodable<M: serde::de::DeserializeOwned>(contents: &BagContents, topic: &TopicDef<M>) -> (String, usize, usize) {
+    let name = topic.resolved("/");
+    let on_topic: Vec<&StoredMessage> = contents.messages.iter().filter(|m| m.topic == name).collect();
+    let bad = on_topic.iter().filter(|m| decode_serialized::<M>(&m.data).is_none()).count();
+    (name, bad, on_topic.len())
+}
+
 pub fn evaluate(contents: &BagContents, bag: &Path) -> Result<Evaluation> {
+    // A game topic whose messages do not decode (other message definitions, a damaged
+    // recording) is an error, not "0 decisions" and empty plots.
+    let checks = [
+        undecodable(contents, &topics::GROUND_TRUTH),
+        undecodable(contents, &topics::SCORE),
+        undecodable(contents, &topics::DECISION),
+        undecodable(contents, &topics::PLANNER_STATUS),
+        undecodable(contents, &topics::ARENA_STATE),
+        undecodable(contents, &topics::DETECTIONS),
+    ];
+    for (name, bad, total) in &checks {
+        if *bad > 0 && bad == total {
+            bail!("{}: none of the {total} messages on {name} decodes as its message type (recorded with other message definitions, or damaged); the game cannot be evaluated from them", bag.display());
+        }
+        if *bad > 0 {
+            eprintln!("warning: {}: {bad} of the {total} messages on {name} do not decode as its message type; evaluating without them", bag.display());
+        }
+    }
     let messages = &contents.messages;
     let mut score: Option<sm::GameScore> = None;
     let mut truth: Option<sm::ArenaState> = None;

@@ -277,6 +277,9 @@ impl Lut {
         if lut.values.len() != lut.meta.axes.cells() {
             return Err(LutError::Damaged(format!("{} values for {} cells", lut.values.len(), lut.meta.axes.cells())));
         }
+        if !(1..=MAX_SAMPLES_PER_CELL).contains(&lut.meta.samples_per_cell) {
+            return Err(LutError::Damaged(format!("samples_per_cell = {}: a table is built from 1 to {MAX_SAMPLES_PER_CELL} samples per cell", lut.meta.samples_per_cell)));
+        }
         // A reward is a change of mean y: no robot moves further than across the arena and back.
         let bound = 2.0 * rules.arena.size;
         if let Some((i, v)) = lut.values.iter().enumerate().find(|(_, v)| !(v.is_finite() && v.abs() <= bound)) {
@@ -340,6 +343,9 @@ mod tests {
         assert!(Lut::build(&rules, &huge, 1, 1, &|_| {}).unwrap_err().to_string().contains("predictor.track_s"));
         assert!(Lut::build(&rules, &predictor(), MAX_SAMPLES_PER_CELL + 1, 1, &|_| {}).is_err());
         assert!(Lut::from_json("{trunc", &rules).unwrap_err().to_string().contains("is not a LUT file"));
+        let mut zero = lut.clone();
+        zero.meta.samples_per_cell = 0;
+        assert!(Lut::from_json(&zero.to_json(), &rules).unwrap_err().to_string().contains("samples_per_cell = 0"));
     }
 
     #[test]

@@ -57,7 +57,7 @@ pub fn run() {
         // The autopilot's side of MAVLink: ArduPilot's heartbeat goes out at 1 Hz of game time.
         let mut mav = match p.interface {
             PlantInterface::Mavlink => {
-                let (link, rx) = crate::mavlink::Link::open(&p.mavlink_url, p.mavlink_system_id, 1).map_err(|e| anyhow::anyhow!("cannot open the MAVLink link {}: {e}", p.mavlink_url))?;
+                let (link, rx) = crate::mavlink::Link::open(&p.mavlink_url, p.mavlink_system_id, 1, crate::mavlink::Want::AnySender).map_err(|e| anyhow::anyhow!("cannot open the MAVLink link {}: {e}", p.mavlink_url))?;
                 inbox.add(futures::stream::unfold(rx, |mut rx| async move { rx.recv().await.map(|(h, m)| (Input::Mavlink(h, m), rx)) }));
                 Some(link)
             }
