@@ -44,6 +44,10 @@ impl NodeParameters for RecorderNodeParams {
         if self.output.is_empty() {
             return Err("output must name a bag directory".into());
         }
+        // A name that can be no topic would silently record nothing of it.
+        for t in &self.topics {
+            node_runtime::args::validate_topic_name(t).map_err(|why| format!("topics: {why}"))?;
+        }
         Ok(())
     }
 }

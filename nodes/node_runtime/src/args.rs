@@ -188,6 +188,28 @@ pub fn validate_namespace(ns: &str) -> Result<(), String> {
     Ok(())
 }
 
+/// A topic name as rcl_validate_topic_name takes it (without substitutions): `/`-separated
+/// tokens of `[A-Za-z0-9_]` not starting with a digit, absolute or relative (`~` first
+/// allowed), no empty token, no trailing `/`.
+pub fn validate_topic_name(name: &str) -> Result<(), String> {
+    let body = name.strip_prefix("~/").or_else(|| name.strip_prefix('/')).unwrap_or(name);
+    if body.is_empty() || body.ends_with('/') {
+        return Err(format!("topic name '{name}' is empty or ends with '/'"));
+    }
+    for tok in body.split('/') {
+        if tok.is_empty() {
+            return Err(format!("topic name '{name}' holds an empty token ('//')"));
+        }
+        if let Some((i, c)) = tok.char_indices().find(|(_, c)| !(c.is_ascii_alphanumeric() || *c == '_')) {
+            return Err(format!("topic name '{name}' holds '{}' in token '{tok}' at index {i}: only letters, digits, '_' and '/' are allowed", c.escape_debug()));
+        }
+        if tok.as_bytes()[0].is_ascii_digit() {
+            return Err(format!("topic name '{name}': token '{tok}' starts with a digit"));
+        }
+    }
+    Ok(())
+}
+
 /// Fully qualified name: relative names live in the node's namespace.
 pub fn qualify(name: &str, namespace: &str) -> String {
     if name.starts_with('/') {
@@ -366,6 +388,13 @@ mod tests {
             assert!(e.contains(why), "{n}: {e}");
         }
         assert!(validate_node_name(&"a".repeat(256)).is_err());
+        for t in ["/arena/state", "chatter", "~/status", "/uav1/fmu/in/trajectory_setpoint"] {
+            assert!(validate_topic_name(t).is_ok(), "{t}");
+        }
+        for (t, why) in [("not a topic", "' ' in token"), ("/a//b", "empty token"), ("/a/", "ends with '/'"), ("", "empty"), ("/1x", "digit")] {
+            let e = validate_topic_name(t).unwrap_err();
+            assert!(e.contains(why), "{t}: {e}");
+        }
         for bad in ["--ros-args -r a:=", "--ros-args -r __ns:=//", "--ros-args -r __ns:=/a/", "--ros-args -r __node:=a.b"] {
             assert!(RosArgs::parse(argv(bad), "n").is_err(), "{bad}");
         }

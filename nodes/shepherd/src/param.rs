@@ -78,7 +78,9 @@ pub fn set(node: &str, name: &str, value: &str, mapping: Mapping, timeout: Durat
     let r: srv::SetParameters_Response = call(&mut ros, node, "set_parameters", "SetParameters", mapping, req, timeout)?;
     let res = r.results.first().ok_or_else(|| anyhow!("empty reply"))?;
     if !res.successful {
-        bail!("{node} refused {name} := {value}: {}", res.reason);
+        // A long value is shown by its start and length, so the node's reason stays readable.
+        let shown = if value.chars().count() > 80 { format!("{}... ({} bytes)", value.chars().take(60).collect::<String>(), value.len()) } else { value.to_string() };
+        bail!("{node} refused {name} := {shown}: {}", res.reason);
     }
     Ok(())
 }

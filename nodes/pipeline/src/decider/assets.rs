@@ -40,6 +40,8 @@ pub struct PredictorFile {
 pub enum AssetError {
     #[error(transparent)]
     Input(#[from] input_file::InputError),
+    #[error("lut_file {lut} was built with another action-delay predictor than delay_file {delay} gives: the table's values assume its own (rebuild it with `shepherd lut build --delay {delay}`, or leave delay_file empty)")]
+    PredictorMismatch { lut: PathBuf, delay: PathBuf },
     #[error("cannot read {what} file {path}: {source}")]
     Read { what: &'static str, path: PathBuf, source: std::io::Error },
     #[error("{path} is not a predictor file: {source}")]
@@ -148,6 +150,29 @@ mod tests {
         assert!(e.contains("shepherd-delay-predictor-v1") && e.contains("refit"), "{e}");
         std::fs::write(&path, "{\"format\": 3}").unwrap();
         assert!(PredictorFile::load(&path, &rules).unwrap_err().to_string().contains("not a predictor file"));
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    /// A LUT and a delay_file beside it whose predictors differ are refused (the table's
+    /// values assume its own predictor; hostile probe); the same predictor is fine.
+    #[test]
+    fn a_lut_built_with_another_predictor_than_delay_file_is_refused() {
+        let rules = Rules::iarc();
+        let dir = std::env::temp_dir().join(format!("shepherd-assets-mismatch-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = file(&rules);
+        let lut = policies::Lut::build(&rules, &f.predictor, 1, 1, &|_| {}).unwrap();
+        let (lut_path, same, other) = (dir.join("lut.json"), dir.join("same.json"), dir.join("other.json"));
+        std::fs::write(&lut_path, lut.to_json()).unwrap();
+        std::fs::write(&same, serde_json::to_string(&f).unwrap()).unwrap();
+        let mut g = file(&rules);
+        g.predictor.track_s += 0.5;
+        std::fs::write(&other, serde_json::to_string(&g).unwrap()).unwrap();
+        let params = |delay: &std::path::Path| crate::decider::DeciderNodeParams { policy: policies::PolicyName::PaperLut, lut_file: lut_path.display().to_string(), delay_file: delay.display().to_string(), game: node_kit::rules::GameParams { preset: game_model::PresetName::Iarc, ..Default::default() }, ..Default::default() };
+        let e = crate::decider::load_policy(&params(&other)).err().unwrap().to_string();
+        assert!(e.contains("another action-delay predictor"), "{e}");
+        assert!(crate::decider::load_policy(&params(&same)).is_ok());
+        assert!(crate::decider::load_policy(&crate::decider::DeciderNodeParams { delay_file: String::new(), ..params(&same) }).is_ok());
         std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -118,7 +118,16 @@ impl PolicyAssets for FileAssets<'_> {
 /// checked.
 pub fn load_policy(p: &DeciderNodeParams) -> Result<PolicySpec, AssetError> {
     let assets = FileAssets { p, rules: p.rules()? };
-    PolicySpec::load(p.policy, &PolicyOptions { turning: p.turning_robot, rollout: p.rollout.clone() }, &assets)
+    let spec = PolicySpec::load(p.policy, &PolicyOptions { turning: p.turning_robot, rollout: p.rollout.clone() }, &assets)?;
+    // A table's values assume the predictor it was built with (in the file): a delay_file
+    // beside it that predicts otherwise would be silently unused.
+    if let (PolicySpec::PaperLut(lut, _), false) = (&spec, p.delay_file.is_empty()) {
+        let given = assets.predictor()?;
+        if &given != lut.predictor() {
+            return Err(AssetError::PredictorMismatch { lut: p.lut_file.clone().into(), delay: p.delay_file.clone().into() });
+        }
+    }
+    Ok(spec)
 }
 
 /// The decider's pacing: while the planner is idle it decides at every arena state, except
