@@ -482,3 +482,74 @@ fn the_players_writers_are_announced_by_its_node() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A loop whose every message is due at once (a span of 1 ms at 100x) neither grows
+/// without bound nor ignores Ctrl-C (hostile probe: 900 MB and deaf to SIGINT).
+#[test]
+fn play_loop_of_a_tiny_span_stays_bounded_and_hears_ctrl_c() {
+    let (_, bag, _) = recorded_game();
+    let _serial = netns::serial();
+    let script = format!(
+        "{} play {bag} --duration 0.001 --rate 100 --loop --wait-for-subscribers 0 2> play.txt &\nP=$!\nsleep 8\necho rss1 $(awk '/VmRSS/{{print $2}}' /proc/$P/status)\nsleep 8\necho rss2 $(awk '/VmRSS/{{print $2}}' /proc/$P/status)\nkill -INT $P\nfor i in $(seq 50); do kill -0 $P 2>/dev/null || break; sleep 0.1; done\nkill -0 $P 2>/dev/null && echo still-running\nwait $P\ncat play.txt >&2",
+        netns::bin("shepherd")
+    );
+    let dir = scratch("tiny-loop");
+    let out = netns::isolated(&script, "").current_dir(&dir).output().unwrap();
+    let (stdout, stderr) = (String::from_utf8_lossy(&out.stdout).to_string(), String::from_utf8_lossy(&out.stderr).to_string());
+    let rss = |k: &str| -> u64 { stdout.lines().find_map(|l| l.strip_prefix(k)).and_then(|v| v.trim().parse().ok()).unwrap_or_else(|| panic!("{stdout} {stderr}")) };
+    assert!(!stdout.contains("still-running"), "SIGINT did not end the loop within 5 s: {stderr}");
+    assert!(stderr.contains("(interrupted)"), "{stderr}");
+    // From 8 s to 16 s of a loop publishing as fast as it may (past RustDDS's 6-s writer
+    // cache cleaning): its memory is flat (it grew by 700 MB in 4 s).
+    assert!(rss("rss2 ") < rss("rss1 ") + 20_000, "RSS grew from {} kB to {} kB", rss("rss1 "), rss("rss2 "));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Issue 21 item 3: the recorder's disk fills up (a 512 KiB tmpfs in the test's own mount
+/// namespace). The recorder names the error and ends, the launcher says the recording
+/// stopped early, the game plays to its end, and the bag reads up to its last complete
+/// chunk: every message in it is whole and in order.
+#[test]
+fn a_full_disk_stops_the_recording_not_the_game_and_the_bag_reads_to_its_last_chunk() {
+    netns::require_unshare();
+    netns::require_nodes();
+    let (_, full_bag, cache) = recorded_game();
+    let _serial = netns::serial();
+    let dir = scratch("diskfull");
+    for d in ["bags", "copied"] {
+        std::fs::create_dir_all(dir.join(d)).unwrap();
+    }
+    // The mount lives as long as the namespace: the bag is copied out before it ends.
+    let script = format!(
+        "mount -t tmpfs -o size=512k tmpfs bags\n{sh} launch {file} --arg seed:=5 --json --bag-dir bags --timeout 300 > out.json 2> err.txt || true\ncp -r bags/. copied/",
+        sh = netns::bin("shepherd"),
+        file = root().join("launch_configs/sim.yaml").display()
+    );
+    let out = netns::isolated(&script, "").current_dir(&dir).env("SHEPHERD_CACHE_DIR", cache).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = std::fs::read_to_string(dir.join("err.txt")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("out.json")).unwrap()).unwrap_or_else(|e| panic!("{e}: {err}"));
+    // The game went on to its end, as the recorded game of the same seed did.
+    assert_eq!(v["finished"], true, "{v}");
+    assert_eq!(v["sim_time_s"].as_f64(), Some(600.0), "{v}");
+    assert_eq!(v["herded"], recorded_game().0["herded"], "the same game as with a recorder that had room");
+    // The recorder named the cause and what it keeps; the launcher said the recording stopped.
+    assert!(err.contains("recording stopped") && err.contains("No space left on device"), "{err}");
+    assert!(err.contains("the recording stopped early"), "{err}");
+    assert!(v["failed_nodes"].as_array().unwrap().iter().any(|f| f.as_str().unwrap().contains("bag_recorder")), "{v}");
+    // The bag reads up to its last complete chunk: what it holds is the start of what the
+    // full recording of the same game holds, topic by topic, every message whole.
+    let bag = std::fs::read_dir(dir.join("copied")).unwrap().filter_map(|e| e.ok().map(|e| e.path())).find(|p| p.is_dir() && p.file_name().is_some_and(|n| n != "params")).expect("a bag directory");
+    let cut = rosbag::read_bag(&bag).unwrap();
+    assert!(!cut.complete, "the bag is known to be cut off");
+    assert!(cut.damage.iter().any(|d| d.to_string().contains("unfinished chunk record") || d.to_string().contains("truncated")), "{:?}", cut.damage);
+    assert!(cut.messages.len() > 100, "{} messages kept", cut.messages.len());
+    let full = rosbag::read_bag(Path::new(full_bag)).unwrap();
+    for t in ["/sim/ground_truth", "/arena/state", "/decider/decision"] {
+        let a: Vec<&Vec<u8>> = cut.messages.iter().filter(|m| m.topic == t).map(|m| &m.data).collect();
+        let b: Vec<&Vec<u8>> = full.messages.iter().filter(|m| m.topic == t).map(|m| &m.data).collect();
+        assert!(a.len() < b.len(), "{t}: the cut bag holds less");
+        assert_eq!(&b[..a.len()], &a[..], "{t}: the kept messages are the first ones of the game, unchanged");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

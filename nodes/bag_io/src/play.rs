@@ -82,9 +82,26 @@ pub fn schedule(contents: &BagContents, opts: &PlayOptions) -> Result<(u64, Vec<
     Ok((start, out))
 }
 
-fn writer_for(dp: &rustdds::DomainParticipant, t: &TopicInfo) -> Result<RawWriter> {
+/// The most messages a second the player publishes, whatever `--rate` asks: RustDDS
+/// writers drop acknowledged samples only at their cache cleaning, every 6 s, so a player
+/// publishing without bound holds all it wrote in those 6 s (a 1-ms span looped at 100x
+/// grew by 700 MB in 4 s). 20 000 a second is 46 times a recorded game's rate.
+pub const MAX_MESSAGES_PER_S: f64 = 20_000.0;
+
+/// The bytes of history a player's writer may keep per topic: its depth is as many of the
+/// topic's largest messages as fit, at most 1000 (a loop of large static markers kept
+/// 1000 of them per writer: 1 GB).
+pub const WRITER_HISTORY_BYTES: usize = 16 << 20;
+
+/// The history depth of a writer of messages of at most `largest` bytes.
+pub fn history_depth(largest: usize) -> i32 {
+    (WRITER_HISTORY_BYTES / largest.max(1)).clamp(1, 1000) as i32
+}
+
+fn writer_for(dp: &rustdds::DomainParticipant, t: &TopicInfo, largest: usize) -> Result<RawWriter> {
     let dds = dds_type_name(&t.type_name).ok_or_else(|| anyhow!("topic {} has no ROS type name ('{}'); cannot play it", t.name, t.type_name))?;
-    let qos = EndpointQos { reliable: t.qos.reliable, transient_local: t.qos.transient_local, depth: Some((t.qos.depth as i32).max(1000)), max_samples: None, max_blocking_ms: 1000 };
+    let depth = history_depth(largest);
+    let qos = EndpointQos { reliable: t.qos.reliable, transient_local: t.qos.transient_local, depth: Some(depth), max_samples: Some(depth), max_blocking_ms: 1000 };
     Ok(raw_writer(dp, &dds_topic_name(&t.name), &dds, &qos.policies())?)
 }
 
@@ -105,7 +122,8 @@ pub async fn play(bag: &Path, opts: &PlayOptions) -> Result<PlayReport> {
         let m = &contents.messages[k];
         if !writers.contains_key(&m.topic) {
             let info = contents.topic(&m.topic).ok_or_else(|| anyhow!("no channel for {}", m.topic))?;
-            writers.insert(m.topic.clone(), writer_for(&dp, info)?);
+            let largest = plan.iter().map(|&(k, _)| &contents.messages[k]).filter(|x| x.topic == m.topic).map(|x| x.data.len()).max().unwrap_or(1);
+            writers.insert(m.topic.clone(), writer_for(&dp, info, largest)?);
         }
     }
     let clock = match opts.clock_hz {
@@ -154,6 +172,15 @@ pub async fn play(bag: &Path, opts: &PlayOptions) -> Result<PlayReport> {
                 tokio::select! {
                     _ = &mut ctrl_c => { interrupted = true; break 'outer; }
                     _ = tokio::time::sleep_until(wake.into()) => {}
+                }
+            }
+            // The publishing rate's cap (a burst of 1000 allowed).
+            let allowed = MAX_MESSAGES_PER_S * t0.elapsed().as_secs_f64() + 1000.0;
+            if published as f64 > allowed {
+                let wait = Duration::from_secs_f64((published as f64 - allowed) / MAX_MESSAGES_PER_S);
+                tokio::select! {
+                    _ = &mut ctrl_c => { interrupted = true; break 'outer; }
+                    _ = tokio::time::sleep(wait) => {}
                 }
             }
             let m = &contents.messages[k];

@@ -130,7 +130,11 @@ pub fn main() {
                     let data = dcc.into_value().to_serialized();
                     // Receive time, like ros2 bag record: the system clock, or /clock with use_sim_time.
                     let now = ros.clock.now_nanos().max(0) as u64;
-                    bag.write(&r.topic, now, if publish == 0 { now } else { publish }, &data)?;
+                    if let Err(e) = bag.write(&r.topic, now, if publish == 0 { now } else { publish }, &data) {
+                        // A full disk (or another write error): say so and what is kept,
+                        // and end; the game goes on without the recorder.
+                        anyhow::bail!("recording stopped: {e}; the bag {} keeps what its complete chunks hold (of {} messages written, those before the last chunk; `shepherd bag info` / `shepherd bag recover` read it); the rest of the game is not recorded", p.output, bag.message_count());
+                    }
                 }
             }
         }

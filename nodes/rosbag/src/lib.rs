@@ -98,6 +98,22 @@ pub(crate) fn inside_bag(dir: &Path, file: &Path) -> Result<(), BagError> {
     Ok(())
 }
 
+/// An error and its sources, so that the cause a writer met (`No space left on device`)
+/// is named, not only "I/O error from writing".
+pub fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        let more = s.to_string();
+        if !text.contains(&more) {
+            text.push_str(": ");
+            text.push_str(&more);
+        }
+        source = s.source();
+    }
+    text
+}
+
 fn regular_file(path: &Path) -> Result<(), BagError> {
     let meta = std::fs::metadata(path).map_err(|e| io(path, e))?;
     if meta.is_file() {
@@ -141,7 +157,7 @@ impl BagWriter {
     }
 
     fn mcap_err(&self, e: mcap::McapError) -> BagError {
-        BagError::Mcap { path: self.dir.join(&self.file_name).display().to_string(), why: e.to_string() }
+        BagError::Mcap { path: self.dir.join(&self.file_name).display().to_string(), why: error_chain(&e) }
     }
 
     /// Adds a topic with its schema text (the .msg text and its dependencies; empty when
@@ -477,6 +493,11 @@ fn read_mcap(path: &Path) -> Result<BagContents, BagError> {
         let len = u64::from_le_bytes(bytes[pos + 1..pos + 9].try_into().expect("8 bytes"));
         let body_start = pos + 9;
         let available = (bytes.len() - body_start) as u64;
+        if len == u64::MAX {
+            // The writer puts a chunk's length in when it closes the chunk.
+            st.contents.damage.push(damage(pos, format!("an unfinished {} record ({available} bytes): the writer stopped before closing it (killed, or its disk full); everything before it is read", op_name(op))));
+            break;
+        }
         if len > available {
             st.contents.damage.push(damage(pos, format!("truncated {} record: it needs {len} bytes, the file has {available} more", op_name(op))));
             break;

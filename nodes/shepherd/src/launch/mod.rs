@@ -268,6 +268,11 @@ pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes:
                     if !e.status.success() {
                         failed.push(format!("{} died ({})", e.name, e.status));
                     }
+                    if e.name == "bag_recorder" {
+                        if let Some(b) = bag {
+                            eprintln!("[shepherd launch] the recording stopped early: {} holds what bag_recorder wrote before it ended (its error is above; `shepherd bag info` reads it); the game goes on", b.display());
+                        }
+                    }
                     if e.shutdown {
                         eprintln!("[shepherd launch] {} exited and is marked on_exit: shutdown: stopping the launch", e.name);
                         shutdown = true;
