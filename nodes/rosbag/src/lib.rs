@@ -364,6 +364,135 @@ impl ReadState {
 
 /// A chunk's records, decompressed and CRC-checked, with every length checked against what
 /// is there: a damaged chunk is an error, never a huge allocation.
+/// Checks that every length prefix of an MCAP record's body (strings, byte arrays, maps,
+/// arrays: MCAP spec, "Records") fits in the body, before the mcap crate reads it: its
+/// reader allocates a string's claimed length up front (a damaged 4-byte length asked for
+/// 4 GB; found by tests/fuzz.rs). Ops without a known layout are left to the reader.
+pub(crate) fn lengths_fit(op: u8, body: &[u8]) -> Result<(), String> {
+    struct Cur<'a> {
+        b: &'a [u8],
+        at: usize,
+    }
+    impl Cur<'_> {
+        fn skip(&mut self, n: u64, what: &str) -> Result<(), String> {
+            let left = (self.b.len() - self.at) as u64;
+            if n > left {
+                return Err(format!("its {what} claims {n} bytes where {left} remain"));
+            }
+            self.at += n as usize;
+            Ok(())
+        }
+        fn u32(&mut self, what: &str) -> Result<u64, String> {
+            let left = self.b.len() - self.at;
+            if left < 4 {
+                return Err(format!("it ends inside its {what}"));
+            }
+            let v = u32::from_le_bytes(self.b[self.at..self.at + 4].try_into().expect("4 bytes"));
+            self.at += 4;
+            Ok(u64::from(v))
+        }
+        fn u64(&mut self, what: &str) -> Result<u64, String> {
+            let left = self.b.len() - self.at;
+            if left < 8 {
+                return Err(format!("it ends inside its {what}"));
+            }
+            let v = u64::from_le_bytes(self.b[self.at..self.at + 8].try_into().expect("8 bytes"));
+            self.at += 8;
+            Ok(v)
+        }
+        fn string(&mut self, what: &str) -> Result<(), String> {
+            let n = self.u32(what)?;
+            self.skip(n, what)
+        }
+        /// A map of strings to strings (or a u16 to u64 map when `fixed` gives the entry size).
+        fn map(&mut self, what: &str, fixed: Option<u64>) -> Result<(), String> {
+            let n = self.u32(what)?;
+            let end = self.at as u64 + n;
+            if end > self.b.len() as u64 {
+                return Err(format!("its {what} claims {n} bytes where {} remain", self.b.len() - self.at));
+            }
+            match fixed {
+                Some(size) => self.skip(n - n % size.max(1), what),
+                None => {
+                    while (self.at as u64) < end {
+                        self.string(what)?;
+                        self.string(what)?;
+                    }
+                    Ok(())
+                }
+            }
+        }
+    }
+    let mut c = Cur { b: body, at: 0 };
+    match op {
+        0x01 => {
+            c.string("profile")?;
+            c.string("library")
+        }
+        0x03 => {
+            c.skip(2, "id")?;
+            c.string("name")?;
+            c.string("encoding")?;
+            let n = c.u32("data length")?;
+            c.skip(n, "data")
+        }
+        0x04 => {
+            c.skip(4, "ids")?;
+            c.string("topic")?;
+            c.string("message encoding")?;
+            c.map("metadata", None)
+        }
+        0x05 => c.skip(22, "message header"),
+        0x06 => {
+            c.skip(28, "chunk header")?;
+            c.string("compression")?;
+            let n = c.u64("records length")?;
+            c.skip(n, "records")
+        }
+        0x07 => {
+            c.skip(2, "channel id")?;
+            c.map("index", Some(16))
+        }
+        0x08 => {
+            c.skip(32, "chunk index header")?;
+            c.map("message index offsets", Some(10))?;
+            c.skip(8, "message index length")?;
+            c.string("compression")
+        }
+        0x09 => {
+            c.skip(16, "times")?;
+            c.string("name")?;
+            c.string("media type")?;
+            let n = c.u64("data length")?;
+            c.skip(n, "data")
+        }
+        0x0A => {
+            c.skip(40, "attachment index header")?;
+            c.string("name")?;
+            c.string("media type")
+        }
+        0x0B => {
+            c.skip(42, "statistics")?;
+            c.map("channel message counts", Some(10))
+        }
+        0x0C => {
+            c.string("name")?;
+            c.map("metadata", None)
+        }
+        0x0D => {
+            c.skip(16, "metadata index header")?;
+            c.string("name")
+        }
+        _ => Ok(()),
+    }
+}
+
+/// `mcap::read::parse_record` once the record's lengths are known to fit.
+fn parse_checked(op: u8, body: &[u8]) -> Result<mcap::records::Record<'_>, String> {
+    lengths_fit(op, body)?;
+    mcap::read::parse_record(op, body).map_err(|e| e.to_string())
+}
+
 fn decompress_chunk(header: &mcap::records::ChunkHeader, data: &[u8]) -> Result<Vec<u8>, String> {
     let want = usize::try_from(header.uncompressed_size).map_err(|_| "uncompressed size does not fit in memory".to_string())?;
     let out = match header.compression.as_str() {
@@ -462,7 +591,7 @@ fn read_mcap(path: &Path) -> Result<BagContents, BagError> {
     // A closed file repeats its schemas and channels in the summary: take them from there
     // first, so that a damaged chunk holding a channel's definition does not orphan the
     // channel's messages in the chunks after it.
-    if let Ok(Some(summary)) = mcap::read::Summary::read(&bytes) {
+    if let Ok(Some(summary)) = summary_checked(&bytes) {
         let mut schema_ids: Vec<u16> = summary.schemas.keys().copied().collect();
         schema_ids.sort();
         for id in schema_ids {
@@ -503,7 +632,7 @@ fn read_mcap(path: &Path) -> Result<BagContents, BagError> {
             break;
         }
         let body = &bytes[body_start..body_start + len as usize];
-        match mcap::read::parse_record(op, body) {
+        match parse_checked(op, body) {
             Ok(mcap::records::Record::Chunk { header, .. }) if header.uncompressed_size > (MAX_CHUNK_BYTES).min(header.compressed_size.saturating_mul(MAX_COMPRESSION_RATIO).saturating_add(1 << 20)) => {
                 st.contents.damage.push(damage(pos, format!("chunk skipped: its header claims {} uncompressed bytes from {} compressed (damaged header)", header.uncompressed_size, header.compressed_size)));
             }
@@ -513,7 +642,7 @@ fn read_mcap(path: &Path) -> Result<BagContents, BagError> {
                     Ok(records) => {
                         let mut failed = None;
                         for (at, op, body) in records {
-                            match mcap::read::parse_record(op, &body) {
+                            match parse_checked(op, &body) {
                                 Ok(r) => st.record(r, &mut inner),
                                 Err(e) => {
                                     failed = Some(format!("{} record at byte {at} of the chunk: {e}", op_name(op)));
@@ -554,6 +683,38 @@ fn read_mcap(path: &Path) -> Result<BagContents, BagError> {
     }
     st.contents.messages = messages;
     Ok(st.contents)
+}
+
+/// The summary section (`mcap::read::Summary::read`) once every record in it is known to
+/// have lengths that fit; none when the footer or a summary record is damaged.
+fn summary_checked(bytes: &[u8]) -> Result<Option<mcap::read::Summary>, String> {
+    // Footer: op 0x02, length 20, summary_start u64, summary_offset_start u64, crc u32; then magic.
+    let end = bytes.len();
+    if end < MAGIC.len() * 2 + 29 || !ends_closed(bytes) {
+        return Ok(None);
+    }
+    let footer = end - MAGIC.len() - 29;
+    let start = u64::from_le_bytes(bytes[footer + 9..footer + 17].try_into().expect("8 bytes"));
+    if start == 0 {
+        return Ok(None);
+    }
+    if start < MAGIC.len() as u64 || start > footer as u64 {
+        return Err("the footer's summary start is outside the file".into());
+    }
+    let mut pos = start as usize;
+    while pos < footer {
+        if footer - pos < 9 {
+            return Err("a truncated summary record".into());
+        }
+        let op = bytes[pos];
+        let len = u64::from_le_bytes(bytes[pos + 1..pos + 9].try_into().expect("8 bytes"));
+        if len > (footer - pos - 9) as u64 {
+            return Err("a summary record longer than the summary".into());
+        }
+        lengths_fit(op, &bytes[pos + 9..pos + 9 + len as usize])?;
+        pos += 9 + len as usize;
+    }
+    mcap::read::Summary::read(bytes).map_err(|e| e.to_string())
 }
 
 /// Whether an MCAP file ends as a closed one does: a footer record (opcode 0x02, 20 bytes)

@@ -286,3 +286,19 @@ fn a_bag_file_that_links_out_of_the_bag_is_refused_and_a_fifo_is_not_read() {
     let e = read_bag(&bag).unwrap_err().to_string();
     assert!(e.contains("not a regular file"), "{e}");
 }
+
+#[test]
+fn a_record_length_that_does_not_fit_its_record_is_damage_not_an_allocation() {
+    // A string's length prefix inside a record claiming 4 GB (found by tests/fuzz.rs: the
+    // mcap reader allocated it up front) is named as damage; reading goes on.
+    let dir = tmp("huge-length");
+    write_bag(&dir, 20);
+    let file = mcap_file(&dir);
+    let mut bytes = std::fs::read(&file).unwrap();
+    assert_eq!(bytes[8], 0x01, "the header record follows the magic");
+    bytes[17..21].copy_from_slice(&0xff00_0000u32.to_le_bytes());
+    std::fs::write(&file, &bytes).unwrap();
+    let c = read_bag(&dir).unwrap();
+    assert!(c.damage.iter().any(|d| d.to_string().contains("profile claims 4278190080 bytes")), "{:?}", c.damage);
+    assert_eq!(c.messages.len(), 20, "the messages after it are read");
+}
