@@ -94,6 +94,8 @@ pub struct LaunchPlan {
     /// Every `set_env`, in order: the launcher's own participant takes them (discovery range).
     pub env: Vec<(String, String)>,
     pub nodes: Vec<NodeSpec>,
+    /// The value each declared launch argument took (its default, or the command line's).
+    pub args: BTreeMap<String, String>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -747,6 +749,11 @@ impl LaunchPlan {
         }
         if w.plan.nodes.is_empty() {
             return Err(LaunchError::NoNodes { path: path.to_path_buf() });
+        }
+        for name in &w.declared {
+            if let Some(v) = w.scope.vars.get(name) {
+                w.plan.args.insert(name.clone(), v.clone());
+            }
         }
         Ok(w.plan)
     }

@@ -143,6 +143,32 @@ fn signal(child: &tokio::process::Child, sig: i32) {
     }
 }
 
+/// What a process holds at one moment (Linux `/proc`): for a soak's flat-memory and
+/// no-leak checks.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Resources {
+    /// Resident memory (VmRSS), KiB.
+    pub rss_kib: u64,
+    /// Open file descriptors, of which sockets.
+    pub fds: u64,
+    pub sockets: u64,
+    pub threads: u64,
+}
+
+/// The resources of process `pid` now; none once it is gone.
+pub fn resources_of(pid: u32) -> Option<Resources> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let field = |k: &str| status.lines().find_map(|l| l.strip_prefix(k)).and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok());
+    let (mut fds, mut sockets) = (0, 0);
+    for e in std::fs::read_dir(format!("/proc/{pid}/fd")).ok()?.flatten() {
+        fds += 1;
+        if std::fs::read_link(e.path()).is_ok_and(|t| t.to_string_lossy().starts_with("socket:")) {
+            sockets += 1;
+        }
+    }
+    Some(Resources { rss_kib: field("VmRSS:")?, fds, sockets, threads: field("Threads:")? })
+}
+
 /// VmHWM of a process, KiB (Linux).
 fn peak_rss(pid: u32) -> Option<u64> {
     let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
@@ -278,6 +304,11 @@ impl ProcessSupervisor {
     }
 
     /// Peak resident memory of each running node, KiB.
+    /// What each running node holds now (`resources_of`).
+    pub fn resources(&self) -> BTreeMap<String, Resources> {
+        self.children.iter().filter(|r| r.restart_at.is_none() && !r.stopping).filter_map(|r| Some((r.name.clone(), resources_of(r.child.id()?)?))).collect()
+    }
+
     pub fn peak_rss_kib(&self) -> BTreeMap<String, u64> {
         self.children.iter().filter(|r| r.restart_at.is_none()).filter_map(|r| Some((r.name.clone(), r.child.id().and_then(peak_rss)?))).collect()
     }

@@ -396,6 +396,15 @@ pub struct LaunchArgs {
     /// Where recorded bags go.
     #[arg(long, value_name = "DIR", default_value = "bags", value_parser = output_dir)]
     pub bag_dir: PathBuf,
+    /// Play this many games back to back, game k with the launch file's `seed` argument
+    /// plus k, each with a fresh node set and a bag of its own; the launcher's own
+    /// descriptors and threads, and each node's peak memory, are reported after each.
+    #[arg(long, default_value_t = 1, value_parser = count(1, 100_000))]
+    pub games: usize,
+    /// Sample each node's resident memory, descriptors, sockets and threads this often
+    /// (seconds of wall time) and report the samples (a soak's measurements).
+    #[arg(long, value_name = "SECONDS", value_parser = number_in(0.1, MAX_SECONDS, "seconds"))]
+    pub sample_every: Option<f64>,
 }
 
 /// Which rules a game follows: a preset, a rules file over it, single rules over both.

@@ -149,6 +149,19 @@ pub struct LaunchOutcome {
     /// Where node output marked `output: log` (or own_log, both, full) was written.
     pub log_dir: Option<String>,
     pub interrupted: bool,
+    /// With `--sample-every`: what each node held (RSS, descriptors, sockets, threads) at
+    /// each sample, wall seconds from the launch's start.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub samples: Vec<ResourceSample>,
+}
+
+/// One node's resources at one moment of a launch.
+#[derive(Clone, Debug, Serialize)]
+pub struct ResourceSample {
+    pub t_s: f64,
+    pub node: String,
+    #[serde(flatten)]
+    pub resources: launcher::supervisor::Resources,
 }
 
 /// The bag recorder's node: it starts first and stops last. With one game it records on
@@ -202,7 +215,7 @@ impl Watched {
 /// Runs the plan until every game ends, Ctrl-C, or `timeout`; records the games into `bag`
 /// when given. Each sim_plant of the plan is a game, watched through the score and ground
 /// truth in its namespace.
-pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes: bool, bag: Option<&Path>) -> Result<LaunchOutcome> {
+pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes: bool, bag: Option<&Path>, sample_every: Option<Duration>) -> Result<LaunchOutcome> {
     let mut namespaces: Vec<String> = plan.nodes.iter().filter(|n| n.exec == nodes::SIM_PLANT.exec).map(|n| n.namespace.clone()).collect();
     if namespaces.is_empty() {
         if timeout.is_none() {
@@ -246,6 +259,8 @@ pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes:
     let mut sigint = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::interrupt())?;
     let mut sigterm = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())?;
     let mut poll = tokio::time::interval(Duration::from_millis(100));
+    let mut samples: Vec<ResourceSample> = Vec::new();
+    let mut next_sample = sample_every.map(|_| start);
     loop {
         tokio::select! {
             _ = sigint.recv() => { interrupted = true; break; }
@@ -259,6 +274,13 @@ pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes:
             },
             m = truths.next() => if let Some((k, Ok((m, _)))) = m { games[k].truth = Some(m); },
             _ = poll.tick() => {
+                if let (Some(at), Some(every)) = (next_sample.as_mut(), sample_every) {
+                    if Instant::now() >= *at {
+                        *at += every;
+                        let t_s = start.elapsed().as_secs_f64();
+                        samples.extend(nodes.resources().into_iter().map(|(node, resources)| ResourceSample { t_s, node, resources }));
+                    }
+                }
                 let mut shutdown = false;
                 for e in nodes.exited() {
                     // A plant ends by itself once its game is over.
@@ -343,24 +365,102 @@ pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes:
         bag: bag.map(|b| b.display().to_string()),
         log_dir: nodes.log_dir().map(|d| d.display().to_string()),
         interrupted,
+        samples,
     })
 }
 
 /// `shepherd launch`.
+/// What the launcher process itself holds after a game: a soak's check that the launcher
+/// leaks nothing from game to game.
+#[derive(Clone, Debug, Serialize)]
+pub struct LauncherAfterGame {
+    pub game: usize,
+    pub seed: Option<String>,
+    #[serde(flatten)]
+    pub resources: launcher::supervisor::Resources,
+}
+
+/// The report of `--games N`.
+#[derive(Clone, Debug, Serialize)]
+pub struct SeriesOutcome {
+    pub games: Vec<LaunchOutcome>,
+    pub launcher: Vec<LauncherAfterGame>,
+    pub herded_mean: f64,
+    pub failed_games: usize,
+}
+
 pub fn run(a: LaunchArgs) -> Result<()> {
     let overrides = plan::parse_overrides(&a.args)?;
-    let mut plan = LaunchPlan::load(&a.file, &overrides)?;
-    apply_rules(&mut plan, a.rules_file.as_deref(), &a.set)?;
-    check_rules(&plan)?;
-    provide_assets(&mut plan, a.json || a.quiet_nodes)?;
-    let bag: Option<PathBuf> = (!a.no_record).then(|| {
-        let stem = a.file.file_stem().and_then(|s| s.to_str()).unwrap_or("game").to_string();
-        let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
-        a.bag_dir.join(format!("{stem}-{secs}-{}", std::process::id()))
-    });
+    let first = LaunchPlan::load(&a.file, &overrides)?;
+    let seed0: Option<i64> = match first.args.get("seed") {
+        Some(s) => Some(s.trim().parse().with_context(|| format!("the launch argument seed is '{s}', not an integer"))?),
+        None if a.games > 1 => anyhow::bail!("--games {} gives game k the seed argument plus k: {} declares no seed argument", a.games, a.file.display()),
+        None => None,
+    };
     let timeout = a.timeout.map(Duration::from_secs_f64);
+    let sample_every = a.sample_every.map(Duration::from_secs_f64);
     let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
-    let outcome = rt.block_on(run_plan(&plan, timeout, a.quiet_nodes || a.json, bag.as_deref()))?;
+    let mut outcomes = Vec::new();
+    let mut after = Vec::new();
+    for k in 0..a.games {
+        let mut o = overrides.clone();
+        let seed = seed0.map(|s| (s + k as i64).to_string());
+        if let (Some(seed), true) = (&seed, a.games > 1) {
+            o.retain(|(n, _)| n != "seed");
+            o.push(("seed".into(), seed.clone()));
+        }
+        let mut plan = LaunchPlan::load(&a.file, &o)?;
+        apply_rules(&mut plan, a.rules_file.as_deref(), &a.set)?;
+        check_rules(&plan)?;
+        provide_assets(&mut plan, a.json || a.quiet_nodes || k > 0)?;
+        let bag: Option<PathBuf> = (!a.no_record).then(|| {
+            let stem = a.file.file_stem().and_then(|s| s.to_str()).unwrap_or("game").to_string();
+            let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+            let game = if a.games > 1 { format!("-g{k}") } else { String::new() };
+            a.bag_dir.join(format!("{stem}-{secs}-{}{game}", std::process::id()))
+        });
+        let outcome = rt.block_on(run_plan(&plan, timeout, a.quiet_nodes || a.json, bag.as_deref(), sample_every))?;
+        let me = launcher::supervisor::resources_of(std::process::id()).context("reading the launcher's own /proc entry")?;
+        if a.games > 1 && !a.json {
+            println!("game {k} (seed {}): herded {}  d_sum {:.1} m  collisions {}  {:.1} s wall; launcher: {} descriptors, {} threads, {:.1} MiB", seed.as_deref().unwrap_or("-"), outcome.herded, outcome.driven_distance_m, outcome.collisions, outcome.wall_s, me.fds, me.threads, me.rss_kib as f64 / 1024.0);
+        }
+        after.push(LauncherAfterGame { game: k, seed, resources: me });
+        let stop = outcome.interrupted;
+        outcomes.push(outcome);
+        if stop {
+            break;
+        }
+    }
+    if a.games > 1 {
+        let failed_games = outcomes.iter().filter(|o| !o.failed_nodes.is_empty() || !o.finished).count();
+        let herded_mean = outcomes.iter().map(|o| f64::from(o.herded)).sum::<f64>() / outcomes.len() as f64;
+        let interrupted = outcomes.last().is_some_and(|o| o.interrupted);
+        let series = SeriesOutcome { games: outcomes, launcher: after, herded_mean, failed_games };
+        if a.json {
+            println!("{}", serde_json::to_string_pretty(&series)?);
+        } else {
+            println!("\n{} games: herded {:.2} on average; {} with a failed node or unfinished", series.games.len(), series.herded_mean, series.failed_games);
+        }
+        if interrupted {
+            std::process::exit(130);
+        }
+        if series.failed_games > 0 {
+            anyhow::bail!("{} of {} games had a failed node or did not finish", series.failed_games, series.games.len());
+        }
+        return Ok(());
+    }
+    let outcome = outcomes.pop().expect("one game was played");
+    report_one(&a, &outcome)?;
+    if !outcome.failed_nodes.is_empty() {
+        anyhow::bail!("node failure: {}", outcome.failed_nodes.join("; "));
+    }
+    if outcome.interrupted {
+        std::process::exit(130);
+    }
+    Ok(())
+}
+
+fn report_one(a: &LaunchArgs, outcome: &LaunchOutcome) -> Result<()> {
     if a.json {
         println!("{}", serde_json::to_string_pretty(&outcome)?);
     } else {
@@ -389,12 +489,6 @@ pub fn run(a: LaunchArgs) -> Result<()> {
         if let Some(d) = &outcome.log_dir {
             println!("  node logs in {d}");
         }
-    }
-    if !outcome.failed_nodes.is_empty() {
-        anyhow::bail!("node failure: {}", outcome.failed_nodes.join("; "));
-    }
-    if outcome.interrupted {
-        std::process::exit(130);
     }
     Ok(())
 }
