@@ -30,9 +30,15 @@ launch:
   # Simulations stay on this host (LOCALHOST, SUBNET or OFF).
   - arg: {name: discovery_range, default: LOCALHOST}
   - set_env: {name: ROS_AUTOMATIC_DISCOVERY_RANGE, value: $(var discovery_range)}
+  # Which side of the set this launch starts: the simulated world (plant and sensor, the
+  # "ground") and the onboard nodes (estimator, decider, planner, the "vehicle"), for a
+  # set split across two hosts (tests/link.rs: a lossy link between them).
+  - arg: {name: run_ground, default: "true"}
+  - arg: {name: run_vehicle, default: "true"}
   - node:
       exec: sim_sensor
       name: sim_sensor
+      if: $(var run_ground)
       output: screen
       param:
         - {from: $(dirname)/params/common.yaml}
@@ -44,6 +50,7 @@ launch:
   - node:
       exec: arena_estimator
       name: arena_estimator
+      if: $(var run_vehicle)
       output: screen
       param:
         - {from: $(dirname)/params/common.yaml}
@@ -54,6 +61,7 @@ launch:
   - node:
       exec: decider
       name: decider
+      if: $(var run_vehicle)
       output: screen
       param:
         - {from: $(dirname)/params/common.yaml}
@@ -68,6 +76,7 @@ launch:
   - node:
       exec: trajectory_planner
       name: trajectory_planner
+      if: $(var run_vehicle)
       output: screen
       param:
         - {from: $(dirname)/params/common.yaml}
@@ -78,6 +87,7 @@ launch:
   - node:
       exec: sim_plant
       name: sim_plant
+      if: $(var run_ground)
       output: screen
       # The plant ends by itself at game over: that ends the launch (under ros2 launch too).
       on_exit: shutdown

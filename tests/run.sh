@@ -12,8 +12,9 @@ if ! .venv/bin/python -c 'import cyclonedds, rosbags, mcap, mcap_ros2, pymavlink
   .venv/bin/pip install --quiet --upgrade pip
   .venv/bin/pip install --quiet -r tests/interop/requirements.txt
 fi
-# The Fast DDS peer (tests/interop/fastdds) builds against Debian's eProsima Fast DDS.
-fastdds_pkgs="libfastrtps-dev fastddsgen g++"
+# The Fast DDS peer (tests/interop/fastdds) builds against Debian's eProsima Fast DDS; the
+# link tests (tests/link.rs) drop packets with nftables.
+fastdds_pkgs="libfastrtps-dev fastddsgen g++ nftables"
 if ! dpkg -s $fastdds_pkgs >/dev/null 2>&1; then
   echo "tests/run.sh: installing the Fast DDS interop peer's packages ($fastdds_pkgs)" >&2
   sudo=""; [ "$(id -u)" = 0 ] || sudo="sudo"

@@ -109,8 +109,11 @@ fn a_game_holds_steady_memory_descriptors_and_threads() {
 fn an_hour_at_real_time_holds_steady() {
     let _serial = netns::serial();
     let dir = scratch("hour");
-    let v = launch(&dir, &format!("{} --arg seed:=9 --set arena.duration=3600 --sample-every 60 --timeout 4000", root().join("launch_configs/sim_realtime.yaml").display()));
+    // Robots at 2 mm/s stay in play for the whole hour (at their own speed the game is over
+    // in about 9 minutes, every robot out); the drone keeps deciding and flying.
+    let v = launch(&dir, &format!("{} --arg seed:=9 --set arena.duration=3600 --set robots.speed=0.002 --sample-every 60 --timeout 4000", root().join("launch_configs/sim_realtime.yaml").display()));
     assert_eq!(v["finished"], true, "{v}");
+    assert_eq!(v["sim_time_s"].as_f64(), Some(3600.0), "an hour of game");
     assert_steady(&v["samples"], 16 * 1024);
     let bag = rosbag::read_bag(Path::new(v["bag"].as_str().unwrap())).unwrap();
     assert!(bag.complete && bag.damage.is_empty(), "{:?}", bag.damage);

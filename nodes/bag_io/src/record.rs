@@ -71,6 +71,10 @@ pub fn main() {
         let shutdown = ros.shutdown_signal();
         tokio::pin!(shutdown);
         let mut readers: Vec<Recorded> = Vec::new();
+        // The last sequence number taken from each writer of each topic: a gap is samples
+        // the recorder never got (lost on the wire, or pushed out of its reader's cache).
+        let mut last_seq: BTreeMap<(String, rustdds::GUID), i64> = BTreeMap::new();
+        let mut lost: BTreeMap<String, u64> = BTreeMap::new();
         let mut seen: BTreeMap<String, String> = BTreeMap::new();
         let mut poll = tokio::time::interval(Duration::from_millis(p.poll_period_ms as u64));
         poll.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
@@ -126,6 +130,12 @@ pub fn main() {
             for r in &readers {
                 r.reader.drain_read_notifications();
                 while let Ok(Some(dcc)) = r.reader.try_take_one() {
+                    let seq = i64::from(dcc.sequence_number);
+                    if let Some(prev) = last_seq.insert((r.topic.clone(), dcc.writer_guid), seq) {
+                        if seq > prev + 1 {
+                            *lost.entry(r.topic.clone()).or_default() += (seq - prev - 1) as u64;
+                        }
+                    }
                     let publish = dcc.source_timestamp().map(nanos).unwrap_or(0);
                     let data = dcc.into_value().to_serialized();
                     // Receive time, like ros2 bag record: the system clock, or /clock with use_sim_time.
@@ -139,7 +149,16 @@ pub fn main() {
             }
         }
         let n = bag.message_count();
+        // What was lost is said, not silently missing: in the metadata and the log.
+        let total_lost: u64 = lost.values().sum();
+        bag.set_custom_data("lost_samples", &total_lost.to_string());
+        for (topic, k) in &lost {
+            bag.set_custom_data(&format!("lost_samples{topic}"), &k.to_string());
+        }
         let dir = bag.finish()?;
+        if total_lost > 0 {
+            log::warn!("bag {}: {total_lost} samples never reached the recorder (sequence gaps: {}); counted in its metadata's custom_data", dir.display(), lost.iter().map(|(t, k)| format!("{t} {k}")).collect::<Vec<_>>().join(", "));
+        }
         log::info!("bag {} complete: {n} messages", dir.display());
         Ok::<(), anyhow::Error>(())
     });

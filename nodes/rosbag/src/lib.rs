@@ -79,13 +79,14 @@ pub struct BagWriter {
     channels: BTreeMap<String, Channel>,
     start: Option<u64>,
     end: u64,
+    /// rosbag2's `custom_data` (string to string), written into metadata.yaml.
+    custom: BTreeMap<String, String>,
 }
 
 fn io(path: &Path, e: impl std::fmt::Display) -> BagError {
     BagError::Io { path: path.display().to_string(), why: e.to_string() }
 }
 
-/// Refuses what is not a regular file (a FIFO would block the reader for ever).
 /// A bag's file must be inside the bag directory once symlinks are resolved: a `.mcap`
 /// that is a link out of the bag is refused (a bag is a directory of its own files; a
 /// link could make a reader of an untrusted bag read any file of the machine).
@@ -114,6 +115,7 @@ pub fn error_chain(e: &dyn std::error::Error) -> String {
     text
 }
 
+/// Refuses what is not a regular file (a FIFO would block the reader for ever).
 fn regular_file(path: &Path) -> Result<(), BagError> {
     let meta = std::fs::metadata(path).map_err(|e| io(path, e))?;
     if meta.is_file() {
@@ -153,7 +155,7 @@ impl BagWriter {
             .emit_summary_offsets(true);
         // The buffer is smaller than any chunk, so a closed chunk goes straight to the file.
         let mcap = opts.create(BufWriter::with_capacity(4096, file)).map_err(|e| BagError::Mcap { path: path.display().to_string(), why: e.to_string() })?;
-        Ok(BagWriter { dir: dir.to_path_buf(), file_name, mcap: Some(mcap), schemas: BTreeMap::new(), channels: BTreeMap::new(), start: None, end: 0 })
+        Ok(BagWriter { dir: dir.to_path_buf(), file_name, mcap: Some(mcap), schemas: BTreeMap::new(), channels: BTreeMap::new(), start: None, end: 0, custom: BTreeMap::new() })
     }
 
     fn mcap_err(&self, e: mcap::McapError) -> BagError {
@@ -203,6 +205,11 @@ impl BagWriter {
     }
 
     /// Finishes the MCAP file (summary, indexes) and writes `metadata.yaml`.
+    /// Sets a `custom_data` entry of the bag's metadata (rosbag2's free string map).
+    pub fn set_custom_data(&mut self, key: &str, value: &str) {
+        self.custom.insert(key.to_string(), value.to_string());
+    }
+
     pub fn finish(mut self) -> Result<PathBuf, BagError> {
         if let Some(mut w) = self.mcap.take() {
             w.finish().map_err(|e| self.mcap_err(e))?;
@@ -210,7 +217,7 @@ impl BagWriter {
         let start = self.start.unwrap_or(0);
         let duration = self.end.saturating_sub(start);
         let topics: Vec<(&TopicInfo, u64)> = self.channels.values().map(|c| (&c.info, c.count)).collect();
-        let yaml = metadata::text(&self.file_name, &topics, start, duration);
+        let yaml = metadata::text(&self.file_name, &topics, start, duration, &self.custom);
         let meta = self.dir.join(metadata::FILE_NAME);
         std::fs::write(&meta, yaml).map_err(|e| io(&meta, e))?;
         Ok(self.dir.clone())

@@ -15,7 +15,9 @@ pub const FILE_NAME: &str = "metadata.yaml";
 
 /// The text of `metadata.yaml` for one MCAP file `file_name` holding `topics` (with their
 /// message counts) from `start` for `duration` ns.
-pub(crate) fn text(file_name: &str, topics: &[(&TopicInfo, u64)], start: u64, duration: u64) -> String {
+pub(crate) fn text(file_name: &str, topics: &[(&TopicInfo, u64)], start: u64, duration: u64, custom: &BTreeMap<String, String>) -> String {
+    let quote = |t: &str| format!("\"{}\"", t.replace('\\', "\\\\").replace('"', "\\\"").replace('\n', "\\n"));
+    let custom_data = if custom.is_empty() { " ~".to_string() } else { custom.iter().map(|(k, v)| format!("\n    {}: {}", quote(k), quote(v))).collect() };
     let total: u64 = topics.iter().map(|(_, n)| n).sum();
     let mut list = String::new();
     for (info, count) in topics {
@@ -26,7 +28,7 @@ pub(crate) fn text(file_name: &str, topics: &[(&TopicInfo, u64)], start: u64, du
         ));
     }
     format!(
-        "rosbag2_bagfile_information:\n  version: {METADATA_VERSION}\n  storage_identifier: mcap\n  duration:\n    nanoseconds: {duration}\n  starting_time:\n    nanoseconds_since_epoch: {start}\n  message_count: {total}\n  topics_with_message_count:\n{list}  compression_format: \"\"\n  compression_mode: \"\"\n  relative_file_paths:\n    - {file_name}\n  files:\n    - path: {file_name}\n      starting_time:\n        nanoseconds_since_epoch: {start}\n      duration:\n        nanoseconds: {duration}\n      message_count: {total}\n  custom_data: ~\n  ros_distro: jazzy\n"
+        "rosbag2_bagfile_information:\n  version: {METADATA_VERSION}\n  storage_identifier: mcap\n  duration:\n    nanoseconds: {duration}\n  starting_time:\n    nanoseconds_since_epoch: {start}\n  message_count: {total}\n  topics_with_message_count:\n{list}  compression_format: \"\"\n  compression_mode: \"\"\n  relative_file_paths:\n    - {file_name}\n  files:\n    - path: {file_name}\n      starting_time:\n        nanoseconds_since_epoch: {start}\n      duration:\n        nanoseconds: {duration}\n      message_count: {total}\n  custom_data:{custom_data}\n  ros_distro: jazzy\n"
     )
 }
 
@@ -42,6 +44,9 @@ pub struct Metadata {
     pub topic_counts: BTreeMap<String, u64>,
     pub starting_time_ns: u64,
     pub duration_ns: u64,
+    /// rosbag2's `custom_data`: what the recorder adds (this recorder: samples lost on the
+    /// way, per topic, `lost_samples/<topic>`).
+    pub custom_data: BTreeMap<String, String>,
 }
 
 fn bad(path: &Path, why: impl std::fmt::Display) -> BagError {
@@ -99,6 +104,7 @@ pub fn read(dir: &Path) -> Result<Option<Metadata>, BagError> {
         topic_counts,
         starting_time_ns: uint(info.get("starting_time").and_then(|s| s.get("nanoseconds_since_epoch")), "starting_time")?,
         duration_ns: uint(info.get("duration").and_then(|s| s.get("nanoseconds")), "duration")?,
+        custom_data: info.get("custom_data").and_then(|c| c.as_mapping()).map(|m| m.iter().filter_map(|(k, v)| Some((k.as_str()?.to_string(), v.as_str().map(str::to_string).or_else(|| serde_yaml::to_string(v).ok().map(|t| t.trim().to_string()))?))).collect()).unwrap_or_default(),
         path,
     }))
 }

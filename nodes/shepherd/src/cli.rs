@@ -401,6 +401,10 @@ pub struct LaunchArgs {
     /// descriptors and threads, and each node's peak memory, are reported after each.
     #[arg(long, default_value_t = 1, value_parser = count(1, 100_000))]
     pub games: usize,
+    /// Record only these topics (default: every topic that appears), e.g. to keep heavy
+    /// telemetry off a thin link to a ground recorder.
+    #[arg(long, value_name = "TOPIC", num_args = 1..)]
+    pub record_topics: Vec<String>,
     /// Sample each node's resident memory, descriptors, sockets and threads this often
     /// (seconds of wall time) and report the samples (a soak's measurements).
     #[arg(long, value_name = "SECONDS", value_parser = number_in(0.1, MAX_SECONDS, "seconds"))]

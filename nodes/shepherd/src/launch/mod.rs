@@ -169,8 +169,11 @@ pub struct ResourceSample {
 /// --use-sim-time`), so log times, stamps and the recorded clock are one time base and
 /// `ros2 bag play --clock` publishes no second, conflicting clock; several games have no
 /// one time, and their bag is on the system clock.
-fn recorder(bag: &Path, plan: &LaunchPlan) -> NodeSpec {
+fn recorder(bag: &Path, plan: &LaunchPlan, topics: &[String]) -> NodeSpec {
     let mut ros_args = vec!["--ros-args".into(), "-r".into(), "__node:=bag_recorder".into(), "-p".into(), format!("output:={}", bag.display())];
+    if !topics.is_empty() {
+        ros_args.extend(["-p".into(), format!("topics:=[{}]", topics.join(", "))]);
+    }
     let plants: Vec<&NodeSpec> = plan.nodes.iter().filter(|n| n.exec == nodes::SIM_PLANT.exec).collect();
     if let [plant] = plants.as_slice() {
         let clock = node_runtime::RosArgs::parse(plant.ros_args.iter().cloned(), &plant.name).map(|a| a.remap(node_runtime::CLOCK_TOPIC, &plant.namespace)).unwrap_or_else(|_| node_runtime::CLOCK_TOPIC.to_string());
@@ -215,8 +218,12 @@ impl Watched {
 /// Runs the plan until every game ends, Ctrl-C, or `timeout`; records the games into `bag`
 /// when given. Each sim_plant of the plan is a game, watched through the score and ground
 /// truth in its namespace.
-pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes: bool, bag: Option<&Path>, sample_every: Option<Duration>) -> Result<LaunchOutcome> {
+pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes: bool, bag: Option<&Path>, sample_every: Option<Duration>, record_topics: &[String]) -> Result<LaunchOutcome> {
     let mut namespaces: Vec<String> = plan.nodes.iter().filter(|n| n.exec == nodes::SIM_PLANT.exec).map(|n| n.namespace.clone()).collect();
+    // Without a plant of its own (the vehicle's side of a split set), the launcher follows
+    // the game by its score only: the ground truth is the heaviest stream of the set, and
+    // pulling it across a thin link starves the control loop.
+    let follow_truth = !namespaces.is_empty();
     if namespaces.is_empty() {
         if timeout.is_none() {
             eprintln!("[shepherd launch] no sim_plant in the launch file: nothing will end the game; running until Ctrl-C (or --timeout)");
@@ -231,13 +238,15 @@ pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes:
     let mut truth_subs = Vec::new();
     for ns in &namespaces {
         score_subs.push(ros.subscription_in(&topics::SCORE, ns)?);
-        truth_subs.push(ros.subscription_in(&topics::GROUND_TRUTH, ns)?);
+        if follow_truth {
+            truth_subs.push(ros.subscription_in(&topics::GROUND_TRUTH, ns)?);
+        }
     }
     let mut games: Vec<Watched> = namespaces.iter().map(|ns| Watched { namespace: ns.clone(), score: None, truth: None }).collect();
     let start = Instant::now();
     let mut nodes = ProcessSupervisor::new(quiet_nodes);
     if let Some(b) = bag {
-        nodes.start(&recorder(b, plan))?;
+        nodes.start(&recorder(b, plan, record_topics))?;
         // Let the recorder come up before the game starts.
         tokio::time::sleep(Duration::from_millis(300)).await;
     }
@@ -272,7 +281,7 @@ pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes:
                     games_over.get_or_insert_with(Instant::now);
                 }
             },
-            m = truths.next() => if let Some((k, Ok((m, _)))) = m { games[k].truth = Some(m); },
+            m = truths.next(), if follow_truth => if let Some((k, Ok((m, _)))) = m { games[k].truth = Some(m); },
             _ = poll.tick() => {
                 if let (Some(at), Some(every)) = (next_sample.as_mut(), sample_every) {
                     if Instant::now() >= *at {
@@ -315,7 +324,7 @@ pub async fn run_plan(plan: &LaunchPlan, timeout: Option<Duration>, quiet_nodes:
     let settle = Instant::now() + Duration::from_millis(300);
     while Instant::now() < settle {
         tokio::select! {
-            m = truths.next() => if let Some((k, Ok((m, _)))) = m { games[k].truth = Some(m); },
+            m = truths.next(), if follow_truth => if let Some((k, Ok((m, _)))) = m { games[k].truth = Some(m); },
             _ = tokio::time::sleep_until(settle.into()) => break,
         }
     }
@@ -419,7 +428,7 @@ pub fn run(a: LaunchArgs) -> Result<()> {
             let game = if a.games > 1 { format!("-g{k}") } else { String::new() };
             a.bag_dir.join(format!("{stem}-{secs}-{}{game}", std::process::id()))
         });
-        let outcome = rt.block_on(run_plan(&plan, timeout, a.quiet_nodes || a.json, bag.as_deref(), sample_every))?;
+        let outcome = rt.block_on(run_plan(&plan, timeout, a.quiet_nodes || a.json, bag.as_deref(), sample_every, &a.record_topics))?;
         let me = launcher::supervisor::resources_of(std::process::id()).context("reading the launcher's own /proc entry")?;
         if a.games > 1 && !a.json {
             println!("game {k} (seed {}): herded {}  d_sum {:.1} m  collisions {}  {:.1} s wall; launcher: {} descriptors, {} threads, {:.1} MiB", seed.as_deref().unwrap_or("-"), outcome.herded, outcome.driven_distance_m, outcome.collisions, outcome.wall_s, me.fds, me.threads, me.rss_kib as f64 / 1024.0);
