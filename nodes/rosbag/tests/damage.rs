@@ -302,3 +302,22 @@ fn a_record_length_that_does_not_fit_its_record_is_damage_not_an_allocation() {
     assert!(c.damage.iter().any(|d| d.to_string().contains("profile claims 4278190080 bytes")), "{:?}", c.damage);
     assert_eq!(c.messages.len(), 20, "the messages after it are read");
 }
+
+#[test]
+fn custom_data_goes_into_the_metadata_and_independent_readers_accept_it() {
+    // The recorder's lost-sample counts travel in rosbag2's custom_data map.
+    let dir = tmp("custom-data");
+    let mut w = BagWriter::create(&dir).unwrap();
+    let qos = OfferedQos { reliable: true, transient_local: false, depth: 10 };
+    w.add_topic(TopicInfo { name: "/a".into(), type_name: "test_msgs/msg/Blob".into(), qos }, SCHEMA).unwrap();
+    w.write("/a", 1_000, 0, &[0, 1, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0]).unwrap();
+    w.set_custom_data("lost_samples", "3");
+    w.set_custom_data("lost_samples/a", "3");
+    w.set_custom_data("a \"quoted\" key", "line\nbreak");
+    w.finish().unwrap();
+    let m = rosbag::metadata::read(&dir).unwrap().unwrap();
+    assert_eq!(m.custom_data.get("lost_samples").map(String::as_str), Some("3"));
+    assert_eq!(m.custom_data.get("lost_samples/a").map(String::as_str), Some("3"));
+    assert_eq!(m.custom_data.get("a \"quoted\" key").map(String::as_str), Some("line\nbreak"));
+    independent_readback(&dir);
+}

@@ -28,6 +28,15 @@ pub fn info(bag: &Path) -> Result<()> {
         let n = c.messages.iter().filter(|m| m.topic == t.name).count();
         println!("  {} | {} | {} msgs | {}", t.name, t.type_name, n, if t.qos.reliable { "reliable" } else { "best effort" });
     }
+    // What the recorder said it never got (sequence gaps; rosbag2's custom_data).
+    if bag.is_dir() {
+        if let Ok(Some(m)) = rosbag::metadata::read(bag) {
+            if let Some(total) = m.custom_data.get("lost_samples") {
+                let per: Vec<String> = m.custom_data.iter().filter_map(|(k, v)| k.strip_prefix("lost_samples").filter(|t| !t.is_empty()).map(|t| format!("{t} {v}"))).collect();
+                println!("lost on the way to the recorder: {total} samples{}", if per.is_empty() { String::new() } else { format!(" ({})", per.join(", ")) });
+            }
+        }
+    }
     for w in &c.warnings {
         println!("warning: {w}");
     }
