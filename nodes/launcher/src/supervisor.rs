@@ -219,9 +219,15 @@ impl ProcessSupervisor {
         // A node dies with the launcher, even when the launcher is killed outright: the
         // kernel sends it SIGTERM when the thread that started it (this one) ends.
         let launcher = std::process::id() as libc::pid_t;
-        // SAFETY: prctl, getppid and raise are async-signal-safe, as pre_exec requires.
+        // SAFETY: prctl, getppid, signal and raise are async-signal-safe, as pre_exec requires.
         unsafe {
             cmd.pre_exec(move || {
+                // The shutdown sequence starts with SIGINT: a node must be able to hear it even
+                // when the launcher itself was started with SIGINT ignored (in the background
+                // of a non-interactive shell, or under nohup), which a child would inherit and
+                // a shell child could then not even trap.
+                libc::signal(libc::SIGINT, libc::SIG_DFL);
+                libc::signal(libc::SIGTERM, libc::SIG_DFL);
                 libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
                 if libc::getppid() != launcher {
                     // The launcher was gone before the signal was armed.
