@@ -211,7 +211,8 @@ fn implausible_asset_files_are_refused_at_once_naming_field_and_file() {
     let o = shepherd(&d, &["sim", "--policy", "paper-lut", "--lut", bad.to_str().unwrap()]);
     assert!(text(&o).contains("bad.json is not a LUT file: it has no meta.format") && text(&o).matches("not a LUT file").count() == 1, "{}", text(&o));
     let o = shepherd(&d, &["lut", "build", "--samples", "2", "--out", d.to_str().unwrap()]);
-    assert!(text(&o).contains("cannot write") && text(&o).matches("Is a directory").count() == 1, "{}", text(&o));
+    assert_eq!(o.status.code(), Some(2), "a usage error, before the table is built: {}", text(&o));
+    assert!(text(&o).matches("it is a directory, not a regular file").count() == 1, "{}", text(&o));
 }
 
 /// Like other Unix tools, output into a closed pipe ends the command quietly.
@@ -234,7 +235,8 @@ fn libc_sigpipe() -> i32 {
     13
 }
 
-/// A picture directory that cannot be made fails before any episode runs.
+/// A picture directory that cannot be made fails before any episode runs: when the command
+/// line is read (a usage error, exit 2).
 #[test]
 fn a_bad_picture_directory_fails_before_the_episodes() {
     let d = tmp("plotdir");
@@ -242,8 +244,8 @@ fn a_bad_picture_directory_fails_before_the_episodes() {
     std::fs::write(&blocker, "").unwrap();
     let start = std::time::Instant::now();
     let o = shepherd(&d, &["sim", "--policy", "idle", "--episodes", "2000", "--plot", blocker.join("pics").to_str().unwrap()]);
-    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
-    assert!(text(&o).contains("cannot create the picture directory"), "{}", text(&o));
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("--plot") && text(&o).contains("Not a directory"), "{}", text(&o));
     assert!(o.stdout.is_empty(), "no episode table: {}", String::from_utf8_lossy(&o.stdout));
     assert!(start.elapsed() < std::time::Duration::from_secs(20), "it ran the episodes first");
 }

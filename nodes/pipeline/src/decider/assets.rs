@@ -72,7 +72,7 @@ impl PredictorFile {
     /// Reads a predictor file and checks that it was fitted for `rules`.
     pub fn load(path: &Path, rules: &Rules) -> Result<PredictorFile, AssetError> {
         let p = || path.to_path_buf();
-        let text = read("predictor", path)?;
+        let text = read("predictor file", path)?;
         // The format first: an older file lacks fields, and that is the error to name.
         #[derive(Deserialize)]
         struct Format {
@@ -98,7 +98,7 @@ pub fn load_predictor(path: &Path, rules: &Rules) -> Result<ActionDelayPredictor
 
 /// The table of a LUT file built for `rules`.
 pub fn load_lut(path: &Path, rules: &Rules) -> Result<Lut, AssetError> {
-    Lut::from_json(&read("LUT", path)?, rules).map_err(|source| AssetError::Lut { path: path.to_path_buf(), source })
+    Lut::from_json(&read("LUT file", path)?, rules).map_err(|source| AssetError::Lut { path: path.to_path_buf(), source })
 }
 
 /// Reads a Q-network weights file (`shepherd dqn train`) and checks that it was trained for `rules`.
