@@ -41,8 +41,8 @@ fn series(samples: &serde_json::Value) -> std::collections::BTreeMap<String, Vec
 }
 
 /// A long run holds steady: from the middle of the run to its end, no node gains a
-/// descriptor, a socket or a thread, and its memory grows by less than `rss_slack_kib`.
-fn assert_steady(samples: &serde_json::Value, rss_slack_kib: u64) {
+/// descriptor, a socket or a thread, and (with `rss_slack_kib`) its memory grows by less.
+fn assert_steady(samples: &serde_json::Value, rss_slack_kib: Option<u64>) {
     let s = series(samples);
     assert!(s.len() >= 5, "samples of every node: {:?}", s.keys());
     for (node, xs) in &s {
@@ -52,7 +52,9 @@ fn assert_steady(samples: &serde_json::Value, rss_slack_kib: u64) {
         let peak_fds = xs[xs.len() / 2..].iter().map(|x| x.2).max().unwrap();
         let peak_threads = xs[xs.len() / 2..].iter().map(|x| x.4).max().unwrap();
         println!("{node}: rss {} -> {} KiB, fds {} -> {} (peak {peak_fds}), sockets {} -> {}, threads {} -> {} (peak {peak_threads}), t {:.0} -> {:.0} s", mid.1, last.1, mid.2, last.2, mid.3, last.3, mid.4, last.4, mid.0, last.0);
-        assert!(last.1 <= mid.1 + rss_slack_kib, "{node}: memory grew from {} KiB to {} KiB in the second half", mid.1, last.1);
+        if let Some(slack) = rss_slack_kib {
+            assert!(last.1 <= mid.1 + slack, "{node}: memory grew from {} KiB to {} KiB in the second half", mid.1, last.1);
+        }
         assert!(last.2 <= mid.2 && peak_fds <= mid.2 + 2, "{node}: descriptors grew from {} to {} (peak {peak_fds})", mid.2, last.2);
         assert!(last.3 <= mid.3, "{node}: sockets grew from {} to {}", mid.3, last.3);
         assert!(last.4 <= mid.4 && peak_threads <= mid.4 + 2, "{node}: threads grew from {} to {} (peak {peak_threads})", mid.4, last.4);
@@ -91,14 +93,17 @@ fn games_back_to_back_leak_nothing_and_every_bag_is_complete() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// One lockstep game, every node sampled each second: steady in the second half.
+/// One lockstep game, every node sampled each second: no descriptor, socket or thread
+/// gained in the second half. Memory is printed, not bounded, here: at lockstep speed a
+/// node's RSS swings by tens of MiB with RustDDS's 6-s writer cache cleaning (the hour at
+/// 1x bounds it).
 #[test]
 fn a_game_holds_steady_memory_descriptors_and_threads() {
     let _serial = netns::serial();
     let dir = scratch("steady");
     let v = launch(&dir, &format!("{} --arg seed:=8 --sample-every 1 --timeout 600", root().join("launch_configs/sim.yaml").display()));
     assert_eq!(v["finished"], true, "{v}");
-    assert_steady(&v["samples"], 8 * 1024);
+    assert_steady(&v["samples"], None);
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -114,7 +119,7 @@ fn an_hour_at_real_time_holds_steady() {
     let v = launch(&dir, &format!("{} --arg seed:=9 --set arena.duration=3600 --set robots.speed=0.002 --sample-every 60 --timeout 4000", root().join("launch_configs/sim_realtime.yaml").display()));
     assert_eq!(v["finished"], true, "{v}");
     assert_eq!(v["sim_time_s"].as_f64(), Some(3600.0), "an hour of game");
-    assert_steady(&v["samples"], 16 * 1024);
+    assert_steady(&v["samples"], Some(16 * 1024));
     let bag = rosbag::read_bag(Path::new(v["bag"].as_str().unwrap())).unwrap();
     assert!(bag.complete && bag.damage.is_empty(), "{:?}", bag.damage);
     std::fs::remove_dir_all(&dir).ok();
