@@ -117,14 +117,17 @@ pub async fn play(bag: &Path, opts: &PlayOptions) -> Result<PlayReport> {
     let (start, plan) = schedule(&contents, opts)?;
     let ros = node_runtime::RosNode::plain("shepherd_play")?;
     let dp = ros.context.domain_participant();
-    let mut writers: BTreeMap<String, RawWriter> = BTreeMap::new();
+    // Each played topic's largest message, in one pass: its writer's history depth.
+    let mut largest: BTreeMap<&str, usize> = BTreeMap::new();
     for &(k, _) in &plan {
         let m = &contents.messages[k];
-        if !writers.contains_key(&m.topic) {
-            let info = contents.topic(&m.topic).ok_or_else(|| anyhow!("no channel for {}", m.topic))?;
-            let largest = plan.iter().map(|&(k, _)| &contents.messages[k]).filter(|x| x.topic == m.topic).map(|x| x.data.len()).max().unwrap_or(1);
-            writers.insert(m.topic.clone(), writer_for(&dp, info, largest)?);
-        }
+        let l = largest.entry(m.topic.as_str()).or_insert(1);
+        *l = (*l).max(m.data.len());
+    }
+    let mut writers: BTreeMap<String, RawWriter> = BTreeMap::new();
+    for (topic, size) in largest {
+        let info = contents.topic(topic).ok_or_else(|| anyhow!("no channel for {topic}"))?;
+        writers.insert(topic.to_string(), writer_for(&dp, info, size)?);
     }
     let clock = match opts.clock_hz {
         Some(hz) if !(hz > 0.0 && hz.is_finite()) => return Err(anyhow!("--clock rate must be a positive number of Hz (got {hz})")),

@@ -171,17 +171,7 @@ pub fn validate_namespace(ns: &str) -> Result<(), String> {
     if rest.ends_with('/') && !rest.trim_end_matches('/').is_empty() {
         return Err(format!("namespace '{ns}' must not end with '/'"));
     }
-    for tok in rest.split('/') {
-        if tok.is_empty() {
-            return Err(format!("namespace '{ns}' holds an empty token ('//')"));
-        }
-        if let Some((i, c)) = tok.char_indices().find(|(_, c)| !(c.is_ascii_alphanumeric() || *c == '_')) {
-            return Err(format!("namespace '{ns}' holds '{}' in token '{tok}' at index {i}: only letters, digits, '_' and '/' between tokens are allowed", c.escape_debug()));
-        }
-        if tok.as_bytes()[0].is_ascii_digit() {
-            return Err(format!("namespace '{ns}': token '{tok}' starts with a digit"));
-        }
-    }
+    check_tokens("namespace", ns, rest)?;
     if ns.len() > 255 {
         return Err(format!("namespace is {} characters long; at most 255", ns.len()));
     }
@@ -196,15 +186,21 @@ pub fn validate_topic_name(name: &str) -> Result<(), String> {
     if body.is_empty() || body.ends_with('/') {
         return Err(format!("topic name '{name}' is empty or ends with '/'"));
     }
+    check_tokens("topic name", name, body)
+}
+
+/// The `/`-separated tokens of `body` (of the `kind` named `whole`) as rmw takes them: none
+/// empty, each of `[A-Za-z0-9_]` and not starting with a digit.
+fn check_tokens(kind: &str, whole: &str, body: &str) -> Result<(), String> {
     for tok in body.split('/') {
         if tok.is_empty() {
-            return Err(format!("topic name '{name}' holds an empty token ('//')"));
+            return Err(format!("{kind} '{whole}' holds an empty token ('//')"));
         }
         if let Some((i, c)) = tok.char_indices().find(|(_, c)| !(c.is_ascii_alphanumeric() || *c == '_')) {
-            return Err(format!("topic name '{name}' holds '{}' in token '{tok}' at index {i}: only letters, digits, '_' and '/' are allowed", c.escape_debug()));
+            return Err(format!("{kind} '{whole}' holds '{}' in token '{tok}' at index {i}: only letters, digits, '_' and '/' between tokens are allowed", c.escape_debug()));
         }
         if tok.as_bytes()[0].is_ascii_digit() {
-            return Err(format!("topic name '{name}': token '{tok}' starts with a digit"));
+            return Err(format!("{kind} '{whole}': token '{tok}' starts with a digit"));
         }
     }
     Ok(())

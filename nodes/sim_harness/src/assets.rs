@@ -89,43 +89,30 @@ pub fn cache_dir() -> PathBuf {
     PathBuf::from("target").join("shepherd-cache")
 }
 
-/// What a file system object is, in words, for an error that refuses it.
-fn kind_of(t: std::fs::FileType) -> &'static str {
-    use std::os::unix::fs::FileTypeExt;
-    if t.is_dir() {
-        "a directory"
-    } else if t.is_fifo() {
-        "a FIFO"
-    } else if t.is_char_device() {
-        "a character device"
-    } else if t.is_block_device() {
-        "a block device"
-    } else if t.is_socket() {
-        "a socket"
-    } else {
-        "not a regular file"
+/// The file system object at `path` (through symlinks), if any, or the error reading it.
+fn existing(path: &Path) -> Result<Option<std::fs::Metadata>, BuildError> {
+    match std::fs::metadata(path) {
+        Ok(m) => Ok(Some(m)),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(source) => Err(BuildError::Write { path: path.to_path_buf(), source }),
     }
 }
 
 /// Checks, before any work, that `path` can take an output file: it is absent or a regular
 /// file (through symlinks). A device, FIFO, socket or directory is refused, never replaced.
 pub fn check_output_file(path: &Path) -> Result<(), BuildError> {
-    match std::fs::metadata(path) {
-        Ok(m) if m.is_file() => Ok(()),
-        Ok(m) => Err(BuildError::NotRegular { path: path.to_path_buf(), kind: kind_of(m.file_type()) }),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
-        Err(source) => Err(BuildError::Write { path: path.to_path_buf(), source }),
+    match existing(path)? {
+        Some(m) if !m.is_file() => Err(BuildError::NotRegular { path: path.to_path_buf(), kind: input_file::kind_of(m.file_type()) }),
+        _ => Ok(()),
     }
 }
 
 /// Checks, before any work, that `dir` can take output files: it is absent (it will be
 /// made) or a directory.
 pub fn check_output_dir(dir: &Path) -> Result<(), BuildError> {
-    match std::fs::metadata(dir) {
-        Ok(m) if m.is_dir() => Ok(()),
-        Ok(m) => Err(BuildError::NotDirectory { path: dir.to_path_buf(), kind: kind_of(m.file_type()) }),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
-        Err(source) => Err(BuildError::Write { path: dir.to_path_buf(), source }),
+    match existing(dir)? {
+        Some(m) if !m.is_dir() => Err(BuildError::NotDirectory { path: dir.to_path_buf(), kind: input_file::kind_of(m.file_type()) }),
+        _ => Ok(()),
     }
 }
 
